@@ -1,0 +1,7 @@
+//! Analyses over the model: closed-loop evaluation of the course, the sensitivity table, tuning,
+//! comparison with recordings, fitting and diagnosis.
+
+pub mod evaluate;
+pub mod sensitivity;
+
+pub use evaluate::{evaluate_course, CourseResult};

@@ -1,0 +1,417 @@
+//! Command-line interface: every subcommand is a thin shell over a library call, so everything the
+//! window does can be scripted and tested headless. Errors print one sentence to stderr and exit 1.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand};
+use serde_json::{json, Value};
+
+use crate::analysis::evaluate::{evaluate_course, evaluate_grid};
+use crate::data::{self, Recording};
+use crate::metrics;
+use crate::model::{EffectDef, Model, Params, EFFECTS, P};
+use crate::preset::{Preset, BUNDLED};
+use crate::sim::{self, Course, ReplayInput, SimConfig};
+
+#[derive(Parser, Debug)]
+#[command(name = "steertune", version, about = "Steering-feel workbench: model, metrics, sensitivity, tuning and diagnosis for driving simulators (Katzourakis et al. 2012)")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Closed-loop double lane change with the preview driver; prints the metrics.
+    Simulate(SimulateArgs),
+    /// Open-loop replay of a recording: the recorded angle and speed drive the model.
+    Replay(ReplayArgs),
+    /// Steering metrics of recordings.
+    Metrics(MetricsArgs),
+    /// The nominal metrics table at 10-50 km/h for b = 35 and 55 m (the default job).
+    Paper(PaperArgs),
+    /// List the bundled presets.
+    Presets,
+    /// Benchmarks of the hot paths; prints figures.
+    Bench(BenchArgs),
+}
+
+/// Parameter and effect overrides shared by every command that builds a model.
+#[derive(Args, Debug, Clone, Default)]
+pub struct ModelArgs {
+    /// Preset name (see `steertune presets`) or path to a preset .json.
+    #[arg(long, default_value = "paper-nominal")]
+    pub preset: String,
+    /// Switch an effect on: NAME:PARAM=VALUE (or NAME=VALUE for a one-parameter effect). Repeatable.
+    #[arg(long = "effect", value_name = "NAME:PARAM=VALUE")]
+    pub effects: Vec<String>,
+    /// Override any parameter: PARAM=VALUE (SI units). Repeatable.
+    #[arg(long = "set", value_name = "PARAM=VALUE")]
+    pub sets: Vec<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Test speed, km/h.
+    #[arg(long)]
+    pub speed: f64,
+    /// Cone distance b, m.
+    #[arg(long)]
+    pub cone_distance: f64,
+    /// Cone offset a, m.
+    #[arg(long, default_value_t = 3.0)]
+    pub cone_offset: f64,
+    /// Write the run as a canonical recording with the course columns.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Integration step, s.
+    #[arg(long, default_value_t = sim::integrator::DEFAULT_DT)]
+    pub dt: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ReplayArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    pub recording: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Cut-off of the zero-phase smoothing of the recorded angle, Hz (0 = none).
+    #[arg(long, default_value_t = sim::replay::ANGLE_SMOOTHING_HZ)]
+    pub smoothing_hz: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct MetricsArgs {
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct PaperArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[arg(long)]
+    pub json: bool,
+    /// Repetitions of each timed run (the median is reported).
+    #[arg(long, default_value_t = 15)]
+    pub reps: usize,
+}
+
+/// Entry point: returns the process exit code.
+pub fn main_with_args<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    match run(cli) {
+        Ok(()) => 0,
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            1
+        }
+    }
+}
+
+pub fn run(cli: Cli) -> Result<(), String> {
+    match cli.command.unwrap_or(Command::Paper(PaperArgs { model: ModelArgs { preset: "paper-nominal".into(), ..Default::default() }, json: false })) {
+        Command::Simulate(a) => cmd_simulate(a),
+        Command::Replay(a) => cmd_replay(a),
+        Command::Metrics(a) => cmd_metrics(a),
+        Command::Paper(a) => cmd_paper(a),
+        Command::Presets => {
+            for (name, text) in BUNDLED {
+                let (p, _) = Preset::parse(text, name).map_err(|e| e.to_string())?;
+                println!("{name:18} {}", p.description);
+            }
+            Ok(())
+        }
+        Command::Bench(a) => cmd_bench(a),
+    }
+}
+
+/// Resolve a preset and apply `--effect` and `--set` overrides; warnings go to stderr.
+pub fn build_params(a: &ModelArgs) -> Result<(Preset, Params), String> {
+    let (preset, warnings) = Preset::resolve(&a.preset).map_err(|e| e.to_string())?;
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+    let mut p = preset.params;
+    for spec in &a.effects {
+        apply_effect(&mut p, spec)?;
+    }
+    for spec in &a.sets {
+        let (name, value) = spec.split_once('=').ok_or_else(|| format!("--set {spec}: expected PARAM=VALUE"))?;
+        let id = P::from_name(name.trim()).ok_or_else(|| format!("--set {spec}: unknown parameter '{}'", name.trim()))?;
+        p[id] = parse_number(value, &format!("--set {spec}"))?;
+    }
+    p.validate().map_err(|e| e.to_string())?;
+    Ok((preset, p))
+}
+
+/// `NAME:PARAM=VALUE` or `NAME=VALUE` (one-parameter effects).
+pub fn apply_effect(p: &mut Params, spec: &str) -> Result<(), String> {
+    let ctx = format!("--effect {spec}");
+    let (lhs, value) = spec.split_once('=').ok_or_else(|| format!("{ctx}: expected NAME:PARAM=VALUE"))?;
+    let (ename, pname) = match lhs.split_once(':') {
+        Some((e, q)) => (e.trim(), Some(q.trim())),
+        None => (lhs.trim(), None),
+    };
+    let e = EffectDef::by_name(ename)
+        .ok_or_else(|| format!("{ctx}: unknown effect '{ename}' (known: {})", EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", ")))?;
+    let id = match pname {
+        Some(q) => *e.params.iter().find(|p| p.name() == q).ok_or_else(|| {
+            format!("{ctx}: effect {ename} has no parameter '{q}' (it has: {})", e.params.iter().map(|p| p.name()).collect::<Vec<_>>().join(", "))
+        })?,
+        None if e.params.len() == 1 => e.params[0],
+        None => return Err(format!("{ctx}: effect {ename} has several parameters; name one as {ename}:PARAM=VALUE")),
+    };
+    p[id] = parse_number(value, &ctx)?;
+    Ok(())
+}
+
+fn parse_number(s: &str, ctx: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("{ctx}: '{}' is not a finite number", s.trim())),
+    }
+}
+
+fn print_json(v: &Value) {
+    println!("{}", serde_json::to_string_pretty(v).expect("serialisable"));
+}
+
+fn opt(v: Option<f64>) -> Value {
+    v.map_or(Value::Null, |x| json!(x))
+}
+
+fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
+    let (preset, p) = build_params(&a.model)?;
+    let course = Course::new(a.cone_offset, a.cone_distance);
+    let cfg = SimConfig { dt: a.dt };
+    let (r, run) = evaluate_course(&p, &course, a.speed, &cfg)?;
+    if let Some(out) = &a.out {
+        let rec = run.to_recording(&preset.name);
+        data::write_recording(&rec, out).map_err(|e| e.to_string())?;
+    }
+    let m = &r.metrics;
+    if a.json {
+        print_json(&json!({
+            "steering_sensitivity_g_per_100deg": m.steering_sensitivity_g_per_100deg,
+            "torque_gradient_nm_per_g": opt(m.torque_gradient_nm_per_g),
+            "lat_acc_range_g": m.lat_acc_range_g,
+            "mean_speed_kmh": m.mean_speed_kmh,
+            "max_driver_torque_nm": opt(m.max_driver_torque_nm),
+            "max_path_error_m": r.max_path_error_m,
+            "max_steer_rate_dps": r.max_steer_rate_dps,
+            "sensitivity_correlation": m.sensitivity_correlation,
+            "torque_correlation": opt(m.torque_correlation),
+            "hysteresis_area_nm_g": opt(m.hysteresis.map(|h| h.area_nm_g)),
+            "hysteresis_width_nm": opt(m.hysteresis.map(|h| h.width_at_zero_ay_nm)),
+        }));
+    } else {
+        println!("{} at {} km/h, a = {} m, b = {} m", preset.name, a.speed, a.cone_offset, a.cone_distance);
+        println!("  steering sensitivity  {:8.4} g/100deg  (r = {:.3})", m.steering_sensitivity_g_per_100deg, m.sensitivity_correlation);
+        if let (Some(g), Some(c)) = (m.torque_gradient_nm_per_g, m.torque_correlation) {
+            println!("  torque gradient       {g:8.3} Nm/g      (r = {c:.3})");
+        }
+        println!("  lat. acc. range       {:8.4} g", m.lat_acc_range_g);
+        if let Some(t) = m.max_driver_torque_nm {
+            println!("  max driver torque     {t:8.3} Nm");
+        }
+        if let Some(h) = m.hysteresis {
+            println!("  torque loop           area {:.3} Nm g, width at ay = 0 {:.3} Nm", h.area_nm_g, h.width_at_zero_ay_nm);
+        }
+        println!("  max path error        {:8.3} m, max steering rate {:.0} deg/s", r.max_path_error_m, r.max_steer_rate_dps);
+    }
+    Ok(())
+}
+
+fn load(path: &Path) -> Result<Recording, String> {
+    let rep = data::read_recording(path).map_err(|e| e.to_string())?;
+    for w in &rep.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(rep.recording)
+}
+
+fn cmd_replay(a: ReplayArgs) -> Result<(), String> {
+    let (_, p) = build_params(&a.model)?;
+    let rec = load(&a.recording)?;
+    let input = ReplayInput::from_recording(&rec, a.smoothing_hz).map_err(|e| e.to_string())?;
+    if input.resampled {
+        eprintln!("note: {} is not uniformly sampled; it was resampled to a uniform grid for the replay", rec.source);
+    }
+    let model = Model::new(&p).map_err(|e| e.to_string())?;
+    let out = sim::replay(&model, &input).map_err(|e| format!("{}: {e}", rec.source))?;
+    let mut s = String::from("time_s,lat_acc_g,steer_torque_nm,wheel_angle_deg\n");
+    for i in 0..out.t.len() {
+        s.push_str(&format!("{},{},{},{}\n", out.t[i], out.lat_acc[i] / crate::model::G, out.torque[i], out.wheel_angle[i].to_degrees()));
+    }
+    data::atomic::atomic_write(&a.out, s.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", a.out.display()))
+}
+
+fn cmd_metrics(a: MetricsArgs) -> Result<(), String> {
+    let mut rows = Vec::new();
+    let mut failures = Vec::new();
+    for f in &a.files {
+        match load(f).and_then(|rec| metrics::of_recording(&rec).map_err(|e| e.to_string())) {
+            Ok(m) => rows.push((f.display().to_string(), m)),
+            Err(e) => failures.push(e),
+        }
+    }
+    if a.json {
+        let arr: Vec<Value> = rows
+            .iter()
+            .map(|(f, m)| {
+                json!({"file": f,
+                    "steering_sensitivity_g_per_100deg": m.steering_sensitivity_g_per_100deg,
+                    "torque_gradient_nm_per_g": opt(m.torque_gradient_nm_per_g),
+                    "lat_acc_range_g": m.lat_acc_range_g,
+                    "mean_speed_kmh": m.mean_speed_kmh,
+                    "sensitivity_correlation": m.sensitivity_correlation,
+                    "torque_correlation": opt(m.torque_correlation),
+                    "max_driver_torque_nm": opt(m.max_driver_torque_nm),
+                    "hysteresis_area_nm_g": opt(m.hysteresis.map(|h| h.area_nm_g)),
+                    "hysteresis_width_nm": opt(m.hysteresis.map(|h| h.width_at_zero_ay_nm)),
+                    "usable_for_fits": m.usable_for_fits})
+            })
+            .collect();
+        print_json(&Value::Array(arr));
+    } else {
+        println!("{:40} {:>9} {:>9} {:>8} {:>8}", "file", "SS g/100", "TG Nm/g", "ay rng g", "v km/h");
+        for (f, m) in &rows {
+            let tg = m.torque_gradient_nm_per_g.map_or("no torque".to_string(), |g| format!("{g:.3}"));
+            println!("{:40} {:9.4} {:>9} {:8.4} {:8.1}", f, m.steering_sensitivity_g_per_100deg, tg, m.lat_acc_range_g, m.mean_speed_kmh);
+        }
+    }
+    if failures.is_empty() {
+        Ok(())
+    } else {
+        Err(failures.join("; "))
+    }
+}
+
+/// Paper values beside ours: max driver torque at 10 and 50 km/h, b = 35 (section 4.2).
+const PAPER_MAX_TORQUE: [(f64, f64); 2] = [(10.0, 1.35), (50.0, 2.96)];
+
+fn cmd_paper(a: PaperArgs) -> Result<(), String> {
+    let (preset, p) = build_params(&a.model)?;
+    let speeds = [10.0, 20.0, 30.0, 40.0, 50.0];
+    let rows = evaluate_grid(&p, 3.0, &[35.0, 55.0], &speeds, &SimConfig::default())?;
+    if a.json {
+        print_json(&serde_json::to_value(&rows).expect("serialisable"));
+        return Ok(());
+    }
+    println!("{}: closed-loop double lane change, a = 3 m", preset.name);
+    println!("| b (m) | speed (km/h) | steering sensitivity (g/100deg) | torque gradient (Nm/g) | lat. acc. range (g) | max driver torque (Nm) | paper max torque (Nm) | max path error (m) |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let m = &r.metrics;
+        let paper = PAPER_MAX_TORQUE.iter().find(|(v, _)| *v == r.speed_kmh && r.cone_distance_m == 35.0).map_or("".to_string(), |(_, t)| format!("{t:.2}"));
+        println!(
+            "| {} | {} | {:.4} | {:.3} | {:.4} | {:.3} | {} | {:.3} |",
+            r.cone_distance_m, r.speed_kmh, m.steering_sensitivity_g_per_100deg, m.torque_gradient_nm_per_g.unwrap_or(f64::NAN),
+            m.lat_acc_range_g, m.max_driver_torque_nm.unwrap_or(f64::NAN), paper, r.max_path_error_m
+        );
+    }
+    Ok(())
+}
+
+fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
+    let mut ts: Vec<f64> = (0..reps.max(1))
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    ts.sort_by(f64::total_cmp);
+    ts[ts.len() / 2]
+}
+
+fn cmd_bench(a: BenchArgs) -> Result<(), String> {
+    let p = Params::nominal();
+    let cfg = SimConfig::default();
+    let course = Course::paper(35.0);
+    let run50 = median_time(a.reps, || {
+        sim::simulate_course(&p, &course, 50.0 / 3.6, &cfg).expect("nominal run");
+    });
+    let run10 = median_time(a.reps, || {
+        sim::simulate_course(&p, &course, 10.0 / 3.6, &cfg).expect("nominal run");
+    });
+    let metrics50 = median_time(a.reps, || {
+        let run = sim::simulate_course(&p, &course, 50.0 / 3.6, &cfg).expect("nominal run");
+        metrics::of_course_run(&run).expect("metrics");
+    }) - run50;
+    // A 20 s recording at 100 Hz: a closed-loop run resampled to the paper's logger.
+    let mut rec = sim::simulate_course(&p, &course, 50.0 / 3.6, &cfg).map_err(|e| e.to_string())?.to_recording("bench");
+    let n = 2001.min(rec.len());
+    rec.time_s.truncate(n);
+    for v in [&mut rec.speed_mps, &mut rec.steer_angle_rad, &mut rec.lat_acc_mps2] {
+        v.truncate(n);
+    }
+    rec.steer_torque_nm = rec.steer_torque_nm.map(|mut v| { v.truncate(n); v });
+    rec.yaw_rate_radps = None;
+    rec.extra.clear();
+    rec.metadata.retain(|(k, _)| !k.starts_with("metric_window"));
+    let model = Model::new(&p).map_err(|e| e.to_string())?;
+    let input = ReplayInput::from_recording(&rec, sim::replay::ANGLE_SMOOTHING_HZ).map_err(|e| e.to_string())?;
+    let replay = median_time(a.reps, || {
+        sim::replay(&model, &input).expect("replay");
+    });
+    // Reading 1,000,000 rows.
+    let dir = std::env::temp_dir().join(format!("steertune-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let big = dir.join("million.csv");
+    {
+        let mut s = String::with_capacity(40_000_000);
+        s.push_str("# steertune-recording: 1\n# car: bench\ntime_s,speed_kmh,steer_angle_deg,steer_torque_nm,lat_acc_g\n");
+        for i in 0..1_000_000u64 {
+            let t = i as f64 * 0.01;
+            s.push_str(&format!("{t:.2},50.0,{:.2},{:.3},{:.4}\n", 20.0 * (0.3 * t).sin(), 2.0 * (0.3 * t).sin(), 0.3 * (0.3 * t).sin()));
+        }
+        std::fs::write(&big, s).map_err(|e| e.to_string())?;
+    }
+    let read = median_time(3, || {
+        data::read_recording(&big).expect("bench file");
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    let fig = json!({
+        "closed_loop_50kmh_b35_ms": run50 * 1e3,
+        "closed_loop_10kmh_b35_ms": run10 * 1e3,
+        "metrics_of_one_run_ms": metrics50 * 1e3,
+        "replay_20s_100hz_ms": replay * 1e3,
+        "read_1m_rows_ms": read * 1e3,
+        "threads": rayon::current_num_threads(),
+    });
+    if a.json {
+        print_json(&fig);
+    } else {
+        for (k, v) in fig.as_object().expect("object") {
+            println!("{k:28} {v}");
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,221 @@
+//! Recorded test runs: the [`Recording`] type, the canonical SteerTune CSV
+//! (SPEC §13), importers for AiM Race Studio and column-mapped logger CSVs,
+//! and atomic saving.
+//!
+//! Every loader returns a [`LoadReport`] (recording, warnings, skipped rows)
+//! or one [`DataError`] sentence naming file, line and column; no input
+//! bytes make them panic (see the property tests below).
+//!
+//! This module is self-contained: it depends only on `serde`, `csv` and
+//! `thiserror`, never on the rest of the crate.
+
+pub mod atomic;
+pub mod csv_format;
+pub mod loggers;
+pub mod recording;
+
+pub use atomic::atomic_write;
+pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
+pub use loggers::{
+    aim_default_mapping, guess_mapping, layout_key, read_aim, read_mapped, read_mapped_file,
+    read_recording, sniff_layout, ChannelMap, ColumnMapping, FileLayout, LayoutKind,
+};
+pub use recording::{ColumnRef, DataError, LoadReport, Quantity, Recording, Unit, G};
+
+#[cfg(test)]
+mod proptests {
+    use super::csv_format::tests::{assert_close, GOOD};
+    use super::loggers::tests::{generic_mapping, AIM, GENERIC};
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Runs every entry point on `bytes`; they may fail but must not panic,
+    /// and whatever loads must satisfy the recording invariants.
+    fn exercise(bytes: &[u8], mapping: &ColumnMapping) {
+        let loaded = [
+            parse_canonical(bytes, "p.csv"),
+            read_mapped(bytes, "p.csv", mapping),
+            read_aim(bytes, "p.csv", None),
+        ];
+        if let Ok(layout) = sniff_layout(bytes, "p.csv") {
+            let _ = layout.key();
+            if let Some(m) = guess_mapping(&layout) {
+                if let Ok(r) = read_mapped(bytes, "p.csv", &m) {
+                    r.recording.validate().unwrap();
+                }
+            }
+        }
+        for r in loaded.into_iter().flatten() {
+            r.recording.validate().unwrap();
+            // Whatever loads must also save and reload.
+            let text = recording_to_csv_string(&r.recording);
+            let back = parse_canonical(text.as_bytes(), "p.csv").unwrap();
+            assert_close(&r.recording, &back.recording);
+        }
+    }
+
+    /// Bytes that matter to the parsers, so mutations hit interesting cases.
+    fn interesting_byte() -> impl Strategy<Value = u8> {
+        prop_oneof![
+            Just(b','),
+            Just(b';'),
+            Just(b'\t'),
+            Just(b'\n'),
+            Just(b'\r'),
+            Just(b'"'),
+            Just(b'#'),
+            Just(b':'),
+            Just(b'-'),
+            Just(b'.'),
+            Just(b'e'),
+            Just(b'0'),
+            Just(b'9'),
+            Just(b' '),
+            Just(0xff),
+            Just(0xc3),
+            any::<u8>(),
+        ]
+    }
+
+    #[derive(Clone, Debug)]
+    enum Edit {
+        Insert(usize, u8),
+        Replace(usize, u8),
+        Delete(usize, usize),
+        DuplicateLine(usize),
+    }
+
+    fn edit() -> impl Strategy<Value = Edit> {
+        prop_oneof![
+            (any::<usize>(), interesting_byte()).prop_map(|(p, b)| Edit::Insert(p, b)),
+            (any::<usize>(), interesting_byte()).prop_map(|(p, b)| Edit::Replace(p, b)),
+            (any::<usize>(), 1usize..20).prop_map(|(p, n)| Edit::Delete(p, n)),
+            any::<usize>().prop_map(Edit::DuplicateLine),
+        ]
+    }
+
+    fn apply(base: &str, edits: &[Edit]) -> Vec<u8> {
+        let mut b = base.as_bytes().to_vec();
+        for e in edits {
+            let len = b.len().max(1);
+            match *e {
+                Edit::Insert(p, c) => b.insert(p % (b.len() + 1), c),
+                Edit::Replace(p, c) if !b.is_empty() => b[p % len] = c,
+                Edit::Delete(p, n) if !b.is_empty() => {
+                    let start = p % len;
+                    b.drain(start..(start + n).min(b.len()));
+                }
+                Edit::DuplicateLine(p) => {
+                    let lines: Vec<Vec<u8>> =
+                        b.split(|&c| c == b'\n').map(<[u8]>::to_vec).collect();
+                    let i = p % lines.len();
+                    let mut out = Vec::new();
+                    for (k, l) in lines.iter().enumerate() {
+                        out.extend_from_slice(l);
+                        out.push(b'\n');
+                        if k == i {
+                            out.extend_from_slice(l);
+                            out.push(b'\n');
+                        }
+                    }
+                    b = out;
+                }
+                _ => {}
+            }
+        }
+        b
+    }
+
+    fn any_mapping() -> impl Strategy<Value = ColumnMapping> {
+        (
+            0usize..12,
+            proptest::option::of(0usize..12),
+            0usize..14,
+            prop_oneof![Just(b','), Just(b';'), any::<u8>()],
+            any::<bool>(),
+        )
+            .prop_map(|(h, u, f, d, inv)| {
+                let mut m = generic_mapping();
+                (m.header_line, m.units_line, m.first_data_line, m.delimiter) = (h, u, f, d);
+                m.steer_angle.invert = inv;
+                m.steer_torque = Some(ChannelMap::new("comment", ""));
+                m
+            })
+    }
+
+    fn finite() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -1e6..1e6f64,
+            Just(0.0),
+            Just(-0.0),
+            -1e-300..1e-300f64,
+            -1e300..1e300f64
+        ]
+    }
+
+    fn recording() -> impl Strategy<Value = Recording> {
+        (2usize..40).prop_flat_map(|n| {
+            (
+                proptest::collection::vec(1e-6..10.0f64, n),
+                proptest::collection::vec(finite(), n * 4),
+                any::<bool>(),
+                any::<bool>(),
+                proptest::collection::vec(
+                    ("[a-zA-Z][a-zA-Z0-9 ,\"]{0,8}[a-z]", "[ -~]{0,12}"),
+                    0..4,
+                ),
+            )
+                .prop_map(move |(steps, vals, torque, yaw, meta)| {
+                    let mut t = Vec::with_capacity(n);
+                    let mut acc = -1.0;
+                    for s in steps {
+                        acc += s;
+                        t.push(acc);
+                    }
+                    let col = |k: usize| vals[k * n..(k + 1) * n].to_vec();
+                    let mut rec = Recording::new("rt.csv");
+                    rec.time_s = t;
+                    rec.speed_mps = col(0);
+                    rec.steer_angle_rad = col(1);
+                    rec.lat_acc_mps2 = col(2);
+                    rec.steer_torque_nm = torque.then(|| col(3));
+                    rec.yaw_rate_radps = yaw.then(|| col(3).iter().map(|v| v * 1e-3).collect());
+                    for (i, (key, value)) in meta.into_iter().enumerate() {
+                        rec.set_meta(&format!("k{i}_{}", key.replace(['"', ','], "")), value);
+                        rec.extra.push((format!("x{i} {key}"), col(3)));
+                    }
+                    rec
+                })
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+        #[test]
+        fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600), m in any_mapping()) {
+            exercise(&bytes, &m);
+        }
+
+        #[test]
+        fn mutated_files_never_panic(
+            which in 0usize..3,
+            edits in proptest::collection::vec(edit(), 1..8),
+            m in any_mapping(),
+        ) {
+            let base = [GOOD, AIM, GENERIC][which];
+            let bytes = apply(base, &edits);
+            exercise(&bytes, &m);
+            exercise(&bytes, &generic_mapping());
+        }
+
+        #[test]
+        fn canonical_round_trip(rec in recording()) {
+            rec.validate().unwrap();
+            let text = recording_to_csv_string(&rec);
+            let back = parse_canonical(text.as_bytes(), "rt.csv").unwrap();
+            prop_assert!(back.warnings.is_empty(), "{:?}", back.warnings);
+            assert_close(&rec, &back.recording);
+        }
+    }
+}

@@ -1,0 +1,15 @@
+//! SteerTune: steering-feel workbench for driving-simulator and vehicle engineers.
+//!
+//! Reconstructs Katzourakis et al. (2012): a single-track vehicle coupled to an electric power
+//! steering model, driven through a double lane change by a preview driver or by a recording, and
+//! the paper's steering metrics. See `ARCHITECTURE.md` for the data flow. No module here depends on
+//! a GUI crate.
+
+pub mod data;
+pub mod metrics;
+pub mod model;
+pub mod preset;
+pub mod signal;
+pub mod sim;
+pub mod cli;
+pub mod analysis;

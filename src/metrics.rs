@@ -1,0 +1,198 @@
+//! Steering metrics (paper eqs. 1-3, section 2.6; SPEC §8-9) and the torque hysteresis loop's
+//! geometry (one step past the paper, which discusses the loop but does not measure it).
+//!
+//! Pipeline, identical for recordings and simulations so both sides are comparable:
+//! 1. lateral acceleration and torque are low-pass filtered over the *whole* signal with the 2 Hz
+//!    zero-phase second-order Butterworth (MATLAB `filtfilt` semantics, `signal::butterworth`);
+//! 2. the filtered signals are cut to the metric window;
+//! 3. robust (bisquare IRLS, MATLAB `robustfit` defaults) lines: ay [g] on steering angle [deg]
+//!    (angle as recorded, unfiltered) for steering sensitivity, Td [Nm] on ay [g] for the torque
+//!    gradient.
+
+use serde::Serialize;
+
+use crate::data::Recording;
+use crate::model::G;
+use crate::signal::{butterworth, resample, robust, SignalError};
+use crate::sim::CourseRun;
+
+/// Cut-off of the metric filter, Hz (paper section 2.6).
+pub const METRIC_FILTER_HZ: f64 = 2.0;
+/// Runs slower than this are excluded from fits over speed (SPEC §4; the paper's 3 km/h runs).
+pub const MIN_FIT_SPEED_KMH: f64 = 10.0;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MetricsError {
+    #[error("{source_name}: {what}")]
+    Signal { source_name: String, what: String },
+}
+
+/// Geometry of the torque vs lateral-acceleration loop.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Hysteresis {
+    /// |line integral of Td d(ay)| over the window, Nm g: the area the loop encloses (both lobes of
+    /// the double lane change add, since the torque leads the lateral acceleration in both).
+    pub area_nm_g: f64,
+    /// Torque width at ay = 0: mean Td where ay crosses zero upwards minus mean Td where it crosses
+    /// downwards, Nm (crossings counted with a 5 % hysteresis band so noise on the straights does
+    /// not count).
+    pub width_at_zero_ay_nm: f64,
+}
+
+/// The metrics of one run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    pub steering_sensitivity_g_per_100deg: f64,
+    pub sensitivity_correlation: f64,
+    /// None when the run has no torque channel.
+    pub torque_gradient_nm_per_g: Option<f64>,
+    pub torque_correlation: Option<f64>,
+    pub lat_acc_range_g: f64,
+    pub mean_speed_kmh: f64,
+    /// max |filtered Td| in the window, Nm.
+    pub max_driver_torque_nm: Option<f64>,
+    pub hysteresis: Option<Hysteresis>,
+    /// Samples in the metric window.
+    pub samples: usize,
+    /// False for runs below 10 km/h mean speed (kept, but not used in fits over speed).
+    pub usable_for_fits: bool,
+}
+
+/// Signals of one run on a uniform grid (SI units) and the window the metrics use.
+pub struct MetricInput<'a> {
+    pub sample_rate_hz: f64,
+    pub theta_rad: &'a [f64],
+    pub lat_acc_mps2: &'a [f64],
+    pub torque_nm: Option<&'a [f64]>,
+    pub speed_mps: &'a [f64],
+    /// Sample index range [start, end).
+    pub window: (usize, usize),
+}
+
+/// Compute the metrics of one run from its signals.
+pub fn compute(source: &str, inp: &MetricInput) -> Result<Metrics, MetricsError> {
+    let err = |what: String| MetricsError::Signal { source_name: source.to_string(), what };
+    let sig = |e: SignalError| err(e.to_string());
+    let (w0, w1) = inp.window;
+    if w1 <= w0 || w1 > inp.lat_acc_mps2.len() || w1 - w0 < 8 {
+        return Err(err(format!("the metric window holds {} samples; at least 8 are needed", w1.saturating_sub(w0))));
+    }
+    let ay_f = butterworth::lowpass_zero_phase(inp.lat_acc_mps2, inp.sample_rate_hz, METRIC_FILTER_HZ).map_err(sig)?;
+    let ay_g: Vec<f64> = ay_f[w0..w1].iter().map(|a| a / G).collect();
+    let theta_deg: Vec<f64> = inp.theta_rad[w0..w1].iter().map(|a| a.to_degrees()).collect();
+    let sens = robust::robust_line(&theta_deg, &ay_g).map_err(|e| err(format!("steering sensitivity fit: {e}")))?;
+    let (max_ay, min_ay) = ay_g.iter().fold((f64::MIN, f64::MAX), |(hi, lo), &a| (hi.max(a), lo.min(a)));
+    let speed = &inp.speed_mps[w0..w1];
+    let mean_speed_kmh = speed.iter().sum::<f64>() / speed.len() as f64 * 3.6;
+    let (mut grad, mut corr, mut max_td, mut hyst) = (None, None, None, None);
+    if let Some(td) = inp.torque_nm {
+        let td_f = butterworth::lowpass_zero_phase(td, inp.sample_rate_hz, METRIC_FILTER_HZ).map_err(sig)?;
+        let td_w = &td_f[w0..w1];
+        let fit = robust::robust_line(&ay_g, td_w).map_err(|e| err(format!("torque gradient fit: {e}")))?;
+        grad = Some(fit.slope);
+        corr = Some(fit.correlation);
+        max_td = Some(td_w.iter().map(|v| v.abs()).fold(0.0, f64::max));
+        hyst = Some(hysteresis(&ay_g, td_w));
+    }
+    Ok(Metrics {
+        steering_sensitivity_g_per_100deg: 100.0 * sens.slope,
+        sensitivity_correlation: sens.correlation,
+        torque_gradient_nm_per_g: grad,
+        torque_correlation: corr,
+        lat_acc_range_g: max_ay - min_ay,
+        mean_speed_kmh,
+        max_driver_torque_nm: max_td,
+        hysteresis: hyst,
+        samples: w1 - w0,
+        usable_for_fits: mean_speed_kmh >= MIN_FIT_SPEED_KMH,
+    })
+}
+
+/// Loop geometry of torque (Nm) against lateral acceleration (g), both filtered and windowed.
+pub fn hysteresis(ay_g: &[f64], td: &[f64]) -> Hysteresis {
+    let mut integral = 0.0;
+    for i in 1..ay_g.len() {
+        integral += 0.5 * (td[i] + td[i - 1]) * (ay_g[i] - ay_g[i - 1]);
+    }
+    let (hi, lo) = ay_g.iter().fold((f64::MIN, f64::MAX), |(h, l), &a| (h.max(a), l.min(a)));
+    let band = 0.05 * (hi - lo);
+    // Track which side of the band we were last on; at a confirmed side change, take the last
+    // zero crossing in between.
+    let (mut up, mut down) = (Vec::new(), Vec::new());
+    let mut side = 0i8;
+    let mut last_cross = None;
+    for i in 1..ay_g.len() {
+        let (a0, a1) = (ay_g[i - 1], ay_g[i]);
+        if (a0 <= 0.0) != (a1 <= 0.0) {
+            let f = a0 / (a0 - a1);
+            last_cross = Some(td[i - 1] + f * (td[i] - td[i - 1]));
+        }
+        let now = if a1 > band { 1 } else if a1 < -band { -1 } else { side };
+        if now != side {
+            if side != 0 {
+                if let Some(c) = last_cross {
+                    if now > 0 { up.push(c) } else { down.push(c) }
+                }
+            }
+            side = now;
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let width = if up.is_empty() || down.is_empty() { 0.0 } else { mean(&up) - mean(&down) };
+    Hysteresis { area_nm_g: integral.abs(), width_at_zero_ay_nm: width }
+}
+
+/// Metrics of a recording: resampled to a uniform grid if needed (SPEC §8), windowed by its
+/// `metric_window_*` metadata or else the whole recording.
+pub fn of_recording(rec: &Recording) -> Result<Metrics, MetricsError> {
+    let err = |what: String| MetricsError::Signal { source_name: rec.source.clone(), what };
+    if rec.len() < 8 {
+        return Err(err(format!("{} samples; the metrics need at least 8", rec.len())));
+    }
+    let uniform = resample::is_uniform(&rec.time_s, 1e-3);
+    let owned;
+    let (t, theta, ay, td, v): (&[f64], &[f64], &[f64], Option<&[f64]>, &[f64]) = if uniform {
+        (&rec.time_s, &rec.steer_angle_rad, &rec.lat_acc_mps2, rec.steer_torque_nm.as_deref(), &rec.speed_mps)
+    } else {
+        let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
+        let t = resample::uniform_grid(rec.time_s[0], rec.time_s[rec.len() - 1], dt);
+        let f = |x: &[f64]| resample::interp_linear_many(&rec.time_s, x, &t);
+        owned = (f(&rec.steer_angle_rad), f(&rec.lat_acc_mps2), rec.steer_torque_nm.as_deref().map(f), f(&rec.speed_mps), t);
+        (&owned.4, &owned.0, &owned.1, owned.2.as_deref(), &owned.3)
+    };
+    let window = match rec.metric_window() {
+        Some((a, b)) => {
+            let first = t.iter().position(|&x| x >= a).unwrap_or(t.len());
+            let last = t.iter().rposition(|&x| x <= b).map_or(0, |i| i + 1);
+            (first, last)
+        }
+        None => (0, t.len()),
+    };
+    let fs = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
+    compute(&rec.source, &MetricInput { sample_rate_hz: fs, theta_rad: theta, lat_acc_mps2: ay, torque_nm: td, speed_mps: v, window })
+}
+
+/// Metrics of a simulated course run over its X window.
+pub fn of_course_run(run: &CourseRun) -> Result<Metrics, MetricsError> {
+    let speed = vec![run.speed_mps; run.len()];
+    let fs = 1.0 / crate::sim::driver::UPDATE_PERIOD;
+    compute(
+        "simulation",
+        &MetricInput { sample_rate_hz: fs, theta_rad: &run.theta, lat_acc_mps2: &run.lat_acc, torque_nm: Some(&run.torque), speed_mps: &speed, window: run.window },
+    )
+}
+
+/// Robust polynomial fit of a metric over mean speed (Fig. 4): quadratic for steering sensitivity
+/// and lateral-acceleration range, linear for the torque gradient. The degree drops to what the
+/// number of distinct speeds supports (two test speeds cannot fix a quadratic). Returns
+/// coefficients c0 + c1 v + c2 v^2 (v in km/h), or None with fewer than two distinct speeds.
+pub fn fit_over_speed(speed_kmh: &[f64], value: &[f64], degree: usize) -> Option<Vec<f64>> {
+    let mut distinct: Vec<f64> = speed_kmh.to_vec();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup_by(|a, b| (*a - *b).abs() < 0.5);
+    let deg = degree.min(distinct.len().saturating_sub(1));
+    if deg == 0 {
+        return None;
+    }
+    robust::robust_poly(speed_kmh, value, deg).ok()
+}

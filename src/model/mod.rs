@@ -1,0 +1,261 @@
+//! The complete model: single-track vehicle + EPS steering + candidate effects, as one ODE.
+//!
+//! `Model::derivatives` is the hot loop of every simulation (RK4 calls it four times a step, tens
+//! of thousands of steps a run): it takes and returns fixed-size arrays and allocates nothing.
+//!
+//! State vector (index constants in [`ix`]):
+//! vy, r, psi, X, Y (vehicle, eqs. 9-15); xr, xr' (rack, eqs. 19-20); alpha_f,eff, alpha_r,eff
+//! (`tyre_relaxation`, unused when sigma = 0); phi, phi' (`body_roll`).
+
+pub mod effects;
+pub mod params;
+pub mod steering;
+pub mod tyre;
+pub mod vehicle;
+
+pub use effects::{EffectDef, EFFECTS};
+pub use params::{Group, ParamDef, ParamError, Params, G, N_PARAMS, P, PARAMS, TABLE5};
+use steering::Steering;
+use vehicle::Vehicle;
+
+/// Length of the state vector.
+pub const NX: usize = 11;
+pub type State = [f64; NX];
+
+/// State indices.
+pub mod ix {
+    pub const VY: usize = 0;
+    pub const R: usize = 1;
+    pub const PSI: usize = 2;
+    pub const X: usize = 3;
+    pub const Y: usize = 4;
+    pub const XR: usize = 5;
+    pub const XR_DOT: usize = 6;
+    pub const ALPHA_F: usize = 7;
+    pub const ALPHA_R: usize = 8;
+    pub const PHI: usize = 9;
+    pub const PHI_DOT: usize = 10;
+}
+
+/// How the steering wheel angle reaches the road wheels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SteeringMode {
+    /// The paper's compliant EPS (torsion bar + rack dynamics, eqs. 16-23).
+    #[default]
+    Compliant,
+    /// SPEC §11 step A: the limit ks -> infinity, taken exactly: delta = theta Rs / Larm, the
+    /// rack states are unused and Ts follows from the rack equation (see `Steering::rigid_torsion`).
+    Kinematic,
+}
+
+/// Inputs at one instant: the *true* steering wheel angle and its derivatives, and forward speed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Input {
+    pub theta: f64,
+    pub theta_dot: f64,
+    pub theta_ddot: f64,
+    pub vx: f64,
+}
+
+/// Everything observable at one instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Outputs {
+    /// Lateral acceleration at the CG, m/s^2 (eq. 12).
+    pub ay: f64,
+    /// What the accelerometer reads (accel offset, roll, sensor offset), m/s^2.
+    pub ay_measured: f64,
+    /// Torsion-bar torque Ts, Nm (eq. 17).
+    pub torsion: f64,
+    /// Assist torque, Nm (eq. 18).
+    pub assist: f64,
+    /// Driver torque as the sensor reads it (eq. 16 + friction + sensor offset), Nm.
+    pub torque_measured: f64,
+    /// Road-wheel angle delta, rad (eq. 20).
+    pub delta: f64,
+    /// Steering wheel angle as the sensor reads it, rad.
+    pub theta_measured: f64,
+    pub yaw_rate: f64,
+    pub yaw_accel: f64,
+    pub front_force: f64,
+    pub rear_force: f64,
+}
+
+/// A parameter set compiled for simulation.
+#[derive(Clone, Copy, Debug)]
+pub struct Model {
+    pub params: Params,
+    pub vehicle: Vehicle,
+    pub steering: Steering,
+    pub mode: SteeringMode,
+    angle_offset: f64,
+    lat_acc_offset: f64,
+    torque_offset: f64,
+    relax: bool,
+    roll: bool,
+}
+
+impl Model {
+    pub fn new(params: &Params) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Model {
+            params: *params,
+            vehicle: Vehicle::new(params),
+            steering: Steering::new(params),
+            mode: SteeringMode::Compliant,
+            angle_offset: params[P::AngleOffset],
+            lat_acc_offset: params[P::LatAccOffset],
+            torque_offset: params[P::TorqueOffset],
+            relax: params[P::RelaxationLength] > 0.0,
+            roll: params[P::RollGradient] != 0.0,
+        })
+    }
+
+    pub fn with_mode(mut self, mode: SteeringMode) -> Self {
+        self.mode = mode;
+        self
+    }
+
+    /// Zero offset of the angle sensor: true angle = measured - offset.
+    pub fn angle_offset(&self) -> f64 {
+        self.angle_offset
+    }
+
+    /// Road-wheel angle for a state and input.
+    #[inline]
+    fn delta(&self, x: &State, u: &Input) -> f64 {
+        match self.mode {
+            SteeringMode::Compliant => x[ix::XR] / self.steering.larm,
+            SteeringMode::Kinematic => u.theta * self.steering.rs / self.steering.larm,
+        }
+    }
+
+    /// Slip angles the tyre forces use (relaxed when `tyre_relaxation` is on).
+    #[inline]
+    fn force_slips(&self, x: &State, delta: f64, vx: f64) -> ((f64, f64), (f64, f64)) {
+        let raw = self.vehicle.slip_angles(delta, x[ix::VY], x[ix::R], vx);
+        let eff = if self.relax { (x[ix::ALPHA_F], x[ix::ALPHA_R]) } else { raw };
+        (raw, eff)
+    }
+
+    /// dx/dt. Allocation-free; the caller integrates.
+    #[inline]
+    pub fn derivatives(&self, x: &State, u: &Input) -> State {
+        let veh = &self.vehicle;
+        let st = &self.steering;
+        let delta = self.delta(x, u);
+        let (raw, (af, ar)) = self.force_slips(x, delta, u.vx);
+        let ffy = veh.front.force(af);
+        let fry = veh.rear.force(ar);
+        let (ay, r_dot) = veh.accelerations(ffy, fry);
+        let (vy, r, psi) = (x[ix::VY], x[ix::R], x[ix::PSI]);
+        let (s, c) = psi.sin_cos();
+
+        let mut d = [0.0; NX];
+        d[ix::VY] = ay - u.vx * r;
+        d[ix::R] = r_dot;
+        d[ix::PSI] = r;
+        d[ix::X] = u.vx * c - vy * s;
+        d[ix::Y] = u.vx * s + vy * c;
+        if self.mode == SteeringMode::Compliant {
+            let (xr, xr_dot) = (x[ix::XR], x[ix::XR_DOT]);
+            let ts = st.torsion(u.theta, u.theta_dot, xr, xr_dot);
+            let ta = st.assist(ts, u.vx);
+            let fr = st.rack_force(ffy, veh.ffz, delta);
+            d[ix::XR] = xr_dot;
+            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, fr);
+        }
+        if self.relax {
+            let rate = u.vx.max(1.0) / veh.sigma;
+            d[ix::ALPHA_F] = rate * (raw.0 - x[ix::ALPHA_F]);
+            d[ix::ALPHA_R] = rate * (raw.1 - x[ix::ALPHA_R]);
+        }
+        if self.roll {
+            d[ix::PHI] = x[ix::PHI_DOT];
+            d[ix::PHI_DOT] = veh.roll_accel(ay, x[ix::PHI], x[ix::PHI_DOT]);
+        }
+        d
+    }
+
+    /// Observable outputs at a state (what the sensors of a recording would read).
+    pub fn outputs(&self, x: &State, u: &Input) -> Outputs {
+        let veh = &self.vehicle;
+        let st = &self.steering;
+        let delta = self.delta(x, u);
+        let (_, (af, ar)) = self.force_slips(x, delta, u.vx);
+        let ffy = veh.front.force(af);
+        let fry = veh.rear.force(ar);
+        let (ay, r_dot) = veh.accelerations(ffy, fry);
+        let fr = st.rack_force(ffy, veh.ffz, delta);
+        let ts = match self.mode {
+            SteeringMode::Compliant => st.torsion(u.theta, u.theta_dot, x[ix::XR], x[ix::XR_DOT]),
+            SteeringMode::Kinematic => {
+                // xr = Rs theta, so xr' = Rs theta' and xr'' = Rs theta''.
+                let required = st.rs * (st.mr * st.rs * u.theta_ddot + st.br * st.rs * u.theta_dot + fr);
+                st.rigid_torsion(required, u.vx)
+            }
+        };
+        let phi = if self.roll { x[ix::PHI] } else { 0.0 };
+        Outputs {
+            ay,
+            ay_measured: veh.measured_lat_acc(ay, r_dot, phi) + self.lat_acc_offset,
+            torsion: ts,
+            assist: st.assist(ts, u.vx),
+            torque_measured: st.driver_torque(ts, u.theta_dot, u.theta_ddot) + self.torque_offset,
+            delta,
+            theta_measured: u.theta + self.angle_offset,
+            yaw_rate: x[ix::R],
+            yaw_accel: r_dot,
+            front_force: ffy,
+            rear_force: fry,
+        }
+    }
+
+    /// Static equilibrium for a constant input (SPEC §5: the initial state): all derivatives of the
+    /// dynamic states zero. Solved by Newton's method with a numerical Jacobian; a straight start
+    /// (theta = 0) is exactly the zero state.
+    pub fn equilibrium(&self, u: &Input) -> State {
+        let mut x = [0.0; NX];
+        if u.theta == 0.0 {
+            return x;
+        }
+        let u = Input { theta_dot: 0.0, theta_ddot: 0.0, ..*u };
+        // Unknown states and the derivative that must vanish for each (position-like states pair
+        // with their velocity's derivative).
+        let mut unknowns: Vec<(usize, usize)> = vec![(ix::VY, ix::VY), (ix::R, ix::R)];
+        if self.mode == SteeringMode::Compliant {
+            unknowns.push((ix::XR, ix::XR_DOT));
+            // First guess: the kinematic wheel angle.
+            x[ix::XR] = u.theta * self.steering.rs;
+        }
+        if self.relax {
+            unknowns.push((ix::ALPHA_F, ix::ALPHA_F));
+            unknowns.push((ix::ALPHA_R, ix::ALPHA_R));
+        }
+        if self.roll {
+            unknowns.push((ix::PHI, ix::PHI_DOT));
+        }
+        let n = unknowns.len();
+        for _ in 0..30 {
+            let f0 = self.derivatives(&x, &u);
+            let res = nalgebra::DVector::from_iterator(n, unknowns.iter().map(|&(_, e)| f0[e]));
+            if res.amax() < 1e-13 {
+                break;
+            }
+            let mut jac = nalgebra::DMatrix::zeros(n, n);
+            for (j, &(s, _)) in unknowns.iter().enumerate() {
+                let h = 1e-7 * (1.0 + x[s].abs());
+                let mut xp = x;
+                xp[s] += h;
+                let fp = self.derivatives(&xp, &u);
+                for (i, &(_, e)) in unknowns.iter().enumerate() {
+                    jac[(i, j)] = (fp[e] - f0[e]) / h;
+                }
+            }
+            let Some(step) = jac.lu().solve(&res) else { break };
+            for (j, &(s, _)) in unknowns.iter().enumerate() {
+                x[s] -= step[j];
+            }
+        }
+        x
+    }
+}

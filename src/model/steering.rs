@@ -1,0 +1,161 @@
+//! Electric power steering (paper eqs. 16-23, Fig. 7; SPEC §5) and the steering-side effects of
+//! §12 (`column_friction`, `speed_assist`, `wheel_inertia`).
+//!
+//! The steering wheel angle theta is an input (a recording, or the driver model). The torsion bar
+//! of stiffness ks and damping bs connects it to the pinion; the rack (mass mr, damping br) is pushed
+//! by the pinion torque plus assist and held back by the aligning moment of the front tyres.
+
+use super::params::{Params, P};
+
+/// Smooth-step assist map (SPEC §5 choice for Fig. 7): zero below Tmin, cubic Hermite rise to Tmax
+/// at |Ts| = Tmax, saturated beyond. Returns Tmap(Ts) in Nm (before the gain of eq. 18).
+#[inline]
+pub fn assist_map(ts: f64, t_min: f64, t_max: f64) -> f64 {
+    let u = ((ts.abs() - t_min) / (t_max - t_min)).clamp(0.0, 1.0);
+    ts.signum() * t_max * u * u * (3.0 - 2.0 * u)
+}
+
+/// Slope dTmap/dTs, used by the kinematic-limit inversion and the equilibrium solver.
+#[inline]
+pub fn assist_map_slope(ts: f64, t_min: f64, t_max: f64) -> f64 {
+    let w = t_max - t_min;
+    let u = (ts.abs() - t_min) / w;
+    if u <= 0.0 || u >= 1.0 {
+        0.0
+    } else {
+        t_max * 6.0 * u * (1.0 - u) / w
+    }
+}
+
+/// Steering coefficients, precomputed from [`Params`] once per run.
+#[derive(Clone, Copy, Debug)]
+pub struct Steering {
+    pub ks: f64,
+    pub bs: f64,
+    pub rs: f64,
+    pub mr: f64,
+    pub br: f64,
+    pub larm: f64,
+    pub ltrail: f64,
+    pub llift: f64,
+    pub t_min: f64,
+    pub t_max: f64,
+    pub gain: f64,
+    /// `speed_assist` kv, s/m.
+    pub kv: f64,
+    /// `column_friction` Tc, Nm.
+    pub friction: f64,
+    /// `wheel_inertia` Js, kg m^2.
+    pub js: f64,
+}
+
+/// Steering-rate scale of the friction's tanh (SPEC §12), rad/s.
+pub const FRICTION_RATE_SCALE: f64 = 0.05;
+
+impl Steering {
+    pub fn new(p: &Params) -> Self {
+        Steering {
+            ks: p[P::TorsionBarStiffness],
+            bs: p[P::TorsionBarDamping],
+            rs: p[P::PinionRadius],
+            mr: p[P::RackMass],
+            br: p[P::RackDamping],
+            larm: p[P::SteeringArm],
+            ltrail: p[P::SteerTrail],
+            llift: p[P::LiftLever],
+            t_min: p[P::AssistTMin],
+            t_max: p[P::AssistTMax],
+            gain: p[P::AssistGain],
+            kv: p[P::AssistSpeedFactor],
+            friction: p[P::FrictionTorque],
+            js: p[P::SteeringWheelInertia],
+        }
+    }
+
+    /// Torsion-bar torque, eq. 17.
+    #[inline]
+    pub fn torsion(&self, theta: f64, theta_dot: f64, xr: f64, xr_dot: f64) -> f64 {
+        self.ks * (theta - xr / self.rs) + self.bs * (theta_dot - xr_dot / self.rs)
+    }
+
+    /// Assist torque, eq. 18 (with the `speed_assist` divisor, 1 when kv = 0).
+    #[inline]
+    pub fn assist(&self, ts: f64, vx: f64) -> f64 {
+        self.gain * assist_map(ts, self.t_min, self.t_max) / (1.0 + self.kv * vx)
+    }
+
+    /// Rack force from the aligning moment, eqs. 21-23: Fr = (Ffy Ltrail + Llift Ffz sin delta) / Larm.
+    #[inline]
+    pub fn rack_force(&self, ffy: f64, ffz: f64, delta: f64) -> f64 {
+        (ffy * self.ltrail + self.llift * ffz * delta.sin()) / self.larm
+    }
+
+    /// Rack acceleration, eq. 19.
+    #[inline]
+    pub fn rack_accel(&self, ts: f64, tassist: f64, xr_dot: f64, fr: f64) -> f64 {
+        ((ts + tassist) / self.rs - self.br * xr_dot - fr) / self.mr
+    }
+
+    /// Driver torque, eq. 16 plus the column-friction effect: Td = Ts + Js theta'' + Tc tanh(theta'/0.05).
+    #[inline]
+    pub fn driver_torque(&self, ts: f64, theta_dot: f64, theta_ddot: f64) -> f64 {
+        let mut td = ts + self.js * theta_ddot;
+        if self.friction != 0.0 {
+            td += self.friction * (theta_dot / FRICTION_RATE_SCALE).tanh();
+        }
+        td
+    }
+
+    /// Torsion torque in the rigid-torsion-bar limit (SPEC §11 step A): with xr = Rs theta the rack
+    /// equation 19 gives Ts + Tassist(Ts) = Rs (mr xr'' + br xr' + Fr); the left side is strictly
+    /// increasing in Ts, so it has one root, found by safeguarded Newton.
+    pub fn rigid_torsion(&self, required: f64, vx: f64) -> f64 {
+        let f = |ts: f64| ts + self.assist(ts, vx) - required;
+        let (mut lo, mut hi) = if required >= 0.0 { (0.0, required) } else { (required, 0.0) };
+        let mut ts = required / (1.0 + self.gain / (1.0 + self.kv * vx)).max(1.0);
+        for _ in 0..60 {
+            let fx = f(ts);
+            if fx.abs() <= 1e-12 * (1.0 + required.abs()) {
+                break;
+            }
+            if fx > 0.0 {
+                hi = ts;
+            } else {
+                lo = ts;
+            }
+            let slope = 1.0 + self.gain * assist_map_slope(ts, self.t_min, self.t_max) / (1.0 + self.kv * vx);
+            let next = ts - fx / slope;
+            ts = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+        }
+        ts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn assist_map_shape() {
+        assert_eq!(assist_map(0.5, 0.7, 8.0), 0.0);
+        assert_eq!(assist_map(-0.69, 0.7, 8.0), 0.0);
+        assert!((assist_map(8.0, 0.7, 8.0) - 8.0).abs() < 1e-12);
+        assert!((assist_map(20.0, 0.7, 8.0) - 8.0).abs() < 1e-12);
+        // Midpoint of the smooth step is half the maximum, odd symmetric.
+        assert!((assist_map(4.35, 0.7, 8.0) - 4.0).abs() < 1e-12);
+        assert!((assist_map(-4.35, 0.7, 8.0) + 4.0).abs() < 1e-12);
+        // Slope against a central difference.
+        let h = 1e-6;
+        let num = (assist_map(3.0 + h, 0.7, 8.0) - assist_map(3.0 - h, 0.7, 8.0)) / (2.0 * h);
+        assert!((num - assist_map_slope(3.0, 0.7, 8.0)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn rigid_torsion_inverts_the_assist() {
+        let s = Steering::new(&Params::nominal());
+        for req in [-80.0, -10.0, -0.3, 0.0, 0.5, 3.0, 12.0, 90.0] {
+            let ts = s.rigid_torsion(req, 10.0);
+            assert!((ts + s.assist(ts, 10.0) - req).abs() < 1e-9, "req {req}: ts {ts}");
+        }
+    }
+}

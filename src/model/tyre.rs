@@ -1,0 +1,88 @@
+//! Tyre lateral force (paper eqs. 4-8, SPEC §3, and the `tyre_saturation` effect of §12).
+//!
+//! The paper evaluates the Magic Formula friction coefficient at a reference slip angle and uses
+//! the resulting *linear* cornering stiffness per axle (eq. 8). Static axle loads (eqs. 6-7) are
+//! used throughout: the single-track model has no load transfer.
+
+use super::params::{Params, G, P};
+
+/// Magic Formula friction coefficient mu(alpha) = D sin(C atan(B alpha)) (eq. 5).
+#[inline]
+pub fn mu(b: f64, c: f64, d: f64, alpha: f64) -> f64 {
+    d * (c * (b * alpha).atan()).sin()
+}
+
+/// Static front and rear axle loads Ffz = m g lr / L, Frz = m g lf / L (eqs. 6-7), N.
+pub fn axle_loads(p: &Params) -> (f64, f64) {
+    let l = p.wheelbase();
+    let w = p[P::Mass] * G;
+    (w * p[P::CgToRear] / l, w * p[P::CgToFront] / l)
+}
+
+/// Baseline cornering stiffnesses Cf, Cr = mu(alpha_ref) Fz / alpha_ref (eq. 8), N/rad.
+/// The `axle_balance` effect is not applied here; see [`effective_cornering_stiffness`].
+pub fn cornering_stiffness(p: &Params) -> (f64, f64) {
+    let (ffz, frz) = axle_loads(p);
+    let a = p[P::CorneringSlipRef];
+    let m = mu(p[P::PacejkaB], p[P::PacejkaC], p[P::PacejkaD], a);
+    (m * ffz / a, m * frz / a)
+}
+
+/// Cornering stiffnesses including the `axle_balance` effect (Cr' = Cr (1 + k)).
+pub fn effective_cornering_stiffness(p: &Params) -> (f64, f64) {
+    let (cf, cr) = cornering_stiffness(p);
+    (cf, cr * (1.0 + p[P::RearStiffnessRatio]))
+}
+
+/// An axle's lateral force law, precomputed for the hot loop.
+#[derive(Clone, Copy, Debug)]
+pub struct AxleTyre {
+    /// Cornering stiffness C, N/rad.
+    pub stiffness: f64,
+    /// `tyre_saturation` blend kappa (0 = the paper's linear tyre).
+    pub kappa: f64,
+    b: f64,
+    c: f64,
+    d: f64,
+}
+
+impl AxleTyre {
+    pub fn new(stiffness: f64, p: &Params) -> Self {
+        AxleTyre { stiffness, kappa: p[P::Saturation], b: p[P::PacejkaB], c: p[P::PacejkaC], d: p[P::PacejkaD] }
+    }
+
+    /// Fy = C [(1-kappa) alpha + kappa mu(alpha)/(B C D)]: the same slope on centre as the linear
+    /// tyre (mu'(0) = B C D), with the Magic Formula's fall-off at large slip.
+    #[inline]
+    pub fn force(&self, alpha: f64) -> f64 {
+        if self.kappa == 0.0 {
+            self.stiffness * alpha
+        } else {
+            let nl = mu(self.b, self.c, self.d, alpha) / (self.b * self.c * self.d);
+            self.stiffness * ((1.0 - self.kappa) * alpha + self.kappa * nl)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nominal_mu_at_reference_slip() {
+        // Independent hand calculation: atan(0.69) = 0.60425, x1.7 = 1.02723, sin = 0.85570, x0.9.
+        let m = mu(6.9, 1.7, 0.9, 0.1);
+        assert!((m - 0.77013).abs() < 1e-4, "{m}");
+    }
+
+    #[test]
+    fn saturation_keeps_the_on_centre_slope_and_falls_off() {
+        let p = Params::nominal().with(P::Saturation, 1.0);
+        let t = AxleTyre::new(50_000.0, &p);
+        let lin = AxleTyre::new(50_000.0, &Params::nominal());
+        let a = 1e-5;
+        assert!((t.force(a) / lin.force(a) - 1.0).abs() < 1e-6);
+        assert!(t.force(0.1) < 0.9 * lin.force(0.1));
+        assert_eq!(t.force(-0.05), -t.force(0.05));
+    }
+}

@@ -1,0 +1,175 @@
+//! Closed-loop double lane change (SPEC §6-7): the preview driver steers the model along the course
+//! at constant speed; the run is sampled at 100 Hz like a data logger.
+
+use serde::Serialize;
+
+use super::course::Course;
+use super::driver::{PreviewDriver, LAG, UPDATE_PERIOD};
+use super::integrator::{rk4_step, DEFAULT_DT};
+use super::{check_state, SimError};
+use crate::model::{ix, Input, Model, Params, NX};
+
+/// Integration and sampling settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SimConfig {
+    /// Integration step, s. Must divide the driver's 10 ms update period.
+    pub dt: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig { dt: DEFAULT_DT }
+    }
+}
+
+/// A simulated run, sampled at the driver's 10 ms period (100 Hz). Signals are what sensors
+/// would read (effects on sensors included); SI units.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CourseRun {
+    pub speed_mps: f64,
+    pub course: Option<Course>,
+    pub t: Vec<f64>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub y_desired: Vec<f64>,
+    /// Steering wheel angle as measured, rad.
+    pub theta: Vec<f64>,
+    /// Steering wheel rate, rad/s.
+    pub theta_dot: Vec<f64>,
+    /// Driver torque as measured, Nm.
+    pub torque: Vec<f64>,
+    /// Lateral acceleration as measured, m/s^2.
+    pub lat_acc: Vec<f64>,
+    /// Road-wheel angle, rad.
+    pub wheel_angle: Vec<f64>,
+    pub yaw_rate: Vec<f64>,
+    /// Sample index range of the metric window X in [X1 - 10, X3 + 20].
+    pub window: (usize, usize),
+}
+
+impl CourseRun {
+    /// max |Y - Yd| over the whole course, m.
+    pub fn max_path_error(&self) -> f64 {
+        self.y.iter().zip(&self.y_desired).map(|(y, yd)| (y - yd).abs()).fold(0.0, f64::max)
+    }
+    /// max |Td| over the whole course, Nm.
+    pub fn max_driver_torque(&self) -> f64 {
+        self.torque.iter().map(|v| v.abs()).fold(0.0, f64::max)
+    }
+    /// max |dtheta/dt|, rad/s.
+    pub fn max_steer_rate(&self) -> f64 {
+        self.theta_dot.iter().map(|v| v.abs()).fold(0.0, f64::max)
+    }
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+}
+
+/// Drive the course at a constant speed (m/s) with the preview driver.
+pub fn simulate_course(params: &Params, course: &Course, speed_mps: f64, cfg: &SimConfig) -> Result<CourseRun, SimError> {
+    course.validate().map_err(SimError::Input)?;
+    if !(speed_mps.is_finite() && speed_mps > 0.0 && speed_mps < 100.0) {
+        return Err(SimError::Input(format!("speed {:.2} km/h must be between 0 and 360 km/h", speed_mps * 3.6)));
+    }
+    let steps_per_update = (UPDATE_PERIOD / cfg.dt).round() as usize;
+    if steps_per_update == 0 || ((steps_per_update as f64) * cfg.dt - UPDATE_PERIOD).abs() > 1e-12 {
+        return Err(SimError::Input(format!("integration step {} s must divide the driver period of 10 ms", cfg.dt)));
+    }
+    let model = Model::new(params)?;
+    let driver = PreviewDriver::new(params, speed_mps);
+    let vx = speed_mps;
+    let end_x = course.end_x();
+    let n_est = (end_x / vx / UPDATE_PERIOD) as usize + 2;
+    let mut run = CourseRun { speed_mps, course: Some(*course), ..Default::default() };
+    for v in [&mut run.t, &mut run.x, &mut run.y, &mut run.y_desired, &mut run.theta, &mut run.theta_dot, &mut run.torque, &mut run.lat_acc, &mut run.wheel_angle, &mut run.yaw_rate] {
+        v.reserve(n_est);
+    }
+    // Augmented state: the model's states and the steering wheel angle theta (last slot).
+    let mut s = [0.0; NX + 1];
+    let input = |s: &[f64; NX + 1], theta_c: f64| {
+        let theta = s[NX];
+        let theta_dot = (theta_c - theta) / LAG;
+        Input { theta, theta_dot, theta_ddot: -theta_dot / LAG, vx }
+    };
+    let t_max = 2.0 * end_x / vx + 10.0;
+    let mut k: usize = 0;
+    loop {
+        let t = k as f64 * cfg.dt;
+        let x: [f64; NX] = s[..NX].try_into().expect("slice of NX");
+        check_state(&x, t)?;
+        let theta_c = driver.command(course, &x, s[NX]);
+        let u = input(&s, theta_c);
+        let o = model.outputs(&x, &u);
+        run.t.push(t);
+        run.x.push(x[ix::X]);
+        run.y.push(x[ix::Y]);
+        run.y_desired.push(course.desired_y(x[ix::X]));
+        run.theta.push(o.theta_measured);
+        run.theta_dot.push(u.theta_dot);
+        run.torque.push(o.torque_measured);
+        run.lat_acc.push(o.ay_measured);
+        run.wheel_angle.push(o.delta);
+        run.yaw_rate.push(o.yaw_rate);
+        if x[ix::X] >= end_x || t > t_max {
+            break;
+        }
+        for _ in 0..steps_per_update {
+            s = rk4_step(&s, cfg.dt, |_, st| {
+                let u = input(st, theta_c);
+                let xs: &[f64; NX] = st[..NX].try_into().expect("slice of NX");
+                let d = model.derivatives(xs, &u);
+                let mut out = [0.0; NX + 1];
+                out[..NX].copy_from_slice(&d);
+                out[NX] = u.theta_dot;
+                out
+            });
+        }
+        k += steps_per_update;
+    }
+    let (w0, w1) = course.metric_window();
+    let first = run.x.iter().position(|&x| x >= w0).unwrap_or(0);
+    let last = run.x.iter().rposition(|&x| x <= w1).map_or(run.len(), |i| i + 1);
+    run.window = (first, last.max(first));
+    Ok(run)
+}
+
+impl CourseRun {
+    /// The run as a canonical recording (what a logger on the simulated car would have written),
+    /// plus the course columns x_m, y_m, y_desired_m and wheel_angle_deg. The metric window is
+    /// stored as metadata so `metrics` on the file reproduces the simulation's metrics.
+    pub fn to_recording(&self, car: &str) -> crate::data::Recording {
+        let course = self.course.unwrap_or(Course::paper(35.0));
+        let n = self.len();
+        let (w0, w1) = self.window;
+        let mut metadata = vec![
+            ("car".to_string(), car.to_string()),
+            ("cone_offset_m".to_string(), course.cone_offset.to_string()),
+            ("cone_distance_m".to_string(), course.cone_distance.to_string()),
+            ("test_speed_kmh".to_string(), format!("{}", (self.speed_mps * 3.6 * 1e6).round() / 1e6)),
+            ("synthetic".to_string(), "true".to_string()),
+        ];
+        if w1 > w0 {
+            metadata.push(("metric_window_start_s".to_string(), self.t[w0].to_string()));
+            metadata.push(("metric_window_end_s".to_string(), self.t[w1 - 1].to_string()));
+        }
+        crate::data::Recording {
+            source: format!("simulation of {car}"),
+            metadata,
+            time_s: self.t.clone(),
+            speed_mps: vec![self.speed_mps; n],
+            steer_angle_rad: self.theta.clone(),
+            lat_acc_mps2: self.lat_acc.clone(),
+            steer_torque_nm: Some(self.torque.clone()),
+            yaw_rate_radps: Some(self.yaw_rate.clone()),
+            extra: vec![
+                ("x_m".to_string(), self.x.clone()),
+                ("y_m".to_string(), self.y.clone()),
+                ("y_desired_m".to_string(), self.y_desired.clone()),
+                ("wheel_angle_deg".to_string(), self.wheel_angle.iter().map(|d| d.to_degrees()).collect()),
+            ],
+        }
+    }
+}

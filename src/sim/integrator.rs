@@ -1,0 +1,54 @@
+//! Fixed-step classical Runge-Kutta (RK4).
+//!
+//! Why RK4 with a small fixed step rather than an implicit scheme: the only stiff mode is the rack
+//! (about 100 Hz with the assist slope, SPEC §5). At the default 0.5 ms step its w dt stays
+//! below 1 even for the -35 % pinion radius of the sensitivity table, well inside RK4's stability
+//! limit (2.8), and each step costs four allocation-free derivative calls. Step halving changes the
+//! metrics by far less than 1 % (tested in `tests/conformance.rs`).
+
+/// Default integration step, s.
+pub const DEFAULT_DT: f64 = 0.5e-3;
+
+/// One RK4 step of length `dt`. `f(tau, x)` returns dx/dt at `tau` in [0, dt] after the start of
+/// the step (so the caller can interpolate its inputs).
+#[inline]
+pub fn rk4_step<const N: usize>(x: &[f64; N], dt: f64, mut f: impl FnMut(f64, &[f64; N]) -> [f64; N]) -> [f64; N] {
+    let k1 = f(0.0, x);
+    let k2 = f(0.5 * dt, &axpy(x, 0.5 * dt, &k1));
+    let k3 = f(0.5 * dt, &axpy(x, 0.5 * dt, &k2));
+    let k4 = f(dt, &axpy(x, dt, &k3));
+    let mut out = *x;
+    for i in 0..N {
+        out[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    out
+}
+
+#[inline]
+fn axpy<const N: usize>(x: &[f64; N], a: f64, k: &[f64; N]) -> [f64; N] {
+    let mut out = *x;
+    for i in 0..N {
+        out[i] += a * k[i];
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fourth_order_on_an_oscillator() {
+        // x'' = -x from (1, 0): exact cos t. Halving the step must cut the error ~16x.
+        let run = |dt: f64| {
+            let n = (1.0 / dt).round() as usize;
+            let mut x = [1.0, 0.0];
+            for _ in 0..n {
+                x = rk4_step(&x, dt, |_, s| [s[1], -s[0]]);
+            }
+            (x[0] - 1f64.cos()).abs()
+        };
+        let (e1, e2) = (run(0.1), run(0.05));
+        assert!(e1 / e2 > 14.0 && e1 / e2 < 18.0, "ratio {}", e1 / e2);
+    }
+}

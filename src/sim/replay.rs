@@ -1,0 +1,144 @@
+//! Open-loop replay of a recording (SPEC §5, §11, §13): the recorded steering wheel angle and speed
+//! drive the model; the outputs are what the car's sensors would have read.
+//!
+//! The recorded angle is first smoothed with the zero-phase Butterworth filter at 5 Hz (SPEC §5
+//! choice: an encoder quantised to 0.5 deg times ks = 170 Nm/rad would otherwise inject 1.5 Nm
+//! steps into the torsion torque), and both theta and its derivatives come from the smoothed angle
+//! (central differences). A sensor's zero offset (`sensor_offsets` effect) is removed from the input
+//! and added to the outputs, so the model sees the true angle.
+
+use super::integrator::{rk4_step, DEFAULT_DT};
+use super::{check_state, SimError};
+use crate::data::Recording;
+use crate::model::{Input, Model, NX};
+use crate::signal::{butterworth, resample};
+
+/// Default smoothing cut-off for the recorded angle, Hz.
+pub const ANGLE_SMOOTHING_HZ: f64 = 5.0;
+
+/// Inputs of a replay on a uniform grid, prepared once per recording (a fit replays it hundreds of
+/// times).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplayInput {
+    /// Uniform time grid, s.
+    pub t: Vec<f64>,
+    /// Smoothed measured angle, rad (the sensor offset is still in it).
+    pub theta: Vec<f64>,
+    pub theta_dot: Vec<f64>,
+    pub theta_ddot: Vec<f64>,
+    pub vx: Vec<f64>,
+    /// Sample times of the original recording (outputs are returned there).
+    pub t_recorded: Vec<f64>,
+    /// True when the recording was resampled to a uniform grid.
+    pub resampled: bool,
+}
+
+impl ReplayInput {
+    pub fn from_recording(rec: &Recording, smoothing_hz: f64) -> Result<Self, SimError> {
+        let err = |m: String| SimError::Input(format!("{}: {m}", rec.source));
+        if rec.len() < 7 {
+            return Err(err(format!("{} samples; a replay needs at least 7", rec.len())));
+        }
+        let uniform = resample::is_uniform(&rec.time_s, 1e-3);
+        let (t, angle, speed) = if uniform {
+            (rec.time_s.clone(), rec.steer_angle_rad.clone(), rec.speed_mps.clone())
+        } else {
+            let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
+            let t = resample::uniform_grid(rec.time_s[0], rec.time_s[rec.len() - 1], dt);
+            let a = resample::interp_linear_many(&rec.time_s, &rec.steer_angle_rad, &t);
+            let v = resample::interp_linear_many(&rec.time_s, &rec.speed_mps, &t);
+            (t, a, v)
+        };
+        let h = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
+        let fs = 1.0 / h;
+        let theta = if smoothing_hz > 0.0 {
+            butterworth::lowpass_zero_phase(&angle, fs, smoothing_hz)
+                .map_err(|e| err(format!("cannot smooth the steering angle at {smoothing_hz} Hz: {e}")))?
+        } else {
+            angle
+        };
+        let theta_dot = central_difference(&theta, h);
+        let theta_ddot = central_difference(&theta_dot, h);
+        Ok(ReplayInput { t, theta, theta_dot, theta_ddot, vx: speed, t_recorded: rec.time_s.clone(), resampled: !uniform })
+    }
+
+    fn input_at(&self, k: usize, frac: f64, angle_offset: f64) -> Input {
+        let lerp = |v: &[f64]| {
+            let a = v[k];
+            let b = v[(k + 1).min(v.len() - 1)];
+            a + frac * (b - a)
+        };
+        Input { theta: lerp(&self.theta) - angle_offset, theta_dot: lerp(&self.theta_dot), theta_ddot: lerp(&self.theta_ddot), vx: lerp(&self.vx) }
+    }
+}
+
+/// Central differences (one-sided at the ends).
+pub fn central_difference(x: &[f64], h: f64) -> Vec<f64> {
+    let n = x.len();
+    let mut d = vec![0.0; n];
+    if n < 2 {
+        return d;
+    }
+    d[0] = (x[1] - x[0]) / h;
+    d[n - 1] = (x[n - 1] - x[n - 2]) / h;
+    for i in 1..n - 1 {
+        d[i] = (x[i + 1] - x[i - 1]) / (2.0 * h);
+    }
+    d
+}
+
+/// Model outputs at the recording's sample times, SI units, as sensors would read them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReplayRun {
+    pub t: Vec<f64>,
+    pub lat_acc: Vec<f64>,
+    pub torque: Vec<f64>,
+    pub wheel_angle: Vec<f64>,
+    pub yaw_rate: Vec<f64>,
+}
+
+/// Replay with the default integration step.
+pub fn replay(model: &Model, input: &ReplayInput) -> Result<ReplayRun, SimError> {
+    replay_with_step(model, input, DEFAULT_DT)
+}
+
+/// Replay with at most `dt_max` per integration step (each sample interval is split evenly).
+pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Result<ReplayRun, SimError> {
+    let n = input.t.len();
+    let off = model.angle_offset();
+    let h = (input.t[n - 1] - input.t[0]) / (n - 1) as f64;
+    let sub = (h / dt_max).ceil().max(1.0) as usize;
+    let dt = h / sub as f64;
+    let mut x = model.equilibrium(&input.input_at(0, 0.0, off));
+    let mut out = ReplayRun { t: input.t.clone(), ..Default::default() };
+    for v in [&mut out.lat_acc, &mut out.torque, &mut out.wheel_angle, &mut out.yaw_rate] {
+        v.reserve(n);
+    }
+    for k in 0..n {
+        let t = input.t[k];
+        check_state(&x, t)?;
+        let o = model.outputs(&x, &input.input_at(k, 0.0, off));
+        out.lat_acc.push(o.ay_measured);
+        out.torque.push(o.torque_measured);
+        out.wheel_angle.push(o.delta);
+        out.yaw_rate.push(o.yaw_rate);
+        if k + 1 == n {
+            break;
+        }
+        for j in 0..sub {
+            let f0 = j as f64 / sub as f64;
+            x = rk4_step::<NX>(&x, dt, |tau, s| model.derivatives(s, &input.input_at(k, f0 + tau / h, off)));
+        }
+    }
+    if input.resampled {
+        let back = |v: &[f64]| resample::interp_linear_many(&input.t, v, &input.t_recorded);
+        out = ReplayRun {
+            t: input.t_recorded.clone(),
+            lat_acc: back(&out.lat_acc),
+            torque: back(&out.torque),
+            wheel_angle: back(&out.wheel_angle),
+            yaw_rate: back(&out.yaw_rate),
+        };
+    }
+    Ok(out)
+}
