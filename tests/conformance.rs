@@ -82,8 +82,8 @@ fn halving_the_step_changes_every_metric_by_less_than_one_percent() {
     ];
     cases.par_iter().for_each(|(p, v, b)| {
         let course = Course::paper(*b);
-        let (r1, _) = evaluate_course(p, &course, *v, &SimConfig { dt: 0.5e-3 }).unwrap();
-        let (r2, _) = evaluate_course(p, &course, *v, &SimConfig { dt: 0.25e-3 }).unwrap();
+        let (r1, _) = evaluate_course(p, &course, *v, &SimConfig::default()).unwrap();
+        let (r2, _) = evaluate_course(p, &course, *v, &SimConfig { dt: SimConfig::default().dt / 2.0 }).unwrap();
         let (m1, m2) = (&r1.metrics, &r2.metrics);
         let pairs = [
             ("steering sensitivity", m1.steering_sensitivity_g_per_100deg, m2.steering_sensitivity_g_per_100deg),

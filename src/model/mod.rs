@@ -5,7 +5,9 @@
 //!
 //! State vector (index constants in [`ix`]):
 //! vy, r, psi, X, Y (vehicle, eqs. 9-15); xr, xr' (rack, eqs. 19-20); alpha_f,eff, alpha_r,eff
-//! (`tyre_relaxation`, unused when sigma = 0); phi, phi' (`body_roll`).
+//! (`tyre_relaxation`, unused when sigma = 0); phi, phi' (`body_roll`); cos(psi) - 1 and sin(psi)
+//! (the heading as a unit vector, integrated with c' = -s r, s' = c r, so the kinematics of eq. 15
+//! need no trigonometric call in the hot loop; offset by 1 so that the zero state is "straight").
 
 pub mod effects;
 pub mod params;
@@ -19,7 +21,7 @@ use steering::Steering;
 use vehicle::Vehicle;
 
 /// Length of the state vector.
-pub const NX: usize = 11;
+pub const NX: usize = 13;
 pub type State = [f64; NX];
 
 /// State indices.
@@ -35,6 +37,8 @@ pub mod ix {
     pub const ALPHA_R: usize = 8;
     pub const PHI: usize = 9;
     pub const PHI_DOT: usize = 10;
+    pub const COS_PSI_M1: usize = 11;
+    pub const SIN_PSI: usize = 12;
 }
 
 /// How the steering wheel angle reaches the road wheels.
@@ -110,6 +114,15 @@ impl Model {
         })
     }
 
+    /// Largest stable-and-accurate RK4 step for this parameter set, s: 1.2 / |lambda_max| of the
+    /// rack mode (RK4's stability limit is 2.8; 1.2 keeps the phase error of that mode small).
+    pub fn max_step(&self) -> f64 {
+        match self.mode {
+            SteeringMode::Compliant => 1.2 / self.steering.rack_mode_rate().max(1e-9),
+            SteeringMode::Kinematic => f64::INFINITY,
+        }
+    }
+
     pub fn with_mode(mut self, mode: SteeringMode) -> Self {
         self.mode = mode;
         self
@@ -124,7 +137,7 @@ impl Model {
     #[inline]
     fn delta(&self, x: &State, u: &Input) -> f64 {
         match self.mode {
-            SteeringMode::Compliant => x[ix::XR] / self.steering.larm,
+            SteeringMode::Compliant => self.steering.wheel_angle(x[ix::XR]),
             SteeringMode::Kinematic => u.theta * self.steering.rs / self.steering.larm,
         }
     }
@@ -147,8 +160,8 @@ impl Model {
         let ffy = veh.front.force(af);
         let fry = veh.rear.force(ar);
         let (ay, r_dot) = veh.accelerations(ffy, fry);
-        let (vy, r, psi) = (x[ix::VY], x[ix::R], x[ix::PSI]);
-        let (s, c) = psi.sin_cos();
+        let (vy, r) = (x[ix::VY], x[ix::R]);
+        let (c, s) = (1.0 + x[ix::COS_PSI_M1], x[ix::SIN_PSI]);
 
         let mut d = [0.0; NX];
         d[ix::VY] = ay - u.vx * r;
@@ -156,6 +169,8 @@ impl Model {
         d[ix::PSI] = r;
         d[ix::X] = u.vx * c - vy * s;
         d[ix::Y] = u.vx * s + vy * c;
+        d[ix::COS_PSI_M1] = -s * r;
+        d[ix::SIN_PSI] = c * r;
         if self.mode == SteeringMode::Compliant {
             let (xr, xr_dot) = (x[ix::XR], x[ix::XR_DOT]);
             let ts = st.torsion(u.theta, u.theta_dot, xr, xr_dot);

@@ -47,6 +47,11 @@ pub struct Steering {
     pub friction: f64,
     /// `wheel_inertia` Js, kg m^2.
     pub js: f64,
+    // Reciprocals for the hot loop.
+    inv_rs: f64,
+    inv_mr: f64,
+    inv_larm: f64,
+    inv_width: f64,
 }
 
 /// Steering-rate scale of the friction's tanh (SPEC §12), rad/s.
@@ -69,31 +74,58 @@ impl Steering {
             kv: p[P::AssistSpeedFactor],
             friction: p[P::FrictionTorque],
             js: p[P::SteeringWheelInertia],
+            inv_rs: 1.0 / p[P::PinionRadius],
+            inv_mr: 1.0 / p[P::RackMass],
+            inv_larm: 1.0 / p[P::SteeringArm],
+            inv_width: 1.0 / (p[P::AssistTMax] - p[P::AssistTMin]),
         }
     }
 
     /// Torsion-bar torque, eq. 17.
     #[inline]
     pub fn torsion(&self, theta: f64, theta_dot: f64, xr: f64, xr_dot: f64) -> f64 {
-        self.ks * (theta - xr / self.rs) + self.bs * (theta_dot - xr_dot / self.rs)
+        self.ks * (theta - xr * self.inv_rs) + self.bs * (theta_dot - xr_dot * self.inv_rs)
     }
 
     /// Assist torque, eq. 18 (with the `speed_assist` divisor, 1 when kv = 0).
     #[inline]
     pub fn assist(&self, ts: f64, vx: f64) -> f64 {
-        self.gain * assist_map(ts, self.t_min, self.t_max) / (1.0 + self.kv * vx)
+        // Same as `assist_map`, with the division by (Tmax - Tmin) precomputed.
+        let u = ((ts.abs() - self.t_min) * self.inv_width).clamp(0.0, 1.0);
+        let a = (self.gain * self.t_max * u * u * (3.0 - 2.0 * u)).copysign(ts);
+        if self.kv == 0.0 { a } else { a / (1.0 + self.kv * vx) }
+    }
+
+    /// Road-wheel angle from rack travel, eq. 20.
+    #[inline]
+    pub fn wheel_angle(&self, xr: f64) -> f64 {
+        xr * self.inv_larm
+    }
+
+    /// Highest eigenvalue magnitude of the rack mode (rad/s), at the steepest point of the assist
+    /// map: the integrator picks its step from it.
+    pub fn rack_mode_rate(&self) -> f64 {
+        let w = self.t_max - self.t_min;
+        let slope = if w > 0.0 { 1.5 * self.t_max / w } else { 0.0 };
+        let amp = 1.0 + self.gain * slope;
+        let k = self.ks * amp * self.inv_rs * self.inv_rs;
+        let c = self.bs * amp * self.inv_rs * self.inv_rs + self.br;
+        let wn = (k * self.inv_mr).sqrt();
+        let zeta_wn = 0.5 * c * self.inv_mr;
+        // |lambda| = wn for an underdamped mode; the fast real root for an overdamped one.
+        if zeta_wn <= wn { wn } else { zeta_wn + (zeta_wn * zeta_wn - wn * wn).sqrt() }
     }
 
     /// Rack force from the aligning moment, eqs. 21-23: Fr = (Ffy Ltrail + Llift Ffz sin delta) / Larm.
     #[inline]
     pub fn rack_force(&self, ffy: f64, ffz: f64, delta: f64) -> f64 {
-        (ffy * self.ltrail + self.llift * ffz * delta.sin()) / self.larm
+        (ffy * self.ltrail + self.llift * ffz * delta.sin()) * self.inv_larm
     }
 
     /// Rack acceleration, eq. 19.
     #[inline]
     pub fn rack_accel(&self, ts: f64, tassist: f64, xr_dot: f64, fr: f64) -> f64 {
-        ((ts + tassist) / self.rs - self.br * xr_dot - fr) / self.mr
+        ((ts + tassist) * self.inv_rs - self.br * xr_dot - fr) * self.inv_mr
     }
 
     /// Driver torque, eq. 16 plus the column-friction effect: Td = Ts + Js theta'' + Tc tanh(theta'/0.05).

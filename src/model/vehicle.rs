@@ -26,6 +26,9 @@ pub struct Vehicle {
     pub sigma: f64,
     pub xa: f64,
     pub kphi: f64,
+    // Reciprocals: the derivative is called ~10^5 times a run and divisions dominate its latency.
+    inv_m: f64,
+    inv_iz: f64,
 }
 
 impl Vehicle {
@@ -43,20 +46,22 @@ impl Vehicle {
             sigma: p[P::RelaxationLength],
             xa: p[P::AccelOffset],
             kphi: p[P::RollGradient],
+            inv_m: 1.0 / p[P::Mass],
+            inv_iz: 1.0 / p[P::YawInertia],
         }
     }
 
     /// Axle slip angles (eq. 10-11), with max(vx, 1 m/s) in the division (SPEC §4 choice).
     #[inline]
     pub fn slip_angles(&self, delta: f64, vy: f64, r: f64, vx: f64) -> (f64, f64) {
-        let v = vx.max(1.0);
-        (delta - (vy + self.lf * r) / v, -(vy - self.lr * r) / v)
+        let inv_v = 1.0 / vx.max(1.0);
+        (delta - (vy + self.lf * r) * inv_v, -(vy - self.lr * r) * inv_v)
     }
 
     /// Lateral and yaw accelerations from the axle forces (eqs. 12-13): (ay, dr/dt).
     #[inline]
     pub fn accelerations(&self, ffy: f64, fry: f64) -> (f64, f64) {
-        ((ffy + fry) / self.m, (self.lf * ffy - self.lr * fry) / self.iz)
+        ((ffy + fry) * self.inv_m, (self.lf * ffy - self.lr * fry) * self.inv_iz)
     }
 
     /// Roll acceleration of the `body_roll` effect: phi'' = w^2 (kphi ay - phi) - 2 zeta w phi'.

@@ -274,18 +274,21 @@ fn adjusted_residuals(x: &[Vec<f64>], y: &[f64], b: &[f64], adj: &[f64], radj: &
 
 /// MATLAB `madsigma`: median of `|r|` without its `p-1` smallest values, over 0.6745.
 fn madsigma(r: &[f64], p: usize) -> f64 {
+    // Median of the sorted |r| after its p-1 smallest, by selection (O(n)) rather than a full sort:
+    // it runs once per IRLS iteration on every metric fit of a sweep.
     let mut rs: Vec<f64> = r.iter().map(|v| v.abs()).collect();
-    rs.sort_unstable_by(f64::total_cmp);
-    median_sorted(&rs[p.max(1) - 1..]) / MAD_NORMALIZER
+    let drop = p.max(1) - 1;
+    let m = rs.len().saturating_sub(drop);
+    if m == 0 {
+        return f64::NAN;
+    }
+    let hi_idx = drop + m / 2;
+    let (lower, hi, _) = rs.select_nth_unstable_by(hi_idx, f64::total_cmp);
+    let hi = *hi;
+    let med = if m % 2 == 1 { hi } else { 0.5 * (lower.iter().copied().fold(f64::MIN, f64::max) + hi) };
+    med / MAD_NORMALIZER
 }
 
-fn median_sorted(v: &[f64]) -> f64 {
-    match v.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
-}
 
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64

@@ -5,14 +5,17 @@ use serde::Serialize;
 
 use super::course::Course;
 use super::driver::{PreviewDriver, LAG, UPDATE_PERIOD};
-use super::integrator::{rk4_step, DEFAULT_DT};
+use super::integrator::{rk4_step, DEFAULT_DT, MIN_DT};
 use super::{check_state, SimError};
 use crate::model::{ix, Input, Model, Params, NX};
 
 /// Integration and sampling settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct SimConfig {
-    /// Integration step, s. Must divide the driver's 10 ms update period.
+    /// Largest integration step, s. The step used is the largest that divides the driver's 10 ms
+    /// period and is no larger than this nor than the model's own stability bound
+    /// (`Model::max_step`), so a very stiff steering is integrated with a finer step instead of
+    /// being reported as diverged.
     pub dt: f64,
 }
 
@@ -70,15 +73,24 @@ impl CourseRun {
 
 /// Drive the course at a constant speed (m/s) with the preview driver.
 pub fn simulate_course(params: &Params, course: &Course, speed_mps: f64, cfg: &SimConfig) -> Result<CourseRun, SimError> {
+    simulate_course_with_remnant(params, course, speed_mps, cfg, &[])
+}
+
+/// As [`simulate_course`], with a human steering remnant: `remnant[k]` (rad at the steering wheel)
+/// is added to the driver's command at the k-th 10 ms decision (missing entries are zero). The
+/// synthetic-data generator uses it so recordings carry the small unmodelled corrections of a
+/// real driver.
+pub fn simulate_course_with_remnant(params: &Params, course: &Course, speed_mps: f64, cfg: &SimConfig, remnant: &[f64]) -> Result<CourseRun, SimError> {
     course.validate().map_err(SimError::Input)?;
     if !(speed_mps.is_finite() && speed_mps > 0.0 && speed_mps < 100.0) {
         return Err(SimError::Input(format!("speed {:.2} km/h must be between 0 and 360 km/h", speed_mps * 3.6)));
     }
-    let steps_per_update = (UPDATE_PERIOD / cfg.dt).round() as usize;
-    if steps_per_update == 0 || ((steps_per_update as f64) * cfg.dt - UPDATE_PERIOD).abs() > 1e-12 {
-        return Err(SimError::Input(format!("integration step {} s must divide the driver period of 10 ms", cfg.dt)));
+    if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
+        return Err(SimError::Input(format!("integration step {} s must be positive", cfg.dt)));
     }
     let model = Model::new(params)?;
+    let steps_per_update = (UPDATE_PERIOD / cfg.dt.min(model.max_step()).max(MIN_DT) - 1e-9).ceil().max(1.0) as usize;
+    let dt = UPDATE_PERIOD / steps_per_update as f64;
     let driver = PreviewDriver::new(params, speed_mps);
     let vx = speed_mps;
     let end_x = course.end_x();
@@ -97,10 +109,10 @@ pub fn simulate_course(params: &Params, course: &Course, speed_mps: f64, cfg: &S
     let t_max = 2.0 * end_x / vx + 10.0;
     let mut k: usize = 0;
     loop {
-        let t = k as f64 * cfg.dt;
+        let t = k as f64 * dt;
         let x: [f64; NX] = s[..NX].try_into().expect("slice of NX");
         check_state(&x, t)?;
-        let theta_c = driver.command(course, &x, s[NX]);
+        let theta_c = driver.command(course, &x, s[NX]) + remnant.get(run.t.len()).copied().unwrap_or(0.0);
         let u = input(&s, theta_c);
         let o = model.outputs(&x, &u);
         run.t.push(t);
@@ -117,7 +129,7 @@ pub fn simulate_course(params: &Params, course: &Course, speed_mps: f64, cfg: &S
             break;
         }
         for _ in 0..steps_per_update {
-            s = rk4_step(&s, cfg.dt, |_, st| {
+            s = rk4_step(&s, dt, |_, st| {
                 let u = input(st, theta_c);
                 let xs: &[f64; NX] = st[..NX].try_into().expect("slice of NX");
                 let d = model.derivatives(xs, &u);

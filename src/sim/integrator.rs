@@ -1,13 +1,19 @@
 //! Fixed-step classical Runge-Kutta (RK4).
 //!
 //! Why RK4 with a small fixed step rather than an implicit scheme: the only stiff mode is the rack
-//! (about 100 Hz with the assist slope, SPEC §5). At the default 0.5 ms step its w dt stays
-//! below 1 even for the -35 % pinion radius of the sensitivity table, well inside RK4's stability
-//! limit (2.8), and each step costs four allocation-free derivative calls. Step halving changes the
-//! metrics by far less than 1 % (tested in `tests/conformance.rs`).
+//! (about 100 Hz with the assist slope, SPEC §5). The simulations take the default 1 ms step or
+//! the model's own bound `Model::max_step` = 1.2 / |lambda_max| of the rack mode, whichever is
+//! smaller, so w dt <= 1.2 always, well inside RK4's stability limit (2.8); each step costs four
+//! allocation-free derivative calls. Halving the step changes the metrics by about 1e-4 relative
+//! (limit 1 %, tested in `tests/conformance.rs`).
 
-/// Default integration step, s.
-pub const DEFAULT_DT: f64 = 0.5e-3;
+/// Default (largest) integration step, s.
+pub const DEFAULT_DT: f64 = 1e-3;
+
+/// Smallest step the automatic step choice goes down to, s. A parameter set stiffer than this
+/// resolves (rack mode above ~10 kHz) is not a steering system; it is run at this step and, being
+/// unstable there, reported as diverged instead of stalling the program.
+pub const MIN_DT: f64 = 20e-6;
 
 /// One RK4 step of length `dt`. `f(tau, x)` returns dx/dt at `tau` in [0, dt] after the start of
 /// the step (so the caller can interpolate its inputs).

@@ -7,7 +7,7 @@ pub mod driver;
 pub mod integrator;
 pub mod replay;
 
-pub use closed_loop::{simulate_course, CourseRun, SimConfig};
+pub use closed_loop::{simulate_course, simulate_course_with_remnant, CourseRun, SimConfig};
 pub use course::Course;
 pub use replay::{replay, ReplayInput, ReplayRun};
 

@@ -7,7 +7,7 @@
 //! (central differences). A sensor's zero offset (`sensor_offsets` effect) is removed from the input
 //! and added to the outputs, so the model sees the true angle.
 
-use super::integrator::{rk4_step, DEFAULT_DT};
+use super::integrator::{rk4_step, DEFAULT_DT, MIN_DT};
 use super::{check_state, SimError};
 use crate::data::Recording;
 use crate::model::{Input, Model, NX};
@@ -107,7 +107,7 @@ pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Resu
     let n = input.t.len();
     let off = model.angle_offset();
     let h = (input.t[n - 1] - input.t[0]) / (n - 1) as f64;
-    let sub = (h / dt_max).ceil().max(1.0) as usize;
+    let sub = (h / dt_max.min(model.max_step()).max(MIN_DT) - 1e-9).ceil().max(1.0) as usize;
     let dt = h / sub as f64;
     let mut x = model.equilibrium(&input.input_at(0, 0.0, off));
     let mut out = ReplayRun { t: input.t.clone(), ..Default::default() };
