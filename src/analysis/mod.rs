@@ -3,5 +3,6 @@
 
 pub mod evaluate;
 pub mod sensitivity;
+pub mod tune;
 
 pub use evaluate::{evaluate_course, CourseResult};

@@ -34,6 +34,8 @@ pub enum Command {
     Paper(PaperArgs),
     /// Sensitivity table (paper Tables 6 and 8, eq. 24) from any starting preset.
     Sensitivity(SensitivityArgs),
+    /// Guided tuning against a car's recordings: propose and apply up to N steps (Sim A, Sim B, ...).
+    Tune(TuneArgs),
     /// List the bundled presets.
     Presets,
     /// Benchmarks of the hot paths; prints figures.
@@ -123,6 +125,23 @@ pub struct SensitivityArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct TuneArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Recordings of one car.
+    #[arg(required = true)]
+    pub recordings: Vec<PathBuf>,
+    /// Proposed steps to apply.
+    #[arg(long, default_value_t = 2)]
+    pub steps: usize,
+    /// Write the final step as a preset.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
 pub struct BenchArgs {
     #[arg(long)]
     pub json: bool,
@@ -167,6 +186,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Sensitivity(a) => cmd_sensitivity(a),
+        Command::Tune(a) => cmd_tune(a),
         Command::Bench(a) => cmd_bench(a),
     }
 }
@@ -392,6 +412,42 @@ fn cmd_sensitivity(a: SensitivityArgs) -> Result<(), String> {
         println!("{}: {} runs in {:.2} s", preset.name, table.nominal.len() + table.rows.len(), table.elapsed_s);
         for &b in &a.cone_distance {
             println!("\n{}", table.table6_markdown(b));
+        }
+    }
+    Ok(())
+}
+
+fn cmd_tune(a: TuneArgs) -> Result<(), String> {
+    use crate::analysis::tune::{auto_tune, car_runs};
+    let (preset, p) = build_params(&a.model)?;
+    let recs: Vec<Recording> = a.recordings.iter().map(|f| load(f)).collect::<Result<_, _>>()?;
+    let (runs, notes) = car_runs(&recs)?;
+    for n in notes {
+        eprintln!("note: {n}");
+    }
+    let tuned = auto_tune(&p, &runs, a.steps, &SimConfig::default())?;
+    let steps = &tuned.steps;
+    let last = steps.last().expect("at least the start step");
+    if let Some(out) = &a.out {
+        let mut pr = Preset::new(&format!("{}-tuned", preset.name), &format!("{} tuned in {} step(s) against {} run(s)", preset.name, steps.len() - 1, runs.len()), last.params);
+        pr.provenance.insert("tuned_from".into(), json!(preset.name));
+        pr.provenance.insert("recordings".into(), json!(runs.iter().map(|r| r.source.clone()).collect::<Vec<_>>()));
+        pr.provenance.insert("steps".into(), json!(steps.iter().map(|s| json!({"name": s.name, "changes": s.changes})).collect::<Vec<_>>()));
+        pr.save(out).map_err(|e| e.to_string())?;
+    }
+    if a.json {
+        let v: Vec<Value> = steps.iter().map(|s| json!({"name": s.name, "changes": s.changes, "rms": s.rms.named(), "reasons": s.reasons})).collect();
+        print_json(&json!({"steps": v, "stopped": tuned.stopped}));
+    } else {
+        for s in steps {
+            let rms: Vec<String> = s.rms.named().iter().map(|(k, v)| format!("{k} {v:.4}")).collect();
+            println!("{}: RMS {}", s.name, rms.join(", "));
+            for r in &s.reasons {
+                println!("    {r}");
+            }
+        }
+        if let Some(why) = &tuned.stopped {
+            println!("{why}");
         }
     }
     Ok(())
