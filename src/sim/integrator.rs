@@ -1,14 +1,15 @@
 //! Fixed-step classical Runge-Kutta (RK4).
 //!
 //! Why RK4 with a small fixed step rather than an implicit scheme: the only stiff mode is the rack
-//! (about 100 Hz with the assist slope, SPEC §5). The simulations take the default 1 ms step or
+//! (about 100 Hz with the assist slope, SPEC §5). The simulations take the default 2 ms step or
 //! the model's own bound `Model::max_step` = 1.2 / |lambda_max| of the rack mode, whichever is
-//! smaller, so w dt <= 1.2 always, well inside RK4's stability limit (2.8); each step costs four
-//! allocation-free derivative calls. Halving the step changes the metrics by about 1e-4 relative
-//! (limit 1 %, tested in `tests/conformance.rs`).
+//! smaller (1.67 ms for the nominal car, 1.1 ms at the -35 % pinion radius), so w dt <= 1.2
+//! always, well inside RK4's stability limit (2.8); each step costs four allocation-free
+//! derivative calls. Halving the step changes the paper's metrics by < 1e-4 relative and the loop
+//! area by < 1e-3 (limit 1 %, tested in `tests/conformance.rs`).
 
 /// Default (largest) integration step, s.
-pub const DEFAULT_DT: f64 = 1e-3;
+pub const DEFAULT_DT: f64 = 2e-3;
 
 /// Smallest step the automatic step choice goes down to, s. A parameter set stiffer than this
 /// resolves (rack mode above ~10 kHz) is not a steering system; it is run at this step and, being
