@@ -11,5 +11,6 @@ pub mod model;
 pub mod preset;
 pub mod signal;
 pub mod sim;
+pub mod synth;
 pub mod cli;
 pub mod analysis;

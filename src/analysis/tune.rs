@@ -6,12 +6,13 @@
 //! simulation was the mean speed from the recorded tests"); RMS errors are reported per metric
 //! (steering sensitivity and lat. acc. range over all runs, torque gradient per cone distance).
 //!
-//! Proposal: the metric residuals, each metric scaled by the RMS of its recorded values so that
-//! metrics of different units weigh alike, are matched by a linear model built from the
-//! sensitivity of every tunable Table 5 parameter at the recorded conditions (the sensitivity table used as
-//! a Jacobian, one +10 % finite difference per parameter). Parameters enter greedily (the one that
-//! removes most of the remaining misfit first, at most three per step, each only while it removes
-//! at least 10 % of the initial misfit), each bounded to +-35 % per step. When the misfit is already
+//! Proposal: the metric residuals, each metric scaled by its current RMS error (floored by the
+//! recordings' repeatability) so that every metric's relative improvement weighs alike, are
+//! matched by a linear model built from the sensitivity of every tunable Table 5 parameter at the
+//! recorded conditions (the sensitivity table used as a Jacobian, one +10 % finite difference per
+//! parameter). The step uses the smallest subset of at most three parameters that does the job
+//! (exhaustive search over subsets; one more parameter only if it removes another 10 % of the
+//! misfit), each bounded to +-35 % per step. When every metric's error is already
 //! at the repeatability of the recordings, the proposal is "no change needed".
 
 use std::collections::BTreeMap;
@@ -56,6 +57,42 @@ pub struct CarRun {
     pub cone_distance_m: f64,
     pub cone_offset_m: f64,
     pub metrics: Metrics,
+    /// White-noise level of the recorded lateral acceleration, m/s^2 (see [`lat_acc_noise_std`]).
+    pub lat_acc_noise_mps2: f64,
+}
+
+/// Realisations of sensor noise averaged when the simulated side is measured like the car.
+const NOISE_REALISATIONS: u64 = 4;
+
+/// Cut-off above which the recorded lateral acceleration is taken to be sensor noise, Hz.
+const NOISE_BAND_HZ: f64 = 10.0;
+
+/// Standard deviation of the white noise on a recording's lateral acceleration, estimated from
+/// its content above 10 Hz (a car's lateral acceleration has none in a lane change) and scaled by
+/// the share of white noise that the same high-pass lets through (computed on a unit white
+/// sequence of the same length and rate, so no closed-form filter algebra is needed). 0 when the
+/// rate is too low to tell.
+pub fn lat_acc_noise_std(rec: &Recording) -> f64 {
+    use crate::signal::{butterworth, resample};
+    let n = rec.len();
+    if n < 64 || !resample::is_uniform(&rec.time_s, 1e-3) {
+        return 0.0;
+    }
+    let fs = (n - 1) as f64 / (rec.time_s[n - 1] - rec.time_s[0]);
+    if fs < 4.0 * NOISE_BAND_HZ {
+        return 0.0;
+    }
+    let hp_std = |x: &[f64]| -> Option<f64> {
+        let lp = butterworth::lowpass_zero_phase(x, fs, NOISE_BAND_HZ).ok()?;
+        let d: Vec<f64> = x.iter().zip(&lp).map(|(a, b)| a - b).collect();
+        Some(rms(&d))
+    };
+    let mut rng = crate::synth::Rng::new(0x5EED);
+    let unit: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    match (hp_std(&rec.lat_acc_mps2), hp_std(&unit)) {
+        (Some(a), Some(u)) if u > 0.0 => a / u,
+        _ => 0.0,
+    }
 }
 
 /// Metrics of the recorded runs usable for the comparison (mean speed >= 10 km/h, torque channel
@@ -73,7 +110,13 @@ pub fn car_runs(recordings: &[Recording]) -> Result<(Vec<CarRun>, Vec<String>), 
         if m.torque_gradient_nm_per_g.is_none() {
             notes.push(format!("{}: no torque channel; its torque gradient is not compared", rec.source));
         }
-        runs.push(CarRun { source: rec.source.clone(), cone_distance_m: b, cone_offset_m: rec.cone_offset_m().unwrap_or(3.0), metrics: m });
+        runs.push(CarRun {
+            source: rec.source.clone(),
+            cone_distance_m: b,
+            cone_offset_m: rec.cone_offset_m().unwrap_or(3.0),
+            metrics: m,
+            lat_acc_noise_mps2: lat_acc_noise_std(rec),
+        });
     }
     if runs.is_empty() {
         return Err("no recorded run is usable for the comparison (each needs a mean speed of at least 10 km/h)".into());
@@ -129,11 +172,31 @@ fn b_key(b: f64) -> u32 {
 }
 
 /// Simulate the model at each run's conditions (in parallel) and compute the RMS errors.
+///
+/// The lateral-acceleration range is a max - min, so sensor noise biases it upwards (by about
+/// two standard deviations of the filtered noise); the simulated side is therefore measured like
+/// the car: white noise of the level estimated from the recording is added to the simulated
+/// lateral acceleration before its range is taken (mean of a few fixed-seed realisations). The
+/// regression metrics are unbiased by noise in their dependent variable and use the clean signal.
 pub fn compare(params: &Params, runs: &[CarRun], cfg: &SimConfig) -> Result<Comparison, String> {
     let sims: Vec<CourseResult> = runs
         .par_iter()
-        .map(|r| evaluate_course(params, &Course::new(r.cone_offset_m, r.cone_distance_m), r.metrics.mean_speed_kmh, cfg).map(|(c, _)| c))
-        .collect::<Result<_, _>>()?;
+        .enumerate()
+        .map(|(i, r)| {
+            let (mut c, run) = evaluate_course(params, &Course::new(r.cone_offset_m, r.cone_distance_m), r.metrics.mean_speed_kmh, cfg)?;
+            if r.lat_acc_noise_mps2 > 0.0 {
+                let mut sum = 0.0;
+                for k in 0..NOISE_REALISATIONS {
+                    let mut rng = crate::synth::Rng::new(0xA11CE ^ (i as u64) << 8 ^ k);
+                    let mut noisy = run.clone();
+                    noisy.lat_acc.iter_mut().for_each(|a| *a += r.lat_acc_noise_mps2 * rng.normal());
+                    sum += metrics::of_course_run(&noisy).map_err(|e| e.to_string())?.lat_acc_range_g;
+                }
+                c.metrics.lat_acc_range_g = sum / NOISE_REALISATIONS as f64;
+            }
+            Ok(c)
+        })
+        .collect::<Result<_, String>>()?;
     let runs: Vec<RunComparison> = runs.iter().cloned().zip(sims).map(|(run, simulated)| RunComparison { run, simulated }).collect();
     let rms_errors = rms_of(&runs);
     Ok(Comparison { runs, rms: rms_errors })
@@ -328,6 +391,21 @@ fn noise_floor(c: &Comparison, scale: &Scales) -> f64 {
     res.group.iter().map(|&g| sd(g).powi(2)).sum()
 }
 
+/// All subsets of `items` with `k` elements, in lexicographic order.
+fn subsets(items: &[usize], k: usize) -> Vec<Vec<usize>> {
+    if k == 0 {
+        return vec![vec![]];
+    }
+    let mut out = Vec::new();
+    for (i, &first) in items.iter().enumerate() {
+        for mut rest in subsets(&items[i + 1..], k - 1) {
+            rest.insert(0, first);
+            out.push(rest);
+        }
+    }
+    out
+}
+
 /// Bounded least squares on a parameter subset: unconstrained solve, clamp what exceeds the box,
 /// fix it and re-solve the rest (a small active-set loop; subsets have at most three columns).
 fn bounded_ls(j: &DMatrix<f64>, e: &DVector<f64>, cols: &[usize]) -> (Vec<f64>, f64) {
@@ -366,6 +444,23 @@ fn bounded_ls(j: &DMatrix<f64>, e: &DVector<f64>, cols: &[usize]) -> (Vec<f64>, 
         r += j.column(c) * x[k];
     }
     (x, r.norm_squared())
+}
+
+/// RMS error (model - car) and RMS recorded value of one metric.
+fn group_rms_and_typical(c: &Comparison, g: Group) -> (f64, f64) {
+    let (err, rec): (Vec<f64>, Vec<f64>) = c
+        .runs
+        .iter()
+        .filter_map(|r| {
+            let (m, k) = (&r.simulated.metrics, &r.run.metrics);
+            match g {
+                Group::Sensitivity => Some((m.steering_sensitivity_g_per_100deg - k.steering_sensitivity_g_per_100deg, k.steering_sensitivity_g_per_100deg)),
+                Group::Torque => Some((m.torque_gradient_nm_per_g? - k.torque_gradient_nm_per_g?, k.torque_gradient_nm_per_g?)),
+                Group::Range => Some((m.lat_acc_range_g - k.lat_acc_range_g, k.lat_acc_range_g)),
+            }
+        })
+        .unzip();
+    (rms(&err), rms(&rec))
 }
 
 fn group_mean_rel_error(c: &Comparison, g: Group) -> f64 {
@@ -411,37 +506,42 @@ pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig) -> Result
         .collect::<Result<_, String>>()?;
     let j = DMatrix::from_fn(e.len(), TUNABLE.len(), |i, k| columns[k][i]);
 
+    // Best subset of each size up to three, searched exhaustively (165 tiny solves at most):
+    // greedy forward selection misses pairs whose members help little alone but much together
+    // (the assist threshold and gain trade against each other). A larger subset is taken only when
+    // it removes at least MIN_GAIN of the misfit more than the smaller one.
+    let usable: Vec<usize> = (0..TUNABLE.len()).filter(|&k| j.column(k).norm() > 1e-9).collect();
     let mut chosen: Vec<usize> = Vec::new();
     let mut best_x = Vec::new();
     let mut cost = misfit;
-    while chosen.len() < MAX_PARAMS_PER_STEP {
-        let mut best: Option<(usize, Vec<f64>, f64)> = None;
-        for k in 0..TUNABLE.len() {
-            if chosen.contains(&k) || j.column(k).norm() < 1e-9 {
-                continue;
-            }
-            let mut cols = chosen.clone();
-            cols.push(k);
-            let (x, c) = bounded_ls(&j, &e, &cols);
+    for size in 1..=MAX_PARAMS_PER_STEP.min(usable.len()) {
+        let mut best: Option<(Vec<usize>, Vec<f64>, f64)> = None;
+        for subset in subsets(&usable, size) {
+            let (x, c) = bounded_ls(&j, &e, &subset);
             if best.as_ref().is_none_or(|b| c < b.2) {
-                best = Some((k, x, c));
+                best = Some((subset, x, c));
             }
         }
         match best {
-            Some((k, x, c)) if cost - c >= MIN_GAIN * misfit => {
-                chosen.push(k);
+            Some((subset, x, c)) if cost - c >= MIN_GAIN * misfit => {
+                chosen = subset;
                 best_x = x;
                 cost = c;
             }
             _ => break,
         }
     }
-    let at_floor = misfit <= 2.0 * floor.max(1e-12) || misfit < 1e-6;
-    let worthwhile = !chosen.is_empty() && (misfit - cost) > 0.25 * misfit && (misfit - cost) > floor;
+    // At the floor when every metric's RMS error is within twice the scatter of repeated runs (or
+    // below 0.5 % of the metric's typical value): nothing left that parameters should explain.
+    let at_floor = [Group::Sensitivity, Group::Torque, Group::Range].iter().all(|&g| {
+        let (err, typical) = group_rms_and_typical(current, g);
+        err <= 2.0 * repeat_sd(current, g) || err <= 0.005 * typical
+    });
+    let worthwhile = !chosen.is_empty() && (misfit - cost) > 0.10 * misfit;
     if at_floor || !worthwhile {
         let summary = if at_floor {
             format!(
-                "No change needed: the remaining misfit ({misfit:.3}) is within the run-to-run scatter of the recordings (floor {floor:.3}); changing parameters now would fit noise."
+                "No change needed: every metric's RMS error is within twice the run-to-run scatter of repeated recordings; changing parameters now would fit noise."
             )
         } else {
             format!("No change needed: no Table 5 parameter removes a meaningful part of the remaining misfit ({misfit:.3}, floor {floor:.3}); what is left is not a parameter mismatch (see the diagnosis for missing effects).")

@@ -1,0 +1,484 @@
+//! Synthetic recordings with hidden effects: the test data of the diagnosis (issue 4, SPEC §12-13).
+//!
+//! A "true" car (a preset plus any effects of SPEC §12) drives the closed-loop double lane change
+//! of SPEC §6-7 with a human steering remnant, and the run is "measured" the way a real logger would
+//! measure it:
+//! - steering angle quantised to 0.5 deg (after the angle sensor's zero offset, since the encoder
+//!   reads the offset angle);
+//! - torque with white noise of 0.05 Nm and lateral acceleration with 0.01 g;
+//! - speed from a 10 Hz GPS: a noisy sample every 0.1 s, held by the 100 Hz logger;
+//! - yaw rate with white gyro noise of 0.1 deg/s;
+//! - a band-limited remnant added to the driver's command (real drivers make small corrections the
+//!   preview driver does not), and a mean speed a little off the nominal test speed.
+//!
+//! `NoiseModel::none()` switches every artefact off (exact angle, exact nominal speed, no remnant).
+//! Everything is deterministic for a seed: a splitmix64 generator per run, seeded from the seed and
+//! the run's index, so runs can be generated in parallel and in any order.
+//!
+//! One canonical recording per run (`# synthetic: true`) plus `TRUTH.json` (the true preset with its
+//! effects, the noise settings and the seed) make a data set; see [`write_dataset`].
+
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde::Serialize;
+use serde_json::{json, Value};
+
+use crate::data::{self, Recording};
+use crate::model::{effects::active_effects, Params, EFFECTS, P};
+use crate::preset::Preset;
+use crate::sim::{simulate_course_with_remnant, Course, SimConfig};
+use crate::signal::butterworth;
+
+/// Sample period of the closed-loop runs and of the synthetic logger, s (SPEC §7: 10 ms decisions).
+const LOGGER_DT: f64 = 0.01;
+
+/// The remnant fades in over this time, s.
+const REMNANT_FADE_IN_S: f64 = 2.0;
+
+/// Name of the truth file written beside the recordings.
+pub const TRUTH_FILE: &str = "TRUTH.json";
+
+/// Deterministic pseudo-random numbers: splitmix64 (Steele, Lea, Flood 2014) and Box-Muller normals.
+/// Small, fast and good enough for measurement noise; not for cryptography.
+#[derive(Clone, Debug)]
+pub struct Rng {
+    state: u64,
+    spare: Option<f64>,
+}
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng { state: seed, spare: None }
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in the open interval (0, 1) (never exactly 0, so `ln` is safe).
+    pub fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    /// Standard normal (Box-Muller; the second value of each pair is kept for the next call).
+    pub fn normal(&mut self) -> f64 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        let (u1, u2) = (self.uniform(), self.uniform());
+        let r = (-2.0 * u1.ln()).sqrt();
+        let a = 2.0 * std::f64::consts::PI * u2;
+        self.spare = Some(r * a.sin());
+        r * a.cos()
+    }
+}
+
+/// The measurement artefacts of a synthetic logger. Every field at 0 switches that artefact off.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct NoiseModel {
+    /// Steering angle encoder resolution, deg (0: exact).
+    pub angle_resolution_deg: f64,
+    /// Standard deviation of the torque sensor's white noise, Nm.
+    pub torque_std_nm: f64,
+    /// Standard deviation of the accelerometer's white noise, g.
+    pub lat_acc_std_g: f64,
+    /// Standard deviation of the gyro's white noise, deg/s.
+    pub yaw_rate_std_dps: f64,
+    /// GPS update rate, Hz (0: speed sampled at the logger rate, exactly).
+    pub gps_rate_hz: f64,
+    /// Standard deviation of one GPS speed sample, km/h.
+    pub gps_speed_std_kmh: f64,
+    /// RMS of the driver's steering remnant at the steering wheel command, deg.
+    pub remnant_rms_deg: f64,
+    /// Bandwidth of the remnant (zero-phase second-order low-pass of white noise), Hz.
+    pub remnant_bandwidth_hz: f64,
+    /// The mean speed of each run is the nominal test speed times (1 + u spread), u uniform in
+    /// [-1, 1]: drivers do not hit the nominal speed exactly.
+    pub speed_spread: f64,
+}
+
+impl NoiseModel {
+    /// What the issue asks for: 0.5 deg encoder, 0.05 Nm, 0.01 g, 10 Hz GPS, a little remnant.
+    pub fn realistic() -> Self {
+        NoiseModel {
+            angle_resolution_deg: 0.5,
+            torque_std_nm: 0.05,
+            lat_acc_std_g: 0.01,
+            yaw_rate_std_dps: 0.1,
+            gps_rate_hz: 10.0,
+            gps_speed_std_kmh: 0.1,
+            remnant_rms_deg: 1.0,
+            remnant_bandwidth_hz: 2.0,
+            speed_spread: 0.03,
+        }
+    }
+
+    /// No artefact at all: the recordings are the simulation sampled at 100 Hz.
+    pub fn none() -> Self {
+        NoiseModel {
+            angle_resolution_deg: 0.0,
+            torque_std_nm: 0.0,
+            lat_acc_std_g: 0.0,
+            yaw_rate_std_dps: 0.0,
+            gps_rate_hz: 0.0,
+            gps_speed_std_kmh: 0.0,
+            remnant_rms_deg: 0.0,
+            remnant_bandwidth_hz: 2.0,
+            speed_spread: 0.0,
+        }
+    }
+
+    /// `realistic` or `none` (the CLI's `--noise`).
+    pub fn by_name(name: &str) -> Result<Self, String> {
+        match name.trim() {
+            "realistic" => Ok(Self::realistic()),
+            "none" => Ok(Self::none()),
+            other => Err(format!("--noise {other}: expected 'realistic' or 'none'")),
+        }
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let fields = [
+            ("angle_resolution_deg", self.angle_resolution_deg),
+            ("torque_std_nm", self.torque_std_nm),
+            ("lat_acc_std_g", self.lat_acc_std_g),
+            ("yaw_rate_std_dps", self.yaw_rate_std_dps),
+            ("gps_rate_hz", self.gps_rate_hz),
+            ("gps_speed_std_kmh", self.gps_speed_std_kmh),
+            ("remnant_rms_deg", self.remnant_rms_deg),
+            ("remnant_bandwidth_hz", self.remnant_bandwidth_hz),
+            ("speed_spread", self.speed_spread),
+        ];
+        for (name, v) in fields {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("noise setting {name} = {v} must be a finite number >= 0"));
+            }
+        }
+        if self.speed_spread >= 0.5 {
+            return Err(format!("noise setting speed_spread = {} must be below 0.5", self.speed_spread));
+        }
+        if self.gps_rate_hz > 0.0 && self.gps_rate_hz > 1.0 / LOGGER_DT {
+            return Err(format!("noise setting gps_rate_hz = {} cannot exceed the logger's 100 Hz", self.gps_rate_hz));
+        }
+        if self.remnant_rms_deg > 0.0 && !(self.remnant_bandwidth_hz > 0.0 && self.remnant_bandwidth_hz < 0.5 / LOGGER_DT) {
+            return Err(format!("noise setting remnant_bandwidth_hz = {} must be in (0, 50) Hz", self.remnant_bandwidth_hz));
+        }
+        Ok(())
+    }
+}
+
+/// What to generate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SynthConfig {
+    /// The true car: preset parameters with the hidden effects switched on.
+    pub params: Params,
+    /// Name written as the recordings' `car` and into TRUTH.json.
+    pub car: String,
+    /// Nominal test speeds, km/h.
+    pub speeds_kmh: Vec<f64>,
+    /// Cone distances b, m.
+    pub cone_distances_m: Vec<f64>,
+    /// Cone offset a, m (SPEC §6: 3 m).
+    pub cone_offset_m: f64,
+    pub seed: u64,
+    pub noise: NoiseModel,
+    /// The recording starts where the car passes this X (m); 0 keeps the whole course. Shorter
+    /// recordings make tests faster; the first 40 m are straight driving.
+    pub start_x_m: f64,
+    pub sim: SimConfig,
+}
+
+impl SynthConfig {
+    /// The issue's defaults: 20-50 km/h, b = 35 and 55 m, realistic noise, seed 1.
+    pub fn new(params: Params, car: &str) -> Self {
+        SynthConfig {
+            params,
+            car: car.to_string(),
+            speeds_kmh: vec![20.0, 30.0, 40.0, 50.0],
+            cone_distances_m: vec![35.0, 55.0],
+            cone_offset_m: 3.0,
+            seed: 1,
+            noise: NoiseModel::realistic(),
+            start_x_m: 0.0,
+            sim: SimConfig::default(),
+        }
+    }
+
+    /// The runs in generation order (cone distance major, then speed), with their file names.
+    pub fn runs(&self) -> Vec<RunSpec> {
+        let mut out = Vec::new();
+        for &b in &self.cone_distances_m {
+            for &v in &self.speeds_kmh {
+                let index = out.len();
+                out.push(RunSpec { index, speed_kmh: v, cone_distance_m: b, file_name: format!("synth_b{}_v{}.csv", fmt_num(b), fmt_num(v)) });
+            }
+        }
+        out
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        self.params.validate().map_err(|e| format!("the true parameter set is invalid: {e}"))?;
+        self.noise.validate()?;
+        if self.speeds_kmh.is_empty() || self.cone_distances_m.is_empty() {
+            return Err("give at least one speed and one cone distance".into());
+        }
+        for &v in &self.speeds_kmh {
+            if !(v.is_finite() && v >= 5.0 && v <= 200.0) {
+                return Err(format!("test speed {v} km/h must be between 5 and 200 km/h"));
+            }
+        }
+        for &b in &self.cone_distances_m {
+            Course::new(self.cone_offset_m, b).validate()?;
+        }
+        if !(self.start_x_m.is_finite() && self.start_x_m >= 0.0 && self.start_x_m < crate::sim::course::FIRST_CONE_X) {
+            return Err(format!("start_x_m = {} must be in [0, {}) m, before the first cone", self.start_x_m, crate::sim::course::FIRST_CONE_X));
+        }
+        Ok(())
+    }
+}
+
+/// One run of a data set.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunSpec {
+    pub index: usize,
+    pub speed_kmh: f64,
+    pub cone_distance_m: f64,
+    pub file_name: String,
+}
+
+/// `35` rather than `35.0`, `22.5` as `22.5`: for file names.
+fn fmt_num(v: f64) -> String {
+    if v.fract() == 0.0 { format!("{}", v as i64) } else { format!("{v}").replace('.', "p") }
+}
+
+/// Per-run generator: independent of the other runs and of the order they are generated in.
+fn run_rng(seed: u64, index: usize) -> Rng {
+    let mut mix = Rng::new(seed ^ 0xD1B5_4A32_D192_ED03u64.wrapping_mul(index as u64 + 1));
+    Rng::new(mix.next_u64())
+}
+
+/// Generate every run of the configuration (in the order of [`SynthConfig::runs`]).
+pub fn generate(cfg: &SynthConfig) -> Result<Vec<Recording>, String> {
+    cfg.validate()?;
+    cfg.runs().par_iter().map(|spec| generate_run(cfg, spec)).collect()
+}
+
+fn generate_run(cfg: &SynthConfig, spec: &RunSpec) -> Result<Recording, String> {
+    let ctx = |e: String| format!("synthetic run at {} km/h, b = {} m: {e}", spec.speed_kmh, spec.cone_distance_m);
+    let nz = &cfg.noise;
+    let mut rng = run_rng(cfg.seed, spec.index);
+    let speed = spec.speed_kmh / 3.6 * (1.0 + nz.speed_spread * (2.0 * rng.uniform() - 1.0));
+    let course = Course::new(cfg.cone_offset_m, spec.cone_distance_m);
+
+    // The remnant: white noise through a zero-phase low-pass, scaled to the requested RMS; one value
+    // per 10 ms driver decision, long enough for the slowest possible run.
+    let n_max = ((2.0 * course.end_x() / speed + 10.0) / LOGGER_DT) as usize + 2;
+    let remnant = if nz.remnant_rms_deg > 0.0 {
+        // Padding on both sides keeps the filter's edge transient (which starts at the raw white
+        // value, five times the filtered RMS) out of the run; a fade-in over the first seconds keeps
+        // the start a steady straight run, as the course's initial state assumes.
+        let pad = 500;
+        let white: Vec<f64> = (0..n_max + 2 * pad).map(|_| rng.normal()).collect();
+        let filtered = butterworth::lowpass_zero_phase(&white, 1.0 / LOGGER_DT, nz.remnant_bandwidth_hz).map_err(|e| ctx(e.to_string()))?;
+        let mut r = filtered[pad..pad + n_max].to_vec();
+        let rms = (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt();
+        let k = nz.remnant_rms_deg.to_radians() / rms.max(1e-300);
+        let fade = (REMNANT_FADE_IN_S / LOGGER_DT) as usize;
+        for (i, v) in r.iter_mut().enumerate() {
+            let w = if i < fade { 0.5 * (1.0 - (std::f64::consts::PI * i as f64 / fade as f64).cos()) } else { 1.0 };
+            *v *= k * w;
+        }
+        r
+    } else {
+        Vec::new()
+    };
+
+    // Steering-wheel inertia adds Js theta'' to the driver torque and changes nothing else (theta is
+    // the input). The closed loop's driver commands a new rate every 10 ms, so theta' jumps at each
+    // decision and an instantaneous theta'' misses those jumps; what a torque sensor averaging over a
+    // sample reads is Js times the mean acceleration, the second difference of the sampled angle. So
+    // the run is simulated without inertia and the term added here.
+    let js = cfg.params[P::SteeringWheelInertia];
+    let sim_params = cfg.params.with(P::SteeringWheelInertia, 0.0);
+    let run = simulate_course_with_remnant(&sim_params, &course, speed, &cfg.sim, &remnant).map_err(|e| ctx(e.to_string()))?;
+    let mut rec = run.to_recording(&cfg.car);
+    if let (Some(td), true) = (rec.steer_torque_nm.as_mut(), js != 0.0) {
+        let th = &run.theta;
+        let n = th.len();
+        for k in 1..n.saturating_sub(1) {
+            td[k] += js * (th[k + 1] - 2.0 * th[k] + th[k - 1]) / (LOGGER_DT * LOGGER_DT);
+        }
+    }
+
+    // Crop the lead-in.
+    if cfg.start_x_m > 0.0 {
+        let first = run.x.iter().position(|&x| x >= cfg.start_x_m).unwrap_or(0);
+        crop_front(&mut rec, first);
+    }
+    let n = rec.len();
+    let t0 = rec.time_s.first().copied().unwrap_or(0.0);
+    for t in rec.time_s.iter_mut() {
+        // Restart the clock at 0 and round away the float noise of k * dt.
+        *t = ((*t - t0) / LOGGER_DT).round() * LOGGER_DT;
+    }
+
+    // Measurement.
+    let q = nz.angle_resolution_deg.to_radians();
+    if q > 0.0 {
+        rec.steer_angle_rad.iter_mut().for_each(|a| *a = (*a / q).round() * q);
+    }
+    if let Some(td) = rec.steer_torque_nm.as_mut() {
+        td.iter_mut().for_each(|v| *v += nz.torque_std_nm * rng.normal());
+    }
+    let ay_std = nz.lat_acc_std_g * crate::model::G;
+    rec.lat_acc_mps2.iter_mut().for_each(|v| *v += ay_std * rng.normal());
+    if let Some(r) = rec.yaw_rate_radps.as_mut() {
+        let s = nz.yaw_rate_std_dps.to_radians();
+        r.iter_mut().for_each(|v| *v += s * rng.normal());
+    }
+    rec.speed_mps = if nz.gps_rate_hz > 0.0 {
+        let hold = (1.0 / (nz.gps_rate_hz * LOGGER_DT)).round().max(1.0) as usize;
+        let mut v = Vec::with_capacity(n);
+        let mut last = speed;
+        for k in 0..n {
+            if k % hold == 0 {
+                last = speed + nz.gps_speed_std_kmh / 3.6 * rng.normal();
+            }
+            v.push(last);
+        }
+        v
+    } else {
+        vec![speed; n]
+    };
+
+    rec.source = spec.file_name.clone();
+    rec.set_meta("test_speed_kmh", spec.speed_kmh);
+    rec.set_meta("synthetic", "true");
+    rec.set_meta("synthetic_seed", cfg.seed);
+    rec.set_meta("synthetic_truth", TRUTH_FILE);
+    let hidden = active_effects(&cfg.params);
+    rec.set_meta("synthetic_note", format!("generated by steertune synth; hidden effects are listed in {TRUTH_FILE} ({} on)", hidden.len()));
+    if let Some((w0, w1)) = rec.metric_window() {
+        // The window was stored in the simulation's clock; shift it with the crop.
+        rec.set_meta("metric_window_start_s", round6((w0 - t0).max(0.0)));
+        rec.set_meta("metric_window_end_s", round6(w1 - t0));
+    }
+    rec.validate().map_err(|e| ctx(e.to_string()))?;
+    Ok(rec)
+}
+
+fn round6(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
+}
+
+fn crop_front(rec: &mut Recording, first: usize) {
+    if first == 0 {
+        return;
+    }
+    let cut = |v: &mut Vec<f64>| {
+        v.drain(..first.min(v.len()));
+    };
+    cut(&mut rec.time_s);
+    cut(&mut rec.speed_mps);
+    cut(&mut rec.steer_angle_rad);
+    cut(&mut rec.lat_acc_mps2);
+    if let Some(v) = rec.steer_torque_nm.as_mut() {
+        cut(v);
+    }
+    if let Some(v) = rec.yaw_rate_radps.as_mut() {
+        cut(v);
+    }
+    for (_, v) in rec.extra.iter_mut() {
+        cut(v);
+    }
+}
+
+/// The content of TRUTH.json: the true car, its hidden effects, the noise settings and the seed.
+pub fn truth_json(cfg: &SynthConfig, base_preset: &str, recordings: &[Recording]) -> Value {
+    let preset = Preset::new(&cfg.car, "true parameters of a synthetic data set", cfg.params);
+    let effects: serde_json::Map<String, Value> = EFFECTS
+        .iter()
+        .filter(|e| e.is_on(&cfg.params))
+        .map(|e| (e.name.to_string(), Value::Object(e.params.iter().map(|&p| (p.name().to_string(), json!(cfg.params[p]))).collect())))
+        .collect();
+    let runs: Vec<Value> = cfg
+        .runs()
+        .iter()
+        .zip(recordings)
+        .map(|(s, r)| {
+            let mean = r.speed_mps.iter().sum::<f64>() / r.len().max(1) as f64 * 3.6;
+            json!({"file": s.file_name, "test_speed_kmh": s.speed_kmh, "cone_distance_m": s.cone_distance_m, "mean_speed_kmh": mean, "samples": r.len()})
+        })
+        .collect();
+    json!({
+        "format": "steertune-synthetic-truth",
+        "version": 1,
+        "base_preset": base_preset,
+        "seed": cfg.seed,
+        "effects": effects,
+        "preset": preset.to_json(),
+        "noise": cfg.noise,
+        "cone_offset_m": cfg.cone_offset_m,
+        "start_x_m": cfg.start_x_m,
+        "runs": runs,
+    })
+}
+
+/// Generate and write a data set: one canonical CSV per run and TRUTH.json, all into `dir`
+/// (created if missing). Returns the recording paths in run order.
+pub fn write_dataset(cfg: &SynthConfig, base_preset: &str, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let recs = generate(cfg)?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the output directory: {e}", dir.display()))?;
+    let mut paths = Vec::new();
+    for (spec, rec) in cfg.runs().iter().zip(&recs) {
+        let path = dir.join(&spec.file_name);
+        data::write_recording(rec, &path).map_err(|e| e.to_string())?;
+        paths.push(path);
+    }
+    let truth = truth_json(cfg, base_preset, &recs);
+    let text = serde_json::to_string_pretty(&truth).map_err(|e| format!("{TRUTH_FILE}: cannot serialise: {e}"))? + "\n";
+    let tpath = dir.join(TRUTH_FILE);
+    data::atomic_write(&tpath, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", tpath.display()))?;
+    Ok(paths)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rng_is_deterministic_and_normal() {
+        let mut a = Rng::new(7);
+        let mut b = Rng::new(7);
+        let xs: Vec<f64> = (0..20_000).map(|_| a.normal()).collect();
+        let ys: Vec<f64> = (0..20_000).map(|_| b.normal()).collect();
+        assert_eq!(xs, ys);
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64;
+        assert!(mean.abs() < 0.03, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.04, "variance {var}");
+        let mut c = Rng::new(8);
+        assert_ne!(c.normal(), xs[0]);
+    }
+
+    #[test]
+    fn quantisation_and_determinism() {
+        let mut cfg = SynthConfig::new(Params::nominal(), "t");
+        cfg.speeds_kmh = vec![40.0];
+        cfg.cone_distances_m = vec![35.0];
+        cfg.start_x_m = 20.0;
+        let a = generate(&cfg).unwrap();
+        let b = generate(&cfg).unwrap();
+        assert_eq!(a, b);
+        let q = 0.5f64.to_radians();
+        assert!(a[0].steer_angle_rad.iter().all(|v| ((v / q) - (v / q).round()).abs() < 1e-9));
+        assert!(a[0].synthetic());
+        cfg.seed = 2;
+        assert_ne!(generate(&cfg).unwrap()[0].lat_acc_mps2, a[0].lat_acc_mps2);
+    }
+}
