@@ -52,8 +52,8 @@ impl Preset {
     /// Parse a preset; returns it with warnings (missing parameters).
     pub fn parse(text: &str, file: &str) -> Result<(Preset, Vec<String>), PresetError> {
         let bad = |message: String| PresetError::Invalid { file: file.to_string(), message };
-        let v: Value = serde_json::from_str(text)
-            .map_err(|e| bad(format!("line {}, column {}: not valid JSON ({e})", e.line(), e.column())))?;
+        let v: Value =
+            serde_json::from_str(text).map_err(|e| bad(format!("line {}, column {}: not valid JSON ({e})", e.line(), e.column())))?;
         let obj = v.as_object().ok_or_else(|| bad("the top level must be a JSON object".into()))?;
         match obj.get("format").and_then(Value::as_str) {
             Some(FORMAT) => {}
@@ -86,7 +86,10 @@ impl Preset {
                 let ev = ev.as_object().ok_or_else(|| bad(format!("effect '{ename}' must be an object of parameters")))?;
                 for (pname, v) in ev {
                     let p = P::from_name(pname).filter(|p| e.params.contains(p)).ok_or_else(|| {
-                        bad(format!("effect '{ename}' has no parameter '{pname}' (it has: {})", e.params.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")))
+                        bad(format!(
+                            "effect '{ename}' has no parameter '{pname}' (it has: {})",
+                            e.params.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")
+                        ))
                     })?;
                     let x = num(pname, v)?;
                     if seen.contains(&p) && params[p] != x {
@@ -97,7 +100,8 @@ impl Preset {
             }
         }
         params.validate().map_err(|e| bad(e.to_string()))?;
-        let missing: Vec<&str> = PARAMS.iter().filter(|d| d.id.is_base() && !seen.contains(&d.id) && d.id != P::SteeringWheelInertia).map(|d| d.name).collect();
+        let missing: Vec<&str> =
+            PARAMS.iter().filter(|d| d.id.is_base() && !seen.contains(&d.id) && d.id != P::SteeringWheelInertia).map(|d| d.name).collect();
         let mut warnings = Vec::new();
         if !missing.is_empty() {
             warnings.push(format!("{file}: {} parameter(s) not given, nominal values used: {}", missing.len(), missing.join(", ")));

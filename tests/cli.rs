@@ -23,10 +23,18 @@ fn p(dir: &Path, f: &str) -> String {
 fn simulate_replay_and_metrics_round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let run = p(dir.path(), "run.csv");
-    let (code, out, err) = steertune(&["simulate", "--preset", "paper-nominal", "--speed", "50", "--cone-distance", "35", "--out", &run, "--json"]);
+    let (code, out, err) =
+        steertune(&["simulate", "--preset", "paper-nominal", "--speed", "50", "--cone-distance", "35", "--out", &run, "--json"]);
     assert_eq!(code, 0, "{err}");
     let v = json(&out);
-    for k in ["steering_sensitivity_g_per_100deg", "torque_gradient_nm_per_g", "lat_acc_range_g", "mean_speed_kmh", "max_driver_torque_nm", "max_path_error_m"] {
+    for k in [
+        "steering_sensitivity_g_per_100deg",
+        "torque_gradient_nm_per_g",
+        "lat_acc_range_g",
+        "mean_speed_kmh",
+        "max_driver_torque_nm",
+        "max_path_error_m",
+    ] {
         assert!(v[k].is_number(), "missing {k}: {out}");
     }
     assert!((v["mean_speed_kmh"].as_f64().unwrap() - 50.0).abs() < 1e-6);
@@ -73,7 +81,8 @@ fn effects_and_overrides_change_the_result() {
     let faster = json(&out);
     let ratio = faster["steering_sensitivity_g_per_100deg"].as_f64().unwrap() / base["steering_sensitivity_g_per_100deg"].as_f64().unwrap();
     assert!((ratio - 1.1).abs() < 0.02, "Rs +10 % should raise sensitivity ~10 %: {ratio}");
-    let (code, out, err) = steertune(&["simulate", "--speed", "30", "--cone-distance", "35", "--json", "--effect", "column_friction:friction_torque=0.5"]);
+    let (code, out, err) =
+        steertune(&["simulate", "--speed", "30", "--cone-distance", "35", "--json", "--effect", "column_friction:friction_torque=0.5"]);
     assert_eq!(code, 0, "{err}");
     let fr = json(&out);
     assert!(fr["hysteresis_width_nm"].as_f64().unwrap() > base["hysteresis_width_nm"].as_f64().unwrap() + 0.5);
@@ -83,9 +92,34 @@ fn effects_and_overrides_change_the_result() {
 fn errors_are_one_sentence_and_exit_non_zero() {
     let dir = tempfile::tempdir().unwrap();
     let cases: Vec<(Vec<String>, &str)> = vec![
-        (vec!["simulate".into(), "--preset".into(), "no-such".into(), "--speed".into(), "50".into(), "--cone-distance".into(), "35".into()], "no preset named 'no-such'"),
-        (vec!["simulate".into(), "--speed".into(), "50".into(), "--cone-distance".into(), "35".into(), "--effect".into(), "warp_drive=1".into()], "unknown effect 'warp_drive'"),
-        (vec!["simulate".into(), "--speed".into(), "50".into(), "--cone-distance".into(), "35".into(), "--set".into(), "mass=-3".into()], "mass"),
+        (
+            vec![
+                "simulate".into(),
+                "--preset".into(),
+                "no-such".into(),
+                "--speed".into(),
+                "50".into(),
+                "--cone-distance".into(),
+                "35".into(),
+            ],
+            "no preset named 'no-such'",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--speed".into(),
+                "50".into(),
+                "--cone-distance".into(),
+                "35".into(),
+                "--effect".into(),
+                "warp_drive=1".into(),
+            ],
+            "unknown effect 'warp_drive'",
+        ),
+        (
+            vec!["simulate".into(), "--speed".into(), "50".into(), "--cone-distance".into(), "35".into(), "--set".into(), "mass=-3".into()],
+            "mass",
+        ),
         (vec!["metrics".into(), p(dir.path(), "missing.csv")], "missing.csv"),
     ];
     for (args, needle) in cases {
@@ -114,7 +148,14 @@ fn sensitivity_json_has_the_documented_shape() {
     assert_eq!(code, 0, "{err}");
     let v = json(&out);
     assert_eq!(v["nominal"].as_array().unwrap().len(), 2);
-    for k in ["speed_kmh", "cone_distance_m", "steering_sensitivity_g_per_100deg", "torque_gradient_nm_per_g", "lat_acc_range_g", "max_driver_torque_nm"] {
+    for k in [
+        "speed_kmh",
+        "cone_distance_m",
+        "steering_sensitivity_g_per_100deg",
+        "torque_gradient_nm_per_g",
+        "lat_acc_range_g",
+        "max_driver_torque_nm",
+    ] {
         assert!(!v["nominal"][0][k].is_null(), "nominal.{k}");
     }
     let rows = v["rows"].as_array().unwrap();

@@ -29,7 +29,10 @@ fn steering_ratios_match_the_paper() {
 #[test]
 fn presets_carry_the_values_of_spec_section_2() {
     let a = preset("paper-sim-a");
-    assert_eq!((a[P::AssistTMin], a[P::AssistTMax], a[P::LiftLever], a[P::SteerTrail], a[P::PinionRadius]), (0.35, 9.6, 0.025, 0.06, 0.010));
+    assert_eq!(
+        (a[P::AssistTMin], a[P::AssistTMax], a[P::LiftLever], a[P::SteerTrail], a[P::PinionRadius]),
+        (0.35, 9.6, 0.025, 0.06, 0.010)
+    );
     let b = preset("paper-sim-b");
     assert_eq!((b[P::YawInertia], b[P::AssistTMin], b[P::AssistGain], b[P::LiftLever]), (2470.0, 0.245, 8.1, 0.018));
     let x = preset("paper-x-car");
@@ -105,7 +108,11 @@ fn driver_meets_spec_section_7_over_the_sensitivity_grid() {
     let cfg = SimConfig::default();
     let mut sets = vec![("nominal".to_string(), Params::nominal())];
     for p in TABLE5 {
-        let levels: &[f64] = if matches!(p, P::PacejkaB | P::PacejkaC | P::PacejkaD) { &[-15.0, -10.0, -5.0, 5.0, 10.0, 15.0] } else { &[-35.0, -20.0, -10.0, 10.0, 20.0, 35.0] };
+        let levels: &[f64] = if matches!(p, P::PacejkaB | P::PacejkaC | P::PacejkaD) {
+            &[-15.0, -10.0, -5.0, 5.0, 10.0, 15.0]
+        } else {
+            &[-35.0, -20.0, -10.0, 10.0, 20.0, 35.0]
+        };
         for &l in levels {
             let mut q = Params::nominal();
             q[p] *= 1.0 + l / 100.0;

@@ -103,12 +103,17 @@ fn the_sweep_can_be_cancelled_and_reports_progress() {
     let cancel = AtomicBool::new(false);
     let seen = AtomicUsize::new(0);
     let cfg = SweepConfig { cone_distances_m: vec![35.0], speeds_kmh: vec![30.0], ..SweepConfig::default() };
-    let r = run_sweep(&Params::nominal(), &cfg, &|done, _| {
-        seen.fetch_max(done, Ordering::Relaxed);
-        if done >= 5 {
-            cancel.store(true, Ordering::Relaxed);
-        }
-    }, &cancel);
+    let r = run_sweep(
+        &Params::nominal(),
+        &cfg,
+        &|done, _| {
+            seen.fetch_max(done, Ordering::Relaxed);
+            if done >= 5 {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        },
+        &cancel,
+    );
     assert!(r.is_err(), "cancelled sweep returned a table");
     assert!(seen.load(Ordering::Relaxed) >= 5 && seen.load(Ordering::Relaxed) < 73);
 }

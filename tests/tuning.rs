@@ -51,7 +51,12 @@ fn three_steps_from_nominal_cut_every_rms_error_by_80_percent() {
     for (k, v0) in &first {
         let v1 = last[k];
         let ok = v1 <= 0.2 * v0 || v1 <= 1.25 * floor[k];
-        assert!(ok, "{k}: RMS {v0:.4} -> {v1:.4} (target's own floor {:.4}); steps: {:#?}", floor[k], t.steps.iter().map(|s| (&s.name, &s.changes, s.rms.named())).collect::<Vec<_>>());
+        assert!(
+            ok,
+            "{k}: RMS {v0:.4} -> {v1:.4} (target's own floor {:.4}); steps: {:#?}",
+            floor[k],
+            t.steps.iter().map(|s| (&s.name, &s.changes, s.rms.named())).collect::<Vec<_>>()
+        );
         if k != "lat_acc_range" {
             assert!(v1 <= 0.2 * v0, "{k}: RMS {v0:.4} -> {v1:.4} is not an 80 % cut");
         }

@@ -38,9 +38,13 @@ pub fn evaluate_course(params: &Params, course: &Course, speed_kmh: f64, cfg: &S
 }
 
 /// The grid speeds x cone distances, in parallel; results in grid order (cone distance major).
-pub fn evaluate_grid(params: &Params, cone_offset: f64, cone_distances: &[f64], speeds_kmh: &[f64], cfg: &SimConfig) -> Result<Vec<CourseResult>, String> {
+pub fn evaluate_grid(
+    params: &Params,
+    cone_offset: f64,
+    cone_distances: &[f64],
+    speeds_kmh: &[f64],
+    cfg: &SimConfig,
+) -> Result<Vec<CourseResult>, String> {
     let jobs: Vec<(f64, f64)> = cone_distances.iter().flat_map(|&b| speeds_kmh.iter().map(move |&v| (b, v))).collect();
-    jobs.par_iter()
-        .map(|&(b, v)| evaluate_course(params, &Course::new(cone_offset, b), v, cfg).map(|(r, _)| r))
-        .collect()
+    jobs.par_iter().map(|&(b, v)| evaluate_course(params, &Course::new(cone_offset, b), v, cfg).map(|(r, _)| r)).collect()
 }

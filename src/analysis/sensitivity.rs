@@ -93,17 +93,25 @@ impl SensitivityTable {
     }
 
     pub fn row(&self, p: P, change_pct: f64, speed_kmh: f64, cone_distance_m: f64) -> Option<&SensitivityRow> {
-        self.rows.iter().find(|r| r.parameter == p.name() && r.change_pct == change_pct && r.speed_kmh == speed_kmh && r.cone_distance_m == cone_distance_m)
+        self.rows.iter().find(|r| {
+            r.parameter == p.name() && r.change_pct == change_pct && r.speed_kmh == speed_kmh && r.cone_distance_m == cone_distance_m
+        })
     }
 
     /// Table 8 as CSV (every row), relative changes in percent.
     pub fn to_csv(&self) -> String {
-        let mut s = String::from("parameter,change_pct,speed_kmh,cone_distance_m,steering_sensitivity_pct,torque_gradient_pct,lat_acc_range_pct\n");
+        let mut s =
+            String::from("parameter,change_pct,speed_kmh,cone_distance_m,steering_sensitivity_pct,torque_gradient_pct,lat_acc_range_pct\n");
         for r in &self.rows {
             s.push_str(&format!(
                 "{},{},{},{},{:.3},{:.3},{:.3}\n",
-                r.parameter, r.change_pct, r.speed_kmh, r.cone_distance_m,
-                100.0 * r.steering_sensitivity, 100.0 * r.torque_gradient, 100.0 * r.lat_acc_range
+                r.parameter,
+                r.change_pct,
+                r.speed_kmh,
+                r.cone_distance_m,
+                100.0 * r.steering_sensitivity,
+                100.0 * r.torque_gradient,
+                100.0 * r.lat_acc_range
             ));
         }
         s
@@ -116,12 +124,17 @@ impl SensitivityTable {
         let params: Vec<P> = TABLE5.iter().copied().filter(|p| self.rows.iter().any(|r| r.parameter == p.name())).collect();
         for p in params {
             for l in table6_levels(p) {
-                let cell = |v: f64, f: fn(&SensitivityRow) -> f64| self.row(p, l, v, cone_distance_m).map_or("-".into(), |r| format!("{:+.1}", 100.0 * f(r)));
+                let cell = |v: f64, f: fn(&SensitivityRow) -> f64| {
+                    self.row(p, l, v, cone_distance_m).map_or("-".into(), |r| format!("{:+.1}", 100.0 * f(r)))
+                };
                 s.push_str(&format!(
                     "| {} | {:+}% | {} | {} | {} | {} |\n",
-                    p.name(), l,
-                    cell(10.0, |r| r.steering_sensitivity), cell(50.0, |r| r.steering_sensitivity),
-                    cell(10.0, |r| r.torque_gradient), cell(50.0, |r| r.torque_gradient)
+                    p.name(),
+                    l,
+                    cell(10.0, |r| r.steering_sensitivity),
+                    cell(50.0, |r| r.steering_sensitivity),
+                    cell(10.0, |r| r.torque_gradient),
+                    cell(50.0, |r| r.torque_gradient)
                 ));
             }
         }
@@ -130,7 +143,12 @@ impl SensitivityTable {
 }
 
 /// Run the sweep. `progress(done, total)` may be called from any worker thread.
-pub fn run_sweep(base: &Params, cfg: &SweepConfig, progress: &(dyn Fn(usize, usize) + Sync), cancel: &AtomicBool) -> Result<SensitivityTable, SweepError> {
+pub fn run_sweep(
+    base: &Params,
+    cfg: &SweepConfig,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: &AtomicBool,
+) -> Result<SensitivityTable, SweepError> {
     let t0 = Instant::now();
     // Job list: nominal runs first (None), then every (parameter, level).
     let mut variants: Vec<Option<(P, f64)>> = vec![None];

@@ -102,7 +102,9 @@ pub fn car_runs(recordings: &[Recording]) -> Result<(Vec<CarRun>, Vec<String>), 
     let mut notes = Vec::new();
     for rec in recordings {
         let m = metrics::of_recording(rec).map_err(|e| e.to_string())?;
-        let b = rec.cone_distance_m().ok_or_else(|| format!("{}: no cone_distance_m in the metadata; the comparison needs the course of each run", rec.source))?;
+        let b = rec
+            .cone_distance_m()
+            .ok_or_else(|| format!("{}: no cone_distance_m in the metadata; the comparison needs the course of each run", rec.source))?;
         if !m.usable_for_fits {
             notes.push(format!("{}: mean speed {:.1} km/h is below 10 km/h; left out of the comparison", rec.source, m.mean_speed_kmh));
             continue;
@@ -203,7 +205,10 @@ pub fn compare(params: &Params, runs: &[CarRun], cfg: &SimConfig) -> Result<Comp
 }
 
 fn rms_of(runs: &[RunComparison]) -> RmsErrors {
-    let ss: Vec<f64> = runs.iter().map(|r| r.simulated.metrics.steering_sensitivity_g_per_100deg - r.run.metrics.steering_sensitivity_g_per_100deg).collect();
+    let ss: Vec<f64> = runs
+        .iter()
+        .map(|r| r.simulated.metrics.steering_sensitivity_g_per_100deg - r.run.metrics.steering_sensitivity_g_per_100deg)
+        .collect();
     let range: Vec<f64> = runs.iter().map(|r| r.simulated.metrics.lat_acc_range_g - r.run.metrics.lat_acc_range_g).collect();
     let mut tg: BTreeMap<u32, Vec<f64>> = BTreeMap::new();
     for r in runs {
@@ -211,7 +216,20 @@ fn rms_of(runs: &[RunComparison]) -> RmsErrors {
             tg.entry(b_key(r.run.cone_distance_m)).or_default().push(b - a);
         }
     }
-    RmsErrors { steering_sensitivity: rms(&ss), torque_gradient: tg.into_iter().map(|(k, v)| (k, rms(&v))).collect(), lat_acc_range: rms(&range) }
+    RmsErrors {
+        steering_sensitivity: rms(&ss),
+        torque_gradient: tg.into_iter().map(|(k, v)| (k, rms(&v))).collect(),
+        lat_acc_range: rms(&range),
+    }
+}
+
+impl Comparison {
+    /// Fits over speed of the recorded and of the simulated metrics (Fig. 11's lines).
+    pub fn fits(&self) -> (SpeedFits, SpeedFits) {
+        let rec: Vec<CarRun> = self.runs.iter().map(|r| r.run.clone()).collect();
+        let sim: Vec<CarRun> = self.runs.iter().map(|r| CarRun { metrics: r.simulated.metrics.clone(), ..r.run.clone() }).collect();
+        (speed_fits(&rec), speed_fits(&sim))
+    }
 }
 
 /// Fits over speed for plotting (Fig. 4/11): (steering sensitivity quadratic, torque gradient
@@ -232,7 +250,11 @@ pub fn speed_fits(runs: &[CarRun]) -> SpeedFits {
     bs.sort();
     bs.dedup();
     for b in bs {
-        let (vv, tt): (Vec<f64>, Vec<f64>) = runs.iter().filter(|r| b_key(r.cone_distance_m) == b).filter_map(|r| r.metrics.torque_gradient_nm_per_g.map(|t| (r.metrics.mean_speed_kmh, t))).unzip();
+        let (vv, tt): (Vec<f64>, Vec<f64>) = runs
+            .iter()
+            .filter(|r| b_key(r.cone_distance_m) == b)
+            .filter_map(|r| r.metrics.torque_gradient_nm_per_g.map(|t| (r.metrics.mean_speed_kmh, t)))
+            .unzip();
         tg.insert(b, fit_over_speed(&vv, &tt, 1));
     }
     SpeedFits { steering_sensitivity: fit_over_speed(&v, &ss, 2), torque_gradient: tg, lat_acc_range: fit_over_speed(&v, &rg, 2) }
@@ -345,7 +367,11 @@ fn repeat_sd(c: &Comparison, g: Group) -> f64 {
             dof += v.len() - 1;
         }
     }
-    if dof > 0 { (ss / dof as f64).sqrt() } else { 0.0 }
+    if dof > 0 {
+        (ss / dof as f64).sqrt()
+    } else {
+        0.0
+    }
 }
 
 fn residuals(c: &Comparison, scale: &Scales) -> Residuals {
@@ -454,7 +480,9 @@ fn group_rms_and_typical(c: &Comparison, g: Group) -> (f64, f64) {
         .filter_map(|r| {
             let (m, k) = (&r.simulated.metrics, &r.run.metrics);
             match g {
-                Group::Sensitivity => Some((m.steering_sensitivity_g_per_100deg - k.steering_sensitivity_g_per_100deg, k.steering_sensitivity_g_per_100deg)),
+                Group::Sensitivity => {
+                    Some((m.steering_sensitivity_g_per_100deg - k.steering_sensitivity_g_per_100deg, k.steering_sensitivity_g_per_100deg))
+                }
                 Group::Torque => Some((m.torque_gradient_nm_per_g? - k.torque_gradient_nm_per_g?, k.torque_gradient_nm_per_g?)),
                 Group::Range => Some((m.lat_acc_range_g - k.lat_acc_range_g, k.lat_acc_range_g)),
             }
@@ -564,9 +592,14 @@ pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig) -> Result
                 let (m, _) = scaled_values(&current.runs, true, &scale);
                 let num: f64 = idx.iter().map(|&i| j[(i, k)] * x).sum();
                 let den: f64 = idx.iter().map(|&i| m[i]).sum();
-                if den.abs() > 0.0 { 100.0 * num / den } else { 0.0 }
+                if den.abs() > 0.0 {
+                    100.0 * num / den
+                } else {
+                    0.0
+                }
             };
-            let (main_g, main_name, main_err) = errs.iter().copied().max_by(|a, b| effect(a.0).abs().total_cmp(&effect(b.0).abs())).expect("three groups");
+            let (main_g, main_name, main_err) =
+                errs.iter().copied().max_by(|a, b| effect(a.0).abs().total_cmp(&effect(b.0).abs())).expect("three groups");
             let side: Vec<String> = errs.iter().filter(|g| g.0 != main_g).map(|g| format!("{} {:+.1} %", g.1, effect(g.0))).collect();
             let reason = format!(
                 "{} {:+.1} %: the model's {} is {:.0} % {} the car's on average; this change moves it {:+.1} % (and {}).",
@@ -674,7 +707,11 @@ pub fn auto_tune(params: &Params, runs: &[CarRun], steps: usize, cfg: &SimConfig
         }
         let mut next = take_step(prev, i, &prop.changes, cfg)?;
         if misfit(&next.comparison, &prev.comparison) >= misfit(&prev.comparison, &prev.comparison) {
-            let half: Vec<Change> = prop.changes.iter().map(|c| Change { pct: c.pct / 2.0, reason: format!("{} (halved: the full step overshot)", c.reason), ..c.clone() }).collect();
+            let half: Vec<Change> = prop
+                .changes
+                .iter()
+                .map(|c| Change { pct: c.pct / 2.0, reason: format!("{} (halved: the full step overshot)", c.reason), ..c.clone() })
+                .collect();
             next = take_step(prev, i, &half, cfg)?;
             if misfit(&next.comparison, &prev.comparison) >= misfit(&prev.comparison, &prev.comparison) {
                 stopped = Some(format!("Stopped: the proposed step ({}) did not lower the simulated misfit, even at half size; the linear prediction does not hold here.", prop.summary));

@@ -93,7 +93,11 @@ impl Steering {
         // Same as `assist_map`, with the division by (Tmax - Tmin) precomputed.
         let u = ((ts.abs() - self.t_min) * self.inv_width).clamp(0.0, 1.0);
         let a = (self.gain * self.t_max * u * u * (3.0 - 2.0 * u)).copysign(ts);
-        if self.kv == 0.0 { a } else { a / (1.0 + self.kv * vx) }
+        if self.kv == 0.0 {
+            a
+        } else {
+            a / (1.0 + self.kv * vx)
+        }
     }
 
     /// Road-wheel angle from rack travel, eq. 20.
@@ -113,7 +117,11 @@ impl Steering {
         let wn = (k * self.inv_mr).sqrt();
         let zeta_wn = 0.5 * c * self.inv_mr;
         // |lambda| = wn for an underdamped mode; the fast real root for an overdamped one.
-        if zeta_wn <= wn { wn } else { zeta_wn + (zeta_wn * zeta_wn - wn * wn).sqrt() }
+        if zeta_wn <= wn {
+            wn
+        } else {
+            zeta_wn + (zeta_wn * zeta_wn - wn * wn).sqrt()
+        }
     }
 
     /// Rack force from the aligning moment, eqs. 21-23: Fr = (Ffy Ltrail + Llift Ffz sin delta) / Larm.

@@ -81,8 +81,7 @@ impl Vehicle {
     /// Understeer gradient K (s^2/m... as rad per m/s^2): delta = L/R + K ay in steady state.
     pub fn understeer_gradient(&self) -> f64 {
         let l = self.lf + self.lr;
-        self.m * (self.lr * self.rear.stiffness - self.lf * self.front.stiffness)
-            / (l * self.front.stiffness * self.rear.stiffness)
+        self.m * (self.lr * self.rear.stiffness - self.lf * self.front.stiffness) / (l * self.front.stiffness * self.rear.stiffness)
     }
 
     /// Closed-form steady-state lateral acceleration per wheel angle of the linear single-track

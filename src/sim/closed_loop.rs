@@ -80,7 +80,13 @@ pub fn simulate_course(params: &Params, course: &Course, speed_mps: f64, cfg: &S
 /// is added to the driver's command at the k-th 10 ms decision (missing entries are zero). The
 /// synthetic-data generator uses it so recordings carry the small unmodelled corrections of a
 /// real driver.
-pub fn simulate_course_with_remnant(params: &Params, course: &Course, speed_mps: f64, cfg: &SimConfig, remnant: &[f64]) -> Result<CourseRun, SimError> {
+pub fn simulate_course_with_remnant(
+    params: &Params,
+    course: &Course,
+    speed_mps: f64,
+    cfg: &SimConfig,
+    remnant: &[f64],
+) -> Result<CourseRun, SimError> {
     course.validate().map_err(SimError::Input)?;
     if !(speed_mps.is_finite() && speed_mps > 0.0 && speed_mps < 100.0) {
         return Err(SimError::Input(format!("speed {:.2} km/h must be between 0 and 360 km/h", speed_mps * 3.6)));
@@ -96,7 +102,18 @@ pub fn simulate_course_with_remnant(params: &Params, course: &Course, speed_mps:
     let end_x = course.end_x();
     let n_est = (end_x / vx / UPDATE_PERIOD) as usize + 2;
     let mut run = CourseRun { speed_mps, course: Some(*course), ..Default::default() };
-    for v in [&mut run.t, &mut run.x, &mut run.y, &mut run.y_desired, &mut run.theta, &mut run.theta_dot, &mut run.torque, &mut run.lat_acc, &mut run.wheel_angle, &mut run.yaw_rate] {
+    for v in [
+        &mut run.t,
+        &mut run.x,
+        &mut run.y,
+        &mut run.y_desired,
+        &mut run.theta,
+        &mut run.theta_dot,
+        &mut run.torque,
+        &mut run.lat_acc,
+        &mut run.wheel_angle,
+        &mut run.yaw_rate,
+    ] {
         v.reserve(n_est);
     }
     // Augmented state: the model's states and the steering wheel angle theta (last slot).

@@ -68,7 +68,12 @@ impl ReplayInput {
             let b = v[(k + 1).min(v.len() - 1)];
             a + frac * (b - a)
         };
-        Input { theta: lerp(&self.theta) - angle_offset, theta_dot: lerp(&self.theta_dot), theta_ddot: lerp(&self.theta_ddot), vx: lerp(&self.vx) }
+        Input {
+            theta: lerp(&self.theta) - angle_offset,
+            theta_dot: lerp(&self.theta_dot),
+            theta_ddot: lerp(&self.theta_ddot),
+            vx: lerp(&self.vx),
+        }
     }
 }
 
