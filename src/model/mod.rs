@@ -150,8 +150,9 @@ impl Model {
         (raw, eff)
     }
 
-    /// dx/dt. Allocation-free; the caller integrates.
-    #[inline]
+    /// dx/dt. Allocation-free; the caller integrates. Inlined into the integrator's stages so the
+    /// state never round-trips through memory between them.
+    #[inline(always)]
     pub fn derivatives(&self, x: &State, u: &Input) -> State {
         let veh = &self.vehicle;
         let st = &self.steering;

@@ -18,7 +18,7 @@ pub const MIN_DT: f64 = 20e-6;
 
 /// One RK4 step of length `dt`. `f(tau, x)` returns dx/dt at `tau` in [0, dt] after the start of
 /// the step (so the caller can interpolate its inputs).
-#[inline]
+#[inline(always)]
 pub fn rk4_step<const N: usize>(x: &[f64; N], dt: f64, mut f: impl FnMut(f64, &[f64; N]) -> [f64; N]) -> [f64; N] {
     let k1 = f(0.0, x);
     let k2 = f(0.5 * dt, &axpy(x, 0.5 * dt, &k1));
@@ -31,7 +31,7 @@ pub fn rk4_step<const N: usize>(x: &[f64; N], dt: f64, mut f: impl FnMut(f64, &[
     out
 }
 
-#[inline]
+#[inline(always)]
 fn axpy<const N: usize>(x: &[f64; N], a: f64, k: &[f64; N]) -> [f64; N] {
     let mut out = *x;
     for i in 0..N {
