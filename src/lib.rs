@@ -14,3 +14,5 @@ pub mod sim;
 pub mod synth;
 pub mod cli;
 pub mod analysis;
+#[cfg(feature = "gui")]
+pub mod app;

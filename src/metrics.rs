@@ -13,8 +13,9 @@ use serde::Serialize;
 
 use crate::data::Recording;
 use crate::model::G;
+use crate::signal::robust::LineFit;
 use crate::signal::{butterworth, resample, robust, SignalError};
-use crate::sim::CourseRun;
+use crate::sim::{CourseRun, ReplayRun};
 
 /// Cut-off of the metric filter, Hz (paper section 2.6).
 pub const METRIC_FILTER_HZ: f64 = 2.0;
@@ -145,13 +146,22 @@ pub fn hysteresis(ay_g: &[f64], td: &[f64]) -> Hysteresis {
 /// Metrics of a recording: resampled to a uniform grid if needed (SPEC §8), windowed by its
 /// `metric_window_*` metadata or else the whole recording.
 pub fn of_recording(rec: &Recording) -> Result<Metrics, MetricsError> {
+    on_uniform_grid(rec, |inp| compute(&rec.source, inp))
+}
+
+/// Time, angle, lateral acceleration, torque and speed of one run.
+type Channels<'a> = (&'a [f64], &'a [f64], &'a [f64], Option<&'a [f64]>, &'a [f64]);
+
+/// Runs `f` on the recording's signals on a uniform grid (resampled if needed) with the metric
+/// window of its metadata, so metrics and loop plots see exactly the same samples.
+fn on_uniform_grid<R>(rec: &Recording, f: impl FnOnce(&MetricInput) -> Result<R, MetricsError>) -> Result<R, MetricsError> {
     let err = |what: String| MetricsError::Signal { source_name: rec.source.clone(), what };
     if rec.len() < 8 {
         return Err(err(format!("{} samples; the metrics need at least 8", rec.len())));
     }
     let uniform = resample::is_uniform(&rec.time_s, 1e-3);
     let owned;
-    let (t, theta, ay, td, v): (&[f64], &[f64], &[f64], Option<&[f64]>, &[f64]) = if uniform {
+    let (t, theta, ay, td, v): Channels = if uniform {
         (&rec.time_s, &rec.steer_angle_rad, &rec.lat_acc_mps2, rec.steer_torque_nm.as_deref(), &rec.speed_mps)
     } else {
         let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
@@ -169,7 +179,78 @@ pub fn of_recording(rec: &Recording) -> Result<Metrics, MetricsError> {
         None => (0, t.len()),
     };
     let fs = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
-    compute(&rec.source, &MetricInput { sample_rate_hz: fs, theta_rad: theta, lat_acc_mps2: ay, torque_nm: td, speed_mps: v, window })
+    f(&MetricInput { sample_rate_hz: fs, theta_rad: theta, lat_acc_mps2: ay, torque_nm: td, speed_mps: v, window })
+}
+
+/// The recording with the model's replayed lateral acceleration and torque in place of the
+/// measured ones (angle, speed, times and metric window stay the recording's), so the model side
+/// goes through the same resampling, filter, window and fits as the measured side.
+fn with_replay_signals(rec: &Recording, run: &ReplayRun) -> Result<Recording, MetricsError> {
+    if run.lat_acc.len() != rec.len() || run.torque.len() != rec.len() {
+        return Err(MetricsError::Signal {
+            source_name: rec.source.clone(),
+            what: format!("the replay has {} samples but the recording {}; replay this recording again", run.lat_acc.len(), rec.len()),
+        });
+    }
+    let mut sim = rec.clone();
+    sim.lat_acc_mps2.clone_from(&run.lat_acc);
+    sim.steer_torque_nm = Some(run.torque.clone());
+    Ok(sim)
+}
+
+/// The model's metrics for a recorded run, from its open-loop replay ([`crate::sim::replay`]).
+pub fn of_replay(rec: &Recording, run: &ReplayRun) -> Result<Metrics, MetricsError> {
+    of_recording(&with_replay_signals(rec, run)?)
+}
+
+/// What the hysteresis-loop plots (Fig. 3/9) draw: the filtered, windowed signals the metrics
+/// regress and the robust lines through them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopSignals {
+    /// Steering angle as recorded (unfiltered, like the regression), deg.
+    pub theta_deg: Vec<f64>,
+    /// Filtered lateral acceleration, g.
+    pub ay_g: Vec<f64>,
+    /// Filtered torque, Nm; None without a torque channel.
+    pub torque_nm: Option<Vec<f64>>,
+    /// ay [g] on theta [deg]: slope x 100 is the steering sensitivity.
+    pub sensitivity_fit: LineFit,
+    /// Td [Nm] on ay [g]: the slope is the torque gradient.
+    pub torque_fit: Option<LineFit>,
+}
+
+/// Loop signals and fits of one run (the same filter, window and robust fits as [`compute`]).
+pub fn loop_signals(source: &str, inp: &MetricInput) -> Result<LoopSignals, MetricsError> {
+    let err = |what: String| MetricsError::Signal { source_name: source.to_string(), what };
+    let (w0, w1) = inp.window;
+    if w1 <= w0 || w1 > inp.lat_acc_mps2.len() || w1 - w0 < 8 {
+        return Err(err(format!("the metric window holds {} samples; at least 8 are needed", w1.saturating_sub(w0))));
+    }
+    let ay_f = butterworth::lowpass_zero_phase(inp.lat_acc_mps2, inp.sample_rate_hz, METRIC_FILTER_HZ).map_err(|e| err(e.to_string()))?;
+    let ay_g: Vec<f64> = ay_f[w0..w1].iter().map(|a| a / G).collect();
+    let theta_deg: Vec<f64> = inp.theta_rad[w0..w1].iter().map(|a| a.to_degrees()).collect();
+    let sensitivity_fit = robust::robust_line(&theta_deg, &ay_g).map_err(|e| err(format!("steering sensitivity fit: {e}")))?;
+    let (torque_nm, torque_fit) = match inp.torque_nm {
+        Some(td) => {
+            let td_f = butterworth::lowpass_zero_phase(td, inp.sample_rate_hz, METRIC_FILTER_HZ).map_err(|e| err(e.to_string()))?;
+            let td_w = td_f[w0..w1].to_vec();
+            let fit = robust::robust_line(&ay_g, &td_w).map_err(|e| err(format!("torque gradient fit: {e}")))?;
+            (Some(td_w), Some(fit))
+        }
+        None => (None, None),
+    };
+    Ok(LoopSignals { theta_deg, ay_g, torque_nm, sensitivity_fit, torque_fit })
+}
+
+/// Loop signals of a recording (measured side).
+pub fn loops_of_recording(rec: &Recording) -> Result<LoopSignals, MetricsError> {
+    on_uniform_grid(rec, |inp| loop_signals(&rec.source, inp))
+}
+
+/// Loop signals of a recording's replay (model side).
+pub fn loops_of_replay(rec: &Recording, run: &ReplayRun) -> Result<LoopSignals, MetricsError> {
+    let sim = with_replay_signals(rec, run)?;
+    on_uniform_grid(&sim, |inp| loop_signals(&sim.source, inp))
 }
 
 /// Metrics of a simulated course run over its X window.
@@ -195,4 +276,37 @@ pub fn fit_over_speed(speed_kmh: &[f64], value: &[f64], degree: usize) -> Option
         return None;
     }
     robust::robust_poly(speed_kmh, value, deg).ok()
+}
+
+#[cfg(test)]
+mod replay_and_loop_tests {
+    use super::*;
+    use crate::model::{Model, Params};
+    use crate::sim::{self, Course, ReplayInput, SimConfig};
+
+    /// The loop plots must show the very fits the metrics report, and the model side of a replay
+    /// of a simulated run must reproduce the simulated run's own metrics (open loop = closed loop
+    /// when the model is the car).
+    #[test]
+    fn loop_fits_are_the_metrics_and_replay_reproduces_the_car() {
+        let p = Params::nominal();
+        let run = sim::simulate_course(&p, &Course::paper(35.0), 50.0 / 3.6, &SimConfig::default()).unwrap();
+        let rec = run.to_recording("t");
+        let m = of_recording(&rec).unwrap();
+        let loops = loops_of_recording(&rec).unwrap();
+        assert!((100.0 * loops.sensitivity_fit.slope - m.steering_sensitivity_g_per_100deg).abs() < 1e-12);
+        assert!((loops.torque_fit.unwrap().slope - m.torque_gradient_nm_per_g.unwrap()).abs() < 1e-12);
+        let input = ReplayInput::from_recording(&rec, sim::replay::ANGLE_SMOOTHING_HZ).unwrap();
+        let rep = sim::replay(&Model::new(&p).unwrap(), &input).unwrap();
+        let ms = of_replay(&rec, &rep).unwrap();
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+        assert!(rel(ms.steering_sensitivity_g_per_100deg, m.steering_sensitivity_g_per_100deg) < 0.03, "{ms:?} vs {m:?}");
+        assert!(rel(ms.torque_gradient_nm_per_g.unwrap(), m.torque_gradient_nm_per_g.unwrap()) < 0.05, "{ms:?} vs {m:?}");
+        let mut no_torque = rec.clone();
+        no_torque.steer_torque_nm = None;
+        assert!(loops_of_recording(&no_torque).unwrap().torque_fit.is_none());
+        let mut short = rep.clone();
+        short.lat_acc.pop();
+        assert!(of_replay(&rec, &short).unwrap_err().to_string().contains("replay"));
+    }
 }

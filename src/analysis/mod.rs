@@ -1,7 +1,10 @@
 //! Analyses over the model: closed-loop evaluation of the course, the sensitivity table, tuning,
 //! comparison with recordings, fitting and diagnosis.
 
+pub mod diagnose;
 pub mod evaluate;
+pub mod fit;
+pub mod residual;
 pub mod sensitivity;
 pub mod tune;
 

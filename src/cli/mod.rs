@@ -1,6 +1,8 @@
 //! Command-line interface: every subcommand is a thin shell over a library call, so everything the
 //! window does can be scripted and tested headless. Errors print one sentence to stderr and exit 1.
 
+pub mod diagnose;
+
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -40,6 +42,14 @@ pub enum Command {
     Presets,
     /// Benchmarks of the hot paths; prints figures.
     Bench(BenchArgs),
+    /// Synthetic recordings with hidden effects (test data for fit and diagnose).
+    Synth(diagnose::SynthArgs),
+    /// Time-domain fit of the model to recordings (SPEC §11), with confidence intervals.
+    Fit(diagnose::FitArgs),
+    /// Which physical effect is the model missing? Ranks the candidates of SPEC §12.
+    Diagnose(diagnose::DiagnoseArgs),
+    /// Open the workbench window (the default without a subcommand, when built with `gui`).
+    Gui(GuiArgs),
 }
 
 /// Parameter and effect overrides shared by every command that builds a model.
@@ -141,6 +151,12 @@ pub struct TuneArgs {
     pub json: bool,
 }
 
+#[derive(Args, Debug, Default)]
+pub struct GuiArgs {
+    /// Recordings or folders to open (instead of the last session's runs).
+    pub files: Vec<PathBuf>,
+}
+
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     #[arg(long)]
@@ -173,7 +189,14 @@ where
 }
 
 pub fn run(cli: Cli) -> Result<(), String> {
-    match cli.command.unwrap_or(Command::Paper(PaperArgs { model: ModelArgs { preset: "paper-nominal".into(), ..Default::default() }, json: false })) {
+    // No subcommand: the window when it is built in, else the paper's nominal table.
+    let default = if cfg!(feature = "gui") {
+        Command::Gui(GuiArgs::default())
+    } else {
+        Command::Paper(PaperArgs { model: ModelArgs { preset: "paper-nominal".into(), ..Default::default() }, json: false })
+    };
+    match cli.command.unwrap_or(default) {
+        Command::Gui(a) => cmd_gui(a),
         Command::Simulate(a) => cmd_simulate(a),
         Command::Replay(a) => cmd_replay(a),
         Command::Metrics(a) => cmd_metrics(a),
@@ -188,6 +211,9 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Sensitivity(a) => cmd_sensitivity(a),
         Command::Tune(a) => cmd_tune(a),
         Command::Bench(a) => cmd_bench(a),
+        Command::Synth(a) => diagnose::cmd_synth(a),
+        Command::Fit(a) => diagnose::cmd_fit(a),
+        Command::Diagnose(a) => diagnose::cmd_diagnose(a),
     }
 }
 
@@ -453,6 +479,16 @@ fn cmd_tune(a: TuneArgs) -> Result<(), String> {
     Ok(())
 }
 
+#[cfg(feature = "gui")]
+fn cmd_gui(a: GuiArgs) -> Result<(), String> {
+    crate::app::run(a.files)
+}
+
+#[cfg(not(feature = "gui"))]
+fn cmd_gui(_: GuiArgs) -> Result<(), String> {
+    Err("this steertune was built without the window (cargo feature `gui`); rebuild with default features, or use the subcommands (steertune --help)".into())
+}
+
 fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
     let mut ts: Vec<f64> = (0..reps.max(1))
         .map(|_| {
@@ -512,7 +548,20 @@ fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         data::read_recording(&big).expect("bench file");
     });
     let _ = std::fs::remove_dir_all(&dir);
-    let fig = json!({
+    // The full Table 8 sweep (12 parameters x 6 levels x 5 speeds x 2 cone distances + nominals).
+    let sweep = |threads: usize| -> Result<(f64, usize), String> {
+        use crate::analysis::sensitivity::{run_sweep, SweepConfig};
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+        let t0 = Instant::now();
+        let t = pool.install(|| run_sweep(&p, &SweepConfig::default(), &|_, _| {}, &std::sync::atomic::AtomicBool::new(false))).map_err(|e| e.to_string())?;
+        Ok((t0.elapsed().as_secs_f64(), t.rows.len() + t.nominal.len()))
+    };
+    let (sweep_all, sweep_runs) = sweep(rayon::current_num_threads())?;
+    let (sweep_one, _) = sweep(1)?;
+    let mut fig = json!({
+        "sweep_table8_runs": sweep_runs,
+        "sweep_table8_all_threads_s": sweep_all,
+        "sweep_table8_one_thread_s": sweep_one,
         "closed_loop_50kmh_b35_ms": run50 * 1e3,
         "closed_loop_10kmh_b35_ms": run10 * 1e3,
         "metrics_of_one_run_ms": metrics50 * 1e3,
@@ -520,6 +569,10 @@ fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         "read_1m_rows_ms": read * 1e3,
         "threads": rayon::current_num_threads(),
     });
+    // Issue 4: one fit iteration and a diagnosis on eight synthetic runs (cli/diagnose.rs).
+    if let Value::Object(m) = &mut fig {
+        m.extend(diagnose::bench_figures()?);
+    }
     if a.json {
         print_json(&fig);
     } else {

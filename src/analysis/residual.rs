@@ -1,0 +1,368 @@
+//! Where the model fails: the residual recorded - simulated of lateral acceleration and torque
+//! (SPEC §11 replay), summarised by manoeuvre phase and by speed, and the checks of system
+//! identification that tell structure from noise (the `resid` idea: the residual's
+//! autocorrelation, and its cross-correlation with the input, inside +-1.96/sqrt(N) when the model
+//! has captured everything the input explains). Plain data, serialisable, for the workbench plots.
+//!
+//! Manoeuvre phases are defined on the *recorded* lateral acceleration, low-pass filtered at 2 Hz
+//! (SPEC §8), so the same definition applies to any recording and any model:
+//! - `straight`: before the first and after the last sample where |ay| exceeds 10 % of the run's
+//!   maximum (lead-in and run-out);
+//! - the manoeuvre in between splits into lobes, the intervals of one sign of ay; within a lobe of
+//!   maximum M, `peak` is |ay| >= 75 % of M, `build_up` the samples before the lobe's maximum and
+//!   `reversal` those after it (|ay| falling towards the next zero crossing while the steering
+//!   unwinds or reverses). Lobes below 10 % of the run's maximum count as `reversal`.
+
+use serde::Serialize;
+
+use super::fit::{rms_of_simulation, simulate, FitData, FitError, Rms, Simulation};
+use crate::model::{Params, SteeringMode, G};
+use crate::signal::butterworth;
+use crate::sim::integrator::DEFAULT_DT;
+
+/// Lags of the long-run variance factor (2 s at 100 Hz): long enough for the slow structure an
+/// unmodelled effect leaves in a double lane change.
+pub const KAPPA_MAX_LAG: usize = 200;
+/// Lags shown in the correlograms (0.5 s at 100 Hz).
+pub const PLOT_MAX_LAG: usize = 50;
+/// Above this long-run variance factor a residual counts as structured rather than noise.
+pub const KAPPA_STRUCTURED: f64 = 2.0;
+
+const PHASE_FILTER_HZ: f64 = 2.0;
+const ACTIVE_FRACTION: f64 = 0.10;
+const PEAK_FRACTION: f64 = 0.75;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    Straight,
+    BuildUp,
+    Peak,
+    Reversal,
+}
+
+impl Phase {
+    pub const ALL: [Phase; 4] = [Phase::Straight, Phase::BuildUp, Phase::Peak, Phase::Reversal];
+    pub fn label(self) -> &'static str {
+        match self {
+            Phase::Straight => "straight",
+            Phase::BuildUp => "build-up",
+            Phase::Peak => "peak lateral acceleration",
+            Phase::Reversal => "steering reversal",
+        }
+    }
+}
+
+/// Phase of every sample from a (filtered) lateral acceleration; see the module notes.
+pub fn phases(ay_filtered: &[f64]) -> Vec<Phase> {
+    let n = ay_filtered.len();
+    let amax = ay_filtered.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut out = vec![Phase::Straight; n];
+    if amax == 0.0 {
+        return out;
+    }
+    let active = |v: f64| v.abs() >= ACTIVE_FRACTION * amax;
+    let (Some(first), Some(last)) = (ay_filtered.iter().position(|&v| active(v)), ay_filtered.iter().rposition(|&v| active(v))) else {
+        return out;
+    };
+    let mut k = first;
+    while k <= last {
+        // One lobe: samples of the same sign (zero joins the current lobe).
+        let sign = ay_filtered[k] >= 0.0;
+        let mut end = k;
+        while end < last && (ay_filtered[end + 1] >= 0.0) == sign {
+            end += 1;
+        }
+        let (kmax, m) = (k..=end).map(|i| (i, ay_filtered[i].abs())).fold((k, 0.0), |b, c| if c.1 > b.1 { c } else { b });
+        for i in k..=end {
+            out[i] = if m < ACTIVE_FRACTION * amax {
+                Phase::Reversal
+            } else if ay_filtered[i].abs() >= PEAK_FRACTION * m {
+                Phase::Peak
+            } else if i < kmax {
+                Phase::BuildUp
+            } else {
+                Phase::Reversal
+            };
+        }
+        k = end + 1;
+    }
+    out
+}
+
+/// Pooled autocorrelation of several segments at lags 0..=max_lag (each segment's lag products
+/// stay within it). Not demeaned: a constant offset is structure too.
+pub fn autocorrelation(segments: &[&[f64]], max_lag: usize) -> Vec<f64> {
+    let r0: f64 = segments.iter().map(|s| s.iter().map(|v| v * v).sum::<f64>()).sum();
+    (0..=max_lag)
+        .map(|k| {
+            if r0 == 0.0 {
+                return if k == 0 { 1.0 } else { 0.0 };
+            }
+            let c: f64 = segments.iter().filter(|s| s.len() > k).map(|s| s[k..].iter().zip(s.iter()).map(|(a, b)| a * b).sum::<f64>()).sum();
+            c / r0
+        })
+        .collect()
+}
+
+/// Long-run variance factor kappa = 1 + 2 sum_k (1 - k/(K+1)) rho_k (Bartlett weights), at least 1:
+/// how many times larger the variance of a sum of residual samples is than for white noise of the
+/// same variance. A smooth regressor fitted to such a residual picks up about kappa times the
+/// energy it would from white noise, so significance tests divide by it.
+pub fn long_run_variance_factor(segments: &[&[f64]], max_lag: usize) -> f64 {
+    let rho = autocorrelation(segments, max_lag);
+    let k1 = (max_lag + 1) as f64;
+    let s: f64 = rho.iter().enumerate().skip(1).map(|(k, r)| (1.0 - k as f64 / k1) * r).sum();
+    (1.0 + 2.0 * s).max(1.0)
+}
+
+/// A correlogram with its 95 % band for a white residual.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Correlogram {
+    pub lags: Vec<i64>,
+    pub values: Vec<f64>,
+    /// +-1.96/sqrt(N).
+    pub band: f64,
+    /// Fraction of lags (lag 0 of an autocorrelation excluded) outside the band.
+    pub outside_fraction: f64,
+}
+
+fn correlogram(lags: Vec<i64>, values: Vec<f64>, n: usize, skip_zero: bool) -> Correlogram {
+    let band = 1.96 / (n.max(1) as f64).sqrt();
+    let counted: Vec<f64> = lags.iter().zip(&values).filter(|(l, _)| !(skip_zero && **l == 0)).map(|(_, v)| *v).collect();
+    let outside = counted.iter().filter(|v| v.abs() > band).count() as f64 / counted.len().max(1) as f64;
+    Correlogram { lags, values, band, outside_fraction: outside }
+}
+
+fn demeaned(x: &[f64]) -> Vec<f64> {
+    let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
+    x.iter().map(|v| v - m).collect()
+}
+
+/// Cross-correlation of residual r with input u, lags -L..=L (positive: the input leads).
+fn cross_correlation(r: &[Vec<f64>], u: &[Vec<f64>], max_lag: usize) -> Vec<f64> {
+    let rr: f64 = r.iter().flat_map(|s| s.iter()).map(|v| v * v).sum();
+    let uu: f64 = u.iter().flat_map(|s| s.iter()).map(|v| v * v).sum();
+    let norm = (rr * uu).sqrt();
+    let l = max_lag as i64;
+    (-l..=l)
+        .map(|k| {
+            if norm == 0.0 {
+                return 0.0;
+            }
+            let mut c = 0.0;
+            for (rs, us) in r.iter().zip(u) {
+                let n = rs.len().min(us.len()) as i64;
+                for t in 0.max(k)..n.min(n + k) {
+                    c += rs[t as usize] * us[(t - k) as usize];
+                }
+            }
+            c / norm
+        })
+        .collect()
+}
+
+/// The structure checks of one signal's residual.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SignalChecks {
+    /// Autocorrelation of the (per-run demeaned) residual, lags 0..=50.
+    pub whiteness: Correlogram,
+    /// Cross-correlation with the steering angle, lags -50..=50.
+    pub vs_angle: Correlogram,
+    /// Cross-correlation with the steering rate.
+    pub vs_rate: Correlogram,
+    /// Long-run variance factor (1 for white noise).
+    pub kappa: f64,
+    /// True when kappa exceeds `KAPPA_STRUCTURED`.
+    pub structured: bool,
+}
+
+fn checks(res: &[Vec<f64>], angle: &[Vec<f64>], rate: &[Vec<f64>]) -> SignalChecks {
+    let n: usize = res.iter().map(Vec::len).sum();
+    let segs: Vec<&[f64]> = res.iter().map(Vec::as_slice).collect();
+    let kappa = long_run_variance_factor(&segs, KAPPA_MAX_LAG);
+    let dm: Vec<Vec<f64>> = res.iter().map(|r| demeaned(r)).collect();
+    let dms: Vec<&[f64]> = dm.iter().map(Vec::as_slice).collect();
+    let ac = autocorrelation(&dms, PLOT_MAX_LAG);
+    let l = PLOT_MAX_LAG as i64;
+    let angle_dm: Vec<Vec<f64>> = angle.iter().map(|a| demeaned(a)).collect();
+    SignalChecks {
+        whiteness: correlogram((0..=l).collect(), ac, n, true),
+        vs_angle: correlogram((-l..=l).collect(), cross_correlation(&dm, &angle_dm, PLOT_MAX_LAG), n, false),
+        vs_rate: correlogram((-l..=l).collect(), cross_correlation(&dm, rate, PLOT_MAX_LAG), n, false),
+        kappa,
+        structured: kappa > KAPPA_STRUCTURED,
+    }
+}
+
+/// Residual statistics of one group of samples.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GroupSummary {
+    /// Phase label or speed, as text.
+    pub group: String,
+    pub samples: usize,
+    pub runs: usize,
+    pub lat_acc_rms_g: f64,
+    pub lat_acc_mean_g: f64,
+    pub torque_rms_nm: Option<f64>,
+    pub torque_mean_nm: Option<f64>,
+}
+
+/// One run's residual, for plotting against time.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunResidual {
+    pub source: String,
+    pub speed_kmh: f64,
+    pub t: Vec<f64>,
+    /// Recorded - simulated lateral acceleration, g.
+    pub lat_acc_g: Vec<f64>,
+    /// Recorded - simulated torque, Nm.
+    pub torque_nm: Option<Vec<f64>>,
+    pub phase: Vec<Phase>,
+}
+
+/// Everything about the residual of a parameter set on a set of recordings.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ResidualReport {
+    pub rms: Rms,
+    pub runs: Vec<RunResidual>,
+    pub by_phase: Vec<GroupSummary>,
+    pub by_speed: Vec<GroupSummary>,
+    pub lat_acc: SignalChecks,
+    pub torque: Option<SignalChecks>,
+    /// True when either signal's residual is structured (not noise).
+    pub structured: bool,
+}
+
+/// Replay `params` on the recordings (compliant steering) and analyse the residual.
+pub fn analyse(data: &FitData, params: &Params) -> Result<ResidualReport, FitError> {
+    let sim = simulate(data, params, SteeringMode::Compliant, DEFAULT_DT)?;
+    analyse_simulation(data, &sim)
+}
+
+/// Analyse the residual of an existing simulation of `data`.
+pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualReport, FitError> {
+    let mut runs = Vec::with_capacity(data.runs.len());
+    for (k, run) in data.runs.iter().enumerate() {
+        let fs = 1.0 / ((run.input.t[run.input.t.len() - 1] - run.input.t[0]) / (run.input.t.len() - 1) as f64);
+        let ay_f = butterworth::lowpass_zero_phase(&run.lat_acc, fs, PHASE_FILTER_HZ).map_err(|e| FitError::Input(format!("{}: {e}", run.source)))?;
+        runs.push(RunResidual {
+            source: run.source.clone(),
+            speed_kmh: run.speed_kmh(),
+            t: run.input.t_recorded.clone(),
+            lat_acc_g: run.lat_acc.iter().zip(&sim.lat_acc[k]).map(|(m, y)| (m - y) / G).collect(),
+            torque_nm: run.torque.as_ref().map(|td| td.iter().zip(&sim.torque[k]).map(|(m, y)| m - y).collect()),
+            phase: phases(&ay_f),
+        });
+    }
+    let by_phase = Phase::ALL.iter().map(|&ph| summarise(ph.label().to_string(), &runs, |_, p| p == ph)).filter(|g| g.samples > 0).collect();
+    let mut speeds: Vec<f64> = runs.iter().map(|r| r.speed_kmh.round()).collect();
+    speeds.sort_by(f64::total_cmp);
+    speeds.dedup();
+    let by_speed = speeds.iter().map(|&v| summarise(format!("{v} km/h"), &runs, |r, _| r.speed_kmh.round() == v)).collect();
+    // Inputs on the recorded grid (the replay input is uniform; interpolate when it was resampled).
+    let inputs: Vec<(Vec<f64>, Vec<f64>)> = data
+        .runs
+        .iter()
+        .map(|r| {
+            if r.input.resampled {
+                let f = |v: &[f64]| crate::signal::interp_linear_many(&r.input.t, v, &r.input.t_recorded);
+                (f(&r.input.theta), f(&r.input.theta_dot))
+            } else {
+                (r.input.theta.clone(), r.input.theta_dot.clone())
+            }
+        })
+        .collect();
+    let angle: Vec<Vec<f64>> = inputs.iter().map(|i| i.0.clone()).collect();
+    let rate: Vec<Vec<f64>> = inputs.iter().map(|i| i.1.clone()).collect();
+    let ay_res: Vec<Vec<f64>> = runs.iter().map(|r| r.lat_acc_g.clone()).collect();
+    let lat_acc = checks(&ay_res, &angle, &rate);
+    let with_td: Vec<usize> = (0..runs.len()).filter(|&k| runs[k].torque_nm.is_some()).collect();
+    let torque = (!with_td.is_empty()).then(|| {
+        let td: Vec<Vec<f64>> = with_td.iter().filter_map(|&k| runs[k].torque_nm.clone()).collect();
+        let a: Vec<Vec<f64>> = with_td.iter().map(|&k| angle[k].clone()).collect();
+        let r: Vec<Vec<f64>> = with_td.iter().map(|&k| rate[k].clone()).collect();
+        checks(&td, &a, &r)
+    });
+    let structured = lat_acc.structured || torque.as_ref().is_some_and(|t| t.structured);
+    Ok(ResidualReport { rms: rms_of_simulation(data, sim), runs, by_phase, by_speed, lat_acc, torque, structured })
+}
+
+fn summarise(group: String, runs: &[RunResidual], pick: impl Fn(&RunResidual, Phase) -> bool) -> GroupSummary {
+    let (mut n, mut nruns, mut say, mut say2) = (0usize, 0usize, 0.0, 0.0);
+    let (mut ntd, mut std, mut std2) = (0usize, 0.0, 0.0);
+    for r in runs {
+        let mut used = false;
+        for i in 0..r.lat_acc_g.len() {
+            if !pick(r, r.phase[i]) {
+                continue;
+            }
+            used = true;
+            n += 1;
+            say += r.lat_acc_g[i];
+            say2 += r.lat_acc_g[i].powi(2);
+            if let Some(td) = &r.torque_nm {
+                ntd += 1;
+                std += td[i];
+                std2 += td[i].powi(2);
+            }
+        }
+        nruns += used as usize;
+    }
+    let nf = n.max(1) as f64;
+    let ntf = ntd.max(1) as f64;
+    GroupSummary {
+        group,
+        samples: n,
+        runs: nruns,
+        lat_acc_rms_g: (say2 / nf).sqrt(),
+        lat_acc_mean_g: say / nf,
+        torque_rms_nm: (ntd > 0).then(|| (std2 / ntf).sqrt()),
+        torque_mean_nm: (ntd > 0).then(|| std / ntf),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::Rng;
+
+    #[test]
+    fn white_noise_is_white_and_a_sine_is_not() {
+        let mut rng = Rng::new(3);
+        let w: Vec<f64> = (0..20_000).map(|_| rng.normal()).collect();
+        let k = long_run_variance_factor(&[&w], KAPPA_MAX_LAG);
+        assert!(k < 1.4, "white kappa {k}");
+        let one = std::slice::from_ref(&w);
+        let c = checks(one, one, one);
+        assert!(c.whiteness.outside_fraction < 0.15 && !c.structured);
+        let s: Vec<f64> = (0..20_000).map(|i| (i as f64 * 0.01).sin() + 0.3 * w[i]).collect();
+        assert!(long_run_variance_factor(&[&s], KAPPA_MAX_LAG) > 20.0);
+    }
+
+    #[test]
+    fn phases_of_a_double_lane_change_shape() {
+        // Straight, a positive lobe, a negative lobe, straight.
+        let mut ay = vec![0.0; 100];
+        ay.extend((0..200).map(|i| (std::f64::consts::PI * i as f64 / 200.0).sin()));
+        ay.extend((0..200).map(|i| -(std::f64::consts::PI * i as f64 / 200.0).sin()));
+        ay.extend(vec![0.0; 100]);
+        let ph = phases(&ay);
+        assert_eq!(ph[50], Phase::Straight);
+        assert_eq!(ph[120], Phase::BuildUp);
+        assert_eq!(ph[200], Phase::Peak);
+        assert_eq!(ph[280], Phase::Reversal);
+        assert_eq!(ph[400], Phase::Peak);
+        assert_eq!(ph[550], Phase::Straight);
+    }
+
+    #[test]
+    fn cross_correlation_finds_a_delay() {
+        let mut rng = Rng::new(5);
+        let u: Vec<f64> = (0..5000).map(|_| rng.normal()).collect();
+        let r: Vec<f64> = (0..5000).map(|t| if t >= 3 { u[t - 3] } else { 0.0 }).collect();
+        let c = cross_correlation(&[r], &[u], 10);
+        let best = (0..c.len()).max_by(|&a, &b| c[a].total_cmp(&c[b])).unwrap();
+        assert_eq!(best as i64 - 10, 3);
+    }
+}

@@ -1,0 +1,686 @@
+//! The application state and the frame: panels, background results, session, shortcuts.
+
+use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::hash::{Hash, Hasher};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
+
+use crate::analysis::evaluate::CourseResult;
+use crate::analysis::tune::{CarRun, Comparison};
+use crate::data::ColumnMapping;
+use crate::model::{Params, PARAMS};
+use crate::sim::CourseRun;
+
+use super::demo;
+use super::dialogs::{Dialogs, Purpose};
+use super::jobs::{CourseRequest, Jobs, ReplayJob, ReplayRequest, Reply, RunSim};
+use super::loading::{self, LoadItem, LoadOutcome};
+use super::mapping::{self, MappingDialog};
+use super::params_panel::{self, History};
+use super::presets::{self, PresetSource};
+use super::runs::{LoadedRun, RunId, RunSet};
+use super::runs_panel;
+use super::session::{RunState, Session};
+use super::views::{self, View};
+
+/// Speeds of the simulated metric-vs-speed curves, km/h (the paper's sweep spans 10-50; the demo
+/// runs reach ~51).
+pub const CURVE_SPEEDS_KMH: [f64; 11] = [10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0];
+
+/// How the window starts.
+#[derive(Clone, Debug)]
+pub struct AppConfig {
+    /// Redraw continuously (`STEERTUNE_FRAME_BENCH=1`): the status bar's frame interval then
+    /// measures build + render time, not the input event rate.
+    pub continuous_redraw: bool,
+    /// Session file to restore and autosave; None = no persistence.
+    pub session_file: Option<PathBuf>,
+    /// Files from the command line (replace the session's runs).
+    pub files: Vec<PathBuf>,
+    /// Use native file dialogs (rfd); off in headless tests.
+    pub native_dialogs: bool,
+    /// Load the bundled demo when there is no session (first start).
+    pub demo_on_first_start: bool,
+}
+
+impl AppConfig {
+    pub fn for_desktop(files: Vec<PathBuf>) -> Self {
+        let continuous_redraw = std::env::var_os("STEERTUNE_FRAME_BENCH").is_some_and(|v| v == "1");
+        AppConfig { session_file: Session::default_path(), files, native_dialogs: true, demo_on_first_start: true, continuous_redraw }
+    }
+
+    /// Headless: no dialogs; session in the given file (a temp dir) if any.
+    pub fn headless(session_file: Option<PathBuf>) -> Self {
+        AppConfig { session_file, files: Vec::new(), native_dialogs: false, demo_on_first_start: true, continuous_redraw: false }
+    }
+}
+
+/// A message in the status bar.
+#[derive(Clone, Debug)]
+pub struct Notice {
+    pub text: String,
+    pub error: bool,
+    pub at: Instant,
+}
+
+/// Latest simulation results and their generations.
+#[derive(Default)]
+pub struct SimResults {
+    pub replay_posted: u64,
+    pub replay_done: u64,
+    pub runs: HashMap<RunId, Result<RunSim, String>>,
+    pub replay_ms: f64,
+    pub course_posted: u64,
+    pub course_done: u64,
+    pub curves: Option<Result<Vec<CourseResult>, String>>,
+    pub comparison: Option<Result<Comparison, String>>,
+    pub course: Option<Result<(CourseResult, CourseRun), String>>,
+    pub course_ms: f64,
+    /// The parameters cannot be simulated (sentence naming the parameter).
+    pub invalid: Option<String>,
+}
+
+impl SimResults {
+    pub fn replay_updating(&self) -> bool {
+        self.replay_done < self.replay_posted
+    }
+    pub fn course_updating(&self) -> bool {
+        self.course_done < self.course_posted
+    }
+}
+
+/// Time spent building each frame (the part the app controls; rendering is the backend's).
+#[derive(Default)]
+pub struct FrameStats {
+    recent: VecDeque<(Instant, f64)>,
+    /// Start-to-start intervals of consecutive frames, ms (the frame rate while redrawing
+    /// continuously, e.g. during a drag; idle gaps over 100 ms are not frames and are left out).
+    intervals: VecDeque<(Instant, f64)>,
+    last_start: Option<Instant>,
+}
+
+impl FrameStats {
+    fn start(&mut self, now: Instant) {
+        if let Some(prev) = self.last_start {
+            let gap = now.duration_since(prev).as_secs_f64() * 1e3;
+            if gap < 100.0 {
+                self.intervals.push_back((now, gap));
+            }
+        }
+        self.last_start = Some(now);
+        while self.intervals.front().is_some_and(|(t, _)| now.duration_since(*t) > Duration::from_secs(2)) {
+            self.intervals.pop_front();
+        }
+    }
+
+    fn record(&mut self, ms: f64) {
+        let now = Instant::now();
+        self.recent.push_back((now, ms));
+        while self.recent.front().is_some_and(|(t, _)| now.duration_since(*t) > Duration::from_secs(2)) {
+            self.recent.pop_front();
+        }
+    }
+
+    /// Median frame-to-frame interval over the last two seconds, ms (None when idle).
+    pub fn interval(&self) -> Option<f64> {
+        let mut v: Vec<f64> = self.intervals.iter().map(|(_, m)| *m).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied()
+    }
+
+    /// Forget the history (benchmarks measure a gesture, not the load before it).
+    pub fn clear(&mut self) {
+        self.recent.clear();
+        self.intervals.clear();
+    }
+
+    /// (last, median, max) over the last two seconds, ms.
+    pub fn summary(&self) -> (f64, f64, f64) {
+        let mut v: Vec<f64> = self.recent.iter().map(|(_, m)| *m).collect();
+        if v.is_empty() {
+            return (0.0, 0.0, 0.0);
+        }
+        let last = *v.last().unwrap_or(&0.0);
+        v.sort_by(f64::total_cmp);
+        (last, v[v.len() / 2], v[v.len() - 1])
+    }
+}
+
+pub struct App {
+    pub runs: RunSet,
+    pub selected: Option<RunId>,
+    pub view: View,
+    pub params: Params,
+    pub base: PresetSource,
+    pub history: History,
+    /// Load and session problems, one sentence each (runs panel).
+    pub problems: Vec<String>,
+    pub notices: Vec<Notice>,
+    pub sim: SimResults,
+    pub mappings: BTreeMap<String, ColumnMapping>,
+    pub mapping_queue: VecDeque<MappingDialog>,
+    pub dialogs: Dialogs,
+    pub frame: FrameStats,
+    /// Run whose trim editor is open, with the edited window.
+    pub trim_edit: Option<(RunId, f64, f64)>,
+    jobs: Jobs,
+    loading: Vec<Receiver<LoadOutcome>>,
+    config: AppConfig,
+    replay_key: Option<u64>,
+    course_key: Option<u64>,
+    saved_session: Option<Session>,
+    last_save: Instant,
+    waker_set: bool,
+    /// The session's selected run, selected once it has loaded.
+    pending_selection: Option<PathBuf>,
+}
+
+impl App {
+    pub fn new(config: AppConfig) -> App {
+        let (base, _) = PresetSource::bundled("paper-nominal").expect("the bundled nominal preset parses");
+        let mut app = App {
+            runs: RunSet::default(),
+            selected: None,
+            view: View::default(),
+            params: base.preset.params,
+            history: History::new(base.preset.params),
+            base,
+            problems: Vec::new(),
+            notices: Vec::new(),
+            sim: SimResults::default(),
+            mappings: BTreeMap::new(),
+            mapping_queue: VecDeque::new(),
+            dialogs: Dialogs::new(config.native_dialogs),
+            frame: FrameStats::default(),
+            trim_edit: None,
+            jobs: Jobs::start(),
+            loading: Vec::new(),
+            replay_key: None,
+            course_key: None,
+            saved_session: None,
+            last_save: Instant::now(),
+            waker_set: false,
+            pending_selection: None,
+            config,
+        };
+        app.start();
+        app
+    }
+
+    /// Restore the session (or start with the demo), then apply command-line files.
+    fn start(&mut self) {
+        let session = match self.config.session_file.as_deref().map(Session::load) {
+            Some(Ok(s)) => s,
+            Some(Err(e)) => {
+                self.problems.push(e);
+                None
+            }
+            None => None,
+        };
+        let cli_files = std::mem::take(&mut self.config.files);
+        match session {
+            Some(s) => {
+                self.saved_session = Some(s.clone());
+                self.restore(s, cli_files.is_empty());
+            }
+            None if cli_files.is_empty() && self.config.demo_on_first_start => self.load_demo(),
+            None => {}
+        }
+        if !cli_files.is_empty() {
+            self.runs = RunSet::default();
+            self.load_paths(&cli_files);
+        }
+    }
+
+    fn restore(&mut self, s: Session, with_runs: bool) {
+        match PresetSource::resolve(&s.preset) {
+            Ok((p, _)) => self.base = p,
+            Err(e) => self.problems.push(format!("the session's preset could not be restored: {e}")),
+        }
+        let mut params = self.base.preset.params;
+        for (name, v) in &s.params {
+            if let Some(d) = PARAMS.iter().find(|d| d.name == name) {
+                params[d.id] = *v;
+            }
+        }
+        self.params = params;
+        self.history = History::new(params);
+        self.view = s.view;
+        self.mappings = s.mappings.clone();
+        if with_runs {
+            let items: Vec<LoadItem> = s.runs.iter().cloned().map(|state| LoadItem { state }).collect();
+            self.pending_selection = s.selected.clone();
+            self.spawn_load(items);
+        }
+    }
+
+    /// The bundled demo (five synthetic cars) and the nominal preset.
+    pub fn load_demo(&mut self) {
+        match demo::demo_dir() {
+            Ok(dir) => self.load_paths(&[dir]),
+            Err(e) => self.problems.push(e),
+        }
+    }
+
+    /// Load files and folders (dialog, drop, command line, path field).
+    pub fn load_paths(&mut self, paths: &[PathBuf]) {
+        let (files, errors) = loading::expand(paths);
+        self.problems.extend(errors);
+        if files.is_empty() && !paths.is_empty() {
+            self.problems.push(format!(
+                "{}: no recordings (.csv, .txt, .tsv) found",
+                paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+            ));
+        }
+        let items = files.into_iter().map(|path| LoadItem { state: RunState { path, ..Default::default() } }).collect();
+        self.spawn_load(items);
+    }
+
+    fn spawn_load(&mut self, items: Vec<LoadItem>) {
+        if items.is_empty() {
+            return;
+        }
+        let waker = self.jobs.waker.clone();
+        let rx = loading::spawn(items, self.mappings.clone(), move || {
+            if let Ok(g) = waker.lock() {
+                if let Some(f) = g.as_ref() {
+                    f();
+                }
+            }
+        });
+        self.loading.push(rx);
+    }
+
+    /// Something is still running in the background.
+    pub fn busy(&self) -> bool {
+        !self.loading.is_empty() || self.sim.replay_updating() || self.sim.course_updating() || self.dialogs.busy()
+    }
+
+    pub fn loading(&self) -> bool {
+        !self.loading.is_empty()
+    }
+
+    pub fn selected_run(&self) -> Option<&LoadedRun> {
+        self.selected.and_then(|id| self.runs.get(id))
+    }
+
+    /// The car the views compare: the selected run's, else the first loaded.
+    pub fn active_car(&self) -> Option<String> {
+        self.selected_run().map(LoadedRun::car).or_else(|| self.runs.cars().into_iter().next())
+    }
+
+    pub fn sim_of(&self, id: RunId) -> Option<&Result<RunSim, String>> {
+        self.sim.runs.get(&id)
+    }
+
+    pub fn notify(&mut self, text: impl Into<String>, error: bool) {
+        self.notices.push(Notice { text: text.into(), error, at: Instant::now() });
+        if self.notices.len() > 20 {
+            self.notices.remove(0);
+        }
+    }
+
+    /// Load a preset as the new base (history restarts: the base of the % column changed).
+    pub fn use_preset(&mut self, src: PresetSource, warnings: Vec<String>) {
+        self.params = src.preset.params;
+        self.history = History::new(self.params);
+        self.notify(format!("preset {} loaded", src.preset.name), false);
+        for w in warnings {
+            self.notify(w, false);
+        }
+        self.base = src;
+    }
+
+    /// The current parameters differ from the loaded preset.
+    pub fn modified(&self) -> bool {
+        self.params != self.base.preset.params
+    }
+
+    /// Sources of the active car's visible runs (preset provenance).
+    fn source_runs(&self) -> Vec<String> {
+        let Some(car) = self.active_car() else { return Vec::new() };
+        self.runs.visible_of(&car).map(|r| r.path.display().to_string()).collect()
+    }
+
+    /// Save the current parameters as a preset file (atomic).
+    pub fn save_preset_to(&mut self, path: &Path, make_current: bool) {
+        let path = presets::with_extension(path.to_path_buf(), "json");
+        let preset = presets::build(&presets::name_for(&path), &self.params, &self.base, &self.source_runs());
+        match preset.save(&path) {
+            Ok(()) => {
+                self.notify(format!("preset saved to {}", path.display()), false);
+                if make_current {
+                    self.base = PresetSource { preset, path: Some(path) };
+                    self.history = History::new(self.params);
+                }
+            }
+            Err(e) => self.notify(e.to_string(), true),
+        }
+    }
+
+    /// Save to the current file, or ask where when the preset is bundled.
+    pub fn save_preset(&mut self) {
+        match self.base.path.clone() {
+            Some(p) => self.save_preset_to(&p, true),
+            None => self.dialogs.request(Purpose::SavePresetAs, &format!("{}-edited.json", self.base.preset.name)),
+        }
+    }
+
+    pub fn export_flat_to(&mut self, path: &Path) {
+        let path = presets::with_extension(path.to_path_buf(), "csv");
+        let preset = presets::build(&presets::name_for(&path), &self.params, &self.base, &self.source_runs());
+        match presets::export_flat(&preset, &path) {
+            Ok(()) => self.notify(format!("parameter table exported to {}", path.display()), false),
+            Err(e) => self.notify(e, true),
+        }
+    }
+
+    pub fn open_preset(&mut self, path: &Path) {
+        match PresetSource::open(path) {
+            Ok((src, w)) => self.use_preset(src, w),
+            Err(e) => self.notify(e, true),
+        }
+    }
+
+    /// A path chosen in a dialog or typed in the path field.
+    pub fn path_chosen(&mut self, purpose: Purpose, paths: Vec<PathBuf>) {
+        let Some(first) = paths.first().cloned() else { return };
+        self.dialogs.remember_dir(&paths);
+        match purpose {
+            Purpose::OpenRecordings | Purpose::OpenFolder => self.load_paths(&paths),
+            Purpose::OpenPreset => self.open_preset(&first),
+            Purpose::SavePresetAs => self.save_preset_to(&first, true),
+            Purpose::ExportPresetJson => self.save_preset_to(&first, false),
+            Purpose::ExportFlatTable => self.export_flat_to(&first),
+        }
+    }
+
+    pub fn remove_run(&mut self, id: RunId) {
+        self.runs.remove(id);
+        self.sim.runs.remove(&id);
+        if self.selected == Some(id) {
+            self.selected = self.runs.runs.first().map(|r| r.id);
+        }
+    }
+
+    // ----- background results ------------------------------------------------------------
+
+    fn poll_background(&mut self) {
+        let mut i = 0;
+        while i < self.loading.len() {
+            let mut done = false;
+            while let Ok(o) = self.loading[i].try_recv() {
+                match o {
+                    LoadOutcome::Loaded(run) => self.add_run(*run),
+                    LoadOutcome::NeedsMapping(n) => {
+                        let n = *n;
+                        self.mapping_queue.push_back(MappingDialog::new(n.path, n.bytes, n.layout, n.guess, n.state, &self.mappings));
+                    }
+                    LoadOutcome::Failed(e) => self.problems.push(e),
+                    LoadOutcome::Done => done = true,
+                }
+            }
+            if done {
+                self.loading.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+        while let Ok(reply) = self.jobs.replies.try_recv() {
+            match reply {
+                Reply::Replay(r) if r.gen >= self.sim.replay_done => {
+                    // An early reply (selected run only) is done for what the views draw; the
+                    // rest follows unless a newer request superseded it.
+                    if r.complete || r.gen == self.sim.replay_posted {
+                        self.sim.replay_done = r.gen;
+                    }
+                    self.sim.replay_ms = r.elapsed_ms;
+                    for (id, res) in r.runs {
+                        self.sim.runs.insert(id, res);
+                    }
+                }
+                Reply::Course(r) if r.gen >= self.sim.course_done => {
+                    self.sim.course_done = r.gen;
+                    self.sim.course_ms = r.elapsed_ms;
+                    self.sim.curves = Some(r.curves);
+                    self.sim.comparison = r.comparison;
+                    self.sim.course = r.course;
+                }
+                _ => {}
+            }
+        }
+        if let Some((purpose, paths)) = self.dialogs.poll() {
+            self.path_chosen(purpose, paths);
+        }
+    }
+
+    pub fn add_run(&mut self, run: LoadedRun) {
+        for w in &run.warnings {
+            self.notify(w.clone(), false);
+        }
+        let path = run.path.clone();
+        let id = self.runs.add(run);
+        let wanted = self.pending_selection.as_ref().is_some_and(|p| *p == path);
+        if wanted || self.selected.is_none() {
+            self.selected = Some(id);
+            if wanted {
+                self.pending_selection = None;
+            }
+        }
+    }
+
+    /// Post simulation requests when what they depend on changed (a hash over parameters and
+    /// the runs in play, compared frame to frame).
+    fn submit_jobs(&mut self) {
+        if let Err(e) = self.params.validate() {
+            self.sim.invalid = Some(e.to_string());
+            return;
+        }
+        self.sim.invalid = None;
+        let car = self.active_car();
+        let mut jobs: Vec<ReplayJob> = Vec::new();
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        self.params.values.iter().for_each(|v| v.to_bits().hash(&mut h));
+        for r in &self.runs.runs {
+            let in_play = (!r.hidden && Some(r.car()) == car) || Some(r.id) == self.selected;
+            if let (true, Ok(input)) = (in_play, &r.input) {
+                (r.id, r.trim.map(|(a, b)| (a.to_bits(), b.to_bits()))).hash(&mut h);
+                jobs.push(ReplayJob { id: r.id, rec: r.rec.clone(), input: input.clone() });
+            }
+        }
+        // The selected run first: the worker replies with it alone before the others.
+        if let Some(i) = jobs.iter().position(|j| Some(j.id) == self.selected) {
+            jobs.swap(0, i);
+        }
+        self.selected.hash(&mut h);
+        let key = h.finish();
+        if self.replay_key != Some(key) {
+            self.replay_key = Some(key);
+            self.sim.replay_posted += 1;
+            self.jobs.post_replay(ReplayRequest { gen: self.sim.replay_posted, params: self.params, runs: jobs });
+        }
+        // Closed-loop runs only for the views that draw them (they cost tens of ms each).
+        if !self.view.needs_course_runs() {
+            return;
+        }
+        let car_runs: Vec<CarRun> = match &car {
+            Some(c) => self.runs.visible_of(c).filter_map(|r| r.car_run.clone()).collect(),
+            None => Vec::new(),
+        };
+        let mut bs: Vec<f64> = car_runs.iter().map(|r| r.cone_distance_m).collect();
+        bs.sort_by(f64::total_cmp);
+        bs.dedup_by(|a, b| (*a - *b).abs() < 0.5);
+        if bs.is_empty() {
+            bs = vec![35.0, 55.0];
+        }
+        let course = match self.selected_run() {
+            Some(r) => Some((
+                r.rec.cone_offset_m().unwrap_or(3.0),
+                r.cone_distance().unwrap_or(35.0),
+                r.metrics.as_ref().map(|m| m.mean_speed_kmh).unwrap_or(50.0).max(5.0),
+            )),
+            None => Some((3.0, 35.0, 50.0)),
+        };
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        key.hash(&mut h);
+        for r in &car_runs {
+            (r.source.as_str(), r.metrics.mean_speed_kmh.to_bits(), r.metrics.steering_sensitivity_g_per_100deg.to_bits()).hash(&mut h);
+        }
+        course.map(|(a, b, v)| (a.to_bits(), b.to_bits(), v.to_bits())).hash(&mut h);
+        let ckey = h.finish();
+        if self.course_key != Some(ckey) {
+            self.course_key = Some(ckey);
+            self.sim.course_posted += 1;
+            self.jobs.post_course(CourseRequest {
+                gen: self.sim.course_posted,
+                params: self.params,
+                car_runs,
+                cone_distances: bs,
+                speeds_kmh: CURVE_SPEEDS_KMH.to_vec(),
+                course,
+            });
+        }
+    }
+
+    // ----- session ---------------------------------------------------------------------------
+
+    pub fn session(&self) -> Session {
+        let params = PARAMS.iter().map(|d| (d.name.to_string(), self.params[d.id])).collect();
+        Session {
+            version: 1,
+            runs: self.runs.runs.iter().map(LoadedRun::state).collect(),
+            preset: self.base.reference(),
+            params,
+            view: self.view,
+            selected: self.selected_run().map(|r| r.path.clone()),
+            mappings: self.mappings.clone(),
+        }
+    }
+
+    /// Save the session if it changed (at most once a second; always when `force`).
+    pub fn autosave(&mut self, force: bool) {
+        let Some(path) = self.config.session_file.clone() else { return };
+        // While files are still loading the run list is incomplete: do not overwrite the session.
+        if self.loading() && !force {
+            return;
+        }
+        if !force && self.last_save.elapsed() < Duration::from_secs(1) {
+            return;
+        }
+        let s = self.session();
+        if self.saved_session.as_ref() == Some(&s) {
+            return;
+        }
+        self.last_save = Instant::now();
+        match s.save(&path) {
+            Ok(()) => self.saved_session = Some(s),
+            Err(e) => self.notify(e, true),
+        }
+    }
+
+    // ----- the frame ---------------------------------------------------------------------
+
+    /// Build one frame (what `eframe::App::ui` and the headless tests call).
+    pub fn show(&mut self, ui: &mut egui::Ui) {
+        let t0 = Instant::now();
+        self.frame.start(t0);
+        let ctx = ui.ctx().clone();
+        if !self.waker_set {
+            if let Ok(mut g) = self.jobs.waker.lock() {
+                let c = ctx.clone();
+                *g = Some(Box::new(move || c.request_repaint()));
+            }
+            self.waker_set = true;
+        }
+        self.poll_background();
+        self.handle_drops(&ctx);
+        self.shortcuts(&ctx);
+
+        egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui));
+        egui::Panel::bottom("status_bar").show(ui, |ui| self.status_bar(ui));
+        egui::Panel::left("runs_panel").resizable(true).default_size(300.0).min_size(220.0).show(ui, |ui| runs_panel::ui(ui, self));
+        egui::Panel::right("params_panel").resizable(true).default_size(450.0).min_size(260.0).show(ui, |ui| params_panel::ui(ui, self));
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.view_tabs(ui);
+            ui.separator();
+            let view = self.view;
+            views::show(view, ui, self);
+        });
+        mapping::show(&ctx, self);
+
+        // Commit the parameter edit to the undo history once the pointer is released, so a
+        // drag is one undo step but re-simulates on every frame.
+        let dragging = ctx.input(|i| i.pointer.any_down());
+        self.history.end_frame(self.params, dragging);
+        self.submit_jobs();
+        if !dragging {
+            self.autosave(false);
+        }
+        self.frame.record(t0.elapsed().as_secs_f64() * 1e3);
+        if self.config.continuous_redraw {
+            ctx.request_repaint();
+        } else if self.busy() {
+            // The workers wake us too; this is the fallback for the loader and dialogs.
+            ctx.request_repaint_after(Duration::from_millis(50));
+        }
+    }
+
+    fn handle_drops(&mut self, ctx: &egui::Context) {
+        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).collect());
+        if !dropped.is_empty() {
+            self.dialogs.remember_dir(&dropped);
+            let (presets, recordings): (Vec<PathBuf>, Vec<PathBuf>) =
+                dropped.into_iter().partition(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")));
+            for p in presets {
+                self.open_preset(&p);
+            }
+            self.load_paths(&recordings);
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let redo2 = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
+        let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+        let open = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+        // Redo first: Ctrl+Shift+Z also matches a plain Ctrl+Z check.
+        let (r, u, s, o) = ctx.input_mut(|i| {
+            (
+                i.consume_shortcut(&redo) || i.consume_shortcut(&redo2),
+                i.consume_shortcut(&undo),
+                i.consume_shortcut(&save),
+                i.consume_shortcut(&open),
+            )
+        });
+        if r {
+            if let Some(p) = self.history.redo(self.params) {
+                self.params = p;
+            }
+        }
+        if u {
+            if let Some(p) = self.history.undo(self.params) {
+                self.params = p;
+            }
+        }
+        if s {
+            self.save_preset();
+        }
+        if o {
+            self.dialogs.request(Purpose::OpenRecordings, "");
+        }
+    }
+}
+
+impl eframe::App for App {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.show(ui);
+    }
+
+    fn on_exit(&mut self, _gl: Option<&eframe::glow::Context>) {
+        self.autosave(true);
+    }
+}

@@ -1,0 +1,274 @@
+//! Simulation work off the UI thread.
+//!
+//! Two workers, each with a one-slot mailbox that keeps only the newest request: while a slider
+//! is dragged the UI posts a request every frame, and a worker that finishes a job picks up the
+//! latest parameters and skips the ones in between, so results never queue up behind the user.
+//! - replay worker: open-loop replays of the active car's visible runs (a few ms each);
+//! - course worker: closed-loop double lane changes (metric-vs-speed curves, the comparison at
+//!   the car's recorded speeds, and the course of the selected run), tens of ms each.
+//!
+//! Results carry the generation of their request; the UI shows "updating…" while the newest
+//! generation is not back, and keeps drawing the previous results meanwhile.
+
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::analysis::evaluate::{evaluate_course, evaluate_grid, CourseResult};
+use crate::analysis::tune::{compare, CarRun, Comparison};
+use crate::data::Recording;
+use crate::metrics::{self, LoopSignals, Metrics};
+use crate::model::{Model, Params};
+use crate::sim::{self, Course, CourseRun, ReplayInput, ReplayRun, SimConfig};
+
+use super::runs::RunId;
+
+/// Wakes the UI when a result arrives (set to `Context::request_repaint` once a context exists).
+pub type Waker = Arc<Mutex<Option<Box<dyn Fn() + Send>>>>;
+
+fn wake(w: &Waker) {
+    if let Ok(g) = w.lock() {
+        if let Some(f) = g.as_ref() {
+            f();
+        }
+    }
+}
+
+/// A one-slot mailbox: `post` replaces whatever is waiting.
+struct Slot<T> {
+    value: Mutex<Option<T>>,
+    ready: Condvar,
+    /// Set when the window goes away: the worker finishes its job and ends.
+    closed: std::sync::atomic::AtomicBool,
+}
+
+impl<T> Slot<T> {
+    fn new() -> Arc<Self> {
+        Arc::new(Slot { value: Mutex::new(None), ready: Condvar::new(), closed: false.into() })
+    }
+
+    fn close(&self) {
+        self.closed.store(true, std::sync::atomic::Ordering::SeqCst);
+        // Take the lock so a worker between its check and its wait cannot miss the wake-up.
+        let _g = self.value.lock();
+        self.ready.notify_all();
+    }
+    fn post(&self, v: T) {
+        if let Ok(mut g) = self.value.lock() {
+            *g = Some(v);
+            self.ready.notify_one();
+        }
+    }
+    fn has_waiting(&self) -> bool {
+        self.value.lock().map(|g| g.is_some()).unwrap_or(false)
+    }
+
+    /// Blocks until a request is waiting; None when closed or the lock is poisoned (the worker
+    /// then ends).
+    fn take(&self) -> Option<T> {
+        let mut g = self.value.lock().ok()?;
+        loop {
+            if self.closed.load(std::sync::atomic::Ordering::SeqCst) {
+                return None;
+            }
+            if let Some(v) = g.take() {
+                return Some(v);
+            }
+            g = self.ready.wait(g).ok()?;
+        }
+    }
+}
+
+/// One run to replay.
+#[derive(Clone)]
+pub struct ReplayJob {
+    pub id: RunId,
+    pub rec: Arc<Recording>,
+    pub input: Arc<ReplayInput>,
+}
+
+pub struct ReplayRequest {
+    pub gen: u64,
+    pub params: Params,
+    pub runs: Vec<ReplayJob>,
+}
+
+/// The model side of one recorded run.
+#[derive(Clone, Debug)]
+pub struct RunSim {
+    pub replay: ReplayRun,
+    pub metrics: Result<Metrics, String>,
+    pub loops: Result<LoopSignals, String>,
+}
+
+pub struct ReplayReply {
+    pub gen: u64,
+    pub runs: Vec<(RunId, Result<RunSim, String>)>,
+    /// False for the early reply with the first run only (the selected one, which the views
+    /// draw), so a drag redraws at the speed of one replay, not of all of them.
+    pub complete: bool,
+    pub elapsed_ms: f64,
+}
+
+pub struct CourseRequest {
+    pub gen: u64,
+    pub params: Params,
+    /// The active car's runs usable for the comparison.
+    pub car_runs: Vec<CarRun>,
+    /// Cone distances and speeds of the simulated metric-vs-speed curves.
+    pub cone_distances: Vec<f64>,
+    pub speeds_kmh: Vec<f64>,
+    /// (a, b, speed km/h) of the course view.
+    pub course: Option<(f64, f64, f64)>,
+}
+
+pub struct CourseReply {
+    pub gen: u64,
+    pub curves: Result<Vec<CourseResult>, String>,
+    pub comparison: Option<Result<Comparison, String>>,
+    pub course: Option<Result<(CourseResult, CourseRun), String>>,
+    pub elapsed_ms: f64,
+}
+
+pub enum Reply {
+    Replay(ReplayReply),
+    Course(Box<CourseReply>),
+}
+
+pub struct Jobs {
+    replay: Arc<Slot<ReplayRequest>>,
+    course: Arc<Slot<CourseRequest>>,
+    pub replies: Receiver<Reply>,
+    pub waker: Waker,
+}
+
+impl Jobs {
+    pub fn start() -> Self {
+        let (tx, rx) = channel();
+        let waker: Waker = Arc::new(Mutex::new(None));
+        let replay: Arc<Slot<ReplayRequest>> = Slot::new();
+        let course = Slot::new();
+        // The workers' parallel loops run in their own pool, one thread short of the machine, so
+        // the UI thread always has a core while a drag keeps them busy.
+        let threads = std::thread::available_parallelism().map_or(2, |n| n.get()).saturating_sub(1).max(1);
+        let pool =
+            rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(|i| format!("steertune-sim-{i}")).build().ok().map(Arc::new);
+        let (p1, p2) = (pool.clone(), pool);
+        {
+            let (slot, tx, waker) = (replay.clone(), tx.clone(), waker.clone());
+            let _ = std::thread::Builder::new().name("steertune-replay".into()).spawn(move || {
+                while let Some(req) = slot.take() {
+                    let t0 = Instant::now();
+                    let (first, rest) = req.runs.split_at(req.runs.len().min(1));
+                    let early = ReplayReply {
+                        gen: req.gen,
+                        runs: in_pool(&p1, || replay_all(&req.params, first)),
+                        complete: rest.is_empty(),
+                        elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
+                    };
+                    let complete = early.complete;
+                    if tx.send(Reply::Replay(early)).is_err() {
+                        return;
+                    }
+                    wake(&waker);
+                    // A newer request makes the other runs' replays stale: skip them.
+                    if complete || slot.has_waiting() {
+                        continue;
+                    }
+                    let runs = in_pool(&p1, || replay_all(&req.params, rest));
+                    if tx
+                        .send(Reply::Replay(ReplayReply {
+                            gen: req.gen,
+                            runs,
+                            complete: true,
+                            elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
+                        }))
+                        .is_err()
+                    {
+                        return;
+                    }
+                    wake(&waker);
+                }
+            });
+        }
+        spawn_worker("steertune-course", course.clone(), tx, waker.clone(), move |r| {
+            Reply::Course(Box::new(in_pool(&p2, || run_course(r))))
+        });
+        Jobs { replay, course, replies: rx, waker }
+    }
+
+    pub fn post_replay(&self, r: ReplayRequest) {
+        self.replay.post(r);
+    }
+
+    pub fn post_course(&self, r: CourseRequest) {
+        self.course.post(r);
+    }
+}
+
+impl Drop for Jobs {
+    fn drop(&mut self) {
+        self.replay.close();
+        self.course.close();
+    }
+}
+
+fn spawn_worker<T: Send + 'static>(
+    name: &str,
+    slot: Arc<Slot<T>>,
+    tx: Sender<Reply>,
+    waker: Waker,
+    work: impl Fn(T) -> Reply + Send + 'static,
+) {
+    let _ = std::thread::Builder::new().name(name.into()).spawn(move || {
+        while let Some(req) = slot.take() {
+            if tx.send(work(req)).is_err() {
+                return; // the window is gone
+            }
+            wake(&waker);
+        }
+    });
+}
+
+fn in_pool<R: Send>(pool: &Option<Arc<rayon::ThreadPool>>, f: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(p) => p.install(f),
+        None => f(),
+    }
+}
+
+/// Run `f`, turning a panic (a library bug, never user data) into a sentence, so one bad
+/// simulation cannot leave the window "updating…" forever.
+pub fn guarded<R>(what: &str, f: impl FnOnce() -> Result<R, String>) -> Result<R, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| {
+        let msg = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default();
+        Err(format!("internal error in {what} ({msg}); please report it with the file and parameters used"))
+    })
+}
+
+fn replay_all(params: &Params, jobs: &[ReplayJob]) -> Vec<(RunId, Result<RunSim, String>)> {
+    let model = Model::new(params).map_err(|e| e.to_string());
+    jobs.par_iter()
+        .map(|job| {
+            let out = guarded("the replay", || {
+                let m = model.as_ref().map_err(Clone::clone)?;
+                let replay = sim::replay(m, &job.input).map_err(|e| format!("{}: {e}", job.rec.source))?;
+                let metrics = metrics::of_replay(&job.rec, &replay).map_err(|e| e.to_string());
+                let loops = metrics::loops_of_replay(&job.rec, &replay).map_err(|e| e.to_string());
+                Ok(RunSim { replay, metrics, loops })
+            });
+            (job.id, out)
+        })
+        .collect()
+}
+
+fn run_course(r: CourseRequest) -> CourseReply {
+    let t0 = Instant::now();
+    let cfg = SimConfig::default();
+    let curves = guarded("the metric curves", || evaluate_grid(&r.params, 3.0, &r.cone_distances, &r.speeds_kmh, &cfg));
+    let comparison = (!r.car_runs.is_empty()).then(|| guarded("the comparison", || compare(&r.params, &r.car_runs, &cfg)));
+    let course = r.course.map(|(a, b, v)| guarded("the course run", || evaluate_course(&r.params, &Course::new(a, b), v, &cfg)));
+    CourseReply { gen: r.gen, curves, comparison, course, elapsed_ms: t0.elapsed().as_secs_f64() * 1e3 }
+}

@@ -1,0 +1,171 @@
+//! Loading recordings off the UI thread: files and folders in, one outcome per file out.
+//!
+//! Canonical files and AiM exports load directly (`data::read_recording`); other logger CSVs load
+//! through a remembered column mapping for their layout, or come back as `NeedsMapping` for the
+//! mapping dialog. Each file fails alone: an error is one sentence naming the file (and line),
+//! and the other files still load.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{channel, Receiver};
+
+use crate::data::{self, ColumnMapping, FileLayout, LayoutKind};
+
+use super::runs::LoadedRun;
+use super::session::{MappedInfo, RunState};
+
+/// Extensions treated as recordings when a folder is opened.
+const RECORDING_EXTENSIONS: [&str; 3] = ["csv", "txt", "tsv"];
+
+/// One file to load, with what the session knew about it.
+#[derive(Clone, Debug)]
+pub struct LoadItem {
+    pub state: RunState,
+}
+
+/// A logger CSV with no remembered mapping: what the mapping dialog needs.
+pub struct NeedsMapping {
+    pub path: PathBuf,
+    pub bytes: Vec<u8>,
+    pub layout: FileLayout,
+    pub guess: Option<ColumnMapping>,
+    pub state: RunState,
+}
+
+pub enum LoadOutcome {
+    Loaded(Box<LoadedRun>),
+    /// Ask the user for a column mapping.
+    NeedsMapping(Box<NeedsMapping>),
+    Failed(String),
+    /// Everything sent.
+    Done,
+}
+
+/// Files of `paths`, folders expanded recursively (sorted, recordings only).
+pub fn expand(paths: &[PathBuf]) -> (Vec<PathBuf>, Vec<String>) {
+    let mut files = Vec::new();
+    let mut errors = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            walk(p, &mut files, &mut errors);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    (files, errors)
+}
+
+fn walk(dir: &Path, files: &mut Vec<PathBuf>, errors: &mut Vec<String>) {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) => return errors.push(format!("{}: cannot read the folder: {e}", dir.display())),
+    };
+    let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for p in paths {
+        if p.is_dir() {
+            walk(&p, files, errors);
+        } else if p.extension().and_then(|e| e.to_str()).is_some_and(|e| RECORDING_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str())) {
+            files.push(p);
+        }
+    }
+}
+
+/// Start loading on a background thread; outcomes arrive on the receiver, then `Done`.
+pub fn spawn(items: Vec<LoadItem>, mappings: BTreeMap<String, ColumnMapping>, wake: impl Fn() + Send + 'static) -> Receiver<LoadOutcome> {
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        use rayon::prelude::*;
+        // Files are independent; the replay input and metrics of each take a few ms.
+        let outcomes: Vec<LoadOutcome> = items
+            .into_par_iter()
+            .map(|it| {
+                let path = it.state.path.clone();
+                match super::jobs::guarded(&format!("loading {}", path.display()), || Ok(load_one(it.state, &mappings))) {
+                    Ok(o) => o,
+                    Err(e) => LoadOutcome::Failed(e),
+                }
+            })
+            .collect();
+        for o in outcomes {
+            if tx.send(o).is_err() {
+                return;
+            }
+        }
+        let _ = tx.send(LoadOutcome::Done);
+        wake();
+    });
+    rx
+}
+
+/// Load one file (also used synchronously after the mapping dialog).
+pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> LoadOutcome {
+    let path = state.path.clone();
+    let source = path.display().to_string();
+    let bytes = match std::fs::read(&path) {
+        Ok(b) => b,
+        Err(e) => return LoadOutcome::Failed(data::DataError::io(&source, "read", e).to_string()),
+    };
+    let layout = match data::sniff_layout(&bytes, &source) {
+        Ok(l) => l,
+        Err(e) => return LoadOutcome::Failed(e.to_string()),
+    };
+    let key = layout.key();
+    // A file mapped before (session) or a layout mapped before (this file's siblings).
+    let remembered = state.mapped.as_ref().and_then(|m| mappings.get(&m.layout_key)).or_else(|| mappings.get(&key));
+    match (layout.kind, remembered) {
+        (LayoutKind::Canonical, _) => finish(path, data::parse_canonical(&bytes, &source), None, &state),
+        (_, Some(mapping)) => {
+            let info = state.mapped.clone().unwrap_or_else(|| MappedInfo {
+                layout_key: key.clone(),
+                car: default_car(&path),
+                cone_distance_m: None,
+                cone_offset_m: 3.0,
+            });
+            let report = data::read_mapped(&bytes, &source, mapping).map(|mut r| {
+                apply_info(&mut r.recording, &info);
+                r
+            });
+            finish(path, report, Some(info), &state)
+        }
+        (LayoutKind::Aim, None) => match data::read_aim(&bytes, &source, None) {
+            Ok(r) => finish(path, Ok(r), None, &state),
+            Err(_) => LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: data::guess_mapping(&layout), path, bytes, layout, state })),
+        },
+        (LayoutKind::Generic, None) => {
+            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: data::guess_mapping(&layout), path, bytes, layout, state }))
+        }
+    }
+}
+
+fn finish(path: PathBuf, report: Result<data::LoadReport, data::DataError>, mapped: Option<MappedInfo>, state: &RunState) -> LoadOutcome {
+    match report {
+        Ok(r) => {
+            let mut warnings = r.warnings;
+            if r.skipped_rows > 0 && !warnings.iter().any(|w| w.contains("skipped")) {
+                warnings.push(format!("{}: {} row(s) skipped", path.display(), r.skipped_rows));
+            }
+            let mut run = LoadedRun::new(path, r.recording, warnings, mapped, state.trim);
+            run.hidden = state.hidden;
+            LoadOutcome::Loaded(Box::new(run))
+        }
+        Err(e) => LoadOutcome::Failed(e.to_string()),
+    }
+}
+
+/// The test conditions a logger file lacks, typed in the mapping dialog.
+pub fn apply_info(rec: &mut data::Recording, info: &MappedInfo) {
+    use crate::data::recording::{META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M};
+    if !info.car.trim().is_empty() {
+        rec.set_meta(META_CAR, info.car.trim());
+    }
+    if let Some(b) = info.cone_distance_m {
+        rec.set_meta(META_CONE_DISTANCE_M, b);
+    }
+    rec.set_meta(META_CONE_OFFSET_M, info.cone_offset_m);
+}
+
+/// A logger file names no car; its folder usually does.
+pub fn default_car(path: &Path) -> String {
+    path.parent().and_then(Path::file_name).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "unknown car".into())
+}

@@ -1,0 +1,196 @@
+//! The window's chrome around the views: the top bar (files, presets, undo/redo), the typed-path
+//! bar that stands in for the file dialog, the view tabs and the status bar (messages and the
+//! frame-time overlay).
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use eframe::egui::{self, Key, RichText};
+
+use super::dialogs::Purpose;
+use super::plots;
+use super::presets::{self, PresetSource};
+use super::views::View;
+use super::{demo, App};
+
+impl App {
+    pub(super) fn top_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.strong("SteerTune");
+            ui.separator();
+            if ui
+                .button("Open recordings…")
+                .on_hover_text("Canonical CSV, AiM exports or any logger CSV (Ctrl+O); or drop files and folders on the window")
+                .clicked()
+            {
+                self.dialogs.request(Purpose::OpenRecordings, "");
+            }
+            if ui.button("Open folder…").clicked() {
+                self.dialogs.request(Purpose::OpenFolder, "");
+            }
+            if ui.button("Load demo").on_hover_text("The bundled synthetic demo: five cars modelled on the paper's Table 1").clicked() {
+                self.load_demo();
+            }
+            ui.separator();
+            let name = &self.base.preset.name;
+            let label = if self.modified() { format!("Preset: {name} (modified)") } else { format!("Preset: {name}") };
+            ui.label(RichText::new(label).strong()).on_hover_text(if self.base.description().is_empty() {
+                "no description"
+            } else {
+                self.base.description()
+            });
+            ui.menu_button("Presets", |ui| {
+                if ui.button("Open preset file…").clicked() {
+                    self.dialogs.request(Purpose::OpenPreset, "");
+                    ui.close();
+                }
+                ui.separator();
+                ui.label(RichText::new("bundled").weak());
+                for (name, _) in crate::preset::BUNDLED {
+                    if ui.button(*name).clicked() {
+                        match PresetSource::bundled(name) {
+                            Ok((src, w)) => self.use_preset(src, w),
+                            Err(e) => self.notify(e, true),
+                        }
+                        ui.close();
+                    }
+                }
+                let demo = demo::demo_presets();
+                if !demo.is_empty() {
+                    ui.separator();
+                    ui.label(RichText::new("demo cars (base presets, no hidden effect)").weak());
+                    for p in demo {
+                        if ui.button(presets::name_for(&p)).clicked() {
+                            self.open_preset(&p);
+                            ui.close();
+                        }
+                    }
+                }
+            });
+            if ui.button("Save").on_hover_text("Save to the preset's file (Ctrl+S); a bundled preset asks for a new file").clicked() {
+                self.save_preset();
+            }
+            if ui.button("Save as…").clicked() {
+                self.dialogs.request(Purpose::SavePresetAs, &format!("{}.json", self.base.preset.name));
+            }
+            ui.menu_button("Export", |ui| {
+                if ui.button("Preset JSON (SPEC §14)…").clicked() {
+                    self.dialogs.request(Purpose::ExportPresetJson, &format!("{}-export.json", self.base.preset.name));
+                    ui.close();
+                }
+                if ui
+                    .button("Flat parameter table (CSV)…")
+                    .on_hover_text("parameter, symbol, value, unit: for porting to another simulator (the paper's X-Car column)")
+                    .clicked()
+                {
+                    self.dialogs.request(Purpose::ExportFlatTable, &format!("{}-table.csv", self.base.preset.name));
+                    ui.close();
+                }
+            });
+            ui.separator();
+            if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
+                if let Some(p) = self.history.undo(self.params) {
+                    self.params = p;
+                }
+            }
+            if ui.add_enabled(self.history.can_redo(), egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
+                if let Some(p) = self.history.redo(self.params) {
+                    self.params = p;
+                }
+            }
+            if self.dialogs.availability.is_ok()
+                && ui.small_button("type a path").on_hover_text("Open or save by typing a path instead of using the file dialog").clicked()
+            {
+                self.dialogs.show_field(Purpose::OpenRecordings, "", None);
+            }
+        });
+        self.path_field(ui);
+    }
+
+    /// The typed-path bar (fallback for the file dialog).
+    fn path_field(&mut self, ui: &mut egui::Ui) {
+        let Some(field) = self.dialogs.field.as_mut() else { return };
+        let mut chosen = None;
+        let mut close = false;
+        ui.horizontal_wrapped(|ui| {
+            if let Some(why) = &field.reason {
+                ui.label(RichText::new(why).color(plots::WARN));
+            }
+            ui.label(RichText::new(field.purpose.title()).strong());
+            let label = ui.label("path");
+            let edit = ui
+                .add(egui::TextEdit::singleline(&mut field.text).desired_width(420.0).hint_text("path to a file or folder"))
+                .labelled_by(label.id);
+            let enter = edit.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter));
+            if ui.button(field.purpose.action()).clicked() || enter {
+                let t = field.text.trim();
+                if !t.is_empty() {
+                    chosen = Some((field.purpose, PathBuf::from(expand_home(t))));
+                }
+            }
+            if ui.button("Cancel").clicked() {
+                close = true;
+            }
+        });
+        if let Some((purpose, path)) = chosen {
+            self.dialogs.field = None;
+            self.path_chosen(purpose, vec![path]);
+        } else if close {
+            self.dialogs.field = None;
+        }
+    }
+
+    pub(super) fn view_tabs(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            for v in View::ALL {
+                ui.selectable_value(&mut self.view, v, v.label()).on_hover_text(format!("paper {}", v.figure()));
+            }
+            if self.sim.replay_updating() || (self.view.needs_course_runs() && self.sim.course_updating()) || self.loading() {
+                ui.separator();
+                ui.spinner();
+                ui.label(RichText::new(if self.loading() { "loading…" } else { "updating…" }).color(plots::WARN));
+            }
+            if let Some(e) = &self.sim.invalid {
+                ui.separator();
+                ui.label(RichText::new(format!("not simulated: {e}")).color(plots::ERROR));
+            }
+        });
+    }
+
+    pub(super) fn status_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let (last, med, max) = self.frame.summary();
+            ui.label(RichText::new(format!("frame {last:.1} ms (median {med:.1}, max {max:.1} over 2 s)")).monospace().small())
+                .on_hover_text("Time to build the frame's UI on the UI thread (rendering excluded). Simulations run on worker threads.");
+            if let Some(iv) = self.frame.interval() {
+                ui.label(RichText::new(format!("· frame interval {iv:.1} ms")).monospace().small()).on_hover_text(
+                    "Median time between consecutive frames while the window redraws continuously (drags, updates), rendering included.",
+                );
+            }
+            ui.label(
+                RichText::new(format!("· replays {:.0} ms · closed loop {:.0} ms", self.sim.replay_ms, self.sim.course_ms))
+                    .monospace()
+                    .small(),
+            );
+            ui.separator();
+            self.notices.retain(|n| n.at.elapsed() < Duration::from_secs(if n.error { 30 } else { 8 }));
+            if let Some(n) = self.notices.last() {
+                let c = if n.error { plots::ERROR } else { ui.visuals().text_color() };
+                ui.label(RichText::new(&n.text).color(c));
+            }
+        });
+    }
+}
+
+impl PresetSource {
+    fn description(&self) -> &str {
+        &self.preset.description
+    }
+}
+
+fn expand_home(t: &str) -> String {
+    match (t.strip_prefix("~/"), std::env::var("HOME")) {
+        (Some(rest), Ok(home)) => format!("{home}/{rest}"),
+        _ => t.to_string(),
+    }
+}

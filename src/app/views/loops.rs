@@ -1,0 +1,121 @@
+//! Hysteresis loops (paper Fig. 3/9): steering angle and driver torque against lateral
+//! acceleration over the metric window (2 Hz zero-phase filtered, as the metrics see them), car
+//! and model, with the robust-fit lines whose slopes are the steering sensitivity and the torque
+//! gradient (in the legend).
+
+use eframe::egui::{self, RichText};
+use egui_plot::{LineStyle, Plot};
+
+use crate::metrics::LoopSignals;
+use crate::signal::robust::LineFit;
+
+use super::super::plots::{self, line, xy};
+use super::super::App;
+
+const MAX_POINTS: usize = 600;
+
+pub fn ui(ui: &mut egui::Ui, app: &mut App) {
+    let app: &App = app;
+    let Some(run) = app.selected_run() else {
+        plots::placeholder(ui, "Select a run in the runs panel to see its hysteresis loops.", 200.0);
+        return;
+    };
+    ui.horizontal_wrapped(|ui| {
+        ui.label(RichText::new(run.label()).strong());
+        ui.label(format!("{} · signals filtered at 2 Hz, cut to the metric window", run.car()));
+    });
+    let rec = match &run.loops {
+        Ok(l) => Some(l),
+        Err(e) => {
+            ui.label(RichText::new(format!("recorded loops unavailable: {e}")).color(plots::ERROR));
+            None
+        }
+    };
+    let sim = match app.sim_of(run.id) {
+        Some(Ok(s)) => match &s.loops {
+            Ok(l) => Some(l),
+            Err(e) => {
+                ui.label(RichText::new(format!("simulated loops unavailable: {e}")).color(plots::ERROR));
+                None
+            }
+        },
+        Some(Err(e)) => {
+            ui.label(RichText::new(format!("replay failed: {e}")).color(plots::ERROR));
+            None
+        }
+        None => {
+            match &run.input {
+                Err(e) => ui.label(RichText::new(format!("cannot replay this run: {e}")).color(plots::ERROR)),
+                Ok(_) => ui.label(RichText::new("replaying…").color(plots::WARN)),
+            };
+            None
+        }
+    };
+    let h = (ui.available_height() - 60.0).max(150.0);
+    let w = ((ui.available_width() - 16.0) / 2.0).max(200.0);
+    ui.horizontal_top(|ui| {
+        ui.vertical(|ui| {
+            ui.set_width(w);
+            ui.label("steering wheel angle (deg) vs lateral acceleration (g)");
+            Plot::new("loop_angle").height(h).width(w).legend(plots::legend()).x_axis_label("ay (g)").y_axis_label("angle (deg)").show(
+                ui,
+                |p| {
+                    for (name, l, c) in [("recorded", rec, plots::RECORDED), ("simulated", sim, plots::SIMULATED)] {
+                        let Some(l) = l else { continue };
+                        p.line(line(name, xy(&l.ay_g, &l.theta_deg, MAX_POINTS), c));
+                        if let Some(pts) = sensitivity_line(l) {
+                            let s = 100.0 * l.sensitivity_fit.slope;
+                            p.line(line(format!("{name} fit: {s:.3} g/100°"), pts.into(), c).style(LineStyle::dashed_loose()).width(2.0));
+                        }
+                    }
+                },
+            );
+        });
+        ui.vertical(|ui| {
+            ui.set_width(w);
+            let rec_has_torque = rec.is_some_and(|l| l.torque_nm.is_some());
+            if run.has_torque() {
+                ui.label("steering torque (Nm) vs lateral acceleration (g)");
+            } else {
+                plots::no_torque_note(ui, "the recording has no torque; the model's loop only");
+            }
+            Plot::new("loop_torque").height(h).width(w).legend(plots::legend()).x_axis_label("ay (g)").y_axis_label("torque (Nm)").show(
+                ui,
+                |p| {
+                    for (name, l, c) in
+                        [("recorded", rec.filter(|_| rec_has_torque), plots::RECORDED), ("simulated", sim, plots::SIMULATED)]
+                    {
+                        let Some(l) = l else { continue };
+                        let (Some(td), Some(fit)) = (&l.torque_nm, &l.torque_fit) else { continue };
+                        p.line(line(name, xy(&l.ay_g, td, MAX_POINTS), c));
+                        p.line(
+                            line(format!("{name} fit: {:.2} Nm/g", fit.slope), fit_line(fit, &l.ay_g).into(), c)
+                                .style(LineStyle::dashed_loose())
+                                .width(2.0),
+                        );
+                    }
+                },
+            );
+        });
+    });
+}
+
+/// The sensitivity fit (ay = a + s theta) drawn in the loop's axes (ay across, angle up).
+fn sensitivity_line(l: &LoopSignals) -> Option<Vec<[f64; 2]>> {
+    let f = &l.sensitivity_fit;
+    if f.slope.abs() < 1e-12 {
+        return None;
+    }
+    let (lo, hi) = range(&l.ay_g);
+    Some(vec![[lo, (lo - f.intercept) / f.slope], [hi, (hi - f.intercept) / f.slope]])
+}
+
+/// A fit y = a + s x across the range of x.
+fn fit_line(f: &LineFit, x: &[f64]) -> Vec<[f64; 2]> {
+    let (lo, hi) = range(x);
+    vec![[lo, f.intercept + f.slope * lo], [hi, f.intercept + f.slope * hi]]
+}
+
+fn range(x: &[f64]) -> (f64, f64) {
+    x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+}

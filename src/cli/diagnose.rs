@@ -1,0 +1,453 @@
+//! `steertune synth`, `steertune fit` and `steertune diagnose` (issue 4): thin shells over
+//! `synth`, `analysis::fit` and `analysis::diagnose`. JSON with `--json`, plain text otherwise.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use clap::Args;
+use serde_json::{json, Map, Value};
+
+use super::{apply_effect, build_params, ModelArgs};
+use crate::analysis::diagnose::{self, Conclusion, DiagnoseConfig, Diagnosis};
+use crate::analysis::fit::{self, FitConfig, FitData, FitMode, FitResult, Rms, DEFAULT_FREE};
+use crate::data::{self, Recording};
+use crate::model::{EffectDef, Params, EFFECTS, P};
+use crate::preset::Preset;
+use crate::synth::{self, NoiseModel, SynthConfig};
+
+#[derive(Args, Debug)]
+pub struct SynthArgs {
+    /// The true car: --preset, --effect NAME:PARAM=VALUE (the hidden effects), --set PARAM=VALUE.
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Nominal test speeds, km/h, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "20,30,40,50")]
+    pub speeds: Vec<f64>,
+    /// Cone distances b, m, comma separated.
+    #[arg(long = "cone-distances", value_delimiter = ',', default_value = "35,55")]
+    pub cone_distances: Vec<f64>,
+    /// Cone offset a, m.
+    #[arg(long, default_value_t = 3.0)]
+    pub cone_offset: f64,
+    /// Seed of the noise and of the driver's remnant (same seed, same files).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Measurement artefacts: realistic (0.5 deg encoder, 0.05 Nm, 0.01 g, 10 Hz GPS, remnant) or none.
+    #[arg(long, default_value = "realistic")]
+    pub noise: String,
+    /// Start each recording where the car passes this X, m (0: the whole course).
+    #[arg(long, default_value_t = 0.0)]
+    pub start_x: f64,
+    /// Output directory (created if missing): one CSV per run and TRUTH.json.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    /// Starting preset (name or path).
+    #[arg(long, default_value = "paper-nominal")]
+    pub preset: String,
+    /// Recordings (canonical CSV or a supported logger export).
+    #[arg(required = true)]
+    pub recordings: Vec<PathBuf>,
+    /// Free parameters, comma separated (default: pinion_radius, yaw_inertia, pacejka_d,
+    /// assist_t_min, assist_gain, steer_trail, lift_lever).
+    #[arg(long, value_delimiter = ',')]
+    pub free: Vec<String>,
+    /// Add an effect to the fit: NAME (starts at its typical size) or NAME:PARAM=VALUE. Repeatable.
+    #[arg(long = "effect", value_name = "NAME[:PARAM=VALUE]")]
+    pub effects: Vec<String>,
+    /// Override a starting value: PARAM=VALUE (SI units). Repeatable.
+    #[arg(long = "set", value_name = "PARAM=VALUE")]
+    pub sets: Vec<String>,
+    /// The paper's two steps: lateral parameters on ay with kinematic steering, then steering on Td.
+    #[arg(long)]
+    pub two_step: bool,
+    /// Ignore a recorded yaw rate (fit on ay and Td only, as the paper).
+    #[arg(long)]
+    pub no_yaw_rate: bool,
+    #[arg(long, default_value_t = 40)]
+    pub max_iterations: usize,
+    #[arg(long)]
+    pub json: bool,
+    /// Write the fitted parameters as a preset.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct DiagnoseArgs {
+    /// Starting preset (name or path).
+    #[arg(long, default_value = "paper-nominal")]
+    pub preset: String,
+    #[arg(required = true)]
+    pub recordings: Vec<PathBuf>,
+    /// Base parameters of the baseline fit, comma separated (default as for `fit`).
+    #[arg(long, value_delimiter = ',')]
+    pub free: Vec<String>,
+    /// An effect already known to be present: part of the baseline, not a candidate. NAME or
+    /// NAME:PARAM=VALUE. Repeatable.
+    #[arg(long = "effect", value_name = "NAME[:PARAM=VALUE]")]
+    pub effects: Vec<String>,
+    #[arg(long = "set", value_name = "PARAM=VALUE")]
+    pub sets: Vec<String>,
+    /// Significance level of each candidate's test.
+    #[arg(long, default_value_t = 1e-3)]
+    pub alpha: f64,
+    /// Refit every candidate to convergence (default: the three best-scored and any already significant).
+    #[arg(long)]
+    pub refit_all: bool,
+    /// Ignore a recorded yaw rate.
+    #[arg(long)]
+    pub no_yaw_rate: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_noise(name: &str) -> Result<NoiseModel, String> {
+    NoiseModel::by_name(name)
+}
+
+pub fn cmd_synth(a: SynthArgs) -> Result<(), String> {
+    let (preset, params) = build_params(&a.model)?;
+    let mut cfg = SynthConfig::new(params, &preset.name);
+    cfg.speeds_kmh = a.speeds.clone();
+    cfg.cone_distances_m = a.cone_distances.clone();
+    cfg.cone_offset_m = a.cone_offset;
+    cfg.seed = a.seed;
+    cfg.noise = parse_noise(&a.noise)?;
+    cfg.start_x_m = a.start_x;
+    let files = synth::write_dataset(&cfg, &preset.name, &a.out)?;
+    let truth = a.out.join(synth::TRUTH_FILE);
+    let hidden = crate::model::effects::active_effects(&params);
+    if a.json {
+        print_json(&json!({
+            "files": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+            "truth": truth.display().to_string(),
+            "hidden_effects": hidden,
+            "seed": a.seed,
+            "noise": a.noise,
+        }));
+    } else {
+        println!("{} synthetic recordings of {} in {} (seed {}, noise {})", files.len(), preset.name, a.out.display(), a.seed, a.noise);
+        for f in &files {
+            println!("  {}", f.display());
+        }
+        let list = if hidden.is_empty() { "none".to_string() } else { hidden.join(", ") };
+        println!("hidden effects: {list}; the truth is in {}", truth.display());
+    }
+    Ok(())
+}
+
+/// Load recordings, warnings to stderr.
+fn load_all(paths: &[PathBuf]) -> Result<Vec<Recording>, String> {
+    paths
+        .iter()
+        .map(|p| {
+            let rep = data::read_recording(p).map_err(|e| e.to_string())?;
+            for w in &rep.warnings {
+                eprintln!("warning: {w}");
+            }
+            Ok(rep.recording)
+        })
+        .collect()
+}
+
+/// Start parameters: preset, `--set`, and `--effect NAME` (typical size) or `NAME:PARAM=VALUE`.
+fn start_params(preset: &str, effects: &[String], sets: &[String]) -> Result<(Preset, Params), String> {
+    let value_specs: Vec<String> = effects.iter().filter(|s| s.contains('=')).cloned().collect();
+    let (preset, mut p) = build_params(&ModelArgs { preset: preset.to_string(), effects: value_specs, sets: sets.to_vec() })?;
+    for spec in effects.iter().filter(|s| !s.contains('=')) {
+        let name = spec.trim();
+        let e = EffectDef::by_name(name)
+            .ok_or_else(|| format!("--effect {name}: unknown effect (known: {})", EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", ")))?;
+        if !e.is_on(&p) {
+            for (&q, &t) in e.params.iter().zip(e.typical) {
+                apply_effect(&mut p, &format!("{}:{}={}", e.name, q.name(), t))?;
+            }
+        }
+    }
+    p.validate().map_err(|e| e.to_string())?;
+    Ok((preset, p))
+}
+
+fn free_set(names: &[String]) -> Result<Vec<P>, String> {
+    if names.is_empty() {
+        return Ok(DEFAULT_FREE.to_vec());
+    }
+    names
+        .iter()
+        .map(|n| {
+            let n = n.trim();
+            P::from_name(n).ok_or_else(|| format!("--free: unknown parameter '{n}' (see the parameter names of SPEC §2 and §12)"))
+        })
+        .collect()
+}
+
+fn rms_json(r: &Rms) -> Value {
+    let mut m = Map::new();
+    m.insert("lat_acc_g".into(), num(r.lat_acc_g));
+    m.insert("torque_nm".into(), r.torque_nm.map_or(Value::Null, num));
+    if let Some(y) = r.yaw_rate_dps {
+        m.insert("yaw_rate_dps".into(), num(y));
+    }
+    m.insert("raw_lat_acc_g".into(), num(r.raw_lat_acc_g));
+    m.insert("raw_torque_nm".into(), r.raw_torque_nm.map_or(Value::Null, num));
+    Value::Object(m)
+}
+
+/// A finite number, or null (JSON has no NaN).
+fn num(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+fn print_json(v: &Value) {
+    match serde_json::to_string_pretty(v) {
+        Ok(s) => println!("{s}"),
+        Err(e) => eprintln!("error: cannot format the result as JSON: {e}"),
+    }
+}
+
+/// The fit as the issue's JSON: parameters, effects, rms_before/after, history, confidence, warnings.
+pub fn fit_json(res: &FitResult) -> Value {
+    let mut params = Map::new();
+    let mut effects: Map<String, Value> = Map::new();
+    let mut conf = Map::new();
+    for f in &res.free {
+        match f.effect {
+            Some(e) => {
+                let entry = effects.entry(e.to_string()).or_insert_with(|| Value::Object(Map::new()));
+                if let Value::Object(m) = entry {
+                    m.insert(f.name.into(), num(f.value));
+                }
+            }
+            None => {
+                params.insert(f.name.into(), num(f.value));
+            }
+        }
+        conf.insert(f.name.into(), f.ci95.map_or(Value::Null, |[lo, hi]| json!([num(lo), num(hi)])));
+    }
+    let history: Vec<Value> = res
+        .history
+        .iter()
+        .map(|h| {
+            json!({"iteration": h.iteration, "step": h.step, "rms_lat_acc_g": num(h.rms_lat_acc_g),
+                   "rms_torque_nm": h.rms_torque_nm.map_or(Value::Null, num), "cost": num(h.cost)})
+        })
+        .collect();
+    json!({
+        "parameters": params,
+        "effects": effects,
+        "rms_before": rms_json(&res.rms_before),
+        "rms_after": rms_json(&res.rms_after),
+        "history": history,
+        "confidence": conf,
+        "warnings": res.warnings,
+        "status": format!("{:?}", res.status).to_lowercase(),
+        "mode": if res.mode == FitMode::TwoStep { "two-step" } else { "joint" },
+        "noise": {"lat_acc_g": num(res.noise.lat_acc_mps2 / crate::model::G), "torque_nm": num(res.noise.torque_nm), "estimated": res.noise.estimated},
+        "cost_per_residual": num(res.cost / res.residuals.max(1) as f64),
+    })
+}
+
+fn fmt_rms(r: &Rms) -> String {
+    let mut s = format!("{:.4} g", r.lat_acc_g);
+    if let Some(t) = r.torque_nm {
+        s.push_str(&format!(", {t:.3} Nm"));
+    }
+    if let Some(y) = r.yaw_rate_dps {
+        s.push_str(&format!(", {y:.3} deg/s"));
+    }
+    s
+}
+
+pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
+    let (preset, start) = start_params(&a.preset, &a.effects, &a.sets)?;
+    let recs = load_all(&a.recordings)?;
+    let data = FitData::new(&recs).map_err(|e| e.to_string())?;
+    let cfg = FitConfig {
+        free: free_set(&a.free)?,
+        mode: if a.two_step { FitMode::TwoStep } else { FitMode::Joint },
+        max_iterations: a.max_iterations,
+        use_yaw_rate: !a.no_yaw_rate,
+        ..FitConfig::default()
+    };
+    let quiet = a.json;
+    let res = fit::fit(
+        &data,
+        &start,
+        &cfg,
+        &mut |it| {
+            if !quiet {
+                let td = it.rms_torque_nm.map_or(String::new(), |t| format!(", {t:.4} Nm"));
+                eprintln!("  iteration {:3} ({}): {:.5} g{td}", it.iteration, it.step, it.rms_lat_acc_g);
+            }
+        },
+        &AtomicBool::new(false),
+    )
+    .map_err(|e| e.to_string())?;
+    if let Some(out) = &a.out {
+        save_fitted(out, &preset, &res, &a.recordings)?;
+    }
+    if a.json {
+        print_json(&fit_json(&res));
+        return Ok(());
+    }
+    println!("fit of {} to {} recording(s), {} ({:?}, {} iterations)", preset.name, recs.len(), if a.two_step { "two steps" } else { "joint" }, res.status, res.history.len().saturating_sub(1));
+    println!("  RMS before {}  after {}   (2 Hz filtered, SPEC §8)", fmt_rms(&res.rms_before), fmt_rms(&res.rms_after));
+    println!("  {:24} {:>12} {:>12} {:>27}", "parameter", "start", "fitted", "95 % interval");
+    for f in &res.free {
+        let ci = f.ci95.map_or("not determined".to_string(), |[lo, hi]| format!("[{lo:.5}, {hi:.5}]"));
+        println!("  {:24} {:>12.6} {:>12.6} {:>27} {}", f.name, f.start, f.value, ci, P::from_name(f.name).map_or("", |p| p.def().unit));
+    }
+    for w in &res.warnings {
+        println!("warning: {w}");
+    }
+    if let Some(out) = &a.out {
+        println!("fitted preset written to {}", out.display());
+    }
+    Ok(())
+}
+
+fn save_fitted(out: &Path, preset: &Preset, res: &FitResult, files: &[PathBuf]) -> Result<(), String> {
+    let name = format!("{}-fitted", preset.name);
+    let mut p = Preset::new(&name, &format!("{} fitted to {} recording(s) by steertune fit", preset.name, files.len()), res.params);
+    p.provenance.insert("start_preset".into(), json!(preset.name));
+    p.provenance.insert("recordings".into(), json!(files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>()));
+    p.provenance.insert("free".into(), json!(res.free.iter().map(|f| f.name).collect::<Vec<_>>()));
+    p.provenance.insert("rms_after".into(), rms_json(&res.rms_after));
+    p.save(out).map_err(|e| e.to_string())
+}
+
+pub fn diagnosis_json(d: &Diagnosis) -> Value {
+    let cands: Vec<Value> = d
+        .candidates
+        .iter()
+        .map(|c| {
+            json!({
+                "effect": c.effect,
+                "explained_fraction": num(c.explained_fraction),
+                "significant": c.significant,
+                "p_value": num(c.p_value),
+                "refitted": c.refitted,
+                "rms_after": c.rms_after.as_ref().map_or(Value::Null, rms_json),
+                "parameters": c.parameters.iter().map(|(k, v)| (k.to_string(), num(*v))).collect::<Map<_, _>>(),
+                "evidence": c.evidence,
+            })
+        })
+        .collect();
+    let base_params: Map<String, Value> = d.baseline.free.iter().map(|f| (f.name.to_string(), num(f.value))).collect();
+    json!({
+        "baseline": {"rms": rms_json(&d.baseline.rms_after), "rms_start": rms_json(&d.baseline.rms_before), "parameters": base_params, "warnings": d.baseline.warnings, "structured": d.baseline_residual.structured},
+        "candidates": cands,
+        "verdict": d.verdict,
+        "conclusion": match d.conclusion { Conclusion::Found => "found", Conclusion::Noise => "noise", Conclusion::Unexplained => "unexplained" },
+        "summary": d.summary,
+        "cancelled": d.cancelled,
+    })
+}
+
+pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
+    let (preset, start) = start_params(&a.preset, &a.effects, &a.sets)?;
+    let recs = load_all(&a.recordings)?;
+    let data = FitData::new(&recs).map_err(|e| e.to_string())?;
+    let cfg = DiagnoseConfig {
+        fit: FitConfig { free: free_set(&a.free)?, use_yaw_rate: !a.no_yaw_rate, ..FitConfig::default() },
+        alpha: a.alpha,
+        refit_top: if a.refit_all { usize::MAX } else { DiagnoseConfig::default().refit_top },
+        ..DiagnoseConfig::default()
+    };
+    let quiet = a.json;
+    let d = diagnose::diagnose(
+        &data,
+        &start,
+        &cfg,
+        &mut |p| {
+            if quiet {
+                return;
+            }
+            match p {
+                diagnose::Progress::Screened { candidates, refits } => eprintln!("  scored {candidates} candidates; refitting the {refits} most promising"),
+                diagnose::Progress::CandidateDone { effect, explained_fraction, .. } => eprintln!("  {effect}: explains {:.1} %", 100.0 * explained_fraction),
+                _ => {}
+            }
+        },
+        &AtomicBool::new(false),
+    )
+    .map_err(|e| e.to_string())?;
+    if a.json {
+        print_json(&diagnosis_json(&d));
+        return Ok(());
+    }
+    let b = &d.baseline;
+    println!("diagnosis of {} recording(s) from {}", recs.len(), preset.name);
+    println!("baseline fit ({} parameters, {} iterations): RMS {}  (2 Hz filtered; start {})", b.free.len(), b.history.len().saturating_sub(1), fmt_rms(&b.rms_after), fmt_rms(&b.rms_before));
+    for g in &d.baseline_residual.by_phase {
+        let td = g.torque_rms_nm.map_or(String::new(), |t| format!(", {t:.3} Nm"));
+        println!("  residual during {:28} {:.4} g{td} (raw, {} samples)", g.group, g.lat_acc_rms_g, g.samples);
+    }
+    println!("candidates, best first:");
+    for (i, c) in d.candidates.iter().enumerate() {
+        let sig = if c.significant {
+            format!("significant ({})", diagnose::fmt_p(c.p_value))
+        } else if c.refitted && c.p_value < cfg.alpha {
+            format!("too small to matter ({}, below {:.0} % of the residual)", diagnose::fmt_p(c.p_value), 100.0 * cfg.min_explained)
+        } else if c.refitted {
+            format!("not significant ({})", diagnose::fmt_p(c.p_value))
+        } else {
+            "not significant (linearised)".to_string()
+        };
+        let after = c.rms_after.as_ref().map_or(String::new(), |r| format!(" -> {}", fmt_rms(r)));
+        let params: Vec<String> = c.parameters.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
+        println!("  {}. {:16} explains {:5.1} %  {sig}{after}  [{}]", i + 1, c.effect, 100.0 * c.explained_fraction, params.join(", "));
+        println!("     {}", c.evidence);
+    }
+    match d.verdict {
+        Some(v) => println!("verdict: {v}: {}", d.summary),
+        None => println!("verdict: none: {}", d.summary),
+    }
+    for w in &b.warnings {
+        println!("warning: {w}");
+    }
+    Ok(())
+}
+
+/// Issue 4's speed figures for `steertune bench`: one fit iteration and a whole diagnosis on eight
+/// synthetic runs (20-50 km/h, b = 35 and 55 m, about 20 s each, column friction hidden and the
+/// base parameters moved a few percent from the start).
+pub fn bench_figures() -> Result<Map<String, Value>, String> {
+    use std::time::Instant;
+    let mut truth = Params::nominal();
+    for (p, f) in [(P::PinionRadius, 1.05), (P::YawInertia, 0.93), (P::AssistGain, 0.95), (P::SteerTrail, 1.08)] {
+        truth[p] *= f;
+    }
+    truth[P::FrictionTorque] = 0.3;
+    let recs = synth::generate(&SynthConfig::new(truth, "bench"))?;
+    let seconds: f64 = recs.iter().map(|r| r.time_s[r.len() - 1] - r.time_s[0]).sum();
+    let data = FitData::new(&recs).map_err(|e| e.to_string())?;
+    let never = AtomicBool::new(false);
+    let mut stamps = Vec::new();
+    let res = fit::fit(&data, &Params::nominal(), &FitConfig::default(), &mut |_| stamps.push(Instant::now()), &never).map_err(|e| e.to_string())?;
+    let per_iteration = match (stamps.first(), stamps.last()) {
+        (Some(a), Some(b)) if stamps.len() > 1 => (*b - *a).as_secs_f64() / (stamps.len() - 1) as f64,
+        _ => f64::NAN,
+    };
+    let t0 = Instant::now();
+    let d = diagnose::diagnose(&data, &Params::nominal(), &DiagnoseConfig::default(), &mut |_| {}, &never).map_err(|e| e.to_string())?;
+    let diag = t0.elapsed().as_secs_f64();
+    let mut m = Map::new();
+    m.insert("fit_runs".into(), json!(recs.len()));
+    m.insert("fit_data_s".into(), num(seconds));
+    m.insert("fit_iteration_s".into(), num(per_iteration));
+    m.insert("fit_iterations".into(), json!(res.history.len().saturating_sub(1)));
+    m.insert("diagnose_s".into(), num(diag));
+    m.insert("diagnose_verdict".into(), json!(d.verdict));
+    Ok(m)
+}
