@@ -5,6 +5,10 @@
 //! the paper's steering metrics. See `ARCHITECTURE.md` for the data flow. No module here depends on
 //! a GUI crate.
 
+pub mod analysis;
+#[cfg(feature = "gui")]
+pub mod app;
+pub mod cli;
 pub mod data;
 pub mod metrics;
 pub mod model;
@@ -12,7 +16,3 @@ pub mod preset;
 pub mod signal;
 pub mod sim;
 pub mod synth;
-pub mod cli;
-pub mod analysis;
-#[cfg(feature = "gui")]
-pub mod app;

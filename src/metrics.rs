@@ -128,11 +128,21 @@ pub fn hysteresis(ay_g: &[f64], td: &[f64]) -> Hysteresis {
             let f = a0 / (a0 - a1);
             last_cross = Some(td[i - 1] + f * (td[i] - td[i - 1]));
         }
-        let now = if a1 > band { 1 } else if a1 < -band { -1 } else { side };
+        let now = if a1 > band {
+            1
+        } else if a1 < -band {
+            -1
+        } else {
+            side
+        };
         if now != side {
             if side != 0 {
                 if let Some(c) = last_cross {
-                    if now > 0 { up.push(c) } else { down.push(c) }
+                    if now > 0 {
+                        up.push(c)
+                    } else {
+                        down.push(c)
+                    }
                 }
             }
             side = now;
@@ -259,7 +269,14 @@ pub fn of_course_run(run: &CourseRun) -> Result<Metrics, MetricsError> {
     let fs = 1.0 / crate::sim::driver::UPDATE_PERIOD;
     compute(
         "simulation",
-        &MetricInput { sample_rate_hz: fs, theta_rad: &run.theta, lat_acc_mps2: &run.lat_acc, torque_nm: Some(&run.torque), speed_mps: &speed, window: run.window },
+        &MetricInput {
+            sample_rate_hz: fs,
+            theta_rad: &run.theta,
+            lat_acc_mps2: &run.lat_acc,
+            torque_nm: Some(&run.torque),
+            speed_mps: &speed,
+            window: run.window,
+        },
     )
 }
 

@@ -27,8 +27,8 @@ use serde_json::{json, Value};
 use crate::data::{self, Recording};
 use crate::model::{Params, EFFECTS, P};
 use crate::preset::Preset;
-use crate::sim::{simulate_course_with_remnant, Course, SimConfig};
 use crate::signal::butterworth;
+use crate::sim::{simulate_course_with_remnant, Course, SimConfig};
 
 /// Sample period of the closed-loop runs and of the synthetic logger, s (SPEC §7: 10 ms decisions).
 const LOGGER_DT: f64 = 0.01;
@@ -215,7 +215,12 @@ impl SynthConfig {
         for &b in &self.cone_distances_m {
             for &v in &self.speeds_kmh {
                 let index = out.len();
-                out.push(RunSpec { index, speed_kmh: v, cone_distance_m: b, file_name: format!("synth_b{}_v{}.csv", fmt_num(b), fmt_num(v)) });
+                out.push(RunSpec {
+                    index,
+                    speed_kmh: v,
+                    cone_distance_m: b,
+                    file_name: format!("synth_b{}_v{}.csv", fmt_num(b), fmt_num(v)),
+                });
             }
         }
         out
@@ -236,7 +241,11 @@ impl SynthConfig {
             Course::new(self.cone_offset_m, b).validate()?;
         }
         if !(self.start_x_m.is_finite() && self.start_x_m >= 0.0 && self.start_x_m < crate::sim::course::FIRST_CONE_X) {
-            return Err(format!("start_x_m = {} must be in [0, {}) m, before the first cone", self.start_x_m, crate::sim::course::FIRST_CONE_X));
+            return Err(format!(
+                "start_x_m = {} must be in [0, {}) m, before the first cone",
+                self.start_x_m,
+                crate::sim::course::FIRST_CONE_X
+            ));
         }
         Ok(())
     }
@@ -253,7 +262,11 @@ pub struct RunSpec {
 
 /// `35` rather than `35.0`, `22.5` as `22.5`: for file names.
 fn fmt_num(v: f64) -> String {
-    if v.fract() == 0.0 { format!("{}", v as i64) } else { format!("{v}").replace('.', "p") }
+    if v.fract() == 0.0 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v}").replace('.', "p")
+    }
 }
 
 /// Per-run generator: independent of the other runs and of the order they are generated in.
@@ -294,7 +307,13 @@ fn generate_run(cfg: &SynthConfig, spec: &RunSpec) -> Result<Recording, String> 
         let fade = (REMNANT_FADE_IN_S / LOGGER_DT) as usize;
         for (i, v) in r.iter_mut().enumerate() {
             let j = i.saturating_sub(first) as f64;
-            let w = if i < first { 0.0 } else if j < fade as f64 { 0.5 * (1.0 - (std::f64::consts::PI * j / fade as f64).cos()) } else { 1.0 };
+            let w = if i < first {
+                0.0
+            } else if j < fade as f64 {
+                0.5 * (1.0 - (std::f64::consts::PI * j / fade as f64).cos())
+            } else {
+                1.0
+            };
             *v *= k * w;
         }
         r

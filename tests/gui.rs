@@ -435,3 +435,195 @@ fn a_run_too_short_to_replay_shows_why_in_every_view_without_panicking() {
     assert!(h.query_all_by_label_contains("cannot replay this run").next().is_some());
     assert!(h.query_all_by_label_contains("no metrics").next().is_some());
 }
+
+/// Issue 6, sensitivity: a reduced sweep (three parameters, one cone distance, two speeds) runs
+/// off the UI thread with a progress bar, its heatmap cell shows the relative change in percent,
+/// clicking a cell selects the parameter's Fig. 10 curves, and the table exports as CSV.
+#[test]
+fn the_sensitivity_sweep_runs_in_the_background_and_fills_the_heatmap() {
+    use steertune::analysis::sensitivity::SweepConfig;
+    use steertune::app::views::sensitivity::cell_text;
+    let mut h = demo_app();
+    h.get_by_label(View::Sensitivity.label()).click();
+    h.step();
+    h.state_mut().sensitivity.config = SweepConfig {
+        speeds_kmh: vec![20.0, 50.0],
+        cone_distances_m: vec![35.0],
+        parameters: vec![P::PinionRadius, P::AssistGain, P::Mass],
+        ..Default::default()
+    };
+    h.get_by_label("Run sweep").click();
+    h.step();
+    assert!(h.state().sensitivity.running(), "the sweep runs in the background");
+    // The window keeps drawing while it runs: a progress bar with done / total.
+    assert!(h.query_all_by_label_contains("runs").next().is_some());
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.sensitivity.error.is_none(), "{:?}", app.sensitivity.error);
+    let table = app.sensitivity.table.as_ref().expect("the sweep finished");
+    assert_eq!(table.nominal.len(), 2);
+    assert_eq!(table.rows.len(), 3 * 6 * 2);
+    let row = table.row(P::PinionRadius, 35.0, 50.0, 35.0).expect("pinion radius +35 % at 50 km/h");
+    // A larger pinion radius steers more per degree of steering wheel.
+    assert!(row.steering_sensitivity > 0.1, "{}", row.steering_sensitivity);
+    let text = cell_text(row.steering_sensitivity);
+    h.step();
+    let cell = h.query_all_by_label(&text).next().expect("the heatmap shows the cell's value in %");
+    cell.click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().sensitivity.selected, Some(P::PinionRadius), "clicking a cell picks its parameter");
+    assert!(h.query_all_by_label_contains("against speed").next().is_some(), "the Fig. 10 curves are drawn");
+
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("sens.csv");
+    h.state_mut().sensitivity.csv_path = csv.display().to_string();
+    h.step();
+    h.get_by_label("Export CSV").click();
+    h.step();
+    let text = std::fs::read_to_string(&csv).expect("the CSV was written");
+    assert_eq!(text.lines().count(), 1 + 36);
+    assert!(text.starts_with("parameter,change_pct"));
+}
+
+/// A sweep can be cancelled; the window says so and keeps no half table.
+#[test]
+fn the_sensitivity_sweep_can_be_cancelled() {
+    let mut h = demo_app();
+    h.get_by_label(View::Sensitivity.label()).click();
+    h.step();
+    h.get_by_label("Run sweep").click();
+    h.step();
+    h.get_by_label("Cancel").click();
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.sensitivity.table.is_none());
+    assert!(app.sensitivity.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", app.sensitivity.error);
+}
+
+/// Issue 6, tuning: the clean demo car against its own preset with a hidden pinion-radius
+/// mismatch; two proposed steps are applied and the RMS error falls at each.
+#[test]
+fn two_tuning_steps_lower_the_rms_error_against_the_car() {
+    use steertune::analysis::tune::misfit;
+    let mut h = demo_app();
+    let car = "demo-small-970";
+    let (preset, _) = Preset::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/cars").join(format!("{car}.json"))).unwrap();
+    {
+        let app = h.state_mut();
+        let id = app.runs.runs.iter().find(|r| r.car() == car).map(|r| r.id).expect("the demo has the clean car");
+        app.selected = Some(id);
+        let mut p = preset.params;
+        p[P::PinionRadius] *= 1.2; // the hidden mismatch
+        app.params = p;
+    }
+    settle(&mut h);
+    h.get_by_label(View::Tuning.label()).click();
+    h.step();
+    h.get_by_label("Start tuning session").click();
+    settle(&mut h);
+    assert!(h.state().tuning.error.is_none(), "{:?}", h.state().tuning.error);
+    assert_eq!(h.state().tuning.steps.len(), 1);
+    assert!(h.query_all_by_label("Sim nominal").next().is_some());
+    for _ in 0..2 {
+        let app = h.state();
+        let p = app.tuning.proposal.as_ref().expect("a proposal").as_ref().expect("the proposal worked");
+        assert!(!p.no_change_needed, "the mismatch needs a change: {}", p.summary);
+        assert!(p.changes.iter().all(|c| !c.reason.is_empty()), "every change says why");
+        h.get_by_label("Apply").click();
+        settle(&mut h);
+        assert!(h.state().tuning.error.is_none(), "{:?}", h.state().tuning.error);
+    }
+    let app = h.state();
+    let steps = &app.tuning.steps;
+    assert_eq!(steps.len(), 3);
+    assert_eq!(steps[2].name, "Sim B");
+    let reference = &steps[0].comparison;
+    let m: Vec<f64> = steps.iter().map(|s| misfit(&s.comparison, reference)).collect();
+    assert!(m[1] < m[0] && m[2] < m[1], "the misfit falls step by step: {m:?}");
+    assert!(
+        steps[2].rms.steering_sensitivity < 0.5 * steps[0].rms.steering_sensitivity,
+        "steering sensitivity RMS {} -> {}",
+        steps[0].rms.steering_sensitivity,
+        steps[2].rms.steering_sensitivity
+    );
+    assert!(h.query_all_by_label("Sim B").next().is_some(), "the history table shows the new step");
+
+    // Use the last step: the App's parameters take it, and undo goes back.
+    let before = h.state().params;
+    let tuned = h.state().tuning.steps[2].params;
+    h.get_by_label("Use Sim B").click();
+    settle(&mut h);
+    assert_eq!(h.state().params, tuned);
+    h.get_by_label("Undo").click();
+    settle(&mut h);
+    assert_eq!(h.state().params, before);
+
+    // Export the step as a preset and read it back.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sim-b.json");
+    h.state_mut().tuning.preset_path = path.display().to_string();
+    h.step();
+    h.get_by_label("Export step as preset").click();
+    h.step();
+    let (back, _) = Preset::load(&path).expect("the preset was written");
+    assert_eq!(back.params, tuned);
+}
+
+/// Step frames until the background work is done, with a longer limit than `settle` (a diagnosis
+/// is a few dozen fits).
+fn settle_long(h: &mut Harness<'_, App>, limit: Duration) {
+    let t0 = Instant::now();
+    while h.state().busy() {
+        h.step();
+        std::thread::sleep(Duration::from_millis(20));
+        assert!(t0.elapsed() < limit, "background work did not finish in {limit:?}");
+    }
+    settle(h);
+}
+
+/// Issue 6, "what is the model missing?": the demo hatch carries column friction its preset lacks;
+/// the diagnosis names it, one click adds and fits it, and the torque error falls.
+#[test]
+fn the_diagnosis_finds_the_hidden_effect_and_adding_it_lowers_the_error() {
+    let mut h = demo_app();
+    let car = "demo-hatch-1330";
+    let (preset, _) = Preset::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/cars").join(format!("{car}.json"))).unwrap();
+    {
+        let app = h.state_mut();
+        let id = app.runs.runs.iter().find(|r| r.car() == car).map(|r| r.id).expect("the demo has the hatch");
+        app.selected = Some(id);
+        app.params = preset.params;
+    }
+    settle(&mut h);
+    h.get_by_label(View::Diagnose.label()).click();
+    h.step();
+    h.get_by_label("Diagnose").click();
+    h.step();
+    assert!(h.state().diagnose.running(), "the diagnosis runs in the background");
+    let t0 = Instant::now();
+    settle_long(&mut h, Duration::from_secs(900));
+    eprintln!("diagnosis of {car}: {:.1} s", t0.elapsed().as_secs_f64());
+    assert!(h.state().diagnose.error.is_none(), "{:?}", h.state().diagnose.error);
+    let d = &h.state().diagnose.found.as_ref().expect("a diagnosis").diagnosis;
+    assert_eq!(d.verdict, Some("column_friction"), "{}", d.summary);
+    let before = d.baseline.rms_after;
+    assert!(h.query_all_by_label_contains("Missing effect found: column_friction").next().is_some());
+
+    h.get_by_label("Add column_friction and fit").click();
+    h.step();
+    let t0 = Instant::now();
+    settle_long(&mut h, Duration::from_secs(600));
+    eprintln!("fit with column friction: {:.1} s", t0.elapsed().as_secs_f64());
+    assert!(h.state().diagnose.error.is_none(), "{:?}", h.state().diagnose.error);
+    let added = h.state().diagnose.added.as_ref().expect("the effect was fitted");
+    let (b, a) = (before.torque_nm.expect("torque"), added.result.rms_after.torque_nm.expect("torque"));
+    assert!(a < 0.7 * b, "torque RMS {b} -> {a}");
+    let fitted = added.result.params;
+    h.get_by_label("Use the fitted parameters").click();
+    settle(&mut h);
+    assert_eq!(h.state().params, fitted);
+    h.get_by_label("Undo").click();
+    settle(&mut h);
+    assert_eq!(h.state().params, preset.params, "undo removes the effect again");
+}

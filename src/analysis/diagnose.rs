@@ -64,7 +64,14 @@ pub struct DiagnoseConfig {
 
 impl Default for DiagnoseConfig {
     fn default() -> Self {
-        DiagnoseConfig { fit: FitConfig::default(), alpha: 1e-3, candidates: None, candidate_iterations: 10, refit_top: 3, min_explained: 0.01 }
+        DiagnoseConfig {
+            fit: FitConfig::default(),
+            alpha: 1e-3,
+            candidates: None,
+            candidate_iterations: 8,
+            refit_top: 3,
+            min_explained: 0.01,
+        }
     }
 }
 
@@ -132,15 +139,35 @@ impl Diagnosis {
 pub enum Progress {
     Baseline(Iteration),
     /// All candidates scored at the baseline; the refits follow.
-    Screened { candidates: usize, refits: usize },
-    CandidateStarted { effect: &'static str, index: usize, total: usize },
-    CandidateIteration { effect: &'static str, iteration: Iteration },
-    CandidateDone { effect: &'static str, explained_fraction: f64, significant: bool },
+    Screened {
+        candidates: usize,
+        refits: usize,
+    },
+    CandidateStarted {
+        effect: &'static str,
+        index: usize,
+        total: usize,
+    },
+    CandidateIteration {
+        effect: &'static str,
+        iteration: Iteration,
+    },
+    CandidateDone {
+        effect: &'static str,
+        explained_fraction: f64,
+        significant: bool,
+    },
 }
 
 /// Run the diagnosis. `cancel` stops it after the current fit iteration; the candidates done so far
 /// are returned with `cancelled = true`.
-pub fn diagnose(data: &FitData, start: &Params, cfg: &DiagnoseConfig, progress: &mut dyn FnMut(Progress), cancel: &AtomicBool) -> Result<Diagnosis, FitError> {
+pub fn diagnose(
+    data: &FitData,
+    start: &Params,
+    cfg: &DiagnoseConfig,
+    progress: &mut dyn FnMut(Progress),
+    cancel: &AtomicBool,
+) -> Result<Diagnosis, FitError> {
     if !(cfg.alpha > 0.0 && cfg.alpha < 1.0) {
         return Err(FitError::Input(format!("significance level {} must be between 0 and 1", cfg.alpha)));
     }
@@ -148,7 +175,10 @@ pub fn diagnose(data: &FitData, start: &Params, cfg: &DiagnoseConfig, progress: 
         Some(list) => {
             for n in list {
                 if EffectDef::by_name(n).is_none() {
-                    return Err(FitError::Input(format!("unknown effect '{n}' (known: {})", EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", "))));
+                    return Err(FitError::Input(format!(
+                        "unknown effect '{n}' (known: {})",
+                        EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", ")
+                    )));
                 }
             }
             list.clone()
@@ -165,7 +195,11 @@ pub fn diagnose(data: &FitData, start: &Params, cfg: &DiagnoseConfig, progress: 
     let (s0, n, p) = (baseline.cost, baseline.residuals, base_free.len());
     let mut cancelled = baseline.status == FitStatus::Cancelled;
     let groups: Vec<Vec<P>> = candidates.iter().map(|e| e.params.to_vec()).collect();
-    let screening = if candidates.is_empty() || cancelled { None } else { Some(screen(data, &baseline.params, &base_free, &groups, &cfg.fit)?) };
+    let screening = if candidates.is_empty() || cancelled {
+        None
+    } else {
+        Some(screen(data, &baseline.params, &base_free, &groups, &cfg.fit, cfg.refit_top)?)
+    };
     // Refit order: best linearised gain first.
     let mut order: Vec<usize> = (0..candidates.len()).collect();
     if let Some(scr) = &screening {
@@ -228,9 +262,16 @@ pub fn diagnose(data: &FitData, start: &Params, cfg: &DiagnoseConfig, progress: 
         let start_c = score.map_or(baseline.params, |s| s.start);
         // A candidate's cost need not be known closer than a unit of noise variance: the test
         // thresholds are tens to thousands of units.
-        let ccfg = FitConfig { free, mode: FitMode::Joint, max_iterations: cfg.candidate_iterations, abs_tolerance: CANDIDATE_ABS_TOLERANCE, ..cfg.fit.clone() };
+        let ccfg = FitConfig {
+            free,
+            mode: FitMode::Joint,
+            max_iterations: cfg.candidate_iterations,
+            abs_tolerance: CANDIDATE_ABS_TOLERANCE,
+            ..cfg.fit.clone()
+        };
         let name = e.name;
-        let res = fit(data, &start_c, &ccfg, &mut |it| progress(Progress::CandidateIteration { effect: name, iteration: it.clone() }), cancel)?;
+        let res =
+            fit(data, &start_c, &ccfg, &mut |it| progress(Progress::CandidateIteration { effect: name, iteration: it.clone() }), cancel)?;
         if res.status == FitStatus::Cancelled {
             cancelled = true;
         }
@@ -520,7 +561,8 @@ fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
     let (lo, hi) = f.speed_extremes();
     let sig = match e.name {
         "column_friction" => {
-            let sign: Vec<Vec<f64>> = f.rate.iter().map(|r| r.iter().map(|v| (v / crate::model::steering::FRICTION_RATE_SCALE).tanh()).collect()).collect();
+            let sign: Vec<Vec<f64>> =
+                f.rate.iter().map(|r| r.iter().map(|v| (v / crate::model::steering::FRICTION_RATE_SCALE).tanh()).collect()).collect();
             let (c, r) = reg_td(&sign);
             Signature {
                 present: format!("torque leads the lateral acceleration by a constant offset of {c:.2} Nm that flips sign with the steering rate (correlation {r:.2}): friction above the torque sensor"),
@@ -535,8 +577,9 @@ fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
             };
             let (tau_lo, tau_hi) = (lag_of(lo), lag_of(hi));
             // Pooled: residual on -ay'/v, whose coefficient is a relaxation length.
-            let xs: Vec<Vec<f64>> =
-                (0..f.ay_sim.len()).map(|k| central_difference(&f.ay_sim[k], f.dt[k]).iter().map(|v| -v / (f.speed[k] / 3.6).max(1.0)).collect()).collect();
+            let xs: Vec<Vec<f64>> = (0..f.ay_sim.len())
+                .map(|k| central_difference(&f.ay_sim[k], f.dt[k]).iter().map(|v| -v / (f.speed[k] / 3.6).max(1.0)).collect())
+                .collect();
             let (sigma, r) = reg_ay(&xs);
             let lags = format!("{:.0} ms at {:.0} km/h and {:.0} ms at {:.0} km/h", 1e3 * tau_lo, f.speed[lo], 1e3 * tau_hi, f.speed[hi]);
             Signature {
@@ -569,7 +612,8 @@ fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
             }
         }
         "body_roll" => {
-            let xs: Vec<Vec<f64>> = f.ay_sim.iter().zip(&f.dt).map(|(ay, &h)| roll_response(ay, h).iter().map(|p| G * p).collect()).collect();
+            let xs: Vec<Vec<f64>> =
+                f.ay_sim.iter().zip(&f.dt).map(|(ay, &h)| roll_response(ay, h).iter().map(|p| G * p).collect()).collect();
             let (k, r) = reg_ay(&xs);
             Signature {
                 present: format!(
@@ -587,7 +631,13 @@ fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
             let xs: Vec<Vec<f64>> = f.td_sim.iter().zip(&f.speed).map(|(t, &v)| t.iter().map(|x| x * (v - vbar)).collect()).collect();
             let (_, r) = reg_td(&xs);
             let (glo, ghi) = (gain(lo).unwrap_or(f64::NAN), gain(hi).unwrap_or(f64::NAN));
-            let trend = format!("{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h", 100.0 * glo, f.speed[lo], 100.0 * ghi, f.speed[hi]);
+            let trend = format!(
+                "{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h",
+                100.0 * glo,
+                f.speed[lo],
+                100.0 * ghi,
+                f.speed[hi]
+            );
             Signature {
                 present: format!("the measured torque is {trend} (correlation with torque x speed {r:.2}): the steering gets heavier with speed, as a speed-dependent assist makes it"),
                 absent: format!("the torque's deviation from the model does not grow with speed ({trend})"),
@@ -619,14 +669,25 @@ fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
             let ay = say / nay.max(1) as f64 / G;
             let td = if ntd > 0 { format!(" and the torque residual {:.3} Nm", std / ntd as f64) } else { String::new() };
             let means = format!("on the straights the lateral-acceleration residual averages {ay:.4} g{td}");
-            Signature { present: format!("{means} where the model reads zero: constant sensor offsets"), absent: format!("no offset beyond the noise: {means}"), agrees: true }
+            Signature {
+                present: format!("{means} where the model reads zero: constant sensor offsets"),
+                absent: format!("no offset beyond the noise: {means}"),
+                agrees: true,
+            }
         }
         "axle_balance" => {
             let gain = |k: usize| regress(std::iter::once((f.ay_sim[k].as_slice(), f.ay_res[k].as_slice()))).0;
-            let xs: Vec<Vec<f64>> = f.ay_sim.iter().zip(&f.speed).map(|(a, &v)| a.iter().map(|x| -x * (v / 3.6).powi(2)).collect()).collect();
+            let xs: Vec<Vec<f64>> =
+                f.ay_sim.iter().zip(&f.speed).map(|(a, &v)| a.iter().map(|x| -x * (v / 3.6).powi(2)).collect()).collect();
             let (_, r) = reg_ay(&xs);
             let (glo, ghi) = (gain(lo), gain(hi));
-            let trend = format!("{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h", 100.0 * glo, f.speed[lo], 100.0 * ghi, f.speed[hi]);
+            let trend = format!(
+                "{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h",
+                100.0 * glo,
+                f.speed[lo],
+                100.0 * ghi,
+                f.speed[hi]
+            );
             Signature {
                 present: format!("the measured lateral acceleration per steering angle is {trend} (correlation {r:.2}): the car understeers, more so with speed"),
                 absent: format!("the steering sensitivity's deviation from the model does not fall with speed ({trend})"),

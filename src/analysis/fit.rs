@@ -68,7 +68,7 @@ pub const DEFAULT_FREE: &[P] = &[P::PinionRadius, P::YawInertia, P::PacejkaD, P:
 pub const FIT_MAX_DT: f64 = 2e-3;
 
 /// Default absolute convergence tolerance on the weighted cost S (see `FitConfig::tolerance`).
-pub const ABS_TOLERANCE: f64 = 0.05;
+pub const ABS_TOLERANCE: f64 = 0.2;
 
 /// Smallest relaxation length a fit tries, m ("off" for the fit: a lag of 3 ms at 60 km/h). The
 /// relaxed slip angles decay at the rate vx/sigma, which the replay step must resolve (see
@@ -161,7 +161,11 @@ impl FitData {
                 let input = ReplayInput::from_recording(rec, smoothing_hz).map_err(|e| FitError::Input(e.to_string()))?;
                 let mean = rec.speed_mps.iter().sum::<f64>() / rec.len() as f64;
                 if mean < 1.0 {
-                    return Err(FitError::Input(format!("{}: mean speed {:.1} km/h is too low to fit a vehicle model", rec.source, mean * 3.6)));
+                    return Err(FitError::Input(format!(
+                        "{}: mean speed {:.1} km/h is too low to fit a vehicle model",
+                        rec.source,
+                        mean * 3.6
+                    )));
                 }
                 Ok(FitRun {
                     source: rec.source.clone(),
@@ -309,7 +313,7 @@ pub struct FitConfig {
     pub mode: FitMode,
     pub max_iterations: usize,
     /// Stop when an accepted step lowers S by less than this fraction of S, or by less than
-    /// `abs_tolerance` (S is in units of noise variance, so a fall of 0.05 is far below anything a
+    /// `abs_tolerance` (S is in units of noise variance, so a fall of 0.2 is far below anything a
     /// test or an interval could resolve).
     pub tolerance: f64,
     pub abs_tolerance: f64,
@@ -323,7 +327,15 @@ pub struct FitConfig {
 
 impl Default for FitConfig {
     fn default() -> Self {
-        FitConfig { free: DEFAULT_FREE.to_vec(), mode: FitMode::Joint, max_iterations: 40, tolerance: 1e-6, abs_tolerance: ABS_TOLERANCE, dt: FIT_MAX_DT, use_yaw_rate: true }
+        FitConfig {
+            free: DEFAULT_FREE.to_vec(),
+            mode: FitMode::Joint,
+            max_iterations: 40,
+            tolerance: 1e-6,
+            abs_tolerance: ABS_TOLERANCE,
+            dt: FIT_MAX_DT,
+            use_yaw_rate: true,
+        }
     }
 }
 
@@ -347,7 +359,14 @@ pub struct Rms {
 }
 
 impl Rms {
-    pub const NONE: Rms = Rms { lat_acc_g: f64::NAN, torque_nm: None, yaw_rate_dps: None, raw_lat_acc_g: f64::NAN, raw_torque_nm: None, raw_yaw_rate_dps: None };
+    pub const NONE: Rms = Rms {
+        lat_acc_g: f64::NAN,
+        torque_nm: None,
+        yaw_rate_dps: None,
+        raw_lat_acc_g: f64::NAN,
+        raw_torque_nm: None,
+        raw_yaw_rate_dps: None,
+    };
 }
 
 /// Cut-off of the filter applied before RMS values are reported, Hz (SPEC §8).
@@ -778,22 +797,53 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
     let mut history = Vec::new();
     let mut observer = observer;
     let result = match cfg.mode {
-        FitMode::Joint => {
-            run_lm(data, start, &free, SteeringMode::Compliant, Signals::ALL.without_yaw_rate(!cfg.use_yaw_rate), "joint", cfg, &mut history, &mut observer, cancel)?
-        }
+        FitMode::Joint => run_lm(
+            data,
+            start,
+            &free,
+            SteeringMode::Compliant,
+            Signals::ALL.without_yaw_rate(!cfg.use_yaw_rate),
+            "joint",
+            cfg,
+            &mut history,
+            &mut observer,
+            cancel,
+        )?,
         FitMode::TwoStep => {
             let lat: Vec<P> = free.iter().copied().filter(|&p| is_lateral(p)).collect();
             let steer: Vec<P> = free.iter().copied().filter(|&p| !is_lateral(p)).collect();
             let mut params = *start;
             let mut parts = Vec::new();
             if !lat.is_empty() {
-                let a = run_lm(data, &params, &lat, SteeringMode::Kinematic, Signals::LATERAL.without_yaw_rate(!cfg.use_yaw_rate), "A", cfg, &mut history, &mut observer, cancel)?;
+                let a = run_lm(
+                    data,
+                    &params,
+                    &lat,
+                    SteeringMode::Kinematic,
+                    Signals::LATERAL.without_yaw_rate(!cfg.use_yaw_rate),
+                    "A",
+                    cfg,
+                    &mut history,
+                    &mut observer,
+                    cancel,
+                )?;
                 params = a.params;
                 parts.push(a);
             }
             if !steer.is_empty() && !cancel.load(Ordering::Relaxed) {
                 if data.has_torque() {
-                    let b = run_lm(data, &params, &steer, SteeringMode::Compliant, Signals::STEERING, "B", cfg, &mut history, &mut observer, cancel)?;
+                    let b = run_lm(
+                        data,
+                        &params,
+                        &steer,
+                        SteeringMode::Compliant,
+                        Signals::STEERING,
+                        "B",
+                        cfg,
+                        &mut history,
+                        &mut observer,
+                        cancel,
+                    )?;
                     params = b.params;
                     parts.push(b);
                 } else {
@@ -812,7 +862,10 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
         ));
     }
     if cfg.mode == FitMode::Joint && !data.has_torque() && free.iter().any(|&p| !is_lateral(p)) {
-        warnings.push("no recording has a torque channel: steering parameters are fitted on the lateral acceleration alone and are poorly determined".into());
+        warnings.push(
+            "no recording has a torque channel: steering parameters are fitted on the lateral acceleration alone and are poorly determined"
+                .into(),
+        );
     }
     Ok(FitResult { rms_before, rms_after, history, warnings, ..result })
 }
@@ -849,7 +902,9 @@ fn structural_warnings(free: &[P], start: &Params) -> Vec<String> {
         ));
     }
     if free.contains(&P::PinionRadius) && free.contains(&P::SteeringArm) {
-        w.push("pinion_radius and steering_arm act almost only through the steering ratio steering_arm/pinion_radius; fit one of them".into());
+        w.push(
+            "pinion_radius and steering_arm act almost only through the steering ratio steering_arm/pinion_radius; fit one of them".into(),
+        );
     }
     if free.contains(&P::Mass) && free.contains(&P::YawInertia) {
         w.push("mass and yaw_inertia: the lateral dynamics see only yaw_inertia/mass (the cornering stiffness scales with the axle load); take the mass from the car's specification".into());
@@ -943,7 +998,15 @@ fn run_lm(
     let first = history.last().map_or(0, |h| h.iteration + 1);
     let push = |history: &mut Vec<Iteration>, observer: &mut Observer, it: usize, r: &[f64], s: f64, lambda: f64| {
         let rms = rms_of(&pb, r);
-        let rec = Iteration { iteration: it, step, rms_lat_acc_g: rms.lat_acc_g, rms_torque_nm: rms.torque_nm, rms_yaw_rate_dps: rms.yaw_rate_dps, cost: s, damping: lambda };
+        let rec = Iteration {
+            iteration: it,
+            step,
+            rms_lat_acc_g: rms.lat_acc_g,
+            rms_torque_nm: rms.torque_nm,
+            rms_yaw_rate_dps: rms.yaw_rate_dps,
+            cost: s,
+            damping: lambda,
+        };
         observer(&rec);
         history.push(rec);
     };
@@ -965,7 +1028,8 @@ fn run_lm(
         let (a, g) = normal_equations(&jac, &r);
         // Projection: hold variables at a bound whose descent direction (-g) points outside.
         let eps = 1e-12;
-        let active: Vec<bool> = (0..n).map(|j| (z[j] <= pb.vars[j].lo + eps && g[j] > 0.0) || (z[j] >= pb.vars[j].hi - eps && g[j] < 0.0)).collect();
+        let active: Vec<bool> =
+            (0..n).map(|j| (z[j] <= pb.vars[j].lo + eps && g[j] > 0.0) || (z[j] >= pb.vars[j].hi - eps && g[j] < 0.0)).collect();
         let idx: Vec<usize> = (0..n).filter(|&j| !active[j] && a[(j, j)] > 0.0).collect();
         if idx.is_empty() {
             status = FitStatus::Converged;
@@ -1057,7 +1121,13 @@ fn run_lm(
     for i in 0..n {
         for j in 0..n {
             let d = (cov[(i, i)] * cov[(j, j)]).sqrt();
-            corr[i][j] = if d > 0.0 && d.is_finite() { (cov[(i, j)] / d).clamp(-1.0, 1.0) } else if i == j { 1.0 } else { 0.0 };
+            corr[i][j] = if d > 0.0 && d.is_finite() {
+                (cov[(i, j)] / d).clamp(-1.0, 1.0)
+            } else if i == j {
+                1.0
+            } else {
+                0.0
+            };
         }
     }
     // The Pacejka case has its own, more specific warning (`structural_warnings`).
@@ -1099,9 +1169,10 @@ pub struct Score {
     pub delta_cost: f64,
     /// The group's parameter values after that step (clamped into the box), SI units.
     pub values: Vec<(P, f64)>,
-    /// Where a refit of the group should start: of the fitted point with the group off, with the
-    /// group at `values`, and the whole Gauss-Newton point (base parameters moved too), the one
-    /// with the lowest cost (checked by replaying: a linear step can overshoot).
+    /// Where a refit of the group should start: of the fitted point with the group off (where off
+    /// is inside the box), with the group at `values`, the whole Gauss-Newton point (base parameters
+    /// moved too) and the group at its typical size, the one with the lowest cost (checked by
+    /// replaying: a linear step can overshoot). Infinite cost: not checked.
     pub start: Params,
     pub start_cost: f64,
 }
@@ -1117,27 +1188,59 @@ pub struct Screening {
 }
 
 /// Score candidate parameter groups at a fitted point (the Lagrange-multiplier idea: how much would
-/// the cost fall if each group were freed as well). One forward-difference Jacobian over the base
-/// parameters and every group's parameters, in parallel; then for each group
-/// dS = g' A^-1 g over base + group minus the same over the base alone (A = J'J, g = J'r), which
-/// is the Gauss-Newton prediction of a joint refit. Exact for effects that enter linearly
-/// (friction, inertia, offsets, ...), a first-order estimate for the others.
-pub fn screen(data: &FitData, params: &Params, base_free: &[P], groups: &[Vec<P>], cfg: &FitConfig) -> Result<Screening, FitError> {
-    let mut free: Vec<P> = base_free.to_vec();
-    for g in groups {
-        for &p in g {
-            if !free.contains(&p) {
-                free.push(p);
+/// the cost fall if each group were freed as well). Base parameters get forward-difference columns
+/// at the point; an effect parameter gets the secant from "off" (its zero) to its typical size,
+/// since some effects cannot be linearised at zero (the relaxed tyre's rate vx/sigma is unbounded
+/// there, and small relaxation lengths couple with the rack mode). Then for each group
+/// dS = g' A^-1 g over base + group minus the same over the base alone (A = J'J, g = J'r), the
+/// Gauss-Newton prediction of a joint refit: exact for effects that enter linearly (friction,
+/// inertia, offsets, ...), a first-order estimate for the others. All replays run in parallel.
+/// The warm starts (`Score::start`) of the `verify_top` groups of largest predicted gain are
+/// checked by replay; the others keep the fitted point.
+pub fn screen(
+    data: &FitData,
+    params: &Params,
+    base_free: &[P],
+    groups: &[Vec<P>],
+    cfg: &FitConfig,
+    verify_top: usize,
+) -> Result<Screening, FitError> {
+    let base_vars: Vec<Scaled> = base_free.iter().map(|&p| Scaled::new(p, params[p])).collect();
+    let effect_params: Vec<P> = {
+        let mut v: Vec<P> = Vec::new();
+        for &p in groups.iter().flatten() {
+            if !v.contains(&p) && !base_free.contains(&p) {
+                v.push(p);
             }
         }
-    }
-    let vars: Vec<Scaled> = free.iter().map(|&p| Scaled::new(p, params[p])).collect();
-    let dt = integration_step(params, &vars, cfg.dt, data.max_speed_mps())?;
-    let pb = Problem { data, base: *params, vars, mode: SteeringMode::Compliant, signals: Signals::ALL.without_yaw_rate(!cfg.use_yaw_rate), dt, wheelbase: None };
-    let z = vec![0.0; free.len()];
+        v
+    };
+    let effect_vars: Vec<Scaled> = effect_params.iter().map(|&p| Scaled::new(p, 0.0)).collect();
+    let mut all_vars = base_vars.clone();
+    all_vars.extend(effect_vars.iter().copied());
+    let dt = integration_step(params, &all_vars, cfg.dt, data.max_speed_mps())?;
+    let pb = Problem {
+        data,
+        base: *params,
+        vars: base_vars,
+        mode: SteeringMode::Compliant,
+        signals: Signals::ALL.without_yaw_rate(!cfg.use_yaw_rate),
+        dt,
+        wheelbase: None,
+    };
+    let z = vec![0.0; base_free.len()];
     let r = pb.residual(&z)?;
-    let jac = pb.jacobian(&z, &r);
-    let (a, g) = normal_equations(&jac, &r);
+    let mut cols = pb.jacobian(&z, &r);
+    // Secant columns, per unit of typical size.
+    let secant_sets: Vec<Params> = effect_vars.iter().map(|v| params.with(v.p, v.scale)).collect();
+    for res in pb.residuals(&secant_sets) {
+        cols.push(match res {
+            Ok(rt) if rt.len() == r.len() => rt.iter().zip(&r).map(|(a, b)| a - b).collect(),
+            // Not simulable at its typical size: the effect cannot be scored.
+            _ => vec![0.0; r.len()],
+        });
+    }
+    let (a, g) = normal_equations(&cols, &r);
     let gain = |idx: &[usize]| -> (f64, Vec<f64>) {
         let m = idx.len();
         let sub = DMatrix::from_fn(m, m, |i, j| a[(idx[i], idx[j])]);
@@ -1145,51 +1248,61 @@ pub fn screen(data: &FitData, params: &Params, base_free: &[P], groups: &[Vec<P>
         let step = -(pseudo_inverse(&sub) * &gv);
         (-(gv.dot(&step)), step.iter().copied().collect())
     };
-    let base_idx: Vec<usize> = (0..base_free.len()).collect();
+    let nb = base_free.len();
+    let base_idx: Vec<usize> = (0..nb).collect();
     let (base_gain, _) = gain(&base_idx);
     let s0 = cost(&r);
-    // Per group: predicted gain, the effect-only point and the full Gauss-Newton point.
+    // Per group: predicted gain, and the trial starts (effect only, whole Gauss-Newton point, the
+    // effect at its typical size).
     let mut scores = Vec::with_capacity(groups.len());
-    let mut trial_sets = Vec::with_capacity(2 * groups.len());
+    let mut trials_of: Vec<[Params; 3]> = Vec::with_capacity(groups.len());
     for grp in groups {
-        let gi: Vec<usize> = grp.iter().filter_map(|p| free.iter().position(|q| q == p)).collect();
+        let gi: Vec<usize> = grp.iter().filter_map(|p| effect_params.iter().position(|q| q == p)).map(|k| nb + k).collect();
         let mut idx = base_idx.clone();
         idx.extend(gi.iter().copied());
         let (total, step) = gain(&idx);
         let mut delta = (total - base_gain).max(0.0);
         let mut values = Vec::new();
-        // The whole Gauss-Newton point moves the base parameters and this group only (the other
-        // groups stay exactly off, not at their box's reference).
-        let mut full = *params;
-        for (k, &j) in idx.iter().enumerate() {
-            let v = &pb.vars[j];
-            full[v.p] = v.value(step[k].clamp(v.lo, v.hi));
-        }
+        let (mut only, mut typical) = (*params, *params);
         for (k, &j) in gi.iter().enumerate() {
-            let v = &pb.vars[j];
-            let zj = step[base_idx.len() + k];
+            let v = &effect_vars[j - nb];
+            // z counts from "off" (0) in units of the typical size.
+            let zj = step[nb + k];
+            let value = (zj * v.scale).clamp(v.value(v.lo), v.value(v.hi));
             // A one-sided effect asked to go below "off" explains nothing.
-            if zj < v.lo && gi.len() == 1 {
+            if zj < 0.0 && v.value(v.lo) >= 0.0 && gi.len() == 1 {
                 delta = 0.0;
             }
-            values.push((v.p, v.value(zj.clamp(v.lo, v.hi))));
+            values.push((v.p, value));
+            only[v.p] = value;
+            typical[v.p] = v.scale;
         }
-        let mut only = *params;
-        for &(p, v) in &values {
-            only[p] = v;
+        let mut full = only;
+        for (k, v) in pb.vars.iter().enumerate() {
+            full[v.p] = v.value(step[k].clamp(v.lo, v.hi));
         }
-        trial_sets.push(only);
-        trial_sets.push(full);
-        scores.push(Score { delta_cost: delta, values, start: *params, start_cost: s0 });
+        trials_of.push([only, full, typical]);
+        // Without a check the refit starts from the fitted point (the effect at its box's floor).
+        scores.push(Score { delta_cost: delta, values, start: *params, start_cost: f64::INFINITY });
     }
-    let trials = pb.residuals(&trial_sets);
-    for (k, sc) in scores.iter_mut().enumerate() {
-        for t in 0..2 {
-            if let Ok(rt) = &trials[2 * k + t] {
-                let c = cost(rt);
-                if c < sc.start_cost {
-                    sc.start_cost = c;
-                    sc.start = trial_sets[2 * k + t];
+    let mut order: Vec<usize> = (0..scores.len()).collect();
+    order.sort_by(|&a, &b| scores[b].delta_cost.total_cmp(&scores[a].delta_cost));
+    let checked: Vec<usize> = order.into_iter().take(verify_top).filter(|&k| scores[k].delta_cost > 0.0).collect();
+    let sets: Vec<Params> = checked.iter().flat_map(|&k| trials_of[k]).collect();
+    let trials = pb.residuals(&sets);
+    for (c, &k) in checked.iter().enumerate() {
+        let sc = &mut scores[k];
+        // The fitted point itself is a candidate start only where the effect can be exactly off.
+        let off_ok = groups[k].iter().all(|&p| Scaled::new(p, 0.0).reference == 0.0);
+        if off_ok {
+            sc.start_cost = s0;
+        }
+        for t in 0..3 {
+            if let Ok(rt) = &trials[3 * c + t] {
+                let trial_cost = cost(rt);
+                if trial_cost < sc.start_cost {
+                    sc.start_cost = trial_cost;
+                    sc.start = sets[3 * c + t];
                 }
             }
         }
@@ -1277,7 +1390,12 @@ fn correlation_warnings(vars: &[Scaled], corr: &[Vec<f64>], explained: &[P]) -> 
         if members.len() < 2 || members.iter().all(|&i| explained.contains(&vars[i].p)) {
             continue;
         }
-        let worst = members.iter().flat_map(|&i| members.iter().map(move |&j| (i, j))).filter(|(i, j)| i < j).map(|(i, j)| corr[i][j].abs()).fold(0.0, f64::max);
+        let worst = members
+            .iter()
+            .flat_map(|&i| members.iter().map(move |&j| (i, j)))
+            .filter(|(i, j)| i < j)
+            .map(|(i, j)| corr[i][j].abs())
+            .fold(0.0, f64::max);
         let list = members.iter().map(|&i| vars[i].p.name()).collect::<Vec<_>>().join(", ");
         out.push(format!(
             "the data cannot tell {list} apart (correlation {worst:.3}): only a combination of them is determined; fix all but one, or add runs that separate them (other speeds or cone distances)"

@@ -99,7 +99,8 @@ pub fn autocorrelation(segments: &[&[f64]], max_lag: usize) -> Vec<f64> {
             if r0 == 0.0 {
                 return if k == 0 { 1.0 } else { 0.0 };
             }
-            let c: f64 = segments.iter().filter(|s| s.len() > k).map(|s| s[k..].iter().zip(s.iter()).map(|(a, b)| a * b).sum::<f64>()).sum();
+            let c: f64 =
+                segments.iter().filter(|s| s.len() > k).map(|s| s[k..].iter().zip(s.iter()).map(|(a, b)| a * b).sum::<f64>()).sum();
             c / r0
         })
         .collect()
@@ -245,7 +246,8 @@ pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualRe
     let mut runs = Vec::with_capacity(data.runs.len());
     for (k, run) in data.runs.iter().enumerate() {
         let fs = 1.0 / ((run.input.t[run.input.t.len() - 1] - run.input.t[0]) / (run.input.t.len() - 1) as f64);
-        let ay_f = butterworth::lowpass_zero_phase(&run.lat_acc, fs, PHASE_FILTER_HZ).map_err(|e| FitError::Input(format!("{}: {e}", run.source)))?;
+        let ay_f = butterworth::lowpass_zero_phase(&run.lat_acc, fs, PHASE_FILTER_HZ)
+            .map_err(|e| FitError::Input(format!("{}: {e}", run.source)))?;
         runs.push(RunResidual {
             source: run.source.clone(),
             speed_kmh: run.speed_kmh(),
@@ -255,7 +257,8 @@ pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualRe
             phase: phases(&ay_f),
         });
     }
-    let by_phase = Phase::ALL.iter().map(|&ph| summarise(ph.label().to_string(), &runs, |_, p| p == ph)).filter(|g| g.samples > 0).collect();
+    let by_phase =
+        Phase::ALL.iter().map(|&ph| summarise(ph.label().to_string(), &runs, |_, p| p == ph)).filter(|g| g.samples > 0).collect();
     let mut speeds: Vec<f64> = runs.iter().map(|r| r.speed_kmh.round()).collect();
     speeds.sort_by(f64::total_cmp);
     speeds.dedup();

@@ -568,9 +568,7 @@ pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig) -> Result
     let worthwhile = !chosen.is_empty() && (misfit - cost) > 0.10 * misfit;
     if at_floor || !worthwhile {
         let summary = if at_floor {
-            format!(
-                "No change needed: every metric's RMS error is within twice the run-to-run scatter of repeated recordings; changing parameters now would fit noise."
-            )
+            "No change needed: every metric's RMS error is within twice the run-to-run scatter of repeated recordings; changing parameters now would fit noise.".to_string()
         } else {
             format!("No change needed: no Table 5 parameter removes a meaningful part of the remaining misfit ({misfit:.3}, floor {floor:.3}); what is left is not a parameter mismatch (see the diagnosis for missing effects).")
         };

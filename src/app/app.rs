@@ -166,6 +166,10 @@ pub struct App {
     pub frame: FrameStats,
     /// Run whose trim editor is open, with the edited window.
     pub trim_edit: Option<(RunId, f64, f64)>,
+    /// The guided flows' state (issue 6); their jobs run on their own threads.
+    pub sensitivity: views::sensitivity::State,
+    pub tuning: views::tuning::State,
+    pub diagnose: views::diagnose::State,
     jobs: Jobs,
     loading: Vec<Receiver<LoadOutcome>>,
     config: AppConfig,
@@ -196,6 +200,9 @@ impl App {
             dialogs: Dialogs::new(config.native_dialogs),
             frame: FrameStats::default(),
             trim_edit: None,
+            sensitivity: Default::default(),
+            tuning: Default::default(),
+            diagnose: Default::default(),
             jobs: Jobs::start(),
             loading: Vec::new(),
             replay_key: None,
@@ -296,7 +303,13 @@ impl App {
 
     /// Something is still running in the background.
     pub fn busy(&self) -> bool {
-        !self.loading.is_empty() || self.sim.replay_updating() || self.sim.course_updating() || self.dialogs.busy()
+        !self.loading.is_empty()
+            || self.sim.replay_updating()
+            || self.sim.course_updating()
+            || self.dialogs.busy()
+            || self.sensitivity.running()
+            || self.tuning.running()
+            || self.diagnose.running()
     }
 
     pub fn loading(&self) -> bool {
@@ -455,6 +468,14 @@ impl App {
         if let Some((purpose, paths)) = self.dialogs.poll() {
             self.path_chosen(purpose, paths);
         }
+        self.sensitivity.poll();
+        self.tuning.poll();
+        self.diagnose.poll();
+    }
+
+    /// Wakes the UI from a background job (the guided flows' tasks).
+    pub(super) fn waker(&self) -> super::jobs::Waker {
+        self.jobs.waker.clone()
     }
 
     pub fn add_run(&mut self, run: LoadedRun) {

@@ -272,3 +272,75 @@ fn run_course(r: CourseRequest) -> CourseReply {
     let course = r.course.map(|(a, b, v)| guarded("the course run", || evaluate_course(&r.params, &Course::new(a, b), v, &cfg)));
     CourseReply { gen: r.gen, curves, comparison, course, elapsed_ms: t0.elapsed().as_secs_f64() * 1e3 }
 }
+
+/// A one-off background job of a guided flow (sensitivity sweep, tuning step): its own thread and
+/// a pool one thread short of the machine (like the workers above, so the UI keeps a core), a
+/// done/total counter for the progress bar and a cancel flag the job checks.
+pub struct Task<T> {
+    rx: Receiver<Result<T, String>>,
+    pub done: Arc<std::sync::atomic::AtomicUsize>,
+    pub total: Arc<std::sync::atomic::AtomicUsize>,
+    pub cancel: Arc<std::sync::atomic::AtomicBool>,
+}
+
+/// What a task's work sees: where to report progress and whether it was cancelled.
+pub struct TaskCtx {
+    pub done: Arc<std::sync::atomic::AtomicUsize>,
+    pub total: Arc<std::sync::atomic::AtomicUsize>,
+    pub cancel: Arc<std::sync::atomic::AtomicBool>,
+    waker: Waker,
+}
+
+impl TaskCtx {
+    pub fn progress(&self, done: usize, total: usize) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.total.store(total, Relaxed);
+        // Workers finish out of order: keep the largest count seen.
+        self.done.fetch_max(done, Relaxed);
+        wake(&self.waker);
+    }
+}
+
+impl<T: Send + 'static> Task<T> {
+    pub fn spawn(name: &str, waker: Waker, work: impl FnOnce(&TaskCtx) -> Result<T, String> + Send + 'static) -> Self {
+        let (tx, rx) = channel();
+        let ctx = TaskCtx { done: Default::default(), total: Default::default(), cancel: Default::default(), waker };
+        let task = Task { rx, done: ctx.done.clone(), total: ctx.total.clone(), cancel: ctx.cancel.clone() };
+        let what = name.to_string();
+        let spawned = std::thread::Builder::new().name(format!("steertune-{name}")).spawn(move || {
+            let threads = std::thread::available_parallelism().map_or(2, |n| n.get()).saturating_sub(1).max(1);
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().ok().map(Arc::new);
+            let out = in_pool(&pool, || guarded(&what, || work(&ctx)));
+            let _ = tx.send(out);
+            wake(&ctx.waker);
+        });
+        if let Err(e) = spawned {
+            // The receiver then reports the job as ended; say why in the status instead.
+            eprintln!("steertune: cannot start {name}: {e}");
+        }
+        task
+    }
+
+    /// The result once the job has finished (an error sentence if its thread died).
+    pub fn poll(&self) -> Option<Result<T, String>> {
+        match self.rx.try_recv() {
+            Ok(r) => Some(r),
+            Err(std::sync::mpsc::TryRecvError::Empty) => None,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => Some(Err("the background job ended without a result".into())),
+        }
+    }
+
+    /// (done, total) so far.
+    pub fn progress(&self) -> (usize, usize) {
+        use std::sync::atomic::Ordering::Relaxed;
+        (self.done.load(Relaxed), self.total.load(Relaxed))
+    }
+
+    pub fn request_cancel(&self) {
+        self.cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    pub fn cancelling(&self) -> bool {
+        self.cancel.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}

@@ -162,8 +162,9 @@ fn start_params(preset: &str, effects: &[String], sets: &[String]) -> Result<(Pr
     let (preset, mut p) = build_params(&ModelArgs { preset: preset.to_string(), effects: value_specs, sets: sets.to_vec() })?;
     for spec in effects.iter().filter(|s| !s.contains('=')) {
         let name = spec.trim();
-        let e = EffectDef::by_name(name)
-            .ok_or_else(|| format!("--effect {name}: unknown effect (known: {})", EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", ")))?;
+        let e = EffectDef::by_name(name).ok_or_else(|| {
+            format!("--effect {name}: unknown effect (known: {})", EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", "))
+        })?;
         if !e.is_on(&p) {
             for (&q, &t) in e.params.iter().zip(e.typical) {
                 apply_effect(&mut p, &format!("{}:{}={}", e.name, q.name(), t))?;
@@ -300,7 +301,14 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         print_json(&fit_json(&res));
         return Ok(());
     }
-    println!("fit of {} to {} recording(s), {} ({:?}, {} iterations)", preset.name, recs.len(), if a.two_step { "two steps" } else { "joint" }, res.status, res.history.len().saturating_sub(1));
+    println!(
+        "fit of {} to {} recording(s), {} ({:?}, {} iterations)",
+        preset.name,
+        recs.len(),
+        if a.two_step { "two steps" } else { "joint" },
+        res.status,
+        res.history.len().saturating_sub(1)
+    );
     println!("  RMS before {}  after {}   (2 Hz filtered, SPEC §8)", fmt_rms(&res.rms_before), fmt_rms(&res.rms_after));
     println!("  {:24} {:>12} {:>12} {:>27}", "parameter", "start", "fitted", "95 % interval");
     for f in &res.free {
@@ -374,8 +382,12 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
                 return;
             }
             match p {
-                diagnose::Progress::Screened { candidates, refits } => eprintln!("  scored {candidates} candidates; refitting the {refits} most promising"),
-                diagnose::Progress::CandidateDone { effect, explained_fraction, .. } => eprintln!("  {effect}: explains {:.1} %", 100.0 * explained_fraction),
+                diagnose::Progress::Screened { candidates, refits } => {
+                    eprintln!("  scored {candidates} candidates; refitting the {refits} most promising")
+                }
+                diagnose::Progress::CandidateDone { effect, explained_fraction, .. } => {
+                    eprintln!("  {effect}: explains {:.1} %", 100.0 * explained_fraction)
+                }
                 _ => {}
             }
         },
@@ -388,7 +400,13 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     }
     let b = &d.baseline;
     println!("diagnosis of {} recording(s) from {}", recs.len(), preset.name);
-    println!("baseline fit ({} parameters, {} iterations): RMS {}  (2 Hz filtered; start {})", b.free.len(), b.history.len().saturating_sub(1), fmt_rms(&b.rms_after), fmt_rms(&b.rms_before));
+    println!(
+        "baseline fit ({} parameters, {} iterations): RMS {}  (2 Hz filtered; start {})",
+        b.free.len(),
+        b.history.len().saturating_sub(1),
+        fmt_rms(&b.rms_after),
+        fmt_rms(&b.rms_before)
+    );
     for g in &d.baseline_residual.by_phase {
         let td = g.torque_rms_nm.map_or(String::new(), |t| format!(", {t:.3} Nm"));
         println!("  residual during {:28} {:.4} g{td} (raw, {} samples)", g.group, g.lat_acc_rms_g, g.samples);
@@ -434,7 +452,8 @@ pub fn bench_figures() -> Result<Map<String, Value>, String> {
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
     let never = AtomicBool::new(false);
     let mut stamps = Vec::new();
-    let res = fit::fit(&data, &Params::nominal(), &FitConfig::default(), &mut |_| stamps.push(Instant::now()), &never).map_err(|e| e.to_string())?;
+    let res = fit::fit(&data, &Params::nominal(), &FitConfig::default(), &mut |_| stamps.push(Instant::now()), &never)
+        .map_err(|e| e.to_string())?;
     let per_iteration = match (stamps.first(), stamps.last()) {
         (Some(a), Some(b)) if stamps.len() > 1 => (*b - *a).as_secs_f64() / (stamps.len() - 1) as f64,
         _ => f64::NAN,

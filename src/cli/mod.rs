@@ -18,7 +18,11 @@ use crate::preset::{Preset, BUNDLED};
 use crate::sim::{self, Course, ReplayInput, SimConfig};
 
 #[derive(Parser, Debug)]
-#[command(name = "steertune", version, about = "Steering-feel workbench: model, metrics, sensitivity, tuning and diagnosis for driving simulators (Katzourakis et al. 2012)")]
+#[command(
+    name = "steertune",
+    version,
+    about = "Steering-feel workbench: model, metrics, sensitivity, tuning and diagnosis for driving simulators (Katzourakis et al. 2012)"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
@@ -244,11 +248,15 @@ pub fn apply_effect(p: &mut Params, spec: &str) -> Result<(), String> {
         Some((e, q)) => (e.trim(), Some(q.trim())),
         None => (lhs.trim(), None),
     };
-    let e = EffectDef::by_name(ename)
-        .ok_or_else(|| format!("{ctx}: unknown effect '{ename}' (known: {})", EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", ")))?;
+    let e = EffectDef::by_name(ename).ok_or_else(|| {
+        format!("{ctx}: unknown effect '{ename}' (known: {})", EFFECTS.iter().map(|e| e.name).collect::<Vec<_>>().join(", "))
+    })?;
     let id = match pname {
         Some(q) => *e.params.iter().find(|p| p.name() == q).ok_or_else(|| {
-            format!("{ctx}: effect {ename} has no parameter '{q}' (it has: {})", e.params.iter().map(|p| p.name()).collect::<Vec<_>>().join(", "))
+            format!(
+                "{ctx}: effect {ename} has no parameter '{q}' (it has: {})",
+                e.params.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")
+            )
         })?,
         None if e.params.len() == 1 => e.params[0],
         None => return Err(format!("{ctx}: effect {ename} has several parameters; name one as {ename}:PARAM=VALUE")),
@@ -395,11 +403,20 @@ fn cmd_paper(a: PaperArgs) -> Result<(), String> {
     println!("|---|---|---|---|---|---|---|---|");
     for r in &rows {
         let m = &r.metrics;
-        let paper = PAPER_MAX_TORQUE.iter().find(|(v, _)| *v == r.speed_kmh && r.cone_distance_m == 35.0).map_or("".to_string(), |(_, t)| format!("{t:.2}"));
+        let paper = PAPER_MAX_TORQUE
+            .iter()
+            .find(|(v, _)| *v == r.speed_kmh && r.cone_distance_m == 35.0)
+            .map_or("".to_string(), |(_, t)| format!("{t:.2}"));
         println!(
             "| {} | {} | {:.4} | {:.3} | {:.4} | {:.3} | {} | {:.3} |",
-            r.cone_distance_m, r.speed_kmh, m.steering_sensitivity_g_per_100deg, m.torque_gradient_nm_per_g.unwrap_or(f64::NAN),
-            m.lat_acc_range_g, m.max_driver_torque_nm.unwrap_or(f64::NAN), paper, r.max_path_error_m
+            r.cone_distance_m,
+            r.speed_kmh,
+            m.steering_sensitivity_g_per_100deg,
+            m.torque_gradient_nm_per_g.unwrap_or(f64::NAN),
+            m.lat_acc_range_g,
+            m.max_driver_torque_nm.unwrap_or(f64::NAN),
+            paper,
+            r.max_path_error_m
         );
     }
     Ok(())
@@ -411,11 +428,16 @@ fn cmd_sensitivity(a: SensitivityArgs) -> Result<(), String> {
     let cfg = SweepConfig { speeds_kmh: a.speeds.clone(), cone_distances_m: a.cone_distance.clone(), ..SweepConfig::default() };
     let cancel = std::sync::atomic::AtomicBool::new(false);
     let show = !a.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let table = run_sweep(&p, &cfg, &|done, total| {
-        if show && (done % 20 == 0 || done == total) {
-            eprint!("\r{done}/{total} runs");
-        }
-    }, &cancel)
+    let table = run_sweep(
+        &p,
+        &cfg,
+        &|done, total| {
+            if show && (done % 20 == 0 || done == total) {
+                eprint!("\r{done}/{total} runs");
+            }
+        },
+        &cancel,
+    )
     .map_err(|e| e.to_string())?;
     if show {
         eprintln!();
@@ -427,11 +449,13 @@ fn cmd_sensitivity(a: SensitivityArgs) -> Result<(), String> {
         let nominal: Vec<Value> = table
             .nominal
             .iter()
-            .map(|r| json!({"speed_kmh": r.speed_kmh, "cone_distance_m": r.cone_distance_m,
+            .map(|r| {
+                json!({"speed_kmh": r.speed_kmh, "cone_distance_m": r.cone_distance_m,
                 "steering_sensitivity_g_per_100deg": r.metrics.steering_sensitivity_g_per_100deg,
                 "torque_gradient_nm_per_g": opt(r.metrics.torque_gradient_nm_per_g),
                 "lat_acc_range_g": r.metrics.lat_acc_range_g,
-                "max_driver_torque_nm": opt(r.metrics.max_driver_torque_nm)}))
+                "max_driver_torque_nm": opt(r.metrics.max_driver_torque_nm)})
+            })
             .collect();
         print_json(&json!({"preset": preset.name, "nominal": nominal, "rows": table.rows, "elapsed_s": table.elapsed_s}));
     } else {
@@ -455,14 +479,20 @@ fn cmd_tune(a: TuneArgs) -> Result<(), String> {
     let steps = &tuned.steps;
     let last = steps.last().expect("at least the start step");
     if let Some(out) = &a.out {
-        let mut pr = Preset::new(&format!("{}-tuned", preset.name), &format!("{} tuned in {} step(s) against {} run(s)", preset.name, steps.len() - 1, runs.len()), last.params);
+        let mut pr = Preset::new(
+            &format!("{}-tuned", preset.name),
+            &format!("{} tuned in {} step(s) against {} run(s)", preset.name, steps.len() - 1, runs.len()),
+            last.params,
+        );
         pr.provenance.insert("tuned_from".into(), json!(preset.name));
         pr.provenance.insert("recordings".into(), json!(runs.iter().map(|r| r.source.clone()).collect::<Vec<_>>()));
-        pr.provenance.insert("steps".into(), json!(steps.iter().map(|s| json!({"name": s.name, "changes": s.changes})).collect::<Vec<_>>()));
+        pr.provenance
+            .insert("steps".into(), json!(steps.iter().map(|s| json!({"name": s.name, "changes": s.changes})).collect::<Vec<_>>()));
         pr.save(out).map_err(|e| e.to_string())?;
     }
     if a.json {
-        let v: Vec<Value> = steps.iter().map(|s| json!({"name": s.name, "changes": s.changes, "rms": s.rms.named(), "reasons": s.reasons})).collect();
+        let v: Vec<Value> =
+            steps.iter().map(|s| json!({"name": s.name, "changes": s.changes, "rms": s.rms.named(), "reasons": s.reasons})).collect();
         print_json(&json!({"steps": v, "stopped": tuned.stopped}));
     } else {
         for s in steps {
@@ -522,7 +552,10 @@ fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     for v in [&mut rec.speed_mps, &mut rec.steer_angle_rad, &mut rec.lat_acc_mps2] {
         v.truncate(n);
     }
-    rec.steer_torque_nm = rec.steer_torque_nm.map(|mut v| { v.truncate(n); v });
+    rec.steer_torque_nm = rec.steer_torque_nm.map(|mut v| {
+        v.truncate(n);
+        v
+    });
     rec.yaw_rate_radps = None;
     rec.extra.clear();
     rec.metadata.retain(|(k, _)| !k.starts_with("metric_window"));
@@ -553,7 +586,9 @@ fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         use crate::analysis::sensitivity::{run_sweep, SweepConfig};
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
         let t0 = Instant::now();
-        let t = pool.install(|| run_sweep(&p, &SweepConfig::default(), &|_, _| {}, &std::sync::atomic::AtomicBool::new(false))).map_err(|e| e.to_string())?;
+        let t = pool
+            .install(|| run_sweep(&p, &SweepConfig::default(), &|_, _| {}, &std::sync::atomic::AtomicBool::new(false)))
+            .map_err(|e| e.to_string())?;
         Ok((t0.elapsed().as_secs_f64(), t.rows.len() + t.nominal.len()))
     };
     let (sweep_all, sweep_runs) = sweep(rayon::current_num_threads())?;

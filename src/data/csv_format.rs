@@ -18,8 +18,8 @@ use std::path::Path;
 
 use super::atomic::atomic_write;
 use super::recording::{
-    meta_entry_problem, plural, sanitize_meta, window_problem, DataError, LoadReport, Quantity,
-    Recording, Unit, G, META_WINDOW_END_S, META_WINDOW_START_S,
+    meta_entry_problem, plural, sanitize_meta, window_problem, DataError, LoadReport, Quantity, Recording, Unit, G, META_WINDOW_END_S,
+    META_WINDOW_START_S,
 };
 
 /// First metadata key of every canonical file; its value is the format version.
@@ -34,11 +34,7 @@ const CANONICAL_COLUMNS: [(&str, Quantity, Unit); 10] = [
     ("steer_angle_deg", Quantity::SteerAngle, Unit::Degree),
     ("steer_angle_rad", Quantity::SteerAngle, Unit::Radian),
     ("lat_acc_g", Quantity::LatAcc, Unit::StandardGravity),
-    (
-        "lat_acc_mps2",
-        Quantity::LatAcc,
-        Unit::MetrePerSecondSquared,
-    ),
+    ("lat_acc_mps2", Quantity::LatAcc, Unit::MetrePerSecondSquared),
     ("steer_torque_nm", Quantity::SteerTorque, Unit::NewtonMetre),
     ("yaw_rate_dps", Quantity::YawRate, Unit::DegreePerSecond),
     ("yaw_rate_radps", Quantity::YawRate, Unit::RadianPerSecond),
@@ -49,18 +45,10 @@ const CANONICAL_COLUMNS: [(&str, Quantity, Unit); 10] = [
 const STEMS: [(Quantity, &str, &str); 6] = [
     (Quantity::Time, "time", "time_s"),
     (Quantity::Speed, "speed", "speed_kmh or speed_mps"),
-    (
-        Quantity::SteerAngle,
-        "steer_angle",
-        "steer_angle_deg or steer_angle_rad",
-    ),
+    (Quantity::SteerAngle, "steer_angle", "steer_angle_deg or steer_angle_rad"),
     (Quantity::LatAcc, "lat_acc", "lat_acc_g or lat_acc_mps2"),
     (Quantity::SteerTorque, "steer_torque", "steer_torque_nm"),
-    (
-        Quantity::YawRate,
-        "yaw_rate",
-        "yaw_rate_dps or yaw_rate_radps",
-    ),
+    (Quantity::YawRate, "yaw_rate", "yaw_rate_dps or yaw_rate_radps"),
 ];
 
 /// True for names the canonical reader interprets, which extras must avoid.
@@ -71,10 +59,7 @@ pub(super) fn is_reserved_column(lower: &str) -> bool {
 /// The quantity and unit of a canonical column name (case-insensitive).
 pub(super) fn canonical_column(name: &str) -> Option<(Quantity, Unit)> {
     let lower = name.to_ascii_lowercase();
-    CANONICAL_COLUMNS
-        .iter()
-        .find(|(n, _, _)| *n == lower)
-        .map(|&(_, q, u)| (q, u))
+    CANONICAL_COLUMNS.iter().find(|(n, _, _)| *n == lower).map(|&(_, q, u)| (q, u))
 }
 
 // ---------------------------------------------------------------------------
@@ -89,9 +74,7 @@ pub(super) fn split_lines(bytes: &[u8]) -> Vec<&[u8]> {
         return Vec::new();
     }
     let body = bytes.strip_suffix(b"\n").unwrap_or(bytes);
-    body.split(|&b| b == b'\n')
-        .map(|l| l.strip_suffix(b"\r").unwrap_or(l))
-        .collect()
+    body.split(|&b| b == b'\n').map(|l| l.strip_suffix(b"\r").unwrap_or(l)).collect()
 }
 
 pub(super) fn is_blank(line: &[u8]) -> bool {
@@ -99,20 +82,9 @@ pub(super) fn is_blank(line: &[u8]) -> bool {
 }
 
 /// The line as text, or an error naming the line if it is not UTF-8.
-pub(super) fn line_text<'a>(
-    file: &str,
-    number: usize,
-    line: &'a [u8],
-) -> Result<&'a str, DataError> {
+pub(super) fn line_text<'a>(file: &str, number: usize, line: &'a [u8]) -> Result<&'a str, DataError> {
     std::str::from_utf8(line).map_err(|e| {
-        DataError::at_line(
-            file,
-            number,
-            format!(
-                "not valid UTF-8 text (byte {} of the line); save the file as UTF-8",
-                e.valid_up_to() + 1
-            ),
-        )
+        DataError::at_line(file, number, format!("not valid UTF-8 text (byte {} of the line); save the file as UTF-8", e.valid_up_to() + 1))
     })
 }
 
@@ -122,10 +94,7 @@ pub(super) fn split_fields(text: &str, delimiter: char) -> Result<Vec<String>, S
     let mut fields = Vec::new();
     let mut chars = text.chars().peekable();
     loop {
-        while chars
-            .peek()
-            .is_some_and(|&c| c != delimiter && c.is_whitespace())
-        {
+        while chars.peek().is_some_and(|&c| c != delimiter && c.is_whitespace()) {
             chars.next();
         }
         let mut field = String::new();
@@ -133,11 +102,7 @@ pub(super) fn split_fields(text: &str, delimiter: char) -> Result<Vec<String>, S
             chars.next();
             loop {
                 match chars.next() {
-                    None => {
-                        return Err(
-                            "a quoted field is not closed (quoted fields cannot span lines)".into(),
-                        )
-                    }
+                    None => return Err("a quoted field is not closed (quoted fields cannot span lines)".into()),
                     Some('"') if chars.peek() == Some(&'"') => {
                         chars.next();
                         field.push('"');
@@ -151,10 +116,7 @@ pub(super) fn split_fields(text: &str, delimiter: char) -> Result<Vec<String>, S
                     break;
                 }
                 if !c.is_whitespace() {
-                    return Err(format!(
-                        "unexpected {c:?} after the closing quote of field {}",
-                        fields.len() + 1
-                    ));
+                    return Err(format!("unexpected {c:?} after the closing quote of field {}", fields.len() + 1));
                 }
                 chars.next();
             }
@@ -205,10 +167,7 @@ pub(super) fn parse_number(text: &str, decimal_comma: bool) -> Result<f64, Numbe
 pub(super) fn excerpt(text: &str) -> String {
     const MAX: usize = 40;
     if text.chars().count() > MAX {
-        format!(
-            "{:?}",
-            format!("{}…", text.chars().take(MAX).collect::<String>())
-        )
+        format!("{:?}", format!("{}…", text.chars().take(MAX).collect::<String>()))
     } else {
         format!("{text:?}")
     }
@@ -225,12 +184,7 @@ pub(super) fn describe_number_problem(text: &str, problem: NumberProblem) -> Str
 /// "40, 41, 42" style list of line numbers, capped for long runs.
 fn line_list(lines: &[usize]) -> String {
     const SHOWN: usize = 6;
-    let mut out = lines
-        .iter()
-        .take(SHOWN)
-        .map(usize::to_string)
-        .collect::<Vec<_>>()
-        .join(", ");
+    let mut out = lines.iter().take(SHOWN).map(usize::to_string).collect::<Vec<_>>().join(", ");
     if lines.len() > SHOWN {
         out.push_str(&format!(" and {} more", lines.len() - SHOWN));
     }
@@ -278,11 +232,7 @@ struct ExtraColumn {
 }
 
 /// Reads rows from `first_index` (0-based into `lines`) to the end of the file.
-pub(super) fn read_rows(
-    lines: &[&[u8]],
-    first_index: usize,
-    plan: &TablePlan,
-) -> Result<LoadReport, DataError> {
+pub(super) fn read_rows(lines: &[&[u8]], first_index: usize, plan: &TablePlan) -> Result<LoadReport, DataError> {
     let file = plan.file;
     let mut slots: Vec<Slot> = (0..plan.header.len()).map(|_| Slot::Ignored).collect();
     for (k, ch) in plan.channels.iter().enumerate() {
@@ -291,20 +241,10 @@ pub(super) fn read_rows(
     for (k, (index, _)) in plan.extras.iter().enumerate() {
         slots[*index] = Slot::Extra(k);
     }
-    let time_slot = plan
-        .channels
-        .iter()
-        .position(|c| c.quantity == Quantity::Time);
+    let time_slot = plan.channels.iter().position(|c| c.quantity == Quantity::Time);
     let mut values: Vec<Vec<f64>> = plan.channels.iter().map(|_| Vec::new()).collect();
-    let mut extras: Vec<ExtraColumn> = plan
-        .extras
-        .iter()
-        .map(|(_, name)| ExtraColumn {
-            name: name.clone(),
-            values: Vec::new(),
-            bad: None,
-        })
-        .collect();
+    let mut extras: Vec<ExtraColumn> =
+        plan.extras.iter().map(|(_, name)| ExtraColumn { name: name.clone(), values: Vec::new(), bad: None }).collect();
     let mut blank_lines = Vec::new();
     let mut prev_time: Option<f64> = None;
 
@@ -315,8 +255,7 @@ pub(super) fn read_rows(
             blank_lines.push(line);
             continue;
         }
-        let fields =
-            split_fields(text, plan.delimiter).map_err(|m| DataError::at_line(file, line, m))?;
+        let fields = split_fields(text, plan.delimiter).map_err(|m| DataError::at_line(file, line, m))?;
         if fields.iter().all(String::is_empty) {
             blank_lines.push(line);
             continue;
@@ -325,30 +264,19 @@ pub(super) fn read_rows(
             return Err(DataError::at_line(
                 file,
                 line,
-                format!(
-                    "{} {}, header has {}",
-                    fields.len(),
-                    plural(fields.len(), "field", "fields"),
-                    plan.header.len()
-                ),
+                format!("{} {}, header has {}", fields.len(), plural(fields.len(), "field", "fields"), plan.header.len()),
             ));
         }
         for (index, field) in fields.iter().enumerate() {
-            let cell_error = |message: String| {
-                DataError::at_cell(file, line, index + 1, &plan.header[index], message)
-            };
+            let cell_error = |message: String| DataError::at_cell(file, line, index + 1, &plan.header[index], message);
             match slots[index] {
                 Slot::Ignored => {}
                 Slot::Channel(k) => {
                     let ch = &plan.channels[k];
-                    let raw_value = parse_number(field, plan.decimal_comma)
-                        .map_err(|p| cell_error(describe_number_problem(field, p)))?;
+                    let raw_value = parse_number(field, plan.decimal_comma).map_err(|p| cell_error(describe_number_problem(field, p)))?;
                     let si = ch.unit.to_si(raw_value);
                     if !si.is_finite() {
-                        return Err(cell_error(format!(
-                            "{raw_value} {} is too large to convert",
-                            ch.unit.symbol()
-                        )));
+                        return Err(cell_error(format!("{raw_value} {} is too large to convert", ch.unit.symbol())));
                     }
                     values[k].push(if ch.invert { -si } else { si });
                 }
@@ -359,9 +287,7 @@ pub(super) fn read_rows(
                     }
                     match parse_number(field, plan.decimal_comma) {
                         Ok(v) => extra.values.push(v),
-                        Err(p) if plan.strict_extras => {
-                            return Err(cell_error(describe_number_problem(field, p)))
-                        }
+                        Err(p) if plan.strict_extras => return Err(cell_error(describe_number_problem(field, p))),
                         Err(p) => {
                             extra.bad = Some((line, describe_number_problem(field, p)));
                             extra.values = Vec::new();
@@ -390,10 +316,7 @@ pub(super) fn read_rows(
         return Err(DataError::in_file(file, "header only, no data rows"));
     }
     if rows == 1 {
-        return Err(DataError::in_file(
-            file,
-            "1 data row; a recording needs at least 2",
-        ));
+        return Err(DataError::in_file(file, "1 data row; a recording needs at least 2"));
     }
 
     let mut warnings = Vec::new();
@@ -411,19 +334,11 @@ pub(super) fn read_rows(
         .zip(&extras)
         .filter_map(|((index, _), e)| {
             let (line, why) = e.bad.as_ref()?;
-            Some(format!(
-                "column {} ({}) at line {line}: {why}",
-                index + 1,
-                e.name
-            ))
+            Some(format!("column {} ({}) at line {line}: {why}", index + 1, e.name))
         })
         .collect();
     if !dropped.is_empty() {
-        warnings.push(format!(
-            "ignored non-numeric {}: {}",
-            plural(dropped.len(), "column", "columns"),
-            dropped.join("; ")
-        ));
+        warnings.push(format!("ignored non-numeric {}: {}", plural(dropped.len(), "column", "columns"), dropped.join("; ")));
     }
 
     let mut rec = Recording::new(file);
@@ -437,16 +352,8 @@ pub(super) fn read_rows(
             Quantity::YawRate => rec.yaw_rate_radps = Some(vals),
         }
     }
-    rec.extra = extras
-        .into_iter()
-        .filter(|e| e.bad.is_none())
-        .map(|e| (e.name, e.values))
-        .collect();
-    Ok(LoadReport {
-        recording: rec,
-        warnings,
-        skipped_rows: blank_lines.len(),
-    })
+    rec.extra = extras.into_iter().filter(|e| e.bad.is_none()).map(|e| (e.name, e.values)).collect();
+    Ok(LoadReport { recording: rec, warnings, skipped_rows: blank_lines.len() })
 }
 
 // ---------------------------------------------------------------------------
@@ -464,12 +371,7 @@ pub(super) struct MetaBlock {
 
 /// Collects the metadata lines and finds the header (first other non-blank line).
 pub(super) fn read_meta_block(lines: &[&[u8]], file: &str) -> Result<MetaBlock, DataError> {
-    let mut block = MetaBlock {
-        entries: Vec::new(),
-        has_marker: false,
-        header_index: None,
-        warnings: Vec::new(),
-    };
+    let mut block = MetaBlock { entries: Vec::new(), has_marker: false, header_index: None, warnings: Vec::new() };
     for (i, raw) in lines.iter().enumerate() {
         let line = i + 1;
         let text = line_text(file, line, raw)?.trim();
@@ -480,19 +382,12 @@ pub(super) fn read_meta_block(lines: &[&[u8]], file: &str) -> Result<MetaBlock, 
             block.header_index = Some(i);
             break;
         };
-        let Some((key, value)) = body
-            .split_once(':')
-            .map(|(k, v)| (sanitize_meta(k), sanitize_meta(v)))
-        else {
-            block.warnings.push(format!(
-                "line {line}: ignored a comment that is not a 'key: value' metadata line"
-            ));
+        let Some((key, value)) = body.split_once(':').map(|(k, v)| (sanitize_meta(k), sanitize_meta(v))) else {
+            block.warnings.push(format!("line {line}: ignored a comment that is not a 'key: value' metadata line"));
             continue;
         };
         if key.is_empty() {
-            block
-                .warnings
-                .push(format!("line {line}: ignored a metadata line with no key"));
+            block.warnings.push(format!("line {line}: ignored a metadata line with no key"));
             continue;
         }
         if key == FORMAT_KEY {
@@ -507,10 +402,9 @@ pub(super) fn read_meta_block(lines: &[&[u8]], file: &str) -> Result<MetaBlock, 
             continue;
         }
         if let Some(pos) = block.entries.iter().position(|(k, _, _)| *k == key) {
-            block.warnings.push(format!(
-                "line {line}: metadata {key} repeats line {}; the later value {value:?} is used",
-                block.entries[pos].2
-            ));
+            block
+                .warnings
+                .push(format!("line {line}: metadata {key} repeats line {}; the later value {value:?} is used", block.entries[pos].2));
             block.entries.remove(pos);
         }
         block.entries.push((key, value, line));
@@ -538,14 +432,10 @@ pub fn parse_canonical(bytes: &[u8], source: &str) -> Result<LoadReport, DataErr
         return Err(DataError::at_line(source, line, problem));
     }
     let Some(h) = block.header_index else {
-        return Err(DataError::in_file(
-            source,
-            "no column header row after the metadata lines",
-        ));
+        return Err(DataError::in_file(source, "no column header row after the metadata lines"));
     };
     let header_line = h + 1;
-    let header = split_fields(line_text(source, header_line, lines[h])?, ',')
-        .map_err(|m| DataError::at_line(source, header_line, m))?;
+    let header = split_fields(line_text(source, header_line, lines[h])?, ',').map_err(|m| DataError::at_line(source, header_line, m))?;
     let plan = canonical_plan(source, header_line, header)?;
     let mut report = read_rows(&lines, header_line, &plan.table)?;
     report.recording.metadata = block.entries.into_iter().map(|(k, v, _)| (k, v)).collect();
@@ -562,33 +452,16 @@ struct CanonicalPlan<'a> {
     warnings: Vec<String>,
 }
 
-fn canonical_plan(
-    file: &str,
-    line: usize,
-    header: Vec<String>,
-) -> Result<CanonicalPlan<'_>, DataError> {
+fn canonical_plan(file: &str, line: usize, header: Vec<String>) -> Result<CanonicalPlan<'_>, DataError> {
     let mut channels: Vec<ChannelPlan> = Vec::new();
     let mut extras = Vec::new();
     let mut warnings = Vec::new();
     for (index, name) in header.iter().enumerate() {
         if name.is_empty() {
-            return Err(DataError::at_line(
-                file,
-                line,
-                format!("column {} has no name", index + 1),
-            ));
+            return Err(DataError::at_line(file, line, format!("column {} has no name", index + 1)));
         }
-        if let Some(first) = header[..index]
-            .iter()
-            .position(|n| n.eq_ignore_ascii_case(name))
-        {
-            return Err(DataError::at_cell(
-                file,
-                line,
-                index + 1,
-                name,
-                format!("repeats column {}", first + 1),
-            ));
+        if let Some(first) = header[..index].iter().position(|n| n.eq_ignore_ascii_case(name)) {
+            return Err(DataError::at_cell(file, line, index + 1, name, format!("repeats column {}", first + 1)));
         }
         match canonical_column(name) {
             Some((quantity, unit)) => {
@@ -606,12 +479,7 @@ fn canonical_plan(
                         ),
                     ));
                 }
-                channels.push(ChannelPlan {
-                    index,
-                    quantity,
-                    unit,
-                    invert: false,
-                });
+                channels.push(ChannelPlan { index, quantity, unit, invert: false });
             }
             None => extras.push((index, name.clone())),
         }
@@ -628,36 +496,17 @@ fn canonical_plan(
                 u => format!("{n}: unknown unit '{u}'"),
             })
             .collect();
-        let found = if found.is_empty() {
-            String::new()
-        } else {
-            format!(" (found {})", found.join("; "))
-        };
+        let found = if found.is_empty() { String::new() } else { format!(" (found {})", found.join("; ")) };
         if matches!(quantity, Quantity::SteerTorque | Quantity::YawRate) {
             if !found.is_empty() {
-                warnings.push(format!(
-                    "no {} column: expected {expected}{found}; kept as an extra channel",
-                    quantity.label()
-                ));
+                warnings.push(format!("no {} column: expected {expected}{found}; kept as an extra channel", quantity.label()));
             }
         } else {
-            return Err(DataError::at_line(
-                file,
-                line,
-                format!("no {} column: expected {expected}{found}", quantity.label()),
-            ));
+            return Err(DataError::at_line(file, line, format!("no {} column: expected {expected}{found}", quantity.label())));
         }
     }
     Ok(CanonicalPlan {
-        table: TablePlan {
-            file,
-            header,
-            delimiter: ',',
-            decimal_comma: false,
-            channels,
-            extras,
-            strict_extras: true,
-        },
+        table: TablePlan { file, header, delimiter: ',', decimal_comma: false, channels, extras, strict_extras: true },
         warnings,
     })
 }
@@ -700,11 +549,7 @@ pub fn write_canonical<W: Write>(rec: &Recording, mut out: W) -> io::Result<()> 
     }
 
     let mut names: Vec<&str> = vec!["time_s", "speed_kmh", "steer_angle_deg"];
-    let mut columns: Vec<OutColumn> = vec![
-        (&rec.time_s, |v| v),
-        (&rec.speed_mps, |v| v * 3.6),
-        (&rec.steer_angle_rad, f64::to_degrees),
-    ];
+    let mut columns: Vec<OutColumn> = vec![(&rec.time_s, |v| v), (&rec.speed_mps, |v| v * 3.6), (&rec.steer_angle_rad, f64::to_degrees)];
     if let Some(torque) = &rec.steer_torque_nm {
         names.push("steer_torque_nm");
         columns.push((torque, |v| v));
@@ -721,15 +566,9 @@ pub fn write_canonical<W: Write>(rec: &Recording, mut out: W) -> io::Result<()> 
     }
 
     // The csv writer quotes extra names that contain commas or quotes.
-    let mut header = csv::WriterBuilder::new()
-        .terminator(csv::Terminator::Any(b'\n'))
-        .from_writer(Vec::new());
+    let mut header = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
     header.write_record(&names).map_err(io::Error::other)?;
-    out.write_all(
-        &header
-            .into_inner()
-            .map_err(|e| io::Error::other(e.to_string()))?,
-    )?;
+    out.write_all(&header.into_inner().map_err(|e| io::Error::other(e.to_string()))?)?;
 
     let mut row = String::new();
     for i in 0..rec.len() {
@@ -764,28 +603,18 @@ pub fn write_recording(rec: &Recording, path: &Path) -> Result<(), DataError> {
         values
             .iter()
             .position(|&v| !convert(v).is_finite())
-            .map(|i| {
-                DataError::in_file(
-                    &rec.source,
-                    format!("sample {} of {name} is too large to store", i + 1),
-                )
-            })
+            .map(|i| DataError::in_file(&rec.source, format!("sample {} of {name} is too large to store", i + 1)))
     };
     let checks = [
         overflow("speed_mps", &rec.speed_mps, |v| v * 3.6),
         overflow("steer_angle_rad", &rec.steer_angle_rad, f64::to_degrees),
-        overflow(
-            "yaw_rate_radps",
-            rec.yaw_rate_radps.as_deref().unwrap_or(&[]),
-            f64::to_degrees,
-        ),
+        overflow("yaw_rate_radps", rec.yaw_rate_radps.as_deref().unwrap_or(&[]), f64::to_degrees),
     ];
     if let Some(err) = checks.into_iter().flatten().next() {
         return Err(err);
     }
     let text = recording_to_csv_string(rec);
-    atomic_write(path, text.as_bytes())
-        .map_err(|e| DataError::io(path.display().to_string(), "write", e))
+    atomic_write(path, text.as_bytes()).map_err(|e| DataError::io(path.display().to_string(), "write", e))
 }
 
 #[cfg(test)]
@@ -797,9 +626,7 @@ pub(super) mod tests {
 0.00,49.8,0.4,0.03,0.002\n0.01,49.9,0.5,0.04,0.003\n0.02,50.0,0.6,0.05,0.004\n";
 
     fn err(text: &str) -> String {
-        parse_canonical(text.as_bytes(), "run.csv")
-            .unwrap_err()
-            .to_string()
+        parse_canonical(text.as_bytes(), "run.csv").unwrap_err().to_string()
     }
 
     fn assert_err(text: &str, want: &str) {
@@ -821,16 +648,9 @@ pub(super) mod tests {
         assert_eq!(rec.speed_mps[0], 49.8 / 3.6);
         assert_eq!(rec.steer_angle_rad[1], 0.5 * (std::f64::consts::PI / 180.0));
         assert_eq!(rec.lat_acc_mps2[2], 0.004 * 9.81);
-        assert_eq!(
-            rec.steer_torque_nm.as_deref(),
-            Some(&[0.03, 0.04, 0.05][..])
-        );
+        assert_eq!(rec.steer_torque_nm.as_deref(), Some(&[0.03, 0.04, 0.05][..]));
         assert_eq!(rec.yaw_rate_radps, None);
-        assert_eq!(
-            rec.meta(FORMAT_KEY),
-            None,
-            "the format line is not metadata"
-        );
+        assert_eq!(rec.meta(FORMAT_KEY), None, "the format line is not metadata");
     }
 
     #[test]
@@ -841,15 +661,7 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
         let r = parse_canonical(text.as_bytes(), "run.csv").unwrap();
         let rec = &r.recording;
         let keys: Vec<&str> = rec.metadata.iter().map(|(k, _)| k.as_str()).collect();
-        assert_eq!(
-            keys,
-            [
-                "driver",
-                "metric_window_start_s",
-                "metric_window_end_s",
-                "tyre"
-            ]
-        );
+        assert_eq!(keys, ["driver", "metric_window_start_s", "metric_window_end_s", "tyre"]);
         assert_eq!(rec.meta("tyre"), Some("winter: studded"));
         assert_eq!(rec.metric_window(), Some((0.5, 2.0)));
         assert_eq!(rec.speed_mps, [10.0, 11.0]);
@@ -873,9 +685,7 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
         rec.yaw_rate_radps = Some(vec![0.01, 0.02, -0.03, 0.04]);
         rec.extra = vec![("brake, \"bar\"".into(), vec![1.0, 2.0, 3.0, 5.5])];
         let text = recording_to_csv_string(&rec);
-        assert!(text.starts_with(
-            "# steertune-recording: 1\n# car: Test car\n# empty:\n# cone_offset_m: 3.5\n"
-        ));
+        assert!(text.starts_with("# steertune-recording: 1\n# car: Test car\n# empty:\n# cone_offset_m: 3.5\n"));
         assert!(text.contains("time_s,speed_kmh,steer_angle_deg,steer_torque_nm,lat_acc_g,yaw_rate_dps,\"brake, \"\"bar\"\"\"\n"));
         let back = parse_canonical(text.as_bytes(), "rt.csv").unwrap();
         assert!(back.warnings.is_empty());
@@ -891,10 +701,7 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
             assert_eq!(na, nb);
             assert_eq!(va.len(), vb.len());
             for (x, y) in va.iter().zip(vb.iter()) {
-                assert!(
-                    (x - y).abs() <= 1e-12 * x.abs().max(y.abs()),
-                    "{na}: {x} vs {y}"
-                );
+                assert!((x - y).abs() <= 1e-12 * x.abs().max(y.abs()), "{na}: {x} vs {y}");
             }
         }
     }
@@ -903,9 +710,7 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
     fn write_recording_is_atomic_and_validates() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("out.csv");
-        let mut rec = parse_canonical(GOOD.as_bytes(), "run.csv")
-            .unwrap()
-            .recording;
+        let mut rec = parse_canonical(GOOD.as_bytes(), "run.csv").unwrap().recording;
         write_recording(&rec, &path).unwrap();
         let back = parse_canonical(&std::fs::read(&path).unwrap(), "run.csv").unwrap();
         assert_close(&rec, &back.recording);
@@ -913,17 +718,9 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
         let msg = write_recording(&rec, &path).unwrap_err().to_string();
         assert_eq!(msg, "run.csv: sample 1 of speed_mps is too large to store");
         rec.speed_mps[0] = f64::NAN;
-        assert!(write_recording(&rec, &path)
-            .unwrap_err()
-            .to_string()
-            .contains("values must be finite"));
-        let io = write_recording(&back.recording, &dir.path().join("missing/out.csv"))
-            .unwrap_err()
-            .to_string();
-        assert!(
-            io.contains("missing/out.csv: cannot write the file: "),
-            "{io}"
-        );
+        assert!(write_recording(&rec, &path).unwrap_err().to_string().contains("values must be finite"));
+        let io = write_recording(&back.recording, &dir.path().join("missing/out.csv")).unwrap_err().to_string();
+        assert!(io.contains("missing/out.csv: cannot write the file: "), "{io}");
     }
 
     #[test]
@@ -934,14 +731,8 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
 
     #[test]
     fn header_only() {
-        assert_err(
-            "# car: x\ntime_s,speed_kmh,steer_angle_deg,lat_acc_g\n",
-            "run.csv: header only, no data rows",
-        );
-        assert_err(
-            "# car: x\n",
-            "run.csv: no column header row after the metadata lines",
-        );
+        assert_err("# car: x\ntime_s,speed_kmh,steer_angle_deg,lat_acc_g\n", "run.csv: header only, no data rows");
+        assert_err("# car: x\n", "run.csv: no column header row after the metadata lines");
     }
 
     #[test]
@@ -959,22 +750,11 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
             "run.csv: line 1: no speed column: expected speed_kmh or speed_mps (found speed_mph: unknown unit 'mph')",
         );
         let msg = err("time_ms,speed_kmh,steer_angle_deg,lat_acc_g\n0,1,0,0\n");
-        assert!(
-            msg.contains("no time column: expected time_s (found time_ms: unknown unit 'ms')"),
-            "{msg}"
-        );
+        assert!(msg.contains("no time column: expected time_s (found time_ms: unknown unit 'ms')"), "{msg}");
         // An optional channel with an unknown unit is kept, with a warning.
-        let r = parse_canonical(
-            b"time_s,speed_kmh,steer_angle_deg,lat_acc_g,steer_torque_kgm\n0,1,0,0,1\n1,1,0,0,2\n",
-            "run.csv",
-        )
-        .unwrap();
+        let r = parse_canonical(b"time_s,speed_kmh,steer_angle_deg,lat_acc_g,steer_torque_kgm\n0,1,0,0,1\n1,1,0,0,2\n", "run.csv").unwrap();
         assert_eq!(r.recording.extra[0].0, "steer_torque_kgm");
-        assert!(
-            r.warnings[0].contains("unknown unit 'kgm'"),
-            "{:?}",
-            r.warnings
-        );
+        assert!(r.warnings[0].contains("unknown unit 'kgm'"), "{:?}", r.warnings);
     }
 
     #[test]
@@ -984,10 +764,7 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
             text.push_str(&format!("{i},50,0,0\n"));
         }
         text.push_str("15,50,abc,0\n");
-        assert_err(
-            &text,
-            "run.csv: line 17, column 3 (steer_angle_deg): \"abc\" is not a number",
-        );
+        assert_err(&text, "run.csv: line 17, column 3 (steer_angle_deg): \"abc\" is not a number");
         assert_err(
             "time_s,speed_kmh,steer_angle_deg,lat_acc_g\n0,50,,0\n",
             "run.csv: line 2, column 3 (steer_angle_deg): the cell is empty; every sample needs a number",
@@ -1020,18 +797,12 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
         for t in ["1.2", "1.21", "1.22", "1.225", "1.229", "1.23", "1.23"] {
             text.push_str(&format!("{t},1,0,0\n"));
         }
-        assert_err(
-            &text,
-            "run.csv: line 9: time 1.23 s is not after the previous sample (1.23 s); time must strictly increase",
-        );
+        assert_err(&text, "run.csv: line 9: time 1.23 s is not after the previous sample (1.23 s); time must strictly increase");
     }
 
     #[test]
     fn one_row() {
-        assert_err(
-            "time_s,speed_kmh,steer_angle_deg,lat_acc_g\n0,1,0,0\n\n",
-            "run.csv: 1 data row; a recording needs at least 2",
-        );
+        assert_err("time_s,speed_kmh,steer_angle_deg,lat_acc_g\n0,1,0,0\n\n", "run.csv: 1 data row; a recording needs at least 2");
     }
 
     #[test]
@@ -1040,25 +811,16 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
             "# a: 1\n# b: 2\ntime_s,speed_kmh,steer_angle_deg,steer_torque_nm,lat_acc_g\n0,1,0,0,0\n1,1,0,0\n",
             "run.csv: line 5: 4 fields, header has 5",
         );
-        assert_err(
-            "time_s,speed_kmh,steer_angle_deg,lat_acc_g\n0,1,0,0,\n",
-            "run.csv: line 2: 5 fields, header has 4",
-        );
+        assert_err("time_s,speed_kmh,steer_angle_deg,lat_acc_g\n0,1,0,0,\n", "run.csv: line 2: 5 fields, header has 4");
     }
 
     #[test]
     fn invalid_utf8_names_the_line() {
-        let mut bytes =
-            b"# car: x\ntime_s,speed_kmh,steer_angle_deg,lat_acc_g\n0,1,0,0\n1,1,".to_vec();
+        let mut bytes = b"# car: x\ntime_s,speed_kmh,steer_angle_deg,lat_acc_g\n0,1,0,0\n1,1,".to_vec();
         bytes.extend_from_slice(b"\xff\xfe,0\n");
         let msg = parse_canonical(&bytes, "run.csv").unwrap_err().to_string();
-        assert_eq!(
-            msg,
-            "run.csv: line 4: not valid UTF-8 text (byte 5 of the line); save the file as UTF-8"
-        );
-        let msg = parse_canonical(b"# car: \xc3\n", "run.csv")
-            .unwrap_err()
-            .to_string();
+        assert_eq!(msg, "run.csv: line 4: not valid UTF-8 text (byte 5 of the line); save the file as UTF-8");
+        let msg = parse_canonical(b"# car: \xc3\n", "run.csv").unwrap_err().to_string();
         assert!(msg.starts_with("run.csv: line 1: not valid UTF-8"), "{msg}");
     }
 
@@ -1084,23 +846,14 @@ time_s,speed_mps,steer_angle_rad,lat_acc_mps2,yaw_rate_radps,\"body roll, deg\"\
             "time_s,speed_kmh,speed_mps,steer_angle_deg,lat_acc_g\n",
             "run.csv: line 1, column 3 (speed_mps): a second speed column (column 2 is speed_kmh); keep only one",
         );
-        assert_err(
-            "time_s,x,steer_angle_deg,x,lat_acc_g\n",
-            "run.csv: line 1, column 4 (x): repeats column 2",
-        );
+        assert_err("time_s,x,steer_angle_deg,x,lat_acc_g\n", "run.csv: line 1, column 4 (x): repeats column 2");
         assert_err("time_s,,x\n", "run.csv: line 1: column 2 has no name");
-        assert_err(
-            "time_s,\"speed_kmh\" x,steer_angle_deg\n",
-            "run.csv: line 1: unexpected 'x' after the closing quote of field 2",
-        );
+        assert_err("time_s,\"speed_kmh\" x,steer_angle_deg\n", "run.csv: line 1: unexpected 'x' after the closing quote of field 2");
     }
 
     #[test]
     fn tokenizer_handles_quotes_and_tabs() {
-        assert_eq!(
-            split_fields(" a , \"b,\"\"c\"\" \" ,", ',').unwrap(),
-            ["a", "b,\"c\"", ""]
-        );
+        assert_eq!(split_fields(" a , \"b,\"\"c\"\" \" ,", ',').unwrap(), ["a", "b,\"c\"", ""]);
         assert_eq!(split_fields("1\t 2\t", '\t').unwrap(), ["1", "2", ""]);
         assert!(split_fields("\"open", ',').is_err());
         assert_eq!(parse_number("1,5", true), Ok(1.5));

@@ -17,8 +17,8 @@ pub mod recording;
 pub use atomic::atomic_write;
 pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
 pub use loggers::{
-    aim_default_mapping, guess_mapping, layout_key, read_aim, read_mapped, read_mapped_file,
-    read_recording, sniff_layout, ChannelMap, ColumnMapping, FileLayout, LayoutKind,
+    aim_default_mapping, guess_mapping, layout_key, read_aim, read_mapped, read_mapped_file, read_recording, sniff_layout, ChannelMap,
+    ColumnMapping, FileLayout, LayoutKind,
 };
 pub use recording::{ColumnRef, DataError, LoadReport, Quantity, Recording, Unit, G};
 
@@ -32,11 +32,7 @@ mod proptests {
     /// Runs every entry point on `bytes`; they may fail but must not panic,
     /// and whatever loads must satisfy the recording invariants.
     fn exercise(bytes: &[u8], mapping: &ColumnMapping) {
-        let loaded = [
-            parse_canonical(bytes, "p.csv"),
-            read_mapped(bytes, "p.csv", mapping),
-            read_aim(bytes, "p.csv", None),
-        ];
+        let loaded = [parse_canonical(bytes, "p.csv"), read_mapped(bytes, "p.csv", mapping), read_aim(bytes, "p.csv", None)];
         if let Ok(layout) = sniff_layout(bytes, "p.csv") {
             let _ = layout.key();
             if let Some(m) = guess_mapping(&layout) {
@@ -106,8 +102,7 @@ mod proptests {
                     b.drain(start..(start + n).min(b.len()));
                 }
                 Edit::DuplicateLine(p) => {
-                    let lines: Vec<Vec<u8>> =
-                        b.split(|&c| c == b'\n').map(<[u8]>::to_vec).collect();
+                    let lines: Vec<Vec<u8>> = b.split(|&c| c == b'\n').map(<[u8]>::to_vec).collect();
                     let i = p % lines.len();
                     let mut out = Vec::new();
                     for (k, l) in lines.iter().enumerate() {
@@ -127,13 +122,7 @@ mod proptests {
     }
 
     fn any_mapping() -> impl Strategy<Value = ColumnMapping> {
-        (
-            0usize..12,
-            proptest::option::of(0usize..12),
-            0usize..14,
-            prop_oneof![Just(b','), Just(b';'), any::<u8>()],
-            any::<bool>(),
-        )
+        (0usize..12, proptest::option::of(0usize..12), 0usize..14, prop_oneof![Just(b','), Just(b';'), any::<u8>()], any::<bool>())
             .prop_map(|(h, u, f, d, inv)| {
                 let mut m = generic_mapping();
                 (m.header_line, m.units_line, m.first_data_line, m.delimiter) = (h, u, f, d);
@@ -144,13 +133,7 @@ mod proptests {
     }
 
     fn finite() -> impl Strategy<Value = f64> {
-        prop_oneof![
-            -1e6..1e6f64,
-            Just(0.0),
-            Just(-0.0),
-            -1e-300..1e-300f64,
-            -1e300..1e300f64
-        ]
+        prop_oneof![-1e6..1e6f64, Just(0.0), Just(-0.0), -1e-300..1e-300f64, -1e300..1e300f64]
     }
 
     fn recording() -> impl Strategy<Value = Recording> {
@@ -160,10 +143,7 @@ mod proptests {
                 proptest::collection::vec(finite(), n * 4),
                 any::<bool>(),
                 any::<bool>(),
-                proptest::collection::vec(
-                    ("[a-zA-Z][a-zA-Z0-9 ,\"]{0,8}[a-z]", "[ -~]{0,12}"),
-                    0..4,
-                ),
+                proptest::collection::vec(("[a-zA-Z][a-zA-Z0-9 ,\"]{0,8}[a-z]", "[ -~]{0,12}"), 0..4),
             )
                 .prop_map(move |(steps, vals, torque, yaw, meta)| {
                     let mut t = Vec::with_capacity(n);

@@ -22,13 +22,8 @@ pub const META_WINDOW_START_S: &str = "metric_window_start_s";
 pub const META_WINDOW_END_S: &str = "metric_window_end_s";
 
 /// Metadata keys whose value must be a finite number.
-pub const NUMERIC_META_KEYS: [&str; 5] = [
-    META_CONE_OFFSET_M,
-    META_CONE_DISTANCE_M,
-    META_TEST_SPEED_KMH,
-    META_WINDOW_START_S,
-    META_WINDOW_END_S,
-];
+pub const NUMERIC_META_KEYS: [&str; 5] =
+    [META_CONE_OFFSET_M, META_CONE_DISTANCE_M, META_TEST_SPEED_KMH, META_WINDOW_START_S, META_WINDOW_END_S];
 
 /// A column position for error messages: 1-based index and the header name.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -42,12 +37,7 @@ pub struct ColumnRef {
 pub enum DataError {
     /// The content is unusable; `line`/`column` locate it when they apply.
     #[error("{file}: {}{message}", location_prefix(.line, .column))]
-    Invalid {
-        file: String,
-        line: Option<usize>,
-        column: Option<ColumnRef>,
-        message: String,
-    },
+    Invalid { file: String, line: Option<usize>, column: Option<ColumnRef>, message: String },
     /// The operating system refused to read or write the file.
     #[error("{file}: cannot {action} the file: {error}")]
     Io {
@@ -78,50 +68,22 @@ fn location_prefix(line: &Option<usize>, column: &Option<ColumnRef>) -> String {
 impl DataError {
     /// A problem with the file as a whole (no line applies).
     pub fn in_file(file: impl Into<String>, message: impl Into<String>) -> Self {
-        Self::Invalid {
-            file: file.into(),
-            line: None,
-            column: None,
-            message: message.into(),
-        }
+        Self::Invalid { file: file.into(), line: None, column: None, message: message.into() }
     }
 
     /// A problem on one physical line (1-based).
     pub fn at_line(file: impl Into<String>, line: usize, message: impl Into<String>) -> Self {
-        Self::Invalid {
-            file: file.into(),
-            line: Some(line),
-            column: None,
-            message: message.into(),
-        }
+        Self::Invalid { file: file.into(), line: Some(line), column: None, message: message.into() }
     }
 
     /// A problem in one cell: 1-based line, 1-based column index and its name.
-    pub fn at_cell(
-        file: impl Into<String>,
-        line: usize,
-        index: usize,
-        name: impl Into<String>,
-        message: impl Into<String>,
-    ) -> Self {
-        Self::Invalid {
-            file: file.into(),
-            line: Some(line),
-            column: Some(ColumnRef {
-                index,
-                name: name.into(),
-            }),
-            message: message.into(),
-        }
+    pub fn at_cell(file: impl Into<String>, line: usize, index: usize, name: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Invalid { file: file.into(), line: Some(line), column: Some(ColumnRef { index, name: name.into() }), message: message.into() }
     }
 
     /// An I/O failure; `action` is a verb such as "read" or "write".
     pub fn io(file: impl Into<String>, action: &'static str, error: std::io::Error) -> Self {
-        Self::Io {
-            file: file.into(),
-            action,
-            error,
-        }
+        Self::Io { file: file.into(), action, error }
     }
 
     /// The file or label the error is about.
@@ -250,16 +212,8 @@ impl Unit {
 
     /// Parses a unit of `quantity`, ignoring case and whitespace (so "N m" is Nm).
     pub fn parse(quantity: Quantity, text: &str) -> Option<Unit> {
-        let norm: String = text
-            .chars()
-            .filter(|c| !c.is_whitespace())
-            .collect::<String>()
-            .to_lowercase();
-        quantity
-            .units()
-            .iter()
-            .copied()
-            .find(|u| u.spellings().contains(&norm.as_str()))
+        let norm: String = text.chars().filter(|c| !c.is_whitespace()).collect::<String>().to_lowercase();
+        quantity.units().iter().copied().find(|u| u.spellings().contains(&norm.as_str()))
     }
 
     /// Converts a value in this unit to SI (s, m/s, rad, m/s^2, N·m, rad/s).
@@ -304,11 +258,7 @@ pub struct Recording {
 /// Metadata text may not hold line breaks (it lives on `# key: value` lines)
 /// and is trimmed on load, so it is normalised the same way when set.
 pub(super) fn sanitize_meta(text: &str) -> String {
-    text.chars()
-        .map(|c| if c.is_control() { ' ' } else { c })
-        .collect::<String>()
-        .trim()
-        .to_string()
+    text.chars().map(|c| if c.is_control() { ' ' } else { c }).collect::<String>().trim().to_string()
 }
 
 /// Why a metadata entry cannot be stored or used, or `None` if it is fine.
@@ -326,10 +276,7 @@ pub(super) fn meta_entry_problem(key: &str, value: &str) -> Option<String> {
 impl Recording {
     /// An empty recording labelled `source`; fill the channels before use.
     pub fn new(source: impl Into<String>) -> Self {
-        Self {
-            source: source.into(),
-            ..Self::default()
-        }
+        Self { source: source.into(), ..Self::default() }
     }
 
     /// Number of samples.
@@ -343,10 +290,7 @@ impl Recording {
 
     /// First value stored under `key`.
     pub fn meta(&self, key: &str) -> Option<&str> {
-        self.metadata
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.as_str())
+        self.metadata.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
     }
 
     /// Replaces the value of `key` in place (keeping its position) or appends it.
@@ -368,11 +312,7 @@ impl Recording {
     }
 
     fn meta_f64(&self, key: &str) -> Option<f64> {
-        self.meta(key)?
-            .trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
+        self.meta(key)?.trim().parse::<f64>().ok().filter(|v| v.is_finite())
     }
 
     pub fn car(&self) -> Option<&str> {
@@ -393,8 +333,7 @@ impl Recording {
 
     /// True when the run came from the simulator rather than a real car.
     pub fn synthetic(&self) -> bool {
-        self.meta(META_SYNTHETIC)
-            .is_some_and(|v| matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "yes" | "1"))
+        self.meta(META_SYNTHETIC).is_some_and(|v| matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "yes" | "1"))
     }
 
     /// `(start, end)` in seconds when both window keys are numbers and start < end.
@@ -410,18 +349,11 @@ impl Recording {
             Some(("time_s", self.time_s.as_slice())),
             Some(("speed_mps", self.speed_mps.as_slice())),
             Some(("steer_angle_rad", self.steer_angle_rad.as_slice())),
-            self.steer_torque_nm
-                .as_deref()
-                .map(|v| ("steer_torque_nm", v)),
+            self.steer_torque_nm.as_deref().map(|v| ("steer_torque_nm", v)),
             Some(("lat_acc_mps2", self.lat_acc_mps2.as_slice())),
-            self.yaw_rate_radps
-                .as_deref()
-                .map(|v| ("yaw_rate_radps", v)),
+            self.yaw_rate_radps.as_deref().map(|v| ("yaw_rate_radps", v)),
         ];
-        fixed
-            .into_iter()
-            .flatten()
-            .chain(self.extra.iter().map(|(n, v)| (n.as_str(), v.as_slice())))
+        fixed.into_iter().flatten().chain(self.extra.iter().map(|(n, v)| (n.as_str(), v.as_slice())))
     }
 
     fn label(&self) -> &str {
@@ -440,25 +372,15 @@ impl Recording {
         let n = self.len();
         for (name, values) in self.channels().skip(1) {
             if values.len() != n {
-                return fail(format!(
-                    "{name} has {} samples but time_s has {n}",
-                    values.len()
-                ));
+                return fail(format!("{name} has {} samples but time_s has {n}", values.len()));
             }
         }
         if n < 2 {
-            return fail(format!(
-                "{n} {}; a recording needs at least 2",
-                plural(n, "sample", "samples")
-            ));
+            return fail(format!("{n} {}; a recording needs at least 2", plural(n, "sample", "samples")));
         }
         for (name, values) in self.channels() {
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
-                return fail(format!(
-                    "sample {} of {name} is {}; values must be finite",
-                    i + 1,
-                    values[i]
-                ));
+                return fail(format!("sample {} of {name} is {}; values must be finite", i + 1, values[i]));
             }
         }
         for (i, w) in self.time_s.windows(2).enumerate() {
@@ -478,9 +400,7 @@ impl Recording {
                 return fail(format!("extra channel name {name:?} must be non-empty text without surrounding spaces or line breaks"));
             }
             if super::csv_format::is_reserved_column(&lower) {
-                return fail(format!(
-                    "extra channel {name:?} uses a reserved column name"
-                ));
+                return fail(format!("extra channel {name:?} uses a reserved column name"));
             }
             if names.contains(&lower) {
                 return fail(format!("extra channel {name:?} appears twice"));
@@ -493,14 +413,10 @@ impl Recording {
                 return fail(format!("metadata key {key:?} must be non-empty text without ':', surrounding spaces or line breaks"));
             }
             if key == super::csv_format::FORMAT_KEY {
-                return fail(format!(
-                    "metadata key {key:?} is reserved for the file format version"
-                ));
+                return fail(format!("metadata key {key:?} is reserved for the file format version"));
             }
             if sanitize_meta(value) != *value {
-                return fail(format!(
-                    "metadata {key} value {value:?} has surrounding spaces or line breaks"
-                ));
+                return fail(format!("metadata {key} value {value:?} has surrounding spaces or line breaks"));
             }
             if keys.contains(&key.as_str()) {
                 return fail(format!("metadata key {key:?} appears twice"));
@@ -510,9 +426,7 @@ impl Recording {
             }
             keys.push(key);
         }
-        if let Some(problem) =
-            window_problem(self.meta(META_WINDOW_START_S), self.meta(META_WINDOW_END_S))
-        {
+        if let Some(problem) = window_problem(self.meta(META_WINDOW_START_S), self.meta(META_WINDOW_END_S)) {
             return fail(problem);
         }
         Ok(())
@@ -523,16 +437,10 @@ impl Recording {
 pub(super) fn window_problem(start: Option<&str>, end: Option<&str>) -> Option<String> {
     match (start, end) {
         (None, None) => None,
-        (Some(_), None) => Some(format!(
-            "{META_WINDOW_START_S} is set but {META_WINDOW_END_S} is missing"
-        )),
-        (None, Some(_)) => Some(format!(
-            "{META_WINDOW_END_S} is set but {META_WINDOW_START_S} is missing"
-        )),
+        (Some(_), None) => Some(format!("{META_WINDOW_START_S} is set but {META_WINDOW_END_S} is missing")),
+        (None, Some(_)) => Some(format!("{META_WINDOW_END_S} is set but {META_WINDOW_START_S} is missing")),
         (Some(s), Some(e)) => match (s.parse::<f64>(), e.parse::<f64>()) {
-            (Ok(s), Ok(e)) if s >= e => Some(format!(
-                "the metric window starts at {s} s but does not end after it ({e} s)"
-            )),
+            (Ok(s), Ok(e)) if s >= e => Some(format!("the metric window starts at {s} s but does not end after it ({e} s)")),
             _ => None,
         },
     }
@@ -607,10 +515,7 @@ mod tests {
         check(r, "sample 2 of steer_torque_nm is NaN");
         let mut r = sample();
         r.time_s[2] = 0.1;
-        check(
-            r,
-            "sample 3: time 0.1 s is not after the previous sample (0.1 s)",
-        );
+        check(r, "sample 3: time 0.1 s is not after the previous sample (0.1 s)");
         let mut r = sample();
         r.time_s.truncate(1);
         r.speed_mps.truncate(1);
@@ -630,28 +535,14 @@ mod tests {
 
     #[test]
     fn units_parse_loosely_and_convert_to_si() {
-        assert_eq!(
-            Unit::parse(Quantity::Speed, " KM/H "),
-            Some(Unit::KilometrePerHour)
-        );
-        assert_eq!(
-            Unit::parse(Quantity::SteerTorque, "N m"),
-            Some(Unit::NewtonMetre)
-        );
-        assert_eq!(
-            Unit::parse(Quantity::LatAcc, "m/s²"),
-            Some(Unit::MetrePerSecondSquared)
-        );
-        assert_eq!(
-            Unit::parse(Quantity::YawRate, "°/s"),
-            Some(Unit::DegreePerSecond)
-        );
+        assert_eq!(Unit::parse(Quantity::Speed, " KM/H "), Some(Unit::KilometrePerHour));
+        assert_eq!(Unit::parse(Quantity::SteerTorque, "N m"), Some(Unit::NewtonMetre));
+        assert_eq!(Unit::parse(Quantity::LatAcc, "m/s²"), Some(Unit::MetrePerSecondSquared));
+        assert_eq!(Unit::parse(Quantity::YawRate, "°/s"), Some(Unit::DegreePerSecond));
         assert_eq!(Unit::parse(Quantity::Speed, "deg"), None);
         assert_eq!(Unit::MilePerHour.to_si(100.0), 44.704);
         assert_eq!(Unit::StandardGravity.to_si(1.0), 9.81);
         assert_eq!(Unit::Millisecond.to_si(1500.0), 1.5);
-        assert!(Quantity::Speed
-            .accepted_units()
-            .starts_with("km/h (kph, kmh), m/s (mps), mph"));
+        assert!(Quantity::Speed.accepted_units().starts_with("km/h (kph, kmh), m/s (mps), mph"));
     }
 }

@@ -40,20 +40,13 @@ impl Biquad {
     /// Copy with `a[0] = 1`, after checking the coefficients are usable.
     fn normalized(&self) -> Result<Biquad, SignalError> {
         if self.b.iter().chain(self.a.iter()).any(|v| !v.is_finite()) {
-            return Err(SignalError::InvalidFilter {
-                reason: "a coefficient is not finite",
-            });
+            return Err(SignalError::InvalidFilter { reason: "a coefficient is not finite" });
         }
         let a0 = self.a[0];
         if a0 == 0.0 {
-            return Err(SignalError::InvalidFilter {
-                reason: "a[0] is zero",
-            });
+            return Err(SignalError::InvalidFilter { reason: "a[0] is zero" });
         }
-        Ok(Biquad {
-            b: self.b.map(|v| v / a0),
-            a: self.a.map(|v| v / a0),
-        })
+        Ok(Biquad { b: self.b.map(|v| v / a0), a: self.a.map(|v| v / a0) })
     }
 
     /// Direct-form-II-transposed state after a unit step has settled
@@ -67,9 +60,7 @@ impl Biquad {
         let [_, a1, a2] = f.a;
         let den = 1.0 + a1 + a2;
         if den == 0.0 || !den.is_finite() {
-            return Err(SignalError::InvalidFilter {
-                reason: "the filter has a pole at DC, so no steady state exists",
-            });
+            return Err(SignalError::InvalidFilter { reason: "the filter has a pole at DC, so no steady state exists" });
         }
         let r1 = b1 - b0 * a1;
         let r2 = b2 - b0 * a2;
@@ -123,20 +114,14 @@ pub fn butter_lowpass2(cutoff_hz: f64, sample_rate_hz: f64) -> Result<Biquad, Si
     }
     let nyquist_hz = 0.5 * sample_rate_hz;
     if !(cutoff_hz.is_finite() && cutoff_hz > 0.0 && cutoff_hz < nyquist_hz) {
-        return Err(SignalError::InvalidCutoff {
-            cutoff_hz,
-            nyquist_hz,
-        });
+        return Err(SignalError::InvalidCutoff { cutoff_hz, nyquist_hz });
     }
     let k = (std::f64::consts::PI * cutoff_hz / sample_rate_hz).tan();
     let k2 = k * k;
     let sqrt2k = std::f64::consts::SQRT_2 * k;
     let d = 1.0 + sqrt2k + k2;
     let b0 = k2 / d;
-    Ok(Biquad {
-        b: [b0, 2.0 * b0, b0],
-        a: [1.0, 2.0 * (k2 - 1.0) / d, (1.0 - sqrt2k + k2) / d],
-    })
+    Ok(Biquad { b: [b0, 2.0 * b0, b0], a: [1.0, 2.0 * (k2 - 1.0) / d, (1.0 - sqrt2k + k2) / d] })
 }
 
 /// MATLAB `filtfilt(f.b, f.a, x)`; see the module notes. Needs `x.len() > 6`.
@@ -151,19 +136,11 @@ pub fn filtfilt(f: &Biquad, x: &[f64]) -> Result<Vec<f64>, SignalError> {
 ///
 /// Both buffers are cleared and reused, so a loop over many signals allocates
 /// only when a signal is longer than any before it. On error `out` is left empty.
-pub fn filtfilt_into(
-    f: &Biquad,
-    x: &[f64],
-    scratch: &mut Vec<f64>,
-    out: &mut Vec<f64>,
-) -> Result<(), SignalError> {
+pub fn filtfilt_into(f: &Biquad, x: &[f64], scratch: &mut Vec<f64>, out: &mut Vec<f64>) -> Result<(), SignalError> {
     out.clear();
     let n = x.len();
     if n <= FILTFILT_PAD {
-        return Err(SignalError::SignalTooShort {
-            len: n,
-            min: FILTFILT_PAD + 1,
-        });
+        return Err(SignalError::SignalTooShort { len: n, min: FILTFILT_PAD + 1 });
     }
     check_finite("signal", x)?;
     let f = f.normalized()?;
@@ -190,11 +167,7 @@ pub fn filtfilt_into(
 }
 
 /// Zero-phase second-order Butterworth low-pass: `filtfilt(butter(2, fc/(fs/2)), x)`.
-pub fn lowpass_zero_phase(
-    x: &[f64],
-    sample_rate_hz: f64,
-    cutoff_hz: f64,
-) -> Result<Vec<f64>, SignalError> {
+pub fn lowpass_zero_phase(x: &[f64], sample_rate_hz: f64, cutoff_hz: f64) -> Result<Vec<f64>, SignalError> {
     let f = butter_lowpass2(cutoff_hz, sample_rate_hz)?;
     filtfilt(&f, x)
 }
@@ -205,9 +178,7 @@ mod tests {
     use std::f64::consts::PI;
 
     fn sine(freq_hz: f64, fs: f64, n: usize, amp: f64) -> Vec<f64> {
-        (0..n)
-            .map(|i| amp * (2.0 * PI * freq_hz * i as f64 / fs).sin())
-            .collect()
+        (0..n).map(|i| amp * (2.0 * PI * freq_hz * i as f64 / fs).sin()).collect()
     }
 
     /// Least-squares amplitude of a `freq_hz` sinusoid over `x` (integer cycles).
@@ -224,26 +195,12 @@ mod tests {
     #[test]
     fn coefficients_match_scipy() {
         // python: scipy.signal.butter(2, 2/50) (scipy 1.17.1)
-        let b = [
-            0.0036216815149286417,
-            0.007243363029857283,
-            0.0036216815149286417,
-        ];
+        let b = [0.0036216815149286417, 0.007243363029857283, 0.0036216815149286417];
         let a = [1.0, -1.822694925196308, 0.8371816512560226];
         let f = butter_lowpass2(2.0, 100.0).unwrap();
         for k in 0..3 {
-            assert!(
-                (f.b[k] - b[k]).abs() < 1e-15,
-                "b[{k}] {} vs {}",
-                f.b[k],
-                b[k]
-            );
-            assert!(
-                (f.a[k] - a[k]).abs() < 1e-14,
-                "a[{k}] {} vs {}",
-                f.a[k],
-                a[k]
-            );
+            assert!((f.b[k] - b[k]).abs() < 1e-15, "b[{k}] {} vs {}", f.b[k], b[k]);
+            assert!((f.a[k] - a[k]).abs() < 1e-14, "a[{k}] {} vs {}", f.a[k], a[k]);
         }
     }
 
@@ -273,24 +230,13 @@ mod tests {
         let x = sine(0.5, fs, 2000, 1.0);
         let y = lowpass_zero_phase(&x, fs, 2.0).unwrap();
         let (lo, hi) = (400, 1600);
-        let xcorr = |lag: isize| -> f64 {
-            (lo..hi)
-                .map(|i| x[i] * y[(i as isize + lag) as usize])
-                .sum()
-        };
-        let best = (-50..=50)
-            .max_by(|&p, &q| xcorr(p).total_cmp(&xcorr(q)))
-            .unwrap();
+        let xcorr = |lag: isize| -> f64 { (lo..hi).map(|i| x[i] * y[(i as isize + lag) as usize]).sum() };
+        let best = (-50..=50).max_by(|&p, &q| xcorr(p).total_cmp(&xcorr(q))).unwrap();
         assert_eq!(best, 0);
         // Peaks of the 0.5 Hz sine sit at i = 50 + 200 k.
         for peak in [450usize, 650, 850, 1050, 1250, 1450] {
             let win = &y[peak - 20..=peak + 20];
-            let arg = win
-                .iter()
-                .enumerate()
-                .max_by(|p, q| p.1.total_cmp(q.1))
-                .unwrap()
-                .0;
+            let arg = win.iter().enumerate().max_by(|p, q| p.1.total_cmp(q.1)).unwrap().0;
             assert_eq!(peak - 20 + arg, peak);
         }
     }
@@ -390,16 +336,9 @@ mod tests {
     #[test]
     fn unnormalized_denominator_is_handled() {
         let f = butter_lowpass2(2.0, 100.0).unwrap();
-        let g = Biquad {
-            b: f.b.map(|v| v * 4.0),
-            a: f.a.map(|v| v * 4.0),
-        };
+        let g = Biquad { b: f.b.map(|v| v * 4.0), a: f.a.map(|v| v * 4.0) };
         let x: Vec<f64> = (0..30).map(|i| (0.3 * i as f64).cos()).collect();
-        assert_close(
-            &filtfilt(&g, &x).unwrap(),
-            &filtfilt(&f, &x).unwrap(),
-            1e-13,
-        );
+        assert_close(&filtfilt(&g, &x).unwrap(), &filtfilt(&f, &x).unwrap(), 1e-13);
     }
 
     #[test]
@@ -407,50 +346,23 @@ mod tests {
         let f = butter_lowpass2(2.0, 100.0).unwrap();
         let e = filtfilt(&f, &[1.0; 4]).unwrap_err();
         assert_eq!(e, SignalError::SignalTooShort { len: 4, min: 7 });
-        assert_eq!(
-            e.to_string(),
-            "signal has 4 samples; the zero-phase filter needs at least 7"
-        );
+        assert_eq!(e.to_string(), "signal has 4 samples; the zero-phase filter needs at least 7");
         assert!(filtfilt(&f, &[1.0; 6]).is_err());
         assert!(filtfilt(&f, &[1.0; 7]).is_ok());
 
         let mut x = vec![0.0; 10];
         x[3] = f64::NAN;
-        assert_eq!(
-            filtfilt(&f, &x),
-            Err(SignalError::NonFinite {
-                what: "signal",
-                index: 3
-            })
-        );
+        assert_eq!(filtfilt(&f, &x), Err(SignalError::NonFinite { what: "signal", index: 3 }));
 
         for fc in [0.0, -1.0, 50.0, 60.0, f64::NAN, f64::INFINITY] {
-            assert!(matches!(
-                butter_lowpass2(fc, 100.0),
-                Err(SignalError::InvalidCutoff { .. })
-            ));
+            assert!(matches!(butter_lowpass2(fc, 100.0), Err(SignalError::InvalidCutoff { .. })));
         }
         for fs in [0.0, -100.0, f64::NAN] {
-            assert!(matches!(
-                butter_lowpass2(2.0, fs),
-                Err(SignalError::InvalidSampleRate { .. })
-            ));
+            assert!(matches!(butter_lowpass2(2.0, fs), Err(SignalError::InvalidSampleRate { .. })));
         }
-        let bad = Biquad {
-            b: [1.0, 0.0, 0.0],
-            a: [1.0, -2.0, 1.0],
-        };
-        assert!(matches!(
-            filtfilt(&bad, &[1.0; 10]),
-            Err(SignalError::InvalidFilter { .. })
-        ));
-        let zero = Biquad {
-            b: [1.0, 0.0, 0.0],
-            a: [0.0, 1.0, 0.0],
-        };
-        assert!(matches!(
-            filtfilt(&zero, &[1.0; 10]),
-            Err(SignalError::InvalidFilter { .. })
-        ));
+        let bad = Biquad { b: [1.0, 0.0, 0.0], a: [1.0, -2.0, 1.0] };
+        assert!(matches!(filtfilt(&bad, &[1.0; 10]), Err(SignalError::InvalidFilter { .. })));
+        let zero = Biquad { b: [1.0, 0.0, 0.0], a: [0.0, 1.0, 0.0] };
+        assert!(matches!(filtfilt(&zero, &[1.0; 10]), Err(SignalError::InvalidFilter { .. })));
     }
 }

@@ -19,12 +19,8 @@ pub mod resample;
 pub mod robust;
 
 pub use butterworth::{butter_lowpass2, filtfilt, filtfilt_into, lowpass_zero_phase, Biquad};
-pub use resample::{
-    interp_linear, interp_linear_many, is_uniform, median_step, resample_uniform, uniform_grid,
-};
-pub use robust::{
-    ols_fit, pearson, poly_eval, robust_line, robust_poly, robustfit, LineFit, RobustFit,
-};
+pub use resample::{interp_linear, interp_linear_many, is_uniform, median_step, resample_uniform, uniform_grid};
+pub use robust::{ols_fit, pearson, poly_eval, robust_line, robust_poly, robustfit, LineFit, RobustFit};
 
 /// Errors from the signal-processing routines; each message is one sentence.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -38,9 +34,7 @@ pub enum SignalError {
     InvalidSampleRate { sample_rate_hz: f64 },
 
     /// Cutoff is outside the open interval (0, Nyquist).
-    #[error(
-        "cutoff frequency {cutoff_hz} Hz must be finite and strictly between 0 and the Nyquist frequency {nyquist_hz} Hz"
-    )]
+    #[error("cutoff frequency {cutoff_hz} Hz must be finite and strictly between 0 and the Nyquist frequency {nyquist_hz} Hz")]
     InvalidCutoff { cutoff_hz: f64, nyquist_hz: f64 },
 
     /// Filter coefficients cannot be used (non-finite, a[0] = 0, or a pole at DC).
@@ -53,11 +47,7 @@ pub enum SignalError {
 
     /// Two inputs that must be paired have different lengths.
     #[error("{what} has {found} samples but {expected} were expected")]
-    LengthMismatch {
-        what: &'static str,
-        expected: usize,
-        found: usize,
-    },
+    LengthMismatch { what: &'static str, expected: usize, found: usize },
 
     /// Time stamps are not strictly increasing.
     #[error("time stamps must strictly increase, but t[{index}] is not greater than the sample before it")]
@@ -76,14 +66,8 @@ pub enum SignalError {
     InvalidStep { dt: f64 },
 
     /// Too few samples for the number of regression coefficients.
-    #[error(
-        "regression has {n} samples; fitting {coefficients} coefficients needs at least {needed}"
-    )]
-    NotEnoughData {
-        n: usize,
-        coefficients: usize,
-        needed: usize,
-    },
+    #[error("regression has {n} samples; fitting {coefficients} coefficients needs at least {needed}")]
+    NotEnoughData { n: usize, coefficients: usize, needed: usize },
 
     /// The design matrix does not determine the coefficients uniquely.
     #[error("regression design is rank deficient (for example all x values are equal), so the coefficients are not unique")]

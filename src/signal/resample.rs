@@ -51,11 +51,7 @@ pub fn median_step(t: &[f64]) -> Option<f64> {
     }
     steps.sort_unstable_by(f64::total_cmp);
     let m = steps.len() / 2;
-    let med = if steps.len() % 2 == 1 {
-        steps[m]
-    } else {
-        0.5 * (steps[m - 1] + steps[m])
-    };
+    let med = if steps.len() % 2 == 1 { steps[m] } else { 0.5 * (steps[m - 1] + steps[m]) };
     (med > 0.0).then_some(med)
 }
 
@@ -136,9 +132,7 @@ fn grid_len_f64(t0: f64, t1: f64, dt: f64) -> Option<f64> {
 }
 
 fn grid_len(t0: f64, t1: f64, dt: f64) -> Option<usize> {
-    grid_len_f64(t0, t1, dt)
-        .filter(|&n| n <= MAX_GRID_LEN as f64)
-        .map(|n| n as usize)
+    grid_len_f64(t0, t1, dt).filter(|&n| n <= MAX_GRID_LEN as f64).map(|n| n as usize)
 }
 
 /// Resample `(t, x)` onto the uniform grid `t[0] + k*dt` spanning the data.
@@ -146,23 +140,12 @@ fn grid_len(t0: f64, t1: f64, dt: f64) -> Option<usize> {
 ///
 /// Checks what the lower-level functions assume: equal lengths, at least two
 /// samples, finite values, strictly increasing stamps, and a usable `dt`.
-pub fn resample_uniform(
-    t: &[f64],
-    x: &[f64],
-    dt: f64,
-) -> Result<(Vec<f64>, Vec<f64>), SignalError> {
+pub fn resample_uniform(t: &[f64], x: &[f64], dt: f64) -> Result<(Vec<f64>, Vec<f64>), SignalError> {
     if x.len() != t.len() {
-        return Err(SignalError::LengthMismatch {
-            what: "values",
-            expected: t.len(),
-            found: x.len(),
-        });
+        return Err(SignalError::LengthMismatch { what: "values", expected: t.len(), found: x.len() });
     }
     if t.len() < 2 {
-        return Err(SignalError::TooFewSamples {
-            len: t.len(),
-            min: 2,
-        });
+        return Err(SignalError::TooFewSamples { len: t.len(), min: 2 });
     }
     check_finite("time stamps", t)?;
     check_finite("values", x)?;
@@ -175,10 +158,7 @@ pub fn resample_uniform(
     let (t0, t1) = (t[0], t[t.len() - 1]);
     let len = grid_len_f64(t0, t1, dt).unwrap_or(f64::INFINITY);
     if len > MAX_GRID_LEN as f64 {
-        return Err(SignalError::GridTooLarge {
-            points: len,
-            limit: MAX_GRID_LEN,
-        });
+        return Err(SignalError::GridTooLarge { points: len, limit: MAX_GRID_LEN });
     }
     let grid = uniform_grid(t0, t1, dt);
     let values = interp_linear_many(t, x, &grid);
@@ -214,10 +194,7 @@ mod tests {
         assert_eq!(median_step(&[1.0]), None);
         assert_eq!(median_step(&[0.0, 0.5]), Some(0.5));
         // steps 0.1, 0.1, 0.5 -> median 0.1 (robust to the gap)
-        assert_eq!(
-            median_step(&[0.0, 0.1, 0.2, 0.7]).map(|v| (v * 1e9).round()),
-            Some(1e8)
-        );
+        assert_eq!(median_step(&[0.0, 0.1, 0.2, 0.7]).map(|v| (v * 1e9).round()), Some(1e8));
         // even count: steps 1, 2, 3, 4 -> 2.5
         assert_eq!(median_step(&[0.0, 1.0, 3.0, 6.0, 10.0]), Some(2.5));
         assert_eq!(median_step(&[0.0, f64::INFINITY]), None);
@@ -288,9 +265,7 @@ mod tests {
     #[test]
     fn resample_jittered_log() {
         // 0.01 s nominal with deterministic jitter and one dropped sample.
-        let mut t: Vec<f64> = (0..200)
-            .map(|i| 0.01 * i as f64 + 0.002 * ((i * 7 % 5) as f64 - 2.0) / 2.0)
-            .collect();
+        let mut t: Vec<f64> = (0..200).map(|i| 0.01 * i as f64 + 0.002 * ((i * 7 % 5) as f64 - 2.0) / 2.0).collect();
         t[0] = 0.0;
         t.remove(120);
         let x: Vec<f64> = t.iter().map(|v| 2.0 * v + 0.5).collect();
@@ -309,36 +284,11 @@ mod tests {
     #[test]
     fn resample_errors() {
         let t = [0.0, 0.1, 0.2];
-        assert_eq!(
-            resample_uniform(&t, &[1.0, 2.0], 0.1),
-            Err(SignalError::LengthMismatch {
-                what: "values",
-                expected: 3,
-                found: 2
-            })
-        );
-        assert_eq!(
-            resample_uniform(&[0.0], &[1.0], 0.1),
-            Err(SignalError::TooFewSamples { len: 1, min: 2 })
-        );
-        assert_eq!(
-            resample_uniform(&[0.0, 0.1, 0.1], &[1.0; 3], 0.1),
-            Err(SignalError::NonMonotonicTime { index: 2 })
-        );
-        assert_eq!(
-            resample_uniform(&t, &[1.0, f64::NAN, 2.0], 0.1),
-            Err(SignalError::NonFinite {
-                what: "values",
-                index: 1
-            })
-        );
-        assert_eq!(
-            resample_uniform(&t, &[1.0; 3], 0.0),
-            Err(SignalError::InvalidStep { dt: 0.0 })
-        );
-        assert!(matches!(
-            resample_uniform(&[0.0, 1e30], &[1.0; 2], 1e-3),
-            Err(SignalError::GridTooLarge { .. })
-        ));
+        assert_eq!(resample_uniform(&t, &[1.0, 2.0], 0.1), Err(SignalError::LengthMismatch { what: "values", expected: 3, found: 2 }));
+        assert_eq!(resample_uniform(&[0.0], &[1.0], 0.1), Err(SignalError::TooFewSamples { len: 1, min: 2 }));
+        assert_eq!(resample_uniform(&[0.0, 0.1, 0.1], &[1.0; 3], 0.1), Err(SignalError::NonMonotonicTime { index: 2 }));
+        assert_eq!(resample_uniform(&t, &[1.0, f64::NAN, 2.0], 0.1), Err(SignalError::NonFinite { what: "values", index: 1 }));
+        assert_eq!(resample_uniform(&t, &[1.0; 3], 0.0), Err(SignalError::InvalidStep { dt: 0.0 }));
+        assert!(matches!(resample_uniform(&[0.0, 1e30], &[1.0; 2], 1e-3), Err(SignalError::GridTooLarge { .. })));
     }
 }

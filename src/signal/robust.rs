@@ -71,11 +71,7 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
         return Err(SignalError::RankDeficient);
     }
     let mut b = qr.solve(y);
-    let adj: Vec<f64> = qr
-        .leverage()
-        .into_iter()
-        .map(|h| 1.0 / (1.0 - h.min(MAX_LEVERAGE)).sqrt())
-        .collect();
+    let adj: Vec<f64> = qr.leverage().into_iter().map(|h| 1.0 / (1.0 - h.min(MAX_LEVERAGE)).sqrt()).collect();
 
     let tiny_s = match 1e-6 * sample_std(y) {
         0.0 => 1.0,
@@ -88,11 +84,7 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
     let mut radj = vec![0.0; n];
     let mut iterations = 0;
     let converged = loop {
-        if iterations > 0
-            && b.iter()
-                .zip(&b0)
-                .all(|(bj, b0j)| (bj - b0j).abs() <= tol * bj.abs().max(b0j.abs()))
-        {
+        if iterations > 0 && b.iter().zip(&b0).all(|(bj, b0j)| (bj - b0j).abs() <= tol * bj.abs().max(b0j.abs())) {
             break true;
         }
         if iterations == MAX_ITERATIONS {
@@ -113,20 +105,12 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
             };
         }
         b0 = b;
-        b = weighted_fit(&x, y, &w).ok_or(SignalError::WeightedRankDeficient {
-            iteration: iterations,
-        })?;
+        b = weighted_fit(&x, y, &w).ok_or(SignalError::WeightedRankDeficient { iteration: iterations })?;
     };
 
     adjusted_residuals(&x, y, &b, &adj, &mut radj);
     let scale = madsigma(&radj, p);
-    Ok(RobustFit {
-        coefficients: b,
-        weights: w,
-        iterations,
-        converged,
-        scale,
-    })
+    Ok(RobustFit { coefficients: b, weights: w, iterations, converged, scale })
 }
 
 /// Ordinary least squares with an intercept (the starting point of [`robustfit`]).
@@ -151,32 +135,19 @@ pub fn robust_line(x: &[f64], y: &[f64]) -> Result<LineFit, SignalError> {
         Err(SignalError::ZeroVariance { .. }) => 0.0,
         Err(e) => return Err(e),
     };
-    Ok(LineFit {
-        slope: fit.coefficients[1],
-        intercept: fit.coefficients[0],
-        correlation,
-        n: y.len(),
-    })
+    Ok(LineFit { slope: fit.coefficients[1], intercept: fit.coefficients[0], correlation, n: y.len() })
 }
 
 /// Robust polynomial fit `c0 + c1 x + ... + c_d x^d` (predictors `x, x^2, ...`
 /// passed to [`robustfit`]). Returns `c` in increasing power, for [`poly_eval`].
 pub fn robust_poly(x: &[f64], y: &[f64], degree: usize) -> Result<Vec<f64>, SignalError> {
     if x.len() != y.len() {
-        return Err(SignalError::LengthMismatch {
-            what: "x",
-            expected: y.len(),
-            found: x.len(),
-        });
+        return Err(SignalError::LengthMismatch { what: "x", expected: y.len(), found: x.len() });
     }
     // Checked before the power columns are built, so a huge degree cannot allocate.
     let coefficients = degree.saturating_add(1);
     if y.len() <= coefficients {
-        return Err(SignalError::NotEnoughData {
-            n: y.len(),
-            coefficients,
-            needed: coefficients.saturating_add(1),
-        });
+        return Err(SignalError::NotEnoughData { n: y.len(), coefficients, needed: coefficients.saturating_add(1) });
     }
     check_finite("x", x)?;
     let powers: Vec<Vec<f64>> = (1..=degree)
@@ -197,19 +168,11 @@ pub fn poly_eval(c: &[f64], x: f64) -> f64 {
 /// Pearson correlation coefficient of `x` and `y` (two-pass, clamped to [-1, 1]).
 pub fn pearson(x: &[f64], y: &[f64]) -> Result<f64, SignalError> {
     if x.len() != y.len() {
-        return Err(SignalError::LengthMismatch {
-            what: "y",
-            expected: x.len(),
-            found: y.len(),
-        });
+        return Err(SignalError::LengthMismatch { what: "y", expected: x.len(), found: y.len() });
     }
     let n = x.len();
     if n < 2 {
-        return Err(SignalError::NotEnoughData {
-            n,
-            coefficients: 2,
-            needed: 2,
-        });
+        return Err(SignalError::NotEnoughData { n, coefficients: 2, needed: 2 });
     }
     check_finite("x", x)?;
     check_finite("y", y)?;
@@ -239,20 +202,12 @@ fn design(columns: &[&[f64]], y: &[f64]) -> Result<Vec<Vec<f64>>, SignalError> {
     let n = y.len();
     for c in columns {
         if c.len() != n {
-            return Err(SignalError::LengthMismatch {
-                what: "x",
-                expected: n,
-                found: c.len(),
-            });
+            return Err(SignalError::LengthMismatch { what: "x", expected: n, found: c.len() });
         }
     }
     let p = columns.len() + 1;
     if n < p + 1 {
-        return Err(SignalError::NotEnoughData {
-            n,
-            coefficients: p,
-            needed: p + 1,
-        });
+        return Err(SignalError::NotEnoughData { n, coefficients: p, needed: p + 1 });
     }
     for c in columns {
         check_finite("x", c)?;
@@ -289,7 +244,6 @@ fn madsigma(r: &[f64], p: usize) -> f64 {
     med / MAD_NORMALIZER
 }
 
-
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
@@ -304,10 +258,7 @@ fn sample_std(v: &[f64]) -> f64 {
 /// Weighted least squares (MATLAB `wfit`): QR of `sqrt(w).*X`; `None` if rank deficient.
 fn weighted_fit(x: &[Vec<f64>], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
     let sw: Vec<f64> = w.iter().map(|v| v.sqrt()).collect();
-    let xw: Vec<Vec<f64>> = x
-        .iter()
-        .map(|col| col.iter().zip(&sw).map(|(a, s)| a * s).collect())
-        .collect();
+    let xw: Vec<Vec<f64>> = x.iter().map(|col| col.iter().zip(&sw).map(|(a, s)| a * s).collect()).collect();
     let yw: Vec<f64> = y.iter().zip(&sw).map(|(a, s)| a * s).collect();
     let p = xw.len();
     let qr = Qr::new(xw);
@@ -366,13 +317,7 @@ impl Qr {
             v.push(vk);
             tau.push(t);
         }
-        let r = (0..v.len())
-            .map(|i| {
-                (0..p)
-                    .map(|j| if j >= i { cols[j][i] } else { 0.0 })
-                    .collect()
-            })
-            .collect();
+        let r = (0..v.len()).map(|i| (0..p).map(|j| if j >= i { cols[j][i] } else { 0.0 }).collect()).collect();
         Qr { n, v, tau, r, perm }
     }
 
@@ -382,9 +327,7 @@ impl Qr {
             return 0;
         };
         let tol = self.n.max(self.perm.len()) as f64 * f64::EPSILON * r00.abs();
-        (0..self.r.len())
-            .filter(|&k| self.r[k][k].abs() > tol)
-            .count()
+        (0..self.r.len()).filter(|&k| self.r[k][k].abs() > tol).count()
     }
 
     /// Least-squares solution `R \ (Q' y)` in the original column order (full rank assumed).
@@ -434,10 +377,7 @@ mod tests {
     use super::*;
 
     fn assert_rel(got: f64, want: f64, rel: f64) {
-        assert!(
-            (got - want).abs() <= rel * want.abs().max(1e-300),
-            "{got} vs {want}"
-        );
+        assert!((got - want).abs() <= rel * want.abs().max(1e-300), "{got} vs {want}");
     }
 
     #[test]
@@ -456,11 +396,7 @@ mod tests {
             .collect();
         let fit = robust_line(&x, &y).unwrap();
         assert!((fit.slope - 2.5).abs() < 0.02 * 2.5, "slope {}", fit.slope);
-        assert!(
-            (fit.intercept - 1.0).abs() < 0.1,
-            "intercept {}",
-            fit.intercept
-        );
+        assert!((fit.intercept - 1.0).abs() < 0.1, "intercept {}", fit.intercept);
         assert_eq!(fit.n, 100);
         let r = robustfit(&[&x], &y).unwrap();
         assert!(r.converged);
@@ -512,19 +448,11 @@ mod tests {
     //   robustfit(np.column_stack([x, x**2]), yq)
     fn reference_data() -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let x: Vec<f64> = (0..25).map(|i| 0.4 * i as f64).collect();
-        let mut y: Vec<f64> = x
-            .iter()
-            .enumerate()
-            .map(|(i, xi)| 1.3 * xi + 0.5 + 0.8 * (1.7 * i as f64).sin())
-            .collect();
+        let mut y: Vec<f64> = x.iter().enumerate().map(|(i, xi)| 1.3 * xi + 0.5 + 0.8 * (1.7 * i as f64).sin()).collect();
         y[3] += 15.0;
         y[11] -= 12.0;
         y[19] += 20.0;
-        let mut yq: Vec<f64> = x
-            .iter()
-            .enumerate()
-            .map(|(i, xi)| 2.0 - 0.7 * xi + 0.15 * xi * xi + 0.3 * (2.3 * i as f64).cos())
-            .collect();
+        let mut yq: Vec<f64> = x.iter().enumerate().map(|(i, xi)| 2.0 - 0.7 * xi + 0.15 * xi * xi + 0.3 * (2.3 * i as f64).cos()).collect();
         yq[5] += 6.0;
         yq[17] -= 9.0;
         (x, y, yq)
@@ -577,70 +505,24 @@ mod tests {
 
     #[test]
     fn errors() {
-        assert_eq!(
-            robust_line(&[], &[]),
-            Err(SignalError::NotEnoughData {
-                n: 0,
-                coefficients: 2,
-                needed: 3
-            })
-        );
-        assert!(matches!(
-            robust_line(&[1.0, 2.0], &[1.0, 2.0]),
-            Err(SignalError::NotEnoughData { .. })
-        ));
-        assert_eq!(
-            robust_line(
-                &[3.0; 10],
-                &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
-            ),
-            Err(SignalError::RankDeficient)
-        );
+        assert_eq!(robust_line(&[], &[]), Err(SignalError::NotEnoughData { n: 0, coefficients: 2, needed: 3 }));
+        assert!(matches!(robust_line(&[1.0, 2.0], &[1.0, 2.0]), Err(SignalError::NotEnoughData { .. })));
+        assert_eq!(robust_line(&[3.0; 10], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]), Err(SignalError::RankDeficient));
         // Large constant x: still detected thanks to pivoting.
-        assert_eq!(
-            robust_line(
-                &[1e6; 10],
-                &[0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0]
-            ),
-            Err(SignalError::RankDeficient)
-        );
+        assert_eq!(robust_line(&[1e6; 10], &[0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0]), Err(SignalError::RankDeficient));
         let mut y: Vec<f64> = (0..10).map(f64::from).collect();
         let x = y.clone();
         y[4] = f64::NAN;
         let e = robust_line(&x, &y).unwrap_err();
-        assert_eq!(
-            e,
-            SignalError::NonFinite {
-                what: "y",
-                index: 4
-            }
-        );
+        assert_eq!(e, SignalError::NonFinite { what: "y", index: 4 });
         assert_eq!(e.to_string(), "y has a non-finite value at index 4");
         let mut xb = x.clone();
         xb[6] = f64::INFINITY;
-        assert_eq!(
-            robust_line(&xb, &x),
-            Err(SignalError::NonFinite {
-                what: "x",
-                index: 6
-            })
-        );
-        assert!(matches!(
-            robust_line(&x[..5], &x),
-            Err(SignalError::LengthMismatch { .. })
-        ));
-        assert!(matches!(
-            robust_poly(&x[..5], &x, 2),
-            Err(SignalError::LengthMismatch { .. })
-        ));
-        assert!(matches!(
-            robust_poly(&x, &x, usize::MAX),
-            Err(SignalError::NotEnoughData { .. })
-        ));
-        assert_eq!(
-            pearson(&x, &[2.0; 10]),
-            Err(SignalError::ZeroVariance { what: "y" })
-        );
+        assert_eq!(robust_line(&xb, &x), Err(SignalError::NonFinite { what: "x", index: 6 }));
+        assert!(matches!(robust_line(&x[..5], &x), Err(SignalError::LengthMismatch { .. })));
+        assert!(matches!(robust_poly(&x[..5], &x, 2), Err(SignalError::LengthMismatch { .. })));
+        assert!(matches!(robust_poly(&x, &x, usize::MAX), Err(SignalError::NotEnoughData { .. })));
+        assert_eq!(pearson(&x, &[2.0; 10]), Err(SignalError::ZeroVariance { what: "y" }));
         assert!(pearson(&[1.0], &[1.0]).is_err());
     }
 

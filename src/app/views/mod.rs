@@ -9,9 +9,12 @@ use super::App;
 
 pub mod assist_map;
 pub mod course;
+pub mod diagnose;
 pub mod loops;
 pub mod metrics_speed;
+pub mod sensitivity;
 pub mod time_series;
+pub mod tuning;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum View {
@@ -26,10 +29,25 @@ pub enum View {
     Course,
     /// Fig. 7: the power-assist map of the current parameters.
     AssistMap,
+    /// Tables 6/8, Fig. 10: each parameter changed alone, the metrics' relative change.
+    Sensitivity,
+    /// Section 5.1, Fig. 11: step-by-step tuning against the car (Sim nominal, Sim A, ...).
+    Tuning,
+    /// Issue 6: which physical effect the model is missing, and adding it.
+    Diagnose,
 }
 
 impl View {
-    pub const ALL: [View; 5] = [View::TimeSeries, View::Loops, View::MetricsVsSpeed, View::Course, View::AssistMap];
+    pub const ALL: [View; 8] = [
+        View::TimeSeries,
+        View::Loops,
+        View::MetricsVsSpeed,
+        View::Course,
+        View::AssistMap,
+        View::Sensitivity,
+        View::Tuning,
+        View::Diagnose,
+    ];
 
     /// Tab label (also what tests click).
     pub fn label(self) -> &'static str {
@@ -39,6 +57,9 @@ impl View {
             View::MetricsVsSpeed => "Metrics vs speed",
             View::Course => "Course",
             View::AssistMap => "Assist map",
+            View::Sensitivity => "Sensitivity",
+            View::Tuning => "Tuning",
+            View::Diagnose => "What is missing?",
         }
     }
 
@@ -49,6 +70,9 @@ impl View {
             View::MetricsVsSpeed => "Fig. 4/11",
             View::Course => "Fig. 1",
             View::AssistMap => "Fig. 7",
+            View::Sensitivity => "Tables 6/8, Fig. 10",
+            View::Tuning => "Fig. 11",
+            View::Diagnose => "SPEC §12",
         }
     }
 
@@ -65,5 +89,8 @@ pub fn show(view: View, ui: &mut egui::Ui, app: &mut App) {
         View::MetricsVsSpeed => metrics_speed::ui(ui, app),
         View::Course => course::ui(ui, app),
         View::AssistMap => assist_map::ui(ui, app),
+        View::Sensitivity => sensitivity::ui(ui, app),
+        View::Tuning => tuning::ui(ui, app),
+        View::Diagnose => diagnose::ui(ui, app),
     }
 }

@@ -1,0 +1,340 @@
+//! Sensitivity (paper Tables 6 and 8, Fig. 10): every Table 5 parameter changed alone by each
+//! level from the current parameters, the closed-loop course at each speed and cone distance, and
+//! the metrics' relative change (eq. 24) as a heatmap parameter × level. Clicking a parameter
+//! draws its metric-vs-speed curves for every level beside the nominal.
+//!
+//! The sweep is ~900 closed-loop runs (tens of seconds), so it runs as a [`Task`] with a progress
+//! bar and Cancel; the table of the last finished sweep stays on screen meanwhile.
+
+use std::path::PathBuf;
+
+use eframe::egui::{self, Color32, RichText};
+use egui_plot::{Plot, Points};
+
+use crate::analysis::sensitivity::{levels, run_sweep, SensitivityRow, SensitivityTable, SweepConfig, SweepError};
+use crate::metrics::Metrics;
+use crate::model::{P, TABLE5};
+
+use super::super::jobs::Task;
+use super::super::plots::{self, line};
+use super::super::App;
+
+/// The three metrics of the paper, as the guided flows show them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Metric {
+    #[default]
+    Sensitivity,
+    TorqueGradient,
+    Range,
+}
+
+impl Metric {
+    pub const ALL: [Metric; 3] = [Metric::Sensitivity, Metric::TorqueGradient, Metric::Range];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Metric::Sensitivity => "steering sensitivity",
+            Metric::TorqueGradient => "torque gradient",
+            Metric::Range => "lat. acc. range",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            Metric::Sensitivity => "g/100°",
+            Metric::TorqueGradient => "Nm/g",
+            Metric::Range => "g",
+        }
+    }
+    /// The absolute metric of a run (None: no torque gradient).
+    pub fn of(self, m: &Metrics) -> Option<f64> {
+        match self {
+            Metric::Sensitivity => Some(m.steering_sensitivity_g_per_100deg),
+            Metric::TorqueGradient => m.torque_gradient_nm_per_g,
+            Metric::Range => Some(m.lat_acc_range_g),
+        }
+    }
+    /// The relative change of a sweep row (fraction).
+    fn relative(self, r: &SensitivityRow) -> f64 {
+        match self {
+            Metric::Sensitivity => r.steering_sensitivity,
+            Metric::TorqueGradient => r.torque_gradient,
+            Metric::Range => r.lat_acc_range,
+        }
+    }
+}
+
+/// The sweep's state (kept in the App so it survives switching views).
+pub struct State {
+    /// What the next sweep runs (the paper's grid; tests use a smaller one).
+    pub config: SweepConfig,
+    task: Option<Task<SensitivityTable>>,
+    pub table: Option<SensitivityTable>,
+    pub error: Option<String>,
+    pub metric: Metric,
+    pub speed_kmh: f64,
+    pub cone_distance_m: f64,
+    /// Parameter whose Fig. 10 curves are drawn.
+    pub selected: Option<P>,
+    pub csv_path: String,
+}
+
+impl Default for State {
+    fn default() -> Self {
+        State {
+            config: SweepConfig::default(),
+            task: None,
+            table: None,
+            error: None,
+            metric: Metric::Sensitivity,
+            speed_kmh: 50.0,
+            cone_distance_m: 35.0,
+            selected: None,
+            csv_path: "sensitivity.csv".into(),
+        }
+    }
+}
+
+impl State {
+    pub fn running(&self) -> bool {
+        self.task.is_some()
+    }
+
+    /// Take the finished sweep's result (called every frame from the App's poll).
+    pub fn poll(&mut self) {
+        let Some(out) = self.task.as_ref().and_then(Task::poll) else { return };
+        self.task = None;
+        match out {
+            Ok(t) => {
+                // Keep the chosen speed and cone distance if the new grid has them.
+                let speeds: Vec<f64> = t.nominal.iter().map(|r| r.speed_kmh).collect();
+                let cones: Vec<f64> = t.nominal.iter().map(|r| r.cone_distance_m).collect();
+                if !speeds.contains(&self.speed_kmh) {
+                    self.speed_kmh = speeds.iter().copied().fold(f64::NAN, f64::max);
+                }
+                if !cones.contains(&self.cone_distance_m) {
+                    self.cone_distance_m = cones.first().copied().unwrap_or(35.0);
+                }
+                self.table = Some(t);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+}
+
+pub fn ui(ui: &mut egui::Ui, app: &mut App) {
+    controls(ui, app);
+    if let Some(e) = &app.sensitivity.error {
+        ui.label(RichText::new(e).color(plots::ERROR));
+    }
+    let Some(table) = app.sensitivity.table.take() else {
+        plots::placeholder(
+            ui,
+            "Run the sweep to see how much each parameter moves each metric (paper Tables 6 and 8): every parameter changed alone by each level from the current parameters.",
+            120.0,
+        );
+        return;
+    };
+    selectors(ui, &mut app.sensitivity, &table);
+    egui::ScrollArea::vertical().id_salt("sensitivity_scroll").show(ui, |ui| {
+        heatmap(ui, &mut app.sensitivity, &table);
+        ui.separator();
+        curves(ui, &app.sensitivity, &table);
+    });
+    app.sensitivity.table = Some(table);
+}
+
+/// Run / Cancel, progress and export.
+fn controls(ui: &mut egui::Ui, app: &mut App) {
+    ui.horizontal_wrapped(|ui| {
+        let running = app.sensitivity.running();
+        let n_runs = sweep_runs(&app.sensitivity.config);
+        if ui
+            .add_enabled(!running && app.sim.invalid.is_none(), egui::Button::new("Run sweep"))
+            .on_hover_text(format!("{n_runs} closed-loop runs from the current parameters"))
+            .clicked()
+        {
+            let (params, cfg) = (app.params, app.sensitivity.config.clone());
+            app.sensitivity.task = Some(Task::spawn("sensitivity sweep", app.waker(), move |ctx| {
+                run_sweep(&params, &cfg, &|d, t| ctx.progress(d, t), &ctx.cancel).map_err(|e| match e {
+                    SweepError::Cancelled => "the sweep was cancelled; the previous table (if any) is kept".to_string(),
+                    e => e.to_string(),
+                })
+            }));
+            app.sensitivity.error = None;
+        }
+        if let Some(task) = &app.sensitivity.task {
+            let (done, total) = task.progress();
+            let frac = if total > 0 { done as f32 / total as f32 } else { 0.0 };
+            ui.add(egui::ProgressBar::new(frac).desired_width(220.0).text(format!("{done} / {total} runs")));
+            if ui.add_enabled(!task.cancelling(), egui::Button::new("Cancel")).clicked() {
+                task.request_cancel();
+            }
+        }
+        ui.separator();
+        ui.add(egui::TextEdit::singleline(&mut app.sensitivity.csv_path).desired_width(200.0).hint_text("file.csv"))
+            .on_hover_text("where Export CSV writes (Table 8: every row, relative changes in %)");
+        let export = ui.add_enabled(app.sensitivity.table.is_some(), egui::Button::new("Export CSV"));
+        if export.clicked() {
+            if let Some(t) = &app.sensitivity.table {
+                let path = PathBuf::from(app.sensitivity.csv_path.trim());
+                match crate::data::atomic_write(&path, t.to_csv().as_bytes()) {
+                    Ok(()) => app.notify(format!("sensitivity table written to {}", path.display()), false),
+                    Err(e) => app.notify(format!("cannot write {}: {e}", path.display()), true),
+                }
+            }
+        }
+        if let Some(t) = &app.sensitivity.table {
+            ui.label(RichText::new(format!("last sweep: {} runs in {:.1} s", t.rows.len() + t.nominal.len(), t.elapsed_s)).weak());
+        }
+    });
+}
+
+fn sweep_runs(c: &SweepConfig) -> usize {
+    let variants = 1 + c.parameters.iter().map(|&p| levels(p).len()).sum::<usize>();
+    variants * c.speeds_kmh.len() * c.cone_distances_m.len()
+}
+
+/// Metric, speed and cone distance of the heatmap.
+fn selectors(ui: &mut egui::Ui, s: &mut State, t: &SensitivityTable) {
+    let mut speeds: Vec<f64> = t.nominal.iter().map(|r| r.speed_kmh).collect();
+    let mut cones: Vec<f64> = t.nominal.iter().map(|r| r.cone_distance_m).collect();
+    for v in [&mut speeds, &mut cones] {
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+    }
+    ui.horizontal_wrapped(|ui| {
+        ui.label("metric");
+        for m in Metric::ALL {
+            ui.selectable_value(&mut s.metric, m, m.label());
+        }
+        ui.separator();
+        ui.label("speed");
+        for v in speeds {
+            ui.selectable_value(&mut s.speed_kmh, v, format!("{v} km/h"));
+        }
+        ui.separator();
+        ui.label("cone distance");
+        for b in cones {
+            ui.selectable_value(&mut s.cone_distance_m, b, format!("b = {b} m"));
+        }
+    });
+}
+
+/// Red for an increase, blue for a decrease, stronger for a larger change (relative to the
+/// largest in view, square-root scaled so small but real effects still show).
+fn cell_colour(v: f64, max_abs: f64) -> Color32 {
+    let k = if max_abs > 0.0 { (v.abs() / max_abs).sqrt().min(1.0) } else { 0.0 };
+    let a = (30.0 + 200.0 * k) as u8;
+    if v >= 0.0 {
+        Color32::from_rgba_unmultiplied(220, 70, 60, a)
+    } else {
+        Color32::from_rgba_unmultiplied(60, 110, 220, a)
+    }
+}
+
+/// The text of a heatmap cell (also what tests look for).
+pub fn cell_text(v: f64) -> String {
+    if v.is_finite() {
+        format!("{:+.1} %", 100.0 * v)
+    } else {
+        "—".into()
+    }
+}
+
+fn heatmap(ui: &mut egui::Ui, s: &mut State, t: &SensitivityTable) {
+    let (metric, speed, b) = (s.metric, s.speed_kmh, s.cone_distance_m);
+    let params: Vec<P> = TABLE5.iter().copied().filter(|p| t.rows.iter().any(|r| r.parameter == p.name())).collect();
+    let max_abs = t
+        .rows
+        .iter()
+        .filter(|r| r.speed_kmh == speed && r.cone_distance_m == b)
+        .map(|r| metric.relative(r).abs())
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    ui.label(
+        RichText::new(format!(
+            "relative change of {} at {speed} km/h, b = {b} m (eq. 24); red: increases, blue: decreases. Click a parameter for its curves over speed.",
+            metric.label()
+        ))
+        .weak(),
+    );
+    egui::ScrollArea::horizontal().id_salt("sensitivity_heatmap_scroll").show(ui, |ui| {
+        egui::Grid::new("sensitivity_heatmap").striped(false).spacing([4.0, 3.0]).show(ui, |ui| {
+            ui.strong("parameter");
+            for i in 0..6 {
+                ui.strong(["−−−", "−−", "−", "+", "++", "+++"][i]);
+            }
+            ui.end_row();
+            for p in params {
+                let lv = levels(p);
+                let picked = s.selected == Some(p);
+                if ui.selectable_label(picked, p.name()).on_hover_text("draw its metric-vs-speed curves per level (Fig. 10)").clicked() {
+                    s.selected = if picked { None } else { Some(p) };
+                }
+                for &l in lv {
+                    match t.row(p, l, speed, b) {
+                        Some(r) => {
+                            let v = metric.relative(r);
+                            let btn = egui::Button::new(RichText::new(cell_text(v)).monospace().color(Color32::WHITE))
+                                .fill(cell_colour(v, max_abs))
+                                .min_size(egui::vec2(66.0, 0.0));
+                            if ui.add(btn).on_hover_text(format!("{} {l:+} %: {} {} ", p.name(), metric.label(), cell_text(v))).clicked() {
+                                s.selected = Some(p);
+                            }
+                        }
+                        None => {
+                            ui.label("—");
+                        }
+                    }
+                }
+                ui.end_row();
+            }
+        });
+    });
+}
+
+/// Fig. 10: the selected parameter's metric against speed for every level, and the nominal.
+fn curves(ui: &mut egui::Ui, s: &State, t: &SensitivityTable) {
+    let Some(p) = s.selected else {
+        plots::placeholder(ui, "Click a parameter to see its curves over speed for every level.", 60.0);
+        return;
+    };
+    let (metric, b) = (s.metric, s.cone_distance_m);
+    ui.label(RichText::new(format!("{}: {} ({}) against speed, b = {b} m, per level", p.name(), metric.label(), metric.unit())).strong());
+    let series = |rows: Vec<(f64, &Metrics)>| -> Vec<[f64; 2]> {
+        let mut v: Vec<[f64; 2]> = rows.into_iter().filter_map(|(s, m)| Some([s, metric.of(m)?])).collect();
+        v.sort_by(|a, b| a[0].total_cmp(&b[0]));
+        v
+    };
+    let nominal = series(t.nominal.iter().filter(|r| r.cone_distance_m == b).map(|r| (r.speed_kmh, &r.metrics)).collect());
+    let lv = levels(p);
+    let h = (ui.available_height() - 10.0).max(220.0);
+    Plot::new(("sensitivity_curves", p.name()))
+        .height(h)
+        .legend(plots::legend())
+        .x_axis_label("speed (km/h)")
+        .y_axis_label(format!("{} ({})", metric.label(), metric.unit()))
+        .show(ui, |pl| {
+            for &l in lv {
+                let pts = series(
+                    t.rows
+                        .iter()
+                        .filter(|r| r.parameter == p.name() && r.change_pct == l && r.cone_distance_m == b)
+                        .map(|r| (r.speed_kmh, &r.result.metrics))
+                        .collect(),
+                );
+                let c = cell_colour(l, 35.0_f64.max(lv.iter().fold(0.0, |a, x| f64::max(a, x.abs())))).to_opaque();
+                if pts.len() > 1 {
+                    pl.line(line(format!("{l:+} %"), pts.into(), c));
+                } else {
+                    pl.points(Points::new(format!("{l:+} %"), pts).color(c).radius(4.0));
+                }
+            }
+            if nominal.len() > 1 {
+                pl.line(line("nominal", nominal.clone().into(), Color32::GRAY).width(2.5));
+            } else {
+                pl.points(Points::new("nominal", nominal.clone()).color(Color32::GRAY).radius(5.0));
+            }
+        });
+}

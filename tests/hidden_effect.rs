@@ -1,0 +1,413 @@
+//! Issue 4, "Must show": on synthetic recordings with a hidden effect of SPEC §12 and base
+//! parameters moved 3-15 % away from the starting preset, `diagnose` (from that preset) names the
+//! hidden effect; fitting with it cuts the RMS of the affected signal by at least half and to
+//! within 1.5x the noise floor; its parameters come back within 20 %. A control set with nothing
+//! hidden gives no verdict; two hidden effects are found one after the other.
+//!
+//! Expected values are the truth the data were generated from. The noise floor is what the true
+//! parameter set itself leaves on the same noisy recordings (the best any fit can do); RMS values
+//! are taken after the 2 Hz filter of SPEC §8, as `fit` reports them.
+//!
+//! Data design: 20, 40 and 60 km/h at b = 35 and 55 m (speed separates lift from trail, relaxation
+//! from yaw inertia, speed-dependent assist from the map; 60 km/h reaches 0.55 g, where the tyres
+//! saturate), realistic measurement noise, recordings starting 20 m before the first cone. Each
+//! case has its own seed; `SEED_OFFSET=N cargo test --test hidden_effect` reruns them on other
+//! noise realisations (0, 100 and 200 pass).
+
+use std::sync::atomic::AtomicBool;
+
+use steertune::analysis::diagnose::{diagnose, Conclusion, DiagnoseConfig, Diagnosis};
+use steertune::analysis::fit::{self, FitConfig, FitData, FitResult, Rms, DEFAULT_FREE};
+use steertune::analysis::residual::{self, ResidualReport};
+use steertune::model::effects::Signal;
+use steertune::model::{EffectDef, Params, EFFECTS, P};
+use steertune::synth::{generate, NoiseModel, SynthConfig};
+
+/// Each effect of SPEC §12 at a realistic magnitude. Relaxation 0.6 m and a roll gradient of
+/// 0.01 rad/(m/s^2) (5.6 deg/g) are a family car's; 0.95 of the Magic Formula's fall-off is close
+/// to a real tyre; the assist factor lowers the assist by a quarter from 20 to 60 km/h; 0.05 kg m^2
+/// is a steering wheel with its column; an offset of 1 deg on the steering wheel, 0.01 g and 0.2 Nm
+/// are what a logger shows before zeroing.
+const HIDDEN: &[(&str, &[(P, f64)])] = &[
+    ("column_friction", &[(P::FrictionTorque, 0.3)]),
+    ("tyre_relaxation", &[(P::RelaxationLength, 0.6)]),
+    ("tyre_saturation", &[(P::Saturation, 0.95)]),
+    ("accel_offset", &[(P::AccelOffset, 0.5)]),
+    ("body_roll", &[(P::RollGradient, 0.01)]),
+    ("speed_assist", &[(P::AssistSpeedFactor, 0.045)]),
+    ("wheel_inertia", &[(P::SteeringWheelInertia, 0.05)]),
+    ("sensor_offsets", &[(P::AngleOffset, 0.0175), (P::LatAccOffset, 0.1), (P::TorqueOffset, 0.2)]),
+    ("axle_balance", &[(P::RearStiffnessRatio, 0.3)]),
+];
+
+/// How the true car differs from the starting preset (paper-nominal): every parameter of the
+/// default free set, by 3 to 15 %, both ways.
+const MOVED: &[(P, f64)] = &[
+    (P::PinionRadius, 1.08),
+    (P::YawInertia, 0.90),
+    (P::PacejkaD, 1.05),
+    (P::AssistTMin, 1.12),
+    (P::AssistGain, 0.92),
+    (P::SteerTrail, 1.10),
+    (P::LiftLever, 0.93),
+];
+
+fn start() -> Params {
+    Params::nominal()
+}
+
+fn truth_with(effects: &[(P, f64)]) -> Params {
+    let mut t = start();
+    for &(p, f) in MOVED {
+        t[p] *= f;
+    }
+    for &(p, v) in effects {
+        t[p] = v;
+    }
+    t
+}
+
+fn dataset(truth: &Params, seed: u64) -> FitData {
+    let mut cfg = SynthConfig::new(*truth, "hidden-effect test car");
+    cfg.speeds_kmh = vec![20.0, 40.0, 60.0];
+    cfg.cone_distances_m = vec![35.0, 55.0];
+    cfg.start_x_m = 20.0;
+    cfg.seed = seed;
+    let recs = generate(&cfg).expect("synthetic recordings");
+    FitData::new(&recs).expect("prepared recordings")
+}
+
+fn never() -> AtomicBool {
+    AtomicBool::new(false)
+}
+
+fn run_diagnose(data: &FitData, from: &Params) -> Diagnosis {
+    diagnose(data, from, &DiagnoseConfig::default(), &mut |_| {}, &never()).expect("diagnosis")
+}
+
+fn ranking(d: &Diagnosis) -> String {
+    d.candidates
+        .iter()
+        .map(|c| format!("{} {:.3}{}", c.effect, c.explained_fraction, if c.significant { "*" } else { "" }))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn signal_rms(r: &Rms, s: Signal) -> f64 {
+    match s {
+        Signal::LatAcc => r.lat_acc_g,
+        Signal::Torque => r.torque_nm.expect("torque channel"),
+        Signal::Angle => unreachable!("an angle effect is judged on the signals it moves"),
+    }
+}
+
+/// Fit from the starting preset with the effect switched on at its typical size: the user's
+/// "add it and watch the error fall".
+fn fit_with(data: &FitData, e: &EffectDef) -> FitResult {
+    let mut p = start();
+    for (&q, &t) in e.params.iter().zip(e.typical) {
+        p[q] = t;
+    }
+    fit::fit(data, &p, &FitConfig::default(), &mut |_| {}, &never()).expect("fit with the effect")
+}
+
+fn check_hidden(name: &str, seed: u64) {
+    let seed = seed + std::env::var("SEED_OFFSET").ok().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+    let (_, values) = HIDDEN.iter().find(|(n, _)| *n == name).expect("listed effect");
+    let e = EffectDef::by_name(name).expect("known effect");
+    let truth = truth_with(values);
+    let data = dataset(&truth, seed);
+    let floor = fit::rms(&data, &truth, 1e-3).expect("replay of the truth");
+
+    let d = run_diagnose(&data, &start());
+    assert_eq!(d.verdict, Some(name), "{name}: ranking {}", ranking(&d));
+    assert_eq!(d.conclusion, Conclusion::Found);
+    let best = &d.candidates[0];
+    assert!(best.significant && best.evidence.len() > 20, "{name}: {best:?}");
+    for w in d.candidates.windows(2) {
+        assert!(w[0].explained_fraction >= w[1].explained_fraction, "{name}: candidates not sorted: {}", ranking(&d));
+    }
+
+    let with = fit_with(&data, e);
+    let base = &d.baseline.rms_after;
+    // The affected signal: of those the effect touches, the one it spoils most.
+    let touched: Vec<Signal> = if e.touches.contains(&Signal::Angle) { vec![Signal::LatAcc, Signal::Torque] } else { e.touches.to_vec() };
+    let affected = touched
+        .iter()
+        .copied()
+        .max_by(|&a, &b| (signal_rms(base, a) / signal_rms(&floor, a)).total_cmp(&(signal_rms(base, b) / signal_rms(&floor, b))))
+        .expect("an effect touches a signal");
+    let (b, a, f) = (signal_rms(base, affected), signal_rms(&with.rms_after, affected), signal_rms(&floor, affected));
+    assert!(a <= 0.5 * b, "{name}: {affected:?} RMS {b:.5} -> {a:.5} (floor {f:.5}) is not cut by half");
+    assert!(a <= 1.5 * f, "{name}: {affected:?} RMS {a:.5} is not within 1.5x the noise floor {f:.5}");
+    for s in [Signal::LatAcc, Signal::Torque] {
+        let (a, f) = (signal_rms(&with.rms_after, s), signal_rms(&floor, s));
+        assert!(a <= 1.5 * f, "{name}: {s:?} RMS {a:.5} after the fit, floor {f:.5}");
+    }
+    let errors: Vec<String> = values.iter().map(|&(p, v)| format!("{} {:+.1} %", p.name(), 100.0 * (with.value(p) / v - 1.0))).collect();
+    println!(
+        "{name}: explains {:.3}; {affected:?} {b:.5} -> {a:.5} (cut {:.0} %, {:.2}x floor); {}",
+        best.explained_fraction,
+        100.0 * (1.0 - a / b),
+        a / f,
+        errors.join(", ")
+    );
+    for &(p, v) in *values {
+        let got = with.value(p);
+        assert!((got - v).abs() <= 0.2 * v.abs(), "{name}: {} fitted {got:.5}, truth {v:.5}", p.name());
+    }
+    // The error falls iteration by iteration, and the history ends where the fit ends.
+    let h = &with.history;
+    assert!(h.len() >= 2 && h[0].iteration == 0);
+    assert!(h.windows(2).all(|w| w[1].cost < w[0].cost), "{name}: cost history not falling");
+    let last = h[h.len() - 1].rms_torque_nm.expect("torque");
+    let end = with.rms_after.torque_nm.expect("torque");
+    assert!((last - end).abs() <= 0.05 * end, "{name}: history ends at {last}, fit at {end}");
+}
+
+#[test]
+fn every_effect_of_the_library_has_a_hidden_effect_case() {
+    for e in EFFECTS {
+        let case = HIDDEN.iter().find(|(n, _)| *n == e.name);
+        assert!(case.is_some(), "{} has no hidden-effect test", e.name);
+        let (_, values) = case.expect("checked");
+        for &p in e.params {
+            assert!(values.iter().any(|&(q, v)| q == p && v != 0.0), "{}: {} is not hidden", e.name, p.name());
+        }
+    }
+    for &(p, f) in MOVED {
+        let change = (f - 1.0f64).abs();
+        assert!((0.03..=0.15).contains(&change), "{} moved by {change}", p.name());
+        assert!(DEFAULT_FREE.contains(&p), "{} is moved but not fitted by default", p.name());
+    }
+}
+
+#[test]
+fn hidden_column_friction() {
+    check_hidden("column_friction", 11);
+}
+
+#[test]
+fn residual_report_tells_structure_from_noise() {
+    let data = dataset(&truth_with(&[(P::FrictionTorque, 0.3)]), 22);
+    let without = residual::analyse(&data, &truth_with(&[])).expect("residual");
+    let with = residual::analyse(&data, &truth_with(&[(P::FrictionTorque, 0.3)])).expect("residual");
+    let td = |r: &ResidualReport| r.torque.clone().expect("torque checks");
+    // Missing friction leaves a torque residual that is not white and follows the steering rate.
+    assert!(without.structured && td(&without).kappa > 5.0, "kappa {}", td(&without).kappa);
+    assert!(td(&without).whiteness.outside_fraction > 0.5);
+    let peak_rate = td(&without).vs_rate.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(peak_rate > 0.3, "cross-correlation with the steering rate {peak_rate}");
+    // The true model leaves noise.
+    assert!(!with.structured, "kappa {} / {}", with.lat_acc.kappa, td(&with).kappa);
+    assert!(td(&with).vs_rate.values.iter().all(|v| v.abs() < 0.1));
+    // Summaries by phase (all four occur in a double lane change) and by speed (three speeds).
+    let phases: Vec<&str> = without.by_phase.iter().map(|g| g.group.as_str()).collect();
+    assert_eq!(phases, ["straight", "build-up", "peak lateral acceleration", "steering reversal"]);
+    assert_eq!(without.by_speed.len(), 3);
+    let total: usize = without.by_phase.iter().map(|g| g.samples).sum();
+    assert_eq!(total, data.samples());
+    // Friction follows the sign of the steering rate, which the driver's small corrections flip on
+    // the straights too: every phase shows it (raw RMS near the friction torque). The true model
+    // leaves the 0.05 Nm sensor noise, and on the straights a little more: there the rate hovers
+    // around zero and the sign of a rate differentiated from a 0.5 deg encoder is uncertain.
+    for (a, b) in without.by_phase.iter().zip(&with.by_phase) {
+        let (a, b) = (a.torque_rms_nm.expect("torque"), b.torque_rms_nm.expect("torque"));
+        assert!(a > 0.2 && b < 0.1, "{a} against {b}: {:?}", with.by_phase);
+    }
+}
+
+#[test]
+fn recordings_without_torque_are_fitted_on_what_they_have() {
+    let truth = truth_with(&[]);
+    let mut cfg = SynthConfig::new(truth, "no torque sensor");
+    cfg.speeds_kmh = vec![20.0, 50.0];
+    cfg.start_x_m = 20.0;
+    let mut recs = generate(&cfg).expect("recordings");
+    for r in &mut recs {
+        r.steer_torque_nm = None;
+    }
+    let data = FitData::new(&recs).expect("prepared");
+    let res = fit::fit(&data, &start(), &FitConfig::default(), &mut |_| {}, &never()).expect("fit");
+    assert!(res.rms_after.torque_nm.is_none());
+    assert!(res.warnings.iter().any(|w| w.contains("no recording has a torque channel")), "{:?}", res.warnings);
+    // The lateral parameters still come out.
+    assert!((res.value(P::PinionRadius) / truth[P::PinionRadius] - 1.0).abs() < 0.02);
+    let d = run_diagnose(&data, &start());
+    let friction = d.candidate("column_friction").expect("candidate");
+    assert!(!friction.significant && friction.evidence.contains("no recording has a torque channel"), "{}", friction.evidence);
+}
+
+#[test]
+fn a_cancelled_fit_stops_and_says_so() {
+    let data = dataset(&truth_with(&[]), 23);
+    let cancel = AtomicBool::new(true);
+    let res = fit::fit(&data, &start(), &FitConfig::default(), &mut |_| {}, &cancel).expect("fit");
+    assert_eq!(res.status, fit::FitStatus::Cancelled);
+    assert_eq!(res.history.len(), 1, "only the start was evaluated");
+    assert_eq!(res.params, start());
+    let d = diagnose(&data, &start(), &DiagnoseConfig::default(), &mut |_| {}, &cancel).expect("diagnosis");
+    assert!(d.cancelled && d.verdict.is_none());
+}
+
+#[test]
+fn hidden_tyre_relaxation() {
+    check_hidden("tyre_relaxation", 12);
+}
+
+#[test]
+fn hidden_tyre_saturation() {
+    check_hidden("tyre_saturation", 13);
+}
+
+#[test]
+fn hidden_accel_offset() {
+    check_hidden("accel_offset", 14);
+}
+
+#[test]
+fn hidden_body_roll() {
+    check_hidden("body_roll", 15);
+}
+
+#[test]
+fn hidden_speed_assist() {
+    check_hidden("speed_assist", 16);
+}
+
+#[test]
+fn hidden_wheel_inertia() {
+    check_hidden("wheel_inertia", 17);
+}
+
+#[test]
+fn hidden_sensor_offsets() {
+    check_hidden("sensor_offsets", 18);
+}
+
+#[test]
+fn hidden_axle_balance() {
+    check_hidden("axle_balance", 19);
+}
+
+#[test]
+fn control_with_nothing_hidden_has_no_verdict() {
+    let data = dataset(&truth_with(&[]), 20);
+    let d = run_diagnose(&data, &start());
+    assert_eq!(d.verdict, None, "ranking {}", ranking(&d));
+    assert_eq!(d.conclusion, Conclusion::Noise, "{}", d.summary);
+    assert!(d.summary.contains("looks like noise"), "{}", d.summary);
+    assert!(d.candidates.iter().all(|c| !c.significant));
+}
+
+#[test]
+fn two_hidden_effects_are_found_one_after_the_other() {
+    let values = [(P::FrictionTorque, 0.3), (P::RearStiffnessRatio, 0.3)];
+    let data = dataset(&truth_with(&values), 21);
+    let first = run_diagnose(&data, &start());
+    let a = first.verdict.expect("a first effect");
+    assert!(a == "column_friction" || a == "axle_balance", "first verdict {a}: {}", ranking(&first));
+    // Add it (with what its refit found) and ask again.
+    let with_a = first.candidate(a).expect("candidate").params;
+    let second = run_diagnose(&data, &with_a);
+    let b = second.verdict.expect("a second effect");
+    assert_ne!(a, b);
+    assert!(b == "column_friction" || b == "axle_balance", "second verdict {b}: {}", ranking(&second));
+    assert!(second.candidates.iter().all(|c| c.effect != a), "an effect already in the model is not a candidate");
+    // With both in the model nothing is left to find, and both parameters are the truth's.
+    let with_both = second.candidate(b).expect("candidate").params;
+    let third = run_diagnose(&data, &with_both);
+    assert_eq!(third.verdict, None, "ranking {}", ranking(&third));
+    for (p, v) in values {
+        let got = third.baseline.value(p);
+        assert!((got - v).abs() <= 0.2 * v, "{} fitted {got}, truth {v}", p.name());
+    }
+}
+
+#[test]
+fn noise_none_is_the_model_and_realistic_noise_has_the_advertised_size() {
+    let truth = truth_with(&[]);
+    let mut cfg = SynthConfig::new(truth, "noise check");
+    cfg.speeds_kmh = vec![30.0, 50.0];
+    cfg.cone_distances_m = vec![35.0];
+    cfg.noise = NoiseModel::none();
+    let exact = generate(&cfg).expect("noise-free recordings");
+    // Exact nominal speed, no remnant, no quantisation: replaying the truth gives the recording back
+    // (up to the replay's smoothing of the angle and the driver's 10 ms steps).
+    assert!(exact.iter().all(|r| r.speed_mps.iter().all(|&v| (v - r.speed_mps[0]).abs() < 1e-12)));
+    let data = FitData::new(&exact).expect("prepared");
+    let rms = fit::rms(&data, &truth, 1e-3).expect("replay");
+    assert!(rms.raw_lat_acc_g < 5e-4 && rms.raw_torque_nm.expect("torque") < 0.01, "{rms:?}");
+    cfg.noise = NoiseModel::realistic();
+    let noisy = generate(&cfg).expect("noisy recordings");
+    let data = FitData::new(&noisy).expect("prepared");
+    let rms = fit::rms(&data, &truth, 1e-3).expect("replay");
+    assert!((rms.raw_lat_acc_g / 0.01 - 1.0).abs() < 0.1, "{rms:?}");
+    assert!((rms.raw_torque_nm.expect("torque") / 0.05 - 1.0).abs() < 0.1, "{rms:?}");
+    // The fit's coarser replay step (the rack mode's bound, not 1 ms) changes nothing visible.
+    let coarse = fit::rms(&data, &truth, fit::FIT_MAX_DT).expect("replay");
+    assert!((coarse.torque_nm.expect("torque") / rms.torque_nm.expect("torque") - 1.0).abs() < 0.01, "{coarse:?} against {rms:?}");
+    assert!((coarse.lat_acc_g / rms.lat_acc_g - 1.0).abs() < 0.01);
+    // The noise estimate of the fit finds the same levels.
+    assert!((data.noise.lat_acc_mps2 / (0.01 * 9.81) - 1.0).abs() < 0.1, "{:?}", data.noise);
+    assert!((data.noise.torque_nm / 0.05 - 1.0).abs() < 0.1, "{:?}", data.noise);
+    // GPS: the speed changes at most every 0.1 s, and the mean is off the nominal speed by < 3 %.
+    for r in &noisy {
+        let changes = r.speed_mps.windows(2).filter(|w| w[0] != w[1]).count();
+        assert!(changes <= r.len() / 10 + 1, "{} speed changes in {} samples", changes, r.len());
+        let mean = r.speed_mps.iter().sum::<f64>() / r.len() as f64 * 3.6;
+        let nominal = r.test_speed_kmh().expect("test speed");
+        assert!((mean / nominal - 1.0).abs() <= 0.031, "mean {mean} km/h for {nominal}");
+    }
+}
+
+/// Speed figures of issue 4 (not a timed test): `cargo test --release --test hidden_effect -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn speed_figures() {
+    use std::time::Instant;
+    let mut cfg = SynthConfig::new(truth_with(&[(P::FrictionTorque, 0.3)]), "speed");
+    cfg.speeds_kmh = vec![20.0, 30.0, 40.0, 50.0];
+    let recs = generate(&cfg).expect("recordings");
+    let data = FitData::new(&recs).expect("prepared");
+    let secs: f64 = recs.iter().map(|r| r.time_s[r.len() - 1] - r.time_s[0]).sum();
+    // Time between accepted iterations of a full fit (one Jacobian of 7 parameters x 8 runs, in
+    // parallel, plus the trial step).
+    let mut stamps = Vec::new();
+    let t0 = Instant::now();
+    let res = fit::fit(&data, &start(), &FitConfig::default(), &mut |_| stamps.push(Instant::now()), &never()).expect("fit");
+    let whole = t0.elapsed().as_secs_f64();
+    let one = (stamps[stamps.len() - 1] - stamps[0]).as_secs_f64() / (stamps.len() - 1).max(1) as f64;
+    let t0 = Instant::now();
+    let mut marks: Vec<(String, f64)> = Vec::new();
+    let d = diagnose(
+        &data,
+        &start(),
+        &DiagnoseConfig::default(),
+        &mut |p| {
+            use steertune::analysis::diagnose::Progress;
+            let label = match p {
+                Progress::Screened { .. } => "screened".to_string(),
+                Progress::CandidateStarted { effect, .. } => format!("start {effect}"),
+                Progress::CandidateDone { effect, .. } => format!("done {effect}"),
+                _ => return,
+            };
+            marks.push((label, t0.elapsed().as_secs_f64()));
+        },
+        &never(),
+    )
+    .expect("diagnosis");
+    let diag = t0.elapsed().as_secs_f64();
+    println!("diagnose steps: {}", marks.iter().map(|(l, t)| format!("{l} {t:.2}")).collect::<Vec<_>>().join(", "));
+    println!("{} runs, {secs:.0} s of data, {} threads", recs.len(), rayon::current_num_threads());
+    println!("fit: {} iterations in {whole:.2} s, {one:.3} s per iteration ({:?})", stamps.len() - 1, res.status);
+    println!("diagnose: {diag:.2} s, verdict {:?}", d.verdict);
+    println!("  baseline history: {}", d.baseline.history.iter().map(|i| format!("{:.1}", i.cost)).collect::<Vec<_>>().join(" "));
+    for c in &d.candidates {
+        println!("  {} explains {:.3} refitted {}", c.effect, c.explained_fraction, c.refitted);
+    }
+    for c in d.candidates.iter().filter(|c| c.refitted) {
+        let h = &c.fit.as_ref().expect("refit").history;
+        println!("  {} history: {}", c.effect, h.iter().map(|i| format!("{:.1}", i.cost)).collect::<Vec<_>>().join(" "));
+    }
+}
