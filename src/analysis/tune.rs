@@ -24,24 +24,14 @@ use serde::Serialize;
 use super::evaluate::{evaluate_course, CourseResult};
 use crate::data::Recording;
 use crate::metrics::{self, fit_over_speed, Metrics};
-use crate::model::{Params, P};
+use crate::model::{Params, P, TABLE5};
 use crate::sim::{Course, SimConfig};
 
 /// Parameters a tuning step may change: Table 5 without the mass (a car is weighed, not tuned;
 /// letting the mass absorb a torque mismatch would make the simulator's dynamics wrong).
-pub const TUNABLE: [P; 11] = [
-    P::YawInertia,
-    P::AssistTMin,
-    P::AssistTMax,
-    P::AssistGain,
-    P::SteeringArm,
-    P::LiftLever,
-    P::SteerTrail,
-    P::PinionRadius,
-    P::PacejkaB,
-    P::PacejkaC,
-    P::PacejkaD,
-];
+pub fn tunable() -> Vec<P> {
+    TABLE5.iter().copied().filter(|&p| p != P::Mass).collect()
+}
 
 /// Largest change of one parameter in one step, fraction.
 pub const MAX_STEP: f64 = 0.35;
@@ -521,7 +511,8 @@ pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig) -> Result
     let floor = noise_floor(current, &scale);
     // Jacobian: +10 % on each Table 5 parameter, all runs, in parallel.
     const H: f64 = 0.10;
-    let columns: Vec<Vec<f64>> = TUNABLE
+    let tunable = tunable();
+    let columns: Vec<Vec<f64>> = tunable
         .par_iter()
         .map(|&p| {
             let mut q = *params;
@@ -532,13 +523,13 @@ pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig) -> Result
             Ok(m.iter().zip(&m0).map(|(a, b)| (a - b) / H).collect())
         })
         .collect::<Result<_, String>>()?;
-    let j = DMatrix::from_fn(e.len(), TUNABLE.len(), |i, k| columns[k][i]);
+    let j = DMatrix::from_fn(e.len(), tunable.len(), |i, k| columns[k][i]);
 
     // Best subset of each size up to three, searched exhaustively (165 tiny solves at most):
     // greedy forward selection misses pairs whose members help little alone but much together
     // (the assist threshold and gain trade against each other). A larger subset is taken only when
     // it removes at least MIN_GAIN of the misfit more than the smaller one.
-    let usable: Vec<usize> = (0..TUNABLE.len()).filter(|&k| j.column(k).norm() > 1e-9).collect();
+    let usable: Vec<usize> = (0..tunable.len()).filter(|&k| j.column(k).norm() > 1e-9).collect();
     let mut chosen: Vec<usize> = Vec::new();
     let mut best_x = Vec::new();
     let mut cost = misfit;
@@ -583,7 +574,7 @@ pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig) -> Result
         .iter()
         .zip(&best_x)
         .map(|(&k, &x)| {
-            let p = TUNABLE[k];
+            let p = tunable[k];
             // Effect of this parameter's change on each metric, in % of the model's current value.
             let effect = |g: Group| {
                 let idx: Vec<usize> = (0..e.len()).filter(|&i| res.group[i] == g).collect();
