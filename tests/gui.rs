@@ -582,10 +582,20 @@ fn settle_long(h: &mut Harness<'_, App>, limit: Duration) {
     settle(h);
 }
 
+/// The parameters the demo car's data was generated with (its TRUTH.json, which the window never
+/// reads): the error they leave on the recordings is the floor any model can reach.
+fn demo_truth(car: &str) -> Params {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo").join(car).join("run1/TRUTH.json");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    Preset::parse(&v["preset"].to_string(), "TRUTH.json").unwrap().0.params
+}
+
 /// Issue 6, "what is the model missing?": the demo hatch carries column friction its preset lacks;
-/// the diagnosis names it, one click adds and fits it, and the torque error falls.
+/// the diagnosis names it, one click adds and fits it, the window takes the fitted parameters, and
+/// the torque error falls to the floor the true parameters themselves leave on these recordings
+/// (sensor noise, angle quantisation, the replay's smoothing).
 #[test]
-fn the_diagnosis_finds_the_hidden_effect_and_adding_it_lowers_the_error() {
+fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noise_floor() {
     let mut h = demo_app();
     let car = "demo-hatch-1330";
     let (preset, _) = Preset::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/cars").join(format!("{car}.json"))).unwrap();
@@ -601,6 +611,11 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_lowers_the_error() {
     h.get_by_label("Diagnose").click();
     h.step();
     assert!(h.state().diagnose.running(), "the diagnosis runs in the background");
+    // The rest of the window stays usable meanwhile: another view draws.
+    h.get_by_label(View::TimeSeries.label()).click();
+    h.step();
+    h.get_by_label(View::Diagnose.label()).click();
+    h.step();
     let t0 = Instant::now();
     settle_long(&mut h, Duration::from_secs(900));
     eprintln!("diagnosis of {car}: {:.1} s", t0.elapsed().as_secs_f64());
@@ -617,9 +632,23 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_lowers_the_error() {
     eprintln!("fit with column friction: {:.1} s", t0.elapsed().as_secs_f64());
     assert!(h.state().diagnose.error.is_none(), "{:?}", h.state().diagnose.error);
     let added = h.state().diagnose.added.as_ref().expect("the effect was fitted");
-    let (b, a) = (before.torque_nm.expect("torque"), added.result.rms_after.torque_nm.expect("torque"));
-    assert!(a < 0.7 * b, "torque RMS {b} -> {a}");
     let fitted = added.result.params;
+    let after = added.result.rms_after.torque_nm.expect("torque");
+    assert_eq!(h.state().params, fitted, "the window takes the fitted parameters at once");
+    assert!(h.query_all_by_label_contains("Closing the gap").next().is_some(), "the gap plots show the model with the effect");
+
+    // The floor, independently: replay the same recordings with the hidden true parameters.
+    let recs: Vec<Recording> = h.state().runs.visible_of(car).map(|r| (*r.rec).clone()).collect();
+    let data = steertune::analysis::fit::FitData::new(&recs).unwrap();
+    let floor = steertune::analysis::residual::analyse(&data, &demo_truth(car)).unwrap().rms.torque_nm.unwrap();
+    let b = before.torque_nm.expect("torque");
+    eprintln!("torque RMS: base model {b:.4} Nm, with friction {after:.4} Nm, true parameters {floor:.4} Nm");
+    assert!(b > 2.0 * floor, "the base model misses the friction by more than the floor ({b} vs {floor})");
+    assert!(after < 1.25 * floor, "with friction the torque RMS falls to the floor: {b} -> {after}, floor {floor}");
+
+    h.get_by_label("Remove it").click();
+    settle(&mut h);
+    assert_eq!(h.state().params, preset.params, "Remove it goes back to the parameters before");
     h.get_by_label("Use the fitted parameters").click();
     settle(&mut h);
     assert_eq!(h.state().params, fitted);

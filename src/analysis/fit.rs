@@ -421,6 +421,10 @@ pub struct Iteration {
     pub cost: f64,
     /// Levenberg-Marquardt damping after the iteration.
     pub damping: f64,
+    /// The parameters after the iteration (the window redraws the model with them while the fit
+    /// runs); left out of JSON, where the final set is reported once.
+    #[serde(skip)]
+    pub params: Params,
 }
 
 /// A fitted parameter.
@@ -996,7 +1000,7 @@ fn run_lm(
     let mut s = cost(&r);
     let mut lambda = 1e-3;
     let first = history.last().map_or(0, |h| h.iteration + 1);
-    let push = |history: &mut Vec<Iteration>, observer: &mut Observer, it: usize, r: &[f64], s: f64, lambda: f64| {
+    let push = |history: &mut Vec<Iteration>, observer: &mut Observer, it: usize, z: &[f64], r: &[f64], s: f64, lambda: f64| {
         let rms = rms_of(&pb, r);
         let rec = Iteration {
             iteration: it,
@@ -1006,12 +1010,13 @@ fn run_lm(
             rms_yaw_rate_dps: rms.yaw_rate_dps,
             cost: s,
             damping: lambda,
+            params: pb.params(z),
         };
         observer(&rec);
         history.push(rec);
     };
     if first == 0 {
-        push(history, observer, 0, &r, s, lambda);
+        push(history, observer, 0, &z, &r, s, lambda);
     }
     let mut status = FitStatus::MaxIterations;
     let mut jac = Vec::new();
@@ -1067,7 +1072,7 @@ fn run_lm(
                     lambda = (lambda / 3.0).max(1e-9);
                     accepted = true;
                     jac_current = false;
-                    push(history, observer, it_no, &r, s, lambda);
+                    push(history, observer, it_no, &z, &r, s, lambda);
                     it_no += 1;
                     if small {
                         status = FitStatus::Converged;

@@ -470,7 +470,14 @@ impl App {
         }
         self.sensitivity.poll();
         self.tuning.poll();
-        self.diagnose.poll();
+        if let Some((effect, params)) = self.diagnose.poll() {
+            // One undo step: Undo (or the view's "Remove it") takes the effect out again.
+            self.params = params;
+            self.notify(
+                format!("{effect} added with its fitted parameters: every view now shows the model with it (Undo removes it)"),
+                false,
+            );
+        }
     }
 
     /// Wakes the UI from a background job (the guided flows' tasks).

@@ -11,6 +11,8 @@ pub const SIMULATED: Color32 = Color32::from_rgb(235, 120, 40);
 /// Fits and reference lines.
 pub const FIT: Color32 = Color32::from_rgb(150, 150, 150);
 pub const RESIDUAL: Color32 = Color32::from_rgb(200, 70, 160);
+/// A good outcome (an effect found, an error fallen).
+pub const GOOD: Color32 = Color32::from_rgb(80, 180, 90);
 pub const WARN: Color32 = Color32::from_rgb(230, 170, 40);
 pub const ERROR: Color32 = Color32::from_rgb(230, 80, 80);
 

@@ -8,10 +8,11 @@
 use std::sync::{Arc, Mutex};
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::{MarkerShape, Plot, Points};
+use egui_plot::{Bar, BarChart, MarkerShape, Plot, Points};
 
 use crate::analysis::diagnose::{diagnose, fmt_p, Conclusion, DiagnoseConfig, Diagnosis, Progress};
-use crate::analysis::fit::{fit, simulate, FitConfig, FitData, FitResult, Iteration, Rms};
+use crate::analysis::fit::{fit, simulate, FitConfig, FitData, FitResult, FitRun, Iteration, Rms, Simulation, RMS_FILTER_HZ};
+use crate::analysis::residual::{GroupSummary, ResidualReport};
 use crate::data::Recording;
 use crate::model::{EffectDef, Params, SteeringMode, G};
 use crate::sim::integrator::DEFAULT_DT;
@@ -20,8 +21,8 @@ use super::super::jobs::Task;
 use super::super::plots::{self, line, xy};
 use super::super::App;
 
-/// A candidate's predicted signature on the plotted run: sim(with effect) - sim(baseline), the
-/// shape its share of the residual should have.
+/// A candidate's predicted signature on one run: sim(with effect) - sim(baseline), the shape its
+/// share of the residual should have.
 #[derive(Clone, Debug)]
 pub struct Signature {
     pub effect: &'static str,
@@ -29,17 +30,74 @@ pub struct Signature {
     pub torque_nm: Option<Vec<f64>>,
 }
 
-/// A finished diagnosis with what the view needs beside it.
+/// One run's lateral acceleration (g) and torque (Nm) on its recorded time grid, 2 Hz filtered as
+/// the RMS errors are measured (SPEC §8), for the "closing the gap" plots.
+#[derive(Clone, Debug, Default)]
+pub struct Traces {
+    pub lat_acc_g: Vec<f64>,
+    pub torque_nm: Option<Vec<f64>>,
+}
+
+impl Traces {
+    /// The recorded signals of `run`.
+    fn recorded(run: &FitRun) -> Traces {
+        let fs = run.sample_rate_hz;
+        Traces { lat_acc_g: smooth(&run.lat_acc, fs, 1.0 / G), torque_nm: run.torque.as_deref().map(|x| smooth(x, fs, 1.0)) }
+    }
+
+    /// Run `k` of a simulation of the data set.
+    fn simulated(data: &FitData, sim: &Simulation, k: usize) -> Traces {
+        let (run, fs) = (&data.runs[k], data.runs[k].sample_rate_hz);
+        Traces {
+            lat_acc_g: smooth(&sim.lat_acc[k], fs, 1.0 / G),
+            torque_nm: run.torque.as_ref().and(sim.torque.get(k)).filter(|t| !t.is_empty()).map(|x| smooth(x, fs, 1.0)),
+        }
+    }
+
+    /// Replay run `k` alone with `params` (the live redraw while a fit runs).
+    fn replay(data: &FitData, k: usize, params: &Params) -> Option<Traces> {
+        let sub = FitData { runs: vec![data.runs.get(k)?.clone()], noise: data.noise };
+        let sim = simulate(&sub, params, SteeringMode::Compliant, DEFAULT_DT).ok()?;
+        Some(Traces::simulated(&sub, &sim, 0))
+    }
+}
+
+/// `x * scale`, low-pass filtered at the RMS filter's cut-off (unfiltered when the run is too short).
+fn smooth(x: &[f64], fs: f64, scale: f64) -> Vec<f64> {
+    let f = crate::signal::lowpass_zero_phase(x, fs, RMS_FILTER_HZ).unwrap_or_else(|_| x.to_vec());
+    f.into_iter().map(|v| v * scale).collect()
+}
+
+/// A finished diagnosis with what the view draws beside it, per run.
 pub struct Found {
     pub data: Arc<FitData>,
     pub diagnosis: Diagnosis,
-    pub signatures: Vec<Signature>,
+    /// Per run: the refitted candidates' signatures.
+    pub signatures: Vec<Vec<Signature>>,
+    pub recorded: Vec<Traces>,
+    /// The fitted base model.
+    pub base: Vec<Traces>,
 }
 
 /// A finished "add the effect" fit.
 pub struct Added {
     pub effect: &'static str,
     pub result: FitResult,
+    /// The residual with the effect, for the before/after bars by phase and speed.
+    pub residual: ResidualReport,
+    /// The model with the effect, per run.
+    pub traces: Vec<Traces>,
+    /// The window's parameters before the effect was applied ("Remove it" restores them).
+    pub previous: Params,
+}
+
+/// What the running effect fit has shown so far.
+#[derive(Default)]
+struct LiveFit {
+    iterations: Vec<Iteration>,
+    /// Run the worker redraws at each iteration (the view's run picker writes it).
+    run: usize,
+    traces: Option<(usize, Traces)>,
 }
 
 #[derive(Default)]
@@ -50,12 +108,12 @@ pub struct State {
     pub error: Option<String>,
     /// Stage of the running diagnosis and the baseline fit's iterations so far.
     live: Arc<Mutex<(String, Vec<Iteration>)>>,
-    fit_task: Option<(&'static str, Task<FitResult>)>,
-    fit_live: Arc<Mutex<Vec<Iteration>>>,
+    fit_task: Option<(&'static str, Params, Task<Added>)>,
+    fit_live: Arc<Mutex<LiveFit>>,
     pub added: Option<Added>,
     /// Candidate whose explanation and signature are shown.
     pub shown: Option<&'static str>,
-    /// Run whose residual is drawn.
+    /// Run whose residual and traces are drawn.
     pub run: usize,
 }
 
@@ -64,7 +122,9 @@ impl State {
         self.task.is_some() || self.fit_task.is_some()
     }
 
-    pub fn poll(&mut self) {
+    /// Collect finished work; returns the parameters of a finished effect fit, which the window
+    /// applies at once (one undo step) so every view shows the closed gap.
+    pub fn poll(&mut self) -> Option<(&'static str, Params)> {
         if let Some(out) = self.task.as_ref().and_then(Task::poll) {
             self.task = None;
             match out {
@@ -76,11 +136,17 @@ impl State {
                 Err(e) => self.error = Some(e),
             }
         }
-        if let Some(out) = self.fit_task.as_ref().and_then(|(_, t)| t.poll()) {
-            let effect = self.fit_task.take().map_or("", |(e, _)| e);
-            match out {
-                Ok(result) => self.added = Some(Added { effect, result }),
-                Err(e) => self.error = Some(e),
+        let out = self.fit_task.as_ref().and_then(|(_, _, t)| t.poll())?;
+        self.fit_task = None;
+        match out {
+            Ok(added) => {
+                let apply = (added.effect, added.result.params);
+                self.added = Some(added);
+                Some(apply)
+            }
+            Err(e) => {
+                self.error = Some(e);
+                None
             }
         }
     }
@@ -105,14 +171,21 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         }
         return;
     };
+    app.diagnose.run = app.diagnose.run.min(found.data.runs.len().saturating_sub(1));
+    if let Ok(mut g) = app.diagnose.fit_live.lock() {
+        g.run = app.diagnose.run;
+    }
     egui::ScrollArea::vertical().id_salt("diagnose_scroll").show(ui, |ui| {
         // The verdict and its one-click action first: the flow's answer, then its evidence.
         verdict(ui, &found.diagnosis);
         add_it(ui, app, &found);
         ui.separator();
+        run_picker(ui, &mut app.diagnose, &found);
+        closing_the_gap(ui, &app.diagnose, &found);
+        ui.separator();
         candidates(ui, app, &found);
         ui.separator();
-        where_it_fails(ui, &mut app.diagnose, &found);
+        where_it_fails(ui, &app.diagnose, &found);
     });
     app.diagnose.found = Some(found);
 }
@@ -155,8 +228,14 @@ fn controls(ui: &mut egui::Ui, app: &mut App, car: &str) {
                     }
                 };
                 let d = diagnose(&data, &params, &DiagnoseConfig::default(), &mut on, &ctx.cancel).map_err(|e| e.to_string())?;
-                let signatures = signatures(&data, &d, 0);
-                Ok(Found { data, diagnosis: d, signatures })
+                if let Ok(mut g) = live.lock() {
+                    g.0 = "drawing the signatures".into();
+                }
+                let base = simulate(&data, &d.baseline.params, SteeringMode::Compliant, DEFAULT_DT).map_err(|e| e.to_string())?;
+                let signatures = signatures(&data, &d, &base);
+                let recorded = data.runs.iter().map(Traces::recorded).collect();
+                let base = (0..data.runs.len()).map(|k| Traces::simulated(&data, &base, k)).collect();
+                Ok(Found { data, diagnosis: d, signatures, recorded, base })
             }));
         }
         if app.diagnose.task.is_some() {
@@ -185,22 +264,24 @@ fn controls(ui: &mut egui::Ui, app: &mut App, car: &str) {
     }
 }
 
-/// The candidates' signatures on run `k` (those refitted: the others have no converged set).
-fn signatures(data: &FitData, d: &Diagnosis, k: usize) -> Vec<Signature> {
-    let Some(sub) = data.runs.get(k).map(|r| FitData { runs: vec![r.clone()], noise: data.noise }) else { return Vec::new() };
-    let Ok(base) = simulate(&sub, &d.baseline.params, SteeringMode::Compliant, DEFAULT_DT) else { return Vec::new() };
-    d.candidates
+/// The refitted candidates' signatures on every run (the others have no converged set).
+fn signatures(data: &FitData, d: &Diagnosis, base: &Simulation) -> Vec<Vec<Signature>> {
+    let sims: Vec<(&'static str, Simulation)> = d
+        .candidates
         .iter()
         .filter(|c| c.refitted)
-        .filter_map(|c| {
-            let s = simulate(&sub, &c.params, SteeringMode::Compliant, DEFAULT_DT).ok()?;
-            let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<f64>>();
-            let ay: Vec<f64> = diff(s.lat_acc.first()?, base.lat_acc.first()?).into_iter().map(|v| v / G).collect();
-            let td = match (s.torque.first(), base.torque.first()) {
-                (Some(a), Some(b)) if !a.is_empty() => Some(diff(a, b)),
-                _ => None,
-            };
-            Some(Signature { effect: c.effect, lat_acc_g: ay, torque_nm: td })
+        .filter_map(|c| Some((c.effect, simulate(data, &c.params, SteeringMode::Compliant, DEFAULT_DT).ok()?)))
+        .collect();
+    let diff = |a: &[f64], b: &[f64], scale: f64| a.iter().zip(b).map(|(x, y)| (x - y) * scale).collect::<Vec<f64>>();
+    (0..data.runs.len())
+        .map(|k| {
+            sims.iter()
+                .map(|(effect, s)| Signature {
+                    effect,
+                    lat_acc_g: diff(&s.lat_acc[k], &base.lat_acc[k], 1.0 / G),
+                    torque_nm: (data.runs[k].torque.is_some() && !s.torque[k].is_empty()).then(|| diff(&s.torque[k], &base.torque[k], 1.0)),
+                })
+                .collect()
         })
         .collect()
 }
@@ -212,7 +293,7 @@ fn fmt_rms(r: &Rms) -> String {
 /// The conclusion in plain words.
 fn verdict(ui: &mut egui::Ui, d: &Diagnosis) {
     let (head, colour) = match (d.conclusion, d.verdict) {
-        (Conclusion::Found, Some(v)) => (format!("Missing effect found: {v}"), Color32::from_rgb(80, 180, 90)),
+        (Conclusion::Found, Some(v)) => (format!("Missing effect found: {v}"), plots::GOOD),
         (Conclusion::Noise, _) => ("Nothing is missing: what remains of the residual looks like sensor noise".to_string(), plots::FIT),
         _ => ("Nothing in the library explains the residual".to_string(), plots::WARN),
     };
@@ -232,55 +313,165 @@ fn verdict(ui: &mut egui::Ui, d: &Diagnosis) {
     );
 }
 
-/// Residual of ay and Td over time for one run, with the largest misfits marked and the shown
-/// candidate's signature drawn over it; RMS by manoeuvre phase and by speed.
-fn where_it_fails(ui: &mut egui::Ui, s: &mut State, f: &Found) {
-    let rep = &f.diagnosis.baseline_residual;
-    ui.label(RichText::new("Where it fails").strong());
-    egui::Grid::new("diagnose_groups").striped(true).spacing([14.0, 2.0]).show(ui, |ui| {
-        ui.strong("group");
-        ui.strong("ay RMS (g)");
-        ui.strong("ay mean (g)");
-        ui.strong("Td RMS (Nm)");
-        ui.strong("Td mean (Nm)");
-        ui.end_row();
-        for (kind, groups) in [("phase", &rep.by_phase), ("speed", &rep.by_speed)] {
-            for g in groups.iter() {
-                ui.label(format!("{kind}: {}", g.group));
-                ui.label(format!("{:.4}", g.lat_acc_rms_g));
-                ui.label(format!("{:+.4}", g.lat_acc_mean_g));
-                ui.label(plots::fmt_opt(g.torque_rms_nm, 3, ""));
-                ui.label(plots::fmt_opt(g.torque_mean_nm, 3, ""));
-                ui.end_row();
+/// Which run the residual and gap plots show.
+fn run_picker(ui: &mut egui::Ui, s: &mut State, f: &Found) {
+    ui.horizontal(|ui| {
+        ui.label(RichText::new("Run").strong());
+        let name = |k: usize| f.data.runs.get(k).map_or(String::new(), |r| format!("{} ({:.0} km/h)", r.source, r.speed_kmh()));
+        egui::ComboBox::from_id_salt("diagnose_run").selected_text(name(s.run)).width(320.0).show_ui(ui, |ui| {
+            for k in 0..f.data.runs.len() {
+                ui.selectable_value(&mut s.run, k, name(k));
             }
+        });
+        let rep = &f.diagnosis.baseline_residual;
+        if let Some(r) = rep.runs.get(s.run) {
+            let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
+            ui.label(
+                RichText::new(format!(
+                    "raw residual of this run: ay {:.4} g, Td {}",
+                    rms(&r.lat_acc_g),
+                    plots::fmt_opt(r.torque_nm.as_deref().map(rms), 3, "Nm")
+                ))
+                .weak(),
+            );
         }
     });
-    let Some(run) = rep.runs.get(s.run).or_else(|| rep.runs.first()) else { return };
+}
+
+/// Recorded against the base model and, once added, the model with the effect: ay and Td over
+/// time and the torque loop, with the largest misfits of the base model marked.
+fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
+    let k = s.run;
+    let (Some(rec), Some(base), Some(run)) = (f.recorded.get(k), f.base.get(k), f.diagnosis.baseline_residual.runs.get(k)) else { return };
+    // The model with the effect: the finished fit, else the running fit's latest iteration.
+    let live = s.fit_live.lock().ok().and_then(|g| g.traces.clone().filter(|(r, _)| *r == k && s.fit_task.is_some()).map(|t| t.1));
+    let (with, label): (Option<Traces>, String) = match (&s.added, live) {
+        (_, Some(t)) => (Some(t), "with the effect (fit running)".into()),
+        (Some(a), None) => (a.traces.get(k).cloned(), format!("with {}", a.effect)),
+        (None, None) => (None, String::new()),
+    };
+    ui.label(RichText::new(if with.is_some() { "Closing the gap" } else { "Recorded against the fitted base model" }).strong());
+    ui.label(
+        RichText::new("2 Hz filtered as the RMS errors are (SPEC §8); crosses: the base model's largest misfits, on the recording").weak(),
+    );
+    let t = &run.t;
+    let ay_res: Vec<f64> = rec.lat_acc_g.iter().zip(&base.lat_acc_g).map(|(a, b)| a - b).collect();
+    let td_res: Option<Vec<f64>> =
+        rec.torque_nm.as_ref().zip(base.torque_nm.as_ref()).map(|(a, b)| a.iter().zip(b).map(|(x, y)| x - y).collect());
+    let ay_worst = worst(t, &ay_res, 4);
+    let td_worst = td_res.as_ref().map(|r| worst(t, r, 4)).unwrap_or_default();
+    let at = |idx: &[usize], y: &[f64], x: Option<&[f64]>| -> Vec<[f64; 2]> {
+        idx.iter().filter(|&&i| i < y.len()).map(|&i| [x.map_or(t[i], |x| x[i]), y[i]]).collect()
+    };
+    let group = egui::Id::unique("diagnose_gap_x");
+    let w = (ui.available_width() * 0.62).max(260.0);
+    ui.horizontal_top(|ui| {
+        ui.vertical(|ui| {
+            ui.set_width(w);
+            Plot::new("diagnose_gap_ay")
+                .height(150.0)
+                .width(w)
+                .link_axis(group, [true, false])
+                .y_axis_label("ay (g)")
+                .legend(plots::legend())
+                .show(ui, |p| {
+                    p.line(line("recorded", xy(t, &rec.lat_acc_g, 2000), plots::RECORDED));
+                    p.line(line("base model", xy(t, &base.lat_acc_g, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+                    if let Some(wt) = &with {
+                        p.line(line(label.clone(), xy(t, &wt.lat_acc_g, 2000), plots::SIMULATED));
+                    }
+                    p.points(misfit_marks(at(&ay_worst, &rec.lat_acc_g, None)));
+                });
+            match (&rec.torque_nm, &base.torque_nm) {
+                (Some(rt), Some(bt)) => {
+                    Plot::new("diagnose_gap_td")
+                        .height(150.0)
+                        .width(w)
+                        .link_axis(group, [true, false])
+                        .x_axis_label("time (s)")
+                        .y_axis_label("Td (Nm)")
+                        .legend(plots::legend())
+                        .show(ui, |p| {
+                            p.line(line("recorded", xy(t, rt, 2000), plots::RECORDED));
+                            p.line(line("base model", xy(t, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+                            if let Some(wt) = with.as_ref().and_then(|w| w.torque_nm.as_ref()) {
+                                p.line(line(label.clone(), xy(t, wt, 2000), plots::SIMULATED));
+                            }
+                            p.points(misfit_marks(at(&td_worst, rt, None)));
+                        });
+                }
+                _ => plots::no_torque_note(ui, "no torque to compare"),
+            }
+        });
+        // The torque loop (Td against ay, paper Fig. 8): where the hysteresis differs.
+        if let (Some(rt), Some(bt)) = (&rec.torque_nm, &base.torque_nm) {
+            Plot::new("diagnose_gap_loop")
+                .height(306.0)
+                .width((ui.available_width() - 4.0).max(200.0))
+                .x_axis_label("ay (g)")
+                .y_axis_label("Td (Nm)")
+                .legend(plots::legend())
+                .show(ui, |p| {
+                    p.line(line("recorded", xy(&rec.lat_acc_g, rt, 2000), plots::RECORDED));
+                    p.line(line("base model", xy(&base.lat_acc_g, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+                    if let Some(wt) = &with {
+                        if let Some(wtd) = &wt.torque_nm {
+                            p.line(line(label.clone(), xy(&wt.lat_acc_g, wtd, 2000), plots::SIMULATED));
+                        }
+                    }
+                    p.points(misfit_marks(at(&td_worst, rt, Some(&rec.lat_acc_g))));
+                });
+        }
+    });
+}
+
+fn misfit_marks(pts: Vec<[f64; 2]>) -> Points<'static> {
+    Points::new("largest misfit", pts).shape(MarkerShape::Cross).radius(7.0).color(plots::ERROR)
+}
+
+/// Residual of ay and Td over time for the picked run with the shown candidate's signature drawn
+/// over it, and the RMS by manoeuvre phase and by speed (before and, once added, after).
+fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
+    let rep = &f.diagnosis.baseline_residual;
+    ui.label(RichText::new("Where it fails").strong());
+    let after = s.added.as_ref().map(|a| &a.residual);
+    by_group(ui, rep, after);
+    let Some(run) = rep.runs.get(s.run) else { return };
     ui.label(
         RichText::new(format!(
-            "residual (recorded − fitted base model) of {} at {:.0} km/h; crosses: the largest misfits; dashed: the shown candidate's predicted signature",
+            "residual (recorded − fitted base model) of {} at {:.0} km/h; thin: raw, bold: 2 Hz filtered; crosses: the largest misfits; dashed: the shown candidate's predicted signature",
             run.source, run.speed_kmh
         ))
         .weak(),
     );
-    let sig = f.signatures.iter().find(|g| Some(g.effect) == s.shown).filter(|_| s.run == 0);
+    let sig = f.signatures.get(s.run).and_then(|sigs| sigs.iter().find(|g| Some(g.effect) == s.shown));
+    let (rec, base) = (f.recorded.get(s.run), f.base.get(s.run));
+    let filtered_ay = rec.zip(base).map(|(r, b)| r.lat_acc_g.iter().zip(&b.lat_acc_g).map(|(x, y)| x - y).collect::<Vec<f64>>());
+    let filtered_td = rec
+        .zip(base)
+        .and_then(|(r, b)| r.torque_nm.as_ref().zip(b.torque_nm.as_ref()))
+        .map(|(r, b)| r.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<f64>>());
     let group = egui::Id::unique("diagnose_residual_x");
-    for (name, res, sig) in [
-        ("ay residual (g)", Some(&run.lat_acc_g), sig.map(|g| &g.lat_acc_g)),
-        ("Td residual (Nm)", run.torque_nm.as_ref(), sig.and_then(|g| g.torque_nm.as_ref())),
+    for (name, res, filt, sig) in [
+        ("ay residual (g)", Some(&run.lat_acc_g), filtered_ay, sig.map(|g| &g.lat_acc_g)),
+        ("Td residual (Nm)", run.torque_nm.as_ref(), filtered_td, sig.and_then(|g| g.torque_nm.as_ref())),
     ] {
         let Some(res) = res else {
             plots::no_torque_note(ui, "no torque residual");
             continue;
         };
         Plot::new(("diagnose_residual", name))
-            .height(150.0)
+            .height(140.0)
             .link_axis(group, [true, false])
             .y_axis_label(name)
             .legend(plots::legend())
             .show(ui, |p| {
-                p.line(line("residual", xy(&run.t, res, 2000), plots::RESIDUAL));
-                p.points(Points::new("largest misfit", worst(&run.t, res, 5)).shape(MarkerShape::Cross).radius(6.0).color(plots::ERROR));
+                p.line(line("residual", xy(&run.t, res, 2000), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
+                if let Some(fr) = &filt {
+                    p.line(line("filtered", xy(&run.t, fr, 2000), plots::RESIDUAL).width(2.0));
+                    let idx = worst(&run.t, fr, 4);
+                    p.points(misfit_marks(idx.iter().map(|&i| [run.t[i], fr[i]]).collect()));
+                }
                 if let Some(sig) = sig {
                     p.line(
                         line(format!("{} signature", s.shown.unwrap_or("")), xy(&run.t, sig, 2000), plots::SIMULATED)
@@ -291,17 +482,90 @@ fn where_it_fails(ui: &mut egui::Ui, s: &mut State, f: &Found) {
     }
 }
 
-/// The `n` largest |residual| samples, at least a second apart (one mark per misfit, not a cluster).
-fn worst(t: &[f64], r: &[f64], n: usize) -> Vec<[f64; 2]> {
+/// RMS of the residual by manoeuvre phase and by speed as bars, base model against the model with
+/// the added effect; the table below gives the numbers and the means (a mean off zero is a bias).
+fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualReport>) {
+    let groups: Vec<&GroupSummary> = before.by_phase.iter().chain(&before.by_speed).collect();
+    let labels: Vec<String> =
+        groups.iter().map(|g| g.group.replace("peak lateral acceleration", "peak ay").replace("steering ", "")).collect();
+    // Phases at 0.., speeds after a one-slot gap.
+    let xs: Vec<f64> = (0..groups.len()).map(|i| i as f64 + if i >= before.by_phase.len() { 1.0 } else { 0.0 }).collect();
+    let find = |rep: &ResidualReport, name: &str| rep.by_phase.iter().chain(&rep.by_speed).find(|g| g.group == name).cloned();
+    let w = (ui.available_width() / 2.0 - 8.0).max(180.0);
+    ui.horizontal(|ui| {
+        for (title, pick) in [
+            ("ay RMS (g) by phase | speed", (|g: &GroupSummary| Some(g.lat_acc_rms_g)) as fn(&GroupSummary) -> Option<f64>),
+            ("Td RMS (Nm) by phase | speed", |g: &GroupSummary| g.torque_rms_nm),
+        ] {
+            let bars = |rep: Option<&ResidualReport>, shift: f64, colour: Color32, name: &str| {
+                let b: Vec<Bar> = groups
+                    .iter()
+                    .zip(&xs)
+                    .filter_map(|(g, &x)| {
+                        let g = match rep {
+                            Some(r) => find(r, &g.group)?,
+                            None => (*g).clone(),
+                        };
+                        Some(Bar::new(x + shift, pick(&g)?).width(0.38).fill(colour))
+                    })
+                    .collect();
+                BarChart::new(name.to_string(), b).color(colour)
+            };
+            let labels = labels.clone();
+            let xs = xs.clone();
+            Plot::new(("diagnose_groups", title))
+                .height(130.0)
+                .width(w)
+                .y_axis_label(title)
+                .include_y(0.0)
+                .legend(plots::legend())
+                .allow_drag(false)
+                .allow_zoom(false)
+                .allow_scroll(false)
+                .x_axis_formatter(move |m, _| {
+                    xs.iter().position(|&x| (x - m.value).abs() < 1e-6).map(|i| labels[i].clone()).unwrap_or_default()
+                })
+                .show(ui, |p| {
+                    let shift = if after.is_some() { -0.2 } else { 0.0 };
+                    p.bar_chart(bars(None, shift, plots::FIT, "base model"));
+                    if let Some(a) = after {
+                        p.bar_chart(bars(Some(a), 0.2, plots::SIMULATED, "with the effect"));
+                    }
+                });
+        }
+    });
+    egui::CollapsingHeader::new("residual by phase and speed (numbers)").id_salt("diagnose_groups_table").show(ui, |ui| {
+        egui::Grid::new("diagnose_groups").striped(true).spacing([14.0, 2.0]).show(ui, |ui| {
+            for h in ["group", "ay RMS (g)", "ay mean (g)", "Td RMS (Nm)", "Td mean (Nm)"] {
+                ui.strong(h);
+            }
+            ui.end_row();
+            for (kind, groups) in [("phase", &before.by_phase), ("speed", &before.by_speed)] {
+                for g in groups.iter() {
+                    ui.label(format!("{kind}: {}", g.group));
+                    ui.label(format!("{:.4}", g.lat_acc_rms_g));
+                    ui.label(format!("{:+.4}", g.lat_acc_mean_g));
+                    ui.label(plots::fmt_opt(g.torque_rms_nm, 3, ""));
+                    ui.label(plots::fmt_opt(g.torque_mean_nm, 3, ""));
+                    ui.end_row();
+                }
+            }
+        });
+    });
+}
+
+/// Indices of the `n` largest |residual| samples, at least a second apart (one mark per misfit,
+/// not a cluster).
+fn worst(t: &[f64], r: &[f64], n: usize) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..t.len().min(r.len())).filter(|&i| r[i].is_finite()).collect();
     idx.sort_by(|&a, &b| r[b].abs().total_cmp(&r[a].abs()));
-    let mut out: Vec<[f64; 2]> = Vec::new();
+    let mut out: Vec<usize> = Vec::new();
     for i in idx {
         if out.len() >= n {
             break;
         }
-        if out.iter().all(|p| (p[0] - t[i]).abs() > 1.0) {
-            out.push([t[i], r[i]]);
+        if out.iter().all(|&j| (t[j] - t[i]).abs() > 1.0) {
+            out.push(i);
         }
     }
     out
@@ -322,7 +586,7 @@ fn candidates(ui: &mut egui::Ui, app: &mut App, f: &Found) {
                 app.diagnose.shown = Some(c.effect);
             }
             ui.label(format!("{:.1} %{}", 100.0 * c.explained_fraction, if c.refitted { "" } else { " (linearised)" }));
-            ui.label(if c.significant { RichText::new("yes").color(Color32::from_rgb(80, 180, 90)) } else { RichText::new("no").weak() });
+            ui.label(if c.significant { RichText::new("yes").color(plots::GOOD) } else { RichText::new("no").weak() });
             ui.label(fmt_p(c.p_value));
             ui.end_row();
         }
@@ -344,10 +608,14 @@ fn candidates(ui: &mut egui::Ui, app: &mut App, f: &Found) {
             })
             .collect();
         ui.label(RichText::new(format!("model: {}; touches {}", e.physics, touches.join(", "))).weak());
+        if !f.signatures.iter().flatten().any(|g| g.effect == e.name) {
+            ui.label(RichText::new("its signature is not drawn: it was only scored linearised, not refitted").weak());
+        }
     }
 }
 
-/// One click adds the named effect and fits it with the base parameters; the RMS falls live.
+/// One click adds the named effect, fits it with the base parameters (the RMS falls live and the
+/// gap plots redraw at each iteration) and applies the result; "Remove it" goes back.
 fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
     let d = &f.diagnosis;
     ui.label(RichText::new("Add it").strong());
@@ -357,28 +625,46 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
     };
     ui.horizontal_wrapped(|ui| {
         let can = !app.diagnose.running();
-        if ui.add_enabled(can, egui::Button::new(format!("Add {} and fit", effect.name))).clicked() {
+        if ui
+            .add_enabled(can, egui::Button::new(format!("Add {} and fit", effect.name)))
+            .on_hover_text("switch the effect on at its typical size and fit it together with the base parameters; the result becomes the current parameters (Undo or Remove it goes back)")
+            .clicked()
+        {
             // From the fitted base model, with the effect switched on at its typical size.
             let mut start: Params = d.baseline.params;
             for (&q, &v) in effect.params.iter().zip(effect.typical) {
                 start[q] = v;
             }
             let data = f.data.clone();
-            let live = Arc::new(Mutex::new(Vec::new()));
+            let live = Arc::new(Mutex::new(LiveFit { run: app.diagnose.run, ..Default::default() }));
             app.diagnose.fit_live = live.clone();
             app.diagnose.added = None;
+            let previous = app.params;
+            let name = effect.name;
             let task = Task::spawn("effect fit", app.waker(), move |ctx| {
                 let mut obs = |it: &Iteration| {
-                    if let Ok(mut g) = live.lock() {
-                        g.push(it.clone());
+                    let run = live.lock().map(|mut g| {
+                        g.iterations.push(it.clone());
+                        g.run
+                    });
+                    // Redraw the picked run with this iteration's parameters (one replay, a few
+                    // ms against the iteration's tenth of a second).
+                    if let Some((k, tr)) = run.ok().and_then(|k| Some((k, Traces::replay(&data, k, &it.params)?))) {
+                        if let Ok(mut g) = live.lock() {
+                            g.traces = Some((k, tr));
+                        }
                     }
                     ctx.progress(it.iteration, 0);
                 };
-                fit(&data, &start, &FitConfig::default(), &mut obs, &ctx.cancel).map_err(|e| e.to_string())
+                let result = fit(&data, &start, &FitConfig::default(), &mut obs, &ctx.cancel).map_err(|e| e.to_string())?;
+                let all = simulate(&data, &result.params, SteeringMode::Compliant, DEFAULT_DT).map_err(|e| e.to_string())?;
+                let residual = crate::analysis::residual::analyse_simulation(&data, &all).map_err(|e| e.to_string())?;
+                let traces = (0..data.runs.len()).map(|k| Traces::simulated(&data, &all, k)).collect();
+                Ok(Added { effect: name, result, residual, traces, previous })
             });
-            app.diagnose.fit_task = Some((effect.name, task));
+            app.diagnose.fit_task = Some((effect.name, previous, task));
         }
-        if let Some((_, t)) = &app.diagnose.fit_task {
+        if let Some((_, _, t)) = &app.diagnose.fit_task {
             ui.spinner();
             ui.label(RichText::new("fitting…").color(plots::WARN));
             if ui.add_enabled(!t.cancelling(), egui::Button::new("Cancel fit")).clicked() {
@@ -386,29 +672,63 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
             }
         }
     });
-    let its = app.diagnose.fit_live.lock().map(|g| g.clone()).unwrap_or_default();
+    let its = app.diagnose.fit_live.lock().map(|g| g.iterations.clone()).unwrap_or_default();
     if !its.is_empty() {
         rms_plot(ui, "diagnose_fit_live", &its);
     }
     let Some(added) = &app.diagnose.added else { return };
     let r = &added.result;
-    ui.label(RichText::new(format!("with {}: {}", added.effect, fmt_rms(&r.rms_after))).strong().color(plots::SIMULATED));
-    ui.label(format!("before (base model fitted): {}", fmt_rms(&d.baseline.rms_after)));
+    let (b, a) = (&d.baseline.rms_after, &r.rms_after);
+    egui::Grid::new("diagnose_before_after").striped(true).spacing([14.0, 2.0]).show(ui, |ui| {
+        for h in ["RMS error (2 Hz filtered)", "ay (g)", "Td (Nm)", "yaw rate (deg/s)"] {
+            ui.strong(h);
+        }
+        ui.end_row();
+        ui.label("base model fitted");
+        ui.label(format!("{:.4}", b.lat_acc_g));
+        ui.label(plots::fmt_opt(b.torque_nm, 3, ""));
+        ui.label(plots::fmt_opt(b.yaw_rate_dps, 3, ""));
+        ui.end_row();
+        ui.label(RichText::new(format!("with {}", added.effect)).color(plots::SIMULATED));
+        ui.label(format!("{:.4}", a.lat_acc_g));
+        ui.label(plots::fmt_opt(a.torque_nm, 3, ""));
+        ui.label(plots::fmt_opt(a.yaw_rate_dps, 3, ""));
+        ui.end_row();
+        let cut = |x: f64, y: f64| if x > 0.0 { format!("{:+.0} %", 100.0 * (y - x) / x) } else { "—".into() };
+        ui.label("change");
+        ui.label(cut(b.lat_acc_g, a.lat_acc_g));
+        ui.label(b.torque_nm.zip(a.torque_nm).map_or("—".into(), |(x, y)| cut(x, y)));
+        ui.label(b.yaw_rate_dps.zip(a.yaw_rate_dps).map_or("—".into(), |(x, y)| cut(x, y)));
+        ui.end_row();
+    });
+    // Whether what is left still has structure: the same check that told the base model's
+    // residual from noise.
+    if added.residual.structured {
+        ui.label(RichText::new("what is left still has structure (its autocorrelation is not that of noise): diagnose again from here to look for a second effect").color(plots::WARN));
+    } else {
+        ui.label(RichText::new("what is left looks like sensor noise: the gap is closed").color(plots::GOOD));
+    }
     for p in r.free.iter().filter(|p| p.effect.is_some()) {
-        ui.label(format!("{} = {:.4}{}", p.name, p.value, p.std.map_or(String::new(), |s| format!(" ± {:.4}", 1.96 * s))));
+        ui.label(format!("{} = {:.4}{}", p.name, p.value, p.std.map_or(String::new(), |s| format!(" ± {:.4} (95 %)", 1.96 * s))));
     }
     for w in &r.warnings {
         ui.label(RichText::new(w).color(plots::WARN));
     }
-    let params = r.params;
-    if ui
-        .button("Use the fitted parameters")
-        .on_hover_text("make them the current parameters (Ctrl+Z or Undo removes the effect again)")
-        .clicked()
-    {
-        app.params = params;
-        app.notify(format!("{} added with the fitted parameters", added.effect), false);
-    }
+    let (params, previous, name) = (r.params, added.previous, added.effect);
+    ui.horizontal(|ui| {
+        if app.params != params {
+            if ui.button("Use the fitted parameters").on_hover_text("make them the current parameters again").clicked() {
+                app.params = params;
+                app.notify(format!("{name} added with the fitted parameters"), false);
+            }
+        } else {
+            ui.label(RichText::new("these are the current parameters").weak());
+        }
+        if ui.button("Remove it").on_hover_text("go back to the parameters before the effect was added").clicked() {
+            app.params = previous;
+            app.notify(format!("{name} removed: back to the parameters before"), false);
+        }
+    });
 }
 
 /// The filtered RMS of ay and Td per fit iteration.
