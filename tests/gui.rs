@@ -477,10 +477,7 @@ fn the_sensitivity_sweep_runs_in_the_background_and_fills_the_heatmap() {
 
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("sens.csv");
-    h.state_mut().sensitivity.csv_path = csv.display().to_string();
-    h.step();
-    h.get_by_label("Export CSV").click();
-    h.step();
+    type_path(&mut h, "Export CSV…", "Export to path", &csv);
     let text = std::fs::read_to_string(&csv).expect("the CSV was written");
     assert_eq!(text.lines().count(), 1 + 36);
     assert!(text.starts_with("parameter,change_pct"));
@@ -562,12 +559,37 @@ fn two_tuning_steps_lower_the_rms_error_against_the_car() {
     // Export the step as a preset and read it back.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("sim-b.json");
-    h.state_mut().tuning.preset_path = path.display().to_string();
-    h.step();
-    h.get_by_label("Export step as preset").click();
-    h.step();
+    type_path(&mut h, "Export step as preset…", "Export to path", &path);
     let (back, _) = Preset::load(&path).expect("the preset was written");
     assert_eq!(back.params, tuned);
+}
+
+/// A tuning step is stopped midway by Cancel: the history keeps its steps and says so.
+#[test]
+fn a_tuning_step_can_be_cancelled_and_leaves_the_history_unchanged() {
+    let mut h = demo_app();
+    {
+        let app = h.state_mut();
+        let id = app.runs.runs.iter().find(|r| r.car() == "demo-small-970").map(|r| r.id).expect("the demo has the clean car");
+        app.selected = Some(id);
+        app.params[P::PinionRadius] *= 1.2;
+    }
+    settle(&mut h);
+    h.get_by_label(View::Tuning.label()).click();
+    h.step();
+    h.get_by_label("Start tuning session").click();
+    settle(&mut h);
+    assert_eq!(h.state().tuning.steps.len(), 1);
+    h.get_by_label("Apply").click();
+    h.step();
+    assert!(h.state().tuning.running(), "the step runs in the background");
+    h.step();
+    h.get_by_label("Cancel").click();
+    let t0 = Instant::now();
+    settle(&mut h);
+    eprintln!("cancelled after {:.2} s", t0.elapsed().as_secs_f64());
+    assert_eq!(h.state().tuning.steps.len(), 1, "no step was added");
+    assert!(h.state().tuning.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", h.state().tuning.error);
 }
 
 /// Step frames until the background work is done, with a longer limit than `settle` (a diagnosis

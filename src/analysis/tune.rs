@@ -16,6 +16,7 @@
 //! at the repeatability of the recordings, the proposal is "no change needed".
 
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -171,10 +172,24 @@ fn b_key(b: f64) -> u32 {
 /// lateral acceleration before its range is taken (mean of a few fixed-seed realisations). The
 /// regression metrics are unbiased by noise in their dependent variable and use the clean signal.
 pub fn compare(params: &Params, runs: &[CarRun], cfg: &SimConfig) -> Result<Comparison, String> {
+    compare_cancellable(params, runs, cfg, &NEVER)
+}
+
+/// The error of a step that was cancelled (the window discards the step quietly).
+pub const CANCELLED: &str = "the tuning step was cancelled";
+
+/// A cancel flag nobody sets, for callers that do not cancel.
+static NEVER: AtomicBool = AtomicBool::new(false);
+
+/// `compare`, stopping with `CANCELLED` before any further run once `cancel` is set.
+fn compare_cancellable(params: &Params, runs: &[CarRun], cfg: &SimConfig, cancel: &AtomicBool) -> Result<Comparison, String> {
     let sims: Vec<CourseResult> = runs
         .par_iter()
         .enumerate()
         .map(|(i, r)| {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(CANCELLED.to_string());
+            }
             let (mut c, run) = evaluate_course(params, &Course::new(r.cone_offset_m, r.cone_distance_m), r.metrics.mean_speed_kmh, cfg)?;
             if r.lat_acc_noise_mps2 > 0.0 {
                 let mut sum = 0.0;
@@ -502,7 +517,7 @@ fn group_mean_rel_error(c: &Comparison, g: Group) -> f64 {
 }
 
 /// Propose the next tuning step from the current parameters and their comparison with the car.
-pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig) -> Result<Proposal, String> {
+pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig, cancel: &AtomicBool) -> Result<Proposal, String> {
     let runs: Vec<CarRun> = current.runs.iter().map(|r| r.run.clone()).collect();
     let scale = Scales::of(current);
     let res = residuals(current, &scale);
@@ -517,7 +532,7 @@ pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig) -> Result
         .map(|&p| {
             let mut q = *params;
             q[p] *= 1.0 + H;
-            let c = compare(&q, &runs, cfg)?;
+            let c = compare_cancellable(&q, &runs, cfg, cancel)?;
             let (m, _) = scaled_values(&c.runs, true, &scale);
             let (m0, _) = scaled_values(&current.runs, true, &scale);
             Ok(m.iter().zip(&m0).map(|(a, b)| (a - b) / H).collect())
@@ -648,17 +663,17 @@ pub fn step_name(i: usize) -> String {
 }
 
 /// The first step of a session: the starting parameters against the car.
-pub fn start_session(params: &Params, runs: &[CarRun], cfg: &SimConfig) -> Result<TuningStep, String> {
-    let c = compare(params, runs, cfg)?;
+pub fn start_session(params: &Params, runs: &[CarRun], cfg: &SimConfig, cancel: &AtomicBool) -> Result<TuningStep, String> {
+    let c = compare_cancellable(params, runs, cfg, cancel)?;
     Ok(TuningStep { name: step_name(0), params: *params, changes: BTreeMap::new(), rms: c.rms.clone(), reasons: vec![], comparison: c })
 }
 
 /// Accept (possibly edited) changes: simulate them and make the next step.
-pub fn take_step(prev: &TuningStep, index: usize, changes: &[Change], cfg: &SimConfig) -> Result<TuningStep, String> {
+pub fn take_step(prev: &TuningStep, index: usize, changes: &[Change], cfg: &SimConfig, cancel: &AtomicBool) -> Result<TuningStep, String> {
     let params = apply(&prev.params, &changes.iter().map(|c| (c.id, c.pct)).collect::<Vec<_>>());
     params.validate().map_err(|e| e.to_string())?;
     let runs: Vec<CarRun> = prev.comparison.runs.iter().map(|r| r.run.clone()).collect();
-    let c = compare(&params, &runs, cfg)?;
+    let c = compare_cancellable(&params, &runs, cfg, cancel)?;
     Ok(TuningStep {
         name: step_name(index),
         params,
@@ -685,23 +700,23 @@ pub struct TuningRun {
 /// Apply up to `steps` proposals automatically. A step whose simulated misfit is not lower than
 /// its predecessor's is retried at half size once, then the session stops.
 pub fn auto_tune(params: &Params, runs: &[CarRun], steps: usize, cfg: &SimConfig) -> Result<TuningRun, String> {
-    let mut out = vec![start_session(params, runs, cfg)?];
+    let mut out = vec![start_session(params, runs, cfg, &NEVER)?];
     let mut stopped = None;
     for i in 1..=steps {
         let prev = out.last().expect("start step");
-        let prop = propose(&prev.params, &prev.comparison, cfg)?;
+        let prop = propose(&prev.params, &prev.comparison, cfg, &NEVER)?;
         if prop.no_change_needed {
             stopped = Some(prop.summary);
             break;
         }
-        let mut next = take_step(prev, i, &prop.changes, cfg)?;
+        let mut next = take_step(prev, i, &prop.changes, cfg, &NEVER)?;
         if misfit(&next.comparison, &prev.comparison) >= misfit(&prev.comparison, &prev.comparison) {
             let half: Vec<Change> = prop
                 .changes
                 .iter()
                 .map(|c| Change { pct: c.pct / 2.0, reason: format!("{} (halved: the full step overshot)", c.reason), ..c.clone() })
                 .collect();
-            next = take_step(prev, i, &half, cfg)?;
+            next = take_step(prev, i, &half, cfg, &NEVER)?;
             if misfit(&next.comparison, &prev.comparison) >= misfit(&prev.comparison, &prev.comparison) {
                 stopped = Some(format!("Stopped: the proposed step ({}) did not lower the simulated misfit, even at half size; the linear prediction does not hold here.", prop.summary));
                 break;

@@ -408,6 +408,8 @@ impl App {
             Purpose::SavePresetAs => self.save_preset_to(&first, true),
             Purpose::ExportPresetJson => self.save_preset_to(&first, false),
             Purpose::ExportFlatTable => self.export_flat_to(&first),
+            Purpose::ExportSensitivityCsv => views::sensitivity::export_csv(self, &first),
+            Purpose::ExportStepPreset => views::tuning::export_step(self, &first),
         }
     }
 

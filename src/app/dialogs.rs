@@ -17,6 +17,10 @@ pub enum Purpose {
     SavePresetAs,
     ExportPresetJson,
     ExportFlatTable,
+    /// The sensitivity table (Table 8 rows) as CSV.
+    ExportSensitivityCsv,
+    /// The chosen tuning step as a preset.
+    ExportStepPreset,
 }
 
 impl Purpose {
@@ -28,6 +32,8 @@ impl Purpose {
             Purpose::SavePresetAs => "Save preset as",
             Purpose::ExportPresetJson => "Export preset (JSON)",
             Purpose::ExportFlatTable => "Export flat parameter table (CSV)",
+            Purpose::ExportSensitivityCsv => "Export the sensitivity table (CSV)",
+            Purpose::ExportStepPreset => "Export the tuning step as a preset",
         }
     }
 
@@ -35,12 +41,14 @@ impl Purpose {
         match self {
             Purpose::OpenRecordings | Purpose::OpenFolder | Purpose::OpenPreset => "Open path",
             Purpose::SavePresetAs => "Save to path",
-            Purpose::ExportPresetJson | Purpose::ExportFlatTable => "Export to path",
+            Purpose::ExportPresetJson | Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv | Purpose::ExportStepPreset => {
+                "Export to path"
+            }
         }
     }
 
     fn saves(self) -> bool {
-        matches!(self, Purpose::SavePresetAs | Purpose::ExportPresetJson | Purpose::ExportFlatTable)
+        !matches!(self, Purpose::OpenRecordings | Purpose::OpenFolder | Purpose::OpenPreset)
     }
 }
 
@@ -108,10 +116,12 @@ impl Dialogs {
                 }
                 Purpose::OpenFolder => d.pick_folders().unwrap_or_default(),
                 Purpose::OpenPreset => d.add_filter("SteerTune preset", &["json"]).pick_file().into_iter().collect(),
-                Purpose::SavePresetAs | Purpose::ExportPresetJson => {
+                Purpose::SavePresetAs | Purpose::ExportPresetJson | Purpose::ExportStepPreset => {
                     d.add_filter("SteerTune preset", &["json"]).set_file_name(name).save_file().into_iter().collect()
                 }
-                Purpose::ExportFlatTable => d.add_filter("CSV", &["csv"]).set_file_name(name).save_file().into_iter().collect(),
+                Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv => {
+                    d.add_filter("CSV", &["csv"]).set_file_name(name).save_file().into_iter().collect()
+                }
             };
             let _ = tx.send(picked);
         });

@@ -6,7 +6,9 @@
 //! The sweep is ~900 closed-loop runs (tens of seconds), so it runs as a [`Task`] with a progress
 //! bar and Cancel; the table of the last finished sweep stays on screen meanwhile.
 
-use std::path::PathBuf;
+use std::path::Path;
+
+use super::super::dialogs::Purpose;
 
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{Plot, Points};
@@ -75,7 +77,6 @@ pub struct State {
     pub cone_distance_m: f64,
     /// Parameter whose Fig. 10 curves are drawn.
     pub selected: Option<P>,
-    pub csv_path: String,
 }
 
 impl Default for State {
@@ -89,7 +90,6 @@ impl Default for State {
             speed_kmh: 50.0,
             cone_distance_m: 35.0,
             selected: None,
-            csv_path: "sensitivity.csv".into(),
         }
     }
 }
@@ -124,6 +124,8 @@ impl State {
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     controls(ui, app);
+    let idle = !app.sensitivity.running();
+    grid(ui, &mut app.sensitivity.config, idle);
     if let Some(e) = &app.sensitivity.error {
         ui.label(RichText::new(e).color(plots::ERROR));
     }
@@ -150,7 +152,7 @@ fn controls(ui: &mut egui::Ui, app: &mut App) {
         let running = app.sensitivity.running();
         let n_runs = sweep_runs(&app.sensitivity.config);
         if ui
-            .add_enabled(!running && app.sim.invalid.is_none(), egui::Button::new("Run sweep"))
+            .add_enabled(!running && app.sim.invalid.is_none() && n_runs > 0, egui::Button::new("Run sweep"))
             .on_hover_text(format!("{n_runs} closed-loop runs from the current parameters"))
             .clicked()
         {
@@ -163,6 +165,7 @@ fn controls(ui: &mut egui::Ui, app: &mut App) {
             }));
             app.sensitivity.error = None;
         }
+        ui.label(RichText::new(format!("{n_runs} runs")).weak());
         if let Some(task) = &app.sensitivity.task {
             let (done, total) = task.progress();
             let frac = if total > 0 { done as f32 / total as f32 } else { 0.0 };
@@ -172,22 +175,88 @@ fn controls(ui: &mut egui::Ui, app: &mut App) {
             }
         }
         ui.separator();
-        ui.add(egui::TextEdit::singleline(&mut app.sensitivity.csv_path).desired_width(200.0).hint_text("file.csv"))
-            .on_hover_text("where Export CSV writes (Table 8: every row, relative changes in %)");
-        let export = ui.add_enabled(app.sensitivity.table.is_some(), egui::Button::new("Export CSV"));
+        let export = ui
+            .add_enabled(app.sensitivity.table.is_some(), egui::Button::new("Export CSV…"))
+            .on_hover_text("Table 8: every row, relative changes in %, with the absolute metrics behind them");
         if export.clicked() {
-            if let Some(t) = &app.sensitivity.table {
-                let path = PathBuf::from(app.sensitivity.csv_path.trim());
-                match crate::data::atomic_write(&path, t.to_csv().as_bytes()) {
-                    Ok(()) => app.notify(format!("sensitivity table written to {}", path.display()), false),
-                    Err(e) => app.notify(format!("cannot write {}: {e}", path.display()), true),
-                }
-            }
+            app.dialogs.request(Purpose::ExportSensitivityCsv, "sensitivity.csv");
         }
         if let Some(t) = &app.sensitivity.table {
             ui.label(RichText::new(format!("last sweep: {} runs in {:.1} s", t.rows.len() + t.nominal.len(), t.elapsed_s)).weak());
         }
     });
+}
+
+/// Write the last sweep's table to `path` (chosen in a dialog or typed).
+pub fn export_csv(app: &mut App, path: &Path) {
+    let Some(t) = &app.sensitivity.table else {
+        app.notify("there is no sensitivity table to export: run the sweep first", true);
+        return;
+    };
+    match crate::data::atomic_write(path, t.to_csv().as_bytes()) {
+        Ok(()) => app.notify(format!("sensitivity table written to {}", path.display()), false),
+        Err(e) => app.notify(format!("cannot write {}: {e}", path.display()), true),
+    }
+}
+
+/// Speeds the grid offers: the paper's, SPEC §10.
+const GRID_SPEEDS_KMH: [f64; 5] = [10.0, 20.0, 30.0, 40.0, 50.0];
+const GRID_CONES_M: [f64; 2] = [35.0, 55.0];
+
+/// Which speeds, cone distances and parameters the next sweep runs (a subset of Table 8's grid
+/// for a quick look; the full grid is the default).
+fn grid(ui: &mut egui::Ui, c: &mut SweepConfig, enabled: bool) {
+    egui::CollapsingHeader::new("Sweep grid").id_salt("sensitivity_grid").show(ui, |ui| {
+        ui.add_enabled_ui(enabled, |ui| {
+            ui.horizontal_wrapped(|ui| {
+                ui.label("speeds (km/h):");
+                for v in GRID_SPEEDS_KMH {
+                    toggle(ui, &mut c.speeds_kmh, v, &format!("{v:.0}"));
+                }
+                ui.separator();
+                ui.label("cone distance b (m):");
+                for b in GRID_CONES_M {
+                    toggle(ui, &mut c.cone_distances_m, b, &format!("{b:.0}"));
+                }
+            });
+            ui.horizontal_wrapped(|ui| {
+                ui.label("parameters:");
+                for &p in TABLE5.iter() {
+                    let mut on = c.parameters.contains(&p);
+                    if ui.checkbox(&mut on, p.name()).changed() {
+                        if on {
+                            c.parameters.push(p);
+                            // Keep Table 5's order, so the heatmap rows read as the paper's.
+                            c.parameters.sort_by_key(|q| TABLE5.iter().position(|t| t == q));
+                        } else {
+                            c.parameters.retain(|&q| q != p);
+                        }
+                    }
+                }
+            });
+            ui.horizontal(|ui| {
+                if ui.button("Paper grid").on_hover_text("every Table 5 parameter at every speed and cone distance (Table 8)").clicked() {
+                    let sim = c.sim.clone();
+                    *c = SweepConfig { sim, ..SweepConfig::default() };
+                }
+                if c.speeds_kmh.is_empty() || c.cone_distances_m.is_empty() || c.parameters.is_empty() {
+                    ui.label(RichText::new("pick at least one speed, one cone distance and one parameter").color(plots::WARN));
+                }
+            });
+        });
+    });
+}
+
+/// A checkbox that keeps `v` in the sorted list `list` or out of it.
+fn toggle(ui: &mut egui::Ui, list: &mut Vec<f64>, v: f64, label: &str) {
+    let mut on = list.contains(&v);
+    if ui.checkbox(&mut on, label).changed() {
+        list.retain(|&x| x != v);
+        if on {
+            list.push(v);
+            list.sort_by(f64::total_cmp);
+        }
+    }
 }
 
 fn sweep_runs(c: &SweepConfig) -> usize {

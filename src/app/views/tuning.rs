@@ -7,12 +7,14 @@
 //! Starting a session and taking a step are a few hundred closed-loop runs (the proposal's
 //! sensitivities), so they run as a [`Task`]; the window stays usable meanwhile.
 
-use std::path::PathBuf;
+use std::path::Path;
+
+use super::super::dialogs::Purpose;
 
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{LineStyle, Plot};
 
-use crate::analysis::tune::{propose, start_session, take_step, CarRun, Change, Proposal, SpeedFits, TuningStep};
+use crate::analysis::tune::{propose, start_session, take_step, CarRun, Change, Proposal, SpeedFits, TuningStep, CANCELLED};
 use crate::preset::Preset;
 use crate::signal::robust::poly_eval;
 use crate::sim::SimConfig;
@@ -43,7 +45,8 @@ pub struct State {
     pub error: Option<String>,
     /// Step whose parameters "Use this step" and "Export step as preset" take.
     pub chosen: usize,
-    pub preset_path: String,
+    /// Step a pending "Export step as preset" dialog is for.
+    pub exporting: Option<usize>,
 }
 
 impl State {
@@ -65,6 +68,7 @@ impl State {
                 self.chosen = self.steps.len() - 1;
                 self.error = None;
             }
+            Err(e) if e == CANCELLED => self.error = Some("the step was cancelled; the history is unchanged".into()),
             Err(e) => self.error = Some(e),
         }
     }
@@ -78,10 +82,13 @@ impl State {
             return;
         }
         let index = self.steps.len();
-        self.task = Some(Task::spawn("tuning step", waker, move |_| {
+        self.task = Some(Task::spawn("tuning step", waker, move |ctx| {
             let cfg = SimConfig::default();
-            let step = take_step(&prev, index, &changes, &cfg)?;
-            let proposal = propose(&step.params, &step.comparison, &cfg);
+            let step = take_step(&prev, index, &changes, &cfg, &ctx.cancel)?;
+            let proposal = propose(&step.params, &step.comparison, &cfg, &ctx.cancel);
+            if ctx.cancel.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(CANCELLED.into());
+            }
             Ok((step, proposal))
         }));
     }
@@ -123,22 +130,26 @@ fn header(ui: &mut egui::Ui, app: &mut App, car: &str, car_runs: Vec<CarRun>) {
             .clicked()
         {
             let params = app.params;
-            app.tuning = State { car: Some(car.to_string()), preset_path: app.tuning.preset_path.clone(), ..Default::default() };
-            app.tuning.task = Some(Task::spawn("tuning session", app.waker(), move |_| {
+            app.tuning = State { car: Some(car.to_string()), ..Default::default() };
+            app.tuning.task = Some(Task::spawn("tuning session", app.waker(), move |ctx| {
                 let cfg = SimConfig::default();
-                let step = start_session(&params, &car_runs, &cfg)?;
-                let proposal = propose(&step.params, &step.comparison, &cfg);
+                let step = start_session(&params, &car_runs, &cfg, &ctx.cancel)?;
+                let proposal = propose(&step.params, &step.comparison, &cfg, &ctx.cancel);
+                if ctx.cancel.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(CANCELLED.into());
+                }
                 Ok((step, proposal))
             }));
         }
         if app.tuning.running() {
             ui.spinner();
             ui.label(RichText::new("simulating the step…").color(plots::WARN));
-            // The library's step cannot stop midway; dropping the task discards its result (the
-            // thread finishes in the background and its reply goes nowhere).
-            if ui.button("Cancel").on_hover_text("discard the step being simulated").clicked() {
-                app.tuning.task = None;
-                app.tuning.error = Some("the step was cancelled; the history is unchanged".into());
+            // The step's runs check the flag before each closed-loop run, so this stops within
+            // one run (tens of ms); the history is left as it was.
+            if let Some(t) = &app.tuning.task {
+                if ui.add_enabled(!t.cancelling(), egui::Button::new("Cancel")).on_hover_text("stop the step being simulated").clicked() {
+                    t.request_cancel();
+                }
             }
         }
         if other_car && !app.tuning.steps.is_empty() {
@@ -202,9 +213,6 @@ fn history(ui: &mut egui::Ui, app: &mut App) {
 fn step_actions(ui: &mut egui::Ui, app: &mut App) {
     let Some(step) = app.tuning.steps.get(app.tuning.chosen) else { return };
     let (name, params) = (step.name.clone(), step.params);
-    if app.tuning.preset_path.is_empty() {
-        app.tuning.preset_path = "tuned.json".into();
-    }
     ui.horizontal_wrapped(|ui| {
         if ui.button(format!("Use {name}")).on_hover_text("make this step's parameters the current ones (Ctrl+Z undoes it)").clicked() {
             // The history commits the change at the end of the frame: one undo step.
@@ -212,17 +220,28 @@ fn step_actions(ui: &mut egui::Ui, app: &mut App) {
             app.notify(format!("parameters of {name} in use"), false);
         }
         ui.separator();
-        ui.add(egui::TextEdit::singleline(&mut app.tuning.preset_path).desired_width(200.0).hint_text("preset.json"));
-        if ui.button("Export step as preset").clicked() {
-            let path = PathBuf::from(app.tuning.preset_path.trim());
-            let desc = format!("{name} of a tuning session against {}", app.tuning.car.as_deref().unwrap_or("the loaded car"));
-            let preset_name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| name.clone());
-            match Preset::new(&preset_name, &desc, params).save(&path) {
-                Ok(()) => app.notify(format!("{name} saved as {}", path.display()), false),
-                Err(e) => app.notify(format!("cannot save {}: {e}", path.display()), true),
-            }
+        if ui.button("Export step as preset…").on_hover_text("a preset file the simulator (or SteerTune) loads").clicked() {
+            app.tuning.exporting = Some(app.tuning.chosen);
+            let car = app.tuning.car.clone().unwrap_or_else(|| "car".into());
+            let file = format!("{car}-{}.json", name.to_lowercase().replace(' ', "-"));
+            app.dialogs.request(Purpose::ExportStepPreset, &file);
         }
     });
+}
+
+/// Write the step chosen when "Export step as preset" was clicked to `path`.
+pub fn export_step(app: &mut App, path: &Path) {
+    let Some(step) = app.tuning.exporting.take().and_then(|k| app.tuning.steps.get(k)) else {
+        app.notify("the tuning step to export is gone (a new session was started)", true);
+        return;
+    };
+    let desc = format!("{} of a tuning session against {}", step.name, app.tuning.car.as_deref().unwrap_or("the loaded car"));
+    let preset_name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| step.name.clone());
+    let (name, result) = (step.name.clone(), Preset::new(&preset_name, &desc, step.params).save(path));
+    match result {
+        Ok(()) => app.notify(format!("{name} saved as {}", path.display()), false),
+        Err(e) => app.notify(format!("cannot save {}: {e}", path.display()), true),
+    }
 }
 
 /// The proposed next step: its summary, and each change with its reason, editable.
