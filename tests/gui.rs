@@ -590,6 +590,11 @@ fn a_tuning_step_can_be_cancelled_and_leaves_the_history_unchanged() {
     eprintln!("cancelled after {:.2} s", t0.elapsed().as_secs_f64());
     assert_eq!(h.state().tuning.steps.len(), 1, "no step was added");
     assert!(h.state().tuning.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", h.state().tuning.error);
+    // The proposal is still there to edit: rejecting it unticks every change.
+    assert!(h.state().tuning.edits.iter().any(|e| e.accepted));
+    h.get_by_label("Reject all").click();
+    h.step();
+    assert!(h.state().tuning.edits.iter().all(|e| !e.accepted), "every change rejected");
 }
 
 /// Step frames until the background work is done, with a longer limit than `settle` (a diagnosis
@@ -667,6 +672,10 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     eprintln!("torque RMS: base model {b:.4} Nm, with friction {after:.4} Nm, true parameters {floor:.4} Nm");
     assert!(b > 2.0 * floor, "the base model misses the friction by more than the floor ({b} vs {floor})");
     assert!(after < 1.25 * floor, "with friction the torque RMS falls to the floor: {b} -> {after}, floor {floor}");
+    // The floor the window estimates without knowing the truth agrees, and it says the gap is closed.
+    let shown = h.state().diagnose.added.as_ref().unwrap().floor.torque_nm.unwrap();
+    assert!((0.7..=1.4).contains(&(shown / floor)), "estimated floor {shown} against the true model's {floor}");
+    assert!(h.query_all_by_label_contains("the gap is closed").next().is_some(), "the view says the error reached the floor");
 
     h.get_by_label("Remove it").click();
     settle(&mut h);

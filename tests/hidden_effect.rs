@@ -411,3 +411,27 @@ fn speed_figures() {
         println!("  {} history: {}", c.effect, h.iter().map(|i| format!("{:.1}", i.cost)).collect::<Vec<_>>().join(" "));
     }
 }
+
+/// The measurement floor the library estimates from the recordings alone (sensor noise levels and
+/// the angle encoder's resolution, propagated through the replay) is the error the true parameters
+/// actually leave on recordings generated with them: an independent check, since the generator
+/// drives the car in closed loop and quantises and perturbs its signals on its own.
+#[test]
+fn the_measurement_floor_is_the_error_the_true_model_leaves() {
+    for (seed, effects) in [(30, vec![]), (31, vec![(P::FrictionTorque, 0.3)])] {
+        let truth = truth_with(&effects);
+        let data = dataset(&truth, seed);
+        let floor = residual::measurement_floor(&data, &truth).unwrap();
+        let actual = residual::analyse(&data, &truth).unwrap().rms;
+        let ratio = |f: f64, a: f64| f / a;
+        for (name, f, a) in [
+            ("ay", floor.lat_acc_g, actual.lat_acc_g),
+            ("Td", floor.torque_nm.unwrap(), actual.torque_nm.unwrap()),
+            ("yaw rate", floor.yaw_rate_dps.unwrap(), actual.yaw_rate_dps.unwrap()),
+        ] {
+            let r = ratio(f, a);
+            eprintln!("seed {seed}: {name} floor {f:.5}, true model {a:.5} (ratio {r:.2})");
+            assert!((0.7..=1.4).contains(&r), "{name}: floor {f} against the true model's {a}");
+        }
+    }
+}

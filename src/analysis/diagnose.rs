@@ -119,6 +119,9 @@ pub enum Conclusion {
 pub struct Diagnosis {
     pub baseline: FitResult,
     pub baseline_residual: ResidualReport,
+    /// The error a model identical to the car would leave (`residual::measurement_floor` at the
+    /// baseline's parameters): the target an added effect should bring the error down to.
+    pub floor: Rms,
     /// Sorted best first.
     pub candidates: Vec<Candidate>,
     pub verdict: Option<&'static str>,
@@ -190,6 +193,7 @@ pub fn diagnose(
     let baseline = fit(data, start, &base_cfg, &mut |it| progress(Progress::Baseline(it.clone())), cancel)?;
     let base_sim = simulate(data, &baseline.params, SteeringMode::Compliant, DEFAULT_DT)?;
     let baseline_residual = residual::analyse_simulation(data, &base_sim)?;
+    let floor = residual::measurement_floor(data, &baseline.params)?;
     let features = Features::new(data, &base_sim);
     let base_free: Vec<P> = baseline.free.iter().filter_map(|f| P::from_name(f.name)).collect();
     let (s0, n, p) = (baseline.cost, baseline.residuals, base_free.len());
@@ -312,13 +316,47 @@ pub fn diagnose(
             let e = EffectDef::by_name(c.effect).map_or("", |e| e.explanation);
             (Conclusion::Found, format!("{} explains {:.0} % of what the baseline leaves ({}): {e}", c.effect, 100.0 * c.explained_fraction, fmt_p(c.p_value)))
         }
+        // Structure at the measurement floor is the replay's own (a measured, quantised angle
+        // drives it): nothing a model could still explain.
+        None if baseline_residual.structured && at_floor(&baseline.rms_after, &floor) => (
+            Conclusion::Noise,
+            format!(
+                "nothing in the library explains what is left, and nothing needs to: the error ({}) is at the measurement floor ({}) that sensor noise and angle resolution leave",
+                fmt_rms_short(&baseline.rms_after),
+                fmt_rms_short(&floor)
+            ),
+        ),
         None if baseline_residual.structured => (
             Conclusion::Unexplained,
             "the residual looks structured but no candidate explains it: the model lacks something outside the library, or the base parameters are far from the car's".to_string(),
         ),
         None => (Conclusion::Noise, "nothing in the library explains what is left; the residual looks like noise".to_string()),
     };
-    Ok(Diagnosis { baseline, baseline_residual, candidates: out, verdict, conclusion, summary, cancelled })
+    Ok(Diagnosis { baseline, baseline_residual, floor, candidates: out, verdict, conclusion, summary, cancelled })
+}
+
+/// How far above the measurement floor an error may be and still count as at it (the floor is an
+/// estimate: it leaves out the input smoothing's own error and the speed sensor's).
+pub const AT_FLOOR: f64 = 1.5;
+
+/// Every signal's error within `AT_FLOOR` of its floor.
+pub fn at_floor(rms: &Rms, floor: &Rms) -> bool {
+    let ok = |e: Option<f64>, f: Option<f64>| match (e, f) {
+        (Some(e), Some(f)) => e <= AT_FLOOR * f,
+        _ => true,
+    };
+    ok(Some(rms.lat_acc_g), Some(floor.lat_acc_g)) && ok(rms.torque_nm, floor.torque_nm) && ok(rms.yaw_rate_dps, floor.yaw_rate_dps)
+}
+
+fn fmt_rms_short(r: &Rms) -> String {
+    let mut s = format!("{:.4} g", r.lat_acc_g);
+    if let Some(t) = r.torque_nm {
+        s += &format!(", {t:.3} Nm");
+    }
+    if let Some(y) = r.yaw_rate_dps {
+        s += &format!(", {y:.3} deg/s");
+    }
+    s
 }
 
 fn off_value(p: P) -> f64 {

@@ -15,10 +15,14 @@
 
 use serde::Serialize;
 
-use super::fit::{rms_of_simulation, simulate, FitData, FitError, Rms, Simulation};
-use crate::model::{Params, SteeringMode, G};
+use rayon::prelude::*;
+
+use super::fit::{rms_of_simulation, simulate, FitData, FitError, FitRun, Rms, Simulation};
+use crate::model::{Model, Params, SteeringMode, G};
 use crate::signal::butterworth;
 use crate::sim::integrator::DEFAULT_DT;
+use crate::sim::replay::{replay_with_step, ANGLE_SMOOTHING_HZ};
+use crate::synth::Rng;
 
 /// Lags of the long-run variance factor (2 s at 100 Hz): long enough for the slow structure an
 /// unmodelled effect leaves in a double lane change.
@@ -325,10 +329,92 @@ fn summarise(group: String, runs: &[RunResidual], pick: impl Fn(&RunResidual, Ph
     }
 }
 
+/// Resolution of a quantised signal: its smallest non-zero step between samples, when at least
+/// 90 % of the non-zero steps are whole multiples of it (an encoder, or a logger's fixed decimals);
+/// None for a signal that is not quantised.
+pub fn quantisation_step(x: &[f64]) -> Option<f64> {
+    let steps: Vec<f64> = x.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|d| *d > 1e-12).collect();
+    let q = steps.iter().copied().fold(f64::INFINITY, f64::min);
+    if steps.len() < 20 || !q.is_finite() {
+        return None;
+    }
+    let whole = steps.iter().filter(|d| ((*d / q) - (*d / q).round()).abs() < 0.02).count();
+    (whole as f64 >= 0.9 * steps.len() as f64).then_some(q)
+}
+
+/// White-noise level of a run's recorded steering angle, rad: q/sqrt(12) for a quantised angle
+/// (the classic model of rounding error), else the second-difference estimate used for the outputs.
+pub fn angle_noise_rad(run: &FitRun) -> f64 {
+    if let Some(q) = quantisation_step(&run.angle) {
+        return q / 12f64.sqrt();
+    }
+    let mut d: Vec<f64> = run.angle.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
+    *m / 0.6745 / 6f64.sqrt()
+}
+
+/// The measurement floor: the RMS error (2 Hz filtered, as every `Rms`) that a model identical
+/// to the car would still leave on these recordings, because the replay is driven by a measured
+/// angle and compared with measured outputs.
+///
+/// Simulated, not assumed: each run is replayed with `params` twice, once from its input and once
+/// with a white angle error of the run's estimated angle noise (`angle_noise_rad`) added before the
+/// input smoothing; the difference of the two, plus white sensor noise of the estimated output
+/// levels (`FitData::noise`), is the residual a perfect model would show. Fixed seeds: the same
+/// data give the same floor. An error well above it is structure a model can still explain.
+pub fn measurement_floor(data: &FitData, params: &Params) -> Result<Rms, FitError> {
+    let model = Model::new(params).map_err(|e| FitError::Input(e.to_string()))?.with_mode(SteeringMode::Compliant);
+    let n = data.noise;
+    let sim_err = |r: &FitRun, e: crate::sim::SimError| FitError::Simulation(format!("{}: {e}", r.source));
+    let pairs: Vec<(FitRun, [Vec<f64>; 3])> = data
+        .runs
+        .par_iter()
+        .enumerate()
+        .map(|(k, run)| {
+            let mut rng = Rng::new(0xF100_0000 + k as u64);
+            let sigma = angle_noise_rad(run);
+            let e: Vec<f64> = (0..run.input.t.len()).map(|_| sigma * rng.normal()).collect();
+            let perturbed = run.input.with_angle_error(&e, ANGLE_SMOOTHING_HZ).map_err(|e| sim_err(run, e))?;
+            let clean = replay_with_step(&model, &run.input, DEFAULT_DT).map_err(|e| sim_err(run, e))?;
+            let noisy = replay_with_step(&model, &perturbed, DEFAULT_DT).map_err(|e| sim_err(run, e))?;
+            // A run as a perfect model's car would have recorded it.
+            let mut with_noise = |x: &[f64], std: f64| x.iter().map(|v| v + std * rng.normal()).collect::<Vec<f64>>();
+            let mut fake = run.clone();
+            fake.lat_acc = with_noise(&noisy.lat_acc, n.lat_acc_mps2);
+            fake.torque = run.torque.as_ref().map(|_| with_noise(&noisy.torque, n.torque_nm));
+            fake.yaw_rate = run.yaw_rate.as_ref().map(|_| with_noise(&noisy.yaw_rate, n.yaw_rate_radps));
+            Ok((fake, [clean.lat_acc, clean.torque, clean.yaw_rate]))
+        })
+        .collect::<Result<_, FitError>>()?;
+    let (runs, outs): (Vec<FitRun>, Vec<[Vec<f64>; 3]>) = pairs.into_iter().unzip();
+    let mut sim = Simulation { lat_acc: Vec::new(), torque: Vec::new(), yaw_rate: Vec::new() };
+    for [a, t, y] in outs {
+        sim.lat_acc.push(a);
+        sim.torque.push(t);
+        sim.yaw_rate.push(y);
+    }
+    Ok(rms_of_simulation(&FitData { runs, noise: n }, &sim))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::synth::Rng;
+
+    #[test]
+    fn a_quantised_angle_is_recognised_with_its_step() {
+        let q = 0.5f64.to_radians();
+        let x: Vec<f64> = (0..2000).map(|i| ((0.3 * (i as f64 * 0.01).sin()) / q).round() * q).collect();
+        let got = quantisation_step(&x).expect("quantised");
+        assert!((got - q).abs() < 1e-9, "{got} vs {q}");
+        let mut rng = Rng::new(5);
+        let y: Vec<f64> = (0..2000).map(|i| 0.3 * (i as f64 * 0.01).sin() + 1e-4 * rng.normal()).collect();
+        assert_eq!(quantisation_step(&y), None, "a continuous signal has no step");
+    }
 
     #[test]
     fn white_noise_is_white_and_a_sine_is_not() {

@@ -297,8 +297,11 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
     if let Some(out) = &a.out {
         save_fitted(out, &preset, &res, &a.recordings)?;
     }
+    let floor = crate::analysis::residual::measurement_floor(&data, &res.params).map_err(|e| e.to_string())?;
     if a.json {
-        print_json(&fit_json(&res));
+        let mut v = fit_json(&res);
+        v["measurement_floor"] = rms_json(&floor);
+        print_json(&v);
         return Ok(());
     }
     println!(
@@ -310,6 +313,10 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         res.history.len().saturating_sub(1)
     );
     println!("  RMS before {}  after {}   (2 Hz filtered, SPEC §8)", fmt_rms(&res.rms_before), fmt_rms(&res.rms_after));
+    println!(
+        "  measurement floor {}   (what a model identical to the car would leave: sensor noise and angle resolution)",
+        fmt_rms(&floor)
+    );
     println!("  {:24} {:>12} {:>12} {:>27}", "parameter", "start", "fitted", "95 % interval");
     for f in &res.free {
         let ci = f.ci95.map_or("not determined".to_string(), |[lo, hi]| format!("[{lo:.5}, {hi:.5}]"));
@@ -354,6 +361,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
     let base_params: Map<String, Value> = d.baseline.free.iter().map(|f| (f.name.to_string(), num(f.value))).collect();
     json!({
         "baseline": {"rms": rms_json(&d.baseline.rms_after), "rms_start": rms_json(&d.baseline.rms_before), "parameters": base_params, "warnings": d.baseline.warnings, "structured": d.baseline_residual.structured},
+        "measurement_floor": rms_json(&d.floor),
         "candidates": cands,
         "verdict": d.verdict,
         "conclusion": match d.conclusion { Conclusion::Found => "found", Conclusion::Noise => "noise", Conclusion::Unexplained => "unexplained" },
@@ -407,6 +415,7 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
         fmt_rms(&b.rms_after),
         fmt_rms(&b.rms_before)
     );
+    println!("measurement floor: {}  (what a model identical to the car would leave)", fmt_rms(&d.floor));
     for g in &d.baseline_residual.by_phase {
         let td = g.torque_rms_nm.map_or(String::new(), |t| format!(", {t:.3} Nm"));
         println!("  residual during {:28} {:.4} g{td} (raw, {} samples)", g.group, g.lat_acc_rms_g, g.samples);

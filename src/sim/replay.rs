@@ -62,6 +62,26 @@ impl ReplayInput {
         Ok(ReplayInput { t, theta, theta_dot, theta_ddot, vx: speed, t_recorded: rec.time_s.clone(), resampled: !uniform })
     }
 
+    /// The same input with an angle error `e` (rad, on the uniform grid `t`) added before the
+    /// smoothing, as a sensor error would have been: what the measurement floor replays.
+    pub fn with_angle_error(&self, e: &[f64], smoothing_hz: f64) -> Result<Self, SimError> {
+        if e.len() != self.t.len() {
+            return Err(SimError::Input(format!("an angle error of {} samples for an input of {}", e.len(), self.t.len())));
+        }
+        let h = (self.t[self.t.len() - 1] - self.t[0]) / (self.t.len() - 1) as f64;
+        // The smoothing is linear: smooth(angle + e) = theta + smooth(e).
+        let de = if smoothing_hz > 0.0 {
+            butterworth::lowpass_zero_phase(e, 1.0 / h, smoothing_hz)
+                .map_err(|m| SimError::Input(format!("cannot smooth the angle error: {m}")))?
+        } else {
+            e.to_vec()
+        };
+        let theta: Vec<f64> = self.theta.iter().zip(&de).map(|(a, b)| a + b).collect();
+        let theta_dot = central_difference(&theta, h);
+        let theta_ddot = central_difference(&theta_dot, h);
+        Ok(ReplayInput { theta, theta_dot, theta_ddot, ..self.clone() })
+    }
+
     fn input_at(&self, k: usize, frac: f64, angle_offset: f64) -> Input {
         let lerp = |v: &[f64]| {
             let a = v[k];

@@ -8,9 +8,9 @@
 use std::sync::{Arc, Mutex};
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::{Bar, BarChart, MarkerShape, Plot, Points};
+use egui_plot::{Bar, BarChart, Plot};
 
-use crate::analysis::diagnose::{diagnose, fmt_p, Conclusion, DiagnoseConfig, Diagnosis, Progress};
+use crate::analysis::diagnose::{at_floor, diagnose, fmt_p, Conclusion, DiagnoseConfig, Diagnosis, Progress, AT_FLOOR};
 use crate::analysis::fit::{fit, simulate, FitConfig, FitData, FitResult, FitRun, Iteration, Rms, Simulation, RMS_FILTER_HZ};
 use crate::analysis::residual::{GroupSummary, ResidualReport};
 use crate::data::Recording;
@@ -18,7 +18,7 @@ use crate::model::{EffectDef, Params, SteeringMode, G};
 use crate::sim::integrator::DEFAULT_DT;
 
 use super::super::jobs::Task;
-use super::super::plots::{self, line, xy};
+use super::super::plots::{self, line, misfit_marks, worst, xy};
 use super::super::App;
 
 /// A candidate's predicted signature on one run: sim(with effect) - sim(baseline), the shape its
@@ -87,6 +87,9 @@ pub struct Added {
     pub residual: ResidualReport,
     /// The model with the effect, per run.
     pub traces: Vec<Traces>,
+    /// The measurement floor of the model with the effect (it depends on the model: column
+    /// friction, for one, turns the angle sensor's noise into torque steps).
+    pub floor: Rms,
     /// The window's parameters before the effect was applied ("Remove it" restores them).
     pub previous: Params,
 }
@@ -115,6 +118,8 @@ pub struct State {
     pub shown: Option<&'static str>,
     /// Run whose residual and traces are drawn.
     pub run: usize,
+    /// Source of the run selected when Diagnose was clicked (the view starts on it).
+    start_on: Option<String>,
 }
 
 impl State {
@@ -130,6 +135,7 @@ impl State {
             match out {
                 Ok(f) => {
                     self.shown = f.diagnosis.verdict.or_else(|| f.diagnosis.candidates.first().map(|c| c.effect));
+                    self.run = self.start_on.as_ref().and_then(|src| f.data.runs.iter().position(|r| &r.source == src)).unwrap_or(0);
                     self.found = Some(f);
                     self.error = None;
                 }
@@ -175,7 +181,10 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     if let Ok(mut g) = app.diagnose.fit_live.lock() {
         g.run = app.diagnose.run;
     }
+    let width = ui.available_width();
     egui::ScrollArea::vertical().id_salt("diagnose_scroll").show(ui, |ui| {
+        // Plots size themselves from the width: never wider than the view.
+        ui.set_max_width(width);
         // The verdict and its one-click action first: the flow's answer, then its evidence.
         verdict(ui, &found.diagnosis);
         add_it(ui, app, &found);
@@ -205,7 +214,8 @@ fn controls(ui: &mut egui::Ui, app: &mut App, car: &str) {
             let recs: Vec<Recording> = app.runs.visible_of(car).map(|r| (*r.rec).clone()).collect();
             let params = app.params;
             let live = Arc::new(Mutex::new((String::from("preparing the recordings"), Vec::new())));
-            app.diagnose = State { car: Some(car.to_string()), live: live.clone(), ..Default::default() };
+            let start_on = app.selected_run().filter(|r| r.car() == car).map(|r| r.rec.source.clone());
+            app.diagnose = State { car: Some(car.to_string()), live: live.clone(), start_on, ..Default::default() };
             app.diagnose.task = Some(Task::spawn("diagnosis", app.waker(), move |ctx| {
                 let data = Arc::new(FitData::new(&recs).map_err(|e| e.to_string())?);
                 let mut on = |p: Progress| {
@@ -259,7 +269,7 @@ fn controls(ui: &mut egui::Ui, app: &mut App, car: &str) {
     if app.diagnose.task.is_some() {
         let its = app.diagnose.live.lock().map(|g| g.1.clone()).unwrap_or_default();
         if !its.is_empty() {
-            rms_plot(ui, "diagnose_baseline_live", &its);
+            rms_plot(ui, "diagnose_baseline_live", &its, None);
         }
     }
 }
@@ -294,7 +304,7 @@ fn fmt_rms(r: &Rms) -> String {
 fn verdict(ui: &mut egui::Ui, d: &Diagnosis) {
     let (head, colour) = match (d.conclusion, d.verdict) {
         (Conclusion::Found, Some(v)) => (format!("Missing effect found: {v}"), plots::GOOD),
-        (Conclusion::Noise, _) => ("Nothing is missing: what remains of the residual looks like sensor noise".to_string(), plots::FIT),
+        (Conclusion::Noise, _) => ("Nothing is missing: what is left is measurement noise".to_string(), plots::FIT),
         _ => ("Nothing in the library explains the residual".to_string(), plots::WARN),
     };
     ui.label(RichText::new(head).strong().size(16.0).color(colour));
@@ -304,21 +314,32 @@ fn verdict(ui: &mut egui::Ui, d: &Diagnosis) {
     }
     ui.label(
         RichText::new(format!(
-            "base model fitted: {} before, {} after ({} iterations)",
+            "base model fitted: {} before, {} after ({} iterations); measurement floor {} (what a model identical to the car would leave: sensor noise and angle resolution)",
             fmt_rms(&d.baseline.rms_before),
             fmt_rms(&d.baseline.rms_after),
-            d.baseline.history.len()
+            d.baseline.history.len(),
+            fmt_rms(&d.floor),
         ))
         .weak(),
     );
 }
 
+/// A run's file name and its folder: the full path does not fit and says nothing more.
+fn short(src: &str) -> String {
+    let p = std::path::Path::new(src);
+    let file = p.file_name().map_or(src.to_string(), |f| f.to_string_lossy().into_owned());
+    match p.parent().and_then(|d| d.file_name()) {
+        Some(d) => format!("{}/{file}", d.to_string_lossy()),
+        None => file,
+    }
+}
+
 /// Which run the residual and gap plots show.
 fn run_picker(ui: &mut egui::Ui, s: &mut State, f: &Found) {
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new("Run").strong());
-        let name = |k: usize| f.data.runs.get(k).map_or(String::new(), |r| format!("{} ({:.0} km/h)", r.source, r.speed_kmh()));
-        egui::ComboBox::from_id_salt("diagnose_run").selected_text(name(s.run)).width(320.0).show_ui(ui, |ui| {
+        let name = |k: usize| f.data.runs.get(k).map_or(String::new(), |r| format!("{} ({:.0} km/h)", short(&r.source), r.speed_kmh()));
+        egui::ComboBox::from_id_salt("diagnose_run").selected_text(name(s.run)).width(240.0).show_ui(ui, |ui| {
             for k in 0..f.data.runs.len() {
                 ui.selectable_value(&mut s.run, k, name(k));
             }
@@ -358,8 +379,8 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
     let ay_res: Vec<f64> = rec.lat_acc_g.iter().zip(&base.lat_acc_g).map(|(a, b)| a - b).collect();
     let td_res: Option<Vec<f64>> =
         rec.torque_nm.as_ref().zip(base.torque_nm.as_ref()).map(|(a, b)| a.iter().zip(b).map(|(x, y)| x - y).collect());
-    let ay_worst = worst(t, &ay_res, 4);
-    let td_worst = td_res.as_ref().map(|r| worst(t, r, 4)).unwrap_or_default();
+    let ay_worst = worst(t, &ay_res, 4, 1.0);
+    let td_worst = td_res.as_ref().map(|r| worst(t, r, 4, 1.0)).unwrap_or_default();
     let at = |idx: &[usize], y: &[f64], x: Option<&[f64]>| -> Vec<[f64; 2]> {
         idx.iter().filter(|&&i| i < y.len()).map(|&i| [x.map_or(t[i], |x| x[i]), y[i]]).collect()
     };
@@ -425,10 +446,6 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
     });
 }
 
-fn misfit_marks(pts: Vec<[f64; 2]>) -> Points<'static> {
-    Points::new("largest misfit", pts).shape(MarkerShape::Cross).radius(7.0).color(plots::ERROR)
-}
-
 /// Residual of ay and Td over time for the picked run with the shown candidate's signature drawn
 /// over it, and the RMS by manoeuvre phase and by speed (before and, once added, after).
 fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
@@ -440,7 +457,8 @@ fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
     ui.label(
         RichText::new(format!(
             "residual (recorded − fitted base model) of {} at {:.0} km/h; thin: raw, bold: 2 Hz filtered; crosses: the largest misfits; dashed: the shown candidate's predicted signature",
-            run.source, run.speed_kmh
+            short(&run.source),
+            run.speed_kmh
         ))
         .weak(),
     );
@@ -469,7 +487,7 @@ fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
                 p.line(line("residual", xy(&run.t, res, 2000), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
                 if let Some(fr) = &filt {
                     p.line(line("filtered", xy(&run.t, fr, 2000), plots::RESIDUAL).width(2.0));
-                    let idx = worst(&run.t, fr, 4);
+                    let idx = worst(&run.t, fr, 4, 1.0);
                     p.points(misfit_marks(idx.iter().map(|&i| [run.t[i], fr[i]]).collect()));
                 }
                 if let Some(sig) = sig {
@@ -552,23 +570,6 @@ fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualR
             }
         });
     });
-}
-
-/// Indices of the `n` largest |residual| samples, at least a second apart (one mark per misfit,
-/// not a cluster).
-fn worst(t: &[f64], r: &[f64], n: usize) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..t.len().min(r.len())).filter(|&i| r[i].is_finite()).collect();
-    idx.sort_by(|&a, &b| r[b].abs().total_cmp(&r[a].abs()));
-    let mut out: Vec<usize> = Vec::new();
-    for i in idx {
-        if out.len() >= n {
-            break;
-        }
-        if out.iter().all(|&j| (t[j] - t[i]).abs() > 1.0) {
-            out.push(i);
-        }
-    }
-    out
 }
 
 /// The ranked candidates and the physics of the one shown.
@@ -660,7 +661,8 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
                 let all = simulate(&data, &result.params, SteeringMode::Compliant, DEFAULT_DT).map_err(|e| e.to_string())?;
                 let residual = crate::analysis::residual::analyse_simulation(&data, &all).map_err(|e| e.to_string())?;
                 let traces = (0..data.runs.len()).map(|k| Traces::simulated(&data, &all, k)).collect();
-                Ok(Added { effect: name, result, residual, traces, previous })
+                let floor = crate::analysis::residual::measurement_floor(&data, &result.params).map_err(|e| e.to_string())?;
+                Ok(Added { effect: name, result, residual, traces, floor, previous })
             });
             app.diagnose.fit_task = Some((effect.name, previous, task));
         }
@@ -674,7 +676,7 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
     });
     let its = app.diagnose.fit_live.lock().map(|g| g.iterations.clone()).unwrap_or_default();
     if !its.is_empty() {
-        rms_plot(ui, "diagnose_fit_live", &its);
+        rms_plot(ui, "diagnose_fit_live", &its, app.diagnose.added.as_ref().map(|a| &a.floor));
     }
     let Some(added) = &app.diagnose.added else { return };
     let r = &added.result;
@@ -694,6 +696,13 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
         ui.label(plots::fmt_opt(a.torque_nm, 3, ""));
         ui.label(plots::fmt_opt(a.yaw_rate_dps, 3, ""));
         ui.end_row();
+        ui.label(RichText::new("measurement floor").weak()).on_hover_text(
+            "what a model identical to the car would leave on these recordings: sensor noise and angle resolution replayed through the model with the effect",
+        );
+        ui.label(RichText::new(format!("{:.4}", added.floor.lat_acc_g)).weak());
+        ui.label(RichText::new(plots::fmt_opt(added.floor.torque_nm, 3, "")).weak());
+        ui.label(RichText::new(plots::fmt_opt(added.floor.yaw_rate_dps, 3, "")).weak());
+        ui.end_row();
         let cut = |x: f64, y: f64| if x > 0.0 { format!("{:+.0} %", 100.0 * (y - x) / x) } else { "—".into() };
         ui.label("change");
         ui.label(cut(b.lat_acc_g, a.lat_acc_g));
@@ -701,12 +710,28 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
         ui.label(b.yaw_rate_dps.zip(a.yaw_rate_dps).map_or("—".into(), |(x, y)| cut(x, y)));
         ui.end_row();
     });
-    // Whether what is left still has structure: the same check that told the base model's
-    // residual from noise.
-    if added.residual.structured {
-        ui.label(RichText::new("what is left still has structure (its autocorrelation is not that of noise): diagnose again from here to look for a second effect").color(plots::WARN));
+    // Closed when every signal is down at what a perfect model would leave.
+    let floor = &added.floor;
+    if at_floor(a, floor) {
+        ui.label(
+            RichText::new(format!("the error is at the measurement floor (within {AT_FLOOR}x): the gap is closed")).color(plots::GOOD),
+        );
     } else {
-        ui.label(RichText::new("what is left looks like sensor noise: the gap is closed").color(plots::GOOD));
+        let above: Vec<String> = [
+            ("ay", Some(a.lat_acc_g), Some(floor.lat_acc_g)),
+            ("Td", a.torque_nm, floor.torque_nm),
+            ("yaw rate", a.yaw_rate_dps, floor.yaw_rate_dps),
+        ]
+        .into_iter()
+        .filter_map(|(n, e, f)| Some((n, e?, f?)).filter(|(_, e, f)| *e > AT_FLOOR * f).map(|(n, e, f)| format!("{n} {:.1}x", e / f)))
+        .collect();
+        ui.label(
+            RichText::new(format!(
+                "still above the measurement floor ({}): diagnose again from here to look for a second effect",
+                above.join(", ")
+            ))
+            .color(plots::WARN),
+        );
     }
     for p in r.free.iter().filter(|p| p.effect.is_some()) {
         ui.label(format!("{} = {:.4}{}", p.name, p.value, p.std.map_or(String::new(), |s| format!(" ± {:.4} (95 %)", 1.96 * s))));
@@ -731,22 +756,40 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
     });
 }
 
-/// The filtered RMS of ay and Td per fit iteration.
-fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration]) {
+/// The filtered RMS of ay and Td per fit iteration, with the measurement floor when known.
+fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>) {
     let ay: Vec<[f64; 2]> = its.iter().map(|i| [i.iteration as f64, i.rms_lat_acc_g]).collect();
     let td: Vec<[f64; 2]> = its.iter().filter_map(|i| Some([i.iteration as f64, i.rms_torque_nm?])).collect();
     ui.horizontal(|ui| {
         let w = (ui.available_width() / 2.0 - 8.0).max(150.0);
-        Plot::new((id, "ay")).height(120.0).width(w).x_axis_label("iteration").y_axis_label("ay RMS (g)").include_y(0.0).show(ui, |p| {
-            p.line(line("ay RMS", ay.into(), plots::RECORDED));
-        });
+        let floor_line = |p: &mut egui_plot::PlotUi, v: Option<f64>| {
+            if let Some(v) = v {
+                p.hline(egui_plot::HLine::new("measurement floor", v).color(plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+            }
+        };
+        Plot::new((id, "ay"))
+            .height(120.0)
+            .width(w)
+            .x_axis_label("iteration")
+            .y_axis_label("ay RMS (g)")
+            .include_y(0.0)
+            .legend(plots::legend())
+            .show(ui, |p| {
+                p.line(line("ay RMS", ay.into(), plots::RECORDED));
+                floor_line(p, floor.map(|f| f.lat_acc_g));
+            });
         if !td.is_empty() {
-            Plot::new((id, "td")).height(120.0).width(w).x_axis_label("iteration").y_axis_label("Td RMS (Nm)").include_y(0.0).show(
-                ui,
-                |p| {
+            Plot::new((id, "td"))
+                .height(120.0)
+                .width(w)
+                .x_axis_label("iteration")
+                .y_axis_label("Td RMS (Nm)")
+                .include_y(0.0)
+                .legend(plots::legend())
+                .show(ui, |p| {
                     p.line(line("Td RMS", td.into(), plots::SIMULATED));
-                },
-            );
+                    floor_line(p, floor.and_then(|f| f.torque_nm));
+                });
         }
     });
 }

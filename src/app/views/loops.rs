@@ -1,7 +1,8 @@
 //! Hysteresis loops (paper Fig. 3/9): steering angle and driver torque against lateral
 //! acceleration over the metric window (2 Hz zero-phase filtered, as the metrics see them), car
 //! and model, with the robust-fit lines whose slopes are the steering sensitivity and the torque
-//! gradient (in the legend).
+//! gradient (in the legend). The largest misfits (where car and model differ most at the same
+//! instant) are marked on the car's loop and joined to the model's point by a red segment.
 
 use eframe::egui::{self, RichText};
 use egui_plot::{LineStyle, Plot};
@@ -68,6 +69,9 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
                             p.line(line(format!("{name} fit: {s:.3} g/100°"), pts.into(), c).style(LineStyle::dashed_loose()).width(2.0));
                         }
                     }
+                    if let (Some(r), Some(s)) = (rec, sim) {
+                        misfits(p, (&r.ay_g, Some(&r.theta_deg)), (&s.ay_g, Some(&s.theta_deg)));
+                    }
                 },
             );
         });
@@ -94,10 +98,37 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
                                 .width(2.0),
                         );
                     }
+                    if let (Some(r), Some(s)) = (rec.filter(|_| rec_has_torque), sim) {
+                        misfits(p, (&r.ay_g, r.torque_nm.as_deref()), (&s.ay_g, s.torque_nm.as_deref()));
+                    }
                 },
             );
         });
     });
+}
+
+/// Mark where the car's loop (x, y) and the model's differ most at the same instant: the distance
+/// in units of each loop's own span, so ay and the other axis weigh alike. Needs both loops on the
+/// same samples (a replay of the run always is).
+fn misfits(p: &mut egui_plot::PlotUi, rec: (&[f64], Option<&[f64]>), sim: (&[f64], Option<&[f64]>)) {
+    let ((rx, Some(ry)), (sx, Some(sy))) = (rec, sim) else { return };
+    let n = rx.len();
+    if n == 0 || sx.len() != n || ry.len() != n || sy.len() != n {
+        return;
+    }
+    let span = |v: &[f64]| {
+        let (lo, hi) = range(v);
+        (hi - lo).max(1e-9)
+    };
+    let (kx, ky) = (span(rx), span(ry));
+    let d: Vec<f64> = (0..n).map(|i| ((rx[i] - sx[i]) / kx).hypot((ry[i] - sy[i]) / ky)).collect();
+    // Samples are one per time step: a gap of 50 keeps the marks on different parts of the loop.
+    let idx: Vec<f64> = (0..n).map(|i| i as f64).collect();
+    let worst = plots::worst(&idx, &d, 3, 50.0);
+    for &i in &worst {
+        p.line(egui_plot::Line::new("", vec![[rx[i], ry[i]], [sx[i], sy[i]]]).color(plots::ERROR).width(1.5));
+    }
+    p.points(plots::misfit_marks(worst.iter().map(|&i| [rx[i], ry[i]]).collect()));
 }
 
 /// The sensitivity fit (ay = a + s theta) drawn in the loop's axes (ay across, angle up).

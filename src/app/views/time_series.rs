@@ -1,6 +1,7 @@
 //! Time series (paper Fig. 8): the selected run's recorded lateral acceleration, driver torque,
 //! steering angle and speed against the open-loop replay of the same run, with the residuals
-//! (model - car) below. All plots share the x axis (zoom/pan one, the others follow).
+//! (car - model, the part a missing effect has to explain) below, with the largest misfits
+//! (of the 2 Hz filtered residual, what the RMS errors measure) marked on signals and residuals. All plots share the x axis (zoom/pan one, the others follow).
 
 use eframe::egui::{self, RichText};
 use egui_plot::{Plot, PlotPoints, VLine};
@@ -12,6 +13,8 @@ use super::super::App;
 
 /// Points per line: about two per pixel of a full-width plot; more only costs tessellation.
 const MAX_POINTS: usize = 1200;
+/// Misfits marked per signal.
+const MISFIT_MARKS: usize = 3;
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     let app: &App = app;
@@ -69,11 +72,26 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     // Lateral acceleration.
     let ay_rec: Vec<f64> = rec.lat_acc_mps2.iter().map(|a| a / G).collect();
     let ay_sim: Option<Vec<f64>> = sim.as_ref().map(|s| s.replay.lat_acc.iter().map(|a| a / G).collect());
+    // Residuals, car - model (the replay is on the recorded time grid).
+    let res_ay: Option<Vec<f64>> = ay_sim.as_ref().map(|y| ay_rec.iter().zip(y).map(|(r, s)| r - s).collect());
+    let res_td: Option<Vec<f64>> = match (&sim, &rec.steer_torque_nm) {
+        (Some(s), Some(td)) => Some(td.iter().zip(&s.replay.torque).map(|(r, s)| r - s).collect()),
+        _ => None,
+    };
+    let fs = (t.len().saturating_sub(1)) as f64 / (t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0)).max(1e-9);
+    let smooth = |r: &Vec<f64>| crate::signal::lowpass_zero_phase(r, fs, crate::metrics::METRIC_FILTER_HZ).unwrap_or_else(|_| r.clone());
+    let (filt_ay, filt_td) = (res_ay.as_ref().map(smooth), res_td.as_ref().map(smooth));
+    let marks = |f: &Option<Vec<f64>>| f.as_ref().map(|f| plots::worst(t, f, MISFIT_MARKS, 1.0)).unwrap_or_default();
+    let (worst_ay, worst_td) = (marks(&filt_ay), marks(&filt_td));
+    let at = |idx: &[usize], y: &[f64]| -> Vec<[f64; 2]> { idx.iter().filter(|&&i| i < y.len()).map(|&i| [t[i], y[i]]).collect() };
     ui.label("lateral acceleration (g)");
     plot("ts_ay").legend(plots::legend()).show(ui, |p| {
         p.line(line("recorded", xy(t, &ay_rec, MAX_POINTS), plots::RECORDED));
         if let (Some(s), Some(y)) = (&sim, &ay_sim) {
             p.line(line("simulated", xy(&s.replay.t, y, MAX_POINTS), plots::SIMULATED));
+        }
+        if !worst_ay.is_empty() {
+            p.points(plots::misfit_marks(at(&worst_ay, &ay_rec)));
         }
         window_lines(p);
     });
@@ -89,6 +107,9 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         }
         if let Some(s) = &sim {
             p.line(line("simulated", xy(&s.replay.t, &s.replay.torque, MAX_POINTS), plots::SIMULATED));
+        }
+        if let (Some(td), false) = (&rec.steer_torque_nm, worst_td.is_empty()) {
+            p.points(plots::misfit_marks(at(&worst_td, td)));
         }
         window_lines(p);
     });
@@ -114,13 +135,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         window_lines(p);
     });
 
-    // Residuals, model - car.
-    ui.label("residuals, simulated - recorded: ay (g) above, Td (Nm) below");
-    let res_ay: Option<Vec<f64>> = ay_sim.as_ref().map(|y| y.iter().zip(&ay_rec).map(|(s, r)| s - r).collect());
-    let res_td: Option<Vec<f64>> = match (&sim, &rec.steer_torque_nm) {
-        (Some(s), Some(td)) => Some(s.replay.torque.iter().zip(td).map(|(s, r)| s - r).collect()),
-        _ => None,
-    };
+    ui.label("residuals, recorded − simulated (thin: raw, bold: 2 Hz filtered; crosses: largest misfits): ay (g) above, Td (Nm) below");
     let h2 = h * 0.75;
     let res_rms = |r: &Option<Vec<f64>>| r.as_ref().map(|r| rms(r, &vec![0.0; r.len()]));
     ui.horizontal(|ui| {
@@ -138,8 +153,10 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         .show_axes([false, true])
         .y_axis_min_width(44.0)
         .show(ui, |p| {
-            if let Some(r) = &res_ay {
-                p.line(line("ay residual (g)", xy(t, r, MAX_POINTS), plots::RESIDUAL));
+            if let (Some(r), Some(f)) = (&res_ay, &filt_ay) {
+                p.line(line("ay residual (g)", xy(t, r, MAX_POINTS), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
+                p.line(line("filtered", xy(t, f, MAX_POINTS), plots::RESIDUAL).width(2.0));
+                p.points(plots::misfit_marks(at(&worst_ay, f)));
             }
             window_lines(p);
         });
@@ -151,8 +168,10 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         .y_axis_min_width(44.0)
         .x_axis_label("time (s)")
         .show(ui, |p| {
-            if let Some(r) = &res_td {
-                p.line(line("Td residual (Nm)", xy(t, r, MAX_POINTS), plots::RESIDUAL));
+            if let (Some(r), Some(f)) = (&res_td, &filt_td) {
+                p.line(line("Td residual (Nm)", xy(t, r, MAX_POINTS), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
+                p.line(line("filtered", xy(t, f, MAX_POINTS), plots::RESIDUAL).width(2.0));
+                p.points(plots::misfit_marks(at(&worst_td, f)));
             } else {
                 p.line(line(plots::NO_TORQUE, PlotPoints::default(), plots::FIT));
             }

@@ -7,14 +7,14 @@
 //! Starting a session and taking a step are a few hundred closed-loop runs (the proposal's
 //! sensitivities), so they run as a [`Task`]; the window stays usable meanwhile.
 
-use std::path::Path;
-
 use super::super::dialogs::Purpose;
+use std::path::Path;
 
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{LineStyle, Plot};
 
-use crate::analysis::tune::{propose, start_session, take_step, CarRun, Change, Proposal, SpeedFits, TuningStep, CANCELLED};
+use crate::analysis::tune::{propose, start_session, take_step, tunable, CarRun, Change, Proposal, SpeedFits, TuningStep, CANCELLED};
+use crate::model::P;
 use crate::preset::Preset;
 use crate::signal::robust::poly_eval;
 use crate::sim::SimConfig;
@@ -270,13 +270,37 @@ fn proposal(ui: &mut egui::Ui, app: &mut App) {
                     ui.label(RichText::new(&e.change.reason).weak());
                 });
             }
-            let can = !app.tuning.running() && app.tuning.edits.iter().any(|e| e.accepted);
-            if ui.add_enabled(can, egui::Button::new("Apply")).on_hover_text(format!("simulate the ticked changes as {next}")).clicked() {
-                let waker = app.waker();
-                app.tuning.apply(waker);
-            }
+            edit_controls(ui, app, &next);
         }
     }
+}
+
+/// Apply, reject all, or add a change of the user's own to the proposal.
+fn edit_controls(ui: &mut egui::Ui, app: &mut App, next: &str) {
+    ui.horizontal_wrapped(|ui| {
+        let can = !app.tuning.running() && app.tuning.edits.iter().any(|e| e.accepted && e.change.pct != 0.0);
+        if ui.add_enabled(can, egui::Button::new("Apply")).on_hover_text(format!("simulate the ticked changes as {next}")).clicked() {
+            let waker = app.waker();
+            app.tuning.apply(waker);
+        }
+        if ui.button("Reject all").on_hover_text("untick every proposed change (tick the ones to keep, or add your own)").clicked() {
+            app.tuning.edits.iter_mut().for_each(|e| e.accepted = false);
+        }
+        // Any tunable parameter not in the list yet, at 0 % for the user to set.
+        let missing: Vec<P> = tunable().into_iter().filter(|p| app.tuning.edits.iter().all(|e| e.change.id != *p)).collect();
+        let mut pick: Option<P> = None;
+        egui::ComboBox::from_id_salt("tuning_add_change").selected_text("Add a change…").show_ui(ui, |ui| {
+            for p in missing {
+                if ui.selectable_label(false, p.name()).clicked() {
+                    pick = Some(p);
+                }
+            }
+        });
+        if let Some(p) = pick {
+            let reason = "added by hand".to_string();
+            app.tuning.edits.push(Edit { accepted: true, change: Change { parameter: p.name(), id: p, pct: 0.0, reason } });
+        }
+    });
 }
 
 /// Fig. 11: the recorded runs and their fit, and every step's fitted curve, per metric.
