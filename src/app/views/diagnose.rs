@@ -2,7 +2,8 @@
 //! show where the residual of ay and Td is largest (over time, by manoeuvre phase and speed), rank
 //! the candidate effects of the library by how much of that residual each explains, and add the
 //! named effect with one click — the fit runs off the UI thread with its RMS drawn falling
-//! iteration by iteration. When no candidate is significant the view says so instead of promoting
+//! iteration by iteration. Plots here leave the mouse wheel to the view's scrolling (drag pans,
+//! Ctrl+wheel zooms). When no candidate is significant the view says so instead of promoting
 //! the least-bad one.
 
 use std::sync::{Arc, Mutex};
@@ -390,6 +391,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
         ui.vertical(|ui| {
             ui.set_width(w);
             Plot::new("diagnose_gap_ay")
+                .allow_scroll(false)
                 .height(150.0)
                 .width(w)
                 .link_axis(group, [true, false])
@@ -406,6 +408,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
             match (&rec.torque_nm, &base.torque_nm) {
                 (Some(rt), Some(bt)) => {
                     Plot::new("diagnose_gap_td")
+                        .allow_scroll(false)
                         .height(150.0)
                         .width(w)
                         .link_axis(group, [true, false])
@@ -427,6 +430,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
         // The torque loop (Td against ay, paper Fig. 8): where the hysteresis differs.
         if let (Some(rt), Some(bt)) = (&rec.torque_nm, &base.torque_nm) {
             Plot::new("diagnose_gap_loop")
+                .allow_scroll(false)
                 .height(306.0)
                 .width((ui.available_width() - 4.0).max(200.0))
                 .x_axis_label("ay (g)")
@@ -479,6 +483,7 @@ fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
             continue;
         };
         Plot::new(("diagnose_residual", name))
+            .allow_scroll(false)
             .height(140.0)
             .link_axis(group, [true, false])
             .y_axis_label(name)
@@ -509,11 +514,19 @@ fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualR
     // Phases at 0.., speeds after a one-slot gap.
     let xs: Vec<f64> = (0..groups.len()).map(|i| i as f64 + if i >= before.by_phase.len() { 1.0 } else { 0.0 }).collect();
     let find = |rep: &ResidualReport, name: &str| rep.by_phase.iter().chain(&rep.by_speed).find(|g| g.group == name).cloned();
-    let w = (ui.available_width() / 2.0 - 8.0).max(180.0);
-    ui.horizontal(|ui| {
+    let w = ui.available_width().max(300.0);
+    ui.label(
+        RichText::new(if after.is_some() {
+            "RMS of the residual by manoeuvre phase and by speed: grey the base model, orange with the effect"
+        } else {
+            "RMS of the residual by manoeuvre phase and by speed"
+        })
+        .weak(),
+    );
+    ui.vertical(|ui| {
         for (title, pick) in [
-            ("ay RMS (g) by phase | speed", (|g: &GroupSummary| Some(g.lat_acc_rms_g)) as fn(&GroupSummary) -> Option<f64>),
-            ("Td RMS (Nm) by phase | speed", |g: &GroupSummary| g.torque_rms_nm),
+            ("ay RMS (g)", (|g: &GroupSummary| Some(g.lat_acc_rms_g)) as fn(&GroupSummary) -> Option<f64>),
+            ("Td RMS (Nm)", |g: &GroupSummary| g.torque_rms_nm),
         ] {
             let bars = |rep: Option<&ResidualReport>, shift: f64, colour: Color32, name: &str| {
                 let b: Vec<Bar> = groups
@@ -524,25 +537,32 @@ fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualR
                             Some(r) => find(r, &g.group)?,
                             None => (*g).clone(),
                         };
-                        Some(Bar::new(x + shift, pick(&g)?).width(0.38).fill(colour))
+                        Some(Bar::new(x + shift, pick(&g)?).width(0.38).fill(colour).name(&g.group))
                     })
                     .collect();
                 BarChart::new(name.to_string(), b).color(colour)
             };
-            let labels = labels.clone();
-            let xs = xs.clone();
+            let top = groups.iter().filter_map(|g| pick(g)).fold(0.0, f64::max);
+            let (labels, marks, at) = (labels.clone(), xs.clone(), xs.clone());
+            // Group names need less room than the default 60 points between x labels.
+            let x_axis = egui_plot::AxisHints::new_x()
+                .label_spacing(30.0..=40.0)
+                .formatter(move |m, _| at.iter().position(|&x| (x - m.value).abs() < 1e-6).map(|i| labels[i].clone()).unwrap_or_default());
             Plot::new(("diagnose_groups", title))
-                .height(130.0)
+                .allow_scroll(false)
+                .height(115.0)
                 .width(w)
+                .custom_x_axes(vec![x_axis])
                 .y_axis_label(title)
                 .include_y(0.0)
-                .legend(plots::legend())
+                .include_y(1.15 * top)
+                .include_x(-0.6)
+                .include_x(xs.last().copied().unwrap_or(0.0) + 0.6)
                 .allow_drag(false)
                 .allow_zoom(false)
-                .allow_scroll(false)
-                .x_axis_formatter(move |m, _| {
-                    xs.iter().position(|&x| (x - m.value).abs() < 1e-6).map(|i| labels[i].clone()).unwrap_or_default()
-                })
+                .show_grid([false, true])
+                // One mark per group, labelled with its name.
+                .x_grid_spacer(move |_| marks.iter().map(|&x| egui_plot::GridMark { value: x, step_size: 1.0 }).collect())
                 .show(ui, |p| {
                     let shift = if after.is_some() { -0.2 } else { 0.0 };
                     p.bar_chart(bars(None, shift, plots::FIT, "base model"));
@@ -768,6 +788,7 @@ fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>)
             }
         };
         Plot::new((id, "ay"))
+            .allow_scroll(false)
             .height(120.0)
             .width(w)
             .x_axis_label("iteration")
@@ -780,6 +801,7 @@ fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>)
             });
         if !td.is_empty() {
             Plot::new((id, "td"))
+                .allow_scroll(false)
                 .height(120.0)
                 .width(w)
                 .x_axis_label("iteration")

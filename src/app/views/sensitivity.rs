@@ -380,6 +380,7 @@ fn curves(ui: &mut egui::Ui, s: &State, t: &SensitivityTable) {
     let lv = levels(p);
     let h = (ui.available_height() - 10.0).max(220.0);
     Plot::new(("sensitivity_curves", p.name()))
+        .allow_scroll(false)
         .height(h)
         .legend(plots::legend())
         .x_axis_label("speed (km/h)")

@@ -327,8 +327,11 @@ fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) {
     let group = egui::Id::unique("tuning_overlay_x");
     for metric in Metric::ALL {
         ui.label(RichText::new(format!("{} ({})", metric.label(), metric.unit())).strong());
-        let mut plot =
-            Plot::new(("tuning_overlay", metric.label())).height(h).link_axis(group, [true, false]).x_axis_label("mean speed (km/h)");
+        let mut plot = Plot::new(("tuning_overlay", metric.label()))
+            .allow_scroll(false)
+            .height(h)
+            .link_axis(group, [true, false])
+            .x_axis_label("mean speed (km/h)");
         if metric == Metric::Sensitivity {
             plot = plot.legend(plots::legend().position(egui_plot::Corner::LeftTop));
         }
