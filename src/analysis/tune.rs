@@ -241,28 +241,31 @@ impl Comparison {
 /// linear per cone distance, lat. acc. range quadratic), coefficients in km/h.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SpeedFits {
-    pub steering_sensitivity: Option<Vec<f64>>,
+    /// Per cone distance (m, rounded), SPEC §9 "across runs of one car and one cone distance":
+    /// robust quadratic over mean speed (lower degree when fewer distinct speeds support it).
+    pub steering_sensitivity: BTreeMap<u32, Option<Vec<f64>>>,
+    /// Per cone distance: robust linear fit over mean speed.
     pub torque_gradient: BTreeMap<u32, Option<Vec<f64>>>,
-    pub lat_acc_range: Option<Vec<f64>>,
+    /// Per cone distance: robust quadratic over mean speed.
+    pub lat_acc_range: BTreeMap<u32, Option<Vec<f64>>>,
 }
 
 pub fn speed_fits(runs: &[CarRun]) -> SpeedFits {
-    let v: Vec<f64> = runs.iter().map(|r| r.metrics.mean_speed_kmh).collect();
-    let ss: Vec<f64> = runs.iter().map(|r| r.metrics.steering_sensitivity_g_per_100deg).collect();
-    let rg: Vec<f64> = runs.iter().map(|r| r.metrics.lat_acc_range_g).collect();
-    let mut tg = BTreeMap::new();
     let mut bs: Vec<u32> = runs.iter().map(|r| b_key(r.cone_distance_m)).collect();
     bs.sort();
     bs.dedup();
+    let mut out = SpeedFits { steering_sensitivity: BTreeMap::new(), torque_gradient: BTreeMap::new(), lat_acc_range: BTreeMap::new() };
     for b in bs {
-        let (vv, tt): (Vec<f64>, Vec<f64>) = runs
-            .iter()
-            .filter(|r| b_key(r.cone_distance_m) == b)
-            .filter_map(|r| r.metrics.torque_gradient_nm_per_g.map(|t| (r.metrics.mean_speed_kmh, t)))
-            .unzip();
-        tg.insert(b, fit_over_speed(&vv, &tt, 1));
+        let at_b: Vec<&CarRun> = runs.iter().filter(|r| b_key(r.cone_distance_m) == b).collect();
+        let fit = |metric: &dyn Fn(&Metrics) -> Option<f64>, degree: usize| {
+            let (v, y): (Vec<f64>, Vec<f64>) = at_b.iter().filter_map(|r| Some((r.metrics.mean_speed_kmh, metric(&r.metrics)?))).unzip();
+            fit_over_speed(&v, &y, degree)
+        };
+        out.steering_sensitivity.insert(b, fit(&|m| Some(m.steering_sensitivity_g_per_100deg), 2));
+        out.torque_gradient.insert(b, fit(&|m| m.torque_gradient_nm_per_g, 1));
+        out.lat_acc_range.insert(b, fit(&|m| Some(m.lat_acc_range_g), 2));
     }
-    SpeedFits { steering_sensitivity: fit_over_speed(&v, &ss, 2), torque_gradient: tg, lat_acc_range: fit_over_speed(&v, &rg, 2) }
+    out
 }
 
 /// Which metric a residual entry belongs to.
@@ -725,4 +728,47 @@ pub fn auto_tune(params: &Params, runs: &[CarRun], steps: usize, cfg: &SimConfig
         out.push(next);
     }
     Ok(TuningRun { steps: out, stopped })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signal::robust::poly_eval;
+
+    fn run(b: f64, v: f64, ss: f64, tg: f64, range: f64) -> CarRun {
+        let metrics = Metrics {
+            steering_sensitivity_g_per_100deg: ss,
+            sensitivity_correlation: 1.0,
+            torque_gradient_nm_per_g: Some(tg),
+            torque_correlation: Some(1.0),
+            lat_acc_range_g: range,
+            mean_speed_kmh: v,
+            max_driver_torque_nm: None,
+            hysteresis: None,
+            samples: 1000,
+            usable_for_fits: true,
+        };
+        CarRun { source: format!("b{b}_v{v}"), cone_distance_m: b, cone_offset_m: 3.0, metrics, lat_acc_noise_mps2: 0.0 }
+    }
+
+    /// SPEC §9: the fits over speed are per cone distance. A 55 m lane change asks for half the
+    /// lateral acceleration of a 35 m one at the same speed; one fit through both would miss both.
+    #[test]
+    fn fits_over_speed_are_per_cone_distance() {
+        let mut runs = Vec::new();
+        for v in [20.0, 30.0, 40.0, 50.0] {
+            // Exact quadratics in v, different per b.
+            runs.push(run(35.0, v, 0.01 * v + 1e-4 * v * v, 30.0 - 0.4 * v, 0.02 * v + 2e-4 * v * v));
+            runs.push(run(55.0, v, 0.012 * v, 25.0 - 0.3 * v, 0.008 * v + 1e-4 * v * v));
+        }
+        let f = speed_fits(&runs);
+        for r in &runs {
+            let b = b_key(r.cone_distance_m);
+            let v = r.metrics.mean_speed_kmh;
+            let at = |m: &BTreeMap<u32, Option<Vec<f64>>>| poly_eval(m[&b].as_ref().expect("a fit"), v);
+            assert!((at(&f.steering_sensitivity) - r.metrics.steering_sensitivity_g_per_100deg).abs() < 1e-9, "{}", r.source);
+            assert!((at(&f.torque_gradient) - r.metrics.torque_gradient_nm_per_g.unwrap()).abs() < 1e-9, "{}", r.source);
+            assert!((at(&f.lat_acc_range) - r.metrics.lat_acc_range_g).abs() < 1e-9, "{}", r.source);
+        }
+    }
 }

@@ -140,11 +140,14 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
                 // distinct speeds supports), drawn over the recorded speed range.
                 let at_b: Vec<CarRun> = car_runs.iter().filter(|r| (r.cone_distance_m - b).abs() < 0.5).cloned().collect();
                 let fits = speed_fits(&at_b);
+                let key = b.round() as u32;
                 let coeffs = match metric {
-                    Metric::Sensitivity => fits.steering_sensitivity,
-                    Metric::Range => fits.lat_acc_range,
-                    Metric::TorqueGradient => fits.torque_gradient.get(&(b.round() as u32)).cloned().flatten(),
-                };
+                    Metric::Sensitivity => fits.steering_sensitivity.get(&key),
+                    Metric::Range => fits.lat_acc_range.get(&key),
+                    Metric::TorqueGradient => fits.torque_gradient.get(&key),
+                }
+                .cloned()
+                .flatten();
                 if let Some(k) = coeffs {
                     let (lo, hi) = at_b
                         .iter()

@@ -105,6 +105,13 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         ui.label(RichText::new(e).color(plots::ERROR));
     }
     if app.tuning.steps.is_empty() {
+        if !app.tuning.running() {
+            plots::placeholder(
+                ui,
+                "A tuning session compares the current parameters with this car's runs metric by metric (Sim nominal), then proposes one step at a time (Sim A, Sim B, …) with the reason for every change; you accept, edit or reject each.",
+                120.0,
+            );
+        }
         return;
     }
     egui::ScrollArea::vertical().id_salt("tuning_scroll").show(ui, |ui| {
@@ -340,8 +347,8 @@ fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) {
             for (i, (rec, sim)) in fits.iter().enumerate() {
                 let pick = |f: &SpeedFits| -> Vec<Vec<f64>> {
                     match metric {
-                        Metric::Sensitivity => f.steering_sensitivity.iter().cloned().collect(),
-                        Metric::Range => f.lat_acc_range.iter().cloned().collect(),
+                        Metric::Sensitivity => f.steering_sensitivity.values().flatten().cloned().collect(),
+                        Metric::Range => f.lat_acc_range.values().flatten().cloned().collect(),
                         Metric::TorqueGradient => f.torque_gradient.values().flatten().cloned().collect(),
                     }
                 };
