@@ -25,7 +25,7 @@ use serde::Serialize;
 use serde_json::{json, Value};
 
 use crate::data::{self, Recording};
-use crate::model::{Params, EFFECTS, P};
+use crate::model::{Params, EFFECTS};
 use crate::preset::Preset;
 use crate::signal::butterworth;
 use crate::sim::{simulate_course_with_remnant, Course, SimConfig};
@@ -321,22 +321,10 @@ fn generate_run(cfg: &SynthConfig, spec: &RunSpec) -> Result<Recording, String> 
         Vec::new()
     };
 
-    // Steering-wheel inertia adds Js theta'' to the driver torque and changes nothing else (theta is
-    // the input). The closed loop's driver commands a new rate every 10 ms, so theta' jumps at each
-    // decision and an instantaneous theta'' misses those jumps; what a torque sensor averaging over a
-    // sample reads is Js times the mean acceleration, the second difference of the sampled angle. So
-    // the run is simulated without inertia and the term added here.
-    let js = cfg.params[P::SteeringWheelInertia];
-    let sim_params = cfg.params.with(P::SteeringWheelInertia, 0.0);
-    let run = simulate_course_with_remnant(&sim_params, &course, speed, &cfg.sim, &remnant).map_err(|e| ctx(e.to_string()))?;
+    // (Steering-wheel inertia is in the run: the closed loop adds Js times the sampled angle's
+    // second difference, what a logger's torque sensor reads.)
+    let run = simulate_course_with_remnant(&cfg.params, &course, speed, &cfg.sim, &remnant).map_err(|e| ctx(e.to_string()))?;
     let mut rec = run.to_recording(&cfg.car);
-    if let (Some(td), true) = (rec.steer_torque_nm.as_mut(), js != 0.0) {
-        let th = &run.theta;
-        let n = th.len();
-        for k in 1..n.saturating_sub(1) {
-            td[k] += js * (th[k + 1] - 2.0 * th[k] + th[k - 1]) / (LOGGER_DT * LOGGER_DT);
-        }
-    }
 
     // Crop the lead-in.
     if cfg.start_x_m > 0.0 {

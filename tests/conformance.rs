@@ -82,6 +82,10 @@ fn halving_the_step_changes_every_metric_by_less_than_one_percent() {
         (Params::nominal(), 30.0, 55.0),
         (Params::nominal().with(P::PinionRadius, 0.011 * 0.65), 50.0, 35.0),
         (Params::nominal().with(P::AssistGain, 9.0 * 1.35), 10.0, 35.0),
+        // A very short relaxation length: its slip decays at vx/sigma = 2800 /s at 50 km/h, twice
+        // RK4's stability bound at the default 2 ms step; `Model::max_step_at` shortens the step.
+        (Params::nominal().with(P::RelaxationLength, 0.005), 50.0, 35.0),
+        (Params::nominal().with(P::RelaxationLength, 0.3), 30.0, 35.0),
     ];
     cases.par_iter().for_each(|(p, v, b)| {
         let course = Course::paper(*b);

@@ -123,6 +123,19 @@ impl Model {
         }
     }
 
+    /// `max_step`, and with `tyre_relaxation` on also 0.5 sigma / vx at the fastest speed driven:
+    /// the relaxed slip decays at the rate vx/sigma, and at half RK4's step bound its error per
+    /// step is below 3e-4 (a 0.05 m relaxation length at 50 km/h asks for 3.6 ms, a 0.01 m one for
+    /// 0.7 ms).
+    pub fn max_step_at(&self, vx_max: f64) -> f64 {
+        let rack = self.max_step();
+        if self.relax && vx_max > 0.0 {
+            rack.min(0.5 * self.vehicle.sigma / vx_max)
+        } else {
+            rack
+        }
+    }
+
     pub fn with_mode(mut self, mode: SteeringMode) -> Self {
         self.mode = mode;
         self

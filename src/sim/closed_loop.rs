@@ -95,7 +95,7 @@ pub fn simulate_course_with_remnant(
         return Err(SimError::Input(format!("integration step {} s must be positive", cfg.dt)));
     }
     let model = Model::new(params)?;
-    let steps_per_update = (UPDATE_PERIOD / cfg.dt.min(model.max_step()).max(MIN_DT) - 1e-9).ceil().max(1.0) as usize;
+    let steps_per_update = (UPDATE_PERIOD / cfg.dt.min(model.max_step_at(speed_mps)).max(MIN_DT) - 1e-9).ceil().max(1.0) as usize;
     let dt = UPDATE_PERIOD / steps_per_update as f64;
     let driver = PreviewDriver::new(params, speed_mps);
     let vx = speed_mps;
@@ -131,7 +131,8 @@ pub fn simulate_course_with_remnant(
         check_state(&x, t)?;
         let theta_c = driver.command(course, &x, s[NX]) + remnant.get(run.t.len()).copied().unwrap_or(0.0);
         let u = input(&s, theta_c);
-        let o = model.outputs(&x, &u);
+        // The inertia term Js theta'' is added from the sampled angle after the run (below).
+        let o = model.outputs(&x, &Input { theta_ddot: 0.0, ..u });
         run.t.push(t);
         run.x.push(x[ix::X]);
         run.y.push(x[ix::Y]);
@@ -157,6 +158,18 @@ pub fn simulate_course_with_remnant(
             });
         }
         k += steps_per_update;
+    }
+    // Steering-wheel inertia (eq. 16, Td = Ts + Js theta''): the driver commands a new rate every
+    // 10 ms, so theta' jumps at each decision and the instantaneous theta'' between decisions
+    // (-theta'/LAG) misses the jumps; alone it would act as a negative damping. What a torque
+    // sensor averaging over one logger sample reads is Js times the mean acceleration over the
+    // sample: the second difference of the sampled angle (jumps included), as in the replay.
+    let js = params[crate::model::P::SteeringWheelInertia];
+    if js != 0.0 {
+        let (th, n) = (&run.theta, run.theta.len());
+        for k in 1..n.saturating_sub(1) {
+            run.torque[k] += js * (th[k + 1] - 2.0 * th[k] + th[k - 1]) / (UPDATE_PERIOD * UPDATE_PERIOD);
+        }
     }
     let (w0, w1) = course.metric_window();
     let first = run.x.iter().position(|&x| x >= w0).unwrap_or(0);
@@ -200,5 +213,39 @@ impl CourseRun {
                 ("wheel_angle_deg".to_string(), self.wheel_angle.iter().map(|d| d.to_degrees()).collect()),
             ],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::P;
+
+    /// Inertia stores and returns energy: over a lane change that starts and ends with the wheel
+    /// (nearly) at rest, the work of the inertia torque on the wheel, integral of (Td - Td without inertia)
+    /// theta' dt = Js [theta'^2 / 2], is zero, and the torque's time integral is the change of angular momentum, Js [theta'].
+    /// Taking theta'' as -theta'/LAG (no jumps) would give a negative work of Js / LAG times the
+    /// integral of theta'^2.
+    #[test]
+    fn steering_wheel_inertia_does_no_net_work_over_a_lane_change() {
+        let js = 0.05;
+        let course = Course::paper(35.0);
+        let v = 50.0 / 3.6;
+        let base = Params::nominal();
+        let a = simulate_course(&base, &course, v, &SimConfig::default()).unwrap();
+        let b = simulate_course(&base.with(P::SteeringWheelInertia, js), &course, v, &SimConfig::default()).unwrap();
+        assert_eq!(a.theta, b.theta, "inertia changes the torque only (theta is the driver's input)");
+        let h = UPDATE_PERIOD;
+        let rate: Vec<f64> = (1..a.len() - 1).map(|k| (a.theta[k + 1] - a.theta[k - 1]) / (2.0 * h)).collect();
+        let extra: Vec<f64> = (1..a.len() - 1).map(|k| b.torque[k] - a.torque[k]).collect();
+        let work: f64 = extra.iter().zip(&rate).map(|(t, w)| t * w * h).sum();
+        let damping_like: f64 = js / LAG * rate.iter().map(|w| w * w * h).sum::<f64>();
+        let impulse: f64 = extra.iter().map(|t| t * h).sum();
+        assert!(damping_like > 0.01, "the lane change moves the wheel ({damping_like} J)");
+        assert!(work.abs() < 0.02 * damping_like, "net work {work} J against {damping_like} J of a damping-like term");
+        // Angular impulse = change of the wheel's angular momentum, Js (theta'_end - theta'_start).
+        let n = a.len();
+        let momentum = js * ((a.theta[n - 1] - a.theta[n - 2]) - (a.theta[1] - a.theta[0])) / h;
+        assert!((impulse - momentum).abs() < 1e-9, "net angular impulse {impulse} N m s against {momentum}");
     }
 }

@@ -132,7 +132,8 @@ pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Resu
     let n = input.t.len();
     let off = model.angle_offset();
     let h = (input.t[n - 1] - input.t[0]) / (n - 1) as f64;
-    let sub = (h / dt_max.min(model.max_step()).max(MIN_DT) - 1e-9).ceil().max(1.0) as usize;
+    let vx_max = input.vx.iter().copied().fold(0.0, f64::max);
+    let sub = (h / dt_max.min(model.max_step_at(vx_max)).max(MIN_DT) - 1e-9).ceil().max(1.0) as usize;
     let dt = h / sub as f64;
     let mut x = model.equilibrium(&input.input_at(0, 0.0, off));
     let mut out = ReplayRun { t: input.t.clone(), ..Default::default() };
