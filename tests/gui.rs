@@ -687,3 +687,30 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     settle(&mut h);
     assert_eq!(h.state().params, preset.params, "undo removes the effect again");
 }
+
+/// Issue 6: when nothing in the library explains the residual the view says so plainly and offers
+/// no effect to add. The demo's clean car against its own preset: only noise is left.
+#[test]
+fn a_car_with_nothing_missing_gets_no_effect_promoted() {
+    let mut h = demo_app();
+    let car = "demo-small-970";
+    let (preset, _) = Preset::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/cars").join(format!("{car}.json"))).unwrap();
+    {
+        let app = h.state_mut();
+        let id = app.runs.runs.iter().find(|r| r.car() == car).map(|r| r.id).expect("the demo has the clean car");
+        app.selected = Some(id);
+        app.params = preset.params;
+    }
+    settle(&mut h);
+    h.get_by_label(View::Diagnose.label()).click();
+    h.step();
+    h.get_by_label("Diagnose").click();
+    h.step();
+    settle_long(&mut h, Duration::from_secs(900));
+    let d = &h.state().diagnose.found.as_ref().expect("a diagnosis").diagnosis;
+    assert_eq!(d.verdict, None, "{}", d.summary);
+    assert!(d.candidates.iter().all(|c| !c.significant));
+    assert!(h.query_all_by_label_contains("Nothing is missing").next().is_some(), "the view says so: {}", d.summary);
+    assert!(h.query_all_by_label_contains("and fit").next().is_none(), "no effect is offered to add");
+    assert!(h.query_all_by_label_contains("nothing to add with confidence").next().is_some());
+}

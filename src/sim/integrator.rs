@@ -2,11 +2,12 @@
 //!
 //! Why RK4 with a small fixed step rather than an implicit scheme: the only stiff mode is the rack
 //! (about 100 Hz with the assist slope, SPEC §5). The simulations take the default 2 ms step or
-//! the model's own bound `Model::max_step` = 1.2 / |lambda_max| of the rack mode, whichever is
-//! smaller (1.67 ms for the nominal car, 1.1 ms at the -35 % pinion radius), so w dt <= 1.2
-//! always, well inside RK4's stability limit (2.8); each step costs four allocation-free
-//! derivative calls. Halving the step changes the paper's metrics by < 1e-4 relative and the loop
-//! area by < 1e-3 (limit 1 %, tested in `tests/conformance.rs`).
+//! the model's own bound `Model::max_step_at` = 1.5 / |lambda_max| of the rack mode (and half the
+//! relaxed tyre's sigma / vx when `tyre_relaxation` is on), whichever is smaller (2 ms for the
+//! nominal car, 1.4 ms at the -35 % pinion radius), so w dt <= 1.5 always, well inside RK4's
+//! stability limit (2.8); each step costs four allocation-free derivative calls. Against a 0.25 ms
+//! reference over the Table 8 grid the metrics differ by < 7e-4 relative and the loop area by
+//! < 2e-3; halving the step is tested in `tests/conformance.rs` (limit 1 %, SPEC §5).
 
 /// Default (largest) integration step, s.
 pub const DEFAULT_DT: f64 = 2e-3;
