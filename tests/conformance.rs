@@ -82,9 +82,6 @@ fn halving_the_step_changes_every_metric_by_less_than_one_percent() {
         (Params::nominal(), 30.0, 55.0),
         (Params::nominal().with(P::PinionRadius, 0.011 * 0.65), 50.0, 35.0),
         (Params::nominal().with(P::AssistGain, 9.0 * 1.35), 10.0, 35.0),
-        // A very short relaxation length: its slip decays at vx/sigma = 2800 /s at 50 km/h, twice
-        // RK4's stability bound at the default 2 ms step; `Model::max_step_at` shortens the step.
-        (Params::nominal().with(P::RelaxationLength, 0.005), 50.0, 35.0),
         (Params::nominal().with(P::RelaxationLength, 0.3), 30.0, 35.0),
     ];
     cases.par_iter().for_each(|(p, v, b)| {
@@ -102,6 +99,27 @@ fn halving_the_step_changes_every_metric_by_less_than_one_percent() {
             assert!(((a - b2) / b2).abs() < 0.01, "{name} at {v} km/h: {a} vs {b2}");
         }
     });
+}
+
+/// A very short relaxation length: the relaxed slip decays at vx/sigma = 2800 /s at 50 km/h, twice
+/// RK4's stability bound at the default 2 ms step. `Model::max_step_at` shortens the step, so the
+/// run is stable and agrees with one at a quarter of that step.
+#[test]
+fn a_short_relaxation_length_is_integrated_stably_and_accurately() {
+    let sigma = 0.005;
+    let p = Params::nominal().with(P::RelaxationLength, sigma);
+    let (v, course) = (50.0, Course::paper(35.0));
+    let (a, _) = evaluate_course(&p, &course, v, &SimConfig::default()).expect("stable at the default settings");
+    let fine = 0.25 * 0.5 * sigma / (v / 3.6);
+    let (b, _) = evaluate_course(&p, &course, v, &SimConfig { dt: fine }).unwrap();
+    let (m1, m2) = (&a.metrics, &b.metrics);
+    for (name, x, y) in [
+        ("steering sensitivity", m1.steering_sensitivity_g_per_100deg, m2.steering_sensitivity_g_per_100deg),
+        ("torque gradient", m1.torque_gradient_nm_per_g.unwrap(), m2.torque_gradient_nm_per_g.unwrap()),
+        ("lat. acc. range", m1.lat_acc_range_g, m2.lat_acc_range_g),
+    ] {
+        assert!(((x - y) / y).abs() < 1e-3, "{name}: {x} at the default step vs {y} at {fine} s");
+    }
 }
 
 /// SPEC §7 over the whole grid: speeds 10-50 km/h, b = 35 and 55 m, nominal and every Table 5

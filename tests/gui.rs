@@ -578,16 +578,21 @@ fn a_tuning_step_can_be_cancelled_and_leaves_the_history_unchanged() {
     h.get_by_label(View::Tuning.label()).click();
     h.step();
     h.get_by_label("Start tuning session").click();
+    // Starting a session costs what a step costs: one comparison and a proposal's Jacobian.
+    let t0 = Instant::now();
     settle(&mut h);
+    let full = t0.elapsed().as_secs_f64();
     assert_eq!(h.state().tuning.steps.len(), 1);
     h.get_by_label("Apply").click();
     h.step();
     assert!(h.state().tuning.running(), "the step runs in the background");
     h.step();
-    h.get_by_label("Cancel").click();
     let t0 = Instant::now();
+    h.get_by_label("Cancel").click();
     settle(&mut h);
-    eprintln!("cancelled after {:.2} s", t0.elapsed().as_secs_f64());
+    let cancelled = t0.elapsed().as_secs_f64();
+    eprintln!("a session start took {full:.2} s; the cancelled step ended after {cancelled:.2} s");
+    assert!(cancelled < 0.5 * full, "the step stops midway: {cancelled:.2} s against {full:.2} s for a whole one");
     assert_eq!(h.state().tuning.steps.len(), 1, "no step was added");
     assert!(h.state().tuning.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", h.state().tuning.error);
     // The proposal is still there to edit: rejecting it unticks every change.
@@ -651,6 +656,16 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     assert_eq!(d.verdict, Some("column_friction"), "{}", d.summary);
     let before = d.baseline.rms_after;
     assert!(h.query_all_by_label_contains("Missing effect found: column_friction").next().is_some());
+
+    // A cancelled fit changes nothing.
+    h.get_by_label("Add column_friction and fit").click();
+    h.step();
+    h.step();
+    h.get_by_label("Cancel fit").click();
+    settle_long(&mut h, Duration::from_secs(600));
+    assert!(h.state().diagnose.added.is_none(), "a cancelled fit adds nothing");
+    assert_eq!(h.state().params, preset.params, "a cancelled fit leaves the parameters as they were");
+    assert!(h.state().diagnose.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", h.state().diagnose.error);
 
     h.get_by_label("Add column_friction and fit").click();
     h.step();

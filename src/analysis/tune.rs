@@ -237,8 +237,8 @@ impl Comparison {
     }
 }
 
-/// Fits over speed for plotting (Fig. 4/11): (steering sensitivity quadratic, torque gradient
-/// linear per cone distance, lat. acc. range quadratic), coefficients in km/h.
+/// Fits over speed for plotting (Fig. 4/11), per cone distance: steering sensitivity and lat. acc.
+/// range quadratic, torque gradient linear; coefficients in km/h.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SpeedFits {
     /// Per cone distance (m, rounded), SPEC §9 "across runs of one car and one cone distance":

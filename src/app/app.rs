@@ -472,13 +472,18 @@ impl App {
         }
         self.sensitivity.poll();
         self.tuning.poll();
-        if let Some((effect, params)) = self.diagnose.poll() {
-            // One undo step: Undo (or the view's "Remove it") takes the effect out again.
-            self.params = params;
-            self.notify(
-                format!("{effect} added with its fitted parameters: every view now shows the model with it (Undo removes it)"),
-                false,
-            );
+        if let Some((effect, previous, fitted)) = self.diagnose.poll() {
+            if self.params == previous {
+                // One undo step: Undo (or the view's "Remove it") takes the effect out again.
+                self.params = fitted;
+                self.notify(
+                    format!("{effect} added with its fitted parameters: every view now shows the model with it (Undo removes it)"),
+                    false,
+                );
+            } else {
+                // The user edited the parameters while the fit ran: theirs stay.
+                self.notify(format!("{effect} fitted; the parameters were edited meanwhile, so they are kept (\"Use the fitted parameters\" takes the fit)"), false);
+            }
         }
     }
 

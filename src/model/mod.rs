@@ -127,8 +127,8 @@ impl Model {
 
     /// `max_step`, and with `tyre_relaxation` on also 0.5 sigma / vx at the fastest speed driven:
     /// the relaxed slip decays at the rate vx/sigma, and at half RK4's step bound its error per
-    /// step is below 3e-4 (a 0.05 m relaxation length at 50 km/h asks for 3.6 ms, a 0.01 m one for
-    /// 0.7 ms).
+    /// step is below 3e-4 (a 0.05 m relaxation length at 50 km/h asks for 1.8 ms, a 0.01 m one for
+    /// 0.36 ms; `Params::validate` refuses non-zero lengths below 1 mm).
     pub fn max_step_at(&self, vx_max: f64) -> f64 {
         let rack = self.max_step();
         if self.relax && vx_max > 0.0 {

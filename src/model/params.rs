@@ -180,7 +180,14 @@ pub enum ParamError {
     NotFinite { name: &'static str },
     #[error("assist_t_max ({tmax} Nm) must be larger than assist_t_min ({tmin} Nm)")]
     AssistMap { tmin: f64, tmax: f64 },
+    #[error("relaxation_length = {value} m is too short to simulate: use 0 (the effect off) or at least {MIN_RELAXATION_LENGTH_M} m (real tyres: 0.1-1 m)")]
+    RelaxationTooShort { value: f64 },
 }
+
+/// Shortest non-zero tyre relaxation length, m. The relaxed slip decays at vx/sigma; below this the
+/// integration step it needs (`Model::max_step_at`) would fall under the smallest step the
+/// simulations take.
+pub const MIN_RELAXATION_LENGTH_M: f64 = 1e-3;
 
 impl Params {
     /// The paper's "Sim nominal" (Table 5 / 3 / 4), all effects off.
@@ -221,6 +228,10 @@ impl Params {
         if tmax <= tmin {
             return Err(ParamError::AssistMap { tmin, tmax });
         }
+        let sigma = self[P::RelaxationLength];
+        if sigma > 0.0 && sigma < MIN_RELAXATION_LENGTH_M {
+            return Err(ParamError::RelaxationTooShort { value: sigma });
+        }
         Ok(())
     }
 
@@ -246,6 +257,14 @@ impl Params {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_relaxation_length_is_off_or_long_enough_to_simulate() {
+        assert!(Params::nominal().with(P::RelaxationLength, 0.0).validate().is_ok());
+        assert!(Params::nominal().with(P::RelaxationLength, MIN_RELAXATION_LENGTH_M).validate().is_ok());
+        let e = Params::nominal().with(P::RelaxationLength, 1e-4).validate().unwrap_err().to_string();
+        assert!(e.contains("relaxation_length") && e.contains("too short"), "{e}");
+    }
 
     #[test]
     fn table_order_matches_enum() {

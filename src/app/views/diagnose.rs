@@ -12,7 +12,7 @@ use eframe::egui::{self, Color32, RichText};
 use egui_plot::{Bar, BarChart, Plot};
 
 use crate::analysis::diagnose::{at_floor, diagnose, fmt_p, Conclusion, DiagnoseConfig, Diagnosis, Progress, AT_FLOOR};
-use crate::analysis::fit::{fit, simulate, FitConfig, FitData, FitResult, FitRun, Iteration, Rms, Simulation, RMS_FILTER_HZ};
+use crate::analysis::fit::{fit, simulate, FitConfig, FitData, FitResult, FitRun, FitStatus, Iteration, Rms, Simulation, RMS_FILTER_HZ};
 use crate::analysis::residual::{GroupSummary, ResidualReport};
 use crate::data::Recording;
 use crate::model::{EffectDef, Params, SteeringMode, G};
@@ -128,9 +128,10 @@ impl State {
         self.task.is_some() || self.fit_task.is_some()
     }
 
-    /// Collect finished work; returns the parameters of a finished effect fit, which the window
-    /// applies at once (one undo step) so every view shows the closed gap.
-    pub fn poll(&mut self) -> Option<(&'static str, Params)> {
+    /// Collect finished work; returns a finished effect fit's name, the parameters it started from
+    /// and its fitted parameters. The window applies them at once (one undo step) so every view
+    /// shows the closed gap, unless the user changed the parameters while it ran.
+    pub fn poll(&mut self) -> Option<(&'static str, Params, Params)> {
         if let Some(out) = self.task.as_ref().and_then(Task::poll) {
             self.task = None;
             match out {
@@ -147,8 +148,9 @@ impl State {
         self.fit_task = None;
         match out {
             Ok(added) => {
-                let apply = (added.effect, added.result.params);
+                let apply = (added.effect, added.previous, added.result.params);
                 self.added = Some(added);
+                self.error = None;
                 Some(apply)
             }
             Err(e) => {
@@ -660,6 +662,7 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
             let live = Arc::new(Mutex::new(LiveFit { run: app.diagnose.run, ..Default::default() }));
             app.diagnose.fit_live = live.clone();
             app.diagnose.added = None;
+            app.diagnose.error = None;
             let previous = app.params;
             let name = effect.name;
             let task = Task::spawn("effect fit", app.waker(), move |ctx| {
@@ -678,6 +681,10 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
                     ctx.progress(it.iteration, 0);
                 };
                 let result = fit(&data, &start, &FitConfig::default(), &mut obs, &ctx.cancel).map_err(|e| e.to_string())?;
+                // A cancelled fit stops with half-fitted parameters: nothing to apply.
+                if result.status == FitStatus::Cancelled {
+                    return Err(format!("the fit of {name} was cancelled; the parameters are unchanged"));
+                }
                 let all = simulate(&data, &result.params, SteeringMode::Compliant, DEFAULT_DT).map_err(|e| e.to_string())?;
                 let residual = crate::analysis::residual::analyse_simulation(&data, &all).map_err(|e| e.to_string())?;
                 let traces = (0..data.runs.len()).map(|k| Traces::simulated(&data, &all, k)).collect();

@@ -152,7 +152,10 @@ fn controls(ui: &mut egui::Ui, app: &mut App) {
         let running = app.sensitivity.running();
         let n_runs = sweep_runs(&app.sensitivity.config);
         if ui
-            .add_enabled(!running && app.sim.invalid.is_none() && n_runs > 0, egui::Button::new("Run sweep"))
+            .add_enabled(
+                !running && app.sim.invalid.is_none() && n_runs > 0 && !app.sensitivity.config.parameters.is_empty(),
+                egui::Button::new("Run sweep"),
+            )
             .on_hover_text(format!("{n_runs} closed-loop runs from the current parameters"))
             .clicked()
         {

@@ -47,6 +47,8 @@ pub struct State {
     pub chosen: usize,
     /// Step a pending "Export step as preset" dialog is for.
     pub exporting: Option<usize>,
+    /// Car of a new session being started: the old history stays until it succeeds.
+    starting: Option<String>,
 }
 
 impl State {
@@ -59,6 +61,10 @@ impl State {
         self.task = None;
         match out {
             Ok((step, proposal)) => {
+                if let Some(car) = self.starting.take() {
+                    // The new session replaces the old one only now that it exists.
+                    *self = State { car: Some(car), ..Default::default() };
+                }
                 self.edits = match &proposal {
                     Ok(p) => p.changes.iter().cloned().map(|change| Edit { accepted: true, change }).collect(),
                     Err(_) => Vec::new(),
@@ -68,8 +74,14 @@ impl State {
                 self.chosen = self.steps.len() - 1;
                 self.error = None;
             }
-            Err(e) if e == CANCELLED => self.error = Some("the step was cancelled; the history is unchanged".into()),
-            Err(e) => self.error = Some(e),
+            Err(e) if e == CANCELLED => {
+                let what = if self.starting.take().is_some() { "the new session" } else { "the step" };
+                self.error = Some(format!("{what} was cancelled; the history is unchanged"));
+            }
+            Err(e) => {
+                self.starting = None;
+                self.error = Some(e);
+            }
         }
     }
 
@@ -137,7 +149,8 @@ fn header(ui: &mut egui::Ui, app: &mut App, car: &str, car_runs: Vec<CarRun>) {
             .clicked()
         {
             let params = app.params;
-            app.tuning = State { car: Some(car.to_string()), ..Default::default() };
+            app.tuning.starting = Some(car.to_string());
+            app.tuning.error = None;
             app.tuning.task = Some(Task::spawn("tuning session", app.waker(), move |ctx| {
                 let cfg = SimConfig::default();
                 let step = start_session(&params, &car_runs, &cfg, &ctx.cancel)?;
@@ -316,13 +329,18 @@ fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) {
     let rec_pts = |metric: Metric| -> Vec<[f64; 2]> {
         first.comparison.runs.iter().filter_map(|r| Some([r.run.metrics.mean_speed_kmh, metric.of(&r.run.metrics)?])).collect()
     };
-    let (lo, hi) = first
-        .comparison
-        .runs
-        .iter()
-        .map(|r| r.run.metrics.mean_speed_kmh)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
-    let curve = |k: &[f64]| -> Vec<[f64; 2]> {
+    // Each cone distance's fit is drawn over that distance's own recorded speeds (no extrapolation).
+    let range_of = |b: u32| {
+        first
+            .comparison
+            .runs
+            .iter()
+            .filter(|r| r.run.cone_distance_m.round() as u32 == b)
+            .map(|r| r.run.metrics.mean_speed_kmh)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)))
+    };
+    let curve = |b: u32, k: &[f64]| -> Vec<[f64; 2]> {
+        let (lo, hi) = range_of(b);
         if lo < hi {
             (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).map(|v| [v, poly_eval(k, v)]).collect()
         } else {
@@ -345,20 +363,23 @@ fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) {
         plot.show(ui, |p| {
             p.points(markers("recorded", rec_pts(metric), plots::RECORDED, true));
             for (i, (rec, sim)) in fits.iter().enumerate() {
-                let pick = |f: &SpeedFits| -> Vec<Vec<f64>> {
-                    match metric {
-                        Metric::Sensitivity => f.steering_sensitivity.values().flatten().cloned().collect(),
-                        Metric::Range => f.lat_acc_range.values().flatten().cloned().collect(),
-                        Metric::TorqueGradient => f.torque_gradient.values().flatten().cloned().collect(),
-                    }
+                // (cone distance, coefficients) of each fitted distance.
+                let pick = |f: &SpeedFits| -> Vec<(u32, Vec<f64>)> {
+                    let m = match metric {
+                        Metric::Sensitivity => &f.steering_sensitivity,
+                        Metric::Range => &f.lat_acc_range,
+                        Metric::TorqueGradient => &f.torque_gradient,
+                    };
+                    m.iter().filter_map(|(&b, k)| Some((b, k.clone()?))).collect()
                 };
+                // One legend entry per step; the cone distances share its colour.
                 if i == 0 {
-                    for k in pick(rec) {
-                        p.line(line("fit of recorded", curve(&k).into(), plots::RECORDED).style(LineStyle::dashed_loose()));
+                    for (b, k) in pick(rec) {
+                        p.line(line("fit of recorded", curve(b, &k).into(), plots::RECORDED).style(LineStyle::dashed_loose()));
                     }
                 }
-                for k in pick(sim) {
-                    p.line(line(steps[i].name.clone(), curve(&k).into(), step_colour(i, steps.len())).width(2.0));
+                for (b, k) in pick(sim) {
+                    p.line(line(steps[i].name.clone(), curve(b, &k).into(), step_colour(i, steps.len())).width(2.0));
                 }
             }
         });
