@@ -87,3 +87,78 @@ pub fn worst(x: &[f64], r: &[f64], n: usize, min_gap: f64) -> Vec<usize> {
 pub fn misfit_marks(pts: Vec<[f64; 2]>) -> Points<'static> {
     Points::new("largest misfit", pts).shape(egui_plot::MarkerShape::Cross).radius(7.0).color(ERROR)
 }
+
+/// A y axis with `nice_grid` lines and labels with as many decimals as their step needs (egui's
+/// default rounds a 0.5 step to whole numbers).
+pub fn nice_y(plot: egui_plot::Plot<'_>) -> egui_plot::Plot<'_> {
+    plot.y_grid_spacer(nice_grid).y_axis_formatter(nice_label)
+}
+
+/// The same for the x axis, whose labels egui spaces at least 60 points apart.
+pub fn nice_x(plot: egui_plot::Plot<'_>) -> egui_plot::Plot<'_> {
+    plot.x_grid_spacer(|input| nice_marks(input, 70.0)).x_axis_formatter(nice_label)
+}
+
+fn nice_label(m: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    let decimals = (-m.step_size.log10().floor()).max(0.0) as usize;
+    format!("{:.*}", decimals, m.value)
+}
+
+/// Grid lines at 1-2-5 steps (0.1, 0.2, 0.5, 1, ...) instead of egui_plot's powers of ten, so a
+/// short plot of a signal spanning ±0.7 still gets labels at ±0.5 rather than only at 0: the
+/// labelled level is the finest 1-2-5 step at least 25 points apart (egui labels a y level from
+/// 20 points), the thin lines the finest one at least 8 points apart (`base_step_size`).
+pub fn nice_grid(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
+    nice_marks(input, 25.0)
+}
+
+/// `nice_grid` with the labelled level at least `label_points` apart.
+fn nice_marks(input: egui_plot::GridInput, label_points: f64) -> Vec<egui_plot::GridMark> {
+    let base = input.base_step_size.abs();
+    if !(base.is_finite() && base > 0.0) {
+        return Vec::new();
+    }
+    // The smallest number of the 1-2-5 sequence at or above x.
+    let nice = |x: f64| {
+        let decade = 10f64.powf(x.log10().floor());
+        [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * decade).find(|v| *v >= x * (1.0 - 1e-9)).unwrap_or(10.0 * decade)
+    };
+    // base_step_size is the value span of 8 points (egui_plot's minimum line spacing).
+    let fine = nice(base);
+    let label = nice(base * label_points / 8.0);
+    let coarse = nice(label * 4.0);
+    let (lo, hi) = input.bounds;
+    if (hi - lo) / fine > 10_000.0 {
+        return Vec::new();
+    }
+    let mut marks: Vec<egui_plot::GridMark> = Vec::new();
+    for step in [fine, label, coarse] {
+        let (first, last) = ((lo / step).ceil() as i64, (hi / step).floor() as i64);
+        marks.extend((first..=last).map(|i| egui_plot::GridMark { value: i as f64 * step, step_size: step }));
+    }
+    // One mark per value, with the largest step it belongs to (that decides label and thickness).
+    marks.sort_by(|a, b| a.value.total_cmp(&b.value).then(b.step_size.total_cmp(&a.step_size)));
+    marks.dedup_by(|later, kept| (later.value - kept.value).abs() < 0.1 * fine);
+    marks
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_labelled_grid_level_is_a_one_two_five_step_at_least_25_points_apart() {
+        // A plot 115 points tall spanning ±0.75 g: 8 points are 0.104 g.
+        let base = 1.5 / 115.0 * 8.0;
+        let marks = nice_grid(egui_plot::GridInput { bounds: (-0.75, 0.75), base_step_size: base });
+        let at = |v: f64| marks.iter().find(|m| (m.value - v).abs() < 1e-9).map(|m| m.step_size);
+        // Thin lines every 0.2 g; labels every 0.5 g (38 points); thick lines every 2 g.
+        assert_eq!(at(0.2), Some(0.2));
+        assert_eq!(at(0.5), Some(0.5));
+        assert_eq!(at(-0.5), Some(0.5));
+        assert_eq!(at(0.0), Some(2.0));
+        assert_eq!(at(0.3), None);
+        let values: Vec<f64> = marks.iter().map(|m| m.value).collect();
+        assert!(values.windows(2).all(|w| w[1] > w[0]), "one mark per value, in order: {values:?}");
+    }
+}

@@ -392,7 +392,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
     ui.horizontal_top(|ui| {
         ui.vertical(|ui| {
             ui.set_width(w);
-            Plot::new("diagnose_gap_ay")
+            plots::nice_y(Plot::new("diagnose_gap_ay"))
                 .allow_scroll(false)
                 .height(150.0)
                 .width(w)
@@ -409,7 +409,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
                 });
             match (&rec.torque_nm, &base.torque_nm) {
                 (Some(rt), Some(bt)) => {
-                    Plot::new("diagnose_gap_td")
+                    plots::nice_y(Plot::new("diagnose_gap_td"))
                         .allow_scroll(false)
                         .height(150.0)
                         .width(w)
@@ -431,7 +431,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
         });
         // The torque loop (Td against ay, paper Fig. 8): where the hysteresis differs.
         if let (Some(rt), Some(bt)) = (&rec.torque_nm, &base.torque_nm) {
-            Plot::new("diagnose_gap_loop")
+            plots::nice_x(plots::nice_y(Plot::new("diagnose_gap_loop")))
                 .allow_scroll(false)
                 .height(306.0)
                 .width((ui.available_width() - 4.0).max(200.0))
@@ -484,7 +484,7 @@ fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
             plots::no_torque_note(ui, "no torque residual");
             continue;
         };
-        Plot::new(("diagnose_residual", name))
+        plots::nice_y(Plot::new(("diagnose_residual", name)))
             .allow_scroll(false)
             .height(140.0)
             .link_axis(group, [true, false])
@@ -794,7 +794,7 @@ fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>)
                 p.hline(egui_plot::HLine::new("measurement floor", v).color(plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
             }
         };
-        Plot::new((id, "ay"))
+        plots::nice_y(Plot::new((id, "ay")))
             .allow_scroll(false)
             .height(120.0)
             .width(w)
@@ -807,7 +807,7 @@ fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>)
                 floor_line(p, floor.map(|f| f.lat_acc_g));
             });
         if !td.is_empty() {
-            Plot::new((id, "td"))
+            plots::nice_y(Plot::new((id, "td")))
                 .allow_scroll(false)
                 .height(120.0)
                 .width(w)

@@ -58,9 +58,13 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         ui.vertical(|ui| {
             ui.set_width(w);
             ui.label("steering wheel angle (deg) vs lateral acceleration (g)");
-            Plot::new("loop_angle").height(h).width(w).legend(plots::legend()).x_axis_label("ay (g)").y_axis_label("angle (deg)").show(
-                ui,
-                |p| {
+            plots::nice_x(Plot::new("loop_angle"))
+                .height(h)
+                .width(w)
+                .legend(plots::legend())
+                .x_axis_label("ay (g)")
+                .y_axis_label("angle (deg)")
+                .show(ui, |p| {
                     for (name, l, c) in [("recorded", rec, plots::RECORDED), ("simulated", sim, plots::SIMULATED)] {
                         let Some(l) = l else { continue };
                         p.line(line(name, xy(&l.ay_g, &l.theta_deg, MAX_POINTS), c));
@@ -72,8 +76,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
                     if let (Some(r), Some(s)) = (rec, sim) {
                         misfits(p, (&r.ay_g, Some(&r.theta_deg)), (&s.ay_g, Some(&s.theta_deg)));
                     }
-                },
-            );
+                });
         });
         ui.vertical(|ui| {
             ui.set_width(w);
@@ -83,9 +86,13 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             } else {
                 plots::no_torque_note(ui, "the recording has no torque; the model's loop only");
             }
-            Plot::new("loop_torque").height(h).width(w).legend(plots::legend()).x_axis_label("ay (g)").y_axis_label("torque (Nm)").show(
-                ui,
-                |p| {
+            plots::nice_x(Plot::new("loop_torque"))
+                .height(h)
+                .width(w)
+                .legend(plots::legend())
+                .x_axis_label("ay (g)")
+                .y_axis_label("torque (Nm)")
+                .show(ui, |p| {
                     for (name, l, c) in
                         [("recorded", rec.filter(|_| rec_has_torque), plots::RECORDED), ("simulated", sim, plots::SIMULATED)]
                     {
@@ -101,8 +108,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
                     if let (Some(r), Some(s)) = (rec.filter(|_| rec_has_torque), sim) {
                         misfits(p, (&r.ay_g, r.torque_nm.as_deref()), (&s.ay_g, s.torque_nm.as_deref()));
                     }
-                },
-            );
+                });
         });
     });
 }

@@ -60,7 +60,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     };
     // Shared x axis: only the bottom plot shows its labels, the others save the room.
     let plot = |id: &str| {
-        Plot::new(id)
+        plots::nice_y(Plot::new(id))
             .height(h)
             .link_axis(group, [true, false])
             .link_cursor(group, [true, false])
@@ -146,7 +146,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             plots::no_torque_note(ui, "no torque residual");
         }
     });
-    Plot::new("ts_res_ay")
+    plots::nice_y(Plot::new("ts_res_ay"))
         .height(h2)
         .link_axis(group, [true, false])
         .link_cursor(group, [true, false])
@@ -161,7 +161,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             window_lines(p);
         });
     // The bottom plot also carries the time axis.
-    Plot::new("ts_res_td")
+    plots::nice_y(Plot::new("ts_res_td"))
         .height(h2 + 28.0)
         .link_axis(group, [true, false])
         .link_cursor(group, [true, false])
