@@ -121,6 +121,15 @@ fn synth_fit_diagnose_on_a_hidden_friction() {
     assert!(fr.windows(2).all(|w| w[0] >= w[1]), "not sorted best first: {fr:?}");
     assert_eq!(d["verdict"], "column_friction");
     assert_eq!(cands[0]["effect"], "column_friction");
+    // The floor, and where the base model misses most: a friction the model lacks shows in the torque.
+    has_keys(&d["measurement_floor"], &["lat_acc_g", "torque_nm"], "measurement_floor");
+    let floor = d["measurement_floor"]["torque_nm"].as_f64().expect("floor");
+    let base = d["baseline"]["rms"]["torque_nm"].as_f64().expect("baseline torque RMS");
+    assert!(base > 3.0 * floor, "the base model's torque error {base} is well above the floor {floor}");
+    let misfits = d["largest_misfits"].as_array().expect("misfits");
+    let td: Vec<f64> = misfits.iter().filter(|m| m["channel"] == "torque").map(|m| m["value"].as_f64().expect("value").abs()).collect();
+    assert!(!td.is_empty() && td.windows(2).all(|w| w[0] >= w[1]), "torque misfits, largest first: {td:?}");
+    assert!(td[0] > 0.2, "a 0.3 Nm friction leaves torque misfits of that size: {td:?}");
 
     // The text output says it in words.
     let mut args = vec!["diagnose"];
@@ -130,6 +139,7 @@ fn synth_fit_diagnose_on_a_hidden_friction() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("verdict: column_friction"), "{text}");
     assert!(text.contains("friction above the torque sensor"), "{text}");
+    assert!(text.contains("largest misfits of the base model"), "{text}");
 }
 
 #[test]

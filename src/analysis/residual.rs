@@ -329,6 +329,75 @@ fn summarise(group: String, runs: &[RunResidual], pick: impl Fn(&RunResidual, Ph
     }
 }
 
+/// Indices of the `n` largest |r|, at least `min_gap` apart in `x` (one per misfit, not a cluster
+/// of neighbouring samples), largest first. Non-finite samples are skipped.
+pub fn largest(x: &[f64], r: &[f64], n: usize, min_gap: f64) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..x.len().min(r.len())).filter(|&i| r[i].is_finite()).collect();
+    idx.sort_by(|&a, &b| r[b].abs().total_cmp(&r[a].abs()));
+    let mut out: Vec<usize> = Vec::new();
+    for i in idx {
+        if out.len() >= n {
+            break;
+        }
+        if out.iter().all(|&j| (x[j] - x[i]).abs() > min_gap) {
+            out.push(i);
+        }
+    }
+    out
+}
+
+/// Which signal a misfit is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Channel {
+    LatAcc,
+    Torque,
+}
+
+/// One place where the model misses the recording most.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Misfit {
+    pub channel: Channel,
+    /// Index into `ResidualReport::runs`.
+    pub run: usize,
+    pub source: String,
+    pub t: f64,
+    /// 2 Hz filtered residual there (recorded - simulated): g for ay, Nm for Td.
+    pub value: f64,
+    pub phase: Phase,
+}
+
+impl ResidualReport {
+    /// The `n` largest misfits of each signal over all runs, at least a second apart within a
+    /// run, on the residual filtered at 2 Hz as the RMS errors are (the raw residual's peaks are
+    /// sensor noise). Largest first per signal.
+    pub fn largest_misfits(&self, n: usize) -> Vec<Misfit> {
+        let mut out = Vec::new();
+        for channel in [Channel::LatAcc, Channel::Torque] {
+            let mut all: Vec<Misfit> = Vec::new();
+            for (k, run) in self.runs.iter().enumerate() {
+                let Some(r) = (match channel {
+                    Channel::LatAcc => Some(&run.lat_acc_g),
+                    Channel::Torque => run.torque_nm.as_ref(),
+                }) else {
+                    continue;
+                };
+                let t = &run.t;
+                let fs =
+                    (t.len().saturating_sub(1)) as f64 / (t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0)).max(1e-9);
+                let f = butterworth::lowpass_zero_phase(r, fs, PHASE_FILTER_HZ).unwrap_or_else(|_| r.clone());
+                for i in largest(t, &f, n, 1.0) {
+                    all.push(Misfit { channel, run: k, source: run.source.clone(), t: t[i], value: f[i], phase: run.phase[i] });
+                }
+            }
+            all.sort_by(|a, b| b.value.abs().total_cmp(&a.value.abs()));
+            all.truncate(n);
+            out.extend(all);
+        }
+        out
+    }
+}
+
 /// Resolution of a quantised signal: its smallest non-zero step between samples, when at least
 /// 90 % of the non-zero steps are whole multiples of it (an encoder, or a logger's fixed decimals);
 /// None for a signal that is not quantised.
@@ -404,6 +473,17 @@ pub fn measurement_floor(data: &FitData, params: &Params) -> Result<Rms, FitErro
 mod tests {
     use super::*;
     use crate::synth::Rng;
+
+    #[test]
+    fn the_largest_misfits_are_distinct_peaks_largest_first() {
+        let t: Vec<f64> = (0..1000).map(|i| i as f64 * 0.01).collect();
+        // Two bumps, at 2 s (height 1) and 7 s (height -3), on a flat residual.
+        let r: Vec<f64> = t.iter().map(|&x| (-(x - 2.0f64).powi(2) / 0.02).exp() - 3.0 * (-(x - 7.0f64).powi(2) / 0.02).exp()).collect();
+        let got = largest(&t, &r, 3, 1.0);
+        assert_eq!(got.len(), 3);
+        assert!((t[got[0]] - 7.0).abs() < 1e-9 && (t[got[1]] - 2.0).abs() < 1e-9, "{got:?}");
+        assert!((t[got[2]] - 7.0).abs() > 1.0 && (t[got[2]] - 2.0).abs() > 1.0, "the third mark is away from both peaks");
+    }
 
     #[test]
     fn a_quantised_angle_is_recognised_with_its_step() {

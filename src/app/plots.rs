@@ -66,22 +66,8 @@ pub fn fmt_opt(v: Option<f64>, decimals: usize, unit: &str) -> String {
     }
 }
 
-/// Indices of the `n` largest |r|, at least `min_gap` apart in `x` (one mark per misfit, not a
-/// cluster of neighbouring samples).
-pub fn worst(x: &[f64], r: &[f64], n: usize, min_gap: f64) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..x.len().min(r.len())).filter(|&i| r[i].is_finite()).collect();
-    idx.sort_by(|&a, &b| r[b].abs().total_cmp(&r[a].abs()));
-    let mut out: Vec<usize> = Vec::new();
-    for i in idx {
-        if out.len() >= n {
-            break;
-        }
-        if out.iter().all(|&j| (x[j] - x[i]).abs() > min_gap) {
-            out.push(i);
-        }
-    }
-    out
-}
+/// Indices of the `n` largest |r|, at least `min_gap` apart in `x` (the library's definition).
+pub use crate::analysis::residual::largest as worst;
 
 /// The crosses that mark the largest misfits, in every view alike.
 pub fn misfit_marks(pts: Vec<[f64; 2]>) -> Points<'static> {

@@ -10,6 +10,7 @@ use serde_json::{json, Map, Value};
 use super::{apply_effect, build_params, ModelArgs};
 use crate::analysis::diagnose::{self, Conclusion, DiagnoseConfig, Diagnosis};
 use crate::analysis::fit::{self, FitConfig, FitData, FitMode, FitResult, Rms, DEFAULT_FREE};
+use crate::analysis::residual;
 use crate::data::{self, Recording};
 use crate::model::{EffectDef, Params, EFFECTS, P};
 use crate::preset::Preset;
@@ -362,6 +363,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
     json!({
         "baseline": {"rms": rms_json(&d.baseline.rms_after), "rms_start": rms_json(&d.baseline.rms_before), "parameters": base_params, "warnings": d.baseline.warnings, "structured": d.baseline_residual.structured},
         "measurement_floor": rms_json(&d.floor),
+        "largest_misfits": d.baseline_residual.largest_misfits(3),
         "candidates": cands,
         "verdict": d.verdict,
         "conclusion": match d.conclusion { Conclusion::Found => "found", Conclusion::Noise => "noise", Conclusion::Unexplained => "unexplained" },
@@ -419,6 +421,14 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     for g in &d.baseline_residual.by_phase {
         let td = g.torque_rms_nm.map_or(String::new(), |t| format!(", {t:.3} Nm"));
         println!("  residual during {:28} {:.4} g{td} (raw, {} samples)", g.group, g.lat_acc_rms_g, g.samples);
+    }
+    println!("largest misfits of the base model (2 Hz filtered residual, recorded - simulated):");
+    for m in d.baseline_residual.largest_misfits(3) {
+        let (what, unit) = match m.channel {
+            residual::Channel::LatAcc => ("ay", "g"),
+            residual::Channel::Torque => ("Td", "Nm"),
+        };
+        println!("  {what} {:+.4} {unit} at {:.2} s in {} ({})", m.value, m.t, m.source, m.phase.label());
     }
     println!("candidates, best first:");
     for (i, c) in d.candidates.iter().enumerate() {
