@@ -239,7 +239,7 @@ fn grid(ui: &mut egui::Ui, c: &mut SweepConfig, enabled: bool) {
             });
             ui.horizontal(|ui| {
                 if ui.button("Paper grid").on_hover_text("every Table 5 parameter at every speed and cone distance (Table 8)").clicked() {
-                    let sim = c.sim.clone();
+                    let sim = c.sim;
                     *c = SweepConfig { sim, ..SweepConfig::default() };
                 }
                 if c.speeds_kmh.is_empty() || c.cone_distances_m.is_empty() || c.parameters.is_empty() {
