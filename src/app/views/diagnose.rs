@@ -376,7 +376,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
     };
     ui.label(RichText::new(if with.is_some() { "Closing the gap" } else { "Recorded against the fitted base model" }).strong());
     ui.label(
-        RichText::new("2 Hz filtered as the RMS errors are (SPEC §8); crosses: the base model's largest misfits, on the recording").weak(),
+        RichText::new("2 Hz filtered as the RMS errors are (SPEC §8); crosses: the base model's largest misfits, on the recording; the legend of the ay plot holds for all three").weak(),
     );
     let t = &run.t;
     let ay_res: Vec<f64> = rec.lat_acc_g.iter().zip(&base.lat_acc_g).map(|(a, b)| a - b).collect();
@@ -416,7 +416,6 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
                         .link_axis(group, [true, false])
                         .x_axis_label("time (s)")
                         .y_axis_label("Td (Nm)")
-                        .legend(plots::legend())
                         .show(ui, |p| {
                             p.line(line("recorded", xy(t, rt, 2000), plots::RECORDED));
                             p.line(line("base model", xy(t, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
@@ -437,7 +436,6 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
                 .width((ui.available_width() - 4.0).max(200.0))
                 .x_axis_label("ay (g)")
                 .y_axis_label("Td (Nm)")
-                .legend(plots::legend())
                 .show(ui, |p| {
                     p.line(line("recorded", xy(&rec.lat_acc_g, rt, 2000), plots::RECORDED));
                     p.line(line("base model", xy(&base.lat_acc_g, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
@@ -484,26 +482,29 @@ fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
             plots::no_torque_note(ui, "no torque residual");
             continue;
         };
-        plots::nice_y(Plot::new(("diagnose_residual", name)))
+        let mut plot = plots::nice_y(Plot::new(("diagnose_residual", name)))
             .allow_scroll(false)
             .height(140.0)
             .link_axis(group, [true, false])
-            .y_axis_label(name)
-            .legend(plots::legend())
-            .show(ui, |p| {
-                p.line(line("residual", xy(&run.t, res, 2000), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
-                if let Some(fr) = &filt {
-                    p.line(line("filtered", xy(&run.t, fr, 2000), plots::RESIDUAL).width(2.0));
-                    let idx = worst(&run.t, fr, 4, 1.0);
-                    p.points(misfit_marks(idx.iter().map(|&i| [run.t[i], fr[i]]).collect()));
-                }
-                if let Some(sig) = sig {
-                    p.line(
-                        line(format!("{} signature", s.shown.unwrap_or("")), xy(&run.t, sig, 2000), plots::SIMULATED)
-                            .style(egui_plot::LineStyle::dashed_loose()),
-                    );
-                }
-            });
+            .y_axis_label(name);
+        // One legend for both (the Td plot's lines are the same kinds).
+        if name.starts_with("ay") {
+            plot = plot.legend(plots::legend());
+        }
+        plot.show(ui, |p| {
+            p.line(line("residual", xy(&run.t, res, 2000), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
+            if let Some(fr) = &filt {
+                p.line(line("filtered", xy(&run.t, fr, 2000), plots::RESIDUAL).width(2.0));
+                let idx = worst(&run.t, fr, 4, 1.0);
+                p.points(misfit_marks(idx.iter().map(|&i| [run.t[i], fr[i]]).collect()));
+            }
+            if let Some(sig) = sig {
+                p.line(
+                    line(format!("{} signature", s.shown.unwrap_or("")), xy(&run.t, sig, 2000), plots::SIMULATED)
+                        .style(egui_plot::LineStyle::dashed_loose()),
+                );
+            }
+        });
     }
 }
 
