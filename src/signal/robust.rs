@@ -257,12 +257,48 @@ fn sample_std(v: &[f64]) -> f64 {
 
 /// Weighted least squares (MATLAB `wfit`): QR of `sqrt(w).*X`; `None` if rank deficient.
 fn weighted_fit(x: &[Vec<f64>], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
+    // A line (intercept + one predictor), every metric's fit: closed form, no QR per iteration.
+    if x.len() == 2 {
+        return weighted_line(&x[1], y, w);
+    }
     let sw: Vec<f64> = w.iter().map(|v| v.sqrt()).collect();
     let xw: Vec<Vec<f64>> = x.iter().map(|col| col.iter().zip(&sw).map(|(a, s)| a * s).collect()).collect();
     let yw: Vec<f64> = y.iter().zip(&sw).map(|(a, s)| a * s).collect();
     let p = xw.len();
     let qr = Qr::new(xw);
     (qr.rank() == p).then(|| qr.solve(&yw))
+}
+
+/// Weighted least squares of y = b0 + b1 x in closed form from centred sums (two passes, no
+/// allocation but the result): the solution the QR of sqrt(w) [1 x] gives, with the same rank
+/// test. For two columns with Gram matrix G, pivoted QR has |r00| = the larger column norm and
+/// |r11| = sqrt(det G) / |r00|, with det G = (sum w) (sum w (x - xm)^2); rank 2 needs |r11| above
+/// n eps |r00|.
+fn weighted_line(x: &[f64], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
+    let (mut sw, mut swx, mut swy, mut swxx) = (0.0, 0.0, 0.0, 0.0);
+    for ((&xi, &yi), &wi) in x.iter().zip(y).zip(w) {
+        sw += wi;
+        swx += wi * xi;
+        swy += wi * yi;
+        swxx += wi * xi * xi;
+    }
+    if !(sw > 0.0) {
+        return None;
+    }
+    let (xm, ym) = (swx / sw, swy / sw);
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for ((&xi, &yi), &wi) in x.iter().zip(y).zip(w) {
+        let dx = xi - xm;
+        sxx += wi * dx * dx;
+        sxy += wi * dx * (yi - ym);
+    }
+    let r00_sq = sw.max(swxx);
+    let tol = x.len().max(2) as f64 * f64::EPSILON;
+    if !((sw * sxx).sqrt() > tol * r00_sq) {
+        return None;
+    }
+    let b1 = sxy / sxx;
+    Some(vec![ym - b1 * xm, b1])
 }
 
 /// Householder QR with column pivoting, `X P = Q R`, for a tall `n x p` matrix
