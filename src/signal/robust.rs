@@ -282,7 +282,8 @@ fn weighted_line(x: &[f64], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
         swy += wi * yi;
         swxx += wi * xi * xi;
     }
-    if !(sw > 0.0) {
+    // (Weights are finite and non-negative, so sum w is a number.)
+    if sw <= 0.0 {
         return None;
     }
     let (xm, ym) = (swx / sw, swy / sw);
@@ -294,7 +295,8 @@ fn weighted_line(x: &[f64], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
     }
     let r00_sq = sw.max(swxx);
     let tol = x.len().max(2) as f64 * f64::EPSILON;
-    if !((sw * sxx).sqrt() > tol * r00_sq) {
+    let r11_r00 = (sw * sxx).sqrt();
+    if r11_r00.is_nan() || r11_r00 <= tol * r00_sq {
         return None;
     }
     let b1 = sxy / sxx;
