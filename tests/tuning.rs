@@ -82,3 +82,25 @@ fn a_preset_that_already_matches_gets_no_change() {
     assert_eq!(t.steps.len(), 1, "proposed changes on a matching preset: {:?}", t.steps.iter().map(|s| &s.changes).collect::<Vec<_>>());
     assert!(t.stopped.as_deref().unwrap_or("").starts_with("No change needed"), "{:?}", t.stopped);
 }
+
+/// The window's progress bar and Cancel: a session start and its proposal count exactly the
+/// closed-loop runs `runs_for_step` announces, and a cancelled step stops with `CANCELLED`
+/// without running the rest.
+#[test]
+fn a_step_counts_its_closed_loop_runs_and_stops_when_cancelled() {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use steertune::analysis::tune::{propose, runs_for_step, start_session, take_step, Control, CANCELLED};
+    let runs = runs_of(&preset("paper-sim-b"));
+    let cfg = SimConfig::default();
+    let (cancel, done) = (AtomicBool::new(false), AtomicUsize::new(0));
+    let ctl = Control { cancel: &cancel, runs_done: Some(&done) };
+    let s0 = start_session(&preset("paper-nominal"), &runs, &cfg, ctl).unwrap();
+    let p = propose(&s0.params, &s0.comparison, &cfg, ctl).unwrap();
+    assert_eq!(done.load(Ordering::Relaxed), runs_for_step(runs.len()));
+    assert!(!p.changes.is_empty());
+    cancel.store(true, Ordering::Relaxed);
+    done.store(0, Ordering::Relaxed);
+    let e = take_step(&s0, 1, &p.changes, &cfg, ctl).unwrap_err();
+    assert_eq!(e, CANCELLED);
+    assert_eq!(done.load(Ordering::Relaxed), 0, "no run after the cancel");
+}

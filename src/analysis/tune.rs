@@ -16,7 +16,7 @@
 //! at the repeatability of the recordings, the proposal is "no change needed".
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -172,7 +172,7 @@ fn b_key(b: f64) -> u32 {
 /// lateral acceleration before its range is taken (mean of a few fixed-seed realisations). The
 /// regression metrics are unbiased by noise in their dependent variable and use the clean signal.
 pub fn compare(params: &Params, runs: &[CarRun], cfg: &SimConfig) -> Result<Comparison, String> {
-    compare_cancellable(params, runs, cfg, &NEVER)
+    compare_cancellable(params, runs, cfg, Control::none())
 }
 
 /// The error of a step that was cancelled (the window discards the step quietly).
@@ -181,8 +181,31 @@ pub const CANCELLED: &str = "the tuning step was cancelled";
 /// A cancel flag nobody sets, for callers that do not cancel.
 static NEVER: AtomicBool = AtomicBool::new(false);
 
-/// `compare`, stopping with `CANCELLED` before any further run once `cancel` is set.
-fn compare_cancellable(params: &Params, runs: &[CarRun], cfg: &SimConfig, cancel: &AtomicBool) -> Result<Comparison, String> {
+/// What a caller on another thread shares with a tuning computation: a cancel flag it may set
+/// (the work stops before its next closed-loop run) and a counter of the closed-loop runs done,
+/// for a progress bar. `runs_for_step` says how many a step will take.
+#[derive(Clone, Copy)]
+pub struct Control<'a> {
+    pub cancel: &'a AtomicBool,
+    pub runs_done: Option<&'a AtomicUsize>,
+}
+
+impl Control<'_> {
+    /// Neither cancelled nor watched.
+    pub fn none() -> Control<'static> {
+        Control { cancel: &NEVER, runs_done: None }
+    }
+}
+
+/// Closed-loop runs of `take_step` (or `start_session`) followed by `propose` for a car with
+/// `car_runs` runs: the comparison, then one per tunable parameter for the Jacobian.
+pub fn runs_for_step(car_runs: usize) -> usize {
+    car_runs * (1 + tunable().len())
+}
+
+/// `compare`, stopping with `CANCELLED` before any further run once `ctl.cancel` is set.
+fn compare_cancellable(params: &Params, runs: &[CarRun], cfg: &SimConfig, ctl: Control<'_>) -> Result<Comparison, String> {
+    let cancel = ctl.cancel;
     let sims: Vec<CourseResult> = runs
         .par_iter()
         .enumerate()
@@ -200,6 +223,9 @@ fn compare_cancellable(params: &Params, runs: &[CarRun], cfg: &SimConfig, cancel
                     sum += metrics::of_course_run(&noisy).map_err(|e| e.to_string())?.lat_acc_range_g;
                 }
                 c.metrics.lat_acc_range_g = sum / NOISE_REALISATIONS as f64;
+            }
+            if let Some(done) = ctl.runs_done {
+                done.fetch_add(1, Ordering::Relaxed);
             }
             Ok(c)
         })
@@ -520,7 +546,7 @@ fn group_mean_rel_error(c: &Comparison, g: Group) -> f64 {
 }
 
 /// Propose the next tuning step from the current parameters and their comparison with the car.
-pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig, cancel: &AtomicBool) -> Result<Proposal, String> {
+pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig, ctl: Control<'_>) -> Result<Proposal, String> {
     let runs: Vec<CarRun> = current.runs.iter().map(|r| r.run.clone()).collect();
     let scale = Scales::of(current);
     let res = residuals(current, &scale);
@@ -535,7 +561,7 @@ pub fn propose(params: &Params, current: &Comparison, cfg: &SimConfig, cancel: &
         .map(|&p| {
             let mut q = *params;
             q[p] *= 1.0 + H;
-            let c = compare_cancellable(&q, &runs, cfg, cancel)?;
+            let c = compare_cancellable(&q, &runs, cfg, ctl)?;
             let (m, _) = scaled_values(&c.runs, true, &scale);
             let (m0, _) = scaled_values(&current.runs, true, &scale);
             Ok(m.iter().zip(&m0).map(|(a, b)| (a - b) / H).collect())
@@ -666,17 +692,17 @@ pub fn step_name(i: usize) -> String {
 }
 
 /// The first step of a session: the starting parameters against the car.
-pub fn start_session(params: &Params, runs: &[CarRun], cfg: &SimConfig, cancel: &AtomicBool) -> Result<TuningStep, String> {
-    let c = compare_cancellable(params, runs, cfg, cancel)?;
+pub fn start_session(params: &Params, runs: &[CarRun], cfg: &SimConfig, ctl: Control<'_>) -> Result<TuningStep, String> {
+    let c = compare_cancellable(params, runs, cfg, ctl)?;
     Ok(TuningStep { name: step_name(0), params: *params, changes: BTreeMap::new(), rms: c.rms.clone(), reasons: vec![], comparison: c })
 }
 
 /// Accept (possibly edited) changes: simulate them and make the next step.
-pub fn take_step(prev: &TuningStep, index: usize, changes: &[Change], cfg: &SimConfig, cancel: &AtomicBool) -> Result<TuningStep, String> {
+pub fn take_step(prev: &TuningStep, index: usize, changes: &[Change], cfg: &SimConfig, ctl: Control<'_>) -> Result<TuningStep, String> {
     let params = apply(&prev.params, &changes.iter().map(|c| (c.id, c.pct)).collect::<Vec<_>>());
     params.validate().map_err(|e| e.to_string())?;
     let runs: Vec<CarRun> = prev.comparison.runs.iter().map(|r| r.run.clone()).collect();
-    let c = compare_cancellable(&params, &runs, cfg, cancel)?;
+    let c = compare_cancellable(&params, &runs, cfg, ctl)?;
     Ok(TuningStep {
         name: step_name(index),
         params,
@@ -703,23 +729,23 @@ pub struct TuningRun {
 /// Apply up to `steps` proposals automatically. A step whose simulated misfit is not lower than
 /// its predecessor's is retried at half size once, then the session stops.
 pub fn auto_tune(params: &Params, runs: &[CarRun], steps: usize, cfg: &SimConfig) -> Result<TuningRun, String> {
-    let mut out = vec![start_session(params, runs, cfg, &NEVER)?];
+    let mut out = vec![start_session(params, runs, cfg, Control::none())?];
     let mut stopped = None;
     for i in 1..=steps {
         let prev = out.last().expect("start step");
-        let prop = propose(&prev.params, &prev.comparison, cfg, &NEVER)?;
+        let prop = propose(&prev.params, &prev.comparison, cfg, Control::none())?;
         if prop.no_change_needed {
             stopped = Some(prop.summary);
             break;
         }
-        let mut next = take_step(prev, i, &prop.changes, cfg, &NEVER)?;
+        let mut next = take_step(prev, i, &prop.changes, cfg, Control::none())?;
         if misfit(&next.comparison, &prev.comparison) >= misfit(&prev.comparison, &prev.comparison) {
             let half: Vec<Change> = prop
                 .changes
                 .iter()
                 .map(|c| Change { pct: c.pct / 2.0, reason: format!("{} (halved: the full step overshot)", c.reason), ..c.clone() })
                 .collect();
-            next = take_step(prev, i, &half, cfg, &NEVER)?;
+            next = take_step(prev, i, &half, cfg, Control::none())?;
             if misfit(&next.comparison, &prev.comparison) >= misfit(&prev.comparison, &prev.comparison) {
                 stopped = Some(format!("Stopped: the proposed step ({}) did not lower the simulated misfit, even at half size; the linear prediction does not hold here.", prop.summary));
                 break;

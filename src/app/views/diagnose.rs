@@ -679,7 +679,7 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
                             g.traces = Some((k, tr));
                         }
                     }
-                    ctx.progress(it.iteration, 0);
+                    ctx.progress(it.iteration, FitConfig::default().max_iterations);
                 };
                 let result = fit(&data, &start, &FitConfig::default(), &mut obs, &ctx.cancel).map_err(|e| e.to_string())?;
                 // A cancelled fit stops with half-fitted parameters: nothing to apply.
@@ -697,6 +697,15 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
         if let Some((_, _, t)) = &app.diagnose.fit_task {
             ui.spinner();
             ui.label(RichText::new("fitting…").color(plots::WARN));
+            // Iterations so far against the limit (a converging fit stops well before it).
+            let (done, limit) = t.progress();
+            if limit > 0 {
+                ui.add(
+                    egui::ProgressBar::new(done as f32 / limit as f32)
+                        .desired_width(160.0)
+                        .text(format!("iteration {done} (at most {limit})")),
+                );
+            }
             if ui.add_enabled(!t.cancelling(), egui::Button::new("Cancel fit")).clicked() {
                 t.request_cancel();
             }

@@ -13,7 +13,9 @@ use std::path::Path;
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{LineStyle, Plot};
 
-use crate::analysis::tune::{propose, start_session, take_step, tunable, CarRun, Change, Proposal, SpeedFits, TuningStep, CANCELLED};
+use crate::analysis::tune::{
+    propose, runs_for_step, start_session, take_step, tunable, CarRun, Change, Control, Proposal, SpeedFits, TuningStep, CANCELLED,
+};
 use crate::model::P;
 use crate::preset::Preset;
 use crate::signal::robust::poly_eval;
@@ -96,8 +98,10 @@ impl State {
         let index = self.steps.len();
         self.task = Some(Task::spawn("tuning step", waker, move |ctx| {
             let cfg = SimConfig::default();
-            let step = take_step(&prev, index, &changes, &cfg, &ctx.cancel)?;
-            let proposal = propose(&step.params, &step.comparison, &cfg, &ctx.cancel);
+            ctx.progress(0, runs_for_step(prev.comparison.runs.len()));
+            let ctl = Control { cancel: &ctx.cancel, runs_done: Some(&ctx.done) };
+            let step = take_step(&prev, index, &changes, &cfg, ctl)?;
+            let proposal = propose(&step.params, &step.comparison, &cfg, ctl);
             if ctx.cancel.load(std::sync::atomic::Ordering::Relaxed) {
                 return Err(CANCELLED.into());
             }
@@ -153,8 +157,10 @@ fn header(ui: &mut egui::Ui, app: &mut App, car: &str, car_runs: Vec<CarRun>) {
             app.tuning.error = None;
             app.tuning.task = Some(Task::spawn("tuning session", app.waker(), move |ctx| {
                 let cfg = SimConfig::default();
-                let step = start_session(&params, &car_runs, &cfg, &ctx.cancel)?;
-                let proposal = propose(&step.params, &step.comparison, &cfg, &ctx.cancel);
+                ctx.progress(0, runs_for_step(car_runs.len()));
+                let ctl = Control { cancel: &ctx.cancel, runs_done: Some(&ctx.done) };
+                let step = start_session(&params, &car_runs, &cfg, ctl)?;
+                let proposal = propose(&step.params, &step.comparison, &cfg, ctl);
                 if ctx.cancel.load(std::sync::atomic::Ordering::Relaxed) {
                     return Err(CANCELLED.into());
                 }
@@ -167,6 +173,14 @@ fn header(ui: &mut egui::Ui, app: &mut App, car: &str, car_runs: Vec<CarRun>) {
             // The step's runs check the flag before each closed-loop run, so this stops within
             // one run (tens of ms); the history is left as it was.
             if let Some(t) = &app.tuning.task {
+                let (done, total) = t.progress();
+                if total > 0 {
+                    ui.add(
+                        egui::ProgressBar::new(done as f32 / total as f32)
+                            .desired_width(160.0)
+                            .text(format!("{done} / {total} closed-loop runs")),
+                    );
+                }
                 if ui.add_enabled(!t.cancelling(), egui::Button::new("Cancel")).on_hover_text("stop the step being simulated").clicked() {
                     t.request_cancel();
                 }
