@@ -254,18 +254,16 @@ fn controls(ui: &mut egui::Ui, app: &mut App, car: &str) {
         if app.diagnose.task.is_some() {
             let stage = app.diagnose.live.lock().map(|g| g.0.clone()).unwrap_or_default();
             ui.spinner();
-            ui.label(RichText::new(stage).color(plots::WARN));
+            // Cancel and the bar first, at fixed places: the stage text after them changes width.
             if let Some(t) = &app.diagnose.task {
-                let (done, total) = t.progress();
-                if total > 0 {
-                    ui.add(
-                        egui::ProgressBar::new(done as f32 / total as f32).desired_width(160.0).text(format!("{done} / {total} refits")),
-                    );
-                }
                 if ui.add_enabled(!t.cancelling(), egui::Button::new("Cancel")).clicked() {
                     t.request_cancel();
                 }
+                let (done, total) = t.progress();
+                let frac = if total > 0 { done as f32 / total as f32 } else { 0.0 };
+                ui.add(egui::ProgressBar::new(frac).desired_width(160.0).text(format!("{done} / {total} refits")));
             }
+            ui.label(RichText::new(stage).color(plots::WARN));
         }
     });
     // The baseline fit's error falling while it runs.
@@ -698,14 +696,10 @@ fn add_it(ui: &mut egui::Ui, app: &mut App, f: &Found) {
             ui.spinner();
             ui.label(RichText::new("fitting…").color(plots::WARN));
             // Iterations so far against the limit (a converging fit stops well before it).
+            // Always drawn while running, so Cancel fit beside it stays where it is.
             let (done, limit) = t.progress();
-            if limit > 0 {
-                ui.add(
-                    egui::ProgressBar::new(done as f32 / limit as f32)
-                        .desired_width(160.0)
-                        .text(format!("iteration {done} (at most {limit})")),
-                );
-            }
+            let frac = if limit > 0 { done as f32 / limit as f32 } else { 0.0 };
+            ui.add(egui::ProgressBar::new(frac).desired_width(180.0).text(format!("iteration {done} (at most {limit})")));
             if ui.add_enabled(!t.cancelling(), egui::Button::new("Cancel fit")).clicked() {
                 t.request_cancel();
             }

@@ -173,14 +173,11 @@ fn header(ui: &mut egui::Ui, app: &mut App, car: &str, car_runs: Vec<CarRun>) {
             // The step's runs check the flag before each closed-loop run, so this stops within
             // one run (tens of ms); the history is left as it was.
             if let Some(t) = &app.tuning.task {
+                // Always drawn while running, so the Cancel button beside it does not move when
+                // the worker announces its total.
                 let (done, total) = t.progress();
-                if total > 0 {
-                    ui.add(
-                        egui::ProgressBar::new(done as f32 / total as f32)
-                            .desired_width(160.0)
-                            .text(format!("{done} / {total} closed-loop runs")),
-                    );
-                }
+                let frac = if total > 0 { done as f32 / total as f32 } else { 0.0 };
+                ui.add(egui::ProgressBar::new(frac).desired_width(180.0).text(format!("{done} / {total} closed-loop runs")));
                 if ui.add_enabled(!t.cancelling(), egui::Button::new("Cancel")).on_hover_text("stop the step being simulated").clicked() {
                     t.request_cancel();
                 }
