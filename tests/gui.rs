@@ -614,6 +614,24 @@ fn settle_long(h: &mut Harness<'_, App>, limit: Duration) {
     settle(h);
 }
 
+/// Select a demo car's first run with the car's base preset as the parameters, open the
+/// diagnose view and click Diagnose; returns that preset.
+fn start_diagnosis(h: &mut Harness<'_, App>, car: &str) -> Preset {
+    let (preset, _) = Preset::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/cars").join(format!("{car}.json"))).unwrap();
+    {
+        let app = h.state_mut();
+        let id = app.runs.runs.iter().find(|r| r.car() == car).map(|r| r.id).unwrap_or_else(|| panic!("the demo has {car}"));
+        app.selected = Some(id);
+        app.params = preset.params;
+    }
+    settle(h);
+    h.get_by_label(View::Diagnose.label()).click();
+    h.step();
+    h.get_by_label("Diagnose").click();
+    h.step();
+    preset
+}
+
 /// The parameters the demo car's data was generated with (its TRUTH.json, which the window never
 /// reads): the error they leave on the recordings is the floor any model can reach.
 fn demo_truth(car: &str) -> Params {
@@ -630,18 +648,7 @@ fn demo_truth(car: &str) -> Params {
 fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noise_floor() {
     let mut h = demo_app();
     let car = "demo-hatch-1330";
-    let (preset, _) = Preset::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/cars").join(format!("{car}.json"))).unwrap();
-    {
-        let app = h.state_mut();
-        let id = app.runs.runs.iter().find(|r| r.car() == car).map(|r| r.id).expect("the demo has the hatch");
-        app.selected = Some(id);
-        app.params = preset.params;
-    }
-    settle(&mut h);
-    h.get_by_label(View::Diagnose.label()).click();
-    h.step();
-    h.get_by_label("Diagnose").click();
-    h.step();
+    let preset = start_diagnosis(&mut h, car);
     assert!(h.state().diagnose.running(), "the diagnosis runs in the background");
     // The rest of the window stays usable meanwhile: another view draws.
     h.get_by_label(View::TimeSeries.label()).click();
@@ -708,19 +715,7 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
 #[test]
 fn a_car_with_nothing_missing_gets_no_effect_promoted() {
     let mut h = demo_app();
-    let car = "demo-small-970";
-    let (preset, _) = Preset::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/cars").join(format!("{car}.json"))).unwrap();
-    {
-        let app = h.state_mut();
-        let id = app.runs.runs.iter().find(|r| r.car() == car).map(|r| r.id).expect("the demo has the clean car");
-        app.selected = Some(id);
-        app.params = preset.params;
-    }
-    settle(&mut h);
-    h.get_by_label(View::Diagnose.label()).click();
-    h.step();
-    h.get_by_label("Diagnose").click();
-    h.step();
+    start_diagnosis(&mut h, "demo-small-970");
     settle_long(&mut h, Duration::from_secs(900));
     let d = &h.state().diagnose.found.as_ref().expect("a diagnosis").diagnosis;
     assert_eq!(d.verdict, None, "{}", d.summary);

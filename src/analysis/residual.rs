@@ -383,8 +383,7 @@ impl ResidualReport {
                     continue;
                 };
                 let t = &run.t;
-                let fs =
-                    (t.len().saturating_sub(1)) as f64 / (t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0)).max(1e-9);
+                let fs = 1.0 / crate::signal::median_step(t).unwrap_or(0.01);
                 let f = butterworth::lowpass_zero_phase(r, fs, PHASE_FILTER_HZ).unwrap_or_else(|_| r.clone());
                 for i in largest(t, &f, n, 1.0) {
                     all.push(Misfit { channel, run: k, source: run.source.clone(), t: t[i], value: f[i], phase: run.phase[i] });

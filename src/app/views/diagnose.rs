@@ -78,6 +78,34 @@ pub struct Found {
     pub recorded: Vec<Traces>,
     /// The fitted base model.
     pub base: Vec<Traces>,
+    /// Per run: recorded - base model (both filtered) and its largest misfits.
+    pub gaps: Vec<Gap>,
+}
+
+/// The filtered residual of the base model on one run and where it is largest (computed once,
+/// in the worker, not in every frame).
+pub struct Gap {
+    pub lat_acc_g: Vec<f64>,
+    pub torque_nm: Option<Vec<f64>>,
+    pub worst_lat_acc: Vec<usize>,
+    pub worst_torque: Vec<usize>,
+}
+
+/// Misfits marked per signal and run.
+const MISFIT_MARKS: usize = 4;
+
+impl Gap {
+    fn of(t: &[f64], rec: &Traces, base: &Traces) -> Gap {
+        let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<f64>>();
+        let lat_acc_g = diff(&rec.lat_acc_g, &base.lat_acc_g);
+        let torque_nm = rec.torque_nm.as_deref().zip(base.torque_nm.as_deref()).map(|(a, b)| diff(a, b));
+        Gap {
+            worst_lat_acc: worst(t, &lat_acc_g, MISFIT_MARKS, 1.0),
+            worst_torque: torque_nm.as_deref().map(|r| worst(t, r, MISFIT_MARKS, 1.0)).unwrap_or_default(),
+            lat_acc_g,
+            torque_nm,
+        }
+    }
 }
 
 /// A finished "add the effect" fit.
@@ -246,9 +274,10 @@ fn controls(ui: &mut egui::Ui, app: &mut App, car: &str) {
                 }
                 let base = simulate(&data, &d.baseline.params, SteeringMode::Compliant, DEFAULT_DT).map_err(|e| e.to_string())?;
                 let signatures = signatures(&data, &d, &base);
-                let recorded = data.runs.iter().map(Traces::recorded).collect();
-                let base = (0..data.runs.len()).map(|k| Traces::simulated(&data, &base, k)).collect();
-                Ok(Found { data, diagnosis: d, signatures, recorded, base })
+                let recorded: Vec<Traces> = data.runs.iter().map(Traces::recorded).collect();
+                let base: Vec<Traces> = (0..data.runs.len()).map(|k| Traces::simulated(&data, &base, k)).collect();
+                let gaps = (0..data.runs.len()).map(|k| Gap::of(&data.runs[k].input.t_recorded, &recorded[k], &base[k])).collect();
+                Ok(Found { data, diagnosis: d, signatures, recorded, base, gaps })
             }));
         }
         if app.diagnose.task.is_some() {
@@ -377,11 +406,8 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
         RichText::new("2 Hz filtered as the RMS errors are (SPEC §8); crosses: the base model's largest misfits, on the recording; the legend of the ay plot holds for all three").weak(),
     );
     let t = &run.t;
-    let ay_res: Vec<f64> = rec.lat_acc_g.iter().zip(&base.lat_acc_g).map(|(a, b)| a - b).collect();
-    let td_res: Option<Vec<f64>> =
-        rec.torque_nm.as_ref().zip(base.torque_nm.as_ref()).map(|(a, b)| a.iter().zip(b).map(|(x, y)| x - y).collect());
-    let ay_worst = worst(t, &ay_res, 4, 1.0);
-    let td_worst = td_res.as_ref().map(|r| worst(t, r, 4, 1.0)).unwrap_or_default();
+    let Some(gap) = f.gaps.get(k) else { return };
+    let (ay_worst, td_worst) = (&gap.worst_lat_acc, &gap.worst_torque);
     let at = |idx: &[usize], y: &[f64], x: Option<&[f64]>| -> Vec<[f64; 2]> {
         idx.iter().filter(|&&i| i < y.len()).map(|&i| [x.map_or(t[i], |x| x[i]), y[i]]).collect()
     };
@@ -403,7 +429,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
                     if let Some(wt) = &with {
                         p.line(line(label.clone(), xy(t, &wt.lat_acc_g, 2000), plots::SIMULATED));
                     }
-                    p.points(misfit_marks(at(&ay_worst, &rec.lat_acc_g, None)));
+                    p.points(misfit_marks(at(ay_worst, &rec.lat_acc_g, None)));
                 });
             match (&rec.torque_nm, &base.torque_nm) {
                 (Some(rt), Some(bt)) => {
@@ -420,7 +446,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
                             if let Some(wt) = with.as_ref().and_then(|w| w.torque_nm.as_ref()) {
                                 p.line(line(label.clone(), xy(t, wt, 2000), plots::SIMULATED));
                             }
-                            p.points(misfit_marks(at(&td_worst, rt, None)));
+                            p.points(misfit_marks(at(td_worst, rt, None)));
                         });
                 }
                 _ => plots::no_torque_note(ui, "no torque to compare"),
@@ -442,7 +468,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
                             p.line(line(label.clone(), xy(&wt.lat_acc_g, wtd, 2000), plots::SIMULATED));
                         }
                     }
-                    p.points(misfit_marks(at(&td_worst, rt, Some(&rec.lat_acc_g))));
+                    p.points(misfit_marks(at(td_worst, rt, Some(&rec.lat_acc_g))));
                 });
         }
     });
@@ -465,16 +491,16 @@ fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
         .weak(),
     );
     let sig = f.signatures.get(s.run).and_then(|sigs| sigs.iter().find(|g| Some(g.effect) == s.shown));
-    let (rec, base) = (f.recorded.get(s.run), f.base.get(s.run));
-    let filtered_ay = rec.zip(base).map(|(r, b)| r.lat_acc_g.iter().zip(&b.lat_acc_g).map(|(x, y)| x - y).collect::<Vec<f64>>());
-    let filtered_td = rec
-        .zip(base)
-        .and_then(|(r, b)| r.torque_nm.as_ref().zip(b.torque_nm.as_ref()))
-        .map(|(r, b)| r.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<f64>>());
+    let gap = f.gaps.get(s.run);
     let group = egui::Id::unique("diagnose_residual_x");
     for (name, res, filt, sig) in [
-        ("ay residual (g)", Some(&run.lat_acc_g), filtered_ay, sig.map(|g| &g.lat_acc_g)),
-        ("Td residual (Nm)", run.torque_nm.as_ref(), filtered_td, sig.and_then(|g| g.torque_nm.as_ref())),
+        ("ay residual (g)", Some(&run.lat_acc_g), gap.map(|g| (&g.lat_acc_g, &g.worst_lat_acc)), sig.map(|g| &g.lat_acc_g)),
+        (
+            "Td residual (Nm)",
+            run.torque_nm.as_ref(),
+            gap.and_then(|g| Some((g.torque_nm.as_ref()?, &g.worst_torque))),
+            sig.and_then(|g| g.torque_nm.as_ref()),
+        ),
     ] {
         let Some(res) = res else {
             plots::no_torque_note(ui, "no torque residual");
@@ -491,10 +517,9 @@ fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
         }
         plot.show(ui, |p| {
             p.line(line("residual", xy(&run.t, res, 2000), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
-            if let Some(fr) = &filt {
+            if let Some((fr, idx)) = filt {
                 p.line(line("filtered", xy(&run.t, fr, 2000), plots::RESIDUAL).width(2.0));
-                let idx = worst(&run.t, fr, 4, 1.0);
-                p.points(misfit_marks(idx.iter().map(|&i| [run.t[i], fr[i]]).collect()));
+                p.points(misfit_marks(idx.iter().filter(|&&i| i < fr.len()).map(|&i| [run.t[i], fr[i]]).collect()));
             }
             if let Some(sig) = sig {
                 p.line(
@@ -793,35 +818,28 @@ fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>)
     let td: Vec<[f64; 2]> = its.iter().filter_map(|i| Some([i.iteration as f64, i.rms_torque_nm?])).collect();
     ui.horizontal(|ui| {
         let w = (ui.available_width() / 2.0 - 8.0).max(150.0);
-        let floor_line = |p: &mut egui_plot::PlotUi, v: Option<f64>| {
-            if let Some(v) = v {
-                p.hline(egui_plot::HLine::new("measurement floor", v).color(plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+        for (name, axis, pts, colour, floor) in [
+            ("ay RMS", "ay RMS (g)", ay, plots::RECORDED, floor.map(|f| f.lat_acc_g)),
+            ("Td RMS", "Td RMS (Nm)", td, plots::SIMULATED, floor.and_then(|f| f.torque_nm)),
+        ] {
+            if pts.is_empty() {
+                continue;
             }
-        };
-        plots::nice_y(Plot::new((id, "ay")))
-            .allow_scroll(false)
-            .height(120.0)
-            .width(w)
-            .x_axis_label("iteration")
-            .y_axis_label("ay RMS (g)")
-            .include_y(0.0)
-            .legend(plots::legend())
-            .show(ui, |p| {
-                p.line(line("ay RMS", ay.into(), plots::RECORDED));
-                floor_line(p, floor.map(|f| f.lat_acc_g));
-            });
-        if !td.is_empty() {
-            plots::nice_y(Plot::new((id, "td")))
+            plots::nice_y(Plot::new((id, name)))
                 .allow_scroll(false)
                 .height(120.0)
                 .width(w)
                 .x_axis_label("iteration")
-                .y_axis_label("Td RMS (Nm)")
+                .y_axis_label(axis)
                 .include_y(0.0)
                 .legend(plots::legend())
                 .show(ui, |p| {
-                    p.line(line("Td RMS", td.into(), plots::SIMULATED));
-                    floor_line(p, floor.and_then(|f| f.torque_nm));
+                    p.line(line(name, pts.into(), colour));
+                    if let Some(v) = floor {
+                        p.hline(
+                            egui_plot::HLine::new("measurement floor", v).color(plots::FIT).style(egui_plot::LineStyle::dashed_loose()),
+                        );
+                    }
                 });
         }
     });

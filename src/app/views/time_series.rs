@@ -13,8 +13,6 @@ use super::super::App;
 
 /// Points per line: about two per pixel of a full-width plot; more only costs tessellation.
 const MAX_POINTS: usize = 1200;
-/// Misfits marked per signal.
-const MISFIT_MARKS: usize = 3;
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     let app: &App = app;
@@ -78,11 +76,10 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         (Some(s), Some(td)) => Some(td.iter().zip(&s.replay.torque).map(|(r, s)| r - s).collect()),
         _ => None,
     };
-    let fs = (t.len().saturating_sub(1)) as f64 / (t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0)).max(1e-9);
-    let smooth = |r: &Vec<f64>| crate::signal::lowpass_zero_phase(r, fs, crate::metrics::METRIC_FILTER_HZ).unwrap_or_else(|_| r.clone());
-    let (filt_ay, filt_td) = (res_ay.as_ref().map(smooth), res_td.as_ref().map(smooth));
-    let marks = |f: &Option<Vec<f64>>| f.as_ref().map(|f| plots::worst(t, f, MISFIT_MARKS, 1.0)).unwrap_or_default();
-    let (worst_ay, worst_td) = (marks(&filt_ay), marks(&filt_td));
+    // Filtered residual and its largest misfits, from the replay worker.
+    let filt = sim.as_ref().map(|s| &s.residual);
+    let (filt_ay, filt_td) = (filt.map(|f| &f.lat_acc_g), filt.and_then(|f| f.torque_nm.as_ref()));
+    let (worst_ay, worst_td): (&[usize], &[usize]) = filt.map_or((&[], &[]), |f| (&f.worst_lat_acc, &f.worst_torque));
     let at = |idx: &[usize], y: &[f64]| -> Vec<[f64; 2]> { idx.iter().filter(|&&i| i < y.len()).map(|&i| [t[i], y[i]]).collect() };
     ui.label("lateral acceleration (g)");
     plot("ts_ay").legend(plots::legend()).show(ui, |p| {
@@ -91,7 +88,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             p.line(line("simulated", xy(&s.replay.t, y, MAX_POINTS), plots::SIMULATED));
         }
         if !worst_ay.is_empty() {
-            p.points(plots::misfit_marks(at(&worst_ay, &ay_rec)));
+            p.points(plots::misfit_marks(at(worst_ay, &ay_rec)));
         }
         window_lines(p);
     });
@@ -109,7 +106,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             p.line(line("simulated", xy(&s.replay.t, &s.replay.torque, MAX_POINTS), plots::SIMULATED));
         }
         if let (Some(td), false) = (&rec.steer_torque_nm, worst_td.is_empty()) {
-            p.points(plots::misfit_marks(at(&worst_td, td)));
+            p.points(plots::misfit_marks(at(worst_td, td)));
         }
         window_lines(p);
     });
@@ -156,7 +153,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             if let (Some(r), Some(f)) = (&res_ay, &filt_ay) {
                 p.line(line("ay residual (g)", xy(t, r, MAX_POINTS), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
                 p.line(line("filtered", xy(t, f, MAX_POINTS), plots::RESIDUAL).width(2.0));
-                p.points(plots::misfit_marks(at(&worst_ay, f)));
+                p.points(plots::misfit_marks(at(worst_ay, f)));
             }
             window_lines(p);
         });
@@ -171,7 +168,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             if let (Some(r), Some(f)) = (&res_td, &filt_td) {
                 p.line(line("Td residual (Nm)", xy(t, r, MAX_POINTS), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
                 p.line(line("filtered", xy(t, f, MAX_POINTS), plots::RESIDUAL).width(2.0));
-                p.points(plots::misfit_marks(at(&worst_td, f)));
+                p.points(plots::misfit_marks(at(worst_td, f)));
             } else {
                 p.line(line(plots::NO_TORQUE, PlotPoints::default(), plots::FIT));
             }
