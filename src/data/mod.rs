@@ -13,6 +13,7 @@ pub mod atomic;
 pub mod csv_format;
 pub mod loggers;
 pub mod recording;
+pub mod signals;
 
 pub use atomic::atomic_write;
 pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
@@ -20,6 +21,7 @@ pub use loggers::{
     aim_default_mapping, guess_mapping, layout_key, read_aim, read_mapped, read_mapped_file, read_recording, sniff_layout, ChannelMap,
     ColumnMapping, FileLayout, LayoutKind,
 };
+pub use signals::{Signal, SignalSet};
 pub use recording::{ColumnRef, DataError, LoadReport, Quantity, Recording, Unit, G};
 
 #[cfg(test)]
