@@ -10,6 +10,7 @@
 //! `thiserror`, never on the rest of the crate.
 
 pub mod atomic;
+pub mod can;
 pub mod csv_format;
 pub mod loggers;
 pub mod recording;

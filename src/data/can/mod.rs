@@ -1,0 +1,216 @@
+//! Raw CAN logs decoded with a DBC into [`SignalSet`]s: one [`Signal`] per requested DBC signal,
+//! sampled at the times of the frames that carry it (nothing is resampled here; the mapping step
+//! puts channels onto one time base).
+//!
+//! What is not decoded is counted and reported: frames of ids the DBC lacks or that no requested
+//! signal needs, frames of a requested message on another interface than the one carrying most of
+//! them (a car with several buses may reuse ids), frames too short for a signal, frames whose time
+//! does not advance for their message, and log lines that are not frames.
+
+pub mod dbc;
+pub mod logfile;
+
+use std::collections::HashMap;
+
+pub use dbc::{Dbc, MessageDef, RawKind, SignalDef, SignalRef};
+pub use logfile::{detect_format, for_each_frame, Frame, LogFormat, LogStats};
+
+use super::{DataError, Signal, SignalSet};
+
+/// Counts of one decoding pass, for the report and `--json`.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct CanStats {
+    pub frames: usize,
+    /// Frames that fed at least one requested signal.
+    pub used_frames: usize,
+    /// Frames not decoded: ids not in the DBC, not needed, or on another interface.
+    pub ignored_frames: usize,
+    pub ignored_unknown_id: usize,
+    pub ignored_not_needed: usize,
+    pub ignored_other_interface: usize,
+    pub skipped_lines: usize,
+    /// The interface each requested message was taken from.
+    pub interfaces: Vec<(String, String)>,
+}
+
+/// Per requested signal and interface: the samples collected so far.
+#[derive(Default)]
+struct Series {
+    time_s: Vec<f64>,
+    values: Vec<f64>,
+    /// Frames whose time did not advance (dropped) and the first such line.
+    backwards: usize,
+    first_backwards_line: usize,
+}
+
+/// Decodes `wanted` from the log `bytes`. `limit_s`: stop after this many seconds of log (for a
+/// quick preview of every signal); `None` reads everything.
+pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_s: Option<f64>) -> Result<(SignalSet, CanStats), DataError> {
+    // For each message: the wanted signals it carries (indices into `wanted`).
+    let mut per_message: Vec<Vec<usize>> = vec![Vec::new(); db.messages.len()];
+    for (k, r) in wanted.iter().enumerate() {
+        per_message[r.message].push(k);
+    }
+    let mut ifaces: Vec<String> = Vec::new();
+    // series[(wanted index, iface index)]
+    let mut series: HashMap<(usize, usize), Series> = HashMap::new();
+    // Frames per (message, iface), and frames per message of a different length than declared.
+    let mut frames_on: HashMap<(usize, usize), usize> = HashMap::new();
+    let mut length_mismatch: HashMap<usize, (usize, usize)> = HashMap::new();
+    let mut short: HashMap<usize, (usize, usize)> = HashMap::new();
+    let mut stats = CanStats::default();
+    let mut start: Option<f64> = None;
+    let mut stopped = false;
+    let log_stats = for_each_frame(bytes, source, |f| {
+        if stopped {
+            return;
+        }
+        let t0 = *start.get_or_insert(f.time_s);
+        if limit_s.is_some_and(|l| f.time_s - t0 > l) {
+            stopped = true;
+            return;
+        }
+        stats.frames += 1;
+        let Some(m) = db.message_by_id(f.id, f.extended) else {
+            stats.ignored_unknown_id += 1;
+            return;
+        };
+        let needed = &per_message[m];
+        if needed.is_empty() {
+            stats.ignored_not_needed += 1;
+            return;
+        }
+        let iface = match ifaces.iter().position(|i| i == f.iface) {
+            Some(i) => i,
+            None => {
+                ifaces.push(f.iface.to_string());
+                ifaces.len() - 1
+            }
+        };
+        *frames_on.entry((m, iface)).or_default() += 1;
+        let msg = &db.messages[m];
+        if f.data.len() != msg.size {
+            let e = length_mismatch.entry(m).or_insert((0, f.data.len()));
+            e.0 += 1;
+        }
+        let switch = msg.multiplexor.and_then(|s| msg.signals[s].raw_bits(f.data));
+        let mut used = false;
+        for &k in needed {
+            let def = db.signal(wanted[k]);
+            if def.mux_value.is_some() && def.mux_value != switch {
+                continue;
+            }
+            let Some(v) = def.decode(f.data) else {
+                let e = short.entry(m).or_insert((0, f.line));
+                e.0 += 1;
+                continue;
+            };
+            let s = series.entry((k, iface)).or_default();
+            if s.time_s.last().is_some_and(|&last| f.time_s <= last) {
+                if s.backwards == 0 {
+                    s.first_backwards_line = f.line;
+                }
+                s.backwards += 1;
+                continue;
+            }
+            s.time_s.push(f.time_s);
+            s.values.push(v);
+            used = true;
+        }
+        if used {
+            stats.used_frames += 1;
+        }
+    })?;
+    stats.skipped_lines = log_stats.skipped_lines;
+
+    let mut set = SignalSet::new(source);
+    if let Some((line, text)) = &log_stats.first_skipped {
+        set.warnings.push(format!(
+            "{source}: skipped {} {} that are not CAN frames (first: line {line}, {text:?}); the rest loaded",
+            log_stats.skipped_lines,
+            if log_stats.skipped_lines == 1 { "line" } else { "lines" }
+        ));
+    }
+    // Each message comes from the interface that carried most of its frames.
+    let mut chosen: Vec<Option<usize>> = vec![None; db.messages.len()];
+    for (m, slot) in chosen.iter_mut().enumerate() {
+        let best = (0..ifaces.len()).filter_map(|i| frames_on.get(&(m, i)).map(|&n| (n, i))).max();
+        if let Some((_, i)) = best {
+            *slot = Some(i);
+            for j in (0..ifaces.len()).filter(|&j| j != i) {
+                stats.ignored_other_interface += frames_on.get(&(m, j)).copied().unwrap_or(0);
+            }
+            stats.interfaces.push((db.messages[m].name.clone(), ifaces[i].clone()));
+        }
+    }
+    if stats.ignored_other_interface > 0 {
+        let list: Vec<String> = stats.interfaces.iter().map(|(m, i)| format!("{m} from {i}")).collect();
+        set.warnings.push(format!(
+            "{source}: {} frames of the requested messages on other interfaces were ignored (took {})",
+            stats.ignored_other_interface,
+            list.join(", ")
+        ));
+    }
+    for (m, (n, len)) in &length_mismatch {
+        let msg = &db.messages[*m];
+        set.warnings.push(format!(
+            "{source}: {n} frames of {} (0x{:X}) have {len} bytes where the DBC says {}",
+            msg.name, msg.id, msg.size
+        ));
+    }
+    for (m, (n, line)) in &short {
+        let msg = &db.messages[*m];
+        set.warnings.push(format!(
+            "{source}: {n} frames of {} (0x{:X}) are too short for some of its signals and were not decoded for them (first: line {line})",
+            msg.name, msg.id
+        ));
+    }
+    for (k, r) in wanted.iter().enumerate() {
+        let def = db.signal(*r);
+        let msg = &db.messages[r.message];
+        let s = chosen[r.message].and_then(|i| series.remove(&(k, i))).unwrap_or_default();
+        if s.backwards > 0 {
+            set.warnings.push(format!(
+                "{source}: {} frames of {}.{} do not advance in time and were dropped (first: line {})",
+                s.backwards, msg.name, def.name, s.first_backwards_line
+            ));
+        }
+        set.signals.push(Signal {
+            name: def.name.clone(),
+            group: msg.name.clone(),
+            unit: def.unit.clone(),
+            comment: def.comment.clone(),
+            time_s: s.time_s,
+            values: s.values,
+            resolution: matches!(def.kind, RawKind::Signed | RawKind::Unsigned).then_some(def.factor.abs()).filter(|f| *f > 0.0),
+        });
+    }
+    stats.ignored_frames = stats.ignored_unknown_id + stats.ignored_not_needed + stats.ignored_other_interface;
+    Ok((set, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DBC: &str = "VERSION \"\"\n\nBU_: A\n\nBO_ 37 ANGLE: 8 A\n SG_ COARSE : 3|12@0- (1.5,0) [0|0] \"deg\" A\n \
+                       SG_ FINE : 39|4@0- (0.1,0) [0|0] \"deg\" A\n\nBO_ 180 SPEED: 8 A\n SG_ SPEED : 47|16@0+ (0.01,0) [0|250] \"km/h\" A\n";
+
+    #[test]
+    fn decodes_counts_and_picks_the_busiest_interface() {
+        let db = Dbc::parse(DBC, "t.dbc").unwrap();
+        let want = [db.resolve("COARSE").unwrap(), db.resolve("SPEED").unwrap()];
+        let log = "(1.00) can0 025#0001000000000000\n(1.01) can0 0B4#00000000001D4C00\n(1.02) can1 0B4#0000000000000000\n\
+                   (1.03) can0 025#0002000000000000\n(1.03) can0 025#0003000000000000\n(1.04) can0 7FF#00\n(1.05) can0 0B4#0000000000\n";
+        let (set, st) = decode(log.as_bytes(), "t.log", &db, &want, None).unwrap();
+        assert_eq!(set.signals[0].values, [1.5, 3.0], "the repeated time is dropped");
+        assert_eq!(set.signals[0].qualified_name(), "ANGLE.COARSE");
+        assert_eq!(set.signals[1].values, [75.0], "0x1D4C * 0.01 km/h");
+        assert_eq!(set.signals[1].resolution, Some(0.01));
+        assert_eq!((st.frames, st.ignored_unknown_id, st.ignored_other_interface), (7, 1, 1));
+        let w = set.warnings.join("\n");
+        assert!(w.contains("do not advance in time") && w.contains("line 5"), "{w}");
+        assert!(w.contains("too short"), "{w}");
+        assert!(w.contains("other interfaces"), "{w}");
+    }
+}
