@@ -623,7 +623,7 @@ pub fn read_mapped(bytes: &[u8], source: &str, mapping: &ColumnMapping) -> Resul
 
 /// AiM header rows as metadata: `car` from Vehicle, then every row as
 /// `aim_<snake_case key>` in file order (repeated keys get `_2`, `_3`).
-fn aim_metadata(raw: &[(String, String)]) -> Vec<(String, String)> {
+pub(super) fn aim_metadata(raw: &[(String, String)]) -> Vec<(String, String)> {
     let mut out: Vec<(String, String)> = Vec::new();
     if let Some((_, vehicle)) = raw.iter().find(|(k, _)| k.eq_ignore_ascii_case("vehicle")) {
         let vehicle = sanitize_meta(vehicle);

@@ -12,8 +12,12 @@
 pub mod atomic;
 pub mod can;
 pub mod csv_format;
+pub mod import;
 pub mod loggers;
+pub mod plausibility;
+pub mod propose;
 pub mod recording;
+pub mod signal_map;
 pub mod signals;
 
 pub use atomic::atomic_write;

@@ -1,0 +1,321 @@
+//! One entry point for every input a measured car arrives in ([`import`]): the canonical CSV, an
+//! AiM export or any other CSV, an ASAM MDF4 file, or a raw CAN log (candump / Vector ASC) with
+//! its DBC. The source becomes a [`SignalSet`]; an explicit mapping (`--map`, `--mapping`) or the
+//! proposal (`data::propose`) picks its channels; `build_recording` puts them on one time base;
+//! the plausibility checks run on the result. What was chosen, how sure, and every warning come
+//! back in [`Imported`].
+
+use std::path::{Path, PathBuf};
+
+use super::can;
+use super::csv_format::{is_blank, line_text, parse_canonical, parse_number, split_fields, split_lines};
+use super::loggers::{sniff_layout, LayoutKind};
+use super::plausibility::{self, ChannelFacts, Warning};
+use super::propose::propose;
+use super::recording::{DataError, LoadReport, Recording, META_CAR};
+use super::signal_map::{build_recording, channel_role, role_by_name, MappedChannel, Role, SignalMapping, RAW_TORQUE};
+use super::signals::{Signal, SignalSet};
+
+/// How to read the inputs (the CLI's `--dbc/--map/--mapping/--invert/--car`).
+#[derive(Clone, Debug, Default)]
+pub struct ImportOptions {
+    pub dbc: Option<PathBuf>,
+    /// `CHANNEL=EXPR` pairs, applied over `mapping` and the proposal.
+    pub maps: Vec<(String, String)>,
+    pub mapping: Option<SignalMapping>,
+    /// Channels or stems (`lat_acc`) whose sign to flip after mapping.
+    pub invert: Vec<String>,
+    pub car: Option<String>,
+}
+
+impl ImportOptions {
+    /// Parses `CHANNEL=EXPR`.
+    pub fn parse_map(spec: &str) -> Result<(String, String), String> {
+        let (c, e) = spec.split_once('=').ok_or_else(|| format!("--map {spec:?}: expected CHANNEL=EXPR"))?;
+        let c = c.trim().to_ascii_lowercase();
+        channel_role(&c).ok_or_else(|| format!("--map {spec:?}: unknown channel {c:?}; use one of {}", super::signal_map::CHANNELS.join(", ")))?;
+        Ok((c, e.trim().to_string()))
+    }
+
+    /// True when nothing beyond plain loading was asked.
+    pub fn is_plain(&self) -> bool {
+        self.dbc.is_none() && self.maps.is_empty() && self.mapping.is_none() && self.invert.is_empty() && self.car.is_none()
+    }
+}
+
+/// What kind of file an input is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputKind {
+    Canonical,
+    Csv,
+    Mdf4,
+    CanLog,
+}
+
+/// One imported input.
+#[derive(Clone, Debug)]
+pub struct Imported {
+    pub kind: InputKind,
+    pub recording: Recording,
+    /// The mapping used (empty for a canonical file).
+    pub mapping: SignalMapping,
+    /// Loader sentences (skipped lines, ignored frames, cut spans).
+    pub notes: Vec<String>,
+    pub warnings: Vec<Warning>,
+    pub facts: Vec<ChannelFacts>,
+    pub ignored_frames: usize,
+    /// The raw signals, for a signal picker (CAN: a preview decode of every DBC signal).
+    pub signals: Option<SignalSet>,
+}
+
+/// Reads a file, naming it in the error.
+fn read(path: &Path) -> Result<Vec<u8>, DataError> {
+    std::fs::read(path).map_err(|e| DataError::io(path.display().to_string(), "read", e))
+}
+
+/// Imports one input file.
+pub fn import(path: &Path, opts: &ImportOptions) -> Result<Imported, DataError> {
+    let bytes = read(path)?;
+    import_bytes(&bytes, &path.display().to_string(), opts)
+}
+
+/// [`import`] on bytes already read (`source` names them in messages).
+pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<Imported, DataError> {
+    if can::detect_format(bytes).is_some() {
+        let dbc_path = opts
+            .dbc
+            .as_ref()
+            .ok_or_else(|| DataError::in_file(source, "this is a raw CAN log; give the car's DBC file with --dbc FILE.dbc to decode it"))?;
+        let db = can::Dbc::load(dbc_path)?;
+        return import_can(bytes, source, &db, opts);
+    }
+    let layout = sniff_layout(bytes, source)?;
+    if layout.kind == LayoutKind::Canonical {
+        let report = parse_canonical(bytes, source)?;
+        let mut rec = report.recording;
+        apply_inversions(&mut rec, opts)?;
+        if let Some(car) = &opts.car {
+            rec.set_meta(META_CAR, car);
+        }
+        let (warnings, facts) = plausibility::check(&rec);
+        return Ok(Imported {
+            kind: InputKind::Canonical,
+            recording: rec,
+            mapping: SignalMapping::default(),
+            notes: report.warnings,
+            warnings,
+            facts,
+            ignored_frames: 0,
+            signals: None,
+        });
+    }
+    let set = csv_signals(bytes, source)?;
+    finish(InputKind::Csv, set, opts, 0, None)
+}
+
+/// The mapping from the file (`--mapping`), `--map` overrides, then the proposal for the rest.
+fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
+    let mut m = opts.mapping.clone().unwrap_or_default();
+    for (channel, expr) in &opts.maps {
+        let unit = channel_role(channel).map_or("", |(_, u)| u).to_string();
+        let entry = MappedChannel { source: expr.clone(), unit, inverted: false, confidence: 1.0, reason: "given with --map".into() };
+        m.set(channel, entry).expect("parse_map checked the channel");
+    }
+    // Roles the user left open are proposed, unless the proposal picks a signal the user
+    // already mapped to another channel.
+    let proposal = propose(set);
+    for role in Role::ALL {
+        if m.get(role).is_none() {
+            if let Some((k, v)) = proposal.get(role) {
+                if !m.channels.values().any(|e| e.source == v.source) {
+                    m.channels.insert(k.to_string(), v.clone());
+                }
+            }
+        }
+    }
+    m
+}
+
+fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), DataError> {
+    for name in &opts.invert {
+        let role = role_by_name(name).ok_or_else(|| {
+            DataError::in_file(&rec.source, format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"))
+        })?;
+        let flip = |v: &mut Vec<f64>| v.iter_mut().for_each(|x| *x = -*x);
+        match role {
+            Role::Speed => flip(&mut rec.speed_mps),
+            Role::SteerAngle => flip(&mut rec.steer_angle_rad),
+            Role::LatAcc => flip(&mut rec.lat_acc_mps2),
+            Role::YawRate => {
+                if let Some(v) = rec.yaw_rate_radps.as_mut() {
+                    flip(v)
+                }
+            }
+            Role::SteerTorque => {
+                if let Some(v) = rec.steer_torque_nm.as_mut() {
+                    flip(v)
+                }
+                if let Some((_, v)) = rec.extra.iter_mut().find(|(n, _)| n == RAW_TORQUE) {
+                    flip(v)
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn finish(kind: InputKind, set: SignalSet, opts: &ImportOptions, ignored_frames: usize, preview: Option<SignalSet>) -> Result<Imported, DataError> {
+    set.validate().map_err(|e| DataError::in_file(&set.source, e))?;
+    let mut mapping = resolve_mapping(&set, opts);
+    // Inversions are part of the mapping so a saved mapping reproduces the import.
+    for name in &opts.invert {
+        let role = role_by_name(name).ok_or_else(|| {
+            DataError::in_file(&set.source, format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"))
+        })?;
+        let key = mapping.get(role).map(|(k, _)| k.to_string());
+        match key {
+            Some(k) => {
+                let e = mapping.channels.get_mut(&k).expect("found above");
+                e.inverted = !e.inverted;
+            }
+            None => return Err(DataError::in_file(&set.source, format!("--invert {name}: no {} channel is mapped", role.label()))),
+        }
+    }
+    let report: LoadReport = build_recording(&set, &mapping)?;
+    let mut rec = report.recording;
+    if let Some(car) = &opts.car {
+        rec.set_meta(META_CAR, car);
+    }
+    let mut notes = set.warnings.clone();
+    notes.extend(report.warnings);
+    let (warnings, facts) = plausibility::check(&rec);
+    Ok(Imported { kind, recording: rec, mapping, notes, warnings, facts, ignored_frames, signals: Some(preview.unwrap_or(set)) })
+}
+
+/// Seconds of log decoded for every DBC signal to propose a mapping (enough for the value
+/// ranges; the chosen signals are then decoded over the whole log).
+const PREVIEW_S: f64 = 120.0;
+
+fn import_can(bytes: &[u8], source: &str, db: &can::Dbc, opts: &ImportOptions) -> Result<Imported, DataError> {
+    let all: Vec<can::SignalRef> = db.all_signals().collect();
+    let (mut preview, _) = can::decode(bytes, source, db, &all, Some(PREVIEW_S))?;
+    preview.signals.retain(|s| !s.is_empty());
+    preview.warnings.clear();
+    // Resolve the mapping on the preview, then decode only what it needs over the whole log.
+    let mapping = {
+        let mut o = opts.clone();
+        o.invert.clear();
+        resolve_mapping(&preview, &o)
+    };
+    let known: Vec<String> = preview.signals.iter().flat_map(|s| [s.qualified_name(), s.name.clone()]).collect();
+    let mut wanted = Vec::new();
+    for (channel, entry) in &mapping.channels {
+        let expr = super::signal_map::Expr::parse(&entry.source, &known).map_err(|e| DataError::in_file(source, format!("channel {channel}: {e}")))?;
+        for t in &expr.terms {
+            let r = db.resolve(&t.signal).map_err(|e| DataError::in_file(source, format!("channel {channel}: {e}")))?;
+            if !wanted.contains(&r) {
+                wanted.push(r);
+            }
+        }
+    }
+    let (set, stats) = can::decode(bytes, source, db, &wanted, None)?;
+    for s in &set.signals {
+        if s.is_empty() {
+            return Err(DataError::in_file(source, format!("signal {} has no frames in this log (message id absent)", s.qualified_name())));
+        }
+    }
+    let mut opts2 = opts.clone();
+    opts2.mapping = Some(mapping);
+    opts2.maps.clear();
+    let mut out = finish(InputKind::CanLog, set, &opts2, stats.ignored_frames, Some(preview))?;
+    out.notes.push(format!(
+        "{source}: {} frames, {} decoded, {} ignored ({} of ids not in the DBC, {} not needed, {} on other interfaces)",
+        stats.frames, stats.used_frames, stats.ignored_frames, stats.ignored_unknown_id, stats.ignored_not_needed, stats.ignored_other_interface
+    ));
+    Ok(out)
+}
+
+/// Every numeric column of a CSV (AiM or any dialect) as a signal on the time column.
+pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
+    let layout = sniff_layout(bytes, source)?;
+    let lines = split_lines(bytes);
+    let delimiter = layout.delimiter as char;
+    let decimal_comma = delimiter != ',';
+    let cols = &layout.columns;
+    let time_col = cols
+        .iter()
+        .position(|c| {
+            let w = super::propose::words(c);
+            w.first().is_some_and(|f| matches!(f.as_str(), "time" | "t" | "timestamp" | "zeit" | "temps"))
+        })
+        .ok_or_else(|| DataError::at_line(source, layout.header_line, "no time column (a column named time, t or timestamp)"))?;
+    let time_unit = {
+        let u = layout.units.get(time_col).map_or("", |u| u.trim());
+        let u = if u.is_empty() { unit_from_time_name(&cols[time_col]) } else { u.to_string() };
+        match u.to_ascii_lowercase().as_str() {
+            "" | "s" | "sec" | "secs" | "seconds" => 1.0,
+            "ms" | "msec" => 1e-3,
+            "us" | "µs" => 1e-6,
+            other => {
+                return Err(DataError::at_cell(source, layout.header_line, time_col + 1, &cols[time_col], format!("unknown time unit {other:?}; use s or ms")))
+            }
+        }
+    };
+    let mut time = Vec::new();
+    let mut values: Vec<Vec<f64>> = vec![Vec::new(); cols.len()];
+    let mut bad: Vec<Option<usize>> = vec![None; cols.len()];
+    let mut blank = 0;
+    for (i, raw) in lines.iter().enumerate().skip(layout.first_data_line - 1) {
+        if is_blank(raw) {
+            blank += 1;
+            continue;
+        }
+        let text = line_text(source, i + 1, raw)?;
+        let fields = split_fields(text, delimiter).map_err(|m| DataError::at_line(source, i + 1, m))?;
+        let t = fields.get(time_col).map(|f| parse_number(f, decimal_comma));
+        let Some(Ok(t)) = t else {
+            return Err(DataError::at_cell(source, i + 1, time_col + 1, &cols[time_col], format!("{:?} is not a time", fields.get(time_col).map_or("", |s| s.as_str()))));
+        };
+        time.push(t * time_unit);
+        for (c, col) in values.iter_mut().enumerate() {
+            match fields.get(c).map(|f| parse_number(f, decimal_comma)) {
+                Some(Ok(v)) => col.push(v),
+                _ => {
+                    col.push(f64::NAN);
+                    bad[c].get_or_insert(i + 1);
+                }
+            }
+        }
+    }
+    let mut set = SignalSet::new(source);
+    set.metadata = if layout.kind == LayoutKind::Aim { super::loggers::aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
+    if blank > 0 {
+        set.warnings.push(format!("{source}: skipped {blank} blank lines among the data"));
+    }
+    let mut dropped = Vec::new();
+    for (c, name) in cols.iter().enumerate() {
+        if c == time_col {
+            continue;
+        }
+        if let Some(line) = bad[c] {
+            dropped.push(format!("column {} ({name}) at line {line}", c + 1));
+            continue;
+        }
+        let unit = layout.units.get(c).map_or("", |u| u.trim()).to_string();
+        set.signals.push(Signal { name: name.clone(), unit, time_s: time.clone(), values: std::mem::take(&mut values[c]), ..Signal::default() });
+    }
+    if !dropped.is_empty() {
+        set.warnings.push(format!("{source}: left out non-numeric or incomplete columns: {}", dropped.join("; ")));
+    }
+    Ok(set)
+}
+
+fn unit_from_time_name(name: &str) -> String {
+    let w = super::propose::words(name);
+    match w.last().map(String::as_str) {
+        Some("ms") => "ms".into(),
+        Some("s") | Some("sec") => "s".into(),
+        _ => String::new(),
+    }
+}

@@ -1,0 +1,327 @@
+//! A mapping that proposes itself: for each channel (speed, steering-wheel angle, driver torque,
+//! lateral acceleration, yaw rate) the source signal whose name, unit and values fit it best, with
+//! a confidence and the reason, and the sign a name promises (`left_pos`, `right +`).
+//!
+//! Scoring, per candidate signal and role (documented in docs/MODEL.md §15):
+//! - name: words of the signal and its group against the role's words (a required word, e.g.
+//!   "steer"/"steering"/"swa" for the angle, plus words that confirm it, "angle"); words that
+//!   mark something else (command, request, rate for the angle, wheel for the vehicle speed,
+//!   motor/assist for the driver torque, the x axis for lateral acceleration) exclude it;
+//! - unit: a unit of the role (+), no unit (0: raw counts are allowed only for the torque), a unit
+//!   of another quantity (excluded);
+//! - values: a constant signal, or values outside what a car can do in that unit, exclude it;
+//! - ties go to the higher sample rate.
+//!
+//! A coarse angle with a fine part in the same group (`STEER_ANGLE` + `STEER_FRACTION`: same
+//! unit, the fine range within a step of the coarse one, "fraction"/"fine" in the name) is
+//! proposed as their sum. Confidence is the best score's margin over the runner-up.
+
+use super::signal_map::{si_factor, unit_is_unknown, Expr, MappedChannel, Role, SignalMapping, Term};
+use super::signals::{Signal, SignalSet};
+
+/// Words of a name: split at non-alphanumerics and lower/upper-case boundaries, lower-cased.
+pub fn words(name: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let chars: Vec<char> = name.chars().collect();
+    for (i, &c) in chars.iter().enumerate() {
+        if !c.is_alphanumeric() {
+            if !cur.is_empty() {
+                out.push(std::mem::take(&mut cur));
+            }
+            continue;
+        }
+        let boundary = i > 0 && c.is_uppercase() && chars[i - 1].is_lowercase();
+        if boundary && !cur.is_empty() {
+            out.push(std::mem::take(&mut cur));
+        }
+        cur.extend(c.to_lowercase());
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// Unit words a name may carry (`steer_angle_deg`, `lat_accel_mps2`, `Speed (MPH)`), with the role
+/// they belong to and the unit text [`si_factor`] understands.
+const NAME_UNITS: [(&str, Role, &str); 16] = [
+    ("deg", Role::SteerAngle, "deg"),
+    ("degrees", Role::SteerAngle, "deg"),
+    ("rad", Role::SteerAngle, "rad"),
+    ("mps2", Role::LatAcc, "m/s^2"),
+    ("ms2", Role::LatAcc, "m/s^2"),
+    ("g", Role::LatAcc, "g"),
+    ("gs", Role::LatAcc, "g"),
+    ("mps", Role::Speed, "m/s"),
+    ("ms", Role::Speed, "m/s"),
+    ("kph", Role::Speed, "km/h"),
+    ("kmh", Role::Speed, "km/h"),
+    ("mph", Role::Speed, "mph"),
+    ("nm", Role::SteerTorque, "Nm"),
+    ("dps", Role::YawRate, "deg/s"),
+    ("degps", Role::YawRate, "deg/s"),
+    ("radps", Role::YawRate, "rad/s"),
+];
+
+/// The unit a name spells for `role`, if any (`yaw_rate_deg_s` → deg/s).
+pub fn unit_from_name(name: &str, role: Role) -> Option<&'static str> {
+    let w = words(name);
+    if role == Role::YawRate {
+        for pair in w.windows(2) {
+            match (pair[0].as_str(), pair[1].as_str()) {
+                ("deg", "s") | ("deg", "sec") => return Some("deg/s"),
+                ("rad", "s") | ("rad", "sec") => return Some("rad/s"),
+                _ => {}
+            }
+        }
+    }
+    if role == Role::Speed {
+        for pair in w.windows(2) {
+            match (pair[0].as_str(), pair[1].as_str()) {
+                ("km", "h") => return Some("km/h"),
+                ("m", "s") => return Some("m/s"),
+                _ => {}
+            }
+        }
+    }
+    if role == Role::LatAcc && w.windows(3).any(|p| p[0] == "m" && p[1] == "s" && p[2] == "2") {
+        return Some("m/s^2");
+    }
+    w.iter().rev().find_map(|word| {
+        NAME_UNITS.iter().find(|(u, r, _)| *u == word && (*r == role || (role == Role::YawRate && *u == "dps"))).map(|(_, _, t)| *t)
+    })
+}
+
+/// +1 when the name says positive is to the left, -1 to the right, 0 when it says nothing.
+pub fn sign_hint(name: &str) -> i32 {
+    let lower = name.to_ascii_lowercase();
+    let compact: String = lower.chars().filter(|c| !c.is_whitespace()).collect();
+    let w = words(name);
+    let said = |side: &str| {
+        compact.contains(&format!("{side}+"))
+            || compact.contains(&format!("+{side}"))
+            || w.windows(2).any(|p| p[0] == side && matches!(p[1].as_str(), "pos" | "positive" | "plus"))
+            || w.windows(2).any(|p| matches!(p[0].as_str(), "pos" | "positive") && p[1] == side)
+            || w.iter().any(|x| *x == format!("{side}pos"))
+    };
+    match (said("left"), said("right")) {
+        (true, false) => 1,
+        (false, true) => -1,
+        _ => 0,
+    }
+}
+
+struct RoleWords {
+    /// At least one of these must appear.
+    required: &'static [&'static str],
+    /// Each one present adds to the score.
+    confirming: &'static [&'static str],
+    /// Any one present excludes the signal.
+    excluding: &'static [&'static str],
+}
+
+fn role_words(role: Role) -> RoleWords {
+    match role {
+        Role::Speed => RoleWords {
+            required: &["speed", "velocity", "vel", "vx", "spd", "kph", "mph", "kmh"],
+            confirming: &["vehicle", "veh", "gps", "speed", "forward", "ground"],
+            excluding: &["set", "cruise", "lead", "rel", "target", "limit", "engine", "rpm", "fault", "wind", "ui", "cmd", "lockout", "sound", "fan", "lat", "lateral", "y", "vy", "yaw"],
+        },
+        Role::SteerAngle => RoleWords {
+            required: &["steer", "steering", "swa", "handwheel", "sw", "steerangle", "steeringangle"],
+            confirming: &["angle", "ang", "position", "pos", "wheel", "deg", "sensor"],
+            excluding: &["rate", "speed", "vel", "velocity", "torque", "trq", "cmd", "command", "req", "request", "lka", "lkas", "ipas", "fraction", "fine", "initializing", "fault", "valid", "override", "target", "status", "state"],
+        },
+        Role::SteerTorque => RoleWords {
+            required: &["torque", "trq", "tq", "tqe"],
+            confirming: &["steer", "steering", "driver", "column", "torsion", "sw", "hand", "sensor"],
+            excluding: &["eps", "motor", "assist", "cmd", "command", "req", "request", "lka", "lkas", "engine", "wheel", "brake", "override", "max", "limit", "status", "state", "valid"],
+        },
+        Role::LatAcc => RoleWords {
+            required: &["acc", "accel", "acceleration", "ay", "accy", "latacc", "lateralacc", "lateralacceleration", "accely"],
+            confirming: &["lat", "lateral", "y", "imu", "sensor", "g"],
+            excluding: &["x", "z", "lon", "long", "longitudinal", "cmd", "command", "req", "pedal", "net", "ax", "az", "vertical", "gps"],
+        },
+        Role::YawRate => RoleWords {
+            required: &["yaw", "yawrate", "gyro", "gz", "wz", "rz"],
+            confirming: &["rate", "velocity", "z", "imu", "sensor"],
+            excluding: &["cmd", "command", "req", "angle", "acc", "accel", "x", "y"],
+        },
+    }
+}
+
+/// What a car can show in SI units, for the range test (generous on purpose).
+fn plausible_si(role: Role) -> (f64, f64) {
+    match role {
+        Role::Speed => (-5.0, 110.0),                // m/s
+        Role::SteerAngle => (-20.0, 20.0),           // rad (≈ 3 turns each way)
+        Role::SteerTorque => (-60.0, 60.0),          // Nm
+        Role::LatAcc => (-25.0, 25.0),               // m/s^2
+        Role::YawRate => (-3.0, 3.0),                // rad/s
+    }
+}
+
+/// One scored candidate.
+#[derive(Clone, Debug)]
+pub struct Candidate {
+    pub signal: usize,
+    pub score: f64,
+    pub unit: String,
+    pub reason: String,
+}
+
+fn min_max(v: &[f64]) -> (f64, f64) {
+    v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)))
+}
+
+/// Scores `s` for `role`; `None` when it is excluded.
+fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
+    let rw = role_words(role);
+    let mut w = words(&s.name);
+    let own = w.clone();
+    // The group's words help (message SPEED, KINEMATICS) but weigh less than the name's.
+    let gw = words(&s.group);
+    if own.iter().any(|x| rw.excluding.contains(&x.as_str())) {
+        return None;
+    }
+    let joined: String = own.concat();
+    let required_in_name = own.iter().any(|x| rw.required.contains(&x.as_str())) || rw.required.iter().any(|r| r.len() > 6 && joined.contains(r));
+    let required_in_group = gw.iter().any(|x| rw.required.contains(&x.as_str()));
+    if !required_in_name && !(required_in_group && own.len() <= 2) {
+        return None;
+    }
+    w.extend(gw.iter().cloned());
+    let mut score = if required_in_name { 3.0 } else { 1.5 };
+    let confirming = own.iter().filter(|x| rw.confirming.contains(&x.as_str())).count() as f64
+        + 0.5 * gw.iter().filter(|x| rw.confirming.contains(&x.as_str())).count() as f64;
+    score += confirming;
+    // Unit: the source's field, else one spelled in the name.
+    let (unit, unit_from) = if !s.unit.trim().is_empty() {
+        (s.unit.trim().to_string(), "its unit")
+    } else if let Some(u) = unit_from_name(&s.name, role) {
+        (u.to_string(), "the unit in its name")
+    } else {
+        (String::new(), "")
+    };
+    let factor = if unit.is_empty() {
+        if role != Role::SteerTorque {
+            // A unitless speed/angle/acceleration could be anything: weak.
+            score -= 1.5;
+        }
+        None
+    } else {
+        match si_factor(role, &unit) {
+            Some(f) => {
+                score += 2.0;
+                Some(f)
+            }
+            None if role == Role::SteerTorque && unit_is_unknown(&unit) => None,
+            None => return None,
+        }
+    };
+    let (lo, hi) = min_max(&s.values);
+    if !(hi > lo) {
+        return None;
+    }
+    if let Some(f) = factor {
+        let (plo, phi) = plausible_si(role);
+        if lo * f < plo || hi * f > phi {
+            return None;
+        }
+    }
+    let rate = super::signal_map::sample_rate(&s.time_s);
+    score += (rate.max(1.0)).log10() * 0.1;
+    let mut reason = format!("{} by its name", s.qualified_name());
+    if !unit.is_empty() {
+        reason.push_str(&format!(", {unit} by {unit_from}"));
+    } else if role == Role::SteerTorque {
+        reason.push_str(", no unit (raw counts, scale unknown)");
+    }
+    reason.push_str(&format!(", {rate:.0} Hz, {lo:.4}..{hi:.4}"));
+    Some((score, unit, reason))
+}
+
+/// The candidates for `role`, best first.
+pub fn candidates(set: &SignalSet, role: Role) -> Vec<Candidate> {
+    let mut out: Vec<Candidate> = set
+        .signals
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.len() >= 2)
+        .filter_map(|(i, s)| score(s, role).map(|(score, unit, reason)| Candidate { signal: i, score, unit, reason }))
+        .collect();
+    out.sort_by(|a, b| b.score.total_cmp(&a.score));
+    out
+}
+
+/// A fine part in the same group as the coarse angle `coarse`, if one exists.
+fn fine_part(set: &SignalSet, coarse: usize) -> Option<usize> {
+    let c = &set.signals[coarse];
+    let step = c.resolution?;
+    (0..set.signals.len()).find(|&i| {
+        let s = &set.signals[i];
+        let w = words(&s.name);
+        i != coarse
+            && s.group == c.group
+            && !c.group.is_empty()
+            && s.unit.trim() == c.unit.trim()
+            && w.iter().any(|x| matches!(x.as_str(), "fraction" | "fine" | "frac"))
+            && s.time_s == c.time_s
+            && {
+                let (lo, hi) = min_max(&s.values);
+                hi - lo <= step * 1.01 && hi - lo > 0.0
+            }
+    })
+}
+
+/// The proposed mapping of `set`: the best candidate per role, with confidence and reason, and
+/// the sign its name promises. Roles without a candidate are left out.
+pub fn propose(set: &SignalSet) -> SignalMapping {
+    let mut m = SignalMapping::default();
+    let mut used: Vec<usize> = Vec::new();
+    for role in [Role::SteerAngle, Role::LatAcc, Role::YawRate, Role::SteerTorque, Role::Speed] {
+        let cands: Vec<Candidate> = candidates(set, role).into_iter().filter(|c| !used.contains(&c.signal)).collect();
+        let Some(best) = cands.first() else { continue };
+        used.push(best.signal);
+        let s = &set.signals[best.signal];
+        let margin = cands.get(1).map_or(3.0, |c| best.score - c.score);
+        let confidence = (0.5 + margin / 6.0).clamp(0.3, 0.99);
+        let mut terms = vec![Term { coefficient: 1.0, signal: s.qualified_name() }];
+        let mut reason = best.reason.clone();
+        if role == Role::SteerAngle {
+            if let Some(f) = fine_part(set, best.signal) {
+                used.push(f);
+                terms.push(Term { coefficient: 1.0, signal: set.signals[f].qualified_name() });
+                reason.push_str(&format!("; plus its fine part {} (same message and unit, within one step)", set.signals[f].qualified_name()));
+            }
+        }
+        let hint = sign_hint(&s.name);
+        if hint != 0 {
+            reason.push_str(if hint > 0 { "; the name says positive is left" } else { "; the name says positive is right, so it is inverted" });
+        }
+        let raw_torque = role == Role::SteerTorque && unit_is_unknown(&best.unit);
+        let channel = if raw_torque { super::signal_map::RAW_TORQUE } else { role.canonical_channel() };
+        let entry = MappedChannel { source: Expr { terms }.to_text(), unit: best.unit.clone(), inverted: hint < 0, confidence, reason };
+        m.set(channel, entry).expect("canonical channel names are valid");
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn words_units_and_signs_from_names() {
+        assert_eq!(words("lat_accel_mps2_left_pos"), ["lat", "accel", "mps2", "left", "pos"]);
+        assert_eq!(words("SteerAngle (deg)"), ["steer", "angle", "deg"]);
+        assert_eq!(unit_from_name("Speed (MPH)", Role::Speed), Some("mph"));
+        assert_eq!(unit_from_name("steer_angle_deg", Role::SteerAngle), Some("deg"));
+        assert_eq!(unit_from_name("yaw_rate_deg_s", Role::YawRate), Some("deg/s"));
+        assert_eq!(unit_from_name("lat_accel_mps2_left_pos", Role::LatAcc), Some("m/s^2"));
+        assert_eq!(sign_hint("lat_accel_mps2_left_pos"), 1);
+        assert_eq!(sign_hint("Lateral acc (right +)"), -1);
+        assert_eq!(sign_hint("yaw_rate"), 0);
+    }
+}
