@@ -11,7 +11,7 @@ use super::{apply_effect, build_params, ModelArgs};
 use crate::analysis::diagnose::{self, Conclusion, DiagnoseConfig, Diagnosis};
 use crate::analysis::fit::{self, FitConfig, FitData, FitMode, FitResult, Rms, DEFAULT_FREE};
 use crate::analysis::residual;
-use crate::data::{self, Recording};
+
 use crate::model::{EffectDef, Params, EFFECTS, P};
 use crate::preset::Preset;
 use crate::synth::{self, NoiseModel, SynthConfig};
@@ -54,6 +54,8 @@ pub struct FitArgs {
     /// Recordings (canonical CSV or a supported logger export).
     #[arg(required = true)]
     pub recordings: Vec<PathBuf>,
+    #[command(flatten)]
+    pub input: super::inputs::InputArgs,
     /// Free parameters, comma separated (default: pinion_radius, yaw_inertia, pacejka_d,
     /// assist_t_min, assist_gain, steer_trail, lift_lever).
     #[arg(long, value_delimiter = ',')]
@@ -86,6 +88,8 @@ pub struct DiagnoseArgs {
     pub preset: String,
     #[arg(required = true)]
     pub recordings: Vec<PathBuf>,
+    #[command(flatten)]
+    pub input: super::inputs::InputArgs,
     /// Base parameters of the baseline fit, comma separated (default as for `fit`).
     #[arg(long, value_delimiter = ',')]
     pub free: Vec<String>,
@@ -143,19 +147,6 @@ pub fn cmd_synth(a: SynthArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// Load recordings, warnings to stderr.
-fn load_all(paths: &[PathBuf]) -> Result<Vec<Recording>, String> {
-    paths
-        .iter()
-        .map(|p| {
-            let rep = data::read_recording(p).map_err(|e| e.to_string())?;
-            for w in &rep.warnings {
-                eprintln!("warning: {w}");
-            }
-            Ok(rep.recording)
-        })
-        .collect()
-}
 
 /// Start parameters: preset, `--set`, and `--effect NAME` (typical size) or `NAME:PARAM=VALUE`.
 fn start_params(preset: &str, effects: &[String], sets: &[String]) -> Result<(Preset, Params), String> {
@@ -272,7 +263,7 @@ fn fmt_rms(r: &Rms) -> String {
 
 pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
     let (preset, start) = start_params(&a.preset, &a.effects, &a.sets)?;
-    let recs = load_all(&a.recordings)?;
+    let recs = super::inputs::load_recordings(&a.recordings, &a.input)?;
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
     let cfg = FitConfig {
         free: free_set(&a.free)?,
@@ -374,7 +365,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
 
 pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     let (preset, start) = start_params(&a.preset, &a.effects, &a.sets)?;
-    let recs = load_all(&a.recordings)?;
+    let recs = super::inputs::load_recordings(&a.recordings, &a.input)?;
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
     let cfg = DiagnoseConfig {
         fit: FitConfig { free: free_set(&a.free)?, use_yaw_rate: !a.no_yaw_rate, ..FitConfig::default() },

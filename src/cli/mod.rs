@@ -2,9 +2,11 @@
 //! window does can be scripted and tested headless. Errors print one sentence to stderr and exit 1.
 
 pub mod diagnose;
+pub mod import;
+pub mod inputs;
 
 use std::ffi::OsString;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
@@ -52,6 +54,9 @@ pub enum Command {
     Fit(diagnose::FitArgs),
     /// Which physical effect is the model missing? Ranks the candidates of SPEC §12.
     Diagnose(diagnose::DiagnoseArgs),
+    /// Measured data (CAN log + DBC, MDF4, CSV) to canonical recordings, with the mapping proposed
+    /// and checked against physics.
+    Import(import::ImportArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
 }
@@ -98,6 +103,8 @@ pub struct ReplayArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     pub recording: PathBuf,
+    #[command(flatten)]
+    pub input: inputs::InputArgs,
     #[arg(long)]
     pub out: PathBuf,
     /// Cut-off of the zero-phase smoothing of the recorded angle, Hz (0 = none).
@@ -109,6 +116,8 @@ pub struct ReplayArgs {
 pub struct MetricsArgs {
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
+    #[command(flatten)]
+    pub input: inputs::InputArgs,
     #[arg(long)]
     pub json: bool,
 }
@@ -145,6 +154,8 @@ pub struct TuneArgs {
     /// Recordings of one car.
     #[arg(required = true)]
     pub recordings: Vec<PathBuf>,
+    #[command(flatten)]
+    pub input: inputs::InputArgs,
     /// Proposed steps to apply.
     #[arg(long, default_value_t = 2)]
     pub steps: usize,
@@ -159,6 +170,8 @@ pub struct TuneArgs {
 pub struct GuiArgs {
     /// Recordings or folders to open (instead of the last session's runs).
     pub files: Vec<PathBuf>,
+    #[command(flatten)]
+    pub input: inputs::InputArgs,
 }
 
 #[derive(Args, Debug)]
@@ -218,6 +231,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Synth(a) => diagnose::cmd_synth(a),
         Command::Fit(a) => diagnose::cmd_fit(a),
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
+        Command::Import(a) => import::cmd_import(a),
     }
 }
 
@@ -322,26 +336,25 @@ fn cmd_simulate(a: SimulateArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn load(path: &Path) -> Result<Recording, String> {
-    let rep = data::read_recording(path).map_err(|e| e.to_string())?;
-    for w in &rep.warnings {
-        eprintln!("warning: {w}");
-    }
-    Ok(rep.recording)
-}
-
 fn cmd_replay(a: ReplayArgs) -> Result<(), String> {
     let (_, p) = build_params(&a.model)?;
-    let rec = load(&a.recording)?;
+    let rec = inputs::load_recording(&a.recording, &a.input)?;
     let input = ReplayInput::from_recording(&rec, a.smoothing_hz).map_err(|e| e.to_string())?;
     if input.resampled {
         eprintln!("note: {} is not uniformly sampled; it was resampled to a uniform grid for the replay", rec.source);
     }
     let model = Model::new(&p).map_err(|e| e.to_string())?;
     let out = sim::replay(&model, &input).map_err(|e| format!("{}: {e}", rec.source))?;
-    let mut s = String::from("time_s,lat_acc_g,steer_torque_nm,wheel_angle_deg\n");
+    let mut s = String::from("time_s,lat_acc_g,steer_torque_nm,wheel_angle_deg,yaw_rate_dps\n");
     for i in 0..out.t.len() {
-        s.push_str(&format!("{},{},{},{}\n", out.t[i], out.lat_acc[i] / crate::model::G, out.torque[i], out.wheel_angle[i].to_degrees()));
+        s.push_str(&format!(
+            "{},{},{},{},{}\n",
+            out.t[i],
+            out.lat_acc[i] / crate::model::G,
+            out.torque[i],
+            out.wheel_angle[i].to_degrees(),
+            out.yaw_rate[i].to_degrees()
+        ));
     }
     data::atomic::atomic_write(&a.out, s.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", a.out.display()))
 }
@@ -350,7 +363,7 @@ fn cmd_metrics(a: MetricsArgs) -> Result<(), String> {
     let mut rows = Vec::new();
     let mut failures = Vec::new();
     for f in &a.files {
-        match load(f).and_then(|rec| metrics::of_recording(&rec).map_err(|e| e.to_string())) {
+        match inputs::load_recording(f, &a.input).and_then(|rec| metrics::of_recording(&rec).map_err(|e| e.to_string())) {
             Ok(m) => rows.push((f.display().to_string(), m)),
             Err(e) => failures.push(e),
         }
@@ -470,7 +483,7 @@ fn cmd_sensitivity(a: SensitivityArgs) -> Result<(), String> {
 fn cmd_tune(a: TuneArgs) -> Result<(), String> {
     use crate::analysis::tune::{auto_tune, car_runs};
     let (preset, p) = build_params(&a.model)?;
-    let recs: Vec<Recording> = a.recordings.iter().map(|f| load(f)).collect::<Result<_, _>>()?;
+    let recs: Vec<Recording> = inputs::load_recordings(&a.recordings, &a.input)?;
     let (runs, notes) = car_runs(&recs)?;
     for n in notes {
         eprintln!("note: {n}");

@@ -126,7 +126,7 @@ fn role_words(role: Role) -> RoleWords {
         Role::Speed => RoleWords {
             required: &["speed", "velocity", "vel", "vx", "spd", "kph", "mph", "kmh"],
             confirming: &["vehicle", "veh", "gps", "speed", "forward", "ground"],
-            excluding: &["set", "cruise", "lead", "rel", "target", "limit", "engine", "rpm", "fault", "wind", "ui", "cmd", "lockout", "sound", "fan", "lat", "lateral", "y", "vy", "yaw"],
+            excluding: &["wheel", "whl", "fl", "fr", "rl", "rr", "set", "cruise", "lead", "rel", "target", "limit", "engine", "rpm", "fault", "wind", "ui", "cmd", "lockout", "sound", "fan", "lat", "lateral", "y", "vy", "yaw"],
         },
         Role::SteerAngle => RoleWords {
             required: &["steer", "steering", "swa", "handwheel", "sw", "steerangle", "steeringangle"],

@@ -1,0 +1,88 @@
+//! The inputs every command that reads recordings accepts: canonical CSVs, AiM and other CSVs,
+//! MDF4 files, raw CAN logs with `--dbc`, plus `--map/--mapping/--invert/--car`. Loading goes
+//! through `data::import`, so a `.log` reads the same in `metrics`, `fit`, `diagnose`, `tune`,
+//! `replay` and the window as in `import`.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use crate::data::import::{import, ImportOptions, Imported};
+use crate::data::signal_map::SignalMapping;
+use crate::data::Recording;
+
+#[derive(Args, Debug, Clone, Default)]
+pub struct InputArgs {
+    /// DBC file decoding raw CAN logs (candump -l `.log`, Vector `.asc`). Without it, a single
+    /// `.dbc` next to the log is used.
+    #[arg(long, value_name = "FILE.dbc")]
+    pub dbc: Option<PathBuf>,
+    /// Map a channel: CHANNEL=EXPR, e.g. `steer_angle_deg=STEER_ANGLE+STEER_FRACTION`,
+    /// `lat_acc_mps2=-KINEMATICS.ACCEL_Y`. CHANNEL: speed_kmh, speed_mps, steer_angle_deg,
+    /// steer_angle_rad, steer_torque_nm, steer_torque_raw, lat_acc_g, lat_acc_mps2, yaw_rate_dps.
+    /// Unmapped channels are proposed from names, units and values. Repeatable.
+    #[arg(long = "map", value_name = "CHANNEL=EXPR")]
+    pub maps: Vec<String>,
+    /// A saved mapping (the `mapping` object of `import --json`).
+    #[arg(long, value_name = "FILE.json")]
+    pub mapping: Option<PathBuf>,
+    /// Flip the sign of a channel after mapping (e.g. `lat_acc` when the plausibility check says
+    /// it is inverted). Repeatable.
+    #[arg(long = "invert", value_name = "CHANNEL")]
+    pub invert: Vec<String>,
+    /// Car name stored in the recordings' metadata.
+    #[arg(long)]
+    pub car: Option<String>,
+}
+
+impl InputArgs {
+    /// The library options for one input file (finding a DBC next to a log if none is given).
+    pub fn options_for(&self, path: &Path) -> Result<ImportOptions, String> {
+        let mut o = ImportOptions { invert: self.invert.clone(), car: self.car.clone(), ..ImportOptions::default() };
+        for m in &self.maps {
+            o.maps.push(ImportOptions::parse_map(m)?);
+        }
+        if let Some(f) = &self.mapping {
+            o.mapping = Some(SignalMapping::load(f).map_err(|e| e.to_string())?);
+        }
+        o.dbc = self.dbc.clone().or_else(|| dbc_next_to(path));
+        Ok(o)
+    }
+}
+
+/// The one `.dbc` in the folder of `path`, if there is exactly one.
+pub fn dbc_next_to(path: &Path) -> Option<PathBuf> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let found: Vec<PathBuf> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("dbc")))
+        .collect();
+    match found.as_slice() {
+        [one] => Some(one.clone()),
+        _ => None,
+    }
+}
+
+/// Imports one input; loader notes and plausibility warnings go to stderr.
+pub fn import_one(path: &Path, inputs: &InputArgs) -> Result<Imported, String> {
+    let opts = inputs.options_for(path)?;
+    let imp = import(path, &opts).map_err(|e| e.to_string())?;
+    for n in &imp.notes {
+        eprintln!("note: {n}");
+    }
+    for w in &imp.warnings {
+        eprintln!("warning: {}: {}", imp.recording.source, w.message);
+    }
+    Ok(imp)
+}
+
+/// Loads the recordings of `paths` (see [`import_one`]).
+pub fn load_recordings(paths: &[PathBuf], inputs: &InputArgs) -> Result<Vec<Recording>, String> {
+    paths.iter().map(|p| import_one(p, inputs).map(|i| i.recording)).collect()
+}
+
+/// One recording.
+pub fn load_recording(path: &Path, inputs: &InputArgs) -> Result<Recording, String> {
+    import_one(path, inputs).map(|i| i.recording)
+}
