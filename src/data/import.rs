@@ -91,8 +91,17 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
         return import_can(bytes, source, &db, opts);
     }
     let layout = sniff_layout(bytes, source)?;
-    if layout.kind == LayoutKind::Canonical {
-        let report = parse_canonical(bytes, source)?;
+    // A CSV whose header merely contains `time_s` is canonical only if it parses as such or
+    // carries the format line; otherwise it is a logger export like any other.
+    let canonical = match layout.kind {
+        LayoutKind::Canonical => match parse_canonical(bytes, source) {
+            Ok(r) => Some(r),
+            Err(e) if layout.metadata.iter().any(|(k, _)| k == super::csv_format::FORMAT_KEY) => return Err(e),
+            Err(_) => None,
+        },
+        _ => None,
+    };
+    if let Some(report) = canonical {
         let mut rec = report.recording;
         apply_inversions(&mut rec, opts)?;
         if let Some(car) = &opts.car {

@@ -9,7 +9,7 @@
 //!   motor/assist for the driver torque, the x axis for lateral acceleration) exclude it;
 //! - unit: a unit of the role (+), no unit (0: raw counts are allowed only for the torque), a unit
 //!   of another quantity (excluded);
-//! - values: a constant signal, or values outside what a car can do in that unit, exclude it;
+//! - values: a constant signal (but a constant speed), or values outside what a car can do in that unit, exclude it;
 //! - ties go to the higher sample rate.
 //!
 //! A coarse angle with a fine part in the same group (`STEER_ANGLE` + `STEER_FRACTION`: same
@@ -221,7 +221,8 @@ fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
         }
     };
     let (lo, hi) = min_max(&s.values);
-    if !(hi > lo) {
+    // A constant channel carries no information, except a speed (constant-speed test runs).
+    if !(hi > lo || (role == Role::Speed && lo > 0.0)) {
         return None;
     }
     if let Some(f) = factor {

@@ -1,0 +1,156 @@
+//! CSVs that map themselves: a logger export of 19 columns whose names carry quantity, unit and
+//! sign, generated from a closed-loop lane change so every value is known; the same file with its
+//! lateral acceleration inverted; dialects (semicolons with decimal commas, units in a second row).
+
+use steertune::analysis::evaluate::evaluate_course;
+use steertune::data::import::{import_bytes, ImportOptions, InputKind};
+use steertune::data::plausibility::{Fix, Kind};
+use steertune::data::Recording;
+use steertune::model::Params;
+use steertune::sim::{Course, SimConfig};
+
+fn lane_change() -> Recording {
+    let (_, run) = evaluate_course(&Params::nominal(), &Course::paper(35.0), 50.0, &SimConfig::default()).unwrap();
+    run.to_recording("test")
+}
+
+/// Columns in an order where the first wheel speed comes before the steering angle (a mapping by
+/// column order would take it for the angle).
+const HEADER: [&str; 19] = [
+    "time_s",
+    "gps_lat_deg",
+    "gps_lon_deg",
+    "wheel_speed_fl_kph",
+    "wheel_speed_fr_kph",
+    "wheel_speed_rl_kph",
+    "wheel_speed_rr_kph",
+    "steer_rate_dps",
+    "lat_accel_mps2_left_pos",
+    "long_accel_mps2",
+    "steer_angle_deg",
+    "yaw_rate_deg_s",
+    "Speed (MPH)",
+    "brake_pressure_bar",
+    "throttle_pct",
+    "gear",
+    "engine_rpm",
+    "steer_torque_nm",
+    "roll_rate_dps",
+];
+
+fn export(rec: &Recording, sep: char, ay_sign: f64, header: &[&str]) -> String {
+    let mut s = header.join(&sep.to_string());
+    s.push('\n');
+    let yaw = rec.yaw_rate_radps.as_ref().unwrap();
+    let torque = rec.steer_torque_nm.as_ref().unwrap();
+    for i in 0..rec.len() {
+        let v_kph = rec.speed_mps[i] * 3.6;
+        let rate = if i > 0 { (rec.steer_angle_rad[i] - rec.steer_angle_rad[i - 1]).to_degrees() / (rec.time_s[i] - rec.time_s[i - 1]) } else { 0.0 };
+        let row = [
+            rec.time_s[i],
+            52.0 + 1e-6 * i as f64,
+            4.37,
+            v_kph * 1.002,
+            v_kph * 0.998,
+            v_kph * 1.001,
+            v_kph * 0.999,
+            rate,
+            ay_sign * rec.lat_acc_mps2[i],
+            0.01,
+            rec.steer_angle_rad[i].to_degrees(),
+            yaw[i].to_degrees(),
+            rec.speed_mps[i] / 0.44704,
+            0.0,
+            12.0,
+            3.0,
+            1800.0 + i as f64 % 7.0,
+            torque[i],
+            0.1 * yaw[i].to_degrees(),
+        ];
+        let cells: Vec<String> = row.iter().map(|v| if sep == ';' { format!("{v}").replace('.', ",") } else { format!("{v}") }).collect();
+        s.push_str(&cells.join(&sep.to_string()));
+        s.push('\n');
+    }
+    s
+}
+
+fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol * (1.0 + y.abs()))
+}
+
+#[test]
+fn names_with_units_and_sign_hints_map_themselves() {
+    let rec = lane_change();
+    let text = export(&rec, ',', 1.0, &HEADER);
+    let imp = import_bytes(text.as_bytes(), "logger.csv", &ImportOptions::default()).unwrap();
+    assert_eq!(imp.kind, InputKind::Csv);
+    let m = &imp.mapping.channels;
+    assert_eq!(m["steer_angle_deg"].source, "steer_angle_deg");
+    assert_eq!(m["lat_acc_g"].source, "lat_accel_mps2_left_pos");
+    assert_eq!(m["lat_acc_g"].unit, "m/s^2");
+    assert!(!m["lat_acc_g"].inverted);
+    assert_eq!(m["speed_kmh"].source, "\"Speed (MPH)\"");
+    assert_eq!(m["speed_kmh"].unit, "mph");
+    assert_eq!(m["yaw_rate_dps"].source, "yaw_rate_deg_s");
+    assert_eq!(m["steer_torque_nm"].source, "steer_torque_nm");
+    for (k, v) in m {
+        assert!(v.confidence >= 0.6, "{k}: {v:?}");
+    }
+    let r = &imp.recording;
+    assert!(close(&r.steer_angle_rad, &rec.steer_angle_rad, 1e-12));
+    assert!(close(&r.lat_acc_mps2, &rec.lat_acc_mps2, 1e-12));
+    assert!(close(&r.speed_mps, &rec.speed_mps, 1e-12));
+    assert!(imp.warnings.iter().all(|w| w.kind != Kind::Sign && w.kind != Kind::Unit), "{:?}", imp.warnings);
+}
+
+#[test]
+fn a_right_positive_hint_inverts_and_an_unhinted_inverted_column_gets_the_sign_warning() {
+    let rec = lane_change();
+    let mut header = HEADER;
+    header[8] = "lat_accel_mps2_right_pos";
+    let imp = import_bytes(export(&rec, ',', -1.0, &header).as_bytes(), "right.csv", &ImportOptions::default()).unwrap();
+    assert!(imp.mapping.channels["lat_acc_g"].inverted);
+    assert!(close(&imp.recording.lat_acc_mps2, &rec.lat_acc_mps2, 1e-12));
+    assert!(imp.warnings.iter().all(|w| w.kind != Kind::Sign), "{:?}", imp.warnings);
+
+    header[8] = "lat_accel_mps2";
+    let imp = import_bytes(export(&rec, ',', -1.0, &header).as_bytes(), "inverted.csv", &ImportOptions::default()).unwrap();
+    let sign: Vec<_> = imp.warnings.iter().filter(|w| w.kind == Kind::Sign).collect();
+    assert_eq!(sign.len(), 1, "{:?}", imp.warnings);
+    assert!(sign[0].message.contains("lateral acceleration correlates -"), "{}", sign[0].message);
+    assert_eq!(sign[0].fix, Some(Fix::Invert("lat_acc".into())));
+}
+
+#[test]
+fn semicolons_decimal_commas_and_a_units_row() {
+    let rec = lane_change();
+    let header = ["Time", "Vehicle Speed", "Steering Wheel Angle", "Lateral Acceleration", "Yaw Rate", "Steering Torque", "Wheel Speed FL"];
+    let mut s = header.join(";") + "\ns;km/h;rad;g;deg/s;Nm;km/h\n";
+    let yaw = rec.yaw_rate_radps.as_ref().unwrap();
+    for i in 0..rec.len() {
+        let row = [rec.time_s[i], rec.speed_mps[i] * 3.6, rec.steer_angle_rad[i], rec.lat_acc_mps2[i] / 9.81, yaw[i].to_degrees(), 0.0, rec.speed_mps[i] * 3.6];
+        s.push_str(&row.iter().map(|v| format!("{v}").replace('.', ",")).collect::<Vec<_>>().join(";"));
+        s.push('\n');
+    }
+    let imp = import_bytes(s.as_bytes(), "eu.csv", &ImportOptions::default()).unwrap();
+    let m = &imp.mapping.channels;
+    assert_eq!(m["steer_angle_deg"].unit, "rad");
+    assert_eq!(m["speed_kmh"].source, "\"Vehicle Speed\"");
+    assert_eq!(m["lat_acc_g"].unit, "g");
+    assert!(close(&imp.recording.lat_acc_mps2, &rec.lat_acc_mps2, 1e-9));
+    assert!(close(&imp.recording.steer_angle_rad, &rec.steer_angle_rad, 1e-12));
+}
+
+#[test]
+fn a_mapping_saved_as_json_reproduces_the_import() {
+    let rec = lane_change();
+    let text = export(&rec, ',', 1.0, &HEADER);
+    let first = import_bytes(text.as_bytes(), "logger.csv", &ImportOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mapping.json");
+    std::fs::write(&path, serde_json::to_string(&first.mapping).unwrap()).unwrap();
+    let saved = steertune::data::signal_map::SignalMapping::load(&path).unwrap();
+    let again = import_bytes(text.as_bytes(), "logger.csv", &ImportOptions { mapping: Some(saved), ..ImportOptions::default() }).unwrap();
+    assert_eq!(again.recording.lat_acc_mps2, first.recording.lat_acc_mps2);
+    assert_eq!(again.mapping.channels.keys().collect::<Vec<_>>(), first.mapping.channels.keys().collect::<Vec<_>>());
+}
