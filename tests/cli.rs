@@ -67,10 +67,14 @@ fn simulate_replay_and_metrics_round_trip() {
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&sim).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), "time_s,lat_acc_g,steer_torque_nm,wheel_angle_deg");
+    assert_eq!(lines.next().unwrap(), "time_s,lat_acc_g,steer_torque_nm,wheel_angle_deg,yaw_rate_dps");
     let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
     let peak = rows.iter().map(|r| r[1].abs()).fold(0.0, f64::max);
     assert!(peak > 0.25 && peak < 0.45, "replayed peak lateral acceleration {peak} g");
+    // The model's yaw rate: at 50 km/h, ay ≈ v r (the vy' share is small), so the peaks agree.
+    let peak_r = rows.iter().map(|r| r[4].abs()).fold(0.0, f64::max).to_radians();
+    let ratio = peak * 9.81 / (50.0 / 3.6 * peak_r);
+    assert!((ratio - 1.0).abs() < 0.25, "peak ay / (v peak r) = {ratio}");
 }
 
 #[test]

@@ -1,13 +1,13 @@
 //! Command-line interface: every subcommand is a thin shell over a library call, so everything the
 //! window does can be scripted and tested headless. Errors print one sentence to stderr and exit 1.
 
+pub mod bench;
 pub mod diagnose;
 pub mod import;
 pub mod inputs;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
-use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 use serde_json::{json, Value};
@@ -47,7 +47,7 @@ pub enum Command {
     /// List the bundled presets.
     Presets,
     /// Benchmarks of the hot paths; prints figures.
-    Bench(BenchArgs),
+    Bench(bench::BenchArgs),
     /// Synthetic recordings with hidden effects (test data for fit and diagnose).
     Synth(diagnose::SynthArgs),
     /// Time-domain fit of the model to recordings (SPEC §11), with confidence intervals.
@@ -174,14 +174,6 @@ pub struct GuiArgs {
     pub input: inputs::InputArgs,
 }
 
-#[derive(Args, Debug)]
-pub struct BenchArgs {
-    #[arg(long)]
-    pub json: bool,
-    /// Repetitions of each timed run (the median is reported).
-    #[arg(long, default_value_t = 15)]
-    pub reps: usize,
-}
 
 /// Entry point: returns the process exit code.
 pub fn main_with_args<I, T>(args: I) -> i32
@@ -227,7 +219,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Sensitivity(a) => cmd_sensitivity(a),
         Command::Tune(a) => cmd_tune(a),
-        Command::Bench(a) => cmd_bench(a),
+        Command::Bench(a) => bench::cmd_bench(a),
         Command::Synth(a) => diagnose::cmd_synth(a),
         Command::Fit(a) => diagnose::cmd_fit(a),
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
@@ -530,103 +522,4 @@ fn cmd_gui(a: GuiArgs) -> Result<(), String> {
 #[cfg(not(feature = "gui"))]
 fn cmd_gui(_: GuiArgs) -> Result<(), String> {
     Err("this steertune was built without the window (cargo feature `gui`); rebuild with default features, or use the subcommands (steertune --help)".into())
-}
-
-fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
-    let mut ts: Vec<f64> = (0..reps.max(1))
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed().as_secs_f64()
-        })
-        .collect();
-    ts.sort_by(f64::total_cmp);
-    ts[ts.len() / 2]
-}
-
-fn cmd_bench(a: BenchArgs) -> Result<(), String> {
-    let p = Params::nominal();
-    let cfg = SimConfig::default();
-    let course = Course::paper(35.0);
-    let run50 = median_time(a.reps, || {
-        sim::simulate_course(&p, &course, 50.0 / 3.6, &cfg).expect("nominal run");
-    });
-    let run10 = median_time(a.reps, || {
-        sim::simulate_course(&p, &course, 10.0 / 3.6, &cfg).expect("nominal run");
-    });
-    let metrics50 = median_time(a.reps, || {
-        let run = sim::simulate_course(&p, &course, 50.0 / 3.6, &cfg).expect("nominal run");
-        metrics::of_course_run(&run).expect("metrics");
-    }) - run50;
-    // A 20 s recording at 100 Hz: a closed-loop run resampled to the paper's logger.
-    let mut rec = sim::simulate_course(&p, &course, 50.0 / 3.6, &cfg).map_err(|e| e.to_string())?.to_recording("bench");
-    let n = 2001.min(rec.len());
-    rec.time_s.truncate(n);
-    for v in [&mut rec.speed_mps, &mut rec.steer_angle_rad, &mut rec.lat_acc_mps2] {
-        v.truncate(n);
-    }
-    rec.steer_torque_nm = rec.steer_torque_nm.map(|mut v| {
-        v.truncate(n);
-        v
-    });
-    rec.yaw_rate_radps = None;
-    rec.extra.clear();
-    rec.metadata.retain(|(k, _)| !k.starts_with("metric_window"));
-    let model = Model::new(&p).map_err(|e| e.to_string())?;
-    let input = ReplayInput::from_recording(&rec, sim::replay::ANGLE_SMOOTHING_HZ).map_err(|e| e.to_string())?;
-    let replay = median_time(a.reps, || {
-        sim::replay(&model, &input).expect("replay");
-    });
-    // Reading 1,000,000 rows.
-    let dir = std::env::temp_dir().join(format!("steertune-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
-    let big = dir.join("million.csv");
-    {
-        let mut s = String::with_capacity(40_000_000);
-        s.push_str("# steertune-recording: 1\n# car: bench\ntime_s,speed_kmh,steer_angle_deg,steer_torque_nm,lat_acc_g\n");
-        for i in 0..1_000_000u64 {
-            let t = i as f64 * 0.01;
-            s.push_str(&format!("{t:.2},50.0,{:.2},{:.3},{:.4}\n", 20.0 * (0.3 * t).sin(), 2.0 * (0.3 * t).sin(), 0.3 * (0.3 * t).sin()));
-        }
-        std::fs::write(&big, s).map_err(|e| e.to_string())?;
-    }
-    let read = median_time(3, || {
-        data::read_recording(&big).expect("bench file");
-    });
-    let _ = std::fs::remove_dir_all(&dir);
-    // The full Table 8 sweep (12 parameters x 6 levels x 5 speeds x 2 cone distances + nominals).
-    let sweep = |threads: usize| -> Result<(f64, usize), String> {
-        use crate::analysis::sensitivity::{run_sweep, SweepConfig};
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
-        let t0 = Instant::now();
-        let t = pool
-            .install(|| run_sweep(&p, &SweepConfig::default(), &|_, _| {}, &std::sync::atomic::AtomicBool::new(false)))
-            .map_err(|e| e.to_string())?;
-        Ok((t0.elapsed().as_secs_f64(), t.rows.len() + t.nominal.len()))
-    };
-    let (sweep_all, sweep_runs) = sweep(rayon::current_num_threads())?;
-    let (sweep_one, _) = sweep(1)?;
-    let mut fig = json!({
-        "sweep_table8_runs": sweep_runs,
-        "sweep_table8_all_threads_s": sweep_all,
-        "sweep_table8_one_thread_s": sweep_one,
-        "closed_loop_50kmh_b35_ms": run50 * 1e3,
-        "closed_loop_10kmh_b35_ms": run10 * 1e3,
-        "metrics_of_one_run_ms": metrics50 * 1e3,
-        "replay_20s_100hz_ms": replay * 1e3,
-        "read_1m_rows_ms": read * 1e3,
-        "threads": rayon::current_num_threads(),
-    });
-    // Issue 4: one fit iteration and a diagnosis on eight synthetic runs (cli/diagnose.rs).
-    if let Value::Object(m) = &mut fig {
-        m.extend(diagnose::bench_figures()?);
-    }
-    if a.json {
-        print_json(&fig);
-    } else {
-        for (k, v) in fig.as_object().expect("object") {
-            println!("{k:28} {v}");
-        }
-    }
-    Ok(())
 }
