@@ -162,6 +162,8 @@ pub struct App {
     pub sim: SimResults,
     pub mappings: BTreeMap<String, ColumnMapping>,
     pub mapping_queue: VecDeque<MappingDialog>,
+    /// CAN logs and MDF4 files waiting for the signal picker.
+    pub signal_queue: VecDeque<super::SignalPicker>,
     pub dialogs: Dialogs,
     pub frame: FrameStats,
     /// Run whose trim editor is open, with the edited window.
@@ -170,7 +172,7 @@ pub struct App {
     pub sensitivity: views::sensitivity::State,
     pub tuning: views::tuning::State,
     pub diagnose: views::diagnose::State,
-    jobs: Jobs,
+    pub(super) jobs: Jobs,
     loading: Vec<Receiver<LoadOutcome>>,
     config: AppConfig,
     replay_key: Option<u64>,
@@ -197,6 +199,7 @@ impl App {
             sim: SimResults::default(),
             mappings: BTreeMap::new(),
             mapping_queue: VecDeque::new(),
+            signal_queue: VecDeque::new(),
             dialogs: Dialogs::new(config.native_dialogs),
             frame: FrameStats::default(),
             trim_edit: None,
@@ -272,13 +275,43 @@ impl App {
         }
     }
 
+    /// The measured example: one minute of a real Toyota RAV4 (CAN log + DBC), read with the
+    /// proposed mapping and the accelerometer's sign fixed as the plausibility check says.
+    pub fn load_measured_example(&mut self) {
+        match demo::measured_example() {
+            Ok((log, dbc)) => {
+                let mut mapping = None;
+                let opts = crate::data::import::ImportOptions { dbc: Some(dbc.clone()), ..Default::default() };
+                if let Ok(imp) = crate::data::import::import(&log, &opts) {
+                    let mut m = imp.mapping;
+                    for w in &imp.warnings {
+                        if let Some(crate::data::plausibility::Fix::Invert(stem)) = &w.fix {
+                            if let Some((k, _)) =
+                                crate::data::signal_map::role_by_name(stem).and_then(|r| m.get(r)).map(|(k, v)| (k.to_string(), v.clone()))
+                            {
+                                if let Some(e) = m.channels.get_mut(&k) {
+                                    e.inverted = !e.inverted;
+                                }
+                            }
+                        }
+                    }
+                    mapping = Some(m);
+                }
+                let signals =
+                    mapping.map(|mapping| super::session::SignalChoice { dbc: Some(dbc), mapping, car: demo::MEASURED_CAR.into() });
+                self.spawn_load(vec![LoadItem { state: RunState { path: log, signals, ..Default::default() } }]);
+            }
+            Err(e) => self.problems.push(e),
+        }
+    }
+
     /// Load files and folders (dialog, drop, command line, path field).
     pub fn load_paths(&mut self, paths: &[PathBuf]) {
         let (files, errors) = loading::expand(paths);
         self.problems.extend(errors);
         if files.is_empty() && !paths.is_empty() {
             self.problems.push(format!(
-                "{}: no recordings (.csv, .txt, .tsv) found",
+                "{}: no recordings (.csv, .txt, .tsv, .log, .asc, .mf4) found",
                 paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
             ));
         }
@@ -310,6 +343,7 @@ impl App {
             || self.sensitivity.running()
             || self.tuning.running()
             || self.diagnose.running()
+            || self.signal_queue.iter().any(|p| p.busy())
     }
 
     pub fn loading(&self) -> bool {
@@ -434,6 +468,7 @@ impl App {
                         let n = *n;
                         self.mapping_queue.push_back(MappingDialog::new(n.path, n.bytes, n.layout, n.guess, n.state, &self.mappings));
                     }
+                    LoadOutcome::NeedsSignals(n) => self.signal_queue.push_back(super::signal_picker::SignalPicker::new(*n)),
                     LoadOutcome::Failed(e) => self.problems.push(e),
                     LoadOutcome::Done => done = true,
                 }
@@ -645,6 +680,7 @@ impl App {
             views::show(view, ui, self);
         });
         mapping::show(&ctx, self);
+        super::signal_picker::show(&ctx, self);
 
         // Commit the parameter edit to the undo history once the pointer is released, so a
         // drag is one undo step but re-simulates on every frame.

@@ -58,3 +58,19 @@ pub fn demo_presets() -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// Car name of the measured example (the recordings say "measured" in the runs panel).
+pub const MEASURED_CAR: &str = "Toyota RAV4 2017 (MEASURED, comma2k19)";
+
+/// The bundled measured example: the RAV4 minute's log and DBC (`assets/measured/rav4-2017`),
+/// found like the demo data.
+pub fn measured_example() -> Result<(PathBuf, PathBuf), String> {
+    let demo = demo_dir()?;
+    let dir = demo.parent().map(|p| p.join("measured/rav4-2017")).unwrap_or_default();
+    let (log, dbc) = (dir.join("rav4_2018-08-02_seg40.log"), dir.join("toyota_2017.dbc"));
+    if log.is_file() && dbc.is_file() {
+        Ok((log, dbc))
+    } else {
+        Err(format!("the measured example was not found in {}", dir.display()))
+    }
+}

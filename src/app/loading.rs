@@ -15,7 +15,7 @@ use super::runs::LoadedRun;
 use super::session::{MappedInfo, RunState};
 
 /// Extensions treated as recordings when a folder is opened.
-const RECORDING_EXTENSIONS: [&str; 3] = ["csv", "txt", "tsv"];
+const RECORDING_EXTENSIONS: [&str; 7] = ["csv", "txt", "tsv", "log", "asc", "mf4", "mdf"];
 
 /// One file to load, with what the session knew about it.
 #[derive(Clone, Debug)]
@@ -32,8 +32,19 @@ pub struct NeedsMapping {
     pub state: RunState,
 }
 
+/// A CAN log or MDF4 file seen for the first time: what the signal picker needs.
+pub struct NeedsSignals {
+    pub path: PathBuf,
+    pub dbc: Option<PathBuf>,
+    /// The import with the proposed mapping, or why it failed (e.g. no DBC yet).
+    pub preview: Result<data::import::Imported, String>,
+    pub state: RunState,
+}
+
 pub enum LoadOutcome {
     Loaded(Box<LoadedRun>),
+    /// Ask the user to confirm or choose signals (CAN log + DBC, MDF4).
+    NeedsSignals(Box<NeedsSignals>),
     /// Ask the user for a column mapping.
     NeedsMapping(Box<NeedsMapping>),
     Failed(String),
@@ -106,6 +117,29 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
         Ok(b) => b,
         Err(e) => return LoadOutcome::Failed(data::DataError::io(&source, "read", e).to_string()),
     };
+    use data::import::{import_bytes, sniff_kind, ImportOptions, InputKind};
+    if matches!(sniff_kind(&bytes), InputKind::CanLog | InputKind::Mdf4) {
+        return match &state.signals {
+            Some(choice) => {
+                let opts = ImportOptions {
+                    dbc: choice.dbc.clone(),
+                    mapping: Some(choice.mapping.clone()),
+                    car: Some(choice.car.clone()).filter(|c| !c.is_empty()),
+                    ..ImportOptions::default()
+                };
+                match import_bytes(&bytes, &source, &opts) {
+                    Ok(imp) => finish_import(path, imp, &state),
+                    Err(e) => LoadOutcome::Failed(e.to_string()),
+                }
+            }
+            None => {
+                let dbc = data::import::dbc_next_to(&path);
+                let opts = ImportOptions { dbc: dbc.clone(), ..ImportOptions::default() };
+                let preview = import_bytes(&bytes, &source, &opts).map_err(|e| e.to_string());
+                LoadOutcome::NeedsSignals(Box::new(NeedsSignals { path, dbc, preview, state }))
+            }
+        };
+    }
     let layout = match data::sniff_layout(&bytes, &source) {
         Ok(l) => l,
         Err(e) => return LoadOutcome::Failed(e.to_string()),
@@ -133,9 +167,44 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
             Err(_) => LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: data::guess_mapping(&layout), path, bytes, layout, state })),
         },
         (LayoutKind::Generic, None) => {
-            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: data::guess_mapping(&layout), path, bytes, layout, state }))
+            // Names, units and values decide; only a file whose channels stay ambiguous asks.
+            match data::import::column_mapping_proposal(&bytes, &source) {
+                Some((m, confidence)) if confidence >= CONFIDENT => {
+                    let info = MappedInfo { layout_key: key.clone(), car: default_car(&path), cone_distance_m: None, cone_offset_m: 3.0 };
+                    let report = data::read_mapped(&bytes, &source, &m).map(|mut r| {
+                        apply_info(&mut r.recording, &info);
+                        r.warnings.push(format!(
+                            "{source}: columns chosen from their names and units ({:.0} % sure); Edit mapping to change",
+                            confidence * 100.0
+                        ));
+                        r
+                    });
+                    finish(path, report, Some(info), &state)
+                }
+                proposal => LoadOutcome::NeedsMapping(Box::new(NeedsMapping {
+                    guess: proposal.map(|p| p.0).or_else(|| data::guess_mapping(&layout)),
+                    path,
+                    bytes,
+                    layout,
+                    state,
+                })),
+            }
         }
     }
+}
+
+/// The proposal's confidence above which a CSV loads without asking.
+const CONFIDENT: f64 = 0.6;
+
+/// A CAN/MDF import as a run: loader notes and plausibility warnings shown with it.
+pub fn finish_import(path: PathBuf, imp: data::import::Imported, state: &RunState) -> LoadOutcome {
+    let mut warnings = imp.notes.clone();
+    warnings.extend(imp.warnings.iter().map(|w| format!("{}: {}", path.display(), w.message)));
+    let mut run = LoadedRun::new(path, imp.recording, warnings, None, state.trim);
+    run.hidden = state.hidden;
+    run.signals =
+        state.signals.clone().or_else(|| Some(super::session::SignalChoice { dbc: None, mapping: imp.mapping, car: String::new() }));
+    LoadOutcome::Loaded(Box::new(run))
 }
 
 fn finish(path: PathBuf, report: Result<data::LoadReport, data::DataError>, mapped: Option<MappedInfo>, state: &RunState) -> LoadOutcome {

@@ -30,6 +30,7 @@ mod presets;
 mod runs;
 mod runs_panel;
 mod session;
+mod signal_picker;
 mod toolbar;
 pub mod views;
 
@@ -38,7 +39,8 @@ use std::path::PathBuf;
 pub use app::{App, AppConfig};
 pub use demo::demo_dir;
 pub use runs::{LoadedRun, RunId};
-pub use session::Session;
+pub use session::{Session, SignalChoice};
+pub use signal_picker::SignalPicker;
 pub use views::View;
 
 /// The egui version the window uses (for headless tests driving it).

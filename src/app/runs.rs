@@ -34,6 +34,8 @@ pub struct LoadedRun {
     pub input: Result<Arc<ReplayInput>, String>,
     pub warnings: Vec<String>,
     pub mapped: Option<MappedInfo>,
+    /// CAN log / MDF4: the DBC and signal mapping it was read with.
+    pub signals: Option<super::session::SignalChoice>,
 }
 
 impl LoadedRun {
@@ -57,6 +59,7 @@ impl LoadedRun {
             input: ReplayInput::from_recording(&original_for_input, ANGLE_SMOOTHING_HZ).map(Arc::new).map_err(|e| e.to_string()),
             warnings,
             mapped,
+            signals: None,
         };
         run.set_trim(trim);
         run
@@ -107,7 +110,13 @@ impl LoadedRun {
     }
 
     pub fn state(&self) -> RunState {
-        RunState { path: self.path.clone(), hidden: self.hidden, trim: self.trim, mapped: self.mapped.clone() }
+        RunState {
+            path: self.path.clone(),
+            hidden: self.hidden,
+            trim: self.trim,
+            mapped: self.mapped.clone(),
+            signals: self.signals.clone(),
+        }
     }
 }
 

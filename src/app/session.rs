@@ -28,6 +28,16 @@ pub struct RunState {
     /// the user typed (logger files do not carry them).
     #[serde(default)]
     pub mapped: Option<MappedInfo>,
+    /// For CAN logs and MDF4 files: the DBC and the signal mapping chosen in the signal picker.
+    #[serde(default)]
+    pub signals: Option<SignalChoice>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SignalChoice {
+    pub dbc: Option<PathBuf>,
+    pub mapping: crate::data::signal_map::SignalMapping,
+    pub car: String,
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -31,6 +31,13 @@ impl App {
             if ui.button("Load demo").on_hover_text("The bundled synthetic demo: five cars modelled on the paper's Table 1").clicked() {
                 self.load_demo();
             }
+            if ui
+                .button("Load measured example")
+                .on_hover_text("MEASURED data: one minute of a real 2017 Toyota RAV4 on a highway (raw CAN log + DBC, comma2k19, MIT)")
+                .clicked()
+            {
+                self.load_measured_example();
+            }
             ui.separator();
             let name = &self.base.preset.name;
             let label = if self.modified() { format!("Preset: {name} (modified)") } else { format!("Preset: {name}") };

@@ -45,22 +45,8 @@ impl InputArgs {
         if let Some(f) = &self.mapping {
             o.mapping = Some(SignalMapping::load(f).map_err(|e| e.to_string())?);
         }
-        o.dbc = self.dbc.clone().or_else(|| dbc_next_to(path));
+        o.dbc = self.dbc.clone().or_else(|| crate::data::import::dbc_next_to(path));
         Ok(o)
-    }
-}
-
-/// The one `.dbc` in the folder of `path`, if there is exactly one.
-pub fn dbc_next_to(path: &Path) -> Option<PathBuf> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let found: Vec<PathBuf> = std::fs::read_dir(dir)
-        .ok()?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("dbc")))
-        .collect();
-    match found.as_slice() {
-        [one] => Some(one.clone()),
-        _ => None,
     }
 }
 

@@ -174,7 +174,6 @@ pub struct GuiArgs {
     pub input: inputs::InputArgs,
 }
 
-
 /// Entry point: returns the process exit code.
 pub fn main_with_args<I, T>(args: I) -> i32
 where

@@ -33,7 +33,8 @@ impl ImportOptions {
     pub fn parse_map(spec: &str) -> Result<(String, String), String> {
         let (c, e) = spec.split_once('=').ok_or_else(|| format!("--map {spec:?}: expected CHANNEL=EXPR"))?;
         let c = c.trim().to_ascii_lowercase();
-        channel_role(&c).ok_or_else(|| format!("--map {spec:?}: unknown channel {c:?}; use one of {}", super::signal_map::CHANNELS.join(", ")))?;
+        channel_role(&c)
+            .ok_or_else(|| format!("--map {spec:?}: unknown channel {c:?}; use one of {}", super::signal_map::CHANNELS.join(", ")))?;
         Ok((c, e.trim().to_string()))
     }
 
@@ -67,6 +68,31 @@ pub struct Imported {
     pub ignored_frames: usize,
     /// The raw signals, for a signal picker (CAN: a preview decode of every DBC signal).
     pub signals: Option<SignalSet>,
+}
+
+/// The one `.dbc` in the folder of `path`, if there is exactly one.
+pub fn dbc_next_to(path: &Path) -> Option<PathBuf> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let found: Vec<PathBuf> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("dbc")))
+        .collect();
+    match found.as_slice() {
+        [one] => Some(one.clone()),
+        _ => None,
+    }
+}
+
+/// What kind of input `bytes` are, without parsing them fully.
+pub fn sniff_kind(bytes: &[u8]) -> InputKind {
+    if bytes.starts_with(b"MDF     ") {
+        InputKind::Mdf4
+    } else if can::detect_format(bytes).is_some() {
+        InputKind::CanLog
+    } else {
+        InputKind::Csv
+    }
 }
 
 /// Reads a file, naming it in the error.
@@ -149,7 +175,10 @@ fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
 fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), DataError> {
     for name in &opts.invert {
         let role = role_by_name(name).ok_or_else(|| {
-            DataError::in_file(&rec.source, format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"))
+            DataError::in_file(
+                &rec.source,
+                format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"),
+            )
         })?;
         let flip = |v: &mut Vec<f64>| v.iter_mut().for_each(|x| *x = -*x);
         match role {
@@ -174,13 +203,22 @@ fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), Dat
     Ok(())
 }
 
-fn finish(kind: InputKind, set: SignalSet, opts: &ImportOptions, ignored_frames: usize, preview: Option<SignalSet>) -> Result<Imported, DataError> {
+fn finish(
+    kind: InputKind,
+    set: SignalSet,
+    opts: &ImportOptions,
+    ignored_frames: usize,
+    preview: Option<SignalSet>,
+) -> Result<Imported, DataError> {
     set.validate().map_err(|e| DataError::in_file(&set.source, e))?;
     let mut mapping = resolve_mapping(&set, opts);
     // Inversions are part of the mapping so a saved mapping reproduces the import.
     for name in &opts.invert {
         let role = role_by_name(name).ok_or_else(|| {
-            DataError::in_file(&set.source, format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"))
+            DataError::in_file(
+                &set.source,
+                format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"),
+            )
         })?;
         let key = mapping.get(role).map(|(k, _)| k.to_string());
         match key {
@@ -220,7 +258,8 @@ fn import_can(bytes: &[u8], source: &str, db: &can::Dbc, opts: &ImportOptions) -
     let known: Vec<String> = preview.signals.iter().flat_map(|s| [s.qualified_name(), s.name.clone()]).collect();
     let mut wanted = Vec::new();
     for (channel, entry) in &mapping.channels {
-        let expr = super::signal_map::Expr::parse(&entry.source, &known).map_err(|e| DataError::in_file(source, format!("channel {channel}: {e}")))?;
+        let expr = super::signal_map::Expr::parse(&entry.source, &known)
+            .map_err(|e| DataError::in_file(source, format!("channel {channel}: {e}")))?;
         for t in &expr.terms {
             let r = db.resolve(&t.signal).map_err(|e| DataError::in_file(source, format!("channel {channel}: {e}")))?;
             if !wanted.contains(&r) {
@@ -240,7 +279,12 @@ fn import_can(bytes: &[u8], source: &str, db: &can::Dbc, opts: &ImportOptions) -
     let mut out = finish(InputKind::CanLog, set, &opts2, stats.ignored_frames, Some(preview))?;
     out.notes.push(format!(
         "{source}: {} frames, {} decoded, {} ignored ({} of ids not in the DBC, {} not needed, {} on other interfaces)",
-        stats.frames, stats.used_frames, stats.ignored_frames, stats.ignored_unknown_id, stats.ignored_not_needed, stats.ignored_other_interface
+        stats.frames,
+        stats.used_frames,
+        stats.ignored_frames,
+        stats.ignored_unknown_id,
+        stats.ignored_not_needed,
+        stats.ignored_other_interface
     ));
     Ok(out)
 }
@@ -267,7 +311,13 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
             "ms" | "msec" => 1e-3,
             "us" | "µs" => 1e-6,
             other => {
-                return Err(DataError::at_cell(source, layout.header_line, time_col + 1, &cols[time_col], format!("unknown time unit {other:?}; use s or ms")))
+                return Err(DataError::at_cell(
+                    source,
+                    layout.header_line,
+                    time_col + 1,
+                    &cols[time_col],
+                    format!("unknown time unit {other:?}; use s or ms"),
+                ))
             }
         }
     };
@@ -284,7 +334,13 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
         let fields = split_fields(text, delimiter).map_err(|m| DataError::at_line(source, i + 1, m))?;
         let t = fields.get(time_col).map(|f| parse_number(f, decimal_comma));
         let Some(Ok(t)) = t else {
-            return Err(DataError::at_cell(source, i + 1, time_col + 1, &cols[time_col], format!("{:?} is not a time", fields.get(time_col).map_or("", |s| s.as_str()))));
+            return Err(DataError::at_cell(
+                source,
+                i + 1,
+                time_col + 1,
+                &cols[time_col],
+                format!("{:?} is not a time", fields.get(time_col).map_or("", |s| s.as_str())),
+            ));
         };
         time.push(t * time_unit);
         for (c, col) in values.iter_mut().enumerate() {
@@ -312,7 +368,13 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
             continue;
         }
         let unit = layout.units.get(c).map_or("", |u| u.trim()).to_string();
-        set.signals.push(Signal { name: name.clone(), unit, time_s: time.clone(), values: std::mem::take(&mut values[c]), ..Signal::default() });
+        set.signals.push(Signal {
+            name: name.clone(),
+            unit,
+            time_s: time.clone(),
+            values: std::mem::take(&mut values[c]),
+            ..Signal::default()
+        });
     }
     if !dropped.is_empty() {
         set.warnings.push(format!("{source}: left out non-numeric or incomplete columns: {}", dropped.join("; ")));
@@ -327,4 +389,57 @@ fn unit_from_time_name(name: &str) -> String {
         Some("s") | Some("sec") => "s".into(),
         _ => String::new(),
     }
+}
+
+/// The proposal for a CSV as the column mapping the window's dialog edits: the chosen columns,
+/// their units and signs, and the proposal's lowest confidence among the required channels
+/// (`None` when a required channel has no candidate).
+pub fn column_mapping_proposal(bytes: &[u8], source: &str) -> Option<(super::ColumnMapping, f64)> {
+    use super::loggers::{ChannelMap, ColumnMapping};
+    let layout = sniff_layout(bytes, source).ok()?;
+    let set = csv_signals(bytes, source).ok()?;
+    let proposal = propose(&set);
+    let ti = layout.columns.iter().position(|c| {
+        let w = super::propose::words(c);
+        w.first().is_some_and(|f| matches!(f.as_str(), "time" | "t" | "timestamp" | "zeit" | "temps"))
+    })?;
+    let time_unit = match layout.units.get(ti).map(|u| u.trim()).filter(|u| !u.is_empty()) {
+        Some(u) => u.to_string(),
+        None => match unit_from_time_name(&layout.columns[ti]).as_str() {
+            "" => "s".to_string(),
+            u => u.to_string(),
+        },
+    };
+    let map = |role: Role| -> Option<(ChannelMap, f64)> {
+        let (_, e) = proposal.get(role)?;
+        let expr = super::signal_map::Expr::parse(&e.source, &layout.columns).ok()?;
+        // The dialog maps one column per channel; sums and scales stay with `import`.
+        let [term] = expr.terms.as_slice() else { return None };
+        let mut c = ChannelMap::new(term.signal.clone(), e.unit.clone());
+        c.invert = e.inverted != (term.coefficient < 0.0);
+        Some((c, e.confidence))
+    };
+    let (speed, cs) = map(Role::Speed)?;
+    let (steer_angle, ca) = map(Role::SteerAngle)?;
+    let (lat_acc, cl) = map(Role::LatAcc)?;
+    let torque = map(Role::SteerTorque).filter(|(c, _)| !unit_is_raw(&c.unit)).map(|(c, _)| c);
+    let yaw_rate = map(Role::YawRate).map(|(c, _)| c);
+    let m = ColumnMapping {
+        time: ChannelMap::new(layout.columns[ti].clone(), time_unit),
+        speed,
+        steer_angle,
+        lat_acc,
+        steer_torque: torque,
+        yaw_rate,
+        delimiter: b',',
+        header_line: 0,
+        units_line: None,
+        first_data_line: 0,
+    }
+    .with_layout(&layout);
+    Some((m, cs.min(ca).min(cl)))
+}
+
+fn unit_is_raw(unit: &str) -> bool {
+    super::signal_map::unit_is_unknown(unit)
 }

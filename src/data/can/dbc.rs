@@ -66,6 +66,8 @@ pub struct Dbc {
     pub source: String,
     pub messages: Vec<MessageDef>,
     by_id: HashMap<(u32, bool), usize>,
+    /// Standard (11-bit) ids → message index (`u32::MAX`: none): the per-frame lookup without hashing.
+    standard: Vec<u32>,
 }
 
 /// A signal found by name: indices into [`Dbc::messages`] and the message's signals.
@@ -131,7 +133,13 @@ impl Dbc {
             }
             messages.push(MessageDef { id, extended, name: m.name.clone(), size: m.size as usize, signals, multiplexor });
         }
-        Ok(Self { source: source.to_string(), messages, by_id })
+        let mut standard = vec![u32::MAX; 2048];
+        for (&(id, extended), &m) in &by_id {
+            if !extended && id < 2048 {
+                standard[id as usize] = m as u32;
+            }
+        }
+        Ok(Self { source: source.to_string(), messages, by_id, standard })
     }
 
     /// Reads and parses a DBC file (UTF-8, or Windows-1252 as many editors write it).
@@ -147,7 +155,11 @@ impl Dbc {
     }
 
     /// The message with this id.
+    #[inline]
     pub fn message_by_id(&self, id: u32, extended: bool) -> Option<usize> {
+        if !extended {
+            return self.standard.get(id as usize).filter(|&&m| m != u32::MAX).map(|&m| m as usize);
+        }
         self.by_id.get(&(id, extended)).copied()
     }
 
@@ -170,10 +182,9 @@ impl Dbc {
     pub fn resolve(&self, name: &str) -> Result<SignalRef, String> {
         let name = name.trim();
         let found: Vec<SignalRef> = match name.split_once('.') {
-            Some((msg, sig)) => self
-                .all_signals()
-                .filter(|&r| self.messages[r.message].name == msg && self.signal(r).name == sig)
-                .collect(),
+            Some((msg, sig)) => {
+                self.all_signals().filter(|&r| self.messages[r.message].name == msg && self.signal(r).name == sig).collect()
+            }
             None => self.all_signals().filter(|&r| self.signal(r).name == name).collect(),
         };
         match found.as_slice() {

@@ -60,8 +60,9 @@ pub fn detect_format(bytes: &[u8]) -> Option<LogFormat> {
     None
 }
 
-/// Calls `f` for every data frame of `bytes`. Fails only when the file is not a CAN log at all.
-pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame)) -> Result<LogStats, DataError> {
+/// Calls `f` for every data frame of `bytes` until it returns `false`. Fails only when the file is
+/// not a CAN log at all.
+pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame) -> bool) -> Result<LogStats, DataError> {
     let format = detect_format(bytes).ok_or_else(|| {
         DataError::in_file(source, "not a CAN log: expected candump -l lines \"(TIME) IFACE ID#DATA\" or a Vector ASC header")
     })?;
@@ -82,7 +83,9 @@ pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame)) -> 
             Parsed::Frame { time_s, iface, id, extended, len } => {
                 stats.frames += 1;
                 let iface = std::str::from_utf8(iface).unwrap_or("?");
-                f(&Frame { line: i + 1, time_s, iface, id, extended, data: &data[..len] });
+                if !f(&Frame { line: i + 1, time_s, iface, id, extended, data: &data[..len] }) {
+                    break;
+                }
             }
             Parsed::NonData => stats.non_data += 1,
             Parsed::Bad => {
@@ -257,7 +260,8 @@ mod tests {
     fn frames(text: &str) -> (Vec<(usize, f64, String, u32, bool, Vec<u8>)>, LogStats) {
         let mut out = Vec::new();
         let stats = for_each_frame(text.as_bytes(), "t.log", |f| {
-            out.push((f.line, f.time_s, f.iface.to_string(), f.id, f.extended, f.data.to_vec()))
+            out.push((f.line, f.time_s, f.iface.to_string(), f.id, f.extended, f.data.to_vec()));
+            true
         })
         .unwrap();
         (out, stats)
@@ -296,7 +300,7 @@ mod tests {
 
     #[test]
     fn not_a_log() {
-        let e = for_each_frame(b"time,speed\n1,2\n", "x.csv", |_| {}).unwrap_err().to_string();
+        let e = for_each_frame(b"time,speed\n1,2\n", "x.csv", |_| true).unwrap_err().to_string();
         assert!(e.starts_with("x.csv: not a CAN log"), "{e}");
     }
 }

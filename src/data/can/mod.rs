@@ -45,40 +45,41 @@ struct Series {
 
 /// Decodes `wanted` from the log `bytes`. `limit_s`: stop after this many seconds of log (for a
 /// quick preview of every signal); `None` reads everything.
-pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_s: Option<f64>) -> Result<(SignalSet, CanStats), DataError> {
+pub fn decode(
+    bytes: &[u8],
+    source: &str,
+    db: &Dbc,
+    wanted: &[SignalRef],
+    limit_s: Option<f64>,
+) -> Result<(SignalSet, CanStats), DataError> {
     // For each message: the wanted signals it carries (indices into `wanted`).
     let mut per_message: Vec<Vec<usize>> = vec![Vec::new(); db.messages.len()];
     for (k, r) in wanted.iter().enumerate() {
         per_message[r.message].push(k);
     }
     let mut ifaces: Vec<String> = Vec::new();
-    // series[(wanted index, iface index)]
-    let mut series: HashMap<(usize, usize), Series> = HashMap::new();
-    // Frames per (message, iface), and frames per message of a different length than declared.
-    let mut frames_on: HashMap<(usize, usize), usize> = HashMap::new();
+    // series[wanted index][iface index] and frames_on[message][iface]: plain vectors, since this
+    // runs for every frame of a log that may hold millions.
+    let mut series: Vec<Vec<Series>> = (0..wanted.len()).map(|_| Vec::new()).collect();
+    let mut frames_on: Vec<Vec<usize>> = vec![Vec::new(); db.messages.len()];
     let mut length_mismatch: HashMap<usize, (usize, usize)> = HashMap::new();
     let mut short: HashMap<usize, (usize, usize)> = HashMap::new();
     let mut stats = CanStats::default();
     let mut start: Option<f64> = None;
-    let mut stopped = false;
     let log_stats = for_each_frame(bytes, source, |f| {
-        if stopped {
-            return;
-        }
         let t0 = *start.get_or_insert(f.time_s);
         if limit_s.is_some_and(|l| f.time_s - t0 > l) {
-            stopped = true;
-            return;
+            return false;
         }
         stats.frames += 1;
         let Some(m) = db.message_by_id(f.id, f.extended) else {
             stats.ignored_unknown_id += 1;
-            return;
+            return true;
         };
         let needed = &per_message[m];
         if needed.is_empty() {
             stats.ignored_not_needed += 1;
-            return;
+            return true;
         }
         let iface = match ifaces.iter().position(|i| i == f.iface) {
             Some(i) => i,
@@ -87,7 +88,11 @@ pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_
                 ifaces.len() - 1
             }
         };
-        *frames_on.entry((m, iface)).or_default() += 1;
+        let on = &mut frames_on[m];
+        if on.len() <= iface {
+            on.resize(iface + 1, 0);
+        }
+        on[iface] += 1;
         let msg = &db.messages[m];
         if f.data.len() != msg.size {
             let e = length_mismatch.entry(m).or_insert((0, f.data.len()));
@@ -105,7 +110,11 @@ pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_
                 e.0 += 1;
                 continue;
             };
-            let s = series.entry((k, iface)).or_default();
+            let per_iface = &mut series[k];
+            if per_iface.len() <= iface {
+                per_iface.resize_with(iface + 1, Series::default);
+            }
+            let s = &mut per_iface[iface];
             if s.time_s.last().is_some_and(|&last| f.time_s <= last) {
                 if s.backwards == 0 {
                     s.first_backwards_line = f.line;
@@ -120,6 +129,7 @@ pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_
         if used {
             stats.used_frames += 1;
         }
+        true
     })?;
     stats.skipped_lines = log_stats.skipped_lines;
 
@@ -134,12 +144,10 @@ pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_
     // Each message comes from the interface that carried most of its frames.
     let mut chosen: Vec<Option<usize>> = vec![None; db.messages.len()];
     for (m, slot) in chosen.iter_mut().enumerate() {
-        let best = (0..ifaces.len()).filter_map(|i| frames_on.get(&(m, i)).map(|&n| (n, i))).max();
+        let best = frames_on[m].iter().enumerate().filter(|(_, &n)| n > 0).map(|(i, &n)| (n, i)).max();
         if let Some((_, i)) = best {
             *slot = Some(i);
-            for j in (0..ifaces.len()).filter(|&j| j != i) {
-                stats.ignored_other_interface += frames_on.get(&(m, j)).copied().unwrap_or(0);
-            }
+            stats.ignored_other_interface += frames_on[m].iter().enumerate().filter(|&(j, _)| j != i).map(|(_, &n)| n).sum::<usize>();
             stats.interfaces.push((db.messages[m].name.clone(), ifaces[i].clone()));
         }
     }
@@ -153,10 +161,8 @@ pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_
     }
     for (m, (n, len)) in &length_mismatch {
         let msg = &db.messages[*m];
-        set.warnings.push(format!(
-            "{source}: {n} frames of {} (0x{:X}) have {len} bytes where the DBC says {}",
-            msg.name, msg.id, msg.size
-        ));
+        set.warnings
+            .push(format!("{source}: {n} frames of {} (0x{:X}) have {len} bytes where the DBC says {}", msg.name, msg.id, msg.size));
     }
     for (m, (n, line)) in &short {
         let msg = &db.messages[*m];
@@ -168,7 +174,7 @@ pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_
     for (k, r) in wanted.iter().enumerate() {
         let def = db.signal(*r);
         let msg = &db.messages[r.message];
-        let s = chosen[r.message].and_then(|i| series.remove(&(k, i))).unwrap_or_default();
+        let s = chosen[r.message].and_then(|i| series[k].get_mut(i).map(std::mem::take)).unwrap_or_default();
         if s.backwards > 0 {
             set.warnings.push(format!(
                 "{source}: {} frames of {}.{} do not advance in time and were dropped (first: line {})",
