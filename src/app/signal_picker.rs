@@ -126,8 +126,9 @@ fn role_row(ui: &mut egui::Ui, p: &mut SignalPicker, role: Role) {
         Some(k) => {
             let e = p.mapping.channels.get_mut(&k).expect("found");
             let id = ui.label(RichText::new(&k).monospace()).id;
-            ui.add(egui::TextEdit::singleline(&mut e.source).desired_width(330.0)).labelled_by(id);
-            ui.add(egui::TextEdit::singleline(&mut e.unit).desired_width(50.0).hint_text("unit"));
+            // Fixed sizes: a grid cell would otherwise shrink the fields to their first letters.
+            ui.add_sized([430.0, 20.0], egui::TextEdit::singleline(&mut e.source)).labelled_by(id);
+            ui.add_sized([60.0, 20.0], egui::TextEdit::singleline(&mut e.unit).hint_text("unit"));
             ui.checkbox(&mut e.inverted, "invert");
             ui.label(RichText::new(format!("{:.0} %", e.confidence * 100.0)).weak()).on_hover_text(&e.reason);
             if ui.small_button("remove").on_hover_text("Leave this channel out").clicked() {
@@ -189,7 +190,7 @@ pub fn show(ctx: &egui::Context, app: &mut App) {
     }
     let mut skip = false;
     let mut start: Option<bool> = None;
-    egui::Window::new("Choose signals").collapsible(false).resizable(true).default_width(900.0).show(ctx, |ui| {
+    egui::Window::new("Choose signals").collapsible(false).resizable(true).default_width(1000.0).min_width(900.0).show(ctx, |ui| {
         ui.label(RichText::new(p.path.display().to_string()).strong());
         ui.horizontal(|ui| {
             let l = ui.label("DBC").id;
@@ -234,6 +235,22 @@ pub fn show(ctx: &egui::Context, app: &mut App) {
         if let Some(e) = &p.error {
             ui.add(egui::Label::new(RichText::new(e).color(plots::ERROR)).wrap());
         }
+        ui.horizontal(|ui| {
+            if p.busy() {
+                ui.spinner();
+                ui.label("reading…");
+            } else {
+                if ui.button("Check").on_hover_text("Import with this mapping and run the plausibility checks").clicked() {
+                    start = Some(false);
+                }
+                if ui.button("Load").clicked() {
+                    start = Some(true);
+                }
+            }
+            if ui.button("Skip this file").clicked() {
+                skip = true;
+            }
+        });
         ui.separator();
         ui.horizontal(|ui| {
             let l = ui.label("search").id;
@@ -261,22 +278,6 @@ pub fn show(ctx: &egui::Context, app: &mut App) {
         if let Some((name, unit)) = clicked {
             assign(p, &name, &unit);
         }
-        ui.horizontal(|ui| {
-            if p.busy() {
-                ui.spinner();
-                ui.label("reading…");
-            } else {
-                if ui.button("Check").on_hover_text("Import with this mapping and run the plausibility checks").clicked() {
-                    start = Some(false);
-                }
-                if ui.button("Load").clicked() {
-                    start = Some(true);
-                }
-            }
-            if ui.button("Skip this file").clicked() {
-                skip = true;
-            }
-        });
     });
     if let Some(load) = start {
         p.start(load, move || {
