@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use super::can;
 use super::csv_format::{is_blank, line_text, parse_canonical, parse_number, split_fields, split_lines};
-use super::loggers::{sniff_layout, LayoutKind};
+use super::layout::{sniff_layout, LayoutKind};
 use super::plausibility::{self, ChannelFacts, Warning};
 use super::propose::propose;
 use super::recording::{DataError, LoadReport, Recording, META_CAR};
@@ -354,7 +354,7 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
         }
     }
     let mut set = SignalSet::new(source);
-    set.metadata = if layout.kind == LayoutKind::Aim { super::loggers::aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
+    set.metadata = if layout.kind == LayoutKind::Aim { super::aim::aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
     if blank > 0 {
         set.warnings.push(format!("{source}: skipped {blank} blank lines among the data"));
     }
@@ -395,7 +395,7 @@ fn unit_from_time_name(name: &str) -> String {
 /// their units and signs, and the proposal's lowest confidence among the required channels
 /// (`None` when a required channel has no candidate).
 pub fn column_mapping_proposal(bytes: &[u8], source: &str) -> Option<(super::ColumnMapping, f64)> {
-    use super::loggers::{ChannelMap, ColumnMapping};
+    use super::column_mapping::{ChannelMap, ColumnMapping};
     let layout = sniff_layout(bytes, source).ok()?;
     let set = csv_signals(bytes, source).ok()?;
     let proposal = propose(&set);

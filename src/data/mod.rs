@@ -9,30 +9,55 @@
 //! This module is self-contained: it depends only on `serde`, `csv` and
 //! `thiserror`, never on the rest of the crate.
 
+pub mod aim;
 pub mod atomic;
 pub mod can;
+pub mod column_mapping;
 pub mod csv_format;
 pub mod import;
-pub mod loggers;
+pub mod layout;
+#[cfg(test)]
+pub(crate) mod logger_tests;
 pub mod plausibility;
 pub mod propose;
 pub mod recording;
 pub mod signal_map;
 pub mod signals;
 
+use std::path::Path;
+
+pub use aim::read_aim;
 pub use atomic::atomic_write;
+pub use column_mapping::{aim_default_mapping, guess_mapping, read_mapped, read_mapped_file, ChannelMap, ColumnMapping};
 pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
-pub use loggers::{
-    aim_default_mapping, guess_mapping, layout_key, read_aim, read_mapped, read_mapped_file, read_recording, sniff_layout, ChannelMap,
-    ColumnMapping, FileLayout, LayoutKind,
-};
+pub use layout::{layout_key, sniff_layout, FileLayout, LayoutKind};
 pub use recording::{ColumnRef, DataError, LoadReport, Quantity, Recording, Unit, G};
 pub use signals::{Signal, SignalSet};
+
+/// Loads a recording from disk: canonical files and AiM exports directly; anything else is refused
+/// with a request for a column mapping (`data::import` reads every other source).
+pub fn read_recording(path: &Path) -> Result<LoadReport, DataError> {
+    let source = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| DataError::io(&source, "read", e))?;
+    let layout = sniff_layout(&bytes, &source)?;
+    match layout.kind {
+        LayoutKind::Canonical => parse_canonical(&bytes, &source),
+        LayoutKind::Aim => read_aim(&bytes, &source, None),
+        LayoutKind::Generic => Err(DataError::in_file(
+            &source,
+            format!(
+                "not a SteerTune recording or an AiM export; map its time, speed, steering angle and lateral acceleration columns with a column mapping (columns on line {}: {})",
+                layout.header_line,
+                column_mapping::column_list(&layout.columns)
+            ),
+        )),
+    }
+}
 
 #[cfg(test)]
 mod proptests {
     use super::csv_format::tests::{assert_close, GOOD};
-    use super::loggers::tests::{generic_mapping, AIM, GENERIC};
+    use super::logger_tests::{generic_mapping, AIM, GENERIC};
     use super::*;
     use proptest::prelude::*;
 
