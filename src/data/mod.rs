@@ -14,6 +14,7 @@ pub mod atomic;
 pub mod can;
 pub mod column_mapping;
 pub mod csv_format;
+pub mod csv_text;
 pub mod import;
 pub mod layout;
 #[cfg(test)]

@@ -1,0 +1,130 @@
+//! Line and field tokenizer shared by every CSV reader: physical lines (LF/CRLF, BOM dropped),
+//! quoted fields on one line, numbers with a decimal point or comma, and the one-sentence
+//! descriptions of cells that are not numbers.
+
+use super::recording::DataError;
+
+/// Physical lines without terminators (LF or CRLF); index `i` is line `i + 1`.
+/// A leading UTF-8 byte-order mark is dropped.
+pub(super) fn split_lines(bytes: &[u8]) -> Vec<&[u8]> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    if bytes.is_empty() {
+        return Vec::new();
+    }
+    let body = bytes.strip_suffix(b"\n").unwrap_or(bytes);
+    body.split(|&b| b == b'\n').map(|l| l.strip_suffix(b"\r").unwrap_or(l)).collect()
+}
+
+pub(super) fn is_blank(line: &[u8]) -> bool {
+    line.iter().all(u8::is_ascii_whitespace)
+}
+
+/// The line as text, or an error naming the line if it is not UTF-8.
+pub(super) fn line_text<'a>(file: &str, number: usize, line: &'a [u8]) -> Result<&'a str, DataError> {
+    std::str::from_utf8(line).map_err(|e| {
+        DataError::at_line(file, number, format!("not valid UTF-8 text (byte {} of the line); save the file as UTF-8", e.valid_up_to() + 1))
+    })
+}
+
+/// Splits one line into trimmed fields. A field may be quoted, with `""`
+/// standing for a quote; anything else after a closing quote is an error.
+pub(super) fn split_fields(text: &str, delimiter: char) -> Result<Vec<String>, String> {
+    let mut fields = Vec::new();
+    let mut chars = text.chars().peekable();
+    loop {
+        while chars.peek().is_some_and(|&c| c != delimiter && c.is_whitespace()) {
+            chars.next();
+        }
+        let mut field = String::new();
+        if chars.peek() == Some(&'"') {
+            chars.next();
+            loop {
+                match chars.next() {
+                    None => return Err("a quoted field is not closed (quoted fields cannot span lines)".into()),
+                    Some('"') if chars.peek() == Some(&'"') => {
+                        chars.next();
+                        field.push('"');
+                    }
+                    Some('"') => break,
+                    Some(c) => field.push(c),
+                }
+            }
+            while let Some(&c) = chars.peek() {
+                if c == delimiter {
+                    break;
+                }
+                if !c.is_whitespace() {
+                    return Err(format!("unexpected {c:?} after the closing quote of field {}", fields.len() + 1));
+                }
+                chars.next();
+            }
+        } else {
+            while let Some(&c) = chars.peek() {
+                if c == delimiter {
+                    break;
+                }
+                field.push(c);
+                chars.next();
+            }
+        }
+        fields.push(field.trim().to_string());
+        if chars.next().is_none() {
+            return Ok(fields);
+        }
+    }
+}
+
+/// Why a cell is not a usable number.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum NumberProblem {
+    Empty,
+    NotANumber,
+    NotFinite,
+}
+
+/// Parses a trimmed cell. `decimal_comma` accepts "1,5" (only sensible when
+/// the delimiter is not a comma, as in European AiM exports).
+pub(super) fn parse_number(text: &str, decimal_comma: bool) -> Result<f64, NumberProblem> {
+    let text = text.trim();
+    if text.is_empty() {
+        return Err(NumberProblem::Empty);
+    }
+    let parsed = if decimal_comma && text.contains(',') && !text.contains('.') {
+        text.replacen(',', ".", 1).parse::<f64>()
+    } else {
+        text.parse::<f64>()
+    };
+    match parsed {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(NumberProblem::NotFinite),
+        Err(_) => Err(NumberProblem::NotANumber),
+    }
+}
+
+/// A short quoted excerpt of a cell for messages.
+pub(super) fn excerpt(text: &str) -> String {
+    const MAX: usize = 40;
+    if text.chars().count() > MAX {
+        format!("{:?}", format!("{}…", text.chars().take(MAX).collect::<String>()))
+    } else {
+        format!("{text:?}")
+    }
+}
+
+pub(super) fn describe_number_problem(text: &str, problem: NumberProblem) -> String {
+    match problem {
+        NumberProblem::Empty => "the cell is empty; every sample needs a number".into(),
+        NumberProblem::NotANumber => format!("{} is not a number", excerpt(text)),
+        NumberProblem::NotFinite => format!("{} is not a finite number", excerpt(text)),
+    }
+}
+
+/// "40, 41, 42" style list of line numbers, capped for long runs.
+pub(super) fn line_list(lines: &[usize]) -> String {
+    const SHOWN: usize = 6;
+    let mut out = lines.iter().take(SHOWN).map(usize::to_string).collect::<Vec<_>>().join(", ");
+    if lines.len() > SHOWN {
+        out.push_str(&format!(" and {} more", lines.len() - SHOWN));
+    }
+    out
+}
