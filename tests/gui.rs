@@ -388,23 +388,21 @@ fn trimming_a_run_changes_its_metric_window_and_hiding_leaves_the_comparison() {
 }
 
 #[test]
-fn the_shipped_logger_example_loads_through_the_mapping_dialog_without_torque() {
+fn the_shipped_logger_example_maps_itself_without_torque() {
+    // Semicolons, a units row in ms, m/s, rad, m/s2, and an angle whose name says positive is to
+    // the right: the proposal is sure of every channel, so no dialog asks.
     let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/examples/logger-no-torque.csv");
     let mut cfg = AppConfig::headless(None);
     cfg.files = vec![example];
     let mut h = harness(App::new(cfg));
     settle(&mut h);
-    assert_eq!(h.state().mapping_queue.len(), 1);
-    // Its angle is positive to the right (third row: steering angle).
-    h.get_all_by_label("invert").nth(2).expect("angle row").click();
-    h.step();
-    h.get_by_label("Load").click();
-    settle(&mut h);
     let app = h.state();
-    assert_eq!(app.runs.runs.len(), 1, "{:?} {:?}", app.problems, app.mapping_queue.front().and_then(|d| d.error.clone()));
+    assert!(app.mapping_queue.is_empty(), "nothing stays ambiguous");
+    assert_eq!(app.runs.runs.len(), 1, "{:?}", app.problems);
     let m = app.runs.runs[0].metrics.as_ref().unwrap();
     assert!(m.torque_gradient_nm_per_g.is_none());
     assert!((m.mean_speed_kmh - 50.0).abs() < 3.0, "units from the file's units row: {}", m.mean_speed_kmh);
+    // Positive only if the right-positive angle was inverted.
     assert!(m.steering_sensitivity_g_per_100deg > 0.5, "{}", m.steering_sensitivity_g_per_100deg);
     assert!(h.query_all_by_label_contains("no torque channel").next().is_some());
 }

@@ -171,15 +171,23 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
             match data::import::column_mapping_proposal(&bytes, &source) {
                 Some((m, confidence)) if confidence >= CONFIDENT => {
                     let info = MappedInfo { layout_key: key.clone(), car: default_car(&path), cone_distance_m: None, cone_offset_m: 3.0 };
-                    let report = data::read_mapped(&bytes, &source, &m).map(|mut r| {
-                        apply_info(&mut r.recording, &info);
-                        r.warnings.push(format!(
-                            "{source}: columns chosen from their names and units ({:.0} % sure); Edit mapping to change",
-                            confidence * 100.0
-                        ));
-                        r
-                    });
-                    finish(path, report, Some(info), &state)
+                    match data::read_mapped(&bytes, &source, &m) {
+                        // A sign the physics disputes stays a question for the user.
+                        Ok(r) if data::plausibility::check(&r.recording).0.iter().any(|w| w.kind == data::plausibility::Kind::Sign) => {
+                            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: Some(m), path, bytes, layout, state }))
+                        }
+                        report => {
+                            let report = report.map(|mut r| {
+                                apply_info(&mut r.recording, &info);
+                                r.warnings.push(format!(
+                                    "{source}: columns chosen from their names and units ({:.0} % sure)",
+                                    confidence * 100.0
+                                ));
+                                r
+                            });
+                            finish(path, report, Some(info), &state)
+                        }
+                    }
                 }
                 proposal => LoadOutcome::NeedsMapping(Box::new(NeedsMapping {
                     guess: proposal.map(|p| p.0).or_else(|| data::guess_mapping(&layout)),

@@ -1,6 +1,7 @@
 //! A mapping that proposes itself: for each channel (speed, steering-wheel angle, driver torque,
 //! lateral acceleration, yaw rate) the source signal whose name, unit and values fit it best, with
-//! a confidence and the reason, and the sign a name promises (`left_pos`, `right +`).
+//! a confidence and the reason, and the sign a name promises (`left_pos`, `right +`,
+//! `SteerAngleRight`).
 //!
 //! Scoring, per candidate signal and role (documented in docs/MODEL.md §15):
 //! - name: words of the signal and its group against the role's words (a required word, e.g.
@@ -105,7 +106,14 @@ pub fn sign_hint(name: &str) -> i32 {
             || w.windows(2).any(|p| matches!(p[0].as_str(), "pos" | "positive") && p[1] == side)
             || w.iter().any(|x| *x == format!("{side}pos"))
     };
-    match (said("left"), said("right")) {
+    // A name ending in a side after the quantity ("SteerAngleRight", "lat_acc_left") says which
+    // way is positive; a side before it ("right_wheel_speed") is a place, not a sign.
+    let trailing = |side: &str| {
+        w.len() >= 2
+            && w[w.len() - 1] == side
+            && matches!(w[w.len() - 2].as_str(), "angle" | "ang" | "acc" | "accel" | "acceleration" | "rate" | "torque" | "ay" | "yaw")
+    };
+    match (said("left") || trailing("left"), said("right") || trailing("right")) {
         (true, false) => 1,
         (false, true) => -1,
         _ => 0,
@@ -361,5 +369,7 @@ mod tests {
         assert_eq!(sign_hint("lat_accel_mps2_left_pos"), 1);
         assert_eq!(sign_hint("Lateral acc (right +)"), -1);
         assert_eq!(sign_hint("yaw_rate"), 0);
+        assert_eq!(sign_hint("SteerAngleRight"), -1);
+        assert_eq!(sign_hint("wheel_speed_right"), 0);
     }
 }
