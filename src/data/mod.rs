@@ -19,6 +19,7 @@ pub mod import;
 pub mod layout;
 #[cfg(test)]
 pub(crate) mod logger_tests;
+pub mod mdf4;
 pub mod plausibility;
 pub mod propose;
 pub mod recording;
@@ -32,6 +33,7 @@ pub use atomic::atomic_write;
 pub use column_mapping::{aim_default_mapping, guess_mapping, read_mapped, read_mapped_file, ChannelMap, ColumnMapping};
 pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
 pub use layout::{layout_key, sniff_layout, FileLayout, LayoutKind};
+pub use mdf4::{is_mdf4, read_mdf4};
 pub use recording::{ColumnRef, DataError, LoadReport, Quantity, Recording, Unit, G};
 pub use signals::{Signal, SignalSet};
 
