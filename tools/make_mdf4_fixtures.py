@@ -181,6 +181,15 @@ def asammdf_fixtures():
         multi_rate(mdf, seconds)
         write_reference(save(mdf, name, comp))
 
+    # Small write fragments: each group's data in many blocks under a DL list (with an HL header
+    # when compressed).
+    for name, comp in [("fragmented", 0), ("fragmented_dz", 1)]:
+        mdf = MDF(version="4.10")
+        mdf.configure(write_fragment_size=2048)
+        header(mdf, f"{name}: data lists")
+        multi_rate(mdf, 4)
+        write_reference(save(mdf, name, comp))
+
     # Invalidation bits: every 7th angle sample and samples 10..19 of the counts marked invalid.
     mdf = MDF(version="4.10")
     header(mdf, "invalidation bits")
