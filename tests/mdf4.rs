@@ -223,8 +223,8 @@ fn a_dz_block_that_does_not_inflate() {
     let mut b = bytes("deflate");
     let dz = find_blocks(&b, b"##DZ")[0];
     // Past the 24-byte header and the 24 bytes of DZ fields: the zlib stream.
-    for k in dz + 48 + 2..dz + 48 + 40 {
-        b[k] ^= 0x5A;
+    for byte in &mut b[dz + 48 + 2..dz + 48 + 40] {
+        *byte ^= 0x5A;
     }
     let e = error(&b);
     assert!(e.starts_with(&format!("bad.mf4: MDF block ##DZ at offset {dz}: its data")) && e.contains("inflate"), "{e}");

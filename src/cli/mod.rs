@@ -2,6 +2,7 @@
 //! window does can be scripted and tested headless. Errors print one sentence to stderr and exit 1.
 
 pub mod bench;
+pub mod bench_mdf4;
 pub mod diagnose;
 pub mod import;
 pub mod inputs;

@@ -6,8 +6,8 @@
 //! or one [`DataError`] sentence naming file, line and column; no input
 //! bytes make them panic (see the property tests below).
 //!
-//! This module is self-contained: it depends only on `serde`, `csv` and
-//! `thiserror`, never on the rest of the crate.
+//! This module is self-contained: it depends only on `serde`, `csv`,
+//! `thiserror` and `flate2` (MDF4 DZ blocks), never on the rest of the crate.
 
 pub mod aim;
 pub mod atomic;

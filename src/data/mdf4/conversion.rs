@@ -74,6 +74,16 @@ impl Conversion {
         }
     }
 
+    /// Converts every value in place; identity and linear (most channels) without the per-sample
+    /// dispatch.
+    pub fn apply_all(&self, values: &mut [f64], integer_raw: bool) {
+        match *self {
+            Self::Identity => {}
+            Self::Linear { offset, factor } => values.iter_mut().for_each(|v| *v = offset + factor * *v),
+            _ => values.iter_mut().for_each(|v| *v = self.apply(*v, integer_raw)),
+        }
+    }
+
     /// |d phys / d raw| where it is one number (linear, and rational reduced to linear).
     pub fn slope(&self) -> Option<f64> {
         match self {
@@ -130,7 +140,7 @@ pub(super) fn read(mdf: &Mdf, from: &Block, at: u64, what: &str) -> Result<(Resu
             }
             let keys: Vec<f64> = (0..n).map(|i| val[2 * i]).collect();
             let values = (0..n).map(|i| val[2 * i + 1]).collect();
-            if keys.windows(2).any(|w| !(w[0] <= w[1])) {
+            if keys.windows(2).any(|w| w[0].partial_cmp(&w[1]).is_none_or(|o| o.is_gt())) {
                 return bad("the keys of a table conversion must be ascending");
             }
             Ok(if cc_type == 4 { Conversion::TableInterp { keys, values } } else { Conversion::TableNearest { keys, values } })
@@ -143,7 +153,7 @@ pub(super) fn read(mdf: &Mdf, from: &Block, at: u64, what: &str) -> Result<(Resu
             Ok(Conversion::Ranges { ranges, default: val[val.len() - 1] })
         }
         7 | 8 => Err(Unsupported("its conversion gives text (value to text table)".to_string())),
-        9 | 10 | 11 => Err(Unsupported(format!("its conversion (type {cc_type}) works on text"))),
+        9..=11 => Err(Unsupported(format!("its conversion (type {cc_type}) works on text"))),
         t => Err(Unsupported(format!("its conversion type {t} is not one MDF 4.2 defines"))),
     };
     Ok((conv, unit))

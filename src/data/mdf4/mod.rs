@@ -313,7 +313,7 @@ fn decode_group(mdf: &Mdf, g: &Group, records: &[u8], set: &mut SignalSet, sampl
     if g.vlsd || data_channels == 0 {
         return Ok(());
     }
-    let n = if g.record_len == 0 { 0 } else { records.len() / g.record_len };
+    let n = records.len().checked_div(g.record_len).unwrap_or(0);
     if n as u64 != g.cycles {
         set.warnings.push(format!(
             "{}: channel group '{}' declares {} records but its data holds {n}; the {n} were read",
@@ -339,9 +339,7 @@ fn decode_group(mdf: &Mdf, g: &Group, records: &[u8], set: &mut SignalSet, sampl
     }
     let mut time = raw_values(master, records, g.record_len, n);
     let integer_master = master.layout.is_integer() || master.cn_type == 3;
-    for t in &mut time {
-        *t = master.conversion.apply(*t, integer_master);
-    }
+    master.conversion.apply_all(&mut time, integer_master);
     if let Some(i) = time.iter().position(|t| !t.is_finite()) {
         return Err(mdf.block_error(
             "##CG",
@@ -366,9 +364,7 @@ fn decode_group(mdf: &Mdf, g: &Group, records: &[u8], set: &mut SignalSet, sampl
     for c in g.channels.iter().filter(|c| c.cn_type != 2 && c.cn_type != 3) {
         let integer = c.layout.is_integer() || c.cn_type == 6;
         let mut values = raw_values(c, records, g.record_len, n);
-        for v in &mut values {
-            *v = c.conversion.apply(*v, integer);
-        }
+        c.conversion.apply_all(&mut values, integer);
         let mut times = time.clone();
         if let Some((byte, bit)) = c.inval {
             let valid: Vec<bool> = records.chunks_exact(g.record_len).map(|r| r[byte] >> bit & 1 == 0).collect();
