@@ -322,3 +322,20 @@ proptest! {
         exercise(&b);
     }
 }
+
+#[test]
+fn a_channel_with_every_sample_invalid_is_skipped_and_said() {
+    // The invalidation fixture's records: 26 data bytes and one invalidation byte (bit 0 for
+    // angle_with_gaps, bit 1 for counts_with_gaps); set every bit.
+    let mut b = bytes("invalidation");
+    let dt = find_blocks(&b, b"##DT")[0] + 24;
+    for r in 0..200 {
+        b[dt + r * 27 + 26] = 0xFF;
+    }
+    let set = read_mdf4(&b, "all_invalid.mf4").unwrap();
+    assert_eq!(set.signals.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["always_valid"]);
+    for name in ["angle_with_gaps", "counts_with_gaps"] {
+        let w = format!("all_invalid.mf4: channel {name} of group 'with invalidation' is skipped: all 200 of its samples are marked invalid in the file");
+        assert!(set.warnings.contains(&w), "{:?}", set.warnings);
+    }
+}

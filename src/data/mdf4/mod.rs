@@ -369,6 +369,13 @@ fn decode_group(mdf: &Mdf, g: &Group, records: &[u8], set: &mut SignalSet, sampl
         if let Some((byte, bit)) = c.inval {
             let valid: Vec<bool> = records.chunks_exact(g.record_len).map(|r| r[byte] >> bit & 1 == 0).collect();
             let dropped = valid.iter().filter(|v| !**v).count();
+            if dropped == n {
+                set.warnings.push(format!(
+                    "{}: channel {} of group '{}' is skipped: all {n} of its samples are marked invalid in the file",
+                    mdf.source, c.name, g.name
+                ));
+                continue;
+            }
             if dropped > 0 {
                 let mut keep = valid.iter();
                 values.retain(|_| *keep.next().expect("one flag per record"));
