@@ -61,6 +61,10 @@ fn check_against_reference(name: &str) -> SignalSet {
             assert_eq!(s.resolution, None, "{name}: {cname} is a float channel");
         }
     }
+    // Nothing else is warned about (no partial records, no record counts that disagree).
+    for w in &set.warnings {
+        assert!(w.contains("marked invalid") || w.contains("is skipped"), "{name}: {w}");
+    }
     for skipped in reference["skipped"].as_array().unwrap() {
         let cname = skipped["name"].as_str().unwrap();
         assert!(
