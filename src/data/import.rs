@@ -116,6 +116,10 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
         let db = can::Dbc::load(dbc_path)?;
         return import_can(bytes, source, &db, opts);
     }
+    if super::mdf4::is_mdf4(bytes) {
+        let set = super::mdf4::read_mdf4(bytes, source)?;
+        return finish(InputKind::Mdf4, set, opts, 0, None);
+    }
     let layout = sniff_layout(bytes, source)?;
     // A CSV whose header merely contains `time_s` is canonical only if it parses as such or
     // carries the format line; otherwise it is a logger export like any other.
