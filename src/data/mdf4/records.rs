@@ -79,7 +79,9 @@ fn inflate(mdf: &Mdf, dz: &Block) -> Result<Vec<u8>, DataError> {
     if zip_type > 1 {
         return bad(format!("compression type {zip_type} is not deflate (0) or transposed deflate (1)"));
     }
-    let mut out = Vec::with_capacity(org_len as usize);
+    // Reserve at most 64 MB up front: the declared length is only trusted as far as the stream
+    // really inflates.
+    let mut out = Vec::with_capacity(org_len.min(64 << 20) as usize);
     let mut z = flate2::read::ZlibDecoder::new(&d[24..24 + comp_len as usize]).take(org_len + 1);
     if let Err(e) = z.read_to_end(&mut out) {
         return bad(format!("its data does not inflate ({e})"));
