@@ -343,3 +343,16 @@ fn a_channel_with_every_sample_invalid_is_skipped_and_said() {
         assert!(set.warnings.contains(&w), "{:?}", set.warnings);
     }
 }
+
+#[test]
+fn an_mdf4_file_imports_with_a_proposed_mapping_and_the_sign_check() {
+    use steertune::data::import::{import_bytes, ImportOptions};
+    let imported = import_bytes(&bytes("rav4_decoded"), "rav4_decoded.mf4", &ImportOptions::default()).unwrap();
+    let sources: Vec<&str> = imported.mapping.channels.values().map(|c| c.source.as_str()).collect();
+    for wanted in ["KINEMATICS.ACCEL_Y", "KINEMATICS.YAW_RATE", "SPEED.SPEED", "STEER_ANGLE_SENSOR.STEER_ANGLE"] {
+        assert!(sources.iter().any(|s| s.contains(wanted)), "{wanted} not in {sources:?}");
+    }
+    // The RAV4's ACCEL_Y is positive to the right: the plausibility check says so.
+    assert!(imported.warnings.iter().any(|w| w.message.contains("inverted")), "{:?}", imported.warnings);
+    assert!(imported.recording.len() > 4000);
+}
