@@ -4,6 +4,7 @@
 pub mod diagnose;
 pub mod evaluate;
 pub mod fit;
+pub mod gsa;
 pub mod residual;
 pub mod sensitivity;
 pub mod tune;
