@@ -5,6 +5,7 @@ pub mod bench;
 pub mod diagnose;
 pub mod import;
 pub mod inputs;
+pub mod gsa;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -57,6 +58,8 @@ pub enum Command {
     /// Measured data (CAN log + DBC, MDF4, CSV) to canonical recordings, with the mapping proposed
     /// and checked against physics.
     Import(import::ImportArgs),
+    /// Global sensitivity: Morris screening or Sobol indices of the metrics over parameter ranges (shardable).
+    Gsa(gsa::GsaArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
 }
@@ -224,6 +227,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Fit(a) => diagnose::cmd_fit(a),
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
         Command::Import(a) => import::cmd_import(a),
+        Command::Gsa(a) => gsa::cmd_gsa(a),
     }
 }
 
