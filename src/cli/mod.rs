@@ -94,8 +94,8 @@ pub struct SimulateArgs {
     /// Write the run as a canonical recording with the course columns.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Integration step, s.
-    #[arg(long, default_value_t = sim::integrator::DEFAULT_DT)]
+    /// Largest integration step, s.
+    #[arg(long, default_value_t = SimConfig::default().dt)]
     pub dt: f64,
     #[arg(long)]
     pub json: bool,

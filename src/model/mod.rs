@@ -20,6 +20,11 @@ pub use params::{Group, ParamDef, ParamError, Params, G, N_PARAMS, P, PARAMS, TA
 use steering::Steering;
 use vehicle::Vehicle;
 
+/// |lambda_max| h of the rack mode the closed loop's local step allows (`Model::local_max_step`):
+/// below RK4's stability limit (2.8) with margin; chosen by the Table 8 accuracy test
+/// (`tests/integrator_accuracy.rs`: every metric within 0.2 % of a 0.25 ms reference).
+pub const RACK_STEP_FACTOR: f64 = 1.75;
+
 /// Length of the state vector.
 pub const NX: usize = 13;
 pub type State = [f64; NX];
@@ -133,6 +138,24 @@ impl Model {
         let rack = self.max_step();
         if self.relax && vx_max > 0.0 {
             rack.min(0.5 * self.vehicle.sigma / vx_max)
+        } else {
+            rack
+        }
+    }
+
+    /// The closed loop's step bound for the next driver period, s, while |Ts| stays within
+    /// [ts_lo, ts_hi]: `RACK_STEP_FACTOR` / |lambda_max| of the rack mode at the steepest assist
+    /// slope of that band (RK4's stability limit on the rack's lightly damped mode is about 2.8),
+    /// and the relaxed tyre's bound of `max_step_at`. Below Tmin the rack mode is four times
+    /// slower than at the steepest assist, so most of a slow lane change takes one or two steps
+    /// per 10 ms instead of five.
+    pub fn local_max_step(&self, ts_lo: f64, ts_hi: f64, vx: f64) -> f64 {
+        let rack = match self.mode {
+            SteeringMode::Compliant => RACK_STEP_FACTOR / self.steering.rack_mode_rate_between(ts_lo, ts_hi).max(1e-9),
+            SteeringMode::Kinematic => f64::INFINITY,
+        };
+        if self.relax && vx > 0.0 {
+            rack.min(0.5 * self.vehicle.sigma / vx)
         } else {
             rack
         }

@@ -27,6 +27,23 @@ pub fn assist_map_slope(ts: f64, t_min: f64, t_max: f64) -> f64 {
     }
 }
 
+/// sin(x): an odd Taylor polynomial to x^15 for |x| <= 0.5 rad (truncation below 3e-20, so
+/// within rounding of the library sine; a road-wheel angle is never larger), the library sine
+/// beyond. Eq. 23 is evaluated four times per integration step, and the call was a tenth of it.
+#[inline(always)]
+pub fn small_sin(x: f64) -> f64 {
+    if x.abs() > 0.5 {
+        return x.sin();
+    }
+    let x2 = x * x;
+    // Horner in x^2 of sum (-1)^n x^(2n+1) / (2n+1)!, n = 0..7.
+    let mut p = -1.0 / 1_307_674_368_000.0;
+    for c in [1.0 / 6_227_020_800.0, -1.0 / 39_916_800.0, 1.0 / 362_880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0, 1.0] {
+        p = p * x2 + c;
+    }
+    p * x
+}
+
 /// Steering coefficients, precomputed from [`Params`] once per run.
 #[derive(Clone, Copy, Debug)]
 pub struct Steering {
@@ -109,8 +126,23 @@ impl Steering {
     /// Highest eigenvalue magnitude of the rack mode (rad/s), at the steepest point of the assist
     /// map: the integrator picks its step from it.
     pub fn rack_mode_rate(&self) -> f64 {
+        self.rack_mode_rate_between(0.0, f64::INFINITY)
+    }
+
+    /// Highest eigenvalue magnitude of the rack mode (rad/s) while |Ts| stays in [lo, hi] Nm: at the
+    /// steepest point of the assist map in that band (the smooth step's slope 6 u (1 - u) Tmax / w
+    /// peaks at u = 1/2). Below Tmin the assist adds nothing and the mode is the bare torsion bar's
+    /// (about 27 Hz for the paper's car instead of 106 Hz at the steepest assist).
+    pub fn rack_mode_rate_between(&self, lo: f64, hi: f64) -> f64 {
         let w = self.t_max - self.t_min;
-        let slope = if w > 0.0 { 1.5 * self.t_max / w } else { 0.0 };
+        let slope = if w > 0.0 {
+            let u_lo = ((lo - self.t_min) / w).clamp(0.0, 1.0);
+            let u_hi = ((hi - self.t_min) / w).clamp(0.0, 1.0);
+            let u = 0.5f64.clamp(u_lo, u_hi);
+            6.0 * u * (1.0 - u) * self.t_max / w
+        } else {
+            0.0
+        };
         let amp = 1.0 + self.gain * slope;
         let k = self.ks * amp * self.inv_rs * self.inv_rs;
         let c = self.bs * amp * self.inv_rs * self.inv_rs + self.br;
@@ -127,7 +159,7 @@ impl Steering {
     /// Rack force from the aligning moment, eqs. 21-23: Fr = (Ffy Ltrail + Llift Ffz sin delta) / Larm.
     #[inline]
     pub fn rack_force(&self, ffy: f64, ffz: f64, delta: f64) -> f64 {
-        (ffy * self.ltrail + self.llift * ffz * delta.sin()) * self.inv_larm
+        (ffy * self.ltrail + self.llift * ffz * small_sin(delta)) * self.inv_larm
     }
 
     /// Rack acceleration, eq. 19.
@@ -188,6 +220,14 @@ mod tests {
         let h = 1e-6;
         let num = (assist_map(3.0 + h, 0.7, 8.0) - assist_map(3.0 - h, 0.7, 8.0)) / (2.0 * h);
         assert!((num - assist_map_slope(3.0, 0.7, 8.0)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn small_sin_matches_the_library_sine() {
+        for i in -1000..=1000 {
+            let x = i as f64 * 1e-3;
+            assert!((small_sin(x) - x.sin()).abs() <= 2.0 * f64::EPSILON * x.abs().max(1e-300), "{x}");
+        }
     }
 
     #[test]

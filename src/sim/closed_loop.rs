@@ -5,23 +5,23 @@ use serde::Serialize;
 
 use super::course::Course;
 use super::driver::{PreviewDriver, LAG, UPDATE_PERIOD};
-use super::integrator::{rk4_step, DEFAULT_DT, MIN_DT};
+use super::integrator::{rk4_step, MIN_DT};
 use super::{check_state, SimError};
 use crate::model::{ix, Input, Model, Params, NX};
 
 /// Integration and sampling settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct SimConfig {
-    /// Largest integration step, s. The step used is the largest that divides the driver's 10 ms
-    /// period and is no larger than this nor than the model's own stability bound
-    /// (`Model::max_step`), so a very stiff steering is integrated with a finer step instead of
-    /// being reported as diverged.
+    /// Largest integration step, s (default: the driver's 10 ms period). The step used in each
+    /// period is the largest that divides it and is no larger than this nor than the model's own
+    /// bound for the torsion torque band of that period (`Model::local_max_step`), so a very stiff
+    /// steering is integrated with a finer step instead of being reported as diverged.
     pub dt: f64,
 }
 
 impl Default for SimConfig {
     fn default() -> Self {
-        SimConfig { dt: DEFAULT_DT }
+        SimConfig { dt: UPDATE_PERIOD }
     }
 }
 
@@ -95,8 +95,6 @@ pub fn simulate_course_with_remnant(
         return Err(SimError::Input(format!("integration step {} s must be positive", cfg.dt)));
     }
     let model = Model::new(params)?;
-    let steps_per_update = (UPDATE_PERIOD / cfg.dt.min(model.max_step_at(speed_mps)).max(MIN_DT) - 1e-9).ceil().max(1.0) as usize;
-    let dt = UPDATE_PERIOD / steps_per_update as f64;
     let driver = PreviewDriver::new(params, speed_mps);
     let vx = speed_mps;
     let end_x = course.end_x();
@@ -124,9 +122,16 @@ pub fn simulate_course_with_remnant(
         Input { theta, theta_dot, theta_ddot: -theta_dot / LAG, vx }
     };
     let t_max = 2.0 * end_x / vx + 10.0;
-    let mut k: usize = 0;
-    loop {
-        let t = k as f64 * dt;
+    let mut ts_prev = 0.0;
+    for k in 0usize.. {
+        let t = k as f64 * UPDATE_PERIOD;
+        // States decaying after the lane change would reach subnormal numbers, whose arithmetic is
+        // tens of times slower; below 1e-200 of their units they are zero for every output.
+        for v in s.iter_mut() {
+            if f64::abs(*v) < 1e-200 {
+                *v = 0.0;
+            }
+        }
         let x: [f64; NX] = s[..NX].try_into().expect("slice of NX");
         check_state(&x, t)?;
         let theta_c = driver.command(course, &x, s[NX]) + remnant.get(run.t.len()).copied().unwrap_or(0.0);
@@ -146,7 +151,15 @@ pub fn simulate_course_with_remnant(
         if x[ix::X] >= end_x || t > t_max {
             break;
         }
-        for _ in 0..steps_per_update {
+        // Step for this period from the torsion torque band it can reach (docs/MODEL.md §5): the
+        // torque now, widened by twice its last change and a quarter newton metre.
+        let ts = o.torsion.abs();
+        let margin = 0.25 + 2.0 * (ts - ts_prev).abs();
+        ts_prev = ts;
+        let h = cfg.dt.min(model.local_max_step((ts - margin).max(0.0), ts + margin, vx)).max(MIN_DT);
+        let steps = (UPDATE_PERIOD / h - 1e-9).ceil().max(1.0) as usize;
+        let dt = UPDATE_PERIOD / steps as f64;
+        for _ in 0..steps {
             s = rk4_step(&s, dt, |_, st| {
                 let u = input(st, theta_c);
                 let xs: &[f64; NX] = st[..NX].try_into().expect("slice of NX");
@@ -157,7 +170,6 @@ pub fn simulate_course_with_remnant(
                 out
             });
         }
-        k += steps_per_update;
     }
     // Steering-wheel inertia (eq. 16, Td = Ts + Js theta''): the driver commands a new rate every
     // 10 ms, so theta' jumps at each decision and the instantaneous theta'' between decisions
