@@ -168,6 +168,7 @@ pub struct App {
     pub trim_edit: Option<(RunId, f64, f64)>,
     /// The guided flows' state (issue 6); their jobs run on their own threads.
     pub sensitivity: views::sensitivity::State,
+    pub gsa: views::gsa::State,
     pub tuning: views::tuning::State,
     pub diagnose: views::diagnose::State,
     jobs: Jobs,
@@ -201,6 +202,7 @@ impl App {
             frame: FrameStats::default(),
             trim_edit: None,
             sensitivity: Default::default(),
+            gsa: Default::default(),
             tuning: Default::default(),
             diagnose: Default::default(),
             jobs: Jobs::start(),
@@ -308,6 +310,7 @@ impl App {
             || self.sim.course_updating()
             || self.dialogs.busy()
             || self.sensitivity.running()
+            || self.gsa.running()
             || self.tuning.running()
             || self.diagnose.running()
     }
@@ -471,6 +474,7 @@ impl App {
             self.path_chosen(purpose, paths);
         }
         self.sensitivity.poll();
+        self.gsa.poll();
         self.tuning.poll();
         if let Some((effect, previous, fitted)) = self.diagnose.poll() {
             if self.params == previous {

@@ -1,15 +1,25 @@
-//! Fixed-step classical Runge-Kutta (RK4).
+//! Fixed-step classical Runge-Kutta (RK4), and [`advance`]: the model's state over one
+//! interval of given inputs.
 //!
-//! Why RK4 with a small fixed step rather than an implicit scheme: the only stiff mode is the rack
-//! (about 100 Hz with the assist slope, SPEC §5). The simulations take the default 2 ms step or
-//! the model's own bound `Model::max_step_at` = 1.5 / |lambda_max| of the rack mode (and half the
-//! relaxed tyre's sigma / vx when `tyre_relaxation` is on), whichever is smaller (2 ms for the
-//! nominal car, 1.4 ms at the -35 % pinion radius), so w dt <= 1.5 always, well inside RK4's
-//! stability limit (2.8); each step costs four allocation-free derivative calls. Against a 0.25 ms
-//! reference over the Table 8 grid the metrics differ by < 7e-4 relative and the loop area by
-//! < 2e-3; halving the step is tested in `tests/conformance.rs` (limit 1 %, SPEC §5).
+//! Why RK4 with a chosen step rather than an implicit scheme: the only stiff mode is the rack
+//! (docs/MODEL.md §5), and its rate depends on the assist slope: about 27 Hz with no assist (|Ts|
+//! below Tmin) and 106 Hz at the steepest point of the map for the paper's car. Measured on the
+//! Table 8 grid, bounding each step by a fixed factor over that mode's rate *for the torque band
+//! the step can reach* keeps RK4 accurate where a slow lane change spends most of its time below
+//! Tmin, with one or two steps per 10 ms driver period instead of five:
+//! - the closed loop (`closed_loop.rs`, [`advance`]) uses `Model::local_max_step`,
+//!   `RACK_STEP_FACTOR` = 1.75 over the band's rate; every metric of the Table 8 grid stays within
+//!   1.2e-3 relative of a 0.25 ms reference (`tests/integrator_accuracy.rs`, limit 2e-3);
+//! - the replay keeps the global bound `Model::max_step_at` (1.5 over the steepest-slope rate, at
+//!   most 2 ms): its input comes from a recording at any rate, and its fits compare residuals
+//!   at the measurement floor.
+//!
+//! Each RK4 step costs four allocation-free derivative calls; halving the step is tested in
+//! `tests/conformance.rs` (limit 1 %, SPEC §5).
 
-/// Default (largest) integration step, s.
+use crate::model::{Input, Model, State};
+
+/// Default (largest) integration step of the replay, s.
 pub const DEFAULT_DT: f64 = 2e-3;
 
 /// Smallest step the automatic step choice goes down to, s. A parameter set stiffer than this
@@ -41,9 +51,59 @@ fn axpy<const N: usize>(x: &[f64; N], a: f64, k: &[f64; N]) -> [f64; N] {
     out
 }
 
+/// Advance the model's state by `h` seconds under inputs that go linearly from `u0` (at the start)
+/// to `u1` (at the end): the stepping call for a co-simulation master (an FMU's doStep) or any
+/// caller with its own time loop. Substeps are RK4 at the closed loop's bound for the torsion
+/// torque band around the start (`Model::local_max_step`, docs/MODEL.md §5), so any `h` is
+/// integrated stably; the state is not checked (see `sim::check_state` for the divergence bounds).
+pub fn advance(model: &Model, x: &State, u0: &Input, u1: &Input, h: f64) -> State {
+    if !(h > 0.0) {
+        return *x;
+    }
+    let ts = model.outputs(x, u0).torsion.abs().max(model.outputs(x, u1).torsion.abs());
+    let bound = model.local_max_step(0.0f64.max(ts - 0.5), ts + 0.5, u0.vx.abs().max(u1.vx.abs())).max(MIN_DT);
+    let n = (h / bound - 1e-9).ceil().max(1.0) as usize;
+    let dt = h / n as f64;
+    let lerp = |a: f64, b: f64, f: f64| a + f * (b - a);
+    let at = |f: f64| Input {
+        theta: lerp(u0.theta, u1.theta, f),
+        theta_dot: lerp(u0.theta_dot, u1.theta_dot, f),
+        theta_ddot: lerp(u0.theta_ddot, u1.theta_ddot, f),
+        vx: lerp(u0.vx, u1.vx, f),
+    };
+    let mut s = *x;
+    for j in 0..n {
+        let f0 = j as f64 / n as f64;
+        s = rk4_step(&s, dt, |tau, st| model.derivatives(st, &at(f0 + tau / h)));
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::{Params, NX};
+
+    #[test]
+    fn advance_settles_on_the_static_equilibrium_and_splits_consistently() {
+        // A constant 30 deg steering wheel angle at 50 km/h: two seconds of 10 ms doSteps end on
+        // the Newton equilibrium of the model, and one 20 ms call equals two 10 ms calls closely.
+        let model = Model::new(&Params::nominal()).unwrap();
+        let u = Input { theta: 30f64.to_radians(), theta_dot: 0.0, theta_ddot: 0.0, vx: 50.0 / 3.6 };
+        let eq = model.equilibrium(&u);
+        let mut x = [0.0; NX];
+        for _ in 0..400 {
+            x = advance(&model, &x, &u, &u, 0.01);
+        }
+        for i in [crate::model::ix::VY, crate::model::ix::R, crate::model::ix::XR] {
+            assert!((x[i] - eq[i]).abs() < 1e-6 * (1.0 + eq[i].abs()), "state {i}: {} vs {}", x[i], eq[i]);
+        }
+        let ramp = Input { theta: 0.2, theta_dot: 2.0, ..u };
+        let one = advance(&model, &x, &u, &ramp, 0.02);
+        let mid = Input { theta: 0.5 * (u.theta + 0.2), theta_dot: 1.0, ..u };
+        let two = advance(&model, &advance(&model, &x, &u, &mid, 0.01), &mid, &ramp, 0.01);
+        assert!((one[crate::model::ix::XR] - two[crate::model::ix::XR]).abs() < 1e-3 * one[crate::model::ix::XR].abs());
+    }
 
     #[test]
     fn fourth_order_on_an_oscillator() {

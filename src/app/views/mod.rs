@@ -10,6 +10,7 @@ use super::App;
 pub mod assist_map;
 pub mod course;
 pub mod diagnose;
+pub mod gsa;
 pub mod loops;
 pub mod metrics_speed;
 pub mod sensitivity;
@@ -35,16 +36,19 @@ pub enum View {
     Tuning,
     /// Issue 6: which physical effect the model is missing, and adding it.
     Diagnose,
+    /// Sobol indices and Morris screening over whole parameter ranges (beyond the paper's Table 6).
+    GlobalSensitivity,
 }
 
 impl View {
-    pub const ALL: [View; 8] = [
+    pub const ALL: [View; 9] = [
         View::TimeSeries,
         View::Loops,
         View::MetricsVsSpeed,
         View::Course,
         View::AssistMap,
         View::Sensitivity,
+        View::GlobalSensitivity,
         View::Tuning,
         View::Diagnose,
     ];
@@ -60,6 +64,7 @@ impl View {
             View::Sensitivity => "Sensitivity",
             View::Tuning => "Tuning",
             View::Diagnose => "What is missing?",
+            View::GlobalSensitivity => "Global sensitivity",
         }
     }
 
@@ -73,6 +78,7 @@ impl View {
             View::Sensitivity => "Tables 6/8, Fig. 10",
             View::Tuning => "Fig. 11",
             View::Diagnose => "SPEC §12",
+            View::GlobalSensitivity => "Sobol / Morris",
         }
     }
 
@@ -92,5 +98,6 @@ pub fn show(view: View, ui: &mut egui::Ui, app: &mut App) {
         View::Sensitivity => sensitivity::ui(ui, app),
         View::Tuning => tuning::ui(ui, app),
         View::Diagnose => diagnose::ui(ui, app),
+        View::GlobalSensitivity => gsa::ui(ui, app),
     }
 }

@@ -1,0 +1,299 @@
+//! Global sensitivity, beside the one-at-a-time table: which parameters, over their whole range,
+//! drive each metric alone (first-order Sobol index) and together with others (total index; the
+//! difference is the interaction share), or a Morris screening (mu*, sigma). A thin shell over
+//! `analysis::gsa::study`: the study runs as a [`Task`] with progress and Cancel, and the last
+//! finished result stays on screen meanwhile.
+
+use eframe::egui::{self, Color32, RichText, Sense};
+
+use crate::analysis::gsa::study::{self, default_factors, GsaError, Indices, Method, StudyResult, StudySpec, METRICS};
+use crate::model::{P, TABLE5};
+
+use super::super::jobs::Task;
+use super::super::plots;
+use super::super::App;
+
+const SPEEDS_KMH: [f64; 5] = [10.0, 20.0, 30.0, 40.0, 50.0];
+const CONES_M: [f64; 2] = [35.0, 55.0];
+const FIRST: Color32 = Color32::from_rgb(60, 110, 220);
+const TOTAL: Color32 = Color32::from_rgb(230, 140, 40);
+
+/// The study's settings and last result (kept in the App so they survive switching views).
+pub struct State {
+    pub parameters: Vec<P>,
+    /// Vary every parameter by +- this %; None: Table 5's ranges.
+    pub range_pct: Option<f64>,
+    pub sobol: bool,
+    /// Sobol base samples N, or Morris trajectories r.
+    pub samples: usize,
+    pub speed_kmh: f64,
+    pub cone_distance_m: f64,
+    pub seed: u64,
+    /// Index into [`METRICS`] of the metric shown.
+    pub metric: usize,
+    task: Option<Task<StudyResult>>,
+    pub result: Option<StudyResult>,
+    pub error: Option<String>,
+}
+
+impl Default for State {
+    fn default() -> Self {
+        State {
+            parameters: TABLE5.to_vec(),
+            range_pct: None,
+            sobol: true,
+            samples: 256,
+            speed_kmh: 50.0,
+            cone_distance_m: 35.0,
+            seed: 1,
+            metric: 0,
+            task: None,
+            result: None,
+            error: None,
+        }
+    }
+}
+
+impl State {
+    pub fn running(&self) -> bool {
+        self.task.is_some()
+    }
+
+    pub fn poll(&mut self) {
+        let Some(out) = self.task.as_ref().and_then(Task::poll) else { return };
+        self.task = None;
+        match out {
+            Ok(r) => {
+                self.result = Some(r);
+                self.error = None;
+            }
+            Err(e) => self.error = Some(e),
+        }
+    }
+
+    /// The study the Run button starts, around `base`.
+    pub fn spec(&self, base: &crate::model::Params) -> StudySpec {
+        let method = if self.sobol {
+            Method::Sobol { samples: self.samples }
+        } else {
+            Method::Morris { trajectories: self.samples, levels: 4, candidates: (10 * self.samples).clamp(self.samples, 400) }
+        };
+        let mut spec = StudySpec::new(base, method, vec![self.speed_kmh], self.seed);
+        spec.factors = default_factors(base, &self.parameters, self.range_pct);
+        spec.cone_distances_m = vec![self.cone_distance_m];
+        spec.bootstrap = 500;
+        spec
+    }
+}
+
+pub fn ui(ui: &mut egui::Ui, app: &mut App) {
+    controls(ui, app);
+    settings(ui, &mut app.gsa);
+    if let Some(e) = &app.gsa.error {
+        ui.label(RichText::new(e).color(plots::ERROR));
+    }
+    let Some(r) = &app.gsa.result else {
+        plots::placeholder(
+            ui,
+            "Run the study to see which parameters, over their whole range, drive each metric: alone (first-order index) and through interactions with the others (total − first order).",
+            120.0,
+        );
+        return;
+    };
+    ui.horizontal_wrapped(|ui| {
+        ui.label("metric");
+        for (i, m) in METRICS.iter().enumerate() {
+            ui.selectable_value(&mut app.gsa.metric, i, m.replace('_', " "));
+        }
+    });
+    let metric = METRICS[app.gsa.metric.min(METRICS.len() - 1)];
+    let Some(case) = r.results.iter().find(|c| c.metric == metric) else { return };
+    ui.label(
+        RichText::new(format!(
+            "{} study of {} at {} km/h, b = {} m: {} closed-loop runs in {:.1} s{}",
+            r.spec.method.name(),
+            metric.replace('_', " "),
+            case.speed_kmh,
+            case.cone_distance_m,
+            r.runs,
+            r.elapsed_s,
+            if r.failed_runs > 0 { format!(", {} failed (left out)", r.failed_runs) } else { String::new() }
+        ))
+        .weak(),
+    );
+    let names: Vec<&str> = r.spec.factors.iter().map(|f| f.parameter.as_str()).collect();
+    egui::ScrollArea::vertical().id_salt("gsa_scroll").show(ui, |ui| match &case.indices {
+        Indices::Sobol(x) => {
+            ui.horizontal(|ui| {
+                ui.label(RichText::new("■ first order").color(FIRST));
+                ui.label(RichText::new("■ total").color(TOTAL));
+                ui.label(RichText::new("whiskers: 95 % bootstrap intervals; sorted by total index").weak());
+            });
+            let mut order: Vec<usize> = (0..names.len()).collect();
+            order.sort_by(|&i, &j| x.total[j].total_cmp(&x.total[i]));
+            egui::Grid::new("gsa_sobol").spacing([10.0, 4.0]).show(ui, |ui| {
+                ui.strong("parameter");
+                ui.strong("index (0 … 1)");
+                ui.strong("first order");
+                ui.strong("total");
+                ui.strong("interaction");
+                ui.end_row();
+                for i in order {
+                    ui.label(names[i]);
+                    bars(ui, &[(x.first_order[i], x.first_order_ci[i], FIRST), (x.total[i], x.total_ci[i], TOTAL)], 1.0);
+                    ui.label(RichText::new(interval_text(x.first_order[i], x.first_order_ci[i])).monospace());
+                    ui.label(RichText::new(interval_text(x.total[i], x.total_ci[i])).monospace());
+                    ui.label(RichText::new(format!("{:.3}", x.total[i] - x.first_order[i])).monospace());
+                    ui.end_row();
+                }
+            });
+            ui.label(format!(
+                "first-order indices sum to {} (at most 1; the rest is interaction)",
+                interval_text(x.first_order_sum, x.first_order_sum_ci)
+            ));
+        }
+        Indices::Morris(x) => {
+            ui.label(
+                RichText::new(
+                    "μ*: mean |elementary effect| in the metric's units per full range; σ: spread (non-linearity or interaction)",
+                )
+                .weak(),
+            );
+            let mut order: Vec<usize> = (0..names.len()).collect();
+            order.sort_by(|&i, &j| x.mu_star[j].total_cmp(&x.mu_star[i]));
+            let top = x.mu_star_ci.iter().map(|c| c[1]).filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-300);
+            egui::Grid::new("gsa_morris").spacing([10.0, 4.0]).show(ui, |ui| {
+                ui.strong("parameter");
+                ui.strong("μ*");
+                ui.strong("μ* [95 %]");
+                ui.strong("σ");
+                ui.end_row();
+                for i in order {
+                    ui.label(names[i]);
+                    bars(ui, &[(x.mu_star[i], x.mu_star_ci[i], FIRST)], top);
+                    ui.label(
+                        RichText::new(format!("{:.3e} [{:.2e}, {:.2e}]", x.mu_star[i], x.mu_star_ci[i][0], x.mu_star_ci[i][1])).monospace(),
+                    );
+                    ui.label(RichText::new(format!("{:.3e}", x.sigma[i])).monospace());
+                    ui.end_row();
+                }
+            });
+        }
+    });
+}
+
+/// `0.493 [0.439, 0.552]` (also what tests look for).
+pub fn interval_text(v: f64, ci: [f64; 2]) -> String {
+    format!("{v:.3} [{:.3}, {:.3}]", ci[0], ci[1])
+}
+
+/// Horizontal bars on a 0..`scale` axis, one per (value, interval, colour), with whiskers.
+fn bars(ui: &mut egui::Ui, items: &[(f64, [f64; 2], Color32)], scale: f64) {
+    let (rect, _) = ui.allocate_exact_size(egui::vec2(260.0, 8.0 * items.len() as f32 + 4.0), Sense::hover());
+    let p = ui.painter_at(rect);
+    p.rect_filled(rect, 2.0, ui.visuals().extreme_bg_color);
+    let x = |v: f64| rect.left() + rect.width() * ((v / scale).clamp(0.0, 1.0) as f32);
+    for (k, &(v, [lo, hi], c)) in items.iter().enumerate() {
+        let y0 = rect.top() + 2.0 + 8.0 * k as f32;
+        if v.is_finite() {
+            p.rect_filled(egui::Rect::from_min_max(egui::pos2(rect.left(), y0), egui::pos2(x(v), y0 + 6.0)), 1.0, c);
+        }
+        if lo.is_finite() && hi.is_finite() {
+            let y = y0 + 3.0;
+            let s = egui::Stroke::new(1.0, ui.visuals().text_color());
+            p.line_segment([egui::pos2(x(lo), y), egui::pos2(x(hi), y)], s);
+            for e in [lo, hi] {
+                p.line_segment([egui::pos2(x(e), y - 3.0), egui::pos2(x(e), y + 3.0)], s);
+            }
+        }
+    }
+}
+
+/// Run / Cancel and progress.
+fn controls(ui: &mut egui::Ui, app: &mut App) {
+    ui.horizontal_wrapped(|ui| {
+        let spec = app.gsa.spec(&app.params);
+        let runs = spec.runs().unwrap_or(0);
+        let valid = spec.validate();
+        let running = app.gsa.running();
+        if ui
+            .add_enabled(!running && app.sim.invalid.is_none() && valid.is_ok(), egui::Button::new("Run study"))
+            .on_hover_text(format!("{runs} closed-loop runs from the current parameters"))
+            .clicked()
+        {
+            app.gsa.task = Some(Task::spawn("global sensitivity", app.waker(), move |ctx| {
+                study::run(&spec, &|d, t| ctx.progress(d, t), &ctx.cancel).map_err(|e| match e {
+                    GsaError::Cancelled => "the study was cancelled; the previous result (if any) is kept".to_string(),
+                    e => e.to_string(),
+                })
+            }));
+            app.gsa.error = None;
+        }
+        ui.label(RichText::new(format!("{runs} runs")).weak());
+        if let Err(e) = valid {
+            ui.label(RichText::new(e).color(plots::WARN));
+        }
+        if let Some(task) = &app.gsa.task {
+            let (done, total) = task.progress();
+            let frac = if total > 0 { done as f32 / total as f32 } else { 0.0 };
+            ui.add(egui::ProgressBar::new(frac).desired_width(220.0).text(format!("{done} / {total} runs")));
+            if ui.add_enabled(!task.cancelling(), egui::Button::new("Cancel")).clicked() {
+                task.request_cancel();
+            }
+        }
+    });
+}
+
+/// Method, samples, parameters, ranges, speed and cone distance of the next study.
+fn settings(ui: &mut egui::Ui, s: &mut State) {
+    let enabled = !s.running();
+    egui::CollapsingHeader::new("Study settings").id_salt("gsa_settings").default_open(true).show(ui, |ui| {
+        ui.add_enabled_ui(enabled, |ui| {
+            ui.horizontal_wrapped(|ui| {
+                ui.label("method:");
+                if ui.selectable_label(s.sobol, "Sobol indices").on_hover_text("first-order and total indices, N (k + 2) runs").clicked() {
+                    s.sobol = true;
+                }
+                if ui.selectable_label(!s.sobol, "Morris screening").on_hover_text("elementary effects, r (k + 1) runs").clicked() {
+                    s.sobol = false;
+                }
+                ui.separator();
+                ui.label(if s.sobol { "samples N" } else { "trajectories r" });
+                ui.add(egui::DragValue::new(&mut s.samples).range(2..=65536));
+                ui.separator();
+                let mut table5 = s.range_pct.is_none();
+                if ui.checkbox(&mut table5, "Table 5 ranges (±35 %, tyre ±15 %)").changed() {
+                    s.range_pct = if table5 { None } else { Some(35.0) };
+                }
+                if let Some(r) = &mut s.range_pct {
+                    ui.label("±");
+                    ui.add(egui::DragValue::new(r).range(1.0..=90.0).suffix(" %"));
+                }
+            });
+            ui.horizontal_wrapped(|ui| {
+                ui.label("speed:");
+                for v in SPEEDS_KMH {
+                    ui.selectable_value(&mut s.speed_kmh, v, format!("{v:.0} km/h"));
+                }
+                ui.separator();
+                ui.label("cone distance:");
+                for b in CONES_M {
+                    ui.selectable_value(&mut s.cone_distance_m, b, format!("b = {b:.0} m"));
+                }
+            });
+            ui.horizontal_wrapped(|ui| {
+                ui.label("parameters:");
+                for &p in TABLE5.iter() {
+                    let mut on = s.parameters.contains(&p);
+                    if ui.checkbox(&mut on, p.name()).changed() {
+                        s.parameters.retain(|&q| q != p);
+                        if on {
+                            s.parameters.push(p);
+                            s.parameters.sort_by_key(|q| TABLE5.iter().position(|t| t == q));
+                        }
+                    }
+                }
+            });
+        });
+    });
+}

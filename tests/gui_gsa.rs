@@ -1,0 +1,94 @@
+//! The Global sensitivity view driven headless (egui_kittest): a small Sobol study runs off the
+//! UI thread with a progress bar, its sorted bars carry the indices and intervals the library
+//! computed, the metric can be switched, and a running study can be cancelled.
+#![cfg(feature = "gui")]
+
+use std::time::{Duration, Instant};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use steertune::analysis::gsa::study::Indices;
+use steertune::app::egui;
+use steertune::app::views::gsa::interval_text;
+use steertune::app::{App, AppConfig, View};
+use steertune::model::P;
+
+fn harness(app: App) -> Harness<'static, App> {
+    Harness::builder().with_size(egui::vec2(1500.0, 2300.0)).build_ui_state(|ui, app: &mut App| app.show(ui), app)
+}
+
+fn settle(h: &mut Harness<'_, App>) {
+    let t0 = Instant::now();
+    let mut quiet = 0;
+    while quiet < 3 {
+        h.step();
+        if h.state().busy() {
+            quiet = 0;
+            std::thread::sleep(Duration::from_millis(5));
+        } else {
+            quiet += 1;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(180), "background work did not finish");
+    }
+}
+
+fn gsa_view() -> Harness<'static, App> {
+    let mut h = harness(App::new(AppConfig::headless(None)));
+    settle(&mut h);
+    h.get_by_label(View::GlobalSensitivity.label()).click();
+    h.step();
+    h
+}
+
+#[test]
+fn a_sobol_study_runs_in_the_background_and_draws_sorted_indices() {
+    let mut h = gsa_view();
+    {
+        let s = &mut h.state_mut().gsa;
+        s.parameters = vec![P::Mass, P::SteeringArm, P::PinionRadius];
+        s.samples = 32;
+    }
+    h.step();
+    assert!(h.query_all_by_label_contains("160 runs").next().is_some(), "32 x (3 + 2) runs announced");
+    h.get_by_label("Run study").click();
+    h.step();
+    assert!(h.state().gsa.running(), "the study runs in the background");
+    assert!(h.query_by_label("Cancel").is_some(), "the job's progress bar and Cancel are shown while it runs");
+    settle(&mut h);
+    h.step();
+    let app = h.state();
+    assert!(app.gsa.error.is_none(), "{:?}", app.gsa.error);
+    let r = app.gsa.result.as_ref().expect("the study finished");
+    assert_eq!(r.runs, 160);
+    let ss = r.case("steering_sensitivity", 50.0, 35.0).unwrap();
+    let Indices::Sobol(x) = &ss.indices else { panic!("Sobol") };
+    // The ratio Larm / Rs carries steering sensitivity; mass far less.
+    assert!(x.total[1] > 5.0 * x.total[0] && x.total[2] > 5.0 * x.total[0], "{:?}", x.total);
+    let shown = interval_text(x.total[1], x.total_ci[1]);
+    assert!(h.query_all_by_label(&shown).next().is_some(), "the steering arm's total index {shown} is shown");
+    assert!(h.query_all_by_label_contains("first-order indices sum to").next().is_some());
+    // Switching the metric shows the torque gradient's indices.
+    h.get_by_label("torque gradient").click();
+    h.step();
+    h.step();
+    let tg = h.state().gsa.result.as_ref().unwrap().case("torque_gradient", 50.0, 35.0).unwrap().clone();
+    let Indices::Sobol(x) = &tg.indices else { panic!() };
+    assert!(
+        h.query_all_by_label(&interval_text(x.first_order[0], x.first_order_ci[0])).next().is_some(),
+        "mass's first-order index of the torque gradient"
+    );
+}
+
+#[test]
+fn a_running_study_can_be_cancelled() {
+    let mut h = gsa_view();
+    h.state_mut().gsa.samples = 4096;
+    h.step();
+    h.get_by_label("Run study").click();
+    h.step();
+    h.get_by_label("Cancel").click();
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.gsa.result.is_none());
+    assert!(app.gsa.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", app.gsa.error);
+}
