@@ -43,7 +43,11 @@ fn a_can_log_without_a_dbc_says_what_is_missing() {
 fn a_dbc_that_does_not_parse_names_its_line_and_column() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.dbc");
-    std::fs::write(&bad, "VERSION \"\"\n\nBU_: A\n\nBO_ 37 X: 8 A\n SG_ A : 3|12@0- (1.5,0) [-500|500] \"deg\" A\n SG_ B 39|4@0- (0.1,0)\n").unwrap();
+    std::fs::write(
+        &bad,
+        "VERSION \"\"\n\nBU_: A\n\nBO_ 37 X: 8 A\n SG_ A : 3|12@0- (1.5,0) [-500|500] \"deg\" A\n SG_ B 39|4@0- (0.1,0)\n",
+    )
+    .unwrap();
     let e = err(&head(50), &ImportOptions { dbc: Some(bad.clone()), ..ImportOptions::default() });
     assert!(e.starts_with(&format!("{}: line 7: column", bad.display())), "{e}");
 }

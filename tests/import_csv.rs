@@ -45,7 +45,11 @@ fn export(rec: &Recording, sep: char, ay_sign: f64, header: &[&str]) -> String {
     let torque = rec.steer_torque_nm.as_ref().unwrap();
     for i in 0..rec.len() {
         let v_kph = rec.speed_mps[i] * 3.6;
-        let rate = if i > 0 { (rec.steer_angle_rad[i] - rec.steer_angle_rad[i - 1]).to_degrees() / (rec.time_s[i] - rec.time_s[i - 1]) } else { 0.0 };
+        let rate = if i > 0 {
+            (rec.steer_angle_rad[i] - rec.steer_angle_rad[i - 1]).to_degrees() / (rec.time_s[i] - rec.time_s[i - 1])
+        } else {
+            0.0
+        };
         let row = [
             rec.time_s[i],
             52.0 + 1e-6 * i as f64,
@@ -128,7 +132,15 @@ fn semicolons_decimal_commas_and_a_units_row() {
     let mut s = header.join(";") + "\ns;km/h;rad;g;deg/s;Nm;km/h\n";
     let yaw = rec.yaw_rate_radps.as_ref().unwrap();
     for i in 0..rec.len() {
-        let row = [rec.time_s[i], rec.speed_mps[i] * 3.6, rec.steer_angle_rad[i], rec.lat_acc_mps2[i] / 9.81, yaw[i].to_degrees(), 0.0, rec.speed_mps[i] * 3.6];
+        let row = [
+            rec.time_s[i],
+            rec.speed_mps[i] * 3.6,
+            rec.steer_angle_rad[i],
+            rec.lat_acc_mps2[i] / 9.81,
+            yaw[i].to_degrees(),
+            0.0,
+            rec.speed_mps[i] * 3.6,
+        ];
         s.push_str(&row.iter().map(|v| format!("{v}").replace('.', ",")).collect::<Vec<_>>().join(";"));
         s.push('\n');
     }

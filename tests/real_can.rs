@@ -122,7 +122,8 @@ fn explicit_map_matches_a_hand_decode_to_one_lsb() {
 #[test]
 fn the_proposal_finds_the_signals_and_the_plausibility_check_the_inverted_accelerometer() {
     let imp = import(&log(), &opts()).unwrap();
-    let src = |ch: &str| imp.mapping.channels.get(ch).map(|m| m.source.clone()).unwrap_or_else(|| panic!("{ch} not proposed: {:?}", imp.mapping));
+    let src =
+        |ch: &str| imp.mapping.channels.get(ch).map(|m| m.source.clone()).unwrap_or_else(|| panic!("{ch} not proposed: {:?}", imp.mapping));
     assert_eq!(src("steer_angle_deg"), "STEER_ANGLE_SENSOR.STEER_ANGLE + STEER_ANGLE_SENSOR.STEER_FRACTION");
     assert_eq!(src("speed_kmh"), "SPEED.SPEED");
     assert_eq!(src("lat_acc_g"), "KINEMATICS.ACCEL_Y");

@@ -147,7 +147,6 @@ pub fn cmd_synth(a: SynthArgs) -> Result<(), String> {
     Ok(())
 }
 
-
 /// Start parameters: preset, `--set`, and `--effect NAME` (typical size) or `NAME:PARAM=VALUE`.
 fn start_params(preset: &str, effects: &[String], sets: &[String]) -> Result<(Preset, Params), String> {
     let value_specs: Vec<String> = effects.iter().filter(|s| s.contains('=')).cloned().collect();

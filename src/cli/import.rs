@@ -46,7 +46,9 @@ pub fn cmd_import(a: ImportArgs) -> Result<(), String> {
         // One mapping for all inputs when they agree; the last one otherwise (each is printed).
         mapping = serde_json::to_value(&imp.mapping).expect("serialisable");
         for w in &imp.warnings {
-            warnings.push(json!({"input": path.display().to_string(), "channel": w.channel, "kind": w.kind, "message": w.message, "fix": w.fix}));
+            warnings.push(
+                json!({"input": path.display().to_string(), "channel": w.channel, "kind": w.kind, "message": w.message, "fix": w.fix}),
+            );
         }
         if !a.json {
             println!("{} ({:?}) -> {}: {} samples", path.display(), imp.kind, out.display(), imp.recording.len());

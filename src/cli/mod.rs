@@ -3,9 +3,9 @@
 
 pub mod bench;
 pub mod diagnose;
+pub mod gsa;
 pub mod import;
 pub mod inputs;
-pub mod gsa;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -176,7 +176,6 @@ pub struct GuiArgs {
     #[command(flatten)]
     pub input: inputs::InputArgs,
 }
-
 
 /// Entry point: returns the process exit code.
 pub fn main_with_args<I, T>(args: I) -> i32

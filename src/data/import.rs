@@ -33,7 +33,8 @@ impl ImportOptions {
     pub fn parse_map(spec: &str) -> Result<(String, String), String> {
         let (c, e) = spec.split_once('=').ok_or_else(|| format!("--map {spec:?}: expected CHANNEL=EXPR"))?;
         let c = c.trim().to_ascii_lowercase();
-        channel_role(&c).ok_or_else(|| format!("--map {spec:?}: unknown channel {c:?}; use one of {}", super::signal_map::CHANNELS.join(", ")))?;
+        channel_role(&c)
+            .ok_or_else(|| format!("--map {spec:?}: unknown channel {c:?}; use one of {}", super::signal_map::CHANNELS.join(", ")))?;
         Ok((c, e.trim().to_string()))
     }
 
@@ -149,7 +150,10 @@ fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
 fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), DataError> {
     for name in &opts.invert {
         let role = role_by_name(name).ok_or_else(|| {
-            DataError::in_file(&rec.source, format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"))
+            DataError::in_file(
+                &rec.source,
+                format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"),
+            )
         })?;
         let flip = |v: &mut Vec<f64>| v.iter_mut().for_each(|x| *x = -*x);
         match role {
@@ -174,13 +178,22 @@ fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), Dat
     Ok(())
 }
 
-fn finish(kind: InputKind, set: SignalSet, opts: &ImportOptions, ignored_frames: usize, preview: Option<SignalSet>) -> Result<Imported, DataError> {
+fn finish(
+    kind: InputKind,
+    set: SignalSet,
+    opts: &ImportOptions,
+    ignored_frames: usize,
+    preview: Option<SignalSet>,
+) -> Result<Imported, DataError> {
     set.validate().map_err(|e| DataError::in_file(&set.source, e))?;
     let mut mapping = resolve_mapping(&set, opts);
     // Inversions are part of the mapping so a saved mapping reproduces the import.
     for name in &opts.invert {
         let role = role_by_name(name).ok_or_else(|| {
-            DataError::in_file(&set.source, format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"))
+            DataError::in_file(
+                &set.source,
+                format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"),
+            )
         })?;
         let key = mapping.get(role).map(|(k, _)| k.to_string());
         match key {
@@ -220,7 +233,8 @@ fn import_can(bytes: &[u8], source: &str, db: &can::Dbc, opts: &ImportOptions) -
     let known: Vec<String> = preview.signals.iter().flat_map(|s| [s.qualified_name(), s.name.clone()]).collect();
     let mut wanted = Vec::new();
     for (channel, entry) in &mapping.channels {
-        let expr = super::signal_map::Expr::parse(&entry.source, &known).map_err(|e| DataError::in_file(source, format!("channel {channel}: {e}")))?;
+        let expr = super::signal_map::Expr::parse(&entry.source, &known)
+            .map_err(|e| DataError::in_file(source, format!("channel {channel}: {e}")))?;
         for t in &expr.terms {
             let r = db.resolve(&t.signal).map_err(|e| DataError::in_file(source, format!("channel {channel}: {e}")))?;
             if !wanted.contains(&r) {
@@ -240,7 +254,12 @@ fn import_can(bytes: &[u8], source: &str, db: &can::Dbc, opts: &ImportOptions) -
     let mut out = finish(InputKind::CanLog, set, &opts2, stats.ignored_frames, Some(preview))?;
     out.notes.push(format!(
         "{source}: {} frames, {} decoded, {} ignored ({} of ids not in the DBC, {} not needed, {} on other interfaces)",
-        stats.frames, stats.used_frames, stats.ignored_frames, stats.ignored_unknown_id, stats.ignored_not_needed, stats.ignored_other_interface
+        stats.frames,
+        stats.used_frames,
+        stats.ignored_frames,
+        stats.ignored_unknown_id,
+        stats.ignored_not_needed,
+        stats.ignored_other_interface
     ));
     Ok(out)
 }
@@ -267,7 +286,13 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
             "ms" | "msec" => 1e-3,
             "us" | "µs" => 1e-6,
             other => {
-                return Err(DataError::at_cell(source, layout.header_line, time_col + 1, &cols[time_col], format!("unknown time unit {other:?}; use s or ms")))
+                return Err(DataError::at_cell(
+                    source,
+                    layout.header_line,
+                    time_col + 1,
+                    &cols[time_col],
+                    format!("unknown time unit {other:?}; use s or ms"),
+                ))
             }
         }
     };
@@ -284,7 +309,13 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
         let fields = split_fields(text, delimiter).map_err(|m| DataError::at_line(source, i + 1, m))?;
         let t = fields.get(time_col).map(|f| parse_number(f, decimal_comma));
         let Some(Ok(t)) = t else {
-            return Err(DataError::at_cell(source, i + 1, time_col + 1, &cols[time_col], format!("{:?} is not a time", fields.get(time_col).map_or("", |s| s.as_str()))));
+            return Err(DataError::at_cell(
+                source,
+                i + 1,
+                time_col + 1,
+                &cols[time_col],
+                format!("{:?} is not a time", fields.get(time_col).map_or("", |s| s.as_str())),
+            ));
         };
         time.push(t * time_unit);
         for (c, col) in values.iter_mut().enumerate() {
@@ -312,7 +343,13 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
             continue;
         }
         let unit = layout.units.get(c).map_or("", |u| u.trim()).to_string();
-        set.signals.push(Signal { name: name.clone(), unit, time_s: time.clone(), values: std::mem::take(&mut values[c]), ..Signal::default() });
+        set.signals.push(Signal {
+            name: name.clone(),
+            unit,
+            time_s: time.clone(),
+            values: std::mem::take(&mut values[c]),
+            ..Signal::default()
+        });
     }
     if !dropped.is_empty() {
         set.warnings.push(format!("{source}: left out non-numeric or incomplete columns: {}", dropped.join("; ")));

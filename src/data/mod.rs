@@ -26,8 +26,8 @@ pub use loggers::{
     aim_default_mapping, guess_mapping, layout_key, read_aim, read_mapped, read_mapped_file, read_recording, sniff_layout, ChannelMap,
     ColumnMapping, FileLayout, LayoutKind,
 };
-pub use signals::{Signal, SignalSet};
 pub use recording::{ColumnRef, DataError, LoadReport, Quantity, Recording, Unit, G};
+pub use signals::{Signal, SignalSet};
 
 #[cfg(test)]
 mod proptests {

@@ -194,7 +194,13 @@ pub fn check(rec: &Recording) -> (Vec<Warning>, Vec<ChannelFacts>) {
     for (name, values, scale) in channels(rec) {
         let (lo, hi) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
         let step = quantisation_step(values);
-        facts.push(ChannelFacts { channel: name.into(), rate_hz: rate, quantisation_step: step.map(|s| s * scale), min: lo * scale, max: hi * scale });
+        facts.push(ChannelFacts {
+            channel: name.into(),
+            rate_hz: rate,
+            quantisation_step: step.map(|s| s * scale),
+            min: lo * scale,
+            max: hi * scale,
+        });
         if let Some(s) = step {
             let spread = percentile_range(values);
             if spread > 0.0 && s > spread / 20.0 {
@@ -218,7 +224,11 @@ pub fn check(rec: &Recording) -> (Vec<Warning>, Vec<ChannelFacts>) {
             warnings.push(Warning {
                 channel: name.into(),
                 kind: Kind::Range,
-                message: format!("{name} reaches {:.3} {unit}, more than a car shows ({:.3} {unit}); check its unit and scale", peak * scale, limit * scale),
+                message: format!(
+                    "{name} reaches {:.3} {unit}, more than a car shows ({:.3} {unit}); check its unit and scale",
+                    peak * scale,
+                    limit * scale
+                ),
                 fix: None,
             });
         }

@@ -126,17 +126,46 @@ fn role_words(role: Role) -> RoleWords {
         Role::Speed => RoleWords {
             required: &["speed", "velocity", "vel", "vx", "spd", "kph", "mph", "kmh"],
             confirming: &["vehicle", "veh", "gps", "speed", "forward", "ground"],
-            excluding: &["wheel", "whl", "fl", "fr", "rl", "rr", "set", "cruise", "lead", "rel", "target", "limit", "engine", "rpm", "fault", "wind", "ui", "cmd", "lockout", "sound", "fan", "lat", "lateral", "y", "vy", "yaw"],
+            excluding: &[
+                "wheel", "whl", "fl", "fr", "rl", "rr", "set", "cruise", "lead", "rel", "target", "limit", "engine", "rpm", "fault",
+                "wind", "ui", "cmd", "lockout", "sound", "fan", "lat", "lateral", "y", "vy", "yaw",
+            ],
         },
         Role::SteerAngle => RoleWords {
             required: &["steer", "steering", "swa", "handwheel", "sw", "steerangle", "steeringangle"],
             confirming: &["angle", "ang", "position", "pos", "wheel", "deg", "sensor"],
-            excluding: &["rate", "speed", "vel", "velocity", "torque", "trq", "cmd", "command", "req", "request", "lka", "lkas", "ipas", "fraction", "fine", "initializing", "fault", "valid", "override", "target", "status", "state"],
+            excluding: &[
+                "rate",
+                "speed",
+                "vel",
+                "velocity",
+                "torque",
+                "trq",
+                "cmd",
+                "command",
+                "req",
+                "request",
+                "lka",
+                "lkas",
+                "ipas",
+                "fraction",
+                "fine",
+                "initializing",
+                "fault",
+                "valid",
+                "override",
+                "target",
+                "status",
+                "state",
+            ],
         },
         Role::SteerTorque => RoleWords {
             required: &["torque", "trq", "tq", "tqe"],
             confirming: &["steer", "steering", "driver", "column", "torsion", "sw", "hand", "sensor"],
-            excluding: &["eps", "motor", "assist", "cmd", "command", "req", "request", "lka", "lkas", "engine", "wheel", "brake", "override", "max", "limit", "status", "state", "valid"],
+            excluding: &[
+                "eps", "motor", "assist", "cmd", "command", "req", "request", "lka", "lkas", "engine", "wheel", "brake", "override", "max",
+                "limit", "status", "state", "valid",
+            ],
         },
         Role::LatAcc => RoleWords {
             required: &["acc", "accel", "acceleration", "ay", "accy", "latacc", "lateralacc", "lateralacceleration", "accely"],
@@ -154,11 +183,11 @@ fn role_words(role: Role) -> RoleWords {
 /// What a car can show in SI units, for the range test (generous on purpose).
 fn plausible_si(role: Role) -> (f64, f64) {
     match role {
-        Role::Speed => (-5.0, 110.0),                // m/s
-        Role::SteerAngle => (-20.0, 20.0),           // rad (≈ 3 turns each way)
-        Role::SteerTorque => (-60.0, 60.0),          // Nm
-        Role::LatAcc => (-25.0, 25.0),               // m/s^2
-        Role::YawRate => (-3.0, 3.0),                // rad/s
+        Role::Speed => (-5.0, 110.0),       // m/s
+        Role::SteerAngle => (-20.0, 20.0),  // rad (≈ 3 turns each way)
+        Role::SteerTorque => (-60.0, 60.0), // Nm
+        Role::LatAcc => (-25.0, 25.0),      // m/s^2
+        Role::YawRate => (-3.0, 3.0),       // rad/s
     }
 }
 
@@ -186,7 +215,8 @@ fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
         return None;
     }
     let joined: String = own.concat();
-    let required_in_name = own.iter().any(|x| rw.required.contains(&x.as_str())) || rw.required.iter().any(|r| r.len() > 6 && joined.contains(r));
+    let required_in_name =
+        own.iter().any(|x| rw.required.contains(&x.as_str())) || rw.required.iter().any(|r| r.len() > 6 && joined.contains(r));
     let required_in_group = gw.iter().any(|x| rw.required.contains(&x.as_str()));
     if !required_in_name && !(required_in_group && own.len() <= 2) {
         return None;
@@ -294,12 +324,19 @@ pub fn propose(set: &SignalSet) -> SignalMapping {
             if let Some(f) = fine_part(set, best.signal) {
                 used.push(f);
                 terms.push(Term { coefficient: 1.0, signal: set.signals[f].qualified_name() });
-                reason.push_str(&format!("; plus its fine part {} (same message and unit, within one step)", set.signals[f].qualified_name()));
+                reason.push_str(&format!(
+                    "; plus its fine part {} (same message and unit, within one step)",
+                    set.signals[f].qualified_name()
+                ));
             }
         }
         let hint = sign_hint(&s.name);
         if hint != 0 {
-            reason.push_str(if hint > 0 { "; the name says positive is left" } else { "; the name says positive is right, so it is inverted" });
+            reason.push_str(if hint > 0 {
+                "; the name says positive is left"
+            } else {
+                "; the name says positive is right, so it is inverted"
+            });
         }
         let raw_torque = role == Role::SteerTorque && unit_is_unknown(&best.unit);
         let channel = if raw_torque { super::signal_map::RAW_TORQUE } else { role.canonical_channel() };

@@ -212,7 +212,12 @@ impl Expr {
                 match token {
                     Ok(number) => coefficient *= number,
                     Err(n) if name.is_none() => name = Some(n),
-                    Err(n) => return Err(format!("{t:?} multiplies two signals ({} and {n}); only sums of scaled signals are allowed", name.unwrap_or_default())),
+                    Err(n) => {
+                        return Err(format!(
+                            "{t:?} multiplies two signals ({} and {n}); only sums of scaled signals are allowed",
+                            name.unwrap_or_default()
+                        ))
+                    }
                 }
                 skip_ws(&mut i);
                 if i < chars.len() && chars[i] == '*' {
@@ -299,8 +304,7 @@ impl SignalMapping {
 
     /// Puts `entry` under `channel`, replacing any other channel of the same role.
     pub fn set(&mut self, channel: &str, entry: MappedChannel) -> Result<(), String> {
-        let (role, _) = channel_role(channel)
-            .ok_or_else(|| format!("unknown channel {channel:?}; use one of {}", CHANNELS.join(", ")))?;
+        let (role, _) = channel_role(channel).ok_or_else(|| format!("unknown channel {channel:?}; use one of {}", CHANNELS.join(", ")))?;
         self.channels.retain(|k, _| channel_role(k).is_none_or(|(r, _)| r != role));
         self.channels.insert(channel.trim().to_ascii_lowercase(), entry);
         Ok(())
@@ -330,7 +334,8 @@ impl SignalMapping {
             serde_json::from_str(&text).map_err(|e| DataError::at_line(&source, e.line(), format!("column {}: {e}", e.column())))?;
         // Accept the whole `import --json` output too.
         let inner = value.get("mapping").cloned().unwrap_or(value);
-        let m: SignalMapping = serde_json::from_value(inner).map_err(|e| DataError::in_file(&source, format!("not a channel mapping: {e}")))?;
+        let m: SignalMapping =
+            serde_json::from_value(inner).map_err(|e| DataError::in_file(&source, format!("not a channel mapping: {e}")))?;
         m.validate().map_err(|e| DataError::in_file(&source, e))?;
         Ok(m)
     }
@@ -351,7 +356,12 @@ pub fn find_signal(set: &SignalSet, name: &str) -> Result<usize, String> {
                 return Ok(*i);
             }
             let names: Vec<String> = set.signals.iter().take(12).map(Signal::qualified_name).collect();
-            Err(format!("signal {name:?} is not in {} (signals: {}{})", set.source, names.join(", "), if set.signals.len() > 12 { ", …" } else { "" }))
+            Err(format!(
+                "signal {name:?} is not in {} (signals: {}{})",
+                set.source,
+                names.join(", "),
+                if set.signals.len() > 12 { ", …" } else { "" }
+            ))
         }
         many => Err(format!(
             "signal {name:?} is ambiguous in {}; write one of {}",
@@ -544,7 +554,8 @@ mod tests {
         set.signals.push(sig("V", "SPEED", "km/h", &[0.25, 0.65], &[36.0, 72.0]));
         set.signals.push(sig("K", "ACC", "m/s^2", &fast, &[1.0; 11]));
         let mut m = SignalMapping::default();
-        let entry = |s: &str| MappedChannel { source: s.into(), unit: String::new(), inverted: false, confidence: 1.0, reason: String::new() };
+        let entry =
+            |s: &str| MappedChannel { source: s.into(), unit: String::new(), inverted: false, confidence: 1.0, reason: String::new() };
         m.set("steer_angle_deg", entry("COARSE + FINE")).unwrap();
         m.set("speed_kmh", entry("SPEED")).unwrap();
         m.set("lat_acc_mps2", MappedChannel { inverted: true, ..entry("ACC") }).unwrap();

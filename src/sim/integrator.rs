@@ -57,7 +57,7 @@ fn axpy<const N: usize>(x: &[f64; N], a: f64, k: &[f64; N]) -> [f64; N] {
 /// torque band around the start (`Model::local_max_step`, docs/MODEL.md §5), so any `h` is
 /// integrated stably; the state is not checked (see `sim::check_state` for the divergence bounds).
 pub fn advance(model: &Model, x: &State, u0: &Input, u1: &Input, h: f64) -> State {
-    if !(h > 0.0) {
+    if h.is_nan() || h <= 0.0 {
         return *x;
     }
     let ts = model.outputs(x, u0).torsion.abs().max(model.outputs(x, u1).torsion.abs());

@@ -39,13 +39,13 @@ impl MorrisPlan {
         if trajectories < 2 {
             return Err(format!("a Morris study needs at least 2 trajectories, not {trajectories}"));
         }
-        if levels < 2 || levels % 2 != 0 {
+        if levels < 2 || !levels.is_multiple_of(2) {
             return Err(format!("the number of Morris levels must be even and at least 2, not {levels}"));
         }
         let m = candidates.max(trajectories);
         let delta = levels as f64 / (2.0 * (levels - 1) as f64);
         let mut rng = SplitMix64::new(seed);
-        let cands: Vec<(Vec<f64>, Vec<(usize, f64)>)> = (0..m).map(|_| trajectory(k, levels, delta, &mut rng)).collect();
+        let cands: Vec<Candidate> = (0..m).map(|_| trajectory(k, levels, delta, &mut rng)).collect();
         let chosen = if m == trajectories { (0..m).collect() } else { most_spread(&cands, k, trajectories) };
         let mut points = Vec::with_capacity(trajectories * (k + 1) * k);
         let mut moves = Vec::with_capacity(trajectories);
@@ -84,6 +84,9 @@ impl MorrisPlan {
         s
     }
 }
+
+/// A trajectory's k + 1 points (flattened) and its moves (factor, signed step).
+type Candidate = (Vec<f64>, Vec<(usize, f64)>);
 
 /// One random trajectory: its k + 1 points and its moves. Coordinates are computed from integer
 /// grid levels, so every point lies exactly on the grid in [0, 1].
@@ -127,17 +130,17 @@ fn distance(a: &[f64], b: &[f64], k: usize) -> f64 {
 
 /// Greedy choice of `r` candidates: the farthest pair first, then each time the candidate whose
 /// squared distances to those already kept sum highest.
-fn most_spread(cands: &[(Vec<f64>, Vec<(usize, f64)>)], k: usize, r: usize) -> Vec<usize> {
+fn most_spread(cands: &[Candidate], k: usize, r: usize) -> Vec<usize> {
     let m = cands.len();
     let d2: Vec<Vec<f64>> = (0..m)
         .into_par_iter()
         .map(|a| (0..m).map(|b| if a == b { 0.0 } else { distance(&cands[a].0, &cands[b].0, k).powi(2) }).collect())
         .collect();
     let (mut best, mut pair) = (-1.0, (0, 1));
-    for a in 0..m {
-        for b in a + 1..m {
-            if d2[a][b] > best {
-                best = d2[a][b];
+    for (a, row) in d2.iter().enumerate() {
+        for (b, &d) in row.iter().enumerate().skip(a + 1) {
+            if d > best {
+                best = d;
                 pair = (a, b);
             }
         }

@@ -38,7 +38,7 @@ impl SobolDesign {
         if factors == 0 || factors > MAX_FACTORS {
             return Err(format!("a Sobol study takes 1 to {MAX_FACTORS} parameters, not {factors}"));
         }
-        if rows < 2 || rows > MAX_ROWS {
+        if !(2..=MAX_ROWS).contains(&rows) {
             return Err(format!("the number of Sobol samples must be between 2 and {MAX_ROWS}, not {rows}"));
         }
         Ok(SobolDesign { factors, rows, seed })

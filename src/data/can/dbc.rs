@@ -170,10 +170,9 @@ impl Dbc {
     pub fn resolve(&self, name: &str) -> Result<SignalRef, String> {
         let name = name.trim();
         let found: Vec<SignalRef> = match name.split_once('.') {
-            Some((msg, sig)) => self
-                .all_signals()
-                .filter(|&r| self.messages[r.message].name == msg && self.signal(r).name == sig)
-                .collect(),
+            Some((msg, sig)) => {
+                self.all_signals().filter(|&r| self.messages[r.message].name == msg && self.signal(r).name == sig).collect()
+            }
             None => self.all_signals().filter(|&r| self.signal(r).name == name).collect(),
         };
         match found.as_slice() {

@@ -45,7 +45,13 @@ struct Series {
 
 /// Decodes `wanted` from the log `bytes`. `limit_s`: stop after this many seconds of log (for a
 /// quick preview of every signal); `None` reads everything.
-pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_s: Option<f64>) -> Result<(SignalSet, CanStats), DataError> {
+pub fn decode(
+    bytes: &[u8],
+    source: &str,
+    db: &Dbc,
+    wanted: &[SignalRef],
+    limit_s: Option<f64>,
+) -> Result<(SignalSet, CanStats), DataError> {
     // For each message: the wanted signals it carries (indices into `wanted`).
     let mut per_message: Vec<Vec<usize>> = vec![Vec::new(); db.messages.len()];
     for (k, r) in wanted.iter().enumerate() {
@@ -153,10 +159,8 @@ pub fn decode(bytes: &[u8], source: &str, db: &Dbc, wanted: &[SignalRef], limit_
     }
     for (m, (n, len)) in &length_mismatch {
         let msg = &db.messages[*m];
-        set.warnings.push(format!(
-            "{source}: {n} frames of {} (0x{:X}) have {len} bytes where the DBC says {}",
-            msg.name, msg.id, msg.size
-        ));
+        set.warnings
+            .push(format!("{source}: {n} frames of {} (0x{:X}) have {len} bytes where the DBC says {}", msg.name, msg.id, msg.size));
     }
     for (m, (n, line)) in &short {
         let msg = &db.messages[*m];
