@@ -125,8 +125,8 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     egui::ScrollArea::vertical().id_salt("gsa_scroll").show(ui, |ui| match &case.indices {
         Indices::Sobol(x) => {
             ui.horizontal(|ui| {
-                ui.label(RichText::new("■ first order").color(FIRST));
-                ui.label(RichText::new("■ total").color(TOTAL));
+                ui.label(RichText::new("blue: first order").color(FIRST));
+                ui.label(RichText::new("orange: total").color(TOTAL));
                 ui.label(RichText::new("whiskers: 95 % bootstrap intervals; sorted by total index").weak());
             });
             let mut order: Vec<usize> = (0..names.len()).collect();
@@ -155,7 +155,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         Indices::Morris(x) => {
             ui.label(
                 RichText::new(
-                    "μ*: mean |elementary effect| in the metric's units per full range; σ: spread (non-linearity or interaction)",
+                    "mu*: mean |elementary effect| in the metric's units per full range; sigma: spread (non-linearity or interaction)",
                 )
                 .weak(),
             );
@@ -164,9 +164,9 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             let top = x.mu_star_ci.iter().map(|c| c[1]).filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-300);
             egui::Grid::new("gsa_morris").spacing([10.0, 4.0]).show(ui, |ui| {
                 ui.strong("parameter");
-                ui.strong("μ*");
-                ui.strong("μ* [95 %]");
-                ui.strong("σ");
+                ui.strong("mu*");
+                ui.strong("mu* [95 %]");
+                ui.strong("sigma");
                 ui.end_row();
                 for i in order {
                     ui.label(names[i]);
