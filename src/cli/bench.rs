@@ -119,6 +119,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     if let Value::Object(m) = &mut fig {
         m.extend(diagnose::bench_figures()?);
         m.extend(super::bench_mdf4::bench_figures()?);
+        m.extend(super::gsa::bench_figures()?);
         if let Value::Object(c) = can {
             m.extend(c);
         }

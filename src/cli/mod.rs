@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod bench_mdf4;
 pub mod diagnose;
+pub mod gsa;
 pub mod import;
 pub mod inputs;
 
@@ -58,6 +59,8 @@ pub enum Command {
     /// Measured data (CAN log + DBC, MDF4, CSV) to canonical recordings, with the mapping proposed
     /// and checked against physics.
     Import(import::ImportArgs),
+    /// Global sensitivity: Morris screening or Sobol indices of the metrics over parameter ranges (shardable).
+    Gsa(gsa::GsaArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
 }
@@ -92,8 +95,8 @@ pub struct SimulateArgs {
     /// Write the run as a canonical recording with the course columns.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Integration step, s.
-    #[arg(long, default_value_t = sim::integrator::DEFAULT_DT)]
+    /// Largest integration step, s.
+    #[arg(long, default_value_t = SimConfig::default().dt)]
     pub dt: f64,
     #[arg(long)]
     pub json: bool,
@@ -224,6 +227,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Fit(a) => diagnose::cmd_fit(a),
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
         Command::Import(a) => import::cmd_import(a),
+        Command::Gsa(a) => gsa::cmd_gsa(a),
     }
 }
 
