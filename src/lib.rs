@@ -10,6 +10,7 @@ pub mod analysis;
 pub mod app;
 pub mod cli;
 pub mod data;
+pub mod export;
 pub mod metrics;
 pub mod model;
 pub mod preset;

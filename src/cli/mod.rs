@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod diagnose;
+pub mod export;
 pub mod import;
 pub mod inputs;
 
@@ -59,6 +60,10 @@ pub enum Command {
     Import(import::ImportArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
+    /// Write an FMI 2.0 co-simulation FMU of the model with a preset (for a driving simulator).
+    ExportFmu(export::ExportFmuArgs),
+    /// Write the parameters for another tool: a Simulink script, preset JSON or a flat table.
+    Export(export::ExportArgs),
 }
 
 /// Parameter and effect overrides shared by every command that builds a model.
@@ -223,6 +228,8 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Fit(a) => diagnose::cmd_fit(a),
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
         Command::Import(a) => import::cmd_import(a),
+        Command::ExportFmu(a) => export::cmd_export_fmu(a),
+        Command::Export(a) => export::cmd_export(a),
     }
 }
 

@@ -6,6 +6,7 @@ pub mod course;
 pub mod driver;
 pub mod integrator;
 pub mod replay;
+pub mod stepper;
 
 pub use closed_loop::{simulate_course, simulate_course_with_remnant, CourseRun, SimConfig};
 pub use course::Course;
@@ -24,7 +25,7 @@ pub enum SimError {
 }
 
 /// Bounds a physically meaningful state never leaves; outside them (or at NaN) the run has diverged.
-pub(crate) fn check_state(x: &State, t: f64) -> Result<(), SimError> {
+pub fn check_state(x: &State, t: f64) -> Result<(), SimError> {
     let bad = |what: &str| Err(SimError::Diverged { t, what: what.to_string() });
     if x.iter().any(|v| !v.is_finite()) {
         return bad("a state became NaN or infinite");

@@ -7,10 +7,11 @@
 //! (central differences). A sensor's zero offset (`sensor_offsets` effect) is removed from the input
 //! and added to the outputs, so the model sees the true angle.
 
-use super::integrator::{rk4_step, DEFAULT_DT, MIN_DT};
+use super::integrator::DEFAULT_DT;
+use super::stepper;
 use super::{check_state, SimError};
 use crate::data::Recording;
-use crate::model::{Input, Model, NX};
+use crate::model::{Input, Model};
 use crate::signal::{butterworth, resample};
 
 /// Default smoothing cut-off for the recorded angle, Hz.
@@ -133,8 +134,7 @@ pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Resu
     let off = model.angle_offset();
     let h = (input.t[n - 1] - input.t[0]) / (n - 1) as f64;
     let vx_max = input.vx.iter().copied().fold(0.0, f64::max);
-    let sub = (h / dt_max.min(model.max_step_at(vx_max)).max(MIN_DT) - 1e-9).ceil().max(1.0) as usize;
-    let dt = h / sub as f64;
+    let sub = stepper::substeps(model, h, dt_max, vx_max);
     let mut x = model.equilibrium(&input.input_at(0, 0.0, off));
     let mut out = ReplayRun { t: input.t.clone(), ..Default::default() };
     for v in [&mut out.lat_acc, &mut out.torque, &mut out.wheel_angle, &mut out.yaw_rate] {
@@ -151,10 +151,7 @@ pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Resu
         if k + 1 == n {
             break;
         }
-        for j in 0..sub {
-            let f0 = j as f64 / sub as f64;
-            x = rk4_step::<NX>(&x, dt, |tau, s| model.derivatives(s, &input.input_at(k, f0 + tau / h, off)));
-        }
+        x = stepper::advance(model, &x, h, sub, |f| input.input_at(k, f, off));
     }
     if input.resampled {
         let back = |v: &[f64]| resample::interp_linear_many(&input.t, v, &input.t_recorded);
