@@ -132,6 +132,23 @@ fn fmu_driven_with_a_recorded_manoeuvre_matches_the_replay_within_one_percent() 
 }
 
 #[test]
+fn at_the_loggers_100_hz_the_fmu_still_follows_the_replay() {
+    // A master at 100 Hz (one doStep per logger sample, five RK4 sub-steps each): the first-order
+    // hold extrapolates the angle over 10 ms where the replay interpolates it.
+    let (preset, p) = tuned();
+    let fmu = export_and_load(&preset, &p);
+    let rec = recording(&p, 50.0, NoiseModel::realistic());
+    let input = ReplayInput::from_recording(&rec, sim::replay::ANGLE_SMOOTHING_HZ).unwrap();
+    let rep = sim::replay(&Model::new(&p).unwrap(), &input).unwrap();
+    let d = drive(&Instance::of(&fmu), &input.t, &input.theta, &rec.speed_mps, None);
+    let e = compare(&d, &rep, "50 km/h at 100 Hz, rate derived");
+    let d = drive(&Instance::of(&fmu), &input.t, &input.theta, &rec.speed_mps, Some(&input.theta_dot));
+    let g = compare(&d, &rep, "50 km/h at 100 Hz, rate given");
+    assert!(e[1] < 0.01 && g[1] < 0.01, "{e:?} {g:?}");
+    assert!(e[0] < 0.06 && g[0] < 0.02, "{e:?} {g:?}");
+}
+
+#[test]
 fn a_changed_parameter_changes_the_fmu_as_it_changes_the_library() {
     // The FMU's start values come from the exported parameter set: a lighter assist gain exported
     // gives the library's replay with that gain, not the bundled preset's.

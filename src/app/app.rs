@@ -387,7 +387,7 @@ impl App {
     }
 
     /// Sources of the active car's visible runs (preset provenance).
-    fn source_runs(&self) -> Vec<String> {
+    pub(super) fn source_runs(&self) -> Vec<String> {
         let Some(car) = self.active_car() else { return Vec::new() };
         self.runs.visible_of(&car).map(|r| r.path.display().to_string()).collect()
     }
@@ -444,6 +444,7 @@ impl App {
             Purpose::ExportFlatTable => self.export_flat_to(&first),
             Purpose::ExportSensitivityCsv => views::sensitivity::export_csv(self, &first),
             Purpose::ExportStepPreset => views::tuning::export_step(self, &first),
+            Purpose::ExportFmu => self.export_fmu_to(&first),
         }
     }
 

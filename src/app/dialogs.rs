@@ -21,6 +21,8 @@ pub enum Purpose {
     ExportSensitivityCsv,
     /// The chosen tuning step as a preset.
     ExportStepPreset,
+    /// An FMI 2.0 co-simulation FMU of the model with the current parameters.
+    ExportFmu,
 }
 
 impl Purpose {
@@ -34,6 +36,7 @@ impl Purpose {
             Purpose::ExportFlatTable => "Export flat parameter table (CSV)",
             Purpose::ExportSensitivityCsv => "Export the sensitivity table (CSV)",
             Purpose::ExportStepPreset => "Export the tuning step as a preset",
+            Purpose::ExportFmu => "Export an FMU (FMI 2.0 co-simulation)",
         }
     }
 
@@ -41,9 +44,11 @@ impl Purpose {
         match self {
             Purpose::OpenRecordings | Purpose::OpenFolder | Purpose::OpenPreset => "Open path",
             Purpose::SavePresetAs => "Save to path",
-            Purpose::ExportPresetJson | Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv | Purpose::ExportStepPreset => {
-                "Export to path"
-            }
+            Purpose::ExportPresetJson
+            | Purpose::ExportFlatTable
+            | Purpose::ExportSensitivityCsv
+            | Purpose::ExportStepPreset
+            | Purpose::ExportFmu => "Export to path",
         }
     }
 
@@ -122,6 +127,7 @@ impl Dialogs {
                 Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv => {
                     d.add_filter("CSV", &["csv"]).set_file_name(name).save_file().into_iter().collect()
                 }
+                Purpose::ExportFmu => d.add_filter("FMU", &["fmu"]).set_file_name(name).save_file().into_iter().collect(),
             };
             let _ = tx.send(picked);
         });

@@ -93,6 +93,16 @@ impl App {
                     self.dialogs.request(Purpose::ExportFlatTable, &format!("{}-table.csv", self.base.preset.name));
                     ui.close();
                 }
+                if ui
+                    .button("FMU…")
+                    .on_hover_text(
+                        "FMI 2.0 co-simulation FMU of the model with these parameters, for a driving simulator (fmpy, Simulink, CarMaker)",
+                    )
+                    .clicked()
+                {
+                    self.dialogs.request(Purpose::ExportFmu, &format!("{}.fmu", self.base.preset.name));
+                    ui.close();
+                }
             });
             ui.separator();
             if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {

@@ -47,7 +47,7 @@ pub const INPUTS: [Signal; 3] = [
         vr: VR_STEERING_WHEEL_RATE,
         name: "steering_wheel_rate",
         unit: "rad/s",
-        description: "Optional steering wheel rate; until it is first set, the rate is the backward difference of the angle between communication points.",
+        description: "Optional steering wheel rate; until it is first set, the rate is the second-order backward difference of the angle at the last three communication points.",
     },
 ];
 

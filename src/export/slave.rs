@@ -5,9 +5,10 @@
 //! Stepping (docs/MODEL.md §5): the model advances over a communication step with the library's
 //! own open-loop stepper (`sim::stepper`: RK4, sub-steps bounded by 2 ms and `Model::max_step_at`),
 //! the same code the replay of a recording runs. Over a step the steering wheel angle follows the
-//! line through its value at the step's start with the steering rate (given, or the backward
-//! difference of the angle between communication points: a first-order hold that, unlike a
-//! zero-order hold, adds no half-step delay to the torsion torque); the speed is held. The initial
+//! line through its value at the step's start with the steering rate (given, or the second-order
+//! backward difference of the angle at the last three communication points: a first-order hold
+//! that, unlike a zero-order hold, adds no half-step delay to the torsion torque); the angular
+//! acceleration (wheel inertia) is the difference of successive rates; the speed is held. The initial
 //! state is the static equilibrium at the inputs (as the replay's). `do_step` allocates nothing.
 
 use crate::export::interface::{self as iface, Var, INPUTS, INPUT_START, OUTPUTS};
@@ -72,6 +73,10 @@ pub struct Dynamic {
     pub prev_rate_valid: bool,
     pub prev_t: f64,
     pub prev_angle: f64,
+    /// The start of the step before that (the three-point rate needs it).
+    pub has_prev2: bool,
+    pub prev2_t: f64,
+    pub prev2_angle: f64,
     pub prev_rate: f64,
     /// Rate and angular acceleration of the last step.
     pub rate: f64,
@@ -94,6 +99,9 @@ impl Dynamic {
             prev_rate_valid: false,
             prev_t: 0.0,
             prev_angle: 0.0,
+            has_prev2: false,
+            prev2_t: 0.0,
+            prev2_angle: 0.0,
             prev_rate: 0.0,
             rate: 0.0,
             accel: 0.0,
@@ -174,6 +182,7 @@ impl Slave {
         self.d.x = self.model.equilibrium(&self.input_now());
         self.d.t = self.d.start_time;
         self.d.has_prev = false;
+        self.d.has_prev2 = false;
         self.d.prev_rate_valid = false;
         self.d.rate = if self.d.rate_given { self.d.inputs[2] } else { 0.0 };
         self.d.accel = 0.0;
@@ -282,15 +291,23 @@ impl Slave {
         Ok(())
     }
 
-    /// The steering rate now: given, or the backward difference since the last step's start.
+    /// The steering rate now: given, or the slope at this point of the parabola through the angle
+    /// here and at the last two steps' starts (second order, so without the half-step lag of a
+    /// two-point difference); the two-point difference while only one earlier angle is known.
     fn rate_now(&self) -> f64 {
         let d = &self.d;
         if d.rate_given {
-            d.inputs[2]
-        } else if d.has_prev && d.t > d.prev_t {
-            (d.angle - d.prev_angle) / (d.t - d.prev_t)
+            return d.inputs[2];
+        }
+        if !(d.has_prev && d.t > d.prev_t) {
+            return d.rate;
+        }
+        let h2 = d.t - d.prev_t;
+        if d.has_prev2 && d.prev_t > d.prev2_t {
+            let h1 = d.prev_t - d.prev2_t;
+            d.prev2_angle * h2 / (h1 * (h1 + h2)) - d.prev_angle * (h1 + h2) / (h1 * h2) + d.angle * (h1 + 2.0 * h2) / (h2 * (h1 + h2))
         } else {
-            d.rate
+            (d.angle - d.prev_angle) / h2
         }
     }
 
@@ -339,6 +356,9 @@ impl Slave {
         let d = &mut self.d;
         d.x = x;
         d.prev_rate_valid = d.rate_given || d.has_prev;
+        d.has_prev2 = d.has_prev;
+        d.prev2_t = d.prev_t;
+        d.prev2_angle = d.prev_angle;
         d.has_prev = true;
         d.prev_t = t;
         d.prev_angle = d.angle;
@@ -359,10 +379,10 @@ impl Slave {
     }
 }
 
-/// Serialised FMU state: a magic, the FMU's tag, the sizes, then little-endian words (four flags,
-/// twelve reals, the state vector, the parameters).
+/// Serialised FMU state: a magic, the FMU's tag, the sizes, then little-endian words (the phase,
+/// the flags, two reserved, fourteen reals, the state vector, the parameters).
 const MAGIC: &[u8; 8] = b"STFMUST1";
-const WORDS: usize = 4 + 12 + NX + crate::model::N_PARAMS;
+const WORDS: usize = 4 + 14 + NX + crate::model::N_PARAMS;
 
 /// Bytes of a serialised state.
 pub const SERIALIZED_SIZE: usize = 24 + 8 * WORDS;
@@ -375,7 +395,8 @@ fn sizes_word() -> u64 {
 pub fn serialize(d: &Dynamic, tag: u64) -> Vec<u8> {
     let mut b = Vec::with_capacity(SERIALIZED_SIZE);
     b.extend_from_slice(MAGIC);
-    for w in [tag, sizes_word(), d.phase as u64, d.rate_given as u64, d.has_prev as u64, d.prev_rate_valid as u64] {
+    let flags = d.rate_given as u64 | (d.has_prev as u64) << 1 | (d.prev_rate_valid as u64) << 2 | (d.has_prev2 as u64) << 3;
+    for w in [tag, sizes_word(), d.phase as u64, flags, 0, 0] {
         b.extend_from_slice(&w.to_le_bytes());
     }
     let reals = [
@@ -388,6 +409,8 @@ pub fn serialize(d: &Dynamic, tag: u64) -> Vec<u8> {
         d.angle,
         d.prev_t,
         d.prev_angle,
+        d.prev2_t,
+        d.prev2_angle,
         d.prev_rate,
         d.rate,
         d.accel,
@@ -418,9 +441,11 @@ pub fn deserialize(b: &[u8], tag: u64) -> Result<Dynamic, String> {
     let real = |i: usize| f64::from_bits(word(6 + i));
     let mut d = Dynamic::fresh(crate::model::Params::nominal());
     d.phase = phase;
-    d.rate_given = word(3) != 0;
-    d.has_prev = word(4) != 0;
-    d.prev_rate_valid = word(5) != 0;
+    let flags = word(3);
+    d.rate_given = flags & 1 != 0;
+    d.has_prev = flags & 2 != 0;
+    d.prev_rate_valid = flags & 4 != 0;
+    d.has_prev2 = flags & 8 != 0;
     d.t = real(0);
     d.start_time = real(1);
     d.stop_time = real(2);
@@ -428,14 +453,16 @@ pub fn deserialize(b: &[u8], tag: u64) -> Result<Dynamic, String> {
     d.angle = real(6);
     d.prev_t = real(7);
     d.prev_angle = real(8);
-    d.prev_rate = real(9);
-    d.rate = real(10);
-    d.accel = real(11);
+    d.prev2_t = real(9);
+    d.prev2_angle = real(10);
+    d.prev_rate = real(11);
+    d.rate = real(12);
+    d.accel = real(13);
     for i in 0..NX {
-        d.x[i] = real(12 + i);
+        d.x[i] = real(14 + i);
     }
     for (i, def) in PARAMS.iter().enumerate() {
-        let v = real(12 + NX + i);
+        let v = real(14 + NX + i);
         if !v.is_finite() || v < def.min || v > def.max {
             return Err(format!("fmi2DeSerializeFMUstate: parameter {} = {v} in the state is outside its admissible range", def.name));
         }
