@@ -231,7 +231,8 @@ fn export_fmu_command_packs_the_given_platforms_and_says_which() {
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, r#"{"format": "steertune-preset", "version": 1, "parameters": {"mass": -5}}"#).unwrap();
     let o = dir.path().join("x.fmu");
-    let cases: Vec<(Vec<String>, Vec<(&str, &str)>, &str)> = vec![
+    type Case<'a> = (Vec<String>, Vec<(&'a str, &'a str)>, &'a str);
+    let cases: Vec<Case> = vec![
         (vec!["--preset".into(), "paper-nominal".into(), "--set".into(), "assist_t_min=20".into()], vec![], "preset paper-nominal"),
         (vec!["--preset".into(), bad.display().to_string()], vec![], "parameter mass = -5 kg is outside"),
         (vec!["--binary".into(), "mars64=lib.so".into()], vec![], "unknown platform 'mars64'"),

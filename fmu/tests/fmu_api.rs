@@ -454,11 +454,9 @@ fn instances_are_independent_and_debug_logging_follows_the_categories() {
     let (ra, rb) = (run(&a, 0.0, 300), run(&b, 0.0, 300));
     assert_ne!(ra, rb);
     let c = Instance::of(&fmu);
-    for inst in [&c] {
-        assert_eq!(inst.setup(0.0, None), OK);
-        assert_eq!(inst.enter(), OK);
-        assert_eq!(inst.exit(), OK);
-    }
+    assert_eq!(c.setup(0.0, None), OK);
+    assert_eq!(c.enter(), OK);
+    assert_eq!(c.exit(), OK);
     assert_eq!(run(&c, 0.0, 300), ra, "b's tuning did not leak into other instances");
 
     // Debug logging: logCalls traces each call; off again, nothing but errors.

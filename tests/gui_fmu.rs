@@ -1,0 +1,63 @@
+//! *Export → FMU…* in the window, headless (egui_kittest): the FMU written carries the window's
+//! current parameters. The model library is a stand-in given through `STEERTUNE_FMU_LIBRARY` (the
+//! archive does not look inside it; the real one is tested in `fmu/tests/`).
+#![cfg(feature = "gui")]
+
+use std::io::Read;
+use std::time::{Duration, Instant};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use steertune::app::egui;
+use steertune::app::{App, AppConfig};
+use steertune::model::P;
+
+#[test]
+fn export_fmu_from_the_window_carries_the_current_parameters() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = dir.path().join("libsteertune_fmu.so");
+    std::fs::write(&lib, b"stand-in library").unwrap();
+    std::env::set_var("STEERTUNE_FMU_LIBRARY", &lib);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1500.0, 2300.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui), App::new(AppConfig::headless(None)));
+    let settle = |h: &mut Harness<'_, App>| {
+        let t0 = Instant::now();
+        let mut quiet = 0;
+        while quiet < 3 {
+            h.step();
+            quiet = if h.state().busy() { 0 } else { quiet + 1 };
+            std::thread::sleep(Duration::from_millis(2));
+            assert!(t0.elapsed() < Duration::from_secs(120), "background work did not finish");
+        }
+    };
+    settle(&mut h);
+    h.get_by_label("assist_gain").set_value_accesskit(12.5);
+    settle(&mut h);
+
+    let out = dir.path().join("from-window.fmu");
+    h.get_by_label("Export").click();
+    h.step();
+    h.step();
+    h.get_by_label("FMU…").click();
+    h.step();
+    h.step();
+    h.get_by_label("path").focus();
+    h.step();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.step();
+    h.get_by_label("path").type_text(&out.display().to_string());
+    h.step();
+    h.get_by_label("Export to path").click();
+    settle(&mut h);
+    assert!(h.query_by_label_contains("FMU exported to").is_some(), "the status bar says where");
+
+    let mut z = zip::ZipArchive::new(std::fs::File::open(&out).unwrap()).unwrap();
+    let mut res = String::new();
+    z.by_name("resources/steertune-fmu.json").unwrap().read_to_string(&mut res).unwrap();
+    let (_, params) = steertune::export::fmu::read_resource(&res, "resources").unwrap();
+    assert_eq!(params[P::AssistGain], 12.5);
+    let mut so = Vec::new();
+    z.by_name("binaries/linux64/steertune_from_window.so").unwrap().read_to_end(&mut so).unwrap();
+    assert_eq!(so, b"stand-in library");
+}
