@@ -5,6 +5,7 @@ pub mod bench;
 pub mod bench_mdf4;
 pub mod diagnose;
 pub mod gsa;
+pub mod export;
 pub mod import;
 pub mod inputs;
 
@@ -63,6 +64,10 @@ pub enum Command {
     Gsa(gsa::GsaArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
+    /// Write an FMI 2.0 co-simulation FMU of the model with a preset (for a driving simulator).
+    ExportFmu(export::ExportFmuArgs),
+    /// Write the parameters for another tool: a Simulink script, preset JSON or a flat table.
+    Export(export::ExportArgs),
 }
 
 /// Parameter and effect overrides shared by every command that builds a model.
@@ -228,6 +233,8 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
         Command::Import(a) => import::cmd_import(a),
         Command::Gsa(a) => gsa::cmd_gsa(a),
+        Command::ExportFmu(a) => export::cmd_export_fmu(a),
+        Command::Export(a) => export::cmd_export(a),
     }
 }
 
