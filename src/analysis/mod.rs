@@ -3,8 +3,10 @@
 
 pub mod diagnose;
 pub mod evaluate;
+pub mod events;
 pub mod fit;
 pub mod residual;
+pub mod segments;
 pub mod sensitivity;
 pub mod tune;
 
