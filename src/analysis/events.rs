@@ -148,7 +148,7 @@ impl EventKind {
 /// One steering manoeuvre of a recording.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Event {
-    /// 0-based, in time order.
+    /// 1-based, in time order.
     pub index: usize,
     pub kind: EventKind,
     pub start_s: f64,
@@ -336,7 +336,7 @@ pub fn find_events(rec: &Recording, th: &Thresholds) -> Result<DriveEvents, Stri
     let gaps = gap_list(&rec.time_s, th.max_gap_s);
     let yaw0 = g.yaw.as_ref().map(|y| median(y.iter().zip(&quiet).filter(|(_, &q)| q).map(|(v, _)| *v).collect()).unwrap_or(0.0));
     let ctx = Ctx { g: &g, theta_f: &theta_f, ay_f: &ay_f, ax: &ax, theta0, ay0, yaw0, noise_g, gaps: &gaps, th };
-    let events = spans.iter().enumerate().map(|(i, &(a, b))| ctx.describe(i, a, b)).collect();
+    let events = spans.iter().enumerate().map(|(i, &(a, b))| ctx.describe(i + 1, a, b)).collect();
 
     let h = 1.0 / g.fs;
     let at_rest: Vec<bool> = g.v.iter().map(|&v| v.abs() < STANDSTILL_MPS).collect();

@@ -13,6 +13,8 @@ use crate::metrics::{self, Metrics};
 /// Straight driving kept before and after an event in its run, s: the metric filter's edge
 /// transient dies out within it and the replay starts from the straight-ahead steady state.
 pub const EVENT_MARGIN_S: f64 = 2.0;
+/// Stretches below the floor shorter than this stay in (speed noise around the floor), s.
+pub const MIN_EXCLUDED_S: f64 = 1.0;
 /// Moving stretches shorter than this are dropped from a fit, s (too short to replay).
 pub const MIN_SEGMENT_S: f64 = 2.0;
 
@@ -53,12 +55,12 @@ pub fn event_recording(rec: &Recording, drive: &DriveEvents, ev: &Event) -> Reco
     while b > eb && rec.speed_mps[b - 1] < floor {
         b -= 1;
     }
-    let mut out = slice(rec, a, b, format!("{}#event{}", rec.source, ev.index + 1));
+    let mut out = slice(rec, a, b, format!("{}#event{}", rec.source, ev.index));
     out.set_meta(META_WINDOW_START_S, ev.start_s);
     out.set_meta(META_WINDOW_END_S, ev.end_s);
     out.set_meta(META_TEST_SPEED_KMH, (ev.mean_speed_kmh * 10.0).round() / 10.0);
     out.set_meta("event_kind", ev.kind.name());
-    out.set_meta("event_index", ev.index + 1);
+    out.set_meta("event_index", ev.index);
     out.set_meta("event_of", &rec.source);
     if rec.cone_distance_m().is_none() {
         if let Some(b) = ev.cone_distance_estimate_m {
@@ -136,22 +138,42 @@ pub struct Segmented {
 pub fn moving_segments(rec: &Recording, min_speed_kmh: f64) -> (Vec<Recording>, f64) {
     let floor = min_speed_kmh / 3.6;
     let n = rec.len();
-    let mut out = Vec::new();
-    let mut kept = 0.0;
+    // Below the floor for less than MIN_EXCLUDED_S is speed noise on a run at the floor, not a stop.
+    let mut below: Vec<bool> = rec.speed_mps.iter().map(|&v| v < floor).collect();
     let mut k = 0;
     while k < n {
-        if rec.speed_mps[k] < floor {
+        if !below[k] {
             k += 1;
             continue;
         }
         let a = k;
-        while k < n && rec.speed_mps[k] >= floor {
+        while k < n && below[k] {
+            k += 1;
+        }
+        if rec.time_s[k - 1] - rec.time_s[a] < MIN_EXCLUDED_S {
+            below[a..k].iter_mut().for_each(|b| *b = false);
+        }
+    }
+    let mut out = Vec::new();
+    let mut kept = 0.0;
+    let mut k = 0;
+    while k < n {
+        if below[k] {
+            k += 1;
+            continue;
+        }
+        let a = k;
+        while k < n && !below[k] {
             k += 1;
         }
         let len = rec.time_s[k - 1] - rec.time_s[a];
         if len >= MIN_SEGMENT_S {
             kept += len;
-            let name = format!("{} [{:.1}-{:.1} s]", rec.source, rec.time_s[a], rec.time_s[k - 1]);
+            let name = if a == 0 && k == n {
+                rec.source.clone()
+            } else {
+                format!("{} [{:.1}-{:.1} s]", rec.source, rec.time_s[a], rec.time_s[k - 1])
+            };
             let mut s = slice(rec, a, k, name);
             if let Some((w0, w1)) = rec.metric_window() {
                 // A window outside the piece would refuse the piece's metrics; clip or drop it.
@@ -208,7 +230,7 @@ pub fn select(recs: &[Recording], sel: Selection, th: &Thresholds) -> Result<Seg
                     rec
                 };
                 let (segs, excluded) = moving_segments(base, th.min_speed_kmh);
-                if excluded > 0.05 || segs.len() > 1 {
+                if excluded > 0.05 || segs.len() != 1 {
                     out.notes.push(format!(
                         "{}: {:.1} s below {} km/h (standstill or too slow for the single-track model) excluded from the cost; {} moving stretch(es) used",
                         rec.source,

@@ -42,6 +42,11 @@ pub struct SynthArgs {
     /// Output directory (created if missing): one CSV per run and TRUTH.json.
     #[arg(long)]
     pub out: PathBuf,
+    /// Write one ordinary drive instead: eight double lane changes (20-50 km/h, b = 35 and 55 m)
+    /// stitched with straights, speed ramps, a stop and a slow turn, as drive.csv, with the same
+    /// lane changes as separate files and DRIVE_TRUTH.json (where each manoeuvre is).
+    #[arg(long)]
+    pub drive: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -79,6 +84,8 @@ pub struct FitArgs {
     /// Write the fitted parameters as a preset.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub select: super::events::SelectionArgs,
 }
 
 #[derive(Args, Debug)]
@@ -110,6 +117,8 @@ pub struct DiagnoseArgs {
     pub no_yaw_rate: bool,
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub select: super::events::SelectionArgs,
 }
 
 fn parse_noise(name: &str) -> Result<NoiseModel, String> {
@@ -125,6 +134,9 @@ pub fn cmd_synth(a: SynthArgs) -> Result<(), String> {
     cfg.seed = a.seed;
     cfg.noise = parse_noise(&a.noise)?;
     cfg.start_x_m = a.start_x;
+    if a.drive {
+        return write_drive(&a, &preset.name, params);
+    }
     let files = synth::write_dataset(&cfg, &preset.name, &a.out)?;
     let truth = a.out.join(synth::TRUTH_FILE);
     let hidden = crate::model::effects::active_effects(&params);
@@ -143,6 +155,40 @@ pub fn cmd_synth(a: SynthArgs) -> Result<(), String> {
         }
         let list = if hidden.is_empty() { "none".to_string() } else { hidden.join(", ") };
         println!("hidden effects: {list}; the truth is in {}", truth.display());
+    }
+    Ok(())
+}
+
+/// `synth --drive`: the standard stitched drive, its lane changes as separate runs, and the truth.
+fn write_drive(a: &SynthArgs, car: &str, params: Params) -> Result<(), String> {
+    let mut cfg = synth::drive::DriveConfig::standard(params, car);
+    cfg.seed = a.seed;
+    cfg.cone_offset_m = a.cone_offset;
+    cfg.noise = NoiseModel { speed_spread: 0.0, ..parse_noise(&a.noise)? };
+    let d = synth::drive::generate_drive(&cfg)?;
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: cannot create the output directory: {e}", a.out.display()))?;
+    let path = a.out.join("drive.csv");
+    crate::data::write_recording(&d.recording, &path).map_err(|e| e.to_string())?;
+    let mut files = vec![path.display().to_string()];
+    for r in &d.runs {
+        let p = a.out.join(&r.source);
+        crate::data::write_recording(r, &p).map_err(|e| e.to_string())?;
+        files.push(p.display().to_string());
+    }
+    let truth = json!({"drive": "drive.csv", "events": d.truth, "pieces": cfg.pieces, "hidden_effects": crate::model::effects::active_effects(&params), "seed": a.seed});
+    let tpath = a.out.join("DRIVE_TRUTH.json");
+    let text = serde_json::to_string_pretty(&truth).map_err(|e| e.to_string())? + "\n";
+    crate::data::atomic_write(&tpath, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", tpath.display()))?;
+    if a.json {
+        print_json(&json!({"files": files, "truth": tpath.display().to_string()}));
+    } else {
+        let secs = d.recording.time_s[d.recording.len() - 1];
+        println!(
+            "a {secs:.0} s drive of {car} with {} manoeuvres in {} ({} separate runs beside it)",
+            d.truth.len(),
+            a.out.display(),
+            d.runs.len()
+        );
     }
     Ok(())
 }
@@ -262,7 +308,8 @@ fn fmt_rms(r: &Rms) -> String {
 
 pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
     let (preset, start) = start_params(&a.preset, &a.effects, &a.sets)?;
-    let recs = super::inputs::load_recordings(&a.recordings, &a.input)?;
+    // Standstill and below-floor samples never enter the cost (the model is singular there).
+    let (recs, data_notes) = a.select.apply(super::inputs::load_recordings(&a.recordings, &a.input)?)?;
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
     let cfg = FitConfig {
         free: free_set(&a.free)?,
@@ -292,6 +339,7 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
     if a.json {
         let mut v = fit_json(&res);
         v["measurement_floor"] = rms_json(&floor);
+        v["data_notes"] = json!(data_notes);
         print_json(&v);
         return Ok(());
     }
@@ -315,6 +363,9 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
     }
     for w in &res.warnings {
         println!("warning: {w}");
+    }
+    for n in &data_notes {
+        println!("data: {n}");
     }
     if let Some(out) = &a.out {
         println!("fitted preset written to {}", out.display());
@@ -364,7 +415,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
 
 pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     let (preset, start) = start_params(&a.preset, &a.effects, &a.sets)?;
-    let recs = super::inputs::load_recordings(&a.recordings, &a.input)?;
+    let (recs, data_notes) = a.select.apply(super::inputs::load_recordings(&a.recordings, &a.input)?)?;
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
     let cfg = DiagnoseConfig {
         fit: FitConfig { free: free_set(&a.free)?, use_yaw_rate: !a.no_yaw_rate, ..FitConfig::default() },
@@ -395,7 +446,9 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     if a.json {
-        print_json(&diagnosis_json(&d));
+        let mut v = diagnosis_json(&d);
+        v["data_notes"] = json!(data_notes);
+        print_json(&v);
         return Ok(());
     }
     let b = &d.baseline;
@@ -442,6 +495,9 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     }
     for w in &b.warnings {
         println!("warning: {w}");
+    }
+    for n in &data_notes {
+        println!("data: {n}");
     }
     Ok(())
 }

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod diagnose;
 pub mod import;
 pub mod inputs;
+pub mod events;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -59,6 +60,8 @@ pub enum Command {
     Import(import::ImportArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
+    /// The steering manoeuvres of ordinary drives: kind, speed, validity, per-event metrics, offsets.
+    Events(events::EventsArgs),
 }
 
 /// Parameter and effect overrides shared by every command that builds a model.
@@ -120,6 +123,8 @@ pub struct MetricsArgs {
     pub input: inputs::InputArgs,
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub select: events::SelectionArgs,
 }
 
 #[derive(Args, Debug)]
@@ -164,6 +169,8 @@ pub struct TuneArgs {
     pub out: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub select: events::SelectionArgs,
 }
 
 #[derive(Args, Debug, Default)]
@@ -223,6 +230,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Fit(a) => diagnose::cmd_fit(a),
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
         Command::Import(a) => import::cmd_import(a),
+        Command::Events(a) => events::cmd_events(a),
     }
 }
 
@@ -354,8 +362,17 @@ fn cmd_metrics(a: MetricsArgs) -> Result<(), String> {
     let mut rows = Vec::new();
     let mut failures = Vec::new();
     for f in &a.files {
-        match inputs::load_recording(f, &a.input).and_then(|rec| metrics::of_recording(&rec).map_err(|e| e.to_string())) {
-            Ok(m) => rows.push((f.display().to_string(), m)),
+        let runs = inputs::load_recording(f, &a.input).and_then(|rec| if a.select.is_set() { a.select.apply_noted(vec![rec]) } else { Ok(vec![rec]) });
+        match runs {
+            Ok(runs) => {
+                for rec in runs {
+                    let label = if a.select.is_set() { rec.source.clone() } else { f.display().to_string() };
+                    match metrics::of_recording(&rec) {
+                        Ok(m) => rows.push((label, m)),
+                        Err(e) => failures.push(e.to_string()),
+                    }
+                }
+            }
             Err(e) => failures.push(e),
         }
     }
@@ -474,7 +491,10 @@ fn cmd_sensitivity(a: SensitivityArgs) -> Result<(), String> {
 fn cmd_tune(a: TuneArgs) -> Result<(), String> {
     use crate::analysis::tune::{auto_tune, car_runs};
     let (preset, p) = build_params(&a.model)?;
-    let recs: Vec<Recording> = inputs::load_recordings(&a.recordings, &a.input)?;
+    let mut recs: Vec<Recording> = inputs::load_recordings(&a.recordings, &a.input)?;
+    if a.select.is_set() {
+        recs = a.select.apply_noted(recs)?;
+    }
     let (runs, notes) = car_runs(&recs)?;
     for n in notes {
         eprintln!("note: {n}");
