@@ -487,10 +487,21 @@ struct Features {
     yaw_acc: Vec<Vec<f64>>,
     rate: Vec<Vec<f64>>,
     accel: Vec<Vec<f64>>,
-    speed: Vec<f64>,
+    /// Speed of every sample, km/h: speed-dependent signatures use the speed within recordings
+    /// (a drive holds many speeds), binned into bands of `SPEED_BAND_KMH`.
+    speed: Vec<Vec<f64>>,
+    band: Vec<Vec<i64>>,
     straight: Vec<Vec<bool>>,
     dt: Vec<f64>,
 }
+
+/// Width of the speed bands the speed-dependent signatures compare, km/h.
+const SPEED_BAND_KMH: f64 = 10.0;
+/// A band takes part when it holds this many samples ...
+const MIN_BAND_SAMPLES: usize = 300;
+/// ... and this share of the largest band's manoeuvring (sum of the model's ay^2), so a band of
+/// straight driving does not stand for its speed.
+const MIN_BAND_EXCITATION: f64 = 0.05;
 
 impl Features {
     fn new(data: &FitData, sim: &Simulation) -> Self {
@@ -503,6 +514,7 @@ impl Features {
             rate: Vec::new(),
             accel: Vec::new(),
             speed: Vec::new(),
+            band: Vec::new(),
             straight: Vec::new(),
             dt: Vec::new(),
         };
@@ -518,7 +530,9 @@ impl Features {
             f.yaw_acc.push(central_difference(&sim.yaw_rate[k], h));
             f.rate.push(on_grid(&run.input.theta_dot));
             f.accel.push(on_grid(&run.input.theta_ddot));
-            f.speed.push(run.speed_kmh());
+            let v: Vec<f64> = on_grid(&run.input.vx).iter().map(|x| x * 3.6).collect();
+            f.band.push(v.iter().map(|x| (x / SPEED_BAND_KMH).round() as i64).collect());
+            f.speed.push(v);
             let ay_f = crate::signal::lowpass_zero_phase(&run.lat_acc, 1.0 / h, 2.0).unwrap_or_else(|_| run.lat_acc.clone());
             f.straight.push(residual::phases(&ay_f).iter().map(|&p| p == Phase::Straight).collect());
             f.dt.push(h);
@@ -530,11 +544,52 @@ impl Features {
         self.td_res.iter().any(Option::is_some)
     }
 
-    /// Runs sorted by speed: (slowest index, fastest index).
-    fn speed_extremes(&self) -> (usize, usize) {
-        let mut idx: Vec<usize> = (0..self.speed.len()).collect();
-        idx.sort_by(|&a, &b| self.speed[a].total_cmp(&self.speed[b]));
-        (idx[0], idx[idx.len() - 1])
+    /// The slowest and fastest speed bands with enough manoeuvring: (band, mean speed km/h) each.
+    fn speed_extremes(&self) -> ((i64, f64), (i64, f64)) {
+        let mut bands: std::collections::BTreeMap<i64, (usize, f64, f64)> = Default::default();
+        for k in 0..self.band.len() {
+            for (i, &b) in self.band[k].iter().enumerate() {
+                let e = bands.entry(b).or_insert((0, 0.0, 0.0));
+                e.0 += 1;
+                e.1 += self.speed[k][i];
+                e.2 += self.ay_sim[k][i] * self.ay_sim[k][i];
+            }
+        }
+        let most = bands.values().map(|e| e.2).fold(0.0, f64::max);
+        let ok: Vec<(i64, f64)> = bands
+            .iter()
+            .filter(|(_, e)| e.0 >= MIN_BAND_SAMPLES && e.2 >= MIN_BAND_EXCITATION * most)
+            .map(|(&b, e)| (b, e.1 / e.0 as f64))
+            .collect();
+        match (ok.first(), ok.last()) {
+            (Some(&lo), Some(&hi)) => (lo, hi),
+            // Too little data in every band: use all samples as one band.
+            _ => {
+                let (n, sum) = self.speed.iter().flatten().fold((0usize, 0.0), |(n, s), v| (n + 1, s + v));
+                let b = (i64::MIN, sum / n.max(1) as f64);
+                (b, b)
+            }
+        }
+    }
+
+    /// Least squares through the origin of y on x over the samples of one speed band (`i64::MIN`:
+    /// every sample).
+    fn regress_band(&self, band: i64, x: &[Vec<f64>], y: &[Option<&[f64]>]) -> f64 {
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for k in 0..x.len() {
+            let Some(yk) = y[k] else { continue };
+            for i in 0..x[k].len().min(yk.len()) {
+                if band == i64::MIN || self.band[k][i] == band {
+                    sxy += x[k][i] * yk[i];
+                    sxx += x[k][i] * x[k][i];
+                }
+            }
+        }
+        if sxx > 0.0 {
+            sxy / sxx
+        } else {
+            0.0
+        }
     }
 }
 
@@ -609,17 +664,15 @@ fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
             }
         }
         "tyre_relaxation" => {
-            let lag_of = |k: usize| {
-                let neg: Vec<f64> = central_difference(&f.ay_sim[k], f.dt[k]).iter().map(|v| -v).collect();
-                regress(std::iter::once((neg.as_slice(), f.ay_res[k].as_slice()))).0
-            };
-            let (tau_lo, tau_hi) = (lag_of(lo), lag_of(hi));
-            // Pooled: residual on -ay'/v, whose coefficient is a relaxation length.
-            let xs: Vec<Vec<f64>> = (0..f.ay_sim.len())
-                .map(|k| central_difference(&f.ay_sim[k], f.dt[k]).iter().map(|v| -v / (f.speed[k] / 3.6).max(1.0)).collect())
-                .collect();
+            let neg_rate: Vec<Vec<f64>> =
+                (0..f.ay_sim.len()).map(|k| central_difference(&f.ay_sim[k], f.dt[k]).iter().map(|v| -v).collect()).collect();
+            let ay_res: Vec<Option<&[f64]>> = f.ay_res.iter().map(|r| Some(r.as_slice())).collect();
+            let (tau_lo, tau_hi) = (f.regress_band(lo.0, &neg_rate, &ay_res), f.regress_band(hi.0, &neg_rate, &ay_res));
+            // Pooled: residual on -ay'/v (v of each sample), whose coefficient is a relaxation length.
+            let xs: Vec<Vec<f64>> =
+                neg_rate.iter().zip(&f.speed).map(|(r, v)| r.iter().zip(v).map(|(a, s)| a / (s / 3.6).max(1.0)).collect()).collect();
             let (sigma, r) = reg_ay(&xs);
-            let lags = format!("{:.0} ms at {:.0} km/h and {:.0} ms at {:.0} km/h", 1e3 * tau_lo, f.speed[lo], 1e3 * tau_hi, f.speed[hi]);
+            let lags = format!("{:.0} ms at {:.0} km/h and {:.0} ms at {:.0} km/h", 1e3 * tau_lo, lo.1, 1e3 * tau_hi, hi.1);
             Signature {
                 present: format!("the measured lateral acceleration lags the model by {lags} (correlation {r:.2}): a lag that shrinks with speed, as a tyre relaxation length of {sigma:.2} m gives"),
                 absent: format!("no lag of the lateral acceleration that shrinks with speed ({lags})"),
@@ -664,18 +717,15 @@ fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
             }
         }
         "speed_assist" => {
-            let gain = |k: usize| f.td_res[k].as_ref().map(|r| regress(std::iter::once((f.td_sim[k].as_slice(), r.as_slice()))).0);
-            let vbar = f.speed.iter().sum::<f64>() / f.speed.len() as f64;
-            let xs: Vec<Vec<f64>> = f.td_sim.iter().zip(&f.speed).map(|(t, &v)| t.iter().map(|x| x * (v - vbar)).collect()).collect();
+            let td_res: Vec<Option<&[f64]>> = f.td_res.iter().map(|r| r.as_deref()).collect();
+            let (n, sum) = f.speed.iter().flatten().fold((0usize, 0.0), |(n, s), v| (n + 1, s + v));
+            let vbar = sum / n.max(1) as f64;
+            let xs: Vec<Vec<f64>> =
+                f.td_sim.iter().zip(&f.speed).map(|(t, v)| t.iter().zip(v).map(|(x, s)| x * (s - vbar)).collect()).collect();
             let (_, r) = reg_td(&xs);
-            let (glo, ghi) = (gain(lo).unwrap_or(f64::NAN), gain(hi).unwrap_or(f64::NAN));
-            let trend = format!(
-                "{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h",
-                100.0 * glo,
-                f.speed[lo],
-                100.0 * ghi,
-                f.speed[hi]
-            );
+            let (glo, ghi) = (f.regress_band(lo.0, &f.td_sim, &td_res), f.regress_band(hi.0, &f.td_sim, &td_res));
+            let trend =
+                format!("{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h", 100.0 * glo, lo.1, 100.0 * ghi, hi.1);
             Signature {
                 present: format!("the measured torque is {trend} (correlation with torque x speed {r:.2}): the steering gets heavier with speed, as a speed-dependent assist makes it"),
                 absent: format!("the torque's deviation from the model does not grow with speed ({trend})"),
@@ -714,18 +764,13 @@ fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
             }
         }
         "axle_balance" => {
-            let gain = |k: usize| regress(std::iter::once((f.ay_sim[k].as_slice(), f.ay_res[k].as_slice()))).0;
+            let ay_res: Vec<Option<&[f64]>> = f.ay_res.iter().map(|r| Some(r.as_slice())).collect();
             let xs: Vec<Vec<f64>> =
-                f.ay_sim.iter().zip(&f.speed).map(|(a, &v)| a.iter().map(|x| -x * (v / 3.6).powi(2)).collect()).collect();
+                f.ay_sim.iter().zip(&f.speed).map(|(a, v)| a.iter().zip(v).map(|(x, s)| -x * (s / 3.6).powi(2)).collect()).collect();
             let (_, r) = reg_ay(&xs);
-            let (glo, ghi) = (gain(lo), gain(hi));
-            let trend = format!(
-                "{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h",
-                100.0 * glo,
-                f.speed[lo],
-                100.0 * ghi,
-                f.speed[hi]
-            );
+            let (glo, ghi) = (f.regress_band(lo.0, &f.ay_sim, &ay_res), f.regress_band(hi.0, &f.ay_sim, &ay_res));
+            let trend =
+                format!("{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h", 100.0 * glo, lo.1, 100.0 * ghi, hi.1);
             Signature {
                 present: format!("the measured lateral acceleration per steering angle is {trend} (correlation {r:.2}): the car understeers, more so with speed"),
                 absent: format!("the steering sensitivity's deviation from the model does not fall with speed ({trend})"),

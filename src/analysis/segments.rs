@@ -64,7 +64,9 @@ pub fn event_recording(rec: &Recording, drive: &DriveEvents, ev: &Event) -> Reco
     out.set_meta("event_of", &rec.source);
     if rec.cone_distance_m().is_none() {
         if let Some(b) = ev.cone_distance_estimate_m {
-            out.set_meta(META_CONE_DISTANCE_M, b.round());
+            // Good to about 2 m (tests/events.rs); courses are laid out in steps of 5 m, and runs
+            // of one course must share one value to be compared together.
+            out.set_meta(META_CONE_DISTANCE_M, (b / 5.0).round() * 5.0);
             out.set_meta("cone_distance_estimated", "true");
         }
     }
