@@ -39,18 +39,21 @@ pub const NOISE_FACTOR: f64 = 10.0;
 /// Longest sample step inside a valid event, s: longer steps are logger drop-outs the filter would
 /// bridge with a straight line.
 pub const MAX_GAP_S: f64 = 0.25;
-/// Lateral acceleration that starts a manoeuvre, g: a driver feels 0.03 g; lane keeping on a
-/// straight stays below it.
-pub const DETECT_LAT_ACC_G: f64 = 0.03;
+/// Lateral acceleration that starts a manoeuvre, g: a highway lane-keeping correction reaches
+/// 0.015-0.04 g (the RAV4 minute), a driver's steady weaving on a straight stays below.
+pub const DETECT_LAT_ACC_G: f64 = 0.015;
 /// Steering angle that starts a manoeuvre at low speed (where ay stays small), deg.
 pub const DETECT_ANGLE_DEG: f64 = 15.0;
 /// A manoeuvre extends until the excitation falls below this fraction of the start level.
 pub const EXIT_FRACTION: f64 = 0.3;
 /// Quiet shorter than this between two spans does not end a manoeuvre, s.
-pub const MERGE_GAP_S: f64 = 1.0;
+pub const MERGE_GAP_S: f64 = 0.5;
 /// Quiet shorter than this fraction of the neighbouring spans does not end a manoeuvre either: a
 /// slow double lane change (20 km/h, b = 55 m) spends 1.5 s near straight-ahead between its lobes.
 pub const MERGE_RELATIVE: f64 = 0.35;
+/// A manoeuvre's ends are trimmed to where its angle or lateral acceleration exceeds this fraction
+/// of its own peak, so the small corrections merged into it do not stretch it.
+pub const TRIM_FRACTION: f64 = 0.1;
 /// Shorter spans are not manoeuvres, s.
 pub const MIN_DURATION_S: f64 = 0.5;
 /// Heading change that makes a one-lobe manoeuvre a turn rather than a correction, deg.
@@ -61,7 +64,7 @@ pub const LANE_CHANGE_OFFSET_M: f64 = 1.5;
 pub const LOBE_FRACTION: f64 = 0.3;
 
 /// The event finder's and the validity test's settings.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Thresholds {
     pub min_speed_kmh: f64,
     pub max_speed_variation: f64,
@@ -95,6 +98,18 @@ impl Default for Thresholds {
 }
 
 impl Thresholds {
+    /// Set one threshold by its field name (`min_speed_kmh`, `detect_lat_acc_g`, ...).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let mut v = serde_json::to_value(*self).map_err(|e| e.to_string())?;
+        let map = v.as_object_mut().expect("a struct serialises to an object");
+        if !map.contains_key(name) {
+            return Err(format!("unknown event threshold '{name}' (known: {})", map.keys().cloned().collect::<Vec<_>>().join(", ")));
+        }
+        map.insert(name.to_string(), serde_json::json!(value));
+        *self = serde_json::from_value(v).map_err(|e| e.to_string())?;
+        self.validate()
+    }
+
     /// Every setting must be a positive finite number (the variation and exit fractions below 1).
     pub fn validate(&self) -> Result<(), String> {
         let f = [
@@ -325,7 +340,11 @@ pub fn find_events(rec: &Recording, th: &Thresholds) -> Result<DriveEvents, Stri
         let det_a = th.detect_angle_deg.to_radians();
         let det_y = th.detect_lat_acc_g * G;
         let e: Vec<f64> = theta_f.iter().zip(&ay_f).map(|(a, y)| ((y - ay0).abs() / det_y).max((a - theta0).abs() / det_a)).collect();
-        spans = find_spans(&e, &g.t, th);
+        spans = find_spans(&e, &g.t, th)
+            .into_iter()
+            .filter_map(|(a, b)| trim(&theta_f[a..b], theta0, &ay_f[a..b], ay0).map(|(i, j)| (a + i, a + j)))
+            .filter(|&(a, b)| g.t[b - 1] - g.t[a] >= th.min_duration_s)
+            .collect();
         quiet = moving.clone();
         for &(a, b) in &spans {
             quiet[a..b].iter_mut().for_each(|q| *q = false);
@@ -389,6 +408,16 @@ fn find_spans(e: &[f64], t: &[f64], th: &Thresholds) -> Vec<(usize, usize)> {
     spans
 }
 
+/// Sub-range [i, j) of a span where |angle - theta0| or |ay - ay0| exceeds TRIM_FRACTION of its peak.
+fn trim(theta: &[f64], theta0: f64, ay: &[f64], ay0: f64) -> Option<(usize, usize)> {
+    let pa = theta.iter().map(|x| (x - theta0).abs()).fold(0.0, f64::max);
+    let py = ay.iter().map(|x| (x - ay0).abs()).fold(0.0, f64::max);
+    let big = |k: usize| (theta[k] - theta0).abs() >= TRIM_FRACTION * pa || (ay[k] - ay0).abs() >= TRIM_FRACTION * py;
+    let i = (0..theta.len()).find(|&k| big(k))?;
+    let j = (0..theta.len()).rev().find(|&k| big(k))?;
+    (j > i).then_some((i, j + 1))
+}
+
 /// (time of the sample after the gap, gap length) for every step longer than `max_gap_s`.
 fn gap_list(t: &[f64], max_gap_s: f64) -> Vec<(f64, f64)> {
     t.windows(2).filter(|w| w[1] - w[0] > max_gap_s).map(|w| (w[1], w[1] - w[0])).collect()
@@ -447,7 +476,8 @@ impl Ctx<'_> {
             path.push(y);
         }
         let lobes = lobe_peaks(&dth);
-        let kind = classify(lobes.len(), psi.to_degrees(), y);
+        let excursion = path.iter().map(|y| y.abs()).fold(0.0, f64::max);
+        let kind = classify(lobes.len(), psi.to_degrees(), y, excursion);
         let cone = cone_distance(kind, &path, &g.v[a..b], h);
         let (start_s, end_s) = (g.t[a], g.t[b - 1]);
         let mut why = Vec::new();
@@ -542,16 +572,19 @@ fn lobe_peaks(dth: &[f64]) -> Vec<usize> {
     out.into_iter().map(|(_, i, _)| i).collect()
 }
 
-/// Kind from the lobes, the heading change (deg) and the lateral displacement (m).
-fn classify(lobes: usize, heading_deg: f64, offset_m: f64) -> EventKind {
+/// Kind from the lobes, the heading change (deg), the lateral displacement at the end and the
+/// largest lateral excursion (m): a lane change moves the car half a lane or more, a correction less.
+fn classify(lobes: usize, heading_deg: f64, offset_m: f64, excursion_m: f64) -> EventKind {
     if lobes <= 1 && heading_deg.abs() >= TURN_HEADING_DEG {
         EventKind::SteadyTurn
-    } else if lobes >= 4 {
-        EventKind::Weave
-    } else if lobes >= 2 && offset_m.abs() >= LANE_CHANGE_OFFSET_M {
+    } else if lobes < 2 || excursion_m < LANE_CHANGE_OFFSET_M {
+        EventKind::Correction
+    } else if offset_m.abs() >= LANE_CHANGE_OFFSET_M {
         EventKind::LaneChange
     } else if lobes == 3 {
         EventKind::DoubleLaneChange
+    } else if lobes >= 4 {
+        EventKind::Weave
     } else {
         EventKind::Correction
     }
@@ -563,12 +596,14 @@ mod tests {
 
     #[test]
     fn kinds_follow_lobes_heading_and_offset() {
-        assert_eq!(classify(1, 90.0, 0.0), EventKind::SteadyTurn);
-        assert_eq!(classify(1, 3.0, 0.2), EventKind::Correction);
-        assert_eq!(classify(2, 1.0, 3.5), EventKind::LaneChange);
-        assert_eq!(classify(2, 1.0, 0.4), EventKind::Correction);
-        assert_eq!(classify(3, 1.0, 0.3), EventKind::DoubleLaneChange);
-        assert_eq!(classify(5, 0.0, 0.0), EventKind::Weave);
+        assert_eq!(classify(1, 90.0, 0.0, 20.0), EventKind::SteadyTurn);
+        assert_eq!(classify(1, 3.0, 0.2, 0.3), EventKind::Correction);
+        assert_eq!(classify(2, 1.0, 3.5, 3.5), EventKind::LaneChange);
+        assert_eq!(classify(2, 1.0, 0.4, 0.5), EventKind::Correction);
+        assert_eq!(classify(3, 1.0, 0.3, 6.0), EventKind::DoubleLaneChange);
+        // Three small lane-keeping corrections in a row are not a double lane change.
+        assert_eq!(classify(3, 1.0, 0.3, 0.6), EventKind::Correction);
+        assert_eq!(classify(5, 0.0, 0.0, 2.5), EventKind::Weave);
     }
 
     #[test]
@@ -586,11 +621,12 @@ mod tests {
         let t: Vec<f64> = (0..1000).map(|i| i as f64 * 0.01).collect();
         let mut e = vec![0.0; 1000];
         e[100..200].iter_mut().for_each(|v| *v = 2.0);
-        e[250..350].iter_mut().for_each(|v| *v = 2.0); // 0.5 s of quiet: same manoeuvre
+        e[230..330].iter_mut().for_each(|v| *v = 2.0); // 0.3 s of quiet: the same manoeuvre
+        e[400..500].iter_mut().for_each(|v| *v = 2.0); // 0.7 s: longer than 0.5 s and 35 % of 1 s
         e[600..620].iter_mut().for_each(|v| *v = 2.0); // 0.2 s: a blip
         e[800..900].iter_mut().for_each(|v| *v = 2.0);
         let spans = find_spans(&e, &t, &Thresholds::default());
-        assert_eq!(spans, vec![(100, 350), (800, 900)]);
+        assert_eq!(spans, vec![(100, 330), (400, 500), (800, 900)]);
     }
 
     #[test]

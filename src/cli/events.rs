@@ -20,6 +20,9 @@ pub struct ThresholdArgs {
     /// Largest |longitudinal acceleration| of a valid event, m/s^2 (default 0.5).
     #[arg(long, value_name = "MPS2")]
     pub max_long_acc: Option<f64>,
+    /// Any other event threshold: NAME=VALUE (e.g. detect_lat_acc_g=0.02). Repeatable.
+    #[arg(long = "threshold", value_name = "NAME=VALUE")]
+    pub overrides: Vec<String>,
 }
 
 impl ThresholdArgs {
@@ -34,6 +37,11 @@ impl ThresholdArgs {
         th.validate().map_err(|e| {
             e.replace("event threshold min_speed_kmh", "--min-speed").replace("event threshold max_long_acc_mps2", "--max-long-acc")
         })?;
+        for spec in &self.overrides {
+            let (name, value) = spec.split_once('=').ok_or_else(|| format!("--threshold {spec}: expected NAME=VALUE"))?;
+            let v: f64 = value.trim().parse().map_err(|_| format!("--threshold {spec}: '{}' is not a number", value.trim()))?;
+            th.set(name.trim(), v).map_err(|e| format!("--threshold {spec}: {e}"))?;
+        }
         Ok(th)
     }
 }
