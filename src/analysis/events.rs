@@ -212,6 +212,8 @@ pub struct SensorReadings {
     pub angle_deg: Option<f64>,
     pub lat_acc_g: Option<f64>,
     pub torque_nm: Option<f64>,
+    /// An unscaled torque sensor (`steer_torque_raw`, counts) when the torque is not in Nm.
+    pub torque_raw: Option<f64>,
     pub yaw_rate_dps: Option<f64>,
     pub samples: usize,
 }
@@ -253,6 +255,9 @@ const LONG_ACC_FILTER_HZ: f64 = 1.0;
 /// Extra channels read as measured longitudinal acceleration (m/s^2), first found wins.
 pub const LONG_ACC_CHANNELS: [&str; 3] = ["long_acc_mps2", "accel_x_mps2", "ax_mps2"];
 
+/// The extra channel of a torque sensor whose scale to Nm is unknown.
+pub const TORQUE_RAW_CHANNEL: &str = "steer_torque_raw";
+
 /// The recording's channels on a uniform grid (its own samples when already uniform).
 pub(crate) struct Grid {
     pub t: Vec<f64>,
@@ -261,6 +266,7 @@ pub(crate) struct Grid {
     pub ay: Vec<f64>,
     pub v: Vec<f64>,
     pub td: Option<Vec<f64>>,
+    pub td_raw: Option<Vec<f64>>,
     pub yaw: Option<Vec<f64>>,
     pub ax: Option<Vec<f64>>,
 }
@@ -283,6 +289,7 @@ impl Grid {
             ay: on(&rec.lat_acc_mps2),
             v: on(&rec.speed_mps),
             td: rec.steer_torque_nm.as_deref().map(on),
+            td_raw: rec.extra.iter().find(|(k, _)| k == TORQUE_RAW_CHANNEL).map(|(_, v)| on(v)),
             yaw: rec.yaw_rate_radps.as_deref().map(on),
             ax: ax_raw.map(on),
             t,
@@ -429,6 +436,7 @@ fn readings(g: &Grid, mask: &[bool]) -> SensorReadings {
         angle_deg: pick(&g.theta).map(f64::to_degrees),
         lat_acc_g: pick(&g.ay).map(|a| a / G),
         torque_nm: g.td.as_deref().and_then(pick),
+        torque_raw: g.td_raw.as_deref().and_then(pick),
         yaw_rate_dps: g.yaw.as_deref().and_then(pick).map(f64::to_degrees),
         samples: mask.iter().filter(|&&m| m).count(),
     }

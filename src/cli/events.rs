@@ -121,7 +121,7 @@ fn opt(v: Option<f64>) -> Value {
 }
 
 fn readings_json(r: &SensorReadings) -> Value {
-    json!({"angle_deg": opt(r.angle_deg), "lat_acc_g": opt(r.lat_acc_g), "torque_nm": opt(r.torque_nm), "yaw_rate_dps": opt(r.yaw_rate_dps), "samples": r.samples})
+    json!({"angle_deg": opt(r.angle_deg), "lat_acc_g": opt(r.lat_acc_g), "torque_nm": opt(r.torque_nm), "torque_raw": opt(r.torque_raw), "yaw_rate_dps": opt(r.yaw_rate_dps), "samples": r.samples})
 }
 
 fn event_json(file: &str, e: &Event, m: Option<&crate::metrics::Metrics>, metrics_error: Option<&str>) -> Value {
@@ -222,8 +222,13 @@ pub fn cmd_events(a: EventsArgs) -> Result<(), String> {
         if !a.json {
             let fmt = |r: &SensorReadings| match (r.angle_deg, r.lat_acc_g) {
                 (Some(th), Some(ay)) => {
-                    let td = r.torque_nm.map_or(String::new(), |t| format!(", torque {t:+.3} Nm"));
-                    format!("angle {th:+.2} deg, ay {ay:+.4} g{td} ({} samples)", r.samples)
+                    let td = match (r.torque_nm, r.torque_raw) {
+                        (Some(t), _) => format!(", torque {t:+.3} Nm"),
+                        (None, Some(t)) => format!(", torque {t:+.1} (raw counts)"),
+                        _ => String::new(),
+                    };
+                    let yr = r.yaw_rate_dps.map_or(String::new(), |y| format!(", yaw rate {y:+.3} deg/s"));
+                    format!("angle {th:+.2} deg, ay {ay:+.4} g{td}{yr} ({} samples)", r.samples)
                 }
                 _ => "no samples".into(),
             };

@@ -3,9 +3,9 @@
 
 pub mod bench;
 pub mod diagnose;
+pub mod events;
 pub mod import;
 pub mod inputs;
-pub mod events;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -362,7 +362,9 @@ fn cmd_metrics(a: MetricsArgs) -> Result<(), String> {
     let mut rows = Vec::new();
     let mut failures = Vec::new();
     for f in &a.files {
-        let runs = inputs::load_recording(f, &a.input).and_then(|rec| if a.select.is_set() { a.select.apply_noted(vec![rec]) } else { Ok(vec![rec]) });
+        let runs =
+            inputs::load_recording(f, &a.input)
+                .and_then(|rec| if a.select.is_set() { a.select.apply_noted(vec![rec]) } else { Ok(vec![rec]) });
         match runs {
             Ok(runs) => {
                 for rec in runs {
