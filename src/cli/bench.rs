@@ -118,6 +118,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     // Issue 4: one fit iteration and a diagnosis on eight synthetic runs (cli/diagnose.rs).
     if let Value::Object(m) = &mut fig {
         m.extend(diagnose::bench_figures()?);
+        m.extend(super::events::bench_figures()?);
         if let Value::Object(c) = can {
             m.extend(c);
         }

@@ -245,3 +245,29 @@ pub fn cmd_events(a: EventsArgs) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// `steertune bench` figures: one hour of driving (the standard stitched drive repeated) segmented
+/// into events with their validity, and each valid event's metrics.
+pub fn bench_figures() -> Result<Map<String, Value>, String> {
+    use std::time::Instant;
+    let d = crate::synth::drive::generate_drive(&crate::synth::drive::DriveConfig::standard(crate::model::Params::nominal(), "bench"))?;
+    let hour = crate::synth::drive::repeat_to(&d.recording, 3600.0);
+    let th = Thresholds::default();
+    let mut best = (f64::INFINITY, f64::INFINITY, 0, 0);
+    for _ in 0..3 {
+        let t0 = Instant::now();
+        let found = crate::analysis::events::find_events(&hour, &th)?;
+        let find = t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let an = segments::analyse(&hour, &th)?;
+        let all = t0.elapsed().as_secs_f64();
+        best = (best.0.min(find), best.1.min(all), found.events.len(), an.valid_recordings().len());
+    }
+    let mut m = Map::new();
+    m.insert("events_hour_samples".into(), json!(hour.len()));
+    m.insert("events_hour_find_ms".into(), num(1e3 * best.0));
+    m.insert("events_hour_find_and_metrics_ms".into(), num(1e3 * best.1));
+    m.insert("events_hour_events".into(), json!(best.2));
+    m.insert("events_hour_valid".into(), json!(best.3));
+    Ok(m)
+}

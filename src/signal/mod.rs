@@ -15,6 +15,7 @@
 //! data is reported as a [`SignalError`], never a panic.
 
 pub mod butterworth;
+pub mod decimate;
 pub mod resample;
 pub mod robust;
 
