@@ -172,6 +172,7 @@ pub struct App {
     pub sensitivity: views::sensitivity::State,
     pub tuning: views::tuning::State,
     pub diagnose: views::diagnose::State,
+    pub drive: views::drive::State,
     pub(super) jobs: Jobs,
     loading: Vec<Receiver<LoadOutcome>>,
     config: AppConfig,
@@ -206,6 +207,7 @@ impl App {
             sensitivity: Default::default(),
             tuning: Default::default(),
             diagnose: Default::default(),
+            drive: Default::default(),
             jobs: Jobs::start(),
             loading: Vec::new(),
             replay_key: None,
@@ -344,6 +346,7 @@ impl App {
             || self.tuning.running()
             || self.diagnose.running()
             || self.signal_queue.iter().any(|p| p.busy())
+            || self.drive.busy()
     }
 
     pub fn loading(&self) -> bool {

@@ -95,7 +95,7 @@ impl SelectionArgs {
 #[derive(Args, Debug)]
 pub struct EventsArgs {
     /// Recordings (canonical CSV or a supported logger export).
-    #[arg(required = true)]
+    #[arg(required_unless_present = "bench")]
     pub recordings: Vec<PathBuf>,
     #[command(flatten)]
     pub input: super::inputs::InputArgs,
@@ -106,6 +106,10 @@ pub struct EventsArgs {
     pub out: Option<PathBuf>,
     #[command(flatten)]
     pub thresholds: ThresholdArgs,
+    /// Instead of reading recordings: time the segmentation of one hour of driving (the figures
+    /// `steertune bench` reports) and print them.
+    #[arg(long, exclusive = true)]
+    pub bench: bool,
 }
 
 fn num(v: f64) -> Value {
@@ -159,6 +163,12 @@ fn event_file_name(path: &Path, e: &Event) -> String {
 }
 
 pub fn cmd_events(a: EventsArgs) -> Result<(), String> {
+    if a.bench {
+        for (k, v) in bench_figures()? {
+            println!("{k:34} {v}");
+        }
+        return Ok(());
+    }
     let th = a.thresholds.thresholds()?;
     let mut events = Vec::new();
     let mut offsets = Map::new();

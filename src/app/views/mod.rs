@@ -10,6 +10,7 @@ use super::App;
 pub mod assist_map;
 pub mod course;
 pub mod diagnose;
+pub mod drive;
 pub mod loops;
 pub mod metrics_speed;
 pub mod sensitivity;
@@ -35,10 +36,12 @@ pub enum View {
     Tuning,
     /// Issue 6: which physical effect the model is missing, and adding it.
     Diagnose,
+    /// An ordinary drive: its manoeuvres as bands over speed, angle and lateral acceleration.
+    Drive,
 }
 
 impl View {
-    pub const ALL: [View; 8] = [
+    pub const ALL: [View; 9] = [
         View::TimeSeries,
         View::Loops,
         View::MetricsVsSpeed,
@@ -47,6 +50,7 @@ impl View {
         View::Sensitivity,
         View::Tuning,
         View::Diagnose,
+        View::Drive,
     ];
 
     /// Tab label (also what tests click).
@@ -60,6 +64,7 @@ impl View {
             View::Sensitivity => "Sensitivity",
             View::Tuning => "Tuning",
             View::Diagnose => "What is missing?",
+            View::Drive => "Drive overview",
         }
     }
 
@@ -73,6 +78,7 @@ impl View {
             View::Sensitivity => "Tables 6/8, Fig. 10",
             View::Tuning => "Fig. 11",
             View::Diagnose => "SPEC §12",
+            View::Drive => "drives",
         }
     }
 
@@ -92,5 +98,6 @@ pub fn show(view: View, ui: &mut egui::Ui, app: &mut App) {
         View::Sensitivity => sensitivity::ui(ui, app),
         View::Tuning => tuning::ui(ui, app),
         View::Diagnose => diagnose::ui(ui, app),
+        View::Drive => drive::ui(ui, app),
     }
 }

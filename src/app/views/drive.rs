@@ -1,0 +1,266 @@
+//! Drive overview: a long recording (an ordinary drive) with its manoeuvres from
+//! `analysis::segments::analyse` as coloured bands over speed, steering angle and lateral
+//! acceleration. Clicking a band or a row makes that event the selected run; ticking an event puts
+//! its run into the comparisons (metrics vs speed, tuning) and unticking hides it. Lines are
+//! decimated to min/max per pixel column (`signal::decimate`), so an hour of driving stays fluid.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use eframe::egui::{self, Color32, RichText};
+use egui_plot::{Line, Plot, Span};
+
+use crate::analysis::events::{EventKind, Thresholds};
+use crate::analysis::segments::{self, DriveAnalysis};
+use crate::data::Recording;
+use crate::model::G;
+use crate::signal::decimate;
+
+use super::super::jobs::Task;
+use super::super::plots;
+use super::super::runs::{LoadedRun, RunId};
+use super::super::App;
+
+/// The analysed drive and the job analysing the next one.
+#[derive(Default)]
+pub struct State {
+    /// (run, its recording, the analysis) of the drive on show.
+    pub shown: Option<(RunId, PathBuf, Arc<Recording>, Result<Arc<DriveAnalysis>, String>)>,
+    task: Option<(RunId, PathBuf, Arc<Recording>, Task<DriveAnalysis>)>,
+    /// Reused by every line's decimation.
+    buf: Vec<[f64; 2]>,
+}
+
+impl State {
+    /// True while a drive is being analysed.
+    pub fn busy(&self) -> bool {
+        self.task.is_some()
+    }
+
+    /// The analysis on show, when done.
+    pub fn analysis(&self) -> Option<&DriveAnalysis> {
+        self.shown.as_ref().and_then(|s| s.3.as_ref().ok().map(|a| a.as_ref()))
+    }
+}
+
+/// Band colour of an event kind (valid events opaque, invalid ones faint and grey-bordered).
+fn kind_colour(k: EventKind) -> Color32 {
+    match k {
+        EventKind::DoubleLaneChange => Color32::from_rgb(60, 180, 120),
+        EventKind::LaneChange => Color32::from_rgb(70, 140, 230),
+        EventKind::Weave => Color32::from_rgb(180, 120, 220),
+        EventKind::SteadyTurn => Color32::from_rgb(230, 170, 40),
+        EventKind::Correction => Color32::from_rgb(150, 150, 150),
+    }
+}
+
+/// The path an event's run is known by (the drive's path with `#eventN`).
+pub fn event_path(drive: &std::path::Path, index: usize) -> PathBuf {
+    PathBuf::from(format!("{}#event{index}", drive.display()))
+}
+
+/// Start analysing the selected run unless it is on show (or is itself an event of it).
+fn follow_selection(app: &mut App) {
+    let Some(run) = app.selected_run() else { return };
+    if run.rec.meta("event_of").is_some() {
+        return;
+    }
+    let id = run.id;
+    let on_show = app.drive.shown.as_ref().is_some_and(|s| s.0 == id) || app.drive.task.as_ref().is_some_and(|t| t.0 == id);
+    if on_show {
+        return;
+    }
+    let (path, rec) = (run.path.clone(), run.original.clone());
+    let work = rec.clone();
+    let task = Task::spawn("drive analysis", app.waker(), move |_| segments::analyse(&work, &Thresholds::default()));
+    app.drive.task = Some((id, path, rec, task));
+}
+
+fn poll(app: &mut App) {
+    let done = app.drive.task.as_ref().and_then(|t| t.3.poll());
+    if let Some(res) = done {
+        let (id, path, rec, _) = app.drive.task.take().expect("polled task");
+        app.drive.shown = Some((id, path, rec, res.map(Arc::new)));
+    }
+}
+
+/// Make event `index` of the drive on show a run (added once, grouped under the drive by its car
+/// name) and select it if `select`; `visible` sets whether the comparisons use it.
+pub fn use_event(app: &mut App, index: usize, select: bool, visible: bool) {
+    let (path, recording) = match &app.drive.shown {
+        Some((_, p, _, Ok(an))) => match an.runs.iter().find(|r| r.event.index == index) {
+            Some(r) => (p.clone(), r.recording.clone()),
+            None => return,
+        },
+        _ => return,
+    };
+    let ep = event_path(&path, index);
+    let existing = app.runs.by_path(&ep).map(|r| r.id);
+    let id = match existing {
+        Some(id) => id,
+        None => {
+            let mut rec = recording;
+            let drive = path.file_stem().map_or("drive".to_string(), |s| s.to_string_lossy().into_owned());
+            let car = rec.car().unwrap_or("unknown car").to_string();
+            rec.set_meta("car", format!("{car} · {drive}"));
+            app.add_run(LoadedRun::new(ep.clone(), rec, Vec::new(), None, None));
+            match app.runs.by_path(&ep) {
+                Some(r) => r.id,
+                None => return,
+            }
+        }
+    };
+    if let Some(r) = app.runs.get_mut(id) {
+        r.hidden = !visible;
+    }
+    if select {
+        app.selected = Some(id);
+    }
+}
+
+/// Whether event `index` of the drive on show is a visible run (ticked into the comparisons).
+fn ticked(app: &App, index: usize) -> bool {
+    let Some((_, path, _, _)) = &app.drive.shown else { return false };
+    app.runs.by_path(&event_path(path, index)).is_some_and(|r| !r.hidden)
+}
+
+pub fn ui(ui: &mut egui::Ui, app: &mut App) {
+    poll(app);
+    follow_selection(app);
+    if app.selected_run().is_none() {
+        plots::placeholder(ui, "Select a recording of a drive in the runs panel to find its manoeuvres.", 200.0);
+        return;
+    }
+    let Some((_, path, rec, res)) = app.drive.shown.clone() else {
+        ui.label(RichText::new("finding the manoeuvres…").color(plots::WARN));
+        return;
+    };
+    let an = match res {
+        Ok(a) => a,
+        Err(e) => {
+            ui.label(RichText::new(format!("cannot find manoeuvres: {e}")).color(plots::ERROR));
+            return;
+        }
+    };
+    let d = &an.drive;
+    let valid = an.runs.iter().filter(|r| r.metrics.is_some()).count();
+    ui.horizontal_wrapped(|ui| {
+        ui.label(RichText::new(path.display().to_string()).strong());
+        ui.label(format!(
+            "{:.0} s · {:.0} s at or above {} km/h · {:.0} s standing · {} manoeuvres, {valid} valid for the metrics",
+            d.duration_s,
+            d.moving_s,
+            d.thresholds.min_speed_kmh,
+            d.standstill_s,
+            d.events.len()
+        ));
+        if ui.button("Use all valid events").on_hover_text("add every valid event as a run for the comparisons").clicked() {
+            for r in an.runs.iter().filter(|r| r.metrics.is_some()) {
+                use_event(app, r.event.index, false, true);
+            }
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        for k in [EventKind::DoubleLaneChange, EventKind::LaneChange, EventKind::Weave, EventKind::SteadyTurn, EventKind::Correction] {
+            ui.label(RichText::new(format!("■ {}", k.name())).color(kind_colour(k)));
+        }
+        ui.label(RichText::new("(faint: not valid for the metrics)").weak());
+    });
+
+    let t = &rec.time_s;
+    let group = egui::Id::unique("drive_x");
+    let h = ((ui.available_height() - 260.0) / 3.0).clamp(70.0, 220.0);
+    let columns = ui.available_width().max(100.0) as usize;
+    let mut clicked_at = None;
+    let series: [(&str, Vec<f64>, Color32); 3] = [
+        ("speed, km/h", rec.speed_mps.iter().map(|v| v * 3.6).collect(), plots::RECORDED),
+        ("steering angle, deg", rec.steer_angle_rad.iter().map(|a| a.to_degrees()).collect(), plots::RECORDED),
+        ("lateral acceleration, g", rec.lat_acc_mps2.iter().map(|a| a / G).collect(), plots::RECORDED),
+    ];
+    for (k, (name, y, colour)) in series.iter().enumerate() {
+        ui.label(RichText::new(*name).small());
+        let mut buf = std::mem::take(&mut app.drive.buf);
+        let resp = plots::nice_y(Plot::new(("drive", k)))
+            .height(h)
+            .link_axis(group, [true, false])
+            .link_cursor(group, [true, false])
+            .show_axes([k == 2, true])
+            .y_axis_min_width(44.0)
+            .allow_double_click_reset(true)
+            .show(ui, |p| {
+                for r in &an.runs {
+                    let e = &r.event;
+                    let c = kind_colour(e.kind);
+                    let fill = if r.metrics.is_some() { c.gamma_multiply(0.35) } else { c.gamma_multiply(0.10) };
+                    p.span(Span::new(format!("event {}", e.index), e.start_s..=e.end_s).fill(fill).border_width(0.0));
+                }
+                let b = p.plot_bounds();
+                let (x0, x1) = (b.min()[0], b.max()[0]);
+                let (x0, x1) = if x1 > x0 { (x0, x1) } else { (t[0], t[t.len() - 1]) };
+                decimate::min_max_into(t, y, x0, x1, columns, &mut buf);
+                p.line(Line::new(*name, buf.clone()).color(*colour).width(1.2));
+                p.pointer_coordinate()
+            });
+        app.drive.buf = buf;
+        if resp.response.clicked() {
+            clicked_at = resp.inner.map(|c| c.x);
+        }
+    }
+    if let Some(x) = clicked_at {
+        if let Some(r) = an.runs.iter().find(|r| x >= r.event.start_s && x <= r.event.end_s) {
+            use_event(app, r.event.index, true, r.metrics.is_some());
+        }
+    }
+
+    ui.separator();
+    egui::ScrollArea::vertical().id_salt("drive_events").show(ui, |ui| {
+        egui::Grid::new("drive_events_grid").striped(true).show(ui, |ui| {
+            for h in ["use", "#", "kind", "start–end, s", "km/h", "speed ±%", "peak ay, g", "SS g/100°", "TG Nm/g", "validity"] {
+                ui.label(RichText::new(h).strong());
+            }
+            ui.end_row();
+            for r in &an.runs {
+                let e = &r.event;
+                let mut on = ticked(app, e.index);
+                let enabled = r.metrics.is_some();
+                let tick = egui::Checkbox::new(&mut on, format!("use {}", e.index));
+                if ui.add_enabled(enabled, tick).on_hover_text(format!("use event {} in the comparisons", e.index)).changed() {
+                    use_event(app, e.index, false, on);
+                }
+                let selected = app.selected_run().is_some_and(|s| s.path == event_path(&path, e.index));
+                if ui.selectable_label(selected, format!("event {}", e.index)).clicked() {
+                    use_event(app, e.index, true, enabled && (on || !ticked_exists(app, &path, e.index)));
+                }
+                ui.label(RichText::new(e.kind.name()).color(kind_colour(e.kind)));
+                ui.label(format!("{:.1}–{:.1}", e.start_s, e.end_s));
+                ui.label(format!("{:.1}", e.mean_speed_kmh));
+                ui.label(format!("{:.1}", e.speed_variation_pct));
+                ui.label(format!("{:.3}", e.peak_lat_acc_g));
+                match &r.metrics {
+                    Some(m) => {
+                        ui.label(format!("{:.4}", m.steering_sensitivity_g_per_100deg));
+                        ui.label(m.torque_gradient_nm_per_g.map_or("–".into(), |g| format!("{g:.2}")));
+                        ui.label(RichText::new("valid").color(plots::GOOD));
+                    }
+                    None => {
+                        ui.label("–");
+                        ui.label("–");
+                        let why = e.invalid_reason().or_else(|| r.metrics_error.clone()).unwrap_or_default();
+                        ui.label(RichText::new(why).color(plots::WARN));
+                    }
+                }
+                ui.end_row();
+            }
+        });
+        let o = &d.offsets.driving_straight;
+        if let (Some(a), Some(y)) = (o.angle_deg, o.lat_acc_g) {
+            let td = o.torque_nm.map_or(String::new(), |t| format!(", torque {t:+.3} Nm"));
+            ui.label(format!("sensor readings driving straight: angle {a:+.2}°, ay {y:+.4} g{td} ({} samples)", o.samples));
+        }
+    });
+}
+
+/// Whether event `index` already has a run (ticked or not).
+fn ticked_exists(app: &App, drive: &std::path::Path, index: usize) -> bool {
+    app.runs.by_path(&event_path(drive, index)).is_some()
+}

@@ -1,0 +1,83 @@
+//! The drive overview headless (egui_kittest): a stitched drive loaded as one recording, its
+//! manoeuvres listed from the library's event finder, an event clicked into the selected run with
+//! the library's per-event metrics, and an event ticked out of the comparisons.
+#![cfg(feature = "gui")]
+
+use std::time::{Duration, Instant};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use steertune::analysis::events::Thresholds;
+use steertune::analysis::segments::analyse;
+use steertune::app::egui;
+use steertune::app::{App, AppConfig, View};
+use steertune::data;
+use steertune::model::Params;
+use steertune::synth::drive::{generate_drive, DriveConfig};
+
+fn settle(h: &mut Harness<'_, App>) {
+    let t0 = Instant::now();
+    let mut quiet = 0;
+    while quiet < 3 {
+        h.step();
+        if h.state().busy() {
+            quiet = 0;
+            std::thread::sleep(Duration::from_millis(5));
+        } else {
+            quiet += 1;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "background work did not finish");
+    }
+}
+
+#[test]
+fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = generate_drive(&DriveConfig::standard(Params::nominal(), "drive car")).unwrap();
+    let path = dir.path().join("drive.csv");
+    data::write_recording(&d.recording, &path).unwrap();
+    let want = analyse(&d.recording, &Thresholds::default()).unwrap();
+
+    let mut cfg = AppConfig::headless(None);
+    cfg.demo_on_first_start = false;
+    let mut app = App::new(cfg);
+    app.load_paths(std::slice::from_ref(&path));
+    app.view = View::Drive;
+    let mut h = Harness::builder().with_size(egui::vec2(1600.0, 1600.0)).build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    settle(&mut h);
+    h.run_steps(3);
+    settle(&mut h);
+
+    // Every event of the library's analysis has its row, valid or with its reason.
+    let shown = h.state().drive.analysis().expect("the drive is analysed").drive.events.len();
+    assert_eq!(shown, want.drive.events.len());
+    for r in &want.runs {
+        h.get_by_label(&format!("event {}", r.event.index));
+    }
+    h.get_by_label("speed falls to 7.7 km/h, below the 10 km/h floor");
+
+    // Click event 3: it becomes the selected run, with the library's per-event metrics.
+    h.get_by_label("event 3").click();
+    h.run_steps(2);
+    settle(&mut h);
+    let app = h.state();
+    let sel = app.selected_run().expect("an event is selected");
+    assert!(sel.path.display().to_string().ends_with("drive.csv#event3"), "{}", sel.path.display());
+    let m = sel.metrics.as_ref().expect("metrics of the event");
+    let lib = want.runs[2].metrics.as_ref().unwrap();
+    assert!((m.steering_sensitivity_g_per_100deg - lib.steering_sensitivity_g_per_100deg).abs() < 1e-9);
+    // Grouped under the drive in the runs panel (the car name carries the drive's name).
+    assert_eq!(sel.car(), "drive car · drive");
+    assert!(!sel.hidden, "a clicked valid event is used in the comparisons");
+
+    // Use all valid events, then tick event 3 out again.
+    h.get_by_label("Use all valid events").click();
+    h.run_steps(2);
+    settle(&mut h);
+    let visible =
+        |h: &Harness<'_, App>| h.state().runs.runs.iter().filter(|r| r.path.to_string_lossy().contains("#event") && !r.hidden).count();
+    assert_eq!(visible(&h), 8);
+    h.get_by_label("use 3").click();
+    h.run_steps(2);
+    assert_eq!(visible(&h), 7);
+}
