@@ -21,8 +21,8 @@ fn every_manoeuvre_of_a_stitched_drive_is_found_once_and_nothing_else() {
     let found = find_events(&d.recording, &Thresholds::default()).unwrap();
     assert_eq!(found.events.len(), d.truth.len(), "{:#?}", found.events);
     for (truth, ev) in d.truth.iter().zip(&found.events) {
-        assert!((ev.start_s - truth.start_s).abs() < 1.0, "start {} vs truth {}", ev.start_s, truth.start_s);
-        assert!((ev.end_s - truth.end_s).abs() < 1.0, "end {} vs truth {}", ev.end_s, truth.end_s);
+        assert!((ev.start_s - truth.start_s).abs() < 0.5, "start {} vs truth {}", ev.start_s, truth.start_s);
+        assert!((ev.end_s - truth.end_s).abs() < 0.5, "end {} vs truth {}", ev.end_s, truth.end_s);
         assert_eq!(ev.kind.name(), truth.kind);
         assert!((ev.mean_speed_kmh - truth.speed_kmh).abs() < 0.5, "{} vs {}", ev.mean_speed_kmh, truth.speed_kmh);
         if truth.kind == "double_lane_change" {

@@ -9,7 +9,7 @@
 pub fn min_max_into(t: &[f64], y: &[f64], t0: f64, t1: f64, columns: usize, out: &mut Vec<[f64; 2]>) {
     out.clear();
     let n = t.len().min(y.len());
-    if n == 0 || columns == 0 || !(t1 > t0) {
+    if n == 0 || columns == 0 || t1.partial_cmp(&t0) != Some(std::cmp::Ordering::Greater) {
         return;
     }
     // One sample either side of the range so the line enters and leaves the plot.

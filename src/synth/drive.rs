@@ -283,7 +283,7 @@ pub fn repeat_to(rec: &Recording, seconds: f64) -> Recording {
     let dt = crate::signal::median_step(&rec.time_s).unwrap_or(LOGGER_DT);
     let span = rec.time_s[rec.len() - 1] - rec.time_s[0] + dt;
     let mut k = 0;
-    while out.time_s.last().map_or(true, |&t| t < seconds) {
+    while out.time_s.last().is_none_or(|&t| t < seconds) {
         let off = k as f64 * span;
         let mut part = rec.clone();
         part.time_s.iter_mut().for_each(|t| *t += off - rec.time_s[0]);

@@ -162,7 +162,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     });
     ui.horizontal_wrapped(|ui| {
         for k in [EventKind::DoubleLaneChange, EventKind::LaneChange, EventKind::Weave, EventKind::SteadyTurn, EventKind::Correction] {
-            ui.label(RichText::new(format!("■ {}", k.name())).color(kind_colour(k)));
+            ui.label(RichText::new(k.name()).color(kind_colour(k)));
         }
         ui.label(RichText::new("(faint: not valid for the metrics)").weak());
     });
@@ -181,6 +181,9 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         ui.label(RichText::new(*name).small());
         let mut buf = std::mem::take(&mut app.drive.buf);
         let resp = plots::nice_y(Plot::new(("drive", k)))
+            // The whole drive until the user zooms (the lines only hold what is on screen).
+            .include_x(t[0])
+            .include_x(t[t.len() - 1])
             .height(h)
             .link_axis(group, [true, false])
             .link_cursor(group, [true, false])
@@ -213,7 +216,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     }
 
     ui.separator();
-    egui::ScrollArea::vertical().id_salt("drive_events").show(ui, |ui| {
+    egui::ScrollArea::both().id_salt("drive_events").show(ui, |ui| {
         egui::Grid::new("drive_events_grid").striped(true).show(ui, |ui| {
             for h in ["use", "#", "kind", "start–end, s", "km/h", "speed ±%", "peak ay, g", "SS g/100°", "TG Nm/g", "validity"] {
                 ui.label(RichText::new(h).strong());
