@@ -1,7 +1,7 @@
 //! A drive turned into the runs an analysis uses: each valid event as a run with its own metric
 //! window (so metrics vs speed and the tuning comparison work on a drive as on a test-track
 //! session), and for fits the whole drive, its valid events or a time range, always split where the
-//! car is below the speed floor (the single-track model is singular at standstill, docs/MODEL.md §5).
+//! car is below the speed floor (the single-track model is singular at standstill, docs/MODEL.md §4).
 
 use serde::Serialize;
 

@@ -3,7 +3,7 @@
 //! a slow turn, and the truth of where each manoeuvre starts and ends.
 //!
 //! The pieces between the lane changes are driven by a prescribed steering angle and speed through
-//! the same true model (open-loop replay, docs/MODEL.md §5), so a hidden effect is in every piece;
+//! the same true model (open-loop replay, docs/MODEL.md §5.3), so a hidden effect is in every piece;
 //! where the angle is zero the car goes straight and its outputs are the model's straight-ahead
 //! readings (also at a standstill, where the model itself cannot run).
 
