@@ -3,9 +3,11 @@
 
 pub mod diagnose;
 pub mod evaluate;
+pub mod events;
 pub mod fit;
 pub mod gsa;
 pub mod residual;
+pub mod segments;
 pub mod sensitivity;
 pub mod tune;
 

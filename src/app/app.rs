@@ -173,6 +173,7 @@ pub struct App {
     pub gsa: views::gsa::State,
     pub tuning: views::tuning::State,
     pub diagnose: views::diagnose::State,
+    pub drive: views::drive::State,
     pub(super) jobs: Jobs,
     loading: Vec<Receiver<LoadOutcome>>,
     config: AppConfig,
@@ -208,6 +209,7 @@ impl App {
             gsa: Default::default(),
             tuning: Default::default(),
             diagnose: Default::default(),
+            drive: Default::default(),
             jobs: Jobs::start(),
             loading: Vec::new(),
             replay_key: None,
@@ -347,6 +349,7 @@ impl App {
             || self.tuning.running()
             || self.diagnose.running()
             || self.signal_queue.iter().any(|p| p.busy())
+            || self.drive.busy()
     }
 
     pub fn loading(&self) -> bool {

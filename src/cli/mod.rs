@@ -6,6 +6,7 @@ pub mod bench_mdf4;
 pub mod diagnose;
 pub mod gsa;
 pub mod export;
+pub mod events;
 pub mod import;
 pub mod inputs;
 
@@ -68,6 +69,8 @@ pub enum Command {
     ExportFmu(export::ExportFmuArgs),
     /// Write the parameters for another tool: a Simulink script, preset JSON or a flat table.
     Export(export::ExportArgs),
+    /// The steering manoeuvres of ordinary drives: kind, speed, validity, per-event metrics, offsets.
+    Events(events::EventsArgs),
 }
 
 /// Parameter and effect overrides shared by every command that builds a model.
@@ -129,6 +132,8 @@ pub struct MetricsArgs {
     pub input: inputs::InputArgs,
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub select: events::SelectionArgs,
 }
 
 #[derive(Args, Debug)]
@@ -173,6 +178,8 @@ pub struct TuneArgs {
     pub out: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub select: events::SelectionArgs,
 }
 
 #[derive(Args, Debug, Default)]
@@ -235,6 +242,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Gsa(a) => gsa::cmd_gsa(a),
         Command::ExportFmu(a) => export::cmd_export_fmu(a),
         Command::Export(a) => export::cmd_export(a),
+        Command::Events(a) => events::cmd_events(a),
     }
 }
 
@@ -366,8 +374,19 @@ fn cmd_metrics(a: MetricsArgs) -> Result<(), String> {
     let mut rows = Vec::new();
     let mut failures = Vec::new();
     for f in &a.files {
-        match inputs::load_recording(f, &a.input).and_then(|rec| metrics::of_recording(&rec).map_err(|e| e.to_string())) {
-            Ok(m) => rows.push((f.display().to_string(), m)),
+        let runs =
+            inputs::load_recording(f, &a.input)
+                .and_then(|rec| if a.select.is_set() { a.select.apply_noted(vec![rec]) } else { Ok(vec![rec]) });
+        match runs {
+            Ok(runs) => {
+                for rec in runs {
+                    let label = if a.select.is_set() { rec.source.clone() } else { f.display().to_string() };
+                    match metrics::of_recording(&rec) {
+                        Ok(m) => rows.push((label, m)),
+                        Err(e) => failures.push(e.to_string()),
+                    }
+                }
+            }
             Err(e) => failures.push(e),
         }
     }
@@ -486,7 +505,10 @@ fn cmd_sensitivity(a: SensitivityArgs) -> Result<(), String> {
 fn cmd_tune(a: TuneArgs) -> Result<(), String> {
     use crate::analysis::tune::{auto_tune, car_runs};
     let (preset, p) = build_params(&a.model)?;
-    let recs: Vec<Recording> = inputs::load_recordings(&a.recordings, &a.input)?;
+    let mut recs: Vec<Recording> = inputs::load_recordings(&a.recordings, &a.input)?;
+    if a.select.is_set() {
+        recs = a.select.apply_noted(recs)?;
+    }
     let (runs, notes) = car_runs(&recs)?;
     for n in notes {
         eprintln!("note: {n}");

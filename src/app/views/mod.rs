@@ -11,6 +11,7 @@ pub mod assist_map;
 pub mod course;
 pub mod diagnose;
 pub mod gsa;
+pub mod drive;
 pub mod loops;
 pub mod metrics_speed;
 pub mod sensitivity;
@@ -38,10 +39,12 @@ pub enum View {
     Diagnose,
     /// Sobol indices and Morris screening over whole parameter ranges (beyond the paper's Table 6).
     GlobalSensitivity,
+    /// An ordinary drive: its manoeuvres as bands over speed, angle and lateral acceleration.
+    Drive,
 }
 
 impl View {
-    pub const ALL: [View; 9] = [
+    pub const ALL: [View; 10] = [
         View::TimeSeries,
         View::Loops,
         View::MetricsVsSpeed,
@@ -51,6 +54,7 @@ impl View {
         View::GlobalSensitivity,
         View::Tuning,
         View::Diagnose,
+        View::Drive,
     ];
 
     /// Tab label (also what tests click).
@@ -65,6 +69,7 @@ impl View {
             View::Tuning => "Tuning",
             View::Diagnose => "What is missing?",
             View::GlobalSensitivity => "Global sensitivity",
+            View::Drive => "Drive overview",
         }
     }
 
@@ -79,6 +84,7 @@ impl View {
             View::Tuning => "Fig. 11",
             View::Diagnose => "SPEC §12",
             View::GlobalSensitivity => "Sobol / Morris",
+            View::Drive => "drives",
         }
     }
 
@@ -99,5 +105,6 @@ pub fn show(view: View, ui: &mut egui::Ui, app: &mut App) {
         View::Tuning => tuning::ui(ui, app),
         View::Diagnose => diagnose::ui(ui, app),
         View::GlobalSensitivity => gsa::ui(ui, app),
+        View::Drive => drive::ui(ui, app),
     }
 }
