@@ -8,6 +8,7 @@
 pub mod analysis;
 #[cfg(feature = "gui")]
 pub mod app;
+pub mod car;
 pub mod cli;
 pub mod data;
 pub mod metrics;

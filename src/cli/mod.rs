@@ -2,6 +2,7 @@
 //! window does can be scripted and tested headless. Errors print one sentence to stderr and exit 1.
 
 pub mod bench;
+pub mod car;
 pub mod diagnose;
 pub mod import;
 pub mod inputs;
@@ -57,6 +58,8 @@ pub enum Command {
     /// Measured data (CAN log + DBC, MDF4, CSV) to canonical recordings, with the mapping proposed
     /// and checked against physics.
     Import(import::ImportArgs),
+    /// A preset from a car's data sheet: every parameter filled, with provenance and derived quantities.
+    Car(car::CarArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
 }
@@ -223,6 +226,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Fit(a) => diagnose::cmd_fit(a),
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
         Command::Import(a) => import::cmd_import(a),
+        Command::Car(a) => car::cmd_car(a),
     }
 }
 

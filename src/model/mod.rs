@@ -9,6 +9,7 @@
 //! (the heading as a unit vector, integrated with c' = -s r, s' = c r, so the kinematics of eq. 15
 //! need no trigonometric call in the hot loop; offset by 1 so that the zero state is "straight").
 
+pub mod derived;
 pub mod effects;
 pub mod params;
 pub mod steering;
