@@ -5,7 +5,7 @@
 //! 2. For every effect of `EFFECTS` not already in the model: switch it on and refit it jointly with
 //!    the base parameters, warm-started from the baseline (so the base parameters may move to make
 //!    room for it, and an effect is not credited with what a better base fit would explain).
-//!    Every candidate is first scored by one Gauss-Newton step from the baseline (`fit::screen`,
+//!    Every candidate is first scored by one Gauss-Newton step from the baseline (`screen::screen`,
 //!    one Jacobian for all of them); the best `refit_top` (and any whose linearised gain is already
 //!    significant) are then refitted to convergence. The others keep the linearised figures and
 //!    `refitted: false`: they explain too little for a refit to change the ranking.
@@ -33,13 +33,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
-use super::fit::{fit, screen, simulate, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, Iteration, Rms, Simulation};
+mod screen;
+
+use super::fit::{fit, simulate, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, Iteration, Rms, Simulation};
 use super::residual::{self, Phase, ResidualReport};
 use crate::model::effects::Signal;
 use crate::model::vehicle::{ROLL_DAMPING_RATIO, ROLL_FREQ_HZ};
 use crate::model::{EffectDef, Params, SteeringMode, EFFECTS, G, P};
 use crate::sim::integrator::DEFAULT_DT;
 use crate::sim::replay::central_difference;
+pub use screen::{screen, Score, Screening};
 
 /// Convergence tolerance of the candidate refits on the weighted cost (units of noise variance).
 pub const CANDIDATE_ABS_TOLERANCE: f64 = 1.0;

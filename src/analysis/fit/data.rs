@@ -1,0 +1,150 @@
+//! Recordings prepared for fitting: the replay input built once, the measured outputs, and the
+//! measurement noise levels that weight them.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::{FitError, MIN_LAT_ACC_NOISE_MPS2, MIN_TORQUE_NOISE_NM, MIN_YAW_RATE_NOISE_RADPS};
+use crate::data::Recording;
+use crate::sim::replay::{ReplayInput, ANGLE_SMOOTHING_HZ};
+
+/// Measurement noise levels, SI units: the weights of the signals.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct NoiseLevels {
+    pub lat_acc_mps2: f64,
+    pub torque_nm: f64,
+    pub yaw_rate_radps: f64,
+    /// True when estimated from the recordings (second differences), false when given.
+    pub estimated: bool,
+}
+
+/// One recording prepared for fitting: the replay input (built once) and the measured outputs.
+#[derive(Clone, Debug)]
+pub struct FitRun {
+    pub source: String,
+    pub input: ReplayInput,
+    /// Recorded lateral acceleration, m/s^2, at the recorded sample times.
+    pub lat_acc: Vec<f64>,
+    /// Recorded torque, Nm (None: the run has no torque channel).
+    pub torque: Option<Vec<f64>>,
+    /// Recorded yaw rate, rad/s (None: no gyro).
+    pub yaw_rate: Option<Vec<f64>>,
+    /// Recorded (unsmoothed) steering angle, rad.
+    pub angle: Vec<f64>,
+    pub mean_speed_mps: f64,
+    pub test_speed_kmh: Option<f64>,
+    /// Sample rate of the recording (of its median step when it is not uniform), Hz.
+    pub sample_rate_hz: f64,
+}
+
+impl FitRun {
+    pub fn len(&self) -> usize {
+        self.lat_acc.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.lat_acc.is_empty()
+    }
+    /// The run's nominal speed for grouping: the test speed of the metadata, else the mean speed.
+    pub fn speed_kmh(&self) -> f64 {
+        self.test_speed_kmh.unwrap_or(self.mean_speed_mps * 3.6)
+    }
+}
+
+/// The recordings of one fit (or diagnosis), prepared once.
+#[derive(Clone, Debug)]
+pub struct FitData {
+    pub runs: Vec<FitRun>,
+    pub noise: NoiseLevels,
+}
+
+impl FitData {
+    /// Prepare recordings: smooth the angle (SPEC §5, 5 Hz) and estimate the noise levels.
+    pub fn new(recordings: &[Recording]) -> Result<Self, FitError> {
+        Self::with_smoothing(recordings, ANGLE_SMOOTHING_HZ)
+    }
+
+    pub fn with_smoothing(recordings: &[Recording], smoothing_hz: f64) -> Result<Self, FitError> {
+        if recordings.is_empty() {
+            return Err(FitError::Input("no recordings to fit".into()));
+        }
+        let runs = recordings
+            .par_iter()
+            .map(|rec| {
+                rec.validate().map_err(|e| FitError::Input(e.to_string()))?;
+                let input = ReplayInput::from_recording(rec, smoothing_hz).map_err(|e| FitError::Input(e.to_string()))?;
+                let mean = rec.speed_mps.iter().sum::<f64>() / rec.len() as f64;
+                if mean < 1.0 {
+                    return Err(FitError::Input(format!(
+                        "{}: mean speed {:.1} km/h is too low to fit a vehicle model",
+                        rec.source,
+                        mean * 3.6
+                    )));
+                }
+                Ok(FitRun {
+                    source: rec.source.clone(),
+                    input,
+                    lat_acc: rec.lat_acc_mps2.clone(),
+                    torque: rec.steer_torque_nm.clone(),
+                    yaw_rate: rec.yaw_rate_radps.clone(),
+                    angle: rec.steer_angle_rad.clone(),
+                    mean_speed_mps: mean,
+                    test_speed_kmh: rec.test_speed_kmh(),
+                    sample_rate_hz: 1.0 / crate::signal::median_step(&rec.time_s).unwrap_or(0.01),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let noise = estimate_noise(&runs);
+        Ok(FitData { runs, noise })
+    }
+
+    /// Use given noise levels instead of the estimate.
+    pub fn with_noise(mut self, lat_acc_mps2: f64, torque_nm: f64, yaw_rate_radps: f64) -> Result<Self, FitError> {
+        for (name, v) in [("lateral acceleration noise", lat_acc_mps2), ("torque noise", torque_nm), ("yaw rate noise", yaw_rate_radps)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(FitError::Input(format!("{name} {v} must be a positive number")));
+            }
+        }
+        self.noise = NoiseLevels { lat_acc_mps2, torque_nm, yaw_rate_radps, estimated: false };
+        Ok(self)
+    }
+
+    pub fn has_torque(&self) -> bool {
+        self.runs.iter().any(|r| r.torque.is_some())
+    }
+
+    pub fn has_yaw_rate(&self) -> bool {
+        self.runs.iter().any(|r| r.yaw_rate.is_some())
+    }
+
+    pub fn samples(&self) -> usize {
+        self.runs.iter().map(FitRun::len).sum()
+    }
+
+    pub fn max_speed_mps(&self) -> f64 {
+        self.runs.iter().flat_map(|r| r.input.vx.iter()).fold(1.0, |a, &v| a.max(v.abs()))
+    }
+}
+
+/// White-noise level from second differences: x[k+1] - 2 x[k] + x[k-1] removes a smooth signal
+/// (at 100 Hz a manoeuvre's curvature contributes ~1e-4 of its amplitude) and leaves noise of
+/// variance 6 s^2; the median absolute value (/0.6745) ignores the few steps of quick reversals.
+pub fn estimate_noise(runs: &[FitRun]) -> NoiseLevels {
+    let level = |series: Vec<&[f64]>| -> Option<f64> {
+        let mut d: Vec<f64> = series.iter().flat_map(|x| x.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())).collect();
+        if d.is_empty() {
+            return None;
+        }
+        let mid = d.len() / 2;
+        let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
+        Some(*m / 0.6745 / 6f64.sqrt())
+    };
+    let ay = level(runs.iter().map(|r| r.lat_acc.as_slice()).collect()).unwrap_or(0.0);
+    let td = level(runs.iter().filter_map(|r| r.torque.as_deref()).collect()).unwrap_or(0.0);
+    let yr = level(runs.iter().filter_map(|r| r.yaw_rate.as_deref()).collect()).unwrap_or(0.0);
+    NoiseLevels {
+        lat_acc_mps2: ay.max(MIN_LAT_ACC_NOISE_MPS2),
+        torque_nm: td.max(MIN_TORQUE_NOISE_NM),
+        yaw_rate_radps: yr.max(MIN_YAW_RATE_NOISE_RADPS),
+        estimated: true,
+    }
+}
