@@ -16,4 +16,5 @@ pub mod model;
 pub mod preset;
 pub mod signal;
 pub mod sim;
+pub mod stats;
 pub mod synth;

@@ -118,7 +118,7 @@ impl Preset {
             ps.insert(d.name.into(), json!(self.params[d.id]));
         }
         let mut es = Map::new();
-        for e in EFFECTS.iter().filter(|e| e.is_on(&self.params)) {
+        for e in crate::model::effects::all_effects().filter(|e| e.is_on(&self.params)) {
             let m: Map<String, Value> = e.params.iter().map(|&p| (p.name().to_string(), json!(self.params[p]))).collect();
             es.insert(e.name.into(), Value::Object(m));
         }

@@ -425,6 +425,40 @@ pub fn angle_noise_rad(run: &FitRun) -> f64 {
     *m / 0.6745 / 6f64.sqrt()
 }
 
+/// The output noise levels the floor adds: for each signal the larger of the fit's (white) level and
+/// the equivalent white level of the residual at `model` (`stats::equivalent_white_level`), which
+/// a logger's low-pass filter does not hide: band-limited sensor noise keeps its low-frequency
+/// power, the part the 2 Hz filtered RMS sees.
+fn floor_noise(data: &FitData, model: &Model) -> Result<crate::analysis::fit::NoiseLevels, FitError> {
+    let sims: Vec<_> = data
+        .runs
+        .par_iter()
+        .map(|r| replay_with_step(model, &r.input, DEFAULT_DT).map_err(|e| FitError::Simulation(format!("{}: {e}", r.source))))
+        .collect::<Result<_, _>>()?;
+    let diff = |m: &[f64], y: &[f64]| m.iter().zip(y).map(|(a, b)| a - b).collect::<Vec<f64>>();
+    let mut per: [Vec<(Vec<f64>, f64)>; 3] = Default::default();
+    for (run, sim) in data.runs.iter().zip(&sims) {
+        per[0].push((diff(&run.lat_acc, &sim.lat_acc), run.sample_rate_hz));
+        if let Some(t) = &run.torque {
+            per[1].push((diff(t, &sim.torque), run.sample_rate_hz));
+        }
+        if let Some(y) = &run.yaw_rate {
+            per[2].push((diff(y, &sim.yaw_rate), run.sample_rate_hz));
+        }
+    }
+    let level = |k: usize, white: f64| {
+        let s: Vec<(&[f64], f64)> = per[k].iter().map(|(x, fs)| (x.as_slice(), *fs)).collect();
+        crate::stats::equivalent_white_level(&s).map_or(white, |e| e.max(white))
+    };
+    let n = data.noise;
+    Ok(crate::analysis::fit::NoiseLevels {
+        lat_acc_mps2: level(0, n.lat_acc_mps2),
+        torque_nm: level(1, n.torque_nm),
+        yaw_rate_radps: level(2, n.yaw_rate_radps),
+        estimated: n.estimated,
+    })
+}
+
 /// The measurement floor: the RMS error (2 Hz filtered, as every `Rms`) that a model identical
 /// to the car would still leave on these recordings, because the replay is driven by a measured
 /// angle and compared with measured outputs.
@@ -432,11 +466,12 @@ pub fn angle_noise_rad(run: &FitRun) -> f64 {
 /// Simulated, not assumed: each run is replayed with `params` twice, once from its input and once
 /// with a white angle error of the run's estimated angle noise (`angle_noise_rad`) added before the
 /// input smoothing; the difference of the two, plus white sensor noise of the estimated output
-/// levels (`FitData::noise`), is the residual a perfect model would show. Fixed seeds: the same
+/// levels (`floor_noise`: band-limited noise counts by its low-frequency power), is the residual a
+/// perfect model would show. Fixed seeds: the same
 /// data give the same floor. An error well above it is structure a model can still explain.
 pub fn measurement_floor(data: &FitData, params: &Params) -> Result<Rms, FitError> {
     let model = Model::new(params).map_err(|e| FitError::Input(e.to_string()))?.with_mode(SteeringMode::Compliant);
-    let n = data.noise;
+    let n = floor_noise(data, &model)?;
     let sim_err = |r: &FitRun, e: crate::sim::SimError| FitError::Simulation(format!("{}: {e}", r.source));
     let pairs: Vec<(FitRun, [Vec<f64>; 3])> = data
         .runs

@@ -108,14 +108,37 @@ pub const EFFECTS: &[EffectDef] = &[
     },
 ];
 
+/// Sensor calibration terms, in the same form as the effects (off at 0) but not physics a car lacks:
+/// a fit estimates them when asked or when a channel's unit is unknown, the diagnosis never proposes
+/// them (a free gain would absorb any torque-level effect), and the window's effect list leaves them
+/// out. Offsets stay in `sensor_offsets`.
+pub const CALIBRATIONS: &[EffectDef] = &[EffectDef {
+    name: "sensor_calibration",
+    params: &[P::TorqueGainLog, P::LatAccGainLog, P::YawRateBias],
+    typical: &[0.1, 0.02, 0.002],
+    physics: "Td_measured = exp(gT) (Td + Td0); ay_measured = exp(ga) (ay + ay0); r_measured = r + r0",
+    explanation: "A sensor's gain is not what its unit says (a torque channel in raw counts, an amplifier set wrong, an accelerometer's scale error), or a gyro reads a constant bias at rest.",
+    touches: &[Signal::LatAcc, Signal::Torque],
+}];
+
+/// The effects and the calibration terms.
+pub fn all_effects() -> impl Iterator<Item = &'static EffectDef> {
+    EFFECTS.iter().chain(CALIBRATIONS)
+}
+
 impl EffectDef {
     pub fn by_name(name: &str) -> Option<&'static EffectDef> {
-        EFFECTS.iter().find(|e| e.name == name)
+        all_effects().find(|e| e.name == name)
     }
 
-    /// The effect that owns a parameter, if any.
+    /// The effect (or calibration) that owns a parameter, if any.
     pub fn owning(p: P) -> Option<&'static EffectDef> {
-        EFFECTS.iter().find(|e| e.params.contains(&p))
+        all_effects().find(|e| e.params.contains(&p))
+    }
+
+    /// A sensor calibration term rather than a physical effect.
+    pub fn is_calibration(&self) -> bool {
+        CALIBRATIONS.iter().any(|c| c.name == self.name)
     }
 
     pub fn is_on(&self, params: &Params) -> bool {
@@ -132,7 +155,7 @@ impl EffectDef {
 
 /// Names of the effects that are on in a parameter set.
 pub fn active_effects(params: &Params) -> Vec<&'static str> {
-    EFFECTS.iter().filter(|e| e.is_on(params)).map(|e| e.name).collect()
+    all_effects().filter(|e| e.is_on(params)).map(|e| e.name).collect()
 }
 
 #[cfg(test)]
@@ -143,11 +166,11 @@ mod tests {
     #[test]
     fn every_effect_parameter_belongs_to_exactly_one_effect() {
         for d in PARAMS.iter().filter(|d| d.group == Group::Effect) {
-            let n = EFFECTS.iter().filter(|e| e.params.contains(&d.id)).count();
+            let n = all_effects().filter(|e| e.params.contains(&d.id)).count();
             assert_eq!(n, 1, "{}", d.name);
             assert_eq!(d.nominal, 0.0, "effect parameter {} must be off at nominal", d.name);
         }
-        for e in EFFECTS {
+        for e in all_effects() {
             assert_eq!(e.params.len(), e.typical.len(), "{}", e.name);
         }
     }

@@ -67,18 +67,19 @@ pub struct Input {
 pub struct Outputs {
     /// Lateral acceleration at the CG, m/s^2 (eq. 12).
     pub ay: f64,
-    /// What the accelerometer reads (accel offset, roll, sensor offset), m/s^2.
+    /// What the accelerometer reads (accel offset, roll, sensor offset and gain), m/s^2.
     pub ay_measured: f64,
     /// Torsion-bar torque Ts, Nm (eq. 17).
     pub torsion: f64,
     /// Assist torque, Nm (eq. 18).
     pub assist: f64,
-    /// Driver torque as the sensor reads it (eq. 16 + friction + sensor offset), Nm.
+    /// Driver torque as the sensor reads it (eq. 16 + friction + sensor offset, times the sensor gain).
     pub torque_measured: f64,
     /// Road-wheel angle delta, rad (eq. 20).
     pub delta: f64,
     /// Steering wheel angle as the sensor reads it, rad.
     pub theta_measured: f64,
+    /// Yaw rate as the gyro reads it (with its bias), rad/s.
     pub yaw_rate: f64,
     pub yaw_accel: f64,
     pub front_force: f64,
@@ -95,6 +96,10 @@ pub struct Model {
     angle_offset: f64,
     lat_acc_offset: f64,
     torque_offset: f64,
+    /// Sensor calibration: exp of the log gains, and the gyro bias.
+    lat_acc_gain: f64,
+    torque_gain: f64,
+    yaw_rate_bias: f64,
     relax: bool,
     roll: bool,
 }
@@ -110,6 +115,9 @@ impl Model {
             angle_offset: params[P::AngleOffset],
             lat_acc_offset: params[P::LatAccOffset],
             torque_offset: params[P::TorqueOffset],
+            lat_acc_gain: params[P::LatAccGainLog].exp(),
+            torque_gain: params[P::TorqueGainLog].exp(),
+            yaw_rate_bias: params[P::YawRateBias],
             relax: params[P::RelaxationLength] > 0.0,
             roll: params[P::RollGradient] != 0.0,
         })
@@ -229,13 +237,13 @@ impl Model {
         let phi = if self.roll { x[ix::PHI] } else { 0.0 };
         Outputs {
             ay,
-            ay_measured: veh.measured_lat_acc(ay, r_dot, phi) + self.lat_acc_offset,
+            ay_measured: self.lat_acc_gain * (veh.measured_lat_acc(ay, r_dot, phi) + self.lat_acc_offset),
             torsion: ts,
             assist: st.assist(ts, u.vx),
-            torque_measured: st.driver_torque(ts, u.theta_dot, u.theta_ddot) + self.torque_offset,
+            torque_measured: self.torque_gain * (st.driver_torque(ts, u.theta_dot, u.theta_ddot) + self.torque_offset),
             delta,
             theta_measured: u.theta + self.angle_offset,
-            yaw_rate: x[ix::R],
+            yaw_rate: x[ix::R] + self.yaw_rate_bias,
             yaw_accel: r_dot,
             front_force: ffy,
             rear_force: fry,

@@ -106,6 +106,10 @@ params! {
     LatAccOffset: "lat_acc_offset", "ay0", "m/s^2", 0.0, [-5.0, 5.0], Effect, "Zero offset of the lateral accelerometer.";
     TorqueOffset: "torque_offset", "Td0", "Nm", 0.0, [-10.0, 10.0], Effect, "Zero offset of the steering torque sensor.";
     RearStiffnessRatio: "rear_stiffness_ratio", "k", "-", 0.0, [-0.9, 5.0], Effect, "Extra rear cornering stiffness per unit load (understeer): Cr' = Cr (1 + k).";
+    // --- sensor calibration (docs/MODEL.md §12): fitted when asked or when a unit is unknown ---
+    TorqueGainLog: "torque_gain_log", "ln gT", "-", 0.0, [-12.0, 12.0], Effect, "Natural log of the torque sensor's gain: measured = exp(gT) (true + torque_offset); a channel in raw counts has a large gain.";
+    LatAccGainLog: "lat_acc_gain_log", "ln ga", "-", 0.0, [-1.0, 1.0], Effect, "Natural log of the lateral accelerometer's gain: measured = exp(ga) (true + lat_acc_offset).";
+    YawRateBias: "yaw_rate_bias", "r0", "rad/s", 0.0, [-0.2, 0.2], Effect, "Zero offset (bias) of the yaw-rate gyro: measured = true + r0.";
 }
 
 /// Number of parameters.

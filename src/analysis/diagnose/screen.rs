@@ -53,7 +53,7 @@ pub fn screen(
     cfg: &FitConfig,
     verify_top: usize,
 ) -> Result<Screening, FitError> {
-    let base_vars: Vec<Scaled> = base_free.iter().map(|&p| Scaled::new(p, params[p])).collect();
+    let base_vars: Vec<Scaled> = base_free.iter().map(|&p| Scaled::new(p, params[p], &cfg.bounds)).collect();
     let effect_params: Vec<P> = {
         let mut v: Vec<P> = Vec::new();
         for &p in groups.iter().flatten() {
@@ -63,7 +63,7 @@ pub fn screen(
         }
         v
     };
-    let effect_vars: Vec<Scaled> = effect_params.iter().map(|&p| Scaled::new(p, 0.0)).collect();
+    let effect_vars: Vec<Scaled> = effect_params.iter().map(|&p| Scaled::new(p, 0.0, &cfg.bounds)).collect();
     let mut all_vars = base_vars.clone();
     all_vars.extend(effect_vars.iter().copied());
     let dt = integration_step(params, &all_vars, cfg.dt, data.max_speed_mps())?;
@@ -141,7 +141,7 @@ pub fn screen(
     for (c, &k) in checked.iter().enumerate() {
         let sc = &mut scores[k];
         // The fitted point itself is a candidate start only where the effect can be exactly off.
-        let off_ok = groups[k].iter().all(|&p| Scaled::new(p, 0.0).reference == 0.0);
+        let off_ok = groups[k].iter().all(|&p| Scaled::new(p, 0.0, &cfg.bounds).reference == 0.0);
         if off_ok {
             sc.start_cost = s0;
         }

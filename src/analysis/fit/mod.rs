@@ -34,6 +34,7 @@
 //! steering of SPEC §11 (delta = theta Rs/Larm); step B fits the steering parameters on Td alone with
 //! the compliant steering, starting from step A's result.
 
+mod bounds;
 mod covariance;
 mod data;
 mod problem;
@@ -45,6 +46,7 @@ use serde::Serialize;
 
 use crate::model::effects::Signal;
 use crate::model::{EffectDef, Group, Params, SteeringMode, G, P};
+pub use bounds::{is_log_scale, physical_range, search_range, PHYSICAL_RANGES};
 pub(crate) use covariance::{normal_equations, pseudo_inverse, residual_kappa};
 pub use data::{estimate_noise, FitData, FitRun, NoiseLevels};
 pub(crate) use problem::integration_step;
@@ -128,6 +130,9 @@ pub struct FitConfig {
     /// Fit the yaw rate too where a run recorded it (a gyro tells the steering ratio and the tyre
     /// apart from what only the accelerometer sees: its position, body roll, its offset).
     pub use_yaw_rate: bool,
+    /// Search ranges the user tightened, (parameter, low, high) in SI units; the others search
+    /// their physical range (`bounds::PHYSICAL_RANGES`).
+    pub bounds: Vec<(P, f64, f64)>,
 }
 
 impl Default for FitConfig {
@@ -140,6 +145,7 @@ impl Default for FitConfig {
             abs_tolerance: ABS_TOLERANCE,
             dt: FIT_MAX_DT,
             use_yaw_rate: true,
+            bounds: Vec::new(),
         }
     }
 }
@@ -173,9 +179,15 @@ pub struct FittedParam {
     pub value: f64,
     /// Standard deviation, SI units (None when the data do not determine it at all).
     pub std: Option<f64>,
-    /// 95 % interval.
+    /// 95 % interval (on the log scale for positive quantities, so never below zero); None when
+    /// the parameter is not determined.
     pub ci95: Option<[f64; 2]>,
-    /// Search box.
+    /// False when the data cannot determine it: its 95 % interval would be wider than its search
+    /// range (or the data do not change with it at all).
+    pub determined: bool,
+    /// Searched on the log scale.
+    pub log_scale: bool,
+    /// Search range.
     pub bounds: [f64; 2],
     pub at_bound: bool,
 }
@@ -245,7 +257,7 @@ pub fn effective_free(start: &Params, requested: &[P]) -> Vec<P> {
             free.push(p);
         }
     }
-    for e in crate::model::EFFECTS.iter().filter(|e| e.is_on(start)) {
+    for e in crate::model::effects::all_effects().filter(|e| e.is_on(start)) {
         for &p in e.params {
             if !free.contains(&p) {
                 free.push(p);
@@ -272,7 +284,7 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
         }
     }
     let rms_dt = {
-        let vars: Vec<Scaled> = free.iter().map(|&p| Scaled::new(p, start[p])).collect();
+        let vars: Vec<Scaled> = free.iter().map(|&p| Scaled::new(p, start[p], &cfg.bounds)).collect();
         integration_step(start, &vars, cfg.dt, data.max_speed_mps())?
     };
     let rms_before = rms(data, start, rms_dt)?;

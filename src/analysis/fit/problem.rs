@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::bounds::{is_log_scale, search_range};
 use super::{FitData, FitError, FitRun, NoiseLevels, FD_STEP, MIN_RELAXATION_M};
 use crate::model::{EffectDef, Group, Model, Params, SteeringMode, G, P};
 use crate::sim::replay::replay_with_step;
@@ -137,7 +138,8 @@ impl RmsAcc {
     }
 }
 
-/// A free parameter's scaling: p = reference + scale z, z in [lo, hi].
+/// A free parameter's scaling: p = reference + scale z (linear) or p = reference exp(z) (log scale,
+/// `bounds::is_log_scale`), z in [lo, hi].
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Scaled {
     pub(crate) p: P,
@@ -145,41 +147,84 @@ pub(crate) struct Scaled {
     pub(crate) scale: f64,
     pub(crate) lo: f64,
     pub(crate) hi: f64,
+    pub(crate) log: bool,
 }
 
 impl Scaled {
-    pub(crate) fn new(p: P, start: f64) -> Self {
+    /// Base parameters search their physical range (or the user's, `user`); effect parameters
+    /// [0, 10 typical] (+-10 typical for signed ones); calibration terms their declared range.
+    pub(crate) fn new(p: P, start: f64, user: &[(P, f64, f64)]) -> Self {
         let d = p.def();
         let (mut lo, mut hi, scale);
-        match EffectDef::owning(p) {
-            Some(e) if p.def().group == Group::Effect => {
+        let owner = EffectDef::owning(p).filter(|_| d.group == Group::Effect);
+        match owner {
+            Some(e) => {
                 let typ = e.typical[e.params.iter().position(|&q| q == p).unwrap_or(0)].abs().max(1e-9);
                 scale = typ;
-                lo = if d.min < 0.0 { -10.0 * typ } else { 0.0 };
-                hi = 10.0 * typ;
+                if e.is_calibration() {
+                    (lo, hi) = (d.min, d.max);
+                } else {
+                    lo = if d.min < 0.0 { -10.0 * typ } else { 0.0 };
+                    hi = 10.0 * typ;
+                }
                 if p == P::RelaxationLength {
                     lo = MIN_RELAXATION_M;
                 }
+                if let Some(&(_, a, b)) = user.iter().find(|(q, ..)| *q == p) {
+                    (lo, hi) = (a, b);
+                }
             }
-            _ => {
+            None => {
                 scale = if start != 0.0 { start.abs() } else { d.nominal.abs().max(1e-6) };
-                lo = start - 0.5 * scale;
-                hi = start + 0.5 * scale;
+                (lo, hi) = search_range(p, user);
             }
         }
         lo = lo.max(d.min);
         hi = hi.min(d.max);
         // An effect started beyond its usual box (a user's large value) widens the box; a start
         // below the lower bound is clamped (a relaxation length of 0 means "off": start at the floor).
-        if start > hi {
+        if start > hi && owner.is_some() {
             hi = (2.0 * start).min(d.max).max(start);
         }
         let reference = start.clamp(lo, hi);
-        Scaled { p, reference, scale, lo: (lo - reference) / scale, hi: (hi - reference) / scale }
+        if owner.is_none() && is_log_scale(p) && lo > 0.0 {
+            return Scaled { p, reference, scale: 1.0, lo: (lo / reference).ln(), hi: (hi / reference).ln(), log: true };
+        }
+        Scaled { p, reference, scale, lo: (lo - reference) / scale, hi: (hi - reference) / scale, log: false }
     }
 
     pub(crate) fn value(&self, z: f64) -> f64 {
-        self.reference + self.scale * z
+        if self.log {
+            self.reference * z.exp()
+        } else {
+            self.reference + self.scale * z
+        }
+    }
+
+    /// Standard deviation in SI units from that of z (the delta method on the log scale).
+    pub(crate) fn sd(&self, z: f64, sd_z: f64) -> f64 {
+        if self.log {
+            self.value(z) * sd_z
+        } else {
+            self.scale * sd_z
+        }
+    }
+
+    /// 95 % interval from the standard deviation of z: p exp(+-1.96 sd_z) on the log scale, never
+    /// below zero; a linear one is cut at the admissible range (an effect's "off" side).
+    pub(crate) fn ci95(&self, z: f64, sd_z: f64) -> [f64; 2] {
+        let w = 1.96 * sd_z;
+        if self.log {
+            [self.value(z - w), self.value(z + w)]
+        } else {
+            let d = self.p.def();
+            [self.value(z - w).max(d.min), self.value(z + w).min(d.max)]
+        }
+    }
+
+    /// Does an interval of this width in z say anything the search range does not?
+    pub(crate) fn determined(&self, sd_z: f64) -> bool {
+        sd_z.is_finite() && 2.0 * 1.96 * sd_z < self.hi - self.lo
     }
 }
 

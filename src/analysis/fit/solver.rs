@@ -25,7 +25,7 @@ pub(crate) fn run_lm(
     observer: &mut Observer,
     cancel: &AtomicBool,
 ) -> Result<FitResult, FitError> {
-    let vars: Vec<Scaled> = free.iter().map(|&p| Scaled::new(p, start[p])).collect();
+    let vars: Vec<Scaled> = free.iter().map(|&p| Scaled::new(p, start[p], &cfg.bounds)).collect();
     let dt = integration_step(start, &vars, cfg.dt, data.max_speed_mps())?;
     let wheelbase = match (free.contains(&P::CgToFront), free.contains(&P::CgToRear)) {
         (true, false) => Some((P::CgToFront, P::CgToRear, start.wheelbase())),
@@ -152,7 +152,9 @@ pub(crate) fn run_lm(
     let mut fitted = Vec::new();
     for (j, v) in pb.vars.iter().enumerate() {
         let var = cov[(j, j)];
-        let std = (var.is_finite() && var > 0.0 && a[(j, j)] > 0.0).then(|| var.sqrt() * v.scale);
+        let sd_z = (var.is_finite() && var > 0.0 && a[(j, j)] > 0.0).then(|| var.sqrt());
+        let determined = sd_z.is_some_and(|sz| v.determined(sz));
+        let std = sd_z.map(|sz| v.sd(z[j], sz));
         let value = params[v.p];
         // An effect parameter at its lower bound is simply "off" (0, or the relaxation floor).
         let off_at_lo = EffectDef::owning(v.p).is_some() && (v.value(v.lo) == 0.0 || v.p == P::RelaxationLength);
@@ -163,7 +165,9 @@ pub(crate) fn run_lm(
             start: start[v.p],
             value,
             std,
-            ci95: std.map(|s| [value - 1.96 * s, value + 1.96 * s]),
+            ci95: sd_z.filter(|_| determined).map(|sz| v.ci95(z[j], sz)),
+            determined,
+            log_scale: v.log,
             bounds: [v.value(v.lo), v.value(v.hi)],
             at_bound,
         });

@@ -1,0 +1,132 @@
+//! Measurement-noise levels as real sensors and loggers deliver them (docs/MODEL.md §11).
+//!
+//! Two estimates, and the larger is the level:
+//! - **White**: the second difference x[k+1] - 2 x[k] + x[k-1] removes a smooth signal and leaves
+//!   white noise of variance 6 s^2; its median absolute value / 0.6745 ignores the few quick
+//!   reversals. Low-pass filtered noise (a logger's anti-aliasing, a CAN sensor's internal filter)
+//!   has little power at the high frequencies a second difference sees, so this estimate is low.
+//! - **Equivalent white** (the long-run variance): what matters downstream (the 2 Hz filtered RMS,
+//!   the measurement floor, the fit's weights) is the noise's power spectral density S0 at the low
+//!   frequencies where the model's signal lives. White noise of variance sigma_eq^2 = S0 fs/2 has
+//!   the same low-frequency PSD, so it stands in for the coloured noise there. S0 is read in the
+//!   band [`BAND_LO_HZ`, `BAND_HI_HZ`] above a vehicle's response (its yaw mode and steering inputs
+//!   lie below about 2 Hz), assuming the noise's spectrum is flat below its cut-off (true of white
+//!   noise through a low-pass filter with a cut-off above the band's top). The band's variance is
+//!   taken robustly (median absolute value) and calibrated by the same band filter applied to
+//!   white noise of known variance, so the filter's exact shape does not enter.
+
+use crate::signal::lowpass_zero_phase;
+use crate::synth::Rng;
+
+/// Band in which the noise's spectral level is read, Hz.
+pub const BAND_LO_HZ: f64 = 4.0;
+pub const BAND_HI_HZ: f64 = 9.0;
+
+/// Median absolute value / 0.6745: the standard deviation of a normal sample, robust to outliers.
+fn robust_std(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    for x in v.iter_mut() {
+        *x = x.abs();
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*m / 0.6745)
+}
+
+/// White-noise level of one or more series from their second differences.
+pub fn white_noise_level(series: &[&[f64]]) -> Option<f64> {
+    let d: Vec<f64> = series.iter().flat_map(|x| x.windows(3).map(|w| w[2] - 2.0 * w[1] + w[0])).collect();
+    robust_std(d).map(|s| s / 6f64.sqrt())
+}
+
+/// The band-passed series (low-pass at the top minus low-pass at the bottom), or None when the
+/// series is too short or its sample rate too low for the band.
+fn band(x: &[f64], fs: f64) -> Option<Vec<f64>> {
+    let hi = BAND_HI_HZ.min(0.4 * fs);
+    if hi < 1.5 * BAND_LO_HZ {
+        return None;
+    }
+    let a = lowpass_zero_phase(x, fs, hi).ok()?;
+    let b = lowpass_zero_phase(x, fs, BAND_LO_HZ).ok()?;
+    // Leave out the edges, where filtfilt's start-up transients live.
+    let edge = ((fs / BAND_LO_HZ) as usize * 2).min(x.len() / 4);
+    Some(a[edge..a.len() - edge].iter().zip(&b[edge..b.len() - edge]).map(|(p, q)| p - q).collect())
+}
+
+/// Equivalent white-noise level (standard deviation per sample at that sample rate) of series
+/// sampled at `fs` Hz each, pooled over series by their length. None when no series can be used.
+pub fn equivalent_white_level(series: &[(&[f64], f64)]) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (k, &(x, fs)) in series.iter().enumerate() {
+        let Some(bx) = band(x, fs) else { continue };
+        let Some(s) = robust_std(bx) else { continue };
+        // The same band of unit white noise: its robust std is the filter's gain for white noise.
+        let mut rng = Rng::new(0x5EED_0000 + k as u64);
+        let white: Vec<f64> = (0..x.len()).map(|_| rng.normal()).collect();
+        let Some(g) = band(&white, fs).and_then(robust_std) else { continue };
+        if g > 0.0 {
+            sum += (s / g).powi(2) * x.len() as f64;
+            n += x.len();
+        }
+    }
+    (n > 0).then(|| (sum / n as f64).sqrt())
+}
+
+/// The noise level to use: the larger of the white and the equivalent white estimates.
+pub fn noise_level(series: &[(&[f64], f64)]) -> Option<f64> {
+    let xs: Vec<&[f64]> = series.iter().map(|(x, _)| *x).collect();
+    let w = white_noise_level(&xs);
+    match (w, equivalent_white_level(series)) {
+        (Some(a), Some(b)) => Some(a.max(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signal::butter_lowpass2;
+
+    fn white(n: usize, seed: u64) -> Vec<f64> {
+        let mut r = Rng::new(seed);
+        (0..n).map(|_| r.normal()).collect()
+    }
+
+    #[test]
+    fn white_noise_gets_its_own_level_from_both_estimates() {
+        let x: Vec<f64> = white(20_000, 1).iter().map(|v| 0.3 * v).collect();
+        let w = white_noise_level(&[&x]).unwrap();
+        let e = equivalent_white_level(&[(&x, 100.0)]).unwrap();
+        assert!((w / 0.3 - 1.0).abs() < 0.05, "{w}");
+        assert!((e / 0.3 - 1.0).abs() < 0.08, "{e}");
+    }
+
+    #[test]
+    fn low_pass_filtered_noise_is_seen_by_its_low_frequency_level() {
+        // White noise of std 1 through a one-way 2nd-order Butterworth at 10 Hz (fs 100 Hz): its
+        // PSD at low frequency stays that of the white input, so the equivalent white level is 1,
+        // while the second differences see almost nothing.
+        let fs = 100.0;
+        let x = white(40_000, 2);
+        let f = butter_lowpass2(10.0, fs).unwrap();
+        let mut y = x.clone();
+        f.filter_in_place(&mut y, [0.0, 0.0]).unwrap();
+        let w = white_noise_level(&[&y]).unwrap();
+        let e = equivalent_white_level(&[(&y, fs)]).unwrap();
+        assert!(w < 0.2, "second differences: {w}");
+        assert!((0.8..1.1).contains(&e), "equivalent white level {e}");
+        // Plus a slow signal (a manoeuvre below 1 Hz) does not change it.
+        let z: Vec<f64> = y.iter().enumerate().map(|(k, v)| v + 5.0 * (k as f64 / fs * 0.7).sin()).collect();
+        let e2 = equivalent_white_level(&[(&z, fs)]).unwrap();
+        assert!((e2 / e - 1.0).abs() < 0.03, "{e2} vs {e}");
+    }
+
+    #[test]
+    fn too_slow_a_sample_rate_has_no_band() {
+        let x = white(1000, 3);
+        assert!(equivalent_white_level(&[(&x, 12.0)]).is_none());
+        assert!(noise_level(&[(&x, 12.0)]).is_some());
+    }
+}
