@@ -79,6 +79,46 @@ pub struct FitArgs {
     /// Write the fitted parameters as a preset.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Sensor calibration terms to fit, comma separated: torque_scale, torque_offset,
+    /// lat_acc_scale, lat_acc_offset, yaw_rate_bias, angle_offset (a torque channel in raw counts
+    /// always gets torque_scale).
+    #[arg(long, value_delimiter = ',')]
+    pub calibrate: Vec<String>,
+    /// Tighten a parameter's search range (default: its physical range): PARAM=LO:HI, SI units.
+    /// Repeatable.
+    #[arg(long = "bound", value_name = "PARAM=LO:HI")]
+    pub bounds: Vec<String>,
+    /// Validation recordings: the fitted model's errors on them are reported beside the training
+    /// errors; they are never fitted.
+    #[arg(long, num_args = 1.., value_name = "REC")]
+    pub validate: Vec<PathBuf>,
+    /// Hold out the last P % of each recording for validation instead.
+    #[arg(long, conflicts_with = "validate")]
+    pub holdout_pct: Option<f64>,
+    /// Speeds of the derived quantities, km/h (comma separated).
+    #[arg(long, value_delimiter = ',')]
+    pub speeds: Option<Vec<f64>>,
+    /// Ignore the torque (fit the lateral response alone: angle to lateral acceleration and yaw rate).
+    #[arg(long)]
+    pub no_torque: bool,
+}
+
+/// `PARAM=LO:HI` search ranges.
+fn parse_bounds(items: &[String]) -> Result<Vec<(P, f64, f64)>, String> {
+    items
+        .iter()
+        .map(|it| {
+            let bad = || format!("--bound {it}: expected PARAM=LO:HI with LO < HI in SI units (e.g. yaw_inertia=1500:4000)");
+            let (name, range) = it.split_once('=').ok_or_else(bad)?;
+            let p = P::from_name(name.trim()).ok_or_else(|| format!("--bound {it}: unknown parameter '{}'", name.trim()))?;
+            let (lo, hi) = range.split_once(':').ok_or_else(bad)?;
+            let (lo, hi): (f64, f64) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(bad());
+            }
+            Ok((p, lo, hi))
+        })
+        .collect()
 }
 
 #[derive(Args, Debug)]
@@ -224,7 +264,7 @@ pub fn fit_json(res: &FitResult) -> Value {
                 params.insert(f.name.into(), num(f.value));
             }
         }
-        conf.insert(f.name.into(), f.ci95.map_or(Value::Null, |[lo, hi]| json!([num(lo), num(hi)])));
+        conf.insert(f.name.into(), f.ci95.map_or(json!("not determined"), |[lo, hi]| json!([num(lo), num(hi)])));
     }
     let history: Vec<Value> = res
         .history
@@ -262,13 +302,25 @@ fn fmt_rms(r: &Rms) -> String {
 
 pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
     let (preset, start) = start_params(&a.preset, &a.effects, &a.sets)?;
-    let recs = super::inputs::load_recordings(&a.recordings, &a.input)?;
+    let all = super::inputs::load_recordings(&a.recordings, &a.input)?;
+    let (recs, valid_recs) = match a.holdout_pct {
+        Some(pct) => fit::validate::holdout(&all, pct).map_err(|e| e.to_string())?,
+        None => (all, super::inputs::load_recordings(&a.validate, &a.input)?),
+    };
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
+    let mut free = free_set(&a.free)?;
+    for p in fit::calibration::parse_terms(&a.calibrate)? {
+        if !free.contains(&p) {
+            free.push(p);
+        }
+    }
     let cfg = FitConfig {
-        free: free_set(&a.free)?,
+        free,
+        bounds: parse_bounds(&a.bounds)?,
         mode: if a.two_step { FitMode::TwoStep } else { FitMode::Joint },
         max_iterations: a.max_iterations,
         use_yaw_rate: !a.no_yaw_rate,
+        use_torque: !a.no_torque,
         ..FitConfig::default()
     };
     let quiet = a.json;
@@ -289,9 +341,23 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         save_fitted(out, &preset, &res, &a.recordings)?;
     }
     let floor = crate::analysis::residual::measurement_floor(&data, &res.params).map_err(|e| e.to_string())?;
+    let speeds = a.speeds.clone().unwrap_or_else(|| crate::model::derived::DEFAULT_SPEEDS_KMH.to_vec());
+    let derived = crate::model::derived::derive(&res.params, &speeds);
+    let validation = if valid_recs.is_empty() {
+        None
+    } else {
+        let vdata = FitData::new(&valid_recs).map_err(|e| e.to_string())?;
+        Some(fit::validate::validate(&data, &vdata, &res.params, cfg.dt.min(fit::FIT_MAX_DT)).map_err(|e| e.to_string())?)
+    };
     if a.json {
         let mut v = fit_json(&res);
         v["measurement_floor"] = rms_json(&floor);
+        v["derived"] = json!(derived);
+        v["calibration"] = json!(res.calibration);
+        v["validation"] = validation.as_ref().map_or(
+            Value::Null,
+            |val| json!({"training": rms_json(&val.training), "validation": rms_json(&val.validation), "samples": val.samples}),
+        );
         print_json(&v);
         return Ok(());
     }
@@ -312,6 +378,17 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
     for f in &res.free {
         let ci = f.ci95.map_or("not determined".to_string(), |[lo, hi]| format!("[{lo:.5}, {hi:.5}]"));
         println!("  {:24} {:>12.6} {:>12.6} {:>27} {}", f.name, f.start, f.value, ci, P::from_name(f.name).map_or("", |p| p.def().unit));
+    }
+    if let Some(val) = &validation {
+        println!("  training   {}", fmt_rms(&val.training));
+        println!("  validation {}   ({} samples the fit has not seen)", fmt_rms(&val.validation), val.samples);
+    }
+    for c in &res.calibration {
+        println!("  calibration: {c}");
+    }
+    println!("  derived quantities of the fitted car:");
+    for l in derived.lines() {
+        println!("    {l}");
     }
     for w in &res.warnings {
         println!("warning: {w}");

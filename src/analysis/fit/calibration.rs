@@ -20,11 +20,12 @@ pub const CALIBRATION_TERMS: &[(&str, P)] = &[
 
 /// An offset larger than this many resolution steps of its sensor is flagged.
 pub const OFFSET_RESOLUTIONS: f64 = 5.0;
-/// Smallest offsets flagged whatever the resolution: 0.1 deg of steering angle, 0.02 g (a 2 %
-/// road crossfall tilts an accelerometer by that much), 0.1 deg/s of gyro bias.
-pub const MIN_FLAGGED_ANGLE_RAD: f64 = 0.1 * std::f64::consts::PI / 180.0;
+/// Smallest offsets flagged whatever the resolution: 0.5 deg of steering angle (a wheel set
+/// straight by eye), 0.02 g (a 2 % road crossfall tilts an accelerometer by that much), 1 deg/s of
+/// gyro bias (automotive MEMS yaw-rate sensors are specified to about +-1 deg/s).
+pub const MIN_FLAGGED_ANGLE_RAD: f64 = 0.5 * std::f64::consts::PI / 180.0;
 pub const MIN_FLAGGED_LAT_ACC_MPS2: f64 = 0.02 * G;
-pub const MIN_FLAGGED_YAW_RATE_RADPS: f64 = 0.1 * std::f64::consts::PI / 180.0;
+pub const MIN_FLAGGED_YAW_RATE_RADPS: f64 = 1.0 * std::f64::consts::PI / 180.0;
 /// A lateral accelerometer's gain error beyond 5 % (a real sensor's is about 1 %) or a torque
 /// sensor's beyond 15 % with a known unit is flagged.
 pub const MAX_LAT_ACC_GAIN_ERROR: f64 = 0.05;
@@ -36,7 +37,10 @@ pub fn parse_terms(names: &[String]) -> Result<Vec<P>, String> {
         .iter()
         .map(|n| {
             CALIBRATION_TERMS.iter().find(|(m, _)| m == n).map(|&(_, p)| p).ok_or_else(|| {
-                format!("--calibrate {n}: unknown calibration term (known: {})", CALIBRATION_TERMS.iter().map(|(m, _)| *m).collect::<Vec<_>>().join(", "))
+                format!(
+                    "--calibrate {n}: unknown calibration term (known: {})",
+                    CALIBRATION_TERMS.iter().map(|(m, _)| *m).collect::<Vec<_>>().join(", ")
+                )
             })
         })
         .collect()

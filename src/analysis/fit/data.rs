@@ -25,8 +25,12 @@ pub struct FitRun {
     pub input: ReplayInput,
     /// Recorded lateral acceleration, m/s^2, at the recorded sample times.
     pub lat_acc: Vec<f64>,
-    /// Recorded torque, Nm (None: the run has no torque channel).
+    /// Recorded torque, Nm, or raw counts when `torque_unit_known` is false (None: the run has no
+    /// torque channel).
     pub torque: Option<Vec<f64>>,
+    /// False for a torque channel in unknown units (`data::signal_map::RAW_TORQUE`): the fit then
+    /// estimates the sensor's scale (`calibration::required_terms`).
+    pub torque_unit_known: bool,
     /// Recorded yaw rate, rad/s (None: no gyro).
     pub yaw_rate: Option<Vec<f64>>,
     /// Recorded (unsmoothed) steering angle, rad.
@@ -80,11 +84,18 @@ impl FitData {
                         mean * 3.6
                     )));
                 }
+                let raw = rec.extra.iter().find(|(n, _)| n == crate::data::signal_map::RAW_TORQUE).map(|(_, v)| v.clone());
+                let (torque, torque_unit_known) = match (&rec.steer_torque_nm, raw) {
+                    (Some(t), _) => (Some(t.clone()), true),
+                    (None, Some(r)) => (Some(r), false),
+                    (None, None) => (None, true),
+                };
                 Ok(FitRun {
                     source: rec.source.clone(),
                     input,
                     lat_acc: rec.lat_acc_mps2.clone(),
-                    torque: rec.steer_torque_nm.clone(),
+                    torque: torque.clone(),
+                    torque_unit_known,
                     yaw_rate: rec.yaw_rate_radps.clone(),
                     angle: rec.steer_angle_rad.clone(),
                     mean_speed_mps: mean,

@@ -35,10 +35,12 @@
 //! the compliant steering, starting from step A's result.
 
 mod bounds;
+pub mod calibration;
 mod covariance;
 mod data;
 mod problem;
 mod solver;
+pub mod validate;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -51,7 +53,7 @@ pub(crate) use covariance::{normal_equations, pseudo_inverse, residual_kappa};
 pub use data::{estimate_noise, FitData, FitRun, NoiseLevels};
 pub(crate) use problem::integration_step;
 pub(crate) use problem::{cost, Problem, Scaled};
-pub use problem::{rms, rms_of_simulation, simulate, Rms, Signals, Simulation, RMS_FILTER_HZ};
+pub use problem::{rms, rms_of_simulation, rms_of_simulation_in_nm, simulate, Rms, Signals, Simulation, RMS_FILTER_HZ};
 use solver::run_lm;
 
 /// The default free set, fitted when the user names only the recordings. It covers what real cars
@@ -130,6 +132,9 @@ pub struct FitConfig {
     /// Fit the yaw rate too where a run recorded it (a gyro tells the steering ratio and the tyre
     /// apart from what only the accelerometer sees: its position, body roll, its offset).
     pub use_yaw_rate: bool,
+    /// Fit the torque where a run recorded it (off: the lateral response alone, for a drive where
+    /// the driver did not steer, e.g. a driver-assistance system did).
+    pub use_torque: bool,
     /// Search ranges the user tightened, (parameter, low, high) in SI units; the others search
     /// their physical range (`bounds::PHYSICAL_RANGES`).
     pub bounds: Vec<(P, f64, f64)>,
@@ -145,6 +150,7 @@ impl Default for FitConfig {
             abs_tolerance: ABS_TOLERANCE,
             dt: FIT_MAX_DT,
             use_yaw_rate: true,
+            use_torque: true,
             bounds: Vec::new(),
         }
     }
@@ -223,6 +229,8 @@ pub struct FitResult {
     pub kappa: f64,
     pub noise: NoiseLevels,
     pub mode: FitMode,
+    /// What the fit found for each sensor calibration term, one sentence each.
+    pub calibration: Vec<String>,
 }
 
 impl FitResult {
@@ -237,7 +245,7 @@ pub type Observer<'a> = &'a mut dyn FnMut(&Iteration);
 /// Is a parameter fitted in step A (lateral response, on ay) of the two-step mode?
 pub fn is_lateral(p: P) -> bool {
     match p {
-        P::TorqueOffset => false,
+        P::TorqueOffset | P::TorqueGainLog => false,
         P::AngleOffset | P::LatAccOffset | P::PinionRadius | P::SteeringArm => true,
         _ => match p.def().group {
             Group::Vehicle | Group::Tyre => true,
@@ -274,7 +282,12 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
     if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
         return Err(FitError::Input(format!("integration step {} s must be positive", cfg.dt)));
     }
-    let free = effective_free(start, &cfg.free);
+    let mut free = effective_free(start, &cfg.free);
+    for p in calibration::required_terms(data).into_iter().filter(|_| cfg.use_torque) {
+        if !free.contains(&p) {
+            free.push(p);
+        }
+    }
     if free.is_empty() {
         return Err(FitError::Input("no free parameters to fit".into()));
     }
@@ -287,6 +300,14 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
         let vars: Vec<Scaled> = free.iter().map(|&p| Scaled::new(p, start[p], &cfg.bounds)).collect();
         integration_step(start, &vars, cfg.dt, data.max_speed_mps())?
     };
+    // A torque channel in raw counts: start its scale at the least-squares gain, in the right decade.
+    let mut start = *start;
+    if free.contains(&P::TorqueGainLog) && start[P::TorqueGainLog] == 0.0 {
+        if let Some(g) = calibration::initial_torque_gain_log(data, &start, rms_dt) {
+            start[P::TorqueGainLog] = g.clamp(P::TorqueGainLog.def().min, P::TorqueGainLog.def().max);
+        }
+    }
+    let start = &start;
     let rms_before = rms(data, start, rms_dt)?;
     let mut warnings = structural_warnings(&free, start);
     let mut history = Vec::new();
@@ -297,7 +318,7 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
             start,
             &free,
             SteeringMode::Compliant,
-            Signals::ALL.without_yaw_rate(!cfg.use_yaw_rate),
+            Signals { torque: cfg.use_torque, ..Signals::ALL }.without_yaw_rate(!cfg.use_yaw_rate),
             "joint",
             cfg,
             &mut history,
@@ -325,7 +346,7 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
                 params = a.params;
                 parts.push(a);
             }
-            if !steer.is_empty() && !cancel.load(Ordering::Relaxed) {
+            if !steer.is_empty() && !cancel.load(Ordering::Relaxed) && cfg.use_torque {
                 if data.has_torque() {
                     let b = run_lm(
                         data,
@@ -362,7 +383,11 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
                 .into(),
         );
     }
-    Ok(FitResult { rms_before, rms_after, history, warnings, ..result })
+    let mut out = FitResult { rms_before, rms_after, history, warnings, ..result };
+    let (found, flags) = calibration::findings(&out, data);
+    out.calibration = found;
+    out.warnings.extend(flags);
+    Ok(out)
 }
 
 fn names(ps: &[P]) -> String {
@@ -453,6 +478,7 @@ fn merge_steps(parts: Vec<FitResult>, params: Params) -> FitResult {
         kappa,
         noise: noise.unwrap_or(NoiseLevels { lat_acc_mps2: f64::NAN, torque_nm: f64::NAN, yaw_rate_radps: f64::NAN, estimated: false }),
         mode: FitMode::TwoStep,
+        calibration: Vec::new(),
     }
 }
 

@@ -222,9 +222,14 @@ impl Scaled {
         }
     }
 
-    /// Does an interval of this width in z say anything the search range does not?
-    pub(crate) fn determined(&self, sd_z: f64) -> bool {
-        sd_z.is_finite() && 2.0 * 1.96 * sd_z < self.hi - self.lo
+    /// Does the 95 % interval say anything the search range does not? Not when it is wider than the
+    /// range, in the parameter's units or in z (on the log scale: as a factor).
+    pub(crate) fn determined(&self, z: f64, sd_z: f64) -> bool {
+        if !(sd_z.is_finite() && 2.0 * 1.96 * sd_z < self.hi - self.lo) {
+            return false;
+        }
+        let w = 1.96 * sd_z;
+        (self.value(z + w) - self.value(z - w)).abs() < self.value(self.hi) - self.value(self.lo)
     }
 }
 
@@ -420,17 +425,29 @@ pub(crate) fn rms_of(pb: &Problem, r: &[f64]) -> Rms {
 /// report whatever the mode).
 pub fn rms(data: &FitData, params: &Params, dt: f64) -> Result<Rms, FitError> {
     let sim = simulate(data, params, SteeringMode::Compliant, dt)?;
-    Ok(rms_of_simulation(data, &sim))
+    let g = params[P::TorqueGainLog];
+    Ok(rms_of_simulation_in_nm(data, &sim, (g != 0.0).then(|| g.exp())))
 }
 
-/// RMS of recorded - simulated, pooled over runs.
+/// RMS of recorded - simulated, pooled over runs. A torque channel in unknown units counts only
+/// through [`rms_of_simulation_in_nm`] with its fitted scale.
 pub fn rms_of_simulation(data: &FitData, sim: &Simulation) -> Rms {
+    rms_of_simulation_in_nm(data, sim, None)
+}
+
+/// As [`rms_of_simulation`], with the residual of a torque channel in unknown units divided by
+/// its scale (counts per Nm), so the error is in Nm; without a scale those runs' torque is left out.
+pub fn rms_of_simulation_in_nm(data: &FitData, sim: &Simulation, torque_scale: Option<f64>) -> Rms {
     let mut acc = RmsAcc::default();
     for (k, run) in data.runs.iter().enumerate() {
         let diff = |m: &[f64], y: &[f64]| m.iter().zip(y).map(|(m, y)| m - y).collect::<Vec<_>>();
         acc.add(Channel::LatAcc, &diff(&run.lat_acc, &sim.lat_acc[k]), run.sample_rate_hz);
-        if let Some(td) = &run.torque {
-            acc.add(Channel::Torque, &diff(td, &sim.torque[k]), run.sample_rate_hz);
+        match (&run.torque, run.torque_unit_known, torque_scale) {
+            (Some(td), true, _) => acc.add(Channel::Torque, &diff(td, &sim.torque[k]), run.sample_rate_hz),
+            (Some(td), false, Some(g)) => {
+                acc.add(Channel::Torque, &diff(td, &sim.torque[k]).iter().map(|v| v / g).collect::<Vec<_>>(), run.sample_rate_hz)
+            }
+            _ => {}
         }
         if let Some(yr) = &run.yaw_rate {
             acc.add(Channel::YawRate, &diff(yr, &sim.yaw_rate[k]), run.sample_rate_hz);

@@ -153,7 +153,7 @@ pub(crate) fn run_lm(
     for (j, v) in pb.vars.iter().enumerate() {
         let var = cov[(j, j)];
         let sd_z = (var.is_finite() && var > 0.0 && a[(j, j)] > 0.0).then(|| var.sqrt());
-        let determined = sd_z.is_some_and(|sz| v.determined(sz));
+        let determined = sd_z.is_some_and(|sz| v.determined(z[j], sz));
         let std = sd_z.map(|sz| v.sd(z[j], sz));
         let value = params[v.p];
         // An effect parameter at its lower bound is simply "off" (0, or the relaxation floor).
@@ -212,5 +212,6 @@ pub(crate) fn run_lm(
         kappa,
         noise: data.noise,
         mode: if step == "joint" { FitMode::Joint } else { FitMode::TwoStep },
+        calibration: Vec::new(),
     })
 }
