@@ -24,6 +24,7 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ("paper-sim-b", include_str!("../presets/paper-sim-b.json")),
     ("paper-x-car", include_str!("../presets/paper-x-car.json")),
     ("peugeot-3008-fit", include_str!("../presets/peugeot-3008-fit.json")),
+    ("rav4-2017-datasheet", include_str!("../presets/rav4-2017-datasheet.json")),
 ];
 
 #[derive(Clone, Debug, PartialEq)]
@@ -122,8 +123,10 @@ impl Preset {
             let m: Map<String, Value> = e.params.iter().map(|&p| (p.name().to_string(), json!(self.params[p]))).collect();
             es.insert(e.name.into(), Value::Object(m));
         }
+        // Derived quantities are written for the reader (engineers think in them); reading ignores them.
+        let derived = crate::model::derived::derive(&self.params, &crate::model::derived::DEFAULT_SPEEDS_KMH);
         json!({"format": FORMAT, "version": VERSION, "name": self.name, "description": self.description,
-               "parameters": ps, "effects": es, "provenance": self.provenance})
+               "parameters": ps, "effects": es, "provenance": self.provenance, "derived": derived})
     }
 
     /// Save atomically (a temporary file renamed over the target).
@@ -161,6 +164,20 @@ impl Preset {
         let mut s = String::from("parameter,symbol,value,unit,meaning\n");
         for d in PARAMS.iter().filter(|d| d.id.is_base() || self.params[d.id] != 0.0) {
             s.push_str(&format!("{},{},{},{},\"{}\"\n", d.name, d.symbol, self.params[d.id], d.unit, d.meaning.replace('"', "'")));
+        }
+        // The quantities engineers compare a simulator with, derived (docs/MODEL.md §4).
+        let dq = crate::model::derived::derive(&self.params, &[60.0]);
+        let at = &dq.at_speeds[0];
+        for (name, v, unit, what) in [
+            ("derived_steering_ratio", dq.steering_ratio, "-", "steering-wheel angle per road-wheel angle (Larm/Rs)"),
+            ("derived_understeer_gradient", dq.understeer_gradient_deg_per_g, "deg/g", "understeer gradient (road-wheel angle)"),
+            ("derived_cornering_stiffness_front", dq.cornering_stiffness_front_npr, "N/rad", "front axle cornering stiffness"),
+            ("derived_cornering_stiffness_rear", dq.cornering_stiffness_rear_npr, "N/rad", "rear axle cornering stiffness"),
+            ("derived_yaw_rate_gain_60kmh", at.yaw_rate_gain_per_s, "1/s", "steady-state yaw rate per steering-wheel angle at 60 km/h"),
+            ("derived_yaw_frequency_60kmh", at.yaw_natural_frequency_hz.unwrap_or(f64::NAN), "Hz", "yaw natural frequency at 60 km/h"),
+            ("derived_yaw_damping_60kmh", at.yaw_damping_ratio.unwrap_or(f64::NAN), "-", "yaw damping ratio at 60 km/h"),
+        ] {
+            s.push_str(&format!("{name},,{v},{unit},\"{what} (derived, not a model input)\"\n"));
         }
         s
     }
