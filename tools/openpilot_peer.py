@@ -66,48 +66,64 @@ def read(path):
     return {c: d[:, i] for i, c in enumerate(cols)}
 
 
+def replay(rec, k0, k1, p, fs):
+    """The stock model over samples k0..k1 (from its steady state at k0): ay (m/s^2), r (rad/s)."""
+    t = rec["time_s"][k0:k1]
+    b5, a5 = butter(2, 5.0 / (fs / 2))
+    sa = filtfilt(b5, a5, np.radians(rec["steer_angle_deg"][k0:k1]))
+    u = rec["speed_kmh"][k0:k1] / 3.6
+    a, bb = matrices(u[0], p)
+    x = -np.linalg.solve(a, bb * sa[0])
+    ay = np.zeros(len(t))
+    r = np.zeros(len(t))
+    for k in range(len(t)):
+        a, bb = matrices(u[k], p)
+        f = lambda s: a @ s + bb * sa[k]
+        xd = f(x)
+        ay[k] = xd[0] + u[k] * x[1]
+        r[k] = x[1]
+        if k + 1 < len(t):
+            # RK4 with the input held over the step (the samples are ~11 ms apart).
+            h = t[k + 1] - t[k]
+            k1_ = f(x); k2 = f(x + h / 2 * k1_); k3 = f(x + h / 2 * k2); k4 = f(x + h * k3)
+            x = x + h / 6 * (k1_ + 2 * k2 + 2 * k3 + k4)
+    return ay, r
+
+
 def main(path, holdout_pct=50.0):
     rec = read(path)
     t = rec["time_s"]
+    n = len(t)
     cut = t[-1] - (t[-1] - t[0]) * holdout_pct / 100.0
     k0 = int(np.searchsorted(t, cut, side="left"))
     p = rav4()
     fs = 1.0 / np.median(np.diff(t))
-    b5, a5 = butter(2, 5.0 / (fs / 2))
-    # The validation part alone, as SteerTune's hold-out replays it.
-    tv = t[k0:]
-    sa = filtfilt(b5, a5, np.radians(rec["steer_angle_deg"][k0:]))
-    u = rec["speed_kmh"][k0:] / 3.6
-    ay_rec = rec["lat_acc_g"][k0:] * G if "lat_acc_g" in rec else rec["lat_acc_mps2"][k0:]
-    r_rec = np.radians(rec["yaw_rate_dps"][k0:])
-    a, bb = matrices(u[0], p)
-    x = -np.linalg.solve(a, bb * sa[0])
-    ay = np.zeros(len(tv))
-    r = np.zeros(len(tv))
-    for k in range(len(tv)):
-        a, bb = matrices(u[k], p)
-        xd = a @ x + bb * sa[k]
-        ay[k] = xd[0] + u[k] * x[1]
-        r[k] = x[1]
-        if k + 1 < len(tv):
-            h = tv[k + 1] - tv[k]
-            # RK4 with the input held over the step (the samples are ~11 ms apart).
-            f = lambda s: matrices(u[k], p)[0] @ s + bb * sa[k]
-            k1 = f(x); k2 = f(x + h / 2 * k1); k3 = f(x + h / 2 * k2); k4 = f(x + h * k3)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    ay_all = rec["lat_acc_g"] * G if "lat_acc_g" in rec else rec["lat_acc_mps2"]
+    r_all = np.radians(rec["yaw_rate_dps"])
     b2, a2 = butter(2, 2.0 / (fs / 2))
     rms = lambda e: float(np.sqrt(np.mean(filtfilt(b2, a2, e, padtype="odd", padlen=6) ** 2)))
     raw = lambda e: float(np.sqrt(np.mean(e**2)))
-    ea, er = ay_rec - ay, r_rec - r
+    ay_v, r_v = replay(rec, k0, n, p, fs)
+    ea, er = ay_all[k0:] - ay_v, r_all[k0:] - r_v
+    # A kinder peer: the stock model plus constant sensor offsets taken from the first half (its
+    # mean residuals), the calibration SteerTune fits.
+    ay_t, r_t = replay(rec, 0, k0, p, fs)
+    oa, orr = float(np.mean(ay_all[:k0] - ay_t)), float(np.mean(r_all[:k0] - r_t))
     out = {
         "source": "tools/openpilot_peer.py on the RAV4 minute (steertune import --invert lat_acc), last %g %%" % holdout_pct,
         "params": {k: round(v, 4) for k, v in p.items()},
         "understeer_gradient_deg_per_g": p["m"] * (p["aR"] * p["cR"] - p["aF"] * p["cF"]) / (p["l"] * p["cF"] * p["cR"]) * G * 180 / math.pi,
-        "validation_samples": len(tv),
+        "validation_samples": n - k0,
         "validation_rms_lat_acc_g": rms(ea) / G,
         "validation_rms_yaw_rate_dps": math.degrees(rms(er)),
         "validation_raw_rms_lat_acc_g": raw(ea) / G,
         "validation_raw_rms_yaw_rate_dps": math.degrees(raw(er)),
+        "with_first_half_offsets": {
+            "lat_acc_offset_mps2": oa,
+            "yaw_rate_bias_dps": math.degrees(orr),
+            "validation_rms_lat_acc_g": rms(ea - oa) / G,
+            "validation_rms_yaw_rate_dps": math.degrees(rms(er - orr)),
+        },
     }
     print(json.dumps(out, indent=2))
 

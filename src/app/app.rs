@@ -165,6 +165,8 @@ pub struct App {
     /// CAN logs and MDF4 files waiting for the signal picker.
     pub signal_queue: VecDeque<super::SignalPicker>,
     pub dialogs: Dialogs,
+    /// The *New car* form (`new_car.rs`).
+    pub new_car: super::new_car::NewCarForm,
     pub frame: FrameStats,
     /// Run whose trim editor is open, with the edited window.
     pub trim_edit: Option<(RunId, f64, f64)>,
@@ -201,6 +203,7 @@ impl App {
             mapping_queue: VecDeque::new(),
             signal_queue: VecDeque::new(),
             dialogs: Dialogs::new(config.native_dialogs),
+            new_car: Default::default(),
             frame: FrameStats::default(),
             trim_edit: None,
             sensitivity: Default::default(),
@@ -681,6 +684,7 @@ impl App {
         });
         mapping::show(&ctx, self);
         super::signal_picker::show(&ctx, self);
+        super::new_car::show(&ctx, self);
 
         // Commit the parameter edit to the undo history once the pointer is released, so a
         // drag is one undo step but re-simulates on every frame.

@@ -24,6 +24,7 @@ mod dialogs;
 mod jobs;
 mod loading;
 mod mapping;
+mod new_car;
 mod params_panel;
 mod plots;
 mod presets;

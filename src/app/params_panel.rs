@@ -78,6 +78,15 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         ui.label(RichText::new(e).color(plots::ERROR));
     }
     egui::ScrollArea::vertical().id_salt("params_scroll").show(ui, |ui| {
+        egui::CollapsingHeader::new(RichText::new("derived quantities").strong()).id_salt("group_derived").default_open(true).show(
+            ui,
+            |ui| {
+                let d = crate::model::derived::derive(&app.params, &crate::model::derived::DEFAULT_SPEEDS_KMH);
+                for l in d.lines() {
+                    ui.label(RichText::new(l).small());
+                }
+            },
+        );
         for g in BASE_GROUPS {
             let defs: Vec<&ParamDef> = PARAMS.iter().filter(|d| d.group == g).collect();
             group_block(ui, app, g.label(), &defs, true);

@@ -51,6 +51,10 @@ impl App {
                     self.dialogs.request(Purpose::OpenPreset, "");
                     ui.close();
                 }
+                if ui.button("New car from its data sheet…").clicked() {
+                    self.new_car.open = true;
+                    ui.close();
+                }
                 ui.separator();
                 ui.label(RichText::new("bundled").weak());
                 for (name, _) in crate::preset::BUNDLED {
