@@ -1,4 +1,4 @@
-//! Measurement-noise levels as real sensors and loggers deliver them (docs/MODEL.md §11).
+//! Measurement-noise levels as real sensors and loggers deliver them (docs/MODEL.md §17).
 //!
 //! Two estimates, and the larger is the level:
 //! - **White**: the second difference x[k+1] - 2 x[k] + x[k-1] removes a smooth signal and leaves

@@ -1,4 +1,4 @@
-//! Sensor calibration as fitted quantities (docs/MODEL.md §12): which terms a fit estimates, a
+//! Sensor calibration as fitted quantities (docs/MODEL.md §11-§12): which terms a fit estimates, a
 //! first guess for a torque channel in unknown units, what the fit found in the units of the
 //! sensors, and the flags for offsets and gains too large to be calibration (they then stand in for
 //! physics the model lacks).
