@@ -8,6 +8,7 @@
 pub mod analysis;
 #[cfg(feature = "gui")]
 pub mod app;
+pub mod car;
 pub mod cli;
 pub mod data;
 pub mod export;
@@ -16,4 +17,5 @@ pub mod model;
 pub mod preset;
 pub mod signal;
 pub mod sim;
+pub mod stats;
 pub mod synth;

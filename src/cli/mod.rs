@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod bench_mdf4;
+pub mod car;
 pub mod diagnose;
 pub mod gsa;
 pub mod export;
@@ -63,6 +64,8 @@ pub enum Command {
     Import(import::ImportArgs),
     /// Global sensitivity: Morris screening or Sobol indices of the metrics over parameter ranges (shardable).
     Gsa(gsa::GsaArgs),
+    /// A preset from a car's data sheet: every parameter filled, with provenance and derived quantities.
+    Car(car::CarArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
     /// Write an FMI 2.0 co-simulation FMU of the model with a preset (for a driving simulator).
@@ -243,6 +246,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::ExportFmu(a) => export::cmd_export_fmu(a),
         Command::Export(a) => export::cmd_export(a),
         Command::Events(a) => events::cmd_events(a),
+        Command::Car(a) => car::cmd_car(a),
     }
 }
 
