@@ -1,6 +1,7 @@
 //! Analyses over the model: closed-loop evaluation of the course, the sensitivity table, tuning,
 //! comparison with recordings, fitting and diagnosis.
 
+pub mod compare;
 pub mod diagnose;
 pub mod evaluate;
 pub mod fit;
