@@ -38,7 +38,8 @@ impl CarFits {
     /// The three metrics from the fits at `speed_kmh` and cone distance `b` (m, rounded); None
     /// per metric where there is no fit or the speed is outside the driven range.
     pub fn at(&self, b: u32, speed_kmh: f64) -> MetricsAt {
-        let inside = self.speed_range.get(&b).is_some_and(|&(lo, hi)| speed_kmh >= lo - SPEED_MARGIN_KMH && speed_kmh <= hi + SPEED_MARGIN_KMH);
+        let inside =
+            self.speed_range.get(&b).is_some_and(|&(lo, hi)| speed_kmh >= lo - SPEED_MARGIN_KMH && speed_kmh <= hi + SPEED_MARGIN_KMH);
         let read = |m: &BTreeMap<u32, Option<Vec<f64>>>| -> Option<f64> {
             let k = m.get(&b)?.as_ref()?;
             inside.then(|| poly_eval(k, speed_kmh))

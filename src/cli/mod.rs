@@ -7,6 +7,7 @@ pub mod diagnose;
 pub mod gsa;
 pub mod import;
 pub mod inputs;
+pub mod report;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -61,6 +62,10 @@ pub enum Command {
     Import(import::ImportArgs),
     /// Global sensitivity: Morris screening or Sobol indices of the metrics over parameter ranges (shardable).
     Gsa(gsa::GsaArgs),
+    /// One self-contained HTML report of a car against the model (figures, RMS tables, diagnosis, tuning, cars side by side).
+    Report(report::ReportArgs),
+    /// One view's figure as SVG, PNG or CSV (time-series, loops, metrics-vs-speed, assist-map, course).
+    Plot(report::PlotArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
 }
@@ -228,6 +233,8 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Diagnose(a) => diagnose::cmd_diagnose(a),
         Command::Import(a) => import::cmd_import(a),
         Command::Gsa(a) => gsa::cmd_gsa(a),
+        Command::Report(a) => report::cmd_report(a),
+        Command::Plot(a) => report::cmd_plot(a),
     }
 }
 

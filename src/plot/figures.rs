@@ -120,7 +120,12 @@ pub fn time_series(r: &RunTrace) -> Figure {
     let mut ang = Axes::new("steering wheel angle", time(), Quantity::new("angle", "deg"));
     ang.push(Series::line("recorded", t.clone(), rec.steer_angle_rad.iter().map(|a| a.to_degrees()).collect(), colour::RECORDED));
     if let Some(i) = r.input {
-        ang.push(Series::line("model input (smoothed 5 Hz)", i.t.clone(), i.theta.iter().map(|a| a.to_degrees()).collect(), colour::SIMULATED));
+        ang.push(Series::line(
+            "model input (smoothed 5 Hz)",
+            i.t.clone(),
+            i.theta.iter().map(|a| a.to_degrees()).collect(),
+            colour::SIMULATED,
+        ));
     }
     ang.push(window());
     fig.panels.push(ang);
@@ -193,9 +198,14 @@ pub fn loops(source: &str, recorded: Option<&LoopSignals>, simulated: Option<&Lo
             let (lo, hi) = range(&l.ay_g);
             let s = 100.0 * f.slope;
             ang.push(
-                Series::line(format!("{name} fit: {s:.3} g/100°"), vec![lo, hi], vec![(lo - f.intercept) / f.slope, (hi - f.intercept) / f.slope], c)
-                    .dashed()
-                    .width(2.0),
+                Series::line(
+                    format!("{name} fit: {s:.3} g/100°"),
+                    vec![lo, hi],
+                    vec![(lo - f.intercept) / f.slope, (hi - f.intercept) / f.slope],
+                    c,
+                )
+                .dashed()
+                .width(2.0),
             );
         }
         if let (Some(td), Some(fit)) = (&l.torque_nm, &l.torque_fit) {
@@ -287,7 +297,12 @@ fn fit_curve(metric: Metric, runs: &[CarRun], b: f64) -> Option<(Vec<f64>, Vec<f
 
 /// Cone distances present, in order.
 fn cone_distances(cars: &[CarMetrics], curves: &[CourseResult]) -> Vec<f64> {
-    let mut bs: Vec<f64> = cars.iter().flat_map(|c| c.points.iter().map(|p| p.0)).filter(|b| b.is_finite()).chain(curves.iter().map(|c| c.cone_distance_m)).collect();
+    let mut bs: Vec<f64> = cars
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.0))
+        .filter(|b| b.is_finite())
+        .chain(curves.iter().map(|c| c.cone_distance_m))
+        .collect();
     bs.sort_by(f64::total_cmp);
     bs.dedup_by(|a, b| same_b(*a, *b));
     bs
@@ -323,8 +338,11 @@ pub fn metrics_vs_speed(cars: &[CarMetrics], curves: &[CourseResult], comparison
                 }
             }
             for &b in &bs {
-                let (x, y): (Vec<f64>, Vec<f64>) =
-                    curves.iter().filter(|r| same_b(r.cone_distance_m, b)).filter_map(|r| Some((r.speed_kmh, metric.of(&r.metrics)?))).unzip();
+                let (x, y): (Vec<f64>, Vec<f64>) = curves
+                    .iter()
+                    .filter(|r| same_b(r.cone_distance_m, b))
+                    .filter_map(|r| Some((r.speed_kmh, metric.of(&r.metrics)?)))
+                    .unzip();
                 if x.len() > 1 {
                     let c = if several { colour::FIT } else { colour::cone(b) };
                     let s = Series::line(format!("model, b = {b} m"), x, y, c).width(2.0);

@@ -68,12 +68,23 @@ pub enum Marker {
 /// How a series is drawn.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Kind {
-    Line { width: f64, dash: Dash },
-    Points { marker: Marker, filled: bool, radius: f64 },
+    Line {
+        width: f64,
+        dash: Dash,
+    },
+    Points {
+        marker: Marker,
+        filled: bool,
+        radius: f64,
+    },
     /// The area between `lower` and the series' y (same x).
-    Band { lower: Vec<f64> },
+    Band {
+        lower: Vec<f64>,
+    },
     /// Vertical lines at each x (the series' y is unused).
-    VLines { width: f64 },
+    VLines {
+        width: f64,
+    },
 }
 
 /// One named series of an axes. `x` and `y` have the same length (except for `VLines`).
@@ -252,8 +263,10 @@ impl Axes {
         out.push_str(&cols.iter().map(|c| csv_field(&c.0)).collect::<Vec<_>>().join(","));
         out.push('\n');
         for r in 0..rows {
-            let cells: Vec<String> =
-                cols.iter().map(|c| c.1.get(r).copied().flatten().filter(|v| v.is_finite()).map_or(String::new(), |v| format!("{v}"))).collect();
+            let cells: Vec<String> = cols
+                .iter()
+                .map(|c| c.1.get(r).copied().flatten().filter(|v| v.is_finite()).map_or(String::new(), |v| format!("{v}")))
+                .collect();
             out.push_str(&cells.join(","));
             out.push('\n');
         }

@@ -66,7 +66,10 @@ fn panel(s: &mut String, a: &Axes, (ox, oy, w, h): (f64, f64, f64, f64), id: &st
     let sy = |y: f64| py0 + ph - (y - y0) / (y1 - y0) * ph;
     let _ = write!(s, r#"<g class="axes" data-title="{}">"#, esc(&a.title));
     let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" font-weight="bold">{}</text>"#, px0, oy + 14.0, esc(&a.title));
-    let _ = write!(s, r##"<rect x="{px0:.1}" y="{py0:.1}" width="{pw:.1}" height="{ph:.1}" fill="#fcfcfc" stroke="#999" stroke-width="0.8"/>"##);
+    let _ = write!(
+        s,
+        r##"<rect x="{px0:.1}" y="{py0:.1}" width="{pw:.1}" height="{ph:.1}" fill="#fcfcfc" stroke="#999" stroke-width="0.8"/>"##
+    );
     // Grid: thin lines, labelled lines, thick lines; labels on the labelled and thick ones.
     let gx = grid_marks(x0, x1, (x1 - x0) / pw, 70.0);
     let gy = grid_marks(y0, y1, (y1 - y0) / ph, 25.0);
@@ -86,24 +89,40 @@ fn panel(s: &mut String, a: &Axes, (ox, oy, w, h): (f64, f64, f64, f64), id: &st
     let _ = write!(s, r##"<path class="grid" d="{thin}" stroke="#ececec" stroke-width="0.6" fill="none"/>"##);
     let _ = write!(s, r##"<path class="grid" d="{bold}" stroke="#d4d4d4" stroke-width="0.9" fill="none"/>"##);
     for m in gx.iter().filter(|m| m.step >= lx) {
-        let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, sx(m.value), py0 + ph + 13.0, grid_label(m.value, lx));
+        let _ =
+            write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, sx(m.value), py0 + ph + 13.0, grid_label(m.value, lx));
     }
     for m in gy.iter().filter(|m| m.step >= ly) {
-        let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, px0 - 4.0, sy(m.value) + 3.5, grid_label(m.value, ly));
+        let _ =
+            write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, px0 - 4.0, sy(m.value) + 3.5, grid_label(m.value, ly));
     }
     if show_x_label {
-        let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, px0 + pw / 2.0, py0 + ph + 28.0, esc(&a.x.label()));
+        let _ =
+            write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, px0 + pw / 2.0, py0 + ph + 28.0, esc(&a.x.label()));
     }
     let (yl_x, yl_y) = (ox + 12.0, py0 + ph / 2.0);
-    let _ = write!(s, r#"<text x="{yl_x:.1}" y="{yl_y:.1}" text-anchor="middle" transform="rotate(-90 {yl_x:.1} {yl_y:.1})">{}</text>"#, esc(&a.y.label()));
+    let _ = write!(
+        s,
+        r#"<text x="{yl_x:.1}" y="{yl_y:.1}" text-anchor="middle" transform="rotate(-90 {yl_x:.1} {yl_y:.1})">{}</text>"#,
+        esc(&a.y.label())
+    );
     // Series, clipped to the plot area.
-    let _ = write!(s, r#"<clipPath id="{id}"><rect x="{px0:.1}" y="{py0:.1}" width="{pw:.1}" height="{ph:.1}"/></clipPath><g clip-path="url(#{id})">"#);
+    let _ = write!(
+        s,
+        r#"<clipPath id="{id}"><rect x="{px0:.1}" y="{py0:.1}" width="{pw:.1}" height="{ph:.1}"/></clipPath><g clip-path="url(#{id})">"#
+    );
     for ser in &a.series {
         series(s, ser, &sx, &sy, (py0, py0 + ph), max_points);
     }
     s.push_str("</g>");
     if let Some(note) = &a.note {
-        let _ = write!(s, r##"<text x="{:.1}" y="{:.1}" text-anchor="middle" fill="#b07a00">{}</text>"##, px0 + pw / 2.0, py0 + 16.0, esc(note));
+        let _ = write!(
+            s,
+            r##"<text x="{:.1}" y="{:.1}" text-anchor="middle" fill="#b07a00">{}</text>"##,
+            px0 + pw / 2.0,
+            py0 + 16.0,
+            esc(note)
+        );
     }
     if let Some(corner) = a.legend {
         legend(s, a, corner, (px0, py0, pw, ph));
@@ -155,10 +174,22 @@ fn series(s: &mut String, ser: &Series, sx: &dyn Fn(f64) -> f64, sy: &dyn Fn(f64
                 let (xx, yy) = (sx(x), sy(y));
                 match marker {
                     Marker::Circle => {
-                        let _ = write!(d, "M{:.1} {yy:.1}a{r:.1} {r:.1} 0 1 0 {:.1} 0a{r:.1} {r:.1} 0 1 0 {:.1} 0Z", xx - r, 2.0 * r, -2.0 * r);
+                        let _ =
+                            write!(d, "M{:.1} {yy:.1}a{r:.1} {r:.1} 0 1 0 {:.1} 0a{r:.1} {r:.1} 0 1 0 {:.1} 0Z", xx - r, 2.0 * r, -2.0 * r);
                     }
                     Marker::Cross => {
-                        let _ = write!(d, "M{:.1} {:.1}L{:.1} {:.1}M{:.1} {:.1}L{:.1} {:.1}", xx - r, yy - r, xx + r, yy + r, xx - r, yy + r, xx + r, yy - r);
+                        let _ = write!(
+                            d,
+                            "M{:.1} {:.1}L{:.1} {:.1}M{:.1} {:.1}L{:.1} {:.1}",
+                            xx - r,
+                            yy - r,
+                            xx + r,
+                            yy + r,
+                            xx - r,
+                            yy + r,
+                            xx + r,
+                            yy - r
+                        );
                     }
                     Marker::Triangle => {
                         let _ = write!(d, "M{xx:.1} {:.1}L{:.1} {:.1}L{:.1} {:.1}Z", yy - r, xx + r, yy + 0.8 * r, xx - r, yy + 0.8 * r);
@@ -169,7 +200,9 @@ fn series(s: &mut String, ser: &Series, sx: &dyn Fn(f64) -> f64, sy: &dyn Fn(f64
             let _ = write!(s, r#"<path class="series" data-series="{name}" d="{d}" fill="{fill}" stroke="{c}" stroke-width="1.5"/>"#);
         }
         Kind::Band { lower } => {
-            let idx: Vec<usize> = thinned(n.min(lower.len()), max).filter(|&i| ser.x[i].is_finite() && ser.y[i].is_finite() && lower[i].is_finite()).collect();
+            let idx: Vec<usize> = thinned(n.min(lower.len()), max)
+                .filter(|&i| ser.x[i].is_finite() && ser.y[i].is_finite() && lower[i].is_finite())
+                .collect();
             for (k, &i) in idx.iter().enumerate() {
                 let _ = write!(d, "{}{:.1} {:.1}", if k == 0 { "M" } else { "L" }, sx(ser.x[i]), sy(ser.y[i]));
             }
@@ -206,7 +239,10 @@ fn legend(s: &mut String, a: &Axes, corner: Corner, (px0, py0, pw, ph): (f64, f6
         Corner::LeftTop | Corner::RightTop => py0 + 6.0,
         _ => py0 + ph - bh - 6.0,
     };
-    let _ = write!(s, r##"<g class="legend"><rect x="{bx:.1}" y="{by:.1}" width="{bw:.1}" height="{bh:.1}" fill="white" fill-opacity="0.8" stroke="#bbb" stroke-width="0.6"/>"##);
+    let _ = write!(
+        s,
+        r##"<g class="legend"><rect x="{bx:.1}" y="{by:.1}" width="{bw:.1}" height="{bh:.1}" fill="white" fill-opacity="0.8" stroke="#bbb" stroke-width="0.6"/>"##
+    );
     for (i, e) in entries.iter().enumerate() {
         let y = by + 12.0 + i as f64 * 14.0;
         let c = rgb(e.colour);

@@ -49,7 +49,7 @@ pub fn render(r: &Report) -> String {
     let mut h = String::with_capacity(1 << 20);
     let _ = write!(
         h,
-        r#"<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1"><meta name="generator" content="SteerTune {v}"><title>{t}</title><style>{CSS}</style></head><body>"#,
+        r#"<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"/><meta name="viewport" content="width=device-width, initial-scale=1"/><meta name="generator" content="SteerTune {v}"/><title>{t}</title><style>{CSS}</style></head><body>"#,
         v = env!("CARGO_PKG_VERSION"),
         t = esc(&r.title)
     );
@@ -64,7 +64,13 @@ pub fn render(r: &Report) -> String {
     );
     car_section(&mut h, r);
     recordings_section(&mut h, r);
-    figures_section(&mut h, r, &["time-series", "residuals", "loops", "metrics-vs-speed", "assist-map", "course"], "section-figures", "The paper's figures for this car against the model");
+    figures_section(
+        &mut h,
+        r,
+        &["time-series", "residuals", "loops", "metrics-vs-speed", "assist-map", "course"],
+        "section-figures",
+        "The paper's figures for this car against the model",
+    );
     h.push_str("</section>");
     rms_section(&mut h, r);
     if let Some(d) = &r.diagnosis {
@@ -82,7 +88,12 @@ pub fn render(r: &Report) -> String {
 
 fn car_section(h: &mut String, r: &Report) {
     let p = &r.params;
-    let _ = write!(h, r#"<section id="section-car"><h2>Car and preset</h2><p><b>{}</b>: {}</p>"#, esc(&r.preset.name), esc(&r.preset.description));
+    let _ = write!(
+        h,
+        r#"<section id="section-car"><h2>Car and preset</h2><p><b>{}</b>: {}</p>"#,
+        esc(&r.preset.name),
+        esc(&r.preset.description)
+    );
     if !r.preset.provenance.is_empty() {
         h.push_str("<h3>Provenance</h3><table><tr><th>key</th><th>value</th></tr>");
         for (k, v) in &r.preset.provenance {
@@ -99,8 +110,18 @@ fn car_section(h: &mut String, r: &Report) {
     let (cf, cr) = tyre::cornering_stiffness(p);
     let (cfe, cre) = tyre::effective_cornering_stiffness(p);
     h.push_str(r#"<h3>Derived quantities</h3><table id="derived"><tr><th>quantity</th><th>front</th><th>rear</th><th>unit</th></tr>"#);
-    let _ = write!(h, "<tr><td>static axle load (eqs. 6-7)</td>{}{}<td>N</td></tr>", num("axle_load_front", fzf, 0), num("axle_load_rear", fzr, 0));
-    let _ = write!(h, "<tr><td>cornering stiffness (eq. 8)</td>{}{}<td>N/rad</td></tr>", num("cornering_stiffness_front", cf, 0), num("cornering_stiffness_rear", cr, 0));
+    let _ = write!(
+        h,
+        "<tr><td>static axle load (eqs. 6-7)</td>{}{}<td>N</td></tr>",
+        num("axle_load_front", fzf, 0),
+        num("axle_load_rear", fzr, 0)
+    );
+    let _ = write!(
+        h,
+        "<tr><td>cornering stiffness (eq. 8)</td>{}{}<td>N/rad</td></tr>",
+        num("cornering_stiffness_front", cf, 0),
+        num("cornering_stiffness_rear", cr, 0)
+    );
     let _ = write!(
         h,
         "<tr><td>cornering stiffness with axle balance</td>{}{}<td>N/rad</td></tr></table>",
@@ -130,7 +151,11 @@ fn car_section(h: &mut String, r: &Report) {
     }
     h.push_str("</table>");
     let on: Vec<&str> = EFFECTS.iter().filter(|e| e.is_on(p)).map(|e| e.name).collect();
-    let _ = write!(h, "<p>Effects beyond the paper's model switched on: <b>{}</b>.</p></section>", if on.is_empty() { "none".to_string() } else { esc(&on.join(", ")) });
+    let _ = write!(
+        h,
+        "<p>Effects beyond the paper's model switched on: <b>{}</b>.</p></section>",
+        if on.is_empty() { "none".to_string() } else { esc(&on.join(", ")) }
+    );
 }
 
 fn recordings_section(h: &mut String, r: &Report) {
@@ -142,7 +167,7 @@ fn recordings_section(h: &mut String, r: &Report) {
             (Ok(_), true) => r#"<span class="good">used</span>"#.to_string(),
             (Ok(_), false) => r#"<span class="warn">not used for the fits (see notes)</span>"#.to_string(),
         };
-        let torque = if e.rec.steer_torque_nm.is_some() { "" } else { r#"<br><span class="warn">no torque channel</span>"# };
+        let torque = if e.rec.steer_torque_nm.is_some() { "" } else { r#"<br/><span class="warn">no torque channel</span>"# };
         let _ = write!(h, "<tr>{}{}", text(&e.rec.source), opt_num(&k("cone_distance_m"), e.rec.cone_distance_m(), 0));
         match &e.metrics {
             Ok(m) => {
@@ -163,7 +188,7 @@ fn recordings_section(h: &mut String, r: &Report) {
         let meta: Vec<String> = e.rec.metadata.iter().map(|(k, v)| format!("{k}: {v}")).collect();
         let mut extra = format!(r#"<span class="small">{}</span>"#, esc(&meta.join(" · ")));
         for w in &e.warnings {
-            let _ = write!(extra, r#"<br><span class="warn">warning: {}</span>"#, esc(w));
+            let _ = write!(extra, r#"<br/><span class="warn">warning: {}</span>"#, esc(w));
         }
         let _ = write!(h, r#"<tr><td colspan="8">{extra}</td></tr>"#);
     }
@@ -178,7 +203,7 @@ fn figures_section(h: &mut String, r: &Report, kinds: &[&str], id: &str, title: 
     let _ = write!(h, r#"<section id="{id}"><h2>{}</h2>"#, esc(title));
     for (i, (kind, f)) in r.figures.iter().enumerate().filter(|(_, (k, _))| kinds.contains(k)) {
         let panel_height = match *kind {
-            "time-series" | "residuals" => 150.0,
+            "time-series" | "residuals" => 190.0,
             "loops" => 320.0,
             "course" => 260.0,
             _ => 230.0,
@@ -200,11 +225,23 @@ fn rms_section(h: &mut String, r: &Report) {
     match (&r.comparison, &r.comparison_error) {
         (Some(c), _) => {
             h.push_str(r#"<h3>Metrics, model at the car's own speeds (paper section 5.1)</h3><table id="rms-metrics"><tr><th>metric</th><th>RMS error</th><th>unit</th></tr>"#);
-            let _ = write!(h, "<tr><td>steering sensitivity</td>{}<td>g/100°</td></tr>", num("rms.steering_sensitivity", c.rms.steering_sensitivity, 4));
+            let _ = write!(
+                h,
+                "<tr><td>steering sensitivity</td>{}<td>g/100°</td></tr>",
+                num("rms.steering_sensitivity", c.rms.steering_sensitivity, 4)
+            );
             for (b, v) in &c.rms.torque_gradient {
-                let _ = write!(h, "<tr><td>torque gradient, b = {b} m</td>{}<td>Nm/g</td></tr>", num(&format!("rms.torque_gradient_b{b}"), *v, 3));
+                let _ = write!(
+                    h,
+                    "<tr><td>torque gradient, b = {b} m</td>{}<td>Nm/g</td></tr>",
+                    num(&format!("rms.torque_gradient_b{b}"), *v, 3)
+                );
             }
-            let _ = write!(h, "<tr><td>lateral acceleration range</td>{}<td>g</td></tr></table>", num("rms.lat_acc_range", c.rms.lat_acc_range, 4));
+            let _ = write!(
+                h,
+                "<tr><td>lateral acceleration range</td>{}<td>g</td></tr></table>",
+                num("rms.lat_acc_range", c.rms.lat_acc_range, 4)
+            );
             h.push_str(r#"<table id="runs-vs-model"><tr><th>run</th><th>b (m)</th><th>speed (km/h)</th><th>SS car</th><th>SS model</th><th>TG car</th><th>TG model</th><th>range car</th><th>range model</th></tr>"#);
             for (i, rc) in c.runs.iter().enumerate() {
                 let (a, s) = (&rc.run.metrics, &rc.simulated.metrics);

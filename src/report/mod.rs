@@ -140,7 +140,13 @@ pub fn car_metrics(car: &str, recs: &[Recording]) -> (CarMetrics, Vec<String>) {
 }
 
 /// Run the library over one car's recordings (and other cars' for the side-by-side section).
-pub fn build(preset: &Preset, params: &Params, car_recs: Vec<LoadReport>, others: Vec<(String, Vec<LoadReport>)>, opt: &ReportOptions) -> Result<Report, String> {
+pub fn build(
+    preset: &Preset,
+    params: &Params,
+    car_recs: Vec<LoadReport>,
+    others: Vec<(String, Vec<LoadReport>)>,
+    opt: &ReportOptions,
+) -> Result<Report, String> {
     if car_recs.is_empty() {
         return Err("the report needs at least one recording of the car".into());
     }
@@ -250,10 +256,101 @@ pub fn build(preset: &Preset, params: &Params, car_recs: Vec<LoadReport>, others
 fn pick_run(recs: &[RecordingEntry], wanted: Option<&str>) -> Result<usize, String> {
     if let Some(w) = wanted {
         return recs.iter().position(|r| r.rec.source.contains(w)).ok_or_else(|| {
-            format!("--run {w}: no recording of the car has that in its name (have: {})", recs.iter().map(|r| r.rec.source.as_str()).collect::<Vec<_>>().join(", "))
+            format!(
+                "--run {w}: no recording of the car has that in its name (have: {})",
+                recs.iter().map(|r| r.rec.source.as_str()).collect::<Vec<_>>().join(", ")
+            )
         });
     }
     // Shortest cone distance, then highest mean speed.
-    let key = |r: &RecordingEntry| (r.rec.cone_distance_m().unwrap_or(f64::INFINITY), -r.metrics.as_ref().map_or(f64::NEG_INFINITY, |m| m.mean_speed_kmh));
+    let key = |r: &RecordingEntry| {
+        (r.rec.cone_distance_m().unwrap_or(f64::INFINITY), -r.metrics.as_ref().map_or(f64::NEG_INFINITY, |m| m.mean_speed_kmh))
+    };
     Ok((0..recs.len()).min_by(|&a, &b| key(&recs[a]).partial_cmp(&key(&recs[b])).unwrap_or(std::cmp::Ordering::Equal)).unwrap_or(0))
+}
+
+/// The views `steertune plot` draws (the window's plot views).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlotView {
+    TimeSeries,
+    Loops,
+    MetricsVsSpeed,
+    AssistMap,
+    Course,
+}
+
+impl PlotView {
+    pub const ALL: [PlotView; 5] = [PlotView::TimeSeries, PlotView::Loops, PlotView::MetricsVsSpeed, PlotView::AssistMap, PlotView::Course];
+    pub fn name(self) -> &'static str {
+        match self {
+            PlotView::TimeSeries => "time-series",
+            PlotView::Loops => "loops",
+            PlotView::MetricsVsSpeed => "metrics-vs-speed",
+            PlotView::AssistMap => "assist-map",
+            PlotView::Course => "course",
+        }
+    }
+    pub fn parse(s: &str) -> Result<PlotView, String> {
+        PlotView::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| format!("--view {s}: unknown view (known: {})", PlotView::ALL.map(|v| v.name()).join(", ")))
+    }
+}
+
+/// One view's figure for `params` and recordings (several cars side by side in metrics vs speed),
+/// computing only what that view needs. `run` picks the run as [`ReportOptions::run`] does.
+pub fn view_figure(view: PlotView, preset: &Preset, params: &Params, recs: &[Recording], run: Option<&str>) -> Result<Figure, String> {
+    let model = Model::new(params).map_err(|e| e.to_string())?;
+    let cfg = SimConfig::default();
+    let needs_runs = !matches!(view, PlotView::AssistMap);
+    if needs_runs && recs.is_empty() {
+        return Err(format!("--view {} needs recordings", view.name()));
+    }
+    let entries: Vec<RecordingEntry> = recs
+        .iter()
+        .map(|r| RecordingEntry {
+            rec: r.clone(),
+            warnings: Vec::new(),
+            metrics: metrics::of_recording(r).map_err(|e| e.to_string()),
+            rms: None,
+            used: true,
+        })
+        .collect();
+    let shown = if recs.is_empty() { 0 } else { pick_run(&entries, run)? };
+    Ok(match view {
+        PlotView::AssistMap => figures::assist_map(params, Some((&format!("preset {}", preset.name), &preset.params))),
+        PlotView::TimeSeries | PlotView::Loops => {
+            let rec = &recs[shown];
+            let r = replay(&model, rec)?;
+            if view == PlotView::TimeSeries {
+                figures::time_series(&RunTrace { rec, replay: Some(&r.run), input: Some(&r.input), residual: Some(&r.residual) })
+            } else {
+                let rl = metrics::loops_of_recording(rec).ok();
+                let sl = metrics::loops_of_replay(rec, &r.run).ok();
+                figures::loops(&rec.source, rl.as_ref(), sl.as_ref())
+            }
+        }
+        PlotView::Course => {
+            let rec = &recs[shown];
+            let course = Course::new(rec.cone_offset_m().unwrap_or(3.0), rec.cone_distance_m().unwrap_or(35.0));
+            let speed = entries[shown].metrics.as_ref().map(|m| m.mean_speed_kmh).map_err(|e| e.clone())?;
+            let (res, run) = evaluate_course(params, &course, speed, &cfg)?;
+            figures::course(&course, Some((&res, &run)))
+        }
+        PlotView::MetricsVsSpeed => {
+            let loaded: Vec<LoadReport> =
+                recs.iter().map(|r| LoadReport { recording: r.clone(), warnings: Vec::new(), skipped_rows: 0 }).collect();
+            let cars: Vec<CarMetrics> = by_car(loaded)
+                .into_iter()
+                .map(|(car, l)| car_metrics(&car, &l.into_iter().map(|l| l.recording).collect::<Vec<_>>()).0)
+                .collect();
+            let mut bs: Vec<f64> = recs.iter().filter_map(|r| r.cone_distance_m()).collect();
+            bs.sort_by(f64::total_cmp);
+            bs.dedup_by(|a, b| (*a - *b).abs() < 0.5);
+            let curves = evaluate_grid(params, 3.0, &bs, &CURVE_SPEEDS_KMH, &cfg)?;
+            let comparison = if cars.len() == 1 { tune::compare(params, &cars[0].runs, &cfg).ok() } else { None };
+            figures::metrics_vs_speed_figure(&cars, &curves, comparison.as_ref())
+        }
+    })
 }

@@ -1,0 +1,189 @@
+//! `steertune report` (one self-contained HTML review document of a car) and `steertune plot`
+//! (one view's figure as SVG, PNG or CSV, for scripts).
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use crate::data::{self, LoadReport, Recording};
+use crate::plot::svg::{self, SvgOptions};
+use crate::report::{self, PlotView, ReportOptions};
+
+use super::{build_params, ModelArgs};
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Recordings of the car (files or folders, searched recursively for .csv/.txt/.tsv).
+    #[arg(required = true)]
+    pub recordings: Vec<PathBuf>,
+    /// Other cars' recordings (files or folders) to compare side by side (paper Fig. 4); cars are
+    /// told apart by their `car` metadata. Recordings of several cars in REC also compare.
+    #[arg(long, num_args = 1.., value_name = "REC")]
+    pub compare: Vec<PathBuf>,
+    /// The car the report is about when REC holds several (default: the first recording's).
+    #[arg(long)]
+    pub car: Option<String>,
+    /// Add the diagnosis: which physical effect the model is missing (takes a while).
+    #[arg(long)]
+    pub diagnose: bool,
+    /// Add N guided tuning steps (Sim nominal -> A -> B ...) with their RMS errors.
+    #[arg(long, default_value_t = 0)]
+    pub tune_steps: usize,
+    #[arg(long)]
+    pub title: Option<String>,
+    /// The run the time series and loops show (part of its file name).
+    #[arg(long)]
+    pub run: Option<String>,
+    /// The HTML file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct PlotArgs {
+    /// time-series, loops, metrics-vs-speed, assist-map or course.
+    #[arg(long)]
+    pub view: String,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Recordings (files or folders); several cars side by side in metrics-vs-speed.
+    pub recordings: Vec<PathBuf>,
+    /// The run time-series, loops and course show (part of its file name).
+    #[arg(long)]
+    pub run: Option<String>,
+    /// Output: .svg, .png (2x the SVG's size unless --scale) or .csv (the plotted data).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// PNG scale factor.
+    #[arg(long, default_value_t = 2.0)]
+    pub scale: f32,
+    /// Width of the drawing, px.
+    #[arg(long, default_value_t = 900.0)]
+    pub width: f64,
+}
+
+const RECORDING_EXTENSIONS: [&str; 3] = ["csv", "txt", "tsv"];
+
+/// Files of `paths`, folders searched recursively (sorted).
+fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), String> {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(|e| format!("{}: cannot read the folder: {e}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                walk(&p, out)?;
+            } else if p
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| RECORDING_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+            {
+                out.push(p);
+            }
+        }
+        Ok(())
+    }
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let before = out.len();
+            walk(p, &mut out)?;
+            if out.len() == before {
+                return Err(format!("{}: the folder holds no recording (.csv, .txt or .tsv)", p.display()));
+            }
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+fn load_all(paths: &[PathBuf]) -> Result<Vec<LoadReport>, String> {
+    expand(paths)?.iter().map(|p| data::read_recording(p).map_err(|e| e.to_string())).collect()
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    data::atomic_write(path, bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+pub fn cmd_report(a: ReportArgs) -> Result<(), String> {
+    let (preset, params) = build_params(&a.model)?;
+    let mut cars = report::by_car(load_all(&a.recordings)?);
+    let main = match &a.car {
+        Some(name) => cars.iter().position(|(c, _)| c == name).ok_or_else(|| {
+            format!("--car {name}: no recording of that car (have: {})", cars.iter().map(|c| c.0.as_str()).collect::<Vec<_>>().join(", "))
+        })?,
+        None => 0,
+    };
+    let (_, car_recs) = cars.remove(main);
+    let mut others = cars;
+    for (car, recs) in report::by_car(load_all(&a.compare)?) {
+        match others.iter_mut().find(|(c, _)| *c == car) {
+            Some((_, v)) => v.extend(recs),
+            None => others.push((car, recs)),
+        }
+    }
+    let opt = ReportOptions { title: a.title, diagnose: a.diagnose, tune_steps: a.tune_steps, run: a.run };
+    let r = report::build(&preset, &params, car_recs, others, &opt)?;
+    let html = report::html::render(&r);
+    write(&a.out, html.as_bytes())?;
+    println!(
+        "wrote {} ({:.0} kB): {} recording(s) of {}, {} figure(s){}{}{}",
+        a.out.display(),
+        html.len() as f64 / 1024.0,
+        r.recordings.len(),
+        r.car,
+        r.figures.len(),
+        if r.diagnosis.is_some() { ", diagnosis" } else { "" },
+        if r.tuning.is_some() { ", tuning steps" } else { "" },
+        if r.compare.len() > 1 { format!(", {} cars side by side", r.compare.len()) } else { String::new() },
+    );
+    Ok(())
+}
+
+pub fn cmd_plot(a: PlotArgs) -> Result<(), String> {
+    let view = PlotView::parse(&a.view)?;
+    let (preset, params) = build_params(&a.model)?;
+    let recs: Vec<Recording> = load_all(&a.recordings)?
+        .into_iter()
+        .map(|l| {
+            for w in &l.warnings {
+                eprintln!("warning: {w}");
+            }
+            l.recording
+        })
+        .collect();
+    let fig = report::view_figure(view, &preset, &params, &recs, a.run.as_deref())?;
+    let ext = a.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
+    let panel_height = match view {
+        PlotView::TimeSeries => 170.0,
+        PlotView::Loops => 380.0,
+        _ => 260.0,
+    };
+    let svg_text = || svg::render(&fig, &SvgOptions { width: a.width, panel_height, ..SvgOptions::default() });
+    match ext.as_str() {
+        "svg" => write(&a.out, svg_text().as_bytes())?,
+        "csv" => write(&a.out, fig.csv().as_bytes())?,
+        "png" => write(&a.out, &png(&svg_text(), a.scale)?)?,
+        _ => return Err(format!("--out {}: the file must end in .svg, .png or .csv", a.out.display())),
+    }
+    println!("wrote {} ({} {}, {} panel(s))", a.out.display(), fig.number, fig.title, fig.panels.len());
+    Ok(())
+}
+
+#[cfg(feature = "png")]
+fn png(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
+    if !(scale.is_finite() && scale > 0.0 && scale <= 8.0) {
+        return Err(format!("--scale {scale}: must be above 0 and at most 8"));
+    }
+    crate::plot::png::render(svg, scale)
+}
+
+#[cfg(not(feature = "png"))]
+fn png(_: &str, _: f32) -> Result<Vec<u8>, String> {
+    Err("this steertune was built without PNG export (cargo feature `png`); write .svg, or rebuild with default features".into())
+}
