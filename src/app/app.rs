@@ -173,6 +173,9 @@ pub struct App {
     pub gsa: views::gsa::State,
     pub tuning: views::tuning::State,
     pub diagnose: views::diagnose::State,
+    /// A plot export waiting for its file name, and a report being written (file, job).
+    pub export: Option<super::export::ExportRequest>,
+    pub report_task: Option<(PathBuf, super::jobs::Task<usize>)>,
     pub(super) jobs: Jobs,
     loading: Vec<Receiver<LoadOutcome>>,
     config: AppConfig,
@@ -208,6 +211,8 @@ impl App {
             gsa: Default::default(),
             tuning: Default::default(),
             diagnose: Default::default(),
+            export: None,
+            report_task: None,
             jobs: Jobs::start(),
             loading: Vec::new(),
             replay_key: None,
@@ -347,6 +352,7 @@ impl App {
             || self.tuning.running()
             || self.diagnose.running()
             || self.signal_queue.iter().any(|p| p.busy())
+            || self.report_task.is_some()
     }
 
     pub fn loading(&self) -> bool {
@@ -447,6 +453,8 @@ impl App {
             Purpose::ExportFlatTable => self.export_flat_to(&first),
             Purpose::ExportSensitivityCsv => views::sensitivity::export_csv(self, &first),
             Purpose::ExportStepPreset => views::tuning::export_step(self, &first),
+            Purpose::ExportPlotSvg | Purpose::ExportPlotPng | Purpose::ExportPlotCsv => super::export::export_to(self, &first),
+            Purpose::ExportReport => super::export::report_to(self, &first),
         }
     }
 
@@ -670,6 +678,7 @@ impl App {
             self.waker_set = true;
         }
         self.poll_background();
+        super::export::poll_report(self);
         self.handle_drops(&ctx);
         self.shortcuts(&ctx);
 

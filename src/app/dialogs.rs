@@ -21,6 +21,12 @@ pub enum Purpose {
     ExportSensitivityCsv,
     /// The chosen tuning step as a preset.
     ExportStepPreset,
+    /// One plot as SVG, PNG or its visible data as CSV.
+    ExportPlotSvg,
+    ExportPlotPng,
+    ExportPlotCsv,
+    /// The HTML report of the active car.
+    ExportReport,
 }
 
 impl Purpose {
@@ -34,6 +40,10 @@ impl Purpose {
             Purpose::ExportFlatTable => "Export flat parameter table (CSV)",
             Purpose::ExportSensitivityCsv => "Export the sensitivity table (CSV)",
             Purpose::ExportStepPreset => "Export the tuning step as a preset",
+            Purpose::ExportPlotSvg => "Save the plot as SVG",
+            Purpose::ExportPlotPng => "Save the plot as PNG",
+            Purpose::ExportPlotCsv => "Export the visible data as CSV",
+            Purpose::ExportReport => "Export the report (HTML)",
         }
     }
 
@@ -41,9 +51,14 @@ impl Purpose {
         match self {
             Purpose::OpenRecordings | Purpose::OpenFolder | Purpose::OpenPreset => "Open path",
             Purpose::SavePresetAs => "Save to path",
-            Purpose::ExportPresetJson | Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv | Purpose::ExportStepPreset => {
-                "Export to path"
-            }
+            Purpose::ExportPresetJson
+            | Purpose::ExportFlatTable
+            | Purpose::ExportSensitivityCsv
+            | Purpose::ExportStepPreset
+            | Purpose::ExportPlotSvg
+            | Purpose::ExportPlotPng
+            | Purpose::ExportPlotCsv
+            | Purpose::ExportReport => "Export to path",
         }
     }
 
@@ -119,7 +134,10 @@ impl Dialogs {
                 Purpose::SavePresetAs | Purpose::ExportPresetJson | Purpose::ExportStepPreset => {
                     d.add_filter("SteerTune preset", &["json"]).set_file_name(name).save_file().into_iter().collect()
                 }
-                Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv => {
+                Purpose::ExportPlotSvg => d.add_filter("SVG", &["svg"]).set_file_name(name).save_file().into_iter().collect(),
+                Purpose::ExportPlotPng => d.add_filter("PNG", &["png"]).set_file_name(name).save_file().into_iter().collect(),
+                Purpose::ExportReport => d.add_filter("HTML", &["html"]).set_file_name(name).save_file().into_iter().collect(),
+                Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv | Purpose::ExportPlotCsv => {
                     d.add_filter("CSV", &["csv"]).set_file_name(name).save_file().into_iter().collect()
                 }
             };

@@ -104,37 +104,9 @@ pub struct RunSim {
     pub residual: FilteredResidual,
 }
 
-/// The residual recorded - simulated of a replay, 2 Hz filtered as the RMS errors are, with the
-/// indices of its largest misfits: computed once here, not in every frame that draws it.
-#[derive(Clone, Debug)]
-pub struct FilteredResidual {
-    /// g.
-    pub lat_acc_g: Vec<f64>,
-    /// Nm; None without a torque channel.
-    pub torque_nm: Option<Vec<f64>>,
-    pub worst_lat_acc: Vec<usize>,
-    pub worst_torque: Vec<usize>,
-}
-
-/// Misfits marked per signal.
-pub const MISFIT_MARKS: usize = 3;
-
-impl FilteredResidual {
-    fn of(rec: &Recording, replay: &ReplayRun) -> Self {
-        let t = &rec.time_s;
-        let fs = 1.0 / crate::signal::median_step(t).unwrap_or(0.01);
-        let filtered = |r: Vec<f64>| crate::signal::lowpass_zero_phase(&r, fs, metrics::METRIC_FILTER_HZ).unwrap_or(r);
-        let lat_acc_g = filtered(rec.lat_acc_mps2.iter().zip(&replay.lat_acc).map(|(r, s)| (r - s) / crate::model::G).collect());
-        let torque_nm = rec.steer_torque_nm.as_ref().map(|td| filtered(td.iter().zip(&replay.torque).map(|(r, s)| r - s).collect()));
-        let worst = |r: &[f64]| crate::analysis::residual::largest(t, r, MISFIT_MARKS, 1.0);
-        FilteredResidual {
-            worst_lat_acc: worst(&lat_acc_g),
-            worst_torque: torque_nm.as_deref().map(worst).unwrap_or_default(),
-            lat_acc_g,
-            torque_nm,
-        }
-    }
-}
+/// The residual recorded - simulated of a replay, 2 Hz filtered, with its largest misfits:
+/// computed once here, not in every frame that draws it (the library's, which the report uses too).
+pub use crate::plot::figures::FilteredResidual;
 
 pub struct ReplayReply {
     pub gen: u64,

@@ -21,6 +21,7 @@
 mod app;
 mod demo;
 mod dialogs;
+mod export;
 mod jobs;
 mod loading;
 mod mapping;

@@ -1,5 +1,7 @@
 //! Shared plot conventions: one colour for the measured car, one for the model, and helpers that
-//! every view uses so they read alike.
+//! every view uses so they read alike; [`show`] draws one axes of the library's plot description
+//! (`crate::plot`, the same one the SVG export and the report draw) with a context menu to save
+//! it as SVG or PNG or its visible data as CSV.
 
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{Legend, Line, PlotPoints, Points};
@@ -86,8 +88,7 @@ pub fn nice_x(plot: egui_plot::Plot<'_>) -> egui_plot::Plot<'_> {
 }
 
 fn nice_label(m: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
-    let decimals = (-m.step_size.log10().floor()).max(0.0) as usize;
-    format!("{:.*}", decimals, m.value)
+    crate::plot::grid_label(m.value, m.step_size)
 }
 
 /// Grid lines at 1-2-5 steps (0.1, 0.2, 0.5, 1, ...) instead of egui_plot's powers of ten, so a
@@ -98,34 +99,14 @@ pub fn nice_grid(input: egui_plot::GridInput) -> Vec<egui_plot::GridMark> {
     nice_marks(input, 25.0)
 }
 
-/// `nice_grid` with the labelled level at least `label_points` apart.
+/// `nice_grid` with the labelled level at least `label_points` apart: the library's 1-2-5 rule
+/// (`plot::grid_marks`, also what the SVG export draws); `base_step_size` is the span of 8 points.
 fn nice_marks(input: egui_plot::GridInput, label_points: f64) -> Vec<egui_plot::GridMark> {
-    let base = input.base_step_size.abs();
-    if !(base.is_finite() && base > 0.0) {
-        return Vec::new();
-    }
-    // The smallest number of the 1-2-5 sequence at or above x.
-    let nice = |x: f64| {
-        let decade = 10f64.powf(x.log10().floor());
-        [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * decade).find(|v| *v >= x * (1.0 - 1e-9)).unwrap_or(10.0 * decade)
-    };
-    // base_step_size is the value span of 8 points (egui_plot's minimum line spacing).
-    let fine = nice(base);
-    let label = nice(base * label_points / 8.0);
-    let coarse = nice(label * 4.0);
     let (lo, hi) = input.bounds;
-    if (hi - lo) / fine > 10_000.0 {
-        return Vec::new();
-    }
-    let mut marks: Vec<egui_plot::GridMark> = Vec::new();
-    for step in [fine, label, coarse] {
-        let (first, last) = ((lo / step).ceil() as i64, (hi / step).floor() as i64);
-        marks.extend((first..=last).map(|i| egui_plot::GridMark { value: i as f64 * step, step_size: step }));
-    }
-    // One mark per value, with the largest step it belongs to (that decides label and thickness).
-    marks.sort_by(|a, b| a.value.total_cmp(&b.value).then(b.step_size.total_cmp(&a.step_size)));
-    marks.dedup_by(|later, kept| (later.value - kept.value).abs() < 0.1 * fine);
-    marks
+    crate::plot::grid_marks(lo, hi, input.base_step_size / 8.0, label_points)
+        .into_iter()
+        .map(|m| egui_plot::GridMark { value: m.value, step_size: m.step })
+        .collect()
 }
 
 #[cfg(test)]

@@ -93,6 +93,11 @@ impl App {
                     self.dialogs.request(Purpose::ExportFlatTable, &format!("{}-table.csv", self.base.preset.name));
                     ui.close();
                 }
+                if ui.button("Report…").on_hover_text("one self-contained HTML file: the active car against the model, every figure, the RMS tables, other loaded cars side by side").clicked() {
+                    let car = self.active_car().unwrap_or_else(|| "report".into());
+                    self.dialogs.request(Purpose::ExportReport, &format!("{car}-report.html"));
+                    ui.close();
+                }
             });
             ui.separator();
             if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {

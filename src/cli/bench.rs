@@ -120,6 +120,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         m.extend(diagnose::bench_figures()?);
         m.extend(super::bench_mdf4::bench_figures()?);
         m.extend(super::gsa::bench_figures()?);
+        m.extend(super::report::bench_figures()?);
         if let Value::Object(c) = can {
             m.extend(c);
         }

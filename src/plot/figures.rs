@@ -214,12 +214,45 @@ pub fn loops(source: &str, recorded: Option<&LoopSignals>, simulated: Option<&Lo
             tq.push(Series::line(format!("{name} fit: {:.2} Nm/g", fit.slope), x, y, c).dashed().width(2.0));
         }
     }
+    if let (Some(r), Some(s)) = (recorded, simulated) {
+        misfits(&mut ang, (&r.ay_g, Some(&r.theta_deg)), (&s.ay_g, Some(&s.theta_deg)));
+        misfits(&mut tq, (&r.ay_g, r.torque_nm.as_deref()), (&s.ay_g, s.torque_nm.as_deref()));
+    }
     if recorded.is_some_and(|l| l.torque_nm.is_none()) {
         tq.note = Some("no torque channel: the model's loop only".into());
     }
     fig.panels.push(ang);
     fig.panels.push(tq);
     fig
+}
+
+/// Mark where the car's loop and the model's differ most at the same instant (the distance in
+/// units of each loop's own span, so ay and the other axis weigh alike): crosses on the car's
+/// loop joined to the model's point by a red segment. Needs both loops on the same samples (a
+/// replay of the run always is).
+fn misfits(a: &mut Axes, rec: (&[f64], Option<&[f64]>), sim: (&[f64], Option<&[f64]>)) {
+    let ((rx, Some(ry)), (sx, Some(sy))) = (rec, sim) else { return };
+    let n = rx.len();
+    if n == 0 || sx.len() != n || ry.len() != n || sy.len() != n {
+        return;
+    }
+    let span = |v: &[f64]| {
+        let (lo, hi) = range(v);
+        (hi - lo).max(1e-9)
+    };
+    let (kx, ky) = (span(rx), span(ry));
+    let d: Vec<f64> = (0..n).map(|i| ((rx[i] - sx[i]) / kx).hypot((ry[i] - sy[i]) / ky)).collect();
+    // Samples are one per time step: a gap of 50 keeps the marks on different parts of the loop.
+    let idx: Vec<f64> = (0..n).map(|i| i as f64).collect();
+    let worst = crate::analysis::residual::largest(&idx, &d, MISFIT_MARKS, 50.0);
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for &i in &worst {
+        x.extend([rx[i], sx[i], f64::NAN]);
+        y.extend([ry[i], sy[i], f64::NAN]);
+    }
+    a.push(Series { legend: false, ..Series::line("misfit", x, y, colour::ERROR) });
+    let (x, y): (Vec<f64>, Vec<f64>) = worst.iter().map(|&i| (rx[i], ry[i])).unzip();
+    a.push(Series::points("largest misfit", x, y, colour::ERROR, Marker::Cross, false).radius(7.0));
 }
 
 fn fit_line(f: &LineFit, x: &[f64]) -> (Vec<f64>, Vec<f64>) {

@@ -185,11 +185,22 @@ pub struct Axes {
     pub legend: Option<Corner>,
     /// A sentence shown in place of missing data ("no torque channel: ...").
     pub note: Option<String>,
+    /// Fixed `[x0, x1, y0, y1]` instead of the data bounds (a zoomed plot saved as it is seen).
+    pub view: Option<[f64; 4]>,
 }
 
 impl Axes {
     pub fn new(title: impl Into<String>, x: Quantity, y: Quantity) -> Self {
-        Axes { title: title.into(), x, y, series: Vec::new(), include_y: Vec::new(), legend: Some(Corner::RightTop), note: None }
+        Axes {
+            title: title.into(),
+            x,
+            y,
+            series: Vec::new(),
+            include_y: Vec::new(),
+            legend: Some(Corner::RightTop),
+            note: None,
+            view: None,
+        }
     }
 
     pub fn push(&mut self, s: Series) {
@@ -199,6 +210,9 @@ impl Axes {
     /// Data bounds `(x0, x1, y0, y1)` over every series and `include_y`, widened where empty so
     /// a renderer never divides by zero; 5 % margins on y.
     pub fn bounds(&self) -> (f64, f64, f64, f64) {
+        if let Some([x0, x1, y0, y1]) = self.view.filter(|v| v.iter().all(|x| x.is_finite()) && v[1] > v[0] && v[3] > v[2]) {
+            return (x0, x1, y0, y1);
+        }
         let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         for s in &self.series {
             for &x in s.x.iter().filter(|v| v.is_finite()) {
@@ -271,6 +285,13 @@ impl Axes {
             out.push('\n');
         }
         out
+    }
+
+    /// A figure of this axes alone (one plot of the window saved on its own).
+    pub fn alone(&self, number: &str) -> Figure {
+        let mut f = Figure::new(number, self.title.clone());
+        f.panels.push(self.clone());
+        f
     }
 
     /// Number of data series (what a legend or an export counts).

@@ -1,0 +1,118 @@
+//! The window's exports and the cars side by side, driven headless (egui_kittest): a plot's
+//! context menu saves its visible data as CSV (zoomed: only the visible range) and the plot as
+//! SVG; the metrics-vs-speed view shows the five demo cars at once with their table.
+#![cfg(feature = "gui")]
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use steertune::app::egui;
+use steertune::app::views::metrics_speed::ALL_CARS;
+use steertune::app::{App, AppConfig, View};
+
+fn harness(app: App) -> Harness<'static, App> {
+    Harness::builder().with_size(egui::vec2(1500.0, 1400.0)).build_ui_state(|ui, app: &mut App| app.show(ui), app)
+}
+
+fn settle(h: &mut Harness<'_, App>) {
+    let t0 = Instant::now();
+    let mut quiet = 0;
+    while quiet < 3 {
+        h.step();
+        if h.state().busy() {
+            quiet = 0;
+            std::thread::sleep(Duration::from_millis(5));
+        } else {
+            quiet += 1;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "background work did not finish");
+    }
+}
+
+/// Right-click inside the plot under the label `title`, pick `entry`, type `path` in the path bar
+/// (native dialogs are off headless).
+fn export_plot(h: &mut Harness<'_, App>, title: &str, entry: &str, path: &Path, zoom: Option<f32>) {
+    let r = h.get_by_label(title).rect();
+    let pos = egui::pos2(r.left() + 300.0, r.bottom() + 40.0);
+    h.event(egui::Event::PointerMoved(pos));
+    h.step();
+    if let Some(z) = zoom {
+        h.event(egui::Event::Zoom(z));
+        h.step();
+        h.step();
+    }
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton { pos, button: egui::PointerButton::Secondary, pressed, modifiers: Default::default() });
+    }
+    h.step();
+    h.step();
+    h.get_by_label(entry).click();
+    h.step();
+    h.step();
+    h.get_by_label("path").focus();
+    h.step();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.step();
+    h.get_by_label("path").type_text(&path.display().to_string());
+    h.step();
+    h.get_by_label("Export to path").click();
+    h.step();
+}
+
+#[test]
+fn a_plot_exports_its_visible_data_as_csv_and_itself_as_svg() {
+    let mut h = harness(App::new(AppConfig::headless(None)));
+    settle(&mut h);
+    h.get_by_label(View::TimeSeries.label()).click();
+    settle(&mut h);
+    let dir = tempfile::tempdir().unwrap();
+    let (id, run_t) = {
+        let run = h.state().selected_run().expect("the demo selects a run");
+        (run.id, run.rec.time_s.clone())
+    };
+    assert!(matches!(h.state().sim_of(id), Some(Ok(_))));
+    let full = dir.path().join("full.csv");
+    export_plot(&mut h, "lateral acceleration (g)", "Export visible data as CSV…", &full, None);
+    let zoomed = dir.path().join("zoomed.csv");
+    export_plot(&mut h, "lateral acceleration (g)", "Export visible data as CSV…", &zoomed, Some(4.0));
+    let times = |p: &Path| -> Vec<f64> {
+        let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}; notices {:?}", p.display(), h.state().notices.len()));
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("time (s),recorded: ay (g),simulated: ay (g),largest misfit: time (s),largest misfit: ay (g)"));
+        lines.filter_map(|l| l.split(',').next()?.parse().ok()).collect()
+    };
+    let (tf, tz) = (times(&full), times(&zoomed));
+    // Unzoomed the whole run is visible; zoomed 4x only about a quarter of it, one contiguous span.
+    assert_eq!(tf.len(), run_t.len());
+    assert!(tz.len() < run_t.len() / 2 && tz.len() > run_t.len() / 8, "{} of {} samples", tz.len(), run_t.len());
+    let i0 = run_t.iter().position(|&t| t == tz[0]).unwrap();
+    assert_eq!(&run_t[i0..i0 + tz.len()], &tz[..], "the visible samples, in order, none skipped");
+
+    let svg = dir.path().join("torque.svg");
+    export_plot(&mut h, "steering torque (Nm)", "Save as SVG…", &svg, None);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    let series = doc.descendants().filter(|n| n.attribute("class") == Some("series")).count();
+    // Recorded, simulated, the misfit crosses, the window lines.
+    assert_eq!(series, 4, "{text:.300}");
+    assert!(doc.descendants().any(|n| n.text() == Some("Td (Nm)")));
+}
+
+#[test]
+fn the_five_demo_cars_side_by_side_in_metrics_vs_speed() {
+    let mut h = harness(App::new(AppConfig::headless(None)));
+    settle(&mut h);
+    h.get_by_label(View::MetricsVsSpeed.label()).click();
+    settle(&mut h);
+    assert!(h.query_by_label_contains("metrics at common speeds").is_none());
+    h.get_by_label(ALL_CARS).click();
+    settle(&mut h);
+    assert!(h.query_by_label_contains("5 cars").is_some());
+    assert!(h.query_by_label_contains("metrics at common speeds").is_some());
+    // Every demo car appears in the table (its name as a row label).
+    for car in h.state().runs.cars() {
+        assert!(h.query_all_by_label(&car).next().is_some(), "{car} in the table");
+    }
+}
