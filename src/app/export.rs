@@ -91,11 +91,17 @@ fn thinned(x: &[f64], y: &[f64]) -> Vec<[f64; 2]> {
 pub fn draw(p: &mut egui_plot::PlotUi, a: &Axes) {
     for s in &a.series {
         let c = colour(s.colour);
+        // Unnamed items stay out of egui's legend.
+        let name = if s.legend { s.name.as_str() } else { "" };
         match &s.kind {
             Kind::Line { width, dash } => {
                 let pts = thinned(&s.x, &s.y);
+                if pts.is_empty() && s.legend {
+                    // A key series (legend entry only): an empty line still gets its legend entry.
+                    p.line(Line::new(name, PlotPoints::default()).color(c).width(*width as f32));
+                }
                 for piece in pts.split(|q| !(q[0].is_finite() && q[1].is_finite())).filter(|q| !q.is_empty()) {
-                    let mut l = Line::new(s.name.clone(), PlotPoints::from(piece.to_vec())).color(c).width(*width as f32);
+                    let mut l = Line::new(name, PlotPoints::from(piece.to_vec())).color(c).width(*width as f32);
                     if *dash == Dash::Dashed {
                         l = l.style(LineStyle::dashed_loose());
                     }
@@ -108,11 +114,11 @@ pub fn draw(p: &mut egui_plot::PlotUi, a: &Axes) {
                     Marker::Cross => MarkerShape::Cross,
                     Marker::Triangle => MarkerShape::Up,
                 };
-                p.points(Points::new(s.name.clone(), thinned(&s.x, &s.y)).color(c).filled(*filled).radius(*radius as f32).shape(shape));
+                p.points(Points::new(name, thinned(&s.x, &s.y)).color(c).filled(*filled).radius(*radius as f32).shape(shape));
             }
             Kind::Band { lower } => {
                 let n = s.x.len().min(s.y.len()).min(lower.len());
-                p.add(FilledArea::new(s.name.clone(), &s.x[..n], &lower[..n], &s.y[..n]).fill_color(c.gamma_multiply(0.25)));
+                p.add(FilledArea::new(name, &s.x[..n], &lower[..n], &s.y[..n]).fill_color(c.gamma_multiply(0.25)));
             }
             Kind::VLines { width } => {
                 for &x in &s.x {

@@ -356,17 +356,23 @@ pub fn metrics_vs_speed(cars: &[CarMetrics], curves: &[CourseResult], comparison
             a.include_y = vec![0.0];
             a.legend = if metric == Metric::Sensitivity { Some(Corner::LeftTop) } else { None };
             for (ci, car) in cars.iter().enumerate() {
+                // Several cars: one legend entry per car (an empty key series), not one per series.
+                if several {
+                    a.push(Series::line(car.car.clone(), Vec::new(), Vec::new(), colour::car(ci)).width(2.0));
+                }
                 for &b in &bs {
                     let c = if several { colour::car(ci) } else { colour::cone(b) };
                     let who = if several { format!("{}, b = {b} m", car.car) } else { format!("b = {b} m") };
                     let (x, y): (Vec<f64>, Vec<f64>) =
                         car.points.iter().filter(|p| same_b(p.0, b)).filter_map(|(_, m)| Some((m.mean_speed_kmh, metric.of(m)?))).unzip();
                     if !x.is_empty() {
-                        a.push(Series::points(format!("recorded, {who}"), x, y, c, Marker::Circle, same_b(b, 35.0)));
+                        let s = Series::points(format!("recorded, {who}"), x, y, c, Marker::Circle, same_b(b, 35.0));
+                        a.push(Series { legend: !several, ..s });
                     }
                     if let Some((x, y)) = fit_curve(metric, &car.runs, b) {
                         let s = Series::line(format!("fit of recorded, {who}"), x, y, c);
-                        a.push(if several && same_b(b, 35.0) { s.width(2.0) } else { s.dashed() });
+                        let s = if several && same_b(b, 35.0) { s.width(2.0) } else { s.dashed() };
+                        a.push(Series { legend: !several, ..s });
                     }
                 }
             }

@@ -253,7 +253,8 @@ impl Axes {
     /// series has no visible sample on that row. Outside the rectangle nothing is written.
     pub fn visible_csv(&self, x0: f64, x1: f64, y0: f64, y1: f64) -> String {
         let inside = |x: f64, y: f64| x >= x0 && x <= x1 && y >= y0 && y <= y1;
-        let data: Vec<&Series> = self.series.iter().filter(|s| s.has_data()).collect();
+        // Key series (legend entries without points) hold no data.
+        let data: Vec<&Series> = self.series.iter().filter(|s| s.has_data() && !s.x.is_empty()).collect();
         let shared_x = data.first().map(|s| &s.x);
         // Columns: (header, values). Shared-x series are cut by x alone (rows are samples of
         // the shared grid); a value outside the y range is left empty.
