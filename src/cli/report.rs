@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use crate::data::{self, LoadReport, Recording};
+
 use crate::plot::svg::{self, SvgOptions};
 use crate::report::{self, PlotView, ReportOptions};
 
@@ -24,7 +25,9 @@ pub struct ReportArgs {
     pub compare: Vec<PathBuf>,
     /// The car the report is about when REC holds several (default: the first recording's).
     #[arg(long)]
-    pub car: Option<String>,
+    pub main_car: Option<String>,
+    #[command(flatten)]
+    pub input: super::inputs::InputArgs,
     /// Add the diagnosis: which physical effect the model is missing (takes a while).
     #[arg(long)]
     pub diagnose: bool,
@@ -50,6 +53,8 @@ pub struct PlotArgs {
     pub model: ModelArgs,
     /// Recordings (files or folders); several cars side by side in metrics-vs-speed.
     pub recordings: Vec<PathBuf>,
+    #[command(flatten)]
+    pub input: super::inputs::InputArgs,
     /// The run time-series, loops and course show (part of its file name).
     #[arg(long)]
     pub run: Option<String>,
@@ -102,8 +107,17 @@ fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
     Ok(out)
 }
 
-fn load_all(paths: &[PathBuf]) -> Result<Vec<LoadReport>, String> {
-    expand(paths)?.iter().map(|p| data::read_recording(p).map_err(|e| e.to_string())).collect()
+/// Every recording of `paths` through the shared importer (`--dbc/--map/--mapping/--invert`),
+/// with its notes and plausibility warnings kept for the report.
+fn load_all(paths: &[PathBuf], input: &super::inputs::InputArgs) -> Result<Vec<LoadReport>, String> {
+    expand(paths)?
+        .iter()
+        .map(|p| {
+            let imp = super::inputs::import_one(p, input)?;
+            let warnings = imp.notes.iter().cloned().chain(imp.warnings.iter().map(|w| w.message.clone())).collect();
+            Ok(LoadReport { recording: imp.recording, warnings, skipped_rows: 0 })
+        })
+        .collect()
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), String> {
@@ -112,16 +126,19 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), String> {
 
 pub fn cmd_report(a: ReportArgs) -> Result<(), String> {
     let (preset, params) = build_params(&a.model)?;
-    let mut cars = report::by_car(load_all(&a.recordings)?);
-    let main = match &a.car {
+    let mut cars = report::by_car(load_all(&a.recordings, &a.input)?);
+    let main = match &a.main_car {
         Some(name) => cars.iter().position(|(c, _)| c == name).ok_or_else(|| {
-            format!("--car {name}: no recording of that car (have: {})", cars.iter().map(|c| c.0.as_str()).collect::<Vec<_>>().join(", "))
+            format!(
+                "--main-car {name}: no recording of that car (have: {})",
+                cars.iter().map(|c| c.0.as_str()).collect::<Vec<_>>().join(", ")
+            )
         })?,
         None => 0,
     };
     let (_, car_recs) = cars.remove(main);
     let mut others = cars;
-    for (car, recs) in report::by_car(load_all(&a.compare)?) {
+    for (car, recs) in report::by_car(load_all(&a.compare, &a.input)?) {
         match others.iter_mut().find(|(c, _)| *c == car) {
             Some((_, v)) => v.extend(recs),
             None => others.push((car, recs)),
@@ -148,15 +165,7 @@ pub fn cmd_report(a: ReportArgs) -> Result<(), String> {
 pub fn cmd_plot(a: PlotArgs) -> Result<(), String> {
     let view = PlotView::parse(&a.view)?;
     let (preset, params) = build_params(&a.model)?;
-    let recs: Vec<Recording> = load_all(&a.recordings)?
-        .into_iter()
-        .map(|l| {
-            for w in &l.warnings {
-                eprintln!("warning: {w}");
-            }
-            l.recording
-        })
-        .collect();
+    let recs: Vec<Recording> = load_all(&a.recordings, &a.input)?.into_iter().map(|l| l.recording).collect();
     let fig = report::view_figure(view, &preset, &params, &recs, a.run.as_deref())?;
     let ext = a.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
     let panel_height = match view {
