@@ -303,7 +303,7 @@ fn diagnosis_section(h: &mut String, d: &Result<diagnose::Diagnosis, String>) {
     let _ = write!(h, "<tr><td>preset, before the fit</td>{}</tr>", rms_cells("diag.before", &d.baseline.rms_before));
     let _ = write!(h, "<tr><td>base model fitted</td>{}</tr>", rms_cells("diag.baseline", &d.baseline.rms_after));
     let _ = write!(h, "<tr><td>measurement floor (a model identical to the car)</td>{}</tr></table>", rms_cells("diag.floor", &d.floor));
-    h.push_str(r#"<table id="candidates"><tr><th>rank</th><th>effect</th><th>explains</th><th>test</th><th>RMS after (ay g, Td Nm)</th><th>parameters</th><th>evidence</th></tr>"#);
+    h.push_str(r#"<table id="candidates"><tr><th>rank</th><th>effect</th><th>explains (%)</th><th>test</th><th>ay after (g, 2 Hz)</th><th>Td after (Nm, 2 Hz)</th><th>parameters</th><th>evidence</th></tr>"#);
     for (i, c) in d.candidates.iter().enumerate() {
         let test = if c.significant {
             format!(r#"<span class="good">significant ({})</span>"#, diagnose::fmt_p(c.p_value))
