@@ -97,8 +97,17 @@ pub fn draw(p: &mut egui_plot::PlotUi, a: &Axes) {
             Kind::Line { width, dash } => {
                 let pts = thinned(&s.x, &s.y);
                 if pts.is_empty() && s.legend {
-                    // A key series (legend entry only): an empty line still gets its legend entry.
-                    p.line(Line::new(name, PlotPoints::default()).color(c).width(*width as f32));
+                    // A key series (a legend entry only): egui lists no empty item, so it gets one
+                    // point (no visible segment) on a point of the series it names.
+                    let at = a
+                        .series
+                        .iter()
+                        .filter(|o| o.colour == s.colour)
+                        .flat_map(|o| o.x.iter().zip(&o.y))
+                        .find(|(x, y)| x.is_finite() && y.is_finite());
+                    if let Some((&x, &y)) = at {
+                        p.line(Line::new(name, PlotPoints::from(vec![[x, y]])).color(c).width(*width as f32));
+                    }
                 }
                 for piece in pts.split(|q| !(q[0].is_finite() && q[1].is_finite())).filter(|q| !q.is_empty()) {
                     let mut l = Line::new(name, PlotPoints::from(piece.to_vec())).color(c).width(*width as f32);
