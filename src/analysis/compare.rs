@@ -133,10 +133,11 @@ mod tests {
 
     #[test]
     fn fits_are_read_at_common_speeds_and_never_extrapolated() {
-        // Car A: SS = 0.01 v exactly linear (the quadratic fit reproduces it); driven 24-51 km/h.
-        let a = CarFits::new("A", [24.0, 37.0, 51.0].iter().map(|&v| run(35.0, v, 0.01 * v)).collect());
+        // Car A: SS = 0.01 v exactly linear (the quadratic fit reproduces it); driven 24-51 km/h
+        // (five speeds: a robust quadratic needs more points than coefficients).
+        let a = CarFits::new("A", [24.0, 30.0, 37.0, 44.0, 51.0].iter().map(|&v| run(35.0, v, 0.01 * v)).collect());
         // Car B driven 30-49 km/h only.
-        let b = CarFits::new("B", [30.0, 40.0, 49.0].iter().map(|&v| run(35.0, v, 0.02 * v)).collect());
+        let b = CarFits::new("B", [30.0, 35.0, 40.0, 45.0, 49.0].iter().map(|&v| run(35.0, v, 0.02 * v)).collect());
         let cars = [a, b];
         // Overlap 28..51 with the margin, rounded inward: 30 and 50, middle 40.
         assert_eq!(common_speeds(&cars, 35), vec![30.0, 40.0, 50.0]);
