@@ -137,7 +137,7 @@ fn rgb(c: Rgb) -> String {
 /// Indices of at most `max` points, evenly thinned (the window thins the same way).
 fn thinned(n: usize, max: usize) -> impl Iterator<Item = usize> {
     let step = n.div_ceil(max.max(1)).max(1);
-    (0..n).step_by(step).chain(if n > 0 && (n - 1) % step != 0 { Some(n - 1) } else { None })
+    (0..n).step_by(step).chain(if n > 0 && !(n - 1).is_multiple_of(step) { Some(n - 1) } else { None })
 }
 
 fn series(s: &mut String, ser: &Series, sx: &dyn Fn(f64) -> f64, sy: &dyn Fn(f64) -> f64, (top, bottom): (f64, f64), max: usize) {
