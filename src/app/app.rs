@@ -176,6 +176,9 @@ pub struct App {
     pub tuning: views::tuning::State,
     pub diagnose: views::diagnose::State,
     pub drive: views::drive::State,
+    /// A plot export waiting for its file name, and a report being written (file, job).
+    pub export: Option<super::export::ExportRequest>,
+    pub report_task: Option<(PathBuf, super::jobs::Task<usize>)>,
     pub(super) jobs: Jobs,
     loading: Vec<Receiver<LoadOutcome>>,
     config: AppConfig,
@@ -213,6 +216,8 @@ impl App {
             tuning: Default::default(),
             diagnose: Default::default(),
             drive: Default::default(),
+            export: None,
+            report_task: None,
             jobs: Jobs::start(),
             loading: Vec::new(),
             replay_key: None,
@@ -353,6 +358,7 @@ impl App {
             || self.diagnose.running()
             || self.signal_queue.iter().any(|p| p.busy())
             || self.drive.busy()
+            || self.report_task.is_some()
     }
 
     pub fn loading(&self) -> bool {
@@ -454,6 +460,8 @@ impl App {
             Purpose::ExportSensitivityCsv => views::sensitivity::export_csv(self, &first),
             Purpose::ExportStepPreset => views::tuning::export_step(self, &first),
             Purpose::ExportFmu => self.export_fmu_to(&first),
+            Purpose::ExportPlotSvg | Purpose::ExportPlotPng | Purpose::ExportPlotCsv => super::export::export_to(self, &first),
+            Purpose::ExportReport => super::export::report_to(self, &first),
         }
     }
 
@@ -677,6 +685,7 @@ impl App {
             self.waker_set = true;
         }
         self.poll_background();
+        super::export::poll_report(self);
         self.handle_drops(&ctx);
         self.shortcuts(&ctx);
 

@@ -23,6 +23,12 @@ pub enum Purpose {
     ExportStepPreset,
     /// An FMI 2.0 co-simulation FMU of the model with the current parameters.
     ExportFmu,
+    /// One plot as SVG, PNG or its visible data as CSV.
+    ExportPlotSvg,
+    ExportPlotPng,
+    ExportPlotCsv,
+    /// The HTML report of the active car.
+    ExportReport,
 }
 
 impl Purpose {
@@ -37,6 +43,10 @@ impl Purpose {
             Purpose::ExportSensitivityCsv => "Export the sensitivity table (CSV)",
             Purpose::ExportStepPreset => "Export the tuning step as a preset",
             Purpose::ExportFmu => "Export an FMU (FMI 2.0 co-simulation)",
+            Purpose::ExportPlotSvg => "Save the plot as SVG",
+            Purpose::ExportPlotPng => "Save the plot as PNG",
+            Purpose::ExportPlotCsv => "Export the visible data as CSV",
+            Purpose::ExportReport => "Export the report (HTML)",
         }
     }
 
@@ -49,6 +59,7 @@ impl Purpose {
             | Purpose::ExportSensitivityCsv
             | Purpose::ExportStepPreset
             | Purpose::ExportFmu => "Export to path",
+            Purpose::ExportPlotSvg | Purpose::ExportPlotPng | Purpose::ExportPlotCsv | Purpose::ExportReport => "Export to path",
         }
     }
 
@@ -124,7 +135,10 @@ impl Dialogs {
                 Purpose::SavePresetAs | Purpose::ExportPresetJson | Purpose::ExportStepPreset => {
                     d.add_filter("SteerTune preset", &["json"]).set_file_name(name).save_file().into_iter().collect()
                 }
-                Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv => {
+                Purpose::ExportPlotSvg => d.add_filter("SVG", &["svg"]).set_file_name(name).save_file().into_iter().collect(),
+                Purpose::ExportPlotPng => d.add_filter("PNG", &["png"]).set_file_name(name).save_file().into_iter().collect(),
+                Purpose::ExportReport => d.add_filter("HTML", &["html"]).set_file_name(name).save_file().into_iter().collect(),
+                Purpose::ExportFlatTable | Purpose::ExportSensitivityCsv | Purpose::ExportPlotCsv => {
                     d.add_filter("CSV", &["csv"]).set_file_name(name).save_file().into_iter().collect()
                 }
                 Purpose::ExportFmu => d.add_filter("FMU", &["fmu"]).set_file_name(name).save_file().into_iter().collect(),

@@ -122,6 +122,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         m.extend(super::gsa::bench_figures()?);
         m.extend(super::export::bench_figures(a.reps)?);
         m.extend(super::events::bench_figures()?);
+        m.extend(super::report::bench_figures()?);
         if let Value::Object(c) = can {
             m.extend(c);
         }

@@ -5,11 +5,12 @@ pub mod bench;
 pub mod bench_mdf4;
 pub mod car;
 pub mod diagnose;
-pub mod gsa;
-pub mod export;
 pub mod events;
+pub mod export;
+pub mod gsa;
 pub mod import;
 pub mod inputs;
+pub mod report;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -66,6 +67,10 @@ pub enum Command {
     Gsa(gsa::GsaArgs),
     /// A preset from a car's data sheet: every parameter filled, with provenance and derived quantities.
     Car(car::CarArgs),
+    /// One self-contained HTML report of a car against the model (figures, RMS tables, diagnosis, tuning, cars side by side).
+    Report(report::ReportArgs),
+    /// One view's figure as SVG, PNG or CSV (time-series, loops, metrics-vs-speed, assist-map, course).
+    Plot(report::PlotArgs),
     /// Open the workbench window (the default without a subcommand, when built with `gui`).
     Gui(GuiArgs),
     /// Write an FMI 2.0 co-simulation FMU of the model with a preset (for a driving simulator).
@@ -247,6 +252,8 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Command::Export(a) => export::cmd_export(a),
         Command::Events(a) => events::cmd_events(a),
         Command::Car(a) => car::cmd_car(a),
+        Command::Report(a) => report::cmd_report(a),
+        Command::Plot(a) => report::cmd_plot(a),
     }
 }
 
