@@ -1,3 +1,4 @@
+#![allow(clippy::type_complexity)] // expected tables spelled out as tuples
 //! The data-sheet car builder's rules (`steertune::car`) and the `steertune car` command.
 
 use std::process::Command;

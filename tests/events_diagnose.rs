@@ -43,7 +43,7 @@ fn a_drive_with_a_hidden_speed_dependent_assist_is_diagnosed_as_its_separate_run
     let d = generate_drive(&DriveConfig::standard(truth(&[(P::AssistSpeedFactor, 0.045)]), "speed-assist car")).unwrap();
     let separate = run(&d.runs);
     assert_eq!(separate.verdict, Some("speed_assist"), "separate runs: {}", ranking(&separate));
-    let events = select(&[d.recording.clone()], Selection::ValidEvents, &Thresholds::default()).unwrap();
+    let events = select(std::slice::from_ref(&d.recording), Selection::ValidEvents, &Thresholds::default()).unwrap();
     assert_eq!(events.recordings.len(), 8);
     let drive = run(&events.recordings);
     assert_eq!(drive.verdict, Some("speed_assist"), "drive events: {}", ranking(&drive));
@@ -54,7 +54,7 @@ fn a_drive_with_a_hidden_speed_dependent_assist_is_diagnosed_as_its_separate_run
 
     // One recording holding 20 and 30 km/h (the first 110 s, one moving stretch): the evidence
     // compares the speeds inside it, not the recording's single mean.
-    let part = select(&[d.recording.clone()], Selection::TimeRange(0.0, 107.0), &Thresholds::default()).unwrap();
+    let part = select(std::slice::from_ref(&d.recording), Selection::TimeRange(0.0, 107.0), &Thresholds::default()).unwrap();
     assert_eq!(part.recordings.len(), 1);
     let one = run(&part.recordings);
     let c = one.candidates.iter().find(|c| c.effect == "speed_assist").unwrap();
@@ -65,7 +65,7 @@ fn a_drive_with_a_hidden_speed_dependent_assist_is_diagnosed_as_its_separate_run
 #[test]
 fn a_drive_without_a_hidden_effect_gets_no_verdict() {
     let d = generate_drive(&DriveConfig::standard(truth(&[]), "plain car")).unwrap();
-    let events = select(&[d.recording.clone()], Selection::ValidEvents, &Thresholds::default()).unwrap();
+    let events = select(std::slice::from_ref(&d.recording), Selection::ValidEvents, &Thresholds::default()).unwrap();
     let drive = run(&events.recordings);
     assert_eq!(drive.verdict, None, "{}", ranking(&drive));
     assert_ne!(drive.conclusion, Conclusion::Found, "{}", drive.summary);

@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)] // estimators checked index by index
 //! Global sensitivity: the estimators against analytic functions with known indices (Ishigami,
 //! the Sobol g-function, a linear function for Morris), the steering study's physics (the ratio
 //! Larm / Rs drives steering sensitivity, Table 6), and shards merging to one run bit for bit.

@@ -126,6 +126,7 @@ fn a_right_positive_hint_inverts_and_an_unhinted_inverted_column_gets_the_sign_w
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)] // one row of several channels per index
 fn semicolons_decimal_commas_and_a_units_row() {
     let rec = lane_change();
     let header = ["Time", "Vehicle Speed", "Steering Wheel Angle", "Lateral Acceleration", "Yaw Rate", "Steering Torque", "Wheel Speed FL"];

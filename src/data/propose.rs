@@ -226,7 +226,7 @@ fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
     let required_in_name =
         own.iter().any(|x| rw.required.contains(&x.as_str())) || rw.required.iter().any(|r| r.len() > 6 && joined.contains(r));
     let required_in_group = gw.iter().any(|x| rw.required.contains(&x.as_str()));
-    if !required_in_name && !(required_in_group && own.len() <= 2) {
+    if !(required_in_name || (required_in_group && own.len() <= 2)) {
         return None;
     }
     w.extend(gw.iter().cloned());

@@ -153,6 +153,7 @@ pub fn param_unit(d: &ParamDef) -> Option<&'static str> {
         "s/m" => "s/m",
         "rad/(m/s^2)" => "rad/(m/s2)",
         "m/s^2" => "m/s2",
+        "rad/s" => "rad/s",
         "-" => "1",
         _ => return None,
     })

@@ -235,7 +235,7 @@ fn parse_asc<'a>(line: &'a [u8], data: &mut [u8; 64], st: &mut AscState) -> Pars
         Some(b"r") | Some(b"R") => return Parsed::NonData,
         _ => return Parsed::Bad,
     }
-    let Some(dlc) = fields.next().and_then(|f| parse_hex_u32(f)) else { return Parsed::Bad };
+    let Some(dlc) = fields.next().and_then(parse_hex_u32) else { return Parsed::Bad };
     let len = dlc as usize;
     if len > 8 {
         return Parsed::Bad; // classic CAN lines carry at most 8 bytes; FD lines start with "CANFD"
@@ -257,7 +257,10 @@ fn parse_asc<'a>(line: &'a [u8], data: &mut [u8; 64], st: &mut AscState) -> Pars
 mod tests {
     use super::*;
 
-    fn frames(text: &str) -> (Vec<(usize, f64, String, u32, bool, Vec<u8>)>, LogStats) {
+    /// (line, time, interface, id, extended, data) of every frame.
+    type Row = (usize, f64, String, u32, bool, Vec<u8>);
+
+    fn frames(text: &str) -> (Vec<Row>, LogStats) {
         let mut out = Vec::new();
         let stats = for_each_frame(text.as_bytes(), "t.log", |f| {
             out.push((f.line, f.time_s, f.iface.to_string(), f.id, f.extended, f.data.to_vec()));
