@@ -1,4 +1,4 @@
-//! Steering metrics (paper eqs. 1-3, section 2.6; SPEC §8-9) and the torque hysteresis loop's
+//! Steering metrics (paper eqs. 1-3, section 2.6; MODEL.md §8-9) and the torque hysteresis loop's
 //! geometry (one step past the paper, which discusses the loop but does not measure it).
 //!
 //! Pipeline, identical for recordings and simulations so both sides are comparable:
@@ -19,7 +19,7 @@ use crate::sim::{CourseRun, ReplayRun};
 
 /// Cut-off of the metric filter, Hz (paper section 2.6).
 pub const METRIC_FILTER_HZ: f64 = 2.0;
-/// Runs slower than this are excluded from fits over speed (SPEC §4; the paper's 3 km/h runs).
+/// Runs slower than this are excluded from fits over speed (MODEL.md §4; the paper's 3 km/h runs).
 pub const MIN_FIT_SPEED_KMH: f64 = 10.0;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -153,7 +153,7 @@ pub fn hysteresis(ay_g: &[f64], td: &[f64]) -> Hysteresis {
     Hysteresis { area_nm_g: integral.abs(), width_at_zero_ay_nm: width }
 }
 
-/// Metrics of a recording: resampled to a uniform grid if needed (SPEC §8), windowed by its
+/// Metrics of a recording: resampled to a uniform grid if needed (MODEL.md §8), windowed by its
 /// `metric_window_*` metadata or else the whole recording.
 pub fn of_recording(rec: &Recording) -> Result<Metrics, MetricsError> {
     on_uniform_grid(rec, |inp| compute(&rec.source, inp))

@@ -1,9 +1,9 @@
-//! Parameter presets (SPEC §14): JSON files with every parameter by its SPEC name, SI units.
+//! Parameter presets (MODEL.md §14): JSON files with every parameter by its SPEC name, SI units.
 //!
 //! `{"format": "steertune-preset", "version": 1, "name", "description", "parameters": {name: value},
 //! "effects": {effect: {param: value}}, "provenance": {...}}`. Unknown names are errors; missing
 //! base parameters take their nominal values and are listed in a warning; an effect left out is off.
-//! The five presets of SPEC §2 ship in `presets/` and are also compiled into the binary, so a name
+//! The five presets of MODEL.md §2 ship in `presets/` and are also compiled into the binary, so a name
 //! works from any directory.
 
 use std::collections::BTreeMap;

@@ -1,7 +1,7 @@
-//! Synthetic recordings with hidden effects: the test data of the diagnosis (issue 4, SPEC §12-13).
+//! Synthetic recordings with hidden effects: the test data of the diagnosis (MODEL.md §21).
 //!
-//! A "true" car (a preset plus any effects of SPEC §12) drives the closed-loop double lane change
-//! of SPEC §6-7 with a human steering remnant, and the run is "measured" the way a real logger would
+//! A "true" car (a preset plus any effects of MODEL.md §12) drives the closed-loop double lane change
+//! of MODEL.md §6-7 with a human steering remnant, and the run is "measured" the way a real logger would
 //! measure it:
 //! - steering angle quantised to 0.5 deg (after the angle sensor's zero offset, since the encoder
 //!   reads the offset angle);
@@ -32,7 +32,7 @@ use crate::sim::{simulate_course_with_remnant, Course, SimConfig};
 
 pub mod drive;
 
-/// Sample period of the closed-loop runs and of the synthetic logger, s (SPEC §7: 10 ms decisions).
+/// Sample period of the closed-loop runs and of the synthetic logger, s (MODEL.md §7: 10 ms decisions).
 const LOGGER_DT: f64 = 0.01;
 
 /// The remnant fades in over this time, s.
@@ -185,7 +185,7 @@ pub struct SynthConfig {
     pub speeds_kmh: Vec<f64>,
     /// Cone distances b, m.
     pub cone_distances_m: Vec<f64>,
-    /// Cone offset a, m (SPEC §6: 3 m).
+    /// Cone offset a, m (MODEL.md §6: 3 m).
     pub cone_offset_m: f64,
     pub seed: u64,
     pub noise: NoiseModel,
@@ -296,7 +296,7 @@ fn generate_run(cfg: &SynthConfig, spec: &RunSpec) -> Result<Recording, String> 
     let remnant = if nz.remnant_rms_deg > 0.0 {
         // Padding on both sides keeps the filter's edge transient (which starts at the raw white
         // value, five times the filtered RMS) out of the run; a fade-in over the first seconds keeps
-        // the start a steady straight run, as the replay's initial state (SPEC §5) assumes.
+        // the start a steady straight run, as the replay's initial state (MODEL.md §5) assumes.
         let pad = 500;
         let white: Vec<f64> = (0..n_max + 2 * pad).map(|_| rng.normal()).collect();
         let filtered = butterworth::lowpass_zero_phase(&white, 1.0 / LOGGER_DT, nz.remnant_bandwidth_hz).map_err(|e| ctx(e.to_string()))?;

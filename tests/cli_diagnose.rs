@@ -1,5 +1,5 @@
 //! `steertune synth`, `fit` and `diagnose` end to end on files in a temporary directory: the flags
-//! and JSON keys of issue 4, the text output, and one-sentence errors.
+//! and JSON keys of `fit` and `diagnose`, the text output, and one-sentence errors.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

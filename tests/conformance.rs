@@ -1,4 +1,4 @@
-//! Conformance to SPEC.md: presets, closed-form steady state, step halving, the driver requirements
+//! Conformance to the model contract (docs/MODEL.md): presets, closed-form steady state, step halving, the driver requirements
 //! of §7 over the sensitivity grid, divergence handling.
 
 use rayon::prelude::*;
@@ -122,7 +122,7 @@ fn a_short_relaxation_length_is_integrated_stably_and_accurately() {
     }
 }
 
-/// SPEC §7 over the whole grid: speeds 10-50 km/h, b = 35 and 55 m, nominal and every Table 5
+/// MODEL.md §7 over the whole grid: speeds 10-50 km/h, b = 35 and 55 m, nominal and every Table 5
 /// parameter at every level.
 #[test]
 fn driver_meets_spec_section_7_over_the_sensitivity_grid() {

@@ -434,7 +434,7 @@ fn a_run_too_short_to_replay_shows_why_in_every_view_without_panicking() {
     assert!(h.query_all_by_label_contains("no metrics").next().is_some());
 }
 
-/// Issue 6, sensitivity: a reduced sweep (three parameters, one cone distance, two speeds) runs
+/// Sensitivity view: a reduced sweep (three parameters, one cone distance, two speeds) runs
 /// off the UI thread with a progress bar, its heatmap cell shows the relative change in percent,
 /// clicking a cell selects the parameter's Fig. 10 curves, and the table exports as CSV.
 #[test]
@@ -496,7 +496,7 @@ fn the_sensitivity_sweep_can_be_cancelled() {
     assert!(app.sensitivity.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", app.sensitivity.error);
 }
 
-/// Issue 6, tuning: the clean demo car against its own preset with a hidden pinion-radius
+/// Tuning view: the clean demo car against its own preset with a hidden pinion-radius
 /// mismatch; two proposed steps are applied and the RMS error falls at each.
 #[test]
 fn two_tuning_steps_lower_the_rms_error_against_the_car() {
@@ -638,7 +638,7 @@ fn demo_truth(car: &str) -> Params {
     Preset::parse(&v["preset"].to_string(), "TRUTH.json").unwrap().0.params
 }
 
-/// Issue 6, "what is the model missing?": the demo hatch carries column friction its preset lacks;
+/// "What is the model missing?": the demo hatch carries column friction its preset lacks;
 /// the diagnosis names it, one click adds and fits it, the window takes the fitted parameters, and
 /// the torque error falls to the floor the true parameters themselves leave on these recordings
 /// (sensor noise, angle quantisation, the replay's smoothing).
@@ -708,7 +708,7 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     assert_eq!(h.state().params, preset.params, "undo removes the effect again");
 }
 
-/// Issue 6: when nothing in the library explains the residual the view says so plainly and offers
+/// When nothing in the library explains the residual the view says so plainly and offers
 /// no effect to add. The demo's clean car against its own preset: only noise is left.
 #[test]
 fn a_car_with_nothing_missing_gets_no_effect_promoted() {

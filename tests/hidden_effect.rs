@@ -1,4 +1,4 @@
-//! Issue 4, "Must show": on synthetic recordings with a hidden effect of SPEC §12 and base
+//! On synthetic recordings with a hidden effect of MODEL.md §12 and base
 //! parameters moved 3-15 % away from the starting preset, `diagnose` (from that preset) names the
 //! hidden effect; fitting with it cuts the RMS of the affected signal by at least half and to
 //! within 1.5x the noise floor; its parameters come back within 20 %. A control set with nothing
@@ -6,7 +6,7 @@
 //!
 //! Expected values are the truth the data were generated from. The noise floor is what the true
 //! parameter set itself leaves on the same noisy recordings (the best any fit can do); RMS values
-//! are taken after the 2 Hz filter of SPEC §8, as `fit` reports them.
+//! are taken after the 2 Hz filter of MODEL.md §8, as `fit` reports them.
 //!
 //! Data design: 20, 40 and 60 km/h at b = 35 and 55 m (speed separates lift from trail, relaxation
 //! from yaw inertia, speed-dependent assist from the map; 60 km/h reaches 0.55 g, where the tyres
@@ -23,7 +23,7 @@ use steertune::model::effects::Signal;
 use steertune::model::{EffectDef, Params, EFFECTS, P};
 use steertune::synth::{generate, NoiseModel, SynthConfig};
 
-/// Each effect of SPEC §12 at a realistic magnitude. Relaxation 0.6 m and a roll gradient of
+/// Each effect of MODEL.md §12 at a realistic magnitude. Relaxation 0.6 m and a roll gradient of
 /// 0.01 rad/(m/s^2) (5.6 deg/g) are a family car's; 0.95 of the Magic Formula's fall-off is close
 /// to a real tyre; the assist factor lowers the assist by a quarter from 20 to 60 km/h; 0.05 kg m^2
 /// is a steering wheel with its column; an offset of 1 deg on the steering wheel, 0.01 g and 0.2 Nm
@@ -361,7 +361,7 @@ fn noise_none_is_the_model_and_realistic_noise_has_the_advertised_size() {
     }
 }
 
-/// Speed figures of issue 4 (not a timed test): `cargo test --release --test hidden_effect -- --ignored --nocapture`.
+/// Speed figures of fit and diagnosis (not a timed test): `cargo test --release --test hidden_effect -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn speed_figures() {

@@ -1,4 +1,4 @@
-//! The six findings of the paper's sensitivity analysis (section 4.3, Table 6; SPEC §10),
+//! The six findings of the paper's sensitivity analysis (section 4.3, Table 6; MODEL.md §10),
 //! reproduced in direction and rough size. Thresholds come from the paper's text, not from our
 //! output: "approximately 1:1", "about 5 % at +-35 %", "barely", "strongly", "hardly".
 

@@ -1,4 +1,4 @@
-//! Guided tuning (paper section 5.1, issue 3): recordings that the library's own closed-loop course
+//! Guided tuning (paper section 5.1): recordings that the library's own closed-loop course
 //! produces for a hidden target preset, with realistic measurement noise, at the paper's test
 //! conditions (Table 2: b = 35 and 55 m, about 25 and 50 km/h, twice each).
 

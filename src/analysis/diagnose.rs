@@ -1,4 +1,4 @@
-//! Diagnosis: which physical effect of the candidate library (SPEC §12) is the model missing?
+//! Diagnosis: which physical effect of the candidate library (MODEL.md §12) is the model missing?
 //!
 //! 1. Baseline: fit the base parameters (default free set, plus any effect already on) to all
 //!    recordings at once (`fit::fit`, joint ay + Td).
@@ -55,7 +55,7 @@ pub struct DiagnoseConfig {
     pub fit: FitConfig,
     /// Significance level of each candidate's test.
     pub alpha: f64,
-    /// Effects to try (default: all of SPEC §12 not already on in the start set).
+    /// Effects to try (default: all of MODEL.md §12 not already on in the start set).
     pub candidates: Option<Vec<&'static str>>,
     /// Iteration limit of each candidate fit (warm-started, so few are needed).
     pub candidate_iterations: usize,

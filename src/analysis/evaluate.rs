@@ -1,5 +1,5 @@
 //! One closed-loop double lane change, reduced to what tables and plots need: the steering metrics
-//! and the driver-model checks of SPEC §7.
+//! and the driver-model checks of MODEL.md §7.
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -14,9 +14,9 @@ pub struct CourseResult {
     pub cone_distance_m: f64,
     pub cone_offset_m: f64,
     pub metrics: Metrics,
-    /// max |Y - Yd| over the course, m (SPEC §7 requires <= 0.6 m).
+    /// max |Y - Yd| over the course, m (MODEL.md §7 requires <= 0.6 m).
     pub max_path_error_m: f64,
-    /// max steering wheel rate, deg/s (SPEC §7 requires < 800 deg/s).
+    /// max steering wheel rate, deg/s (MODEL.md §7 requires < 800 deg/s).
     pub max_steer_rate_dps: f64,
 }
 

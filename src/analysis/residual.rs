@@ -1,11 +1,11 @@
 //! Where the model fails: the residual recorded - simulated of lateral acceleration and torque
-//! (SPEC §11 replay), summarised by manoeuvre phase and by speed, and the checks of system
+//! (MODEL.md §11 replay), summarised by manoeuvre phase and by speed, and the checks of system
 //! identification that tell structure from noise (the `resid` idea: the residual's
 //! autocorrelation, and its cross-correlation with the input, inside +-1.96/sqrt(N) when the model
 //! has captured everything the input explains). Plain data, serialisable, for the workbench plots.
 //!
 //! Manoeuvre phases are defined on the *recorded* lateral acceleration, low-pass filtered at 2 Hz
-//! (SPEC §8), so the same definition applies to any recording and any model:
+//! (MODEL.md §8), so the same definition applies to any recording and any model:
 //! - `straight`: before the first and after the last sample where |ay| exceeds 10 % of the run's
 //!   maximum (lead-in and run-out);
 //! - the manoeuvre in between splits into lobes, the intervals of one sign of ay; within a lobe of

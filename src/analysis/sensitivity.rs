@@ -1,4 +1,4 @@
-//! Sensitivity analysis (paper section 4.2, eq. 24; SPEC §10): each Table 5 parameter changed
+//! Sensitivity analysis (paper section 4.2, eq. 24; MODEL.md §10): each Table 5 parameter changed
 //! alone by each level from a base preset, closed-loop course at each speed and cone distance,
 //! sensitivity = (metric_modified - metric_base) / metric_base.
 //!

@@ -267,7 +267,7 @@ impl Comparison {
 /// range quadratic, torque gradient linear; coefficients in km/h.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SpeedFits {
-    /// Per cone distance (m, rounded), SPEC §9 "across runs of one car and one cone distance":
+    /// Per cone distance (m, rounded), MODEL.md §9 "across runs of one car and one cone distance":
     /// robust quadratic over mean speed (lower degree when fewer distinct speeds support it).
     pub steering_sensitivity: BTreeMap<u32, Option<Vec<f64>>>,
     /// Per cone distance: robust linear fit over mean speed.
@@ -777,7 +777,7 @@ mod tests {
         CarRun { source: format!("b{b}_v{v}"), cone_distance_m: b, cone_offset_m: 3.0, metrics, lat_acc_noise_mps2: 0.0 }
     }
 
-    /// SPEC §9: the fits over speed are per cone distance. A 55 m lane change asks for half the
+    /// MODEL.md §9: the fits over speed are per cone distance. A 55 m lane change asks for half the
     /// lateral acceleration of a 35 m one at the same speed; one fit through both would miss both.
     #[test]
     fn fits_over_speed_are_per_cone_distance() {

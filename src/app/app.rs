@@ -170,7 +170,7 @@ pub struct App {
     pub frame: FrameStats,
     /// Run whose trim editor is open, with the edited window.
     pub trim_edit: Option<(RunId, f64, f64)>,
-    /// The guided flows' state (issue 6); their jobs run on their own threads.
+    /// The guided flows' state; their jobs run on their own threads.
     pub sensitivity: views::sensitivity::State,
     pub gsa: views::gsa::State,
     pub tuning: views::tuning::State,

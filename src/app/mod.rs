@@ -1,4 +1,4 @@
-//! The workbench window (issue 5): an egui shell over the library.
+//! The workbench window: an egui shell over the library.
 //!
 //! Everything the window computes is a library call (`data`, `metrics`, `sim`, `analysis`,
 //! `preset`); this module only holds state, runs the long calls off the UI thread
@@ -13,7 +13,7 @@
 //! └ status bar: messages, frame time ──────────────────────────────────────────────┘
 //! ```
 //!
-//! Views are a [`View`] enum with one file each in `views/`; issue 6's sensitivity, tuning and
+//! Views are a [`View`] enum with one file each in `views/`; the guided sensitivity, tuning and
 //! diagnosis views plug in as more variants.
 
 // `app::app` holds the `App` struct itself; the module is the window as a whole.

@@ -91,7 +91,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             let defs: Vec<&ParamDef> = PARAMS.iter().filter(|d| d.group == g).collect();
             group_block(ui, app, g.label(), &defs, true);
         }
-        egui::CollapsingHeader::new(RichText::new("effects (SPEC §12)").strong()).id_salt("group_effects").default_open(true).show(
+        egui::CollapsingHeader::new(RichText::new("effects (MODEL.md §12)").strong()).id_salt("group_effects").default_open(true).show(
             ui,
             |ui| {
                 ui.label(RichText::new("Physical effects the paper's model lacks; each is off at 0.").weak().small());
@@ -181,9 +181,9 @@ fn param_row(ui: &mut egui::Ui, app: &mut App, d: &ParamDef) {
     } else {
         RichText::new(format!("was {}", short(base))).color(plots::WARN)
     };
-    ui.label(delta).on_hover_text(format!("preset value {base}, nominal (SPEC §2) {}", d.nominal));
+    ui.label(delta).on_hover_text(format!("preset value {base}, nominal (MODEL.md §2) {}", d.nominal));
     ui.label(RichText::new(format!("[{}, {}]", short(d.min), short(d.max))).weak().small())
-        .on_hover_text("admissible range (SPEC §2); the value is clamped to it");
+        .on_hover_text("admissible range (MODEL.md §2); the value is clamped to it");
     if ui
         .add_enabled(cur != base, egui::Button::new("reset").small())
         .on_hover_text(format!("reset {} to the preset's {base}", d.name))

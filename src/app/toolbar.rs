@@ -85,7 +85,7 @@ impl App {
                 self.dialogs.request(Purpose::SavePresetAs, &format!("{}.json", self.base.preset.name));
             }
             ui.menu_button("Export", |ui| {
-                if ui.button("Preset JSON (SPEC §14)…").clicked() {
+                if ui.button("Preset JSON (MODEL.md §14)…").clicked() {
                     self.dialogs.request(Purpose::ExportPresetJson, &format!("{}-export.json", self.base.preset.name));
                     ui.close();
                 }

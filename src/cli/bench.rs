@@ -115,7 +115,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         "read_1m_rows_ms": read * 1e3,
         "threads": rayon::current_num_threads(),
     });
-    // Issue 4: one fit iteration and a diagnosis on eight synthetic runs (cli/diagnose.rs).
+    // One fit iteration and a diagnosis on eight synthetic runs (cli/diagnose.rs).
     if let Value::Object(m) = &mut fig {
         m.extend(diagnose::bench_figures()?);
         m.extend(super::bench_mdf4::bench_figures()?);

@@ -1,4 +1,4 @@
-//! `steertune synth`, `steertune fit` and `steertune diagnose` (issue 4): thin shells over
+//! `steertune synth`, `steertune fit` and `steertune diagnose`: thin shells over
 //! `synth`, `analysis::fit` and `analysis::diagnose`. JSON with `--json`, plain text otherwise.
 
 use std::path::{Path, PathBuf};
@@ -260,7 +260,7 @@ fn free_set(names: &[String]) -> Result<Vec<P>, String> {
         .iter()
         .map(|n| {
             let n = n.trim();
-            P::from_name(n).ok_or_else(|| format!("--free: unknown parameter '{n}' (see the parameter names of SPEC §2 and §12)"))
+            P::from_name(n).ok_or_else(|| format!("--free: unknown parameter '{n}' (see the parameter names of MODEL.md §2 and §12)"))
         })
         .collect()
 }
@@ -417,7 +417,7 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         res.status,
         res.history.len().saturating_sub(1)
     );
-    println!("  RMS before {}  after {}   (2 Hz filtered, SPEC §8)", fmt_rms(&res.rms_before), fmt_rms(&res.rms_after));
+    println!("  RMS before {}  after {}   (2 Hz filtered, MODEL.md §8)", fmt_rms(&res.rms_before), fmt_rms(&res.rms_after));
     println!(
         "  measurement floor {}   (what a model identical to the car would leave: sensor noise and angle resolution)",
         fmt_rms(&floor)
@@ -579,7 +579,7 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// Issue 4's speed figures for `steertune bench`: one fit iteration and a whole diagnosis on eight
+/// Speed figures for `steertune bench`: one fit iteration and a whole diagnosis on eight
 /// synthetic runs (20-50 km/h, b = 35 and 55 m, about 20 s each, column friction hidden and the
 /// base parameters moved a few percent from the start).
 pub fn bench_figures() -> Result<Map<String, Value>, String> {

@@ -56,9 +56,9 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Synthetic recordings with hidden effects (test data for fit and diagnose).
     Synth(diagnose::SynthArgs),
-    /// Time-domain fit of the model to recordings (SPEC §11), with confidence intervals.
+    /// Time-domain fit of the model to recordings (MODEL.md §11), with confidence intervals.
     Fit(diagnose::FitArgs),
-    /// Which physical effect is the model missing? Ranks the candidates of SPEC §12.
+    /// Which physical effect is the model missing? Ranks the candidates of MODEL.md §12.
     Diagnose(diagnose::DiagnoseArgs),
     /// Measured data (CAN log + DBC, MDF4, CSV) to canonical recordings, with the mapping proposed
     /// and checked against physics.

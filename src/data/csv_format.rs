@@ -1,4 +1,4 @@
-//! The canonical SteerTune recording CSV (SPEC §13): reader, writer, and the
+//! The canonical SteerTune recording CSV (MODEL.md §13): reader, writer, and the
 //! line/field tokenizer and row engine the logger importers share.
 //!
 //! ```text

@@ -1,5 +1,5 @@
 //! Recorded test runs: the [`Recording`] type, the canonical SteerTune CSV
-//! (SPEC §13), importers for AiM Race Studio and column-mapped logger CSVs,
+//! (MODEL.md §13), importers for AiM Race Studio and column-mapped logger CSVs,
 //! and atomic saving.
 //!
 //! Every loader returns a [`LoadReport`] (recording, warnings, skipped rows)

@@ -9,7 +9,7 @@
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 
-/// Standard gravity used for every g <-> m/s^2 conversion (SPEC §13: exactly 9.81).
+/// Standard gravity used for every g <-> m/s^2 conversion (MODEL.md §1: exactly 9.81).
 pub const G: f64 = 9.81;
 
 /// Metadata keys with a meaning to SteerTune.

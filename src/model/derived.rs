@@ -260,7 +260,7 @@ mod tests {
 
     #[test]
     fn the_paper_tyre_is_neutral() {
-        // Equal stiffness per unit load: lf Cf = lr Cr exactly (SPEC §12, axle_balance).
+        // Equal stiffness per unit load: lf Cf = lr Cr exactly (MODEL.md §12, axle_balance).
         let d = derive(&Params::nominal(), &[]);
         assert_eq!(d.understeer_gradient_rad_per_mps2, 0.0);
         assert!(d.characteristic_speed_kmh.is_none() && d.critical_speed_kmh.is_none());

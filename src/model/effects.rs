@@ -1,4 +1,4 @@
-//! The candidate physical effects the paper's baseline lacks (SPEC §12), declared once.
+//! The candidate physical effects the paper's baseline lacks (MODEL.md §12), declared once.
 //!
 //! An effect is a named group of parameters from `params.rs`; it is "on" exactly when one of its
 //! parameters is non-zero, so the baseline (all zero) is the paper's model. The equations live
@@ -18,7 +18,7 @@ pub enum Signal {
 
 #[derive(Clone, Copy, Debug)]
 pub struct EffectDef {
-    /// Name in code, files and CLI (SPEC §12).
+    /// Name in code, files and CLI (MODEL.md §12).
     pub name: &'static str,
     /// Its parameters (all off at 0).
     pub params: &'static [P],

@@ -53,7 +53,7 @@ pub enum SteeringMode {
     /// The paper's compliant EPS (torsion bar + rack dynamics, eqs. 16-23).
     #[default]
     Compliant,
-    /// SPEC §11 step A: the limit ks -> infinity, taken exactly: delta = theta Rs / Larm, the
+    /// MODEL.md §11 step A: the limit ks -> infinity, taken exactly: delta = theta Rs / Larm, the
     /// rack states are unused and Ts follows from the rack equation (see `Steering::rigid_torsion`).
     Kinematic,
 }
@@ -273,7 +273,7 @@ impl Model {
         }
     }
 
-    /// Static equilibrium for a constant input (SPEC §5: the initial state): all derivatives of the
+    /// Static equilibrium for a constant input (MODEL.md §5: the initial state): all derivatives of the
     /// dynamic states zero. Solved by Newton's method with a numerical Jacobian; a straight start
     /// (theta = 0) is exactly the zero state.
     pub fn equilibrium(&self, u: &Input) -> State {

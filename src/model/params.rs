@@ -1,4 +1,4 @@
-//! Every model parameter, declared once (SPEC §2 and the effect parameters of §12).
+//! Every model parameter, declared once (MODEL.md §2 and the effect parameters of §12).
 //!
 //! The `params!` table below is the only place a parameter's name, unit, nominal value, bounds,
 //! group and meaning are written. Preset files, CLI flags, the sensitivity table, the fitter and
@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Gravitational acceleration (SPEC §1); also the unit "g".
+/// Gravitational acceleration (MODEL.md §1); also the unit "g".
 pub const G: f64 = 9.81;
 
 /// Where a parameter belongs in the UI and in reports.
@@ -22,7 +22,7 @@ pub enum Group {
     Tyre,
     Steering,
     Assist,
-    /// A parameter of one of the candidate effects of SPEC §12 (see `effects.rs`).
+    /// A parameter of one of the candidate effects of MODEL.md §12 (see `effects.rs`).
     Effect,
 }
 
@@ -42,7 +42,7 @@ impl Group {
 #[derive(Clone, Copy, Debug)]
 pub struct ParamDef {
     pub id: P,
-    /// Name in code, files and CLI (SPEC §2 / §12).
+    /// Name in code, files and CLI (MODEL.md §2 / §12).
     pub name: &'static str,
     /// Symbol in the paper.
     pub symbol: &'static str,
@@ -95,7 +95,7 @@ params! {
     SteeringArm: "steering_arm", "Larm", "m", 0.1667, [0.01, 2.0], Steering, "Lever from tie-rod to upright: wheel angle = rack travel / Larm.";
     SteerTrail: "steer_trail", "Ltrail", "m", 0.05, [-0.2, 0.5], Steering, "Total steer trail (mechanical + pneumatic): aligning torque per front lateral force.";
     LiftLever: "lift_lever", "Llift", "m", 0.05, [-0.5, 0.5], Steering, "Lift-torque lever Ldist cos(caster) sin(kingpin): centring from raising the car.";
-    // --- candidate effects (SPEC §12); every one is off at 0 ---
+    // --- candidate effects (MODEL.md §12); every one is off at 0 ---
     FrictionTorque: "friction_torque", "Tc", "Nm", 0.0, [0.0, 20.0], Effect, "Coulomb friction above the torque sensor, felt directly by the driver.";
     RelaxationLength: "relaxation_length", "sigma", "m", 0.0, [0.0, 5.0], Effect, "Tyre relaxation length (both axles): the lateral force lags the slip angle over this distance.";
     Saturation: "saturation", "kappa", "-", 0.0, [0.0, 1.0], Effect, "Blend from the linear tyre (0) to the Magic Formula fall-off at large slip (1).";
@@ -142,7 +142,7 @@ impl P {
     pub fn from_name(name: &str) -> Option<P> {
         PARAMS.iter().find(|d| d.name == name).map(|d| d.id)
     }
-    /// Parameters of the paper's model (SPEC §2), i.e. not belonging to an effect only.
+    /// Parameters of the paper's model (MODEL.md §2), i.e. not belonging to an effect only.
     pub fn is_base(self) -> bool {
         self.def().group != Group::Effect || self == P::SteeringWheelInertia
     }

@@ -1,4 +1,4 @@
-//! Electric power steering (paper eqs. 16-23, Fig. 7; SPEC §5) and the steering-side effects of
+//! Electric power steering (paper eqs. 16-23, Fig. 7; MODEL.md §5) and the steering-side effects of
 //! §12 (`column_friction`, `speed_assist`, `wheel_inertia`).
 //!
 //! The steering wheel angle theta is an input (a recording, or the driver model). The torsion bar
@@ -7,7 +7,7 @@
 
 use super::params::{Params, P};
 
-/// Smooth-step assist map (SPEC §5 choice for Fig. 7): zero below Tmin, cubic Hermite rise to Tmax
+/// Smooth-step assist map (MODEL.md §5 choice for Fig. 7): zero below Tmin, cubic Hermite rise to Tmax
 /// at |Ts| = Tmax, saturated beyond. Returns Tmap(Ts) in Nm (before the gain of eq. 18).
 #[inline]
 pub fn assist_map(ts: f64, t_min: f64, t_max: f64) -> f64 {
@@ -71,7 +71,7 @@ pub struct Steering {
     inv_width: f64,
 }
 
-/// Steering-rate scale of the friction's tanh (SPEC §12), rad/s.
+/// Steering-rate scale of the friction's tanh (MODEL.md §12), rad/s.
 pub const FRICTION_RATE_SCALE: f64 = 0.05;
 
 impl Steering {
@@ -178,7 +178,7 @@ impl Steering {
         td
     }
 
-    /// Torsion torque in the rigid-torsion-bar limit (SPEC §11 step A): with xr = Rs theta the rack
+    /// Torsion torque in the rigid-torsion-bar limit (MODEL.md §11 step A): with xr = Rs theta the rack
     /// equation 19 gives Ts + Tassist(Ts) = Rs (mr xr'' + br xr' + Fr); the left side is strictly
     /// increasing in Ts, so it has one root, found by safeguarded Newton.
     pub fn rigid_torsion(&self, required: f64, vx: f64) -> f64 {

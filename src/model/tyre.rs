@@ -1,4 +1,4 @@
-//! Tyre lateral force (paper eqs. 4-8, SPEC §3, and the `tyre_saturation` effect of §12).
+//! Tyre lateral force (paper eqs. 4-8, MODEL.md §3, and the `tyre_saturation` effect of §12).
 //!
 //! The paper evaluates the Magic Formula friction coefficient at a reference slip angle and uses
 //! the resulting *linear* cornering stiffness per axle (eq. 8). Static axle loads (eqs. 6-7) are

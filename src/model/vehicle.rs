@@ -1,4 +1,4 @@
-//! Single-track (bicycle) vehicle (paper eqs. 9-15, SPEC §4) and the measurement-side effects of
+//! Single-track (bicycle) vehicle (paper eqs. 9-15, MODEL.md §4) and the measurement-side effects of
 //! §12 that act on the accelerometer (`accel_offset`, `body_roll`).
 //!
 //! Assumptions, as in the paper: constant forward speed given from outside (never integrated),
@@ -7,7 +7,7 @@
 use super::params::{Params, G, P};
 use super::tyre::{axle_loads, effective_cornering_stiffness, AxleTyre};
 
-/// Roll mode of the `body_roll` effect (SPEC §12): fixed 1.5 Hz, damping ratio 0.5.
+/// Roll mode of the `body_roll` effect (MODEL.md §12): fixed 1.5 Hz, damping ratio 0.5.
 pub const ROLL_FREQ_HZ: f64 = 1.5;
 pub const ROLL_DAMPING_RATIO: f64 = 0.5;
 
@@ -51,7 +51,7 @@ impl Vehicle {
         }
     }
 
-    /// Axle slip angles (eq. 10-11), with max(vx, 1 m/s) in the division (SPEC §4 choice).
+    /// Axle slip angles (eq. 10-11), with max(vx, 1 m/s) in the division (MODEL.md §4 choice).
     #[inline]
     pub fn slip_angles(&self, delta: f64, vy: f64, r: f64, vx: f64) -> (f64, f64) {
         let inv_v = 1.0 / vx.max(1.0);

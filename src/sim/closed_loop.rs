@@ -1,4 +1,4 @@
-//! Closed-loop double lane change (SPEC §6-7): the preview driver steers the model along the course
+//! Closed-loop double lane change (MODEL.md §6-7): the preview driver steers the model along the course
 //! at constant speed; the run is sampled at 100 Hz like a data logger.
 
 use serde::Serialize;

@@ -1,4 +1,4 @@
-//! Double lane change course (paper Fig. 1, Table 2; SPEC §6).
+//! Double lane change course (paper Fig. 1, Table 2; MODEL.md §6).
 //!
 //! Three cones on the line Y = -a at X1 = 40 m, X1 + b, X1 + 2b. The desired path passes each cone
 //! with lateral clearance a, weaving left-right-left with half-cosine transitions:

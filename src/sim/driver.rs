@@ -1,6 +1,6 @@
-//! Multi-point preview driver (paper section 4; SPEC §7).
+//! Multi-point preview driver (paper section 4; MODEL.md §7).
 //!
-//! Formulation (the one SPEC §7 verifies, after MacAdam 1981 and Sharp et al. 2000):
+//! Formulation (the one MODEL.md §7 verifies, after MacAdam 1981 and Sharp et al. 2000):
 //! - The driver knows the car: an internal *linear* single-track model with the simulated car's own
 //!   mass, inertia, axle positions, cornering stiffnesses (including `axle_balance`) and steering
 //!   ratio, at the run's constant speed vx. Its states are z = [vy, r, psi, Y, delta_a], where

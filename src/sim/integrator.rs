@@ -15,7 +15,7 @@
 //!   at the measurement floor.
 //!
 //! Each RK4 step costs four allocation-free derivative calls; halving the step is tested in
-//! `tests/conformance.rs` (limit 1 %, SPEC §5).
+//! `tests/conformance.rs` (limit 1 %, MODEL.md §5).
 
 use crate::model::{Input, Model, State};
 

@@ -1,7 +1,7 @@
-//! Open-loop replay of a recording (SPEC §5, §11, §13): the recorded steering wheel angle and speed
+//! Open-loop replay of a recording (MODEL.md §5, §11, §13): the recorded steering wheel angle and speed
 //! drive the model; the outputs are what the car's sensors would have read.
 //!
-//! The recorded angle is first smoothed with the zero-phase Butterworth filter at 5 Hz (SPEC §5
+//! The recorded angle is first smoothed with the zero-phase Butterworth filter at 5 Hz (MODEL.md §5
 //! choice: an encoder quantised to 0.5 deg times ks = 170 Nm/rad would otherwise inject 1.5 Nm
 //! steps into the torsion torque), and both theta and its derivatives come from the smoothed angle
 //! (central differences). A sensor's zero offset (`sensor_offsets` effect) is removed from the input

@@ -62,7 +62,7 @@ pub struct FitData {
 }
 
 impl FitData {
-    /// Prepare recordings: smooth the angle (SPEC §5, 5 Hz) and estimate the noise levels.
+    /// Prepare recordings: smooth the angle (MODEL.md §5, 5 Hz) and estimate the noise levels.
     pub fn new(recordings: &[Recording]) -> Result<Self, FitError> {
         Self::with_smoothing(recordings, ANGLE_SMOOTHING_HZ)
     }

@@ -1,4 +1,4 @@
-//! Time-domain fit of the model to recordings (SPEC §11, paper section 3.3).
+//! Time-domain fit of the model to recordings (MODEL.md §11, paper section 3.3).
 //!
 //! The recorded steering angle and speed drive the model open loop (`sim::replay`); a bounded
 //! Levenberg-Marquardt adjusts the free parameters to minimise, over all runs at once,
@@ -27,11 +27,11 @@
 //!   independent samples than it has, and plain least squares would claim intervals too narrow.
 //!   95 % intervals are +-1.96 standard deviations.
 //! - Warnings name parameters the data cannot tell apart (|correlation| > 0.95), and the structural
-//!   case SPEC §11 points out: the linear tyre sees the three Pacejka coefficients only through
+//!   case MODEL.md §11 points out: the linear tyre sees the three Pacejka coefficients only through
 //!   mu(alpha_ref).
 //!
 //! Two-step mode (the paper's): step A fits the lateral parameters on ay alone with the kinematic
-//! steering of SPEC §11 (delta = theta Rs/Larm); step B fits the steering parameters on Td alone with
+//! steering of MODEL.md §11 (delta = theta Rs/Larm); step B fits the steering parameters on Td alone with
 //! the compliant steering, starting from step A's result.
 
 mod bounds;

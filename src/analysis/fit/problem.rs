@@ -71,7 +71,7 @@ pub(crate) fn channels(signals: Signals, run: &FitRun) -> Vec<Channel> {
 
 /// RMS of the residual (recorded - simulated) in the units engineers read: g and Nm.
 ///
-/// `lat_acc_g` and `torque_nm` are taken after the 2 Hz zero-phase filter of SPEC §8, applied to
+/// `lat_acc_g` and `torque_nm` are taken after the 2 Hz zero-phase filter of MODEL.md §8, applied to
 /// the residual of each run (the same as filtering both signals, the filter being linear), as the
 /// paper's RMS errors were (0.052 g and 0.973 Nm on filtered signals): this is the error a plot of
 /// recorded against simulated shows, and what an effect can explain. The raw values include the
@@ -99,7 +99,7 @@ impl Rms {
     };
 }
 
-/// Cut-off of the filter applied before RMS values are reported, Hz (SPEC §8).
+/// Cut-off of the filter applied before RMS values are reported, Hz (MODEL.md §8).
 pub const RMS_FILTER_HZ: f64 = crate::metrics::METRIC_FILTER_HZ;
 
 /// Accumulates squared residuals, raw and filtered, over runs.
@@ -286,7 +286,7 @@ pub(crate) struct Problem<'a> {
     pub(crate) mode: SteeringMode,
     pub(crate) signals: Signals,
     pub(crate) dt: f64,
-    /// Keep lf + lr fixed when only one of them is free (SPEC §11).
+    /// Keep lf + lr fixed when only one of them is free (MODEL.md §11).
     pub(crate) wheelbase: Option<(P, P, f64)>,
 }
 

@@ -1,6 +1,6 @@
 //! Course (paper Fig. 1): the three cones, the desired path and the model's closed-loop path with
 //! the preview driver, at the selected run's cone distance and mean speed; with the driver-model
-//! checks of SPEC §7.
+//! checks of MODEL.md §7.
 
 use eframe::egui::{self, RichText};
 use egui_plot::Plot;
@@ -34,7 +34,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     let fig = match &app.sim.course {
         Some(Ok((res, run))) if run.course.is_some_and(|c| c == course) => {
             ui.label(format!(
-                "max path error {:.2} m (SPEC §7: ≤ 0.6 m) · max steering rate {:.0} deg/s (< 800) · max driver torque {} · SS {:.3} g/100° · TG {}",
+                "max path error {:.2} m (MODEL.md §7: ≤ 0.6 m) · max steering rate {:.0} deg/s (< 800) · max driver torque {} · SS {:.3} g/100° · TG {}",
                 res.max_path_error_m,
                 res.max_steer_rate_dps,
                 plots::fmt_opt(res.metrics.max_driver_torque_nm, 2, "Nm"),

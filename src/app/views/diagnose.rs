@@ -1,4 +1,4 @@
-//! "What is the model missing?" (issue 6, item 3): fit the base model to the active car's runs,
+//! "What is the model missing?": fit the base model to the active car's runs,
 //! show where the residual of ay and Td is largest (over time, by manoeuvre phase and speed), rank
 //! the candidate effects of the library by how much of that residual each explains, and add the
 //! named effect with one click — the fit runs off the UI thread with its RMS drawn falling
@@ -32,7 +32,7 @@ pub struct Signature {
 }
 
 /// One run's lateral acceleration (g) and torque (Nm) on its recorded time grid, 2 Hz filtered as
-/// the RMS errors are measured (SPEC §8), for the "closing the gap" plots.
+/// the RMS errors are measured (MODEL.md §8), for the "closing the gap" plots.
 #[derive(Clone, Debug, Default)]
 pub struct Traces {
     pub lat_acc_g: Vec<f64>,
@@ -403,7 +403,7 @@ fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
     };
     ui.label(RichText::new(if with.is_some() { "Closing the gap" } else { "Recorded against the fitted base model" }).strong());
     ui.label(
-        RichText::new("2 Hz filtered as the RMS errors are (SPEC §8); crosses: the base model's largest misfits, on the recording; the legend of the ay plot holds for all three").weak(),
+        RichText::new("2 Hz filtered as the RMS errors are (MODEL.md §8); crosses: the base model's largest misfits, on the recording; the legend of the ay plot holds for all three").weak(),
     );
     let t = &run.t;
     let Some(gap) = f.gaps.get(k) else { return };

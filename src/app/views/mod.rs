@@ -1,5 +1,5 @@
 //! The views: each is one plot or table of the paper, for the user's data and the model side by
-//! side, in its own file with one `ui(ui, app)` function. Adding a view (issue 6: sensitivity,
+//! side, in its own file with one `ui(ui, app)` function. Adding a view (the guided flows: sensitivity,
 //! tuning, diagnosis) is a variant here, a file, and a line in [`show`].
 
 use eframe::egui;
@@ -35,7 +35,7 @@ pub enum View {
     Sensitivity,
     /// Section 5.1, Fig. 11: step-by-step tuning against the car (Sim nominal, Sim A, ...).
     Tuning,
-    /// Issue 6: which physical effect the model is missing, and adding it.
+    /// Which physical effect the model is missing, and adding it.
     Diagnose,
     /// Sobol indices and Morris screening over whole parameter ranges (beyond the paper's Table 6).
     GlobalSensitivity,
@@ -82,7 +82,7 @@ impl View {
             View::AssistMap => "Fig. 7",
             View::Sensitivity => "Tables 6/8, Fig. 10",
             View::Tuning => "Fig. 11",
-            View::Diagnose => "SPEC §12",
+            View::Diagnose => "MODEL.md §12",
             View::GlobalSensitivity => "Sobol / Morris",
             View::Drive => "drives",
         }

@@ -202,7 +202,7 @@ pub fn export_csv(app: &mut App, path: &Path) {
     }
 }
 
-/// Speeds the grid offers: the paper's, SPEC §10.
+/// Speeds the grid offers: the paper's, MODEL.md §10.
 const GRID_SPEEDS_KMH: [f64; 5] = [10.0, 20.0, 30.0, 40.0, 50.0];
 const GRID_CONES_M: [f64; 2] = [35.0, 55.0];
 
