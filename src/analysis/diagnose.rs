@@ -25,8 +25,10 @@
 //!    whose RMS is a tenth of the noise's), such as the few-mNm mismatch between any replay and
 //!    a recording of the same model sampled at 100 Hz.
 //! 5. The verdict is the best significant candidate, or none. One sentence of physical evidence per
-//!    candidate is computed from the baseline residual and the recorded signals (e.g. the torque
-//!    residual regressed on the sign of the steering rate for column friction).
+//!    candidate comes from its signature (`EffectDef::signature`, in the effect's own module)
+//!    applied to the baseline residual and the recorded signals ([`Evidence`], built here), with
+//!    whether its statistic agrees (e.g. the torque residual regressed on the sign of the steering
+//!    rate for column friction).
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -37,9 +39,9 @@ mod screen;
 
 use super::fit::{fit, simulate, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, Iteration, Rms, Simulation};
 use super::residual::{self, Phase, ResidualReport};
-use crate::model::effects::Signal;
-use crate::model::vehicle::{ROLL_DAMPING_RATIO, ROLL_FREQ_HZ};
-use crate::model::{EffectDef, Params, SteeringMode, EFFECTS, G, P};
+use crate::model::effects::evidence::SPEED_BAND_KMH;
+use crate::model::effects::{Evidence, Signal};
+use crate::model::{EffectDef, Params, SteeringMode, EFFECTS, P};
 use crate::sim::integrator::DEFAULT_DT;
 use crate::sim::replay::central_difference;
 pub use screen::{screen, Score, Screening};
@@ -99,6 +101,8 @@ pub struct Candidate {
     pub confidence: BTreeMap<&'static str, [f64; 2]>,
     /// One sentence of physical evidence from the data.
     pub evidence: String,
+    /// Whether the effect's signature statistic points its way (false without the signals it needs).
+    pub agrees: bool,
     /// The whole fitted parameter set (base parameters moved too).
     #[serde(skip)]
     pub params: Params,
@@ -197,7 +201,7 @@ pub fn diagnose(
     let base_sim = simulate(data, &baseline.params, SteeringMode::Compliant, DEFAULT_DT)?;
     let baseline_residual = residual::analyse_simulation(data, &base_sim)?;
     let floor = residual::measurement_floor(data, &baseline.params)?;
-    let features = Features::new(data, &base_sim);
+    let features = evidence_of(data, &base_sim);
     let base_free: Vec<P> = baseline.free.iter().filter_map(|f| P::from_name(f.name)).collect();
     let (s0, n, p) = (baseline.cost, baseline.residuals, base_free.len());
     let mut cancelled = baseline.status == FitStatus::Cancelled;
@@ -245,6 +249,7 @@ pub fn diagnose(
                 parameters.insert(ep.name(), v);
                 params[ep] = v;
             }
+            let (evidence, agrees) = evidence(e, &features, &params, false);
             out.push(Candidate {
                 effect: e.name,
                 explained_fraction: if s0 > 0.0 { (ds / s0).clamp(0.0, 1.0) } else { 0.0 },
@@ -256,7 +261,8 @@ pub fn diagnose(
                 rms_after: None,
                 parameters,
                 confidence,
-                evidence: evidence(e, &features, &params, false),
+                evidence,
+                agrees,
                 params,
                 fit: None,
             });
@@ -285,7 +291,7 @@ pub fn diagnose(
         let s1 = res.cost.min(s0);
         let kappa = res.kappa.max(1.0);
         let (f_stat, p_value) = test(s0 - s1, s1, q, kappa);
-        let moved = e.params.iter().any(|&ep| (res.params[ep] - off_value(ep)).abs() > 1e-3 * typical(e, ep));
+        let moved = e.params.iter().any(|&ep| (res.params[ep] - ep.def().fit_min.unwrap_or(0.0)).abs() > 1e-3 * e.typical_of(ep));
         let explained_fraction = if s0 > 0.0 { ((s0 - s1) / s0).clamp(0.0, 1.0) } else { 0.0 };
         let significant = p_value < cfg.alpha && moved && explained_fraction >= cfg.min_explained && !cancelled;
         for &ep in e.params {
@@ -294,7 +300,7 @@ pub fn diagnose(
                 confidence.insert(ep.name(), ci);
             }
         }
-        let evidence = evidence(e, &features, &res.params, significant);
+        let (evidence, agrees) = evidence(e, &features, &res.params, significant);
         progress(Progress::CandidateDone { effect: e.name, explained_fraction, significant });
         out.push(Candidate {
             effect: e.name,
@@ -308,6 +314,7 @@ pub fn diagnose(
             parameters,
             confidence,
             evidence,
+            agrees,
             params: res.params,
             fit: Some(Box::new(res)),
         });
@@ -360,18 +367,6 @@ fn fmt_rms_short(r: &Rms) -> String {
         s += &format!(", {y:.3} deg/s");
     }
     s
-}
-
-fn off_value(p: P) -> f64 {
-    if p == P::RelaxationLength {
-        super::fit::MIN_RELAXATION_M
-    } else {
-        0.0
-    }
-}
-
-fn typical(e: &EffectDef, p: P) -> f64 {
-    e.params.iter().position(|&q| q == p).map_or(1.0, |i| e.typical[i].abs())
 }
 
 /// A p-value for messages: "p < 1e-12", "p = 3.2e-5", "p = 0.041".
@@ -478,138 +473,34 @@ pub fn f_survival(f: f64, d1: f64, d2: f64) -> f64 {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Evidence: each effect's signature in the baseline residual, computed from the data.
+// Evidence: the baseline's signals each effect's signature reads (`model::effects::Evidence`).
 
-/// Per-run signals the evidence sentences regress on.
-struct Features {
-    /// Recorded - simulated, per run: ay (m/s^2) and Td (Nm, None without a torque channel).
-    ay_res: Vec<Vec<f64>>,
-    td_res: Vec<Option<Vec<f64>>>,
-    ay_sim: Vec<Vec<f64>>,
-    td_sim: Vec<Vec<f64>>,
-    yaw_acc: Vec<Vec<f64>>,
-    rate: Vec<Vec<f64>>,
-    accel: Vec<Vec<f64>>,
-    /// Speed of every sample, km/h: speed-dependent signatures use the speed within recordings
-    /// (a drive holds many speeds), binned into bands of `SPEED_BAND_KMH`.
-    speed: Vec<Vec<f64>>,
-    band: Vec<Vec<i64>>,
-    straight: Vec<Vec<bool>>,
-    dt: Vec<f64>,
-}
-
-/// Width of the speed bands the speed-dependent signatures compare, km/h.
-const SPEED_BAND_KMH: f64 = 10.0;
-/// A band takes part when it holds this many samples ...
-const MIN_BAND_SAMPLES: usize = 300;
-/// ... and this share of the largest band's manoeuvring (sum of the model's ay^2), so a band of
-/// straight driving does not stand for its speed.
-const MIN_BAND_EXCITATION: f64 = 0.05;
-
-impl Features {
-    fn new(data: &FitData, sim: &Simulation) -> Self {
-        let mut f = Features {
-            ay_res: Vec::new(),
-            td_res: Vec::new(),
-            ay_sim: Vec::new(),
-            td_sim: Vec::new(),
-            yaw_acc: Vec::new(),
-            rate: Vec::new(),
-            accel: Vec::new(),
-            speed: Vec::new(),
-            band: Vec::new(),
-            straight: Vec::new(),
-            dt: Vec::new(),
-        };
-        for (k, run) in data.runs.iter().enumerate() {
-            let n = run.len();
-            let t = &run.input.t_recorded;
-            let h = (t[n - 1] - t[0]) / (n - 1).max(1) as f64;
-            let on_grid = |v: &[f64]| if run.input.resampled { crate::signal::interp_linear_many(&run.input.t, v, t) } else { v.to_vec() };
-            f.ay_res.push(run.lat_acc.iter().zip(&sim.lat_acc[k]).map(|(m, y)| m - y).collect());
-            f.td_res.push(run.torque.as_ref().map(|td| td.iter().zip(&sim.torque[k]).map(|(m, y)| m - y).collect()));
-            f.ay_sim.push(sim.lat_acc[k].clone());
-            f.td_sim.push(sim.torque[k].clone());
-            f.yaw_acc.push(central_difference(&sim.yaw_rate[k], h));
-            f.rate.push(on_grid(&run.input.theta_dot));
-            f.accel.push(on_grid(&run.input.theta_ddot));
-            let v: Vec<f64> = on_grid(&run.input.vx).iter().map(|x| x * 3.6).collect();
-            f.band.push(v.iter().map(|x| (x / SPEED_BAND_KMH).round() as i64).collect());
-            f.speed.push(v);
-            let ay_f = crate::signal::lowpass_zero_phase(&run.lat_acc, 1.0 / h, 2.0).unwrap_or_else(|_| run.lat_acc.clone());
-            f.straight.push(residual::phases(&ay_f).iter().map(|&p| p == Phase::Straight).collect());
-            f.dt.push(h);
-        }
-        f
+/// The evidence of a baseline simulation: residuals, simulated signals and inputs on every
+/// recording's samples.
+fn evidence_of(data: &FitData, sim: &Simulation) -> Evidence {
+    let mut f = Evidence::default();
+    for (k, run) in data.runs.iter().enumerate() {
+        let n = run.len();
+        let t = &run.input.t_recorded;
+        let h = (t[n - 1] - t[0]) / (n - 1).max(1) as f64;
+        let on_grid = |v: &[f64]| if run.input.resampled { crate::signal::interp_linear_many(&run.input.t, v, t) } else { v.to_vec() };
+        f.ay_res.push(run.lat_acc.iter().zip(&sim.lat_acc[k]).map(|(m, y)| m - y).collect());
+        f.td_res.push(run.torque.as_ref().map(|td| td.iter().zip(&sim.torque[k]).map(|(m, y)| m - y).collect()));
+        f.ay_sim.push(sim.lat_acc[k].clone());
+        f.ay_sim_rate.push(central_difference(&sim.lat_acc[k], h));
+        f.td_sim.push(sim.torque[k].clone());
+        f.yaw_acc.push(central_difference(&sim.yaw_rate[k], h));
+        f.angle.push(on_grid(&run.input.theta));
+        f.rate.push(on_grid(&run.input.theta_dot));
+        f.accel.push(on_grid(&run.input.theta_ddot));
+        let v: Vec<f64> = on_grid(&run.input.vx).iter().map(|x| x * 3.6).collect();
+        f.band.push(v.iter().map(|x| (x / SPEED_BAND_KMH).round() as i64).collect());
+        f.speed.push(v);
+        let ay_f = crate::signal::lowpass_zero_phase(&run.lat_acc, 1.0 / h, 2.0).unwrap_or_else(|_| run.lat_acc.clone());
+        f.straight.push(residual::phases(&ay_f).iter().map(|&p| p == Phase::Straight).collect());
+        f.dt.push(h);
     }
-
-    fn has_torque(&self) -> bool {
-        self.td_res.iter().any(Option::is_some)
-    }
-
-    /// The slowest and fastest speed bands with enough manoeuvring: (band, mean speed km/h) each.
-    fn speed_extremes(&self) -> ((i64, f64), (i64, f64)) {
-        let mut bands: std::collections::BTreeMap<i64, (usize, f64, f64)> = Default::default();
-        for k in 0..self.band.len() {
-            for (i, &b) in self.band[k].iter().enumerate() {
-                let e = bands.entry(b).or_insert((0, 0.0, 0.0));
-                e.0 += 1;
-                e.1 += self.speed[k][i];
-                e.2 += self.ay_sim[k][i] * self.ay_sim[k][i];
-            }
-        }
-        let most = bands.values().map(|e| e.2).fold(0.0, f64::max);
-        let ok: Vec<(i64, f64)> = bands
-            .iter()
-            .filter(|(_, e)| e.0 >= MIN_BAND_SAMPLES && e.2 >= MIN_BAND_EXCITATION * most)
-            .map(|(&b, e)| (b, e.1 / e.0 as f64))
-            .collect();
-        match (ok.first(), ok.last()) {
-            (Some(&lo), Some(&hi)) => (lo, hi),
-            // Too little data in every band: use all samples as one band.
-            _ => {
-                let (n, sum) = self.speed.iter().flatten().fold((0usize, 0.0), |(n, s), v| (n + 1, s + v));
-                let b = (i64::MIN, sum / n.max(1) as f64);
-                (b, b)
-            }
-        }
-    }
-
-    /// Least squares through the origin of y on x over the samples of one speed band (`i64::MIN`:
-    /// every sample).
-    fn regress_band(&self, band: i64, x: &[Vec<f64>], y: &[Option<&[f64]>]) -> f64 {
-        let (mut sxy, mut sxx) = (0.0, 0.0);
-        for k in 0..x.len() {
-            let Some(yk) = y[k] else { continue };
-            for i in 0..x[k].len().min(yk.len()) {
-                if band == i64::MIN || self.band[k][i] == band {
-                    sxy += x[k][i] * yk[i];
-                    sxx += x[k][i] * x[k][i];
-                }
-            }
-        }
-        if sxx > 0.0 {
-            sxy / sxx
-        } else {
-            0.0
-        }
-    }
-}
-
-/// Least squares through the origin of y on x, pooled: (coefficient, correlation).
-fn regress<'a>(pairs: impl Iterator<Item = (&'a [f64], &'a [f64])>) -> (f64, f64) {
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (x, y) in pairs {
-        for (a, b) in x.iter().zip(y) {
-            sxy += a * b;
-            sxx += a * a;
-            syy += b * b;
-        }
-    }
-    if sxx <= 0.0 || syy <= 0.0 {
-        return (0.0, 0.0);
-    }
-    (sxy / sxx, sxy / (sxx * syy).sqrt())
+    f
 }
 
 fn fitted_note(e: &EffectDef, params: &Params) -> String {
@@ -617,195 +508,21 @@ fn fitted_note(e: &EffectDef, params: &Params) -> String {
     format!(" (fitted {})", parts.join(", "))
 }
 
-/// What the data say about one effect: the sentence when the effect is there, the sentence when
-/// it is not, and whether the statistic points the effect's way.
-struct Signature {
-    present: String,
-    absent: String,
-    agrees: bool,
-}
-
-/// The evidence sentence of one effect: the signature statistic computed from the baseline
-/// residual and the recorded signals, phrased as support when the candidate was found
-/// (`found`) and the statistic agrees, as its absence otherwise.
-fn evidence(e: &EffectDef, f: &Features, fitted: &Params, found: bool) -> String {
-    let Some(sig) = signature(e, f) else {
-        return format!("no recording has a torque channel, so {} (a torque effect) cannot be seen", e.name);
-    };
+/// The evidence sentence of one effect and whether its signature agrees: the effect's signature
+/// statistic computed from the baseline residual and the recorded signals, phrased as support
+/// when the candidate was found (`found`) and the statistic agrees, as its absence otherwise.
+pub fn evidence(e: &EffectDef, f: &Evidence, fitted: &Params, found: bool) -> (String, bool) {
+    let needs_torque = e.touches.iter().all(|&s| s == Signal::Torque);
+    if needs_torque && !f.has_torque() {
+        return (format!("no recording has a torque channel, so {} (a torque effect) cannot be seen", e.name), false);
+    }
+    let sig = (e.signature)(f);
     let text = match (found, sig.agrees) {
         (true, true) => sig.present,
         (true, false) => format!("the fit finds it, although {}", sig.absent),
         (false, _) => sig.absent,
     };
-    text + &fitted_note(e, fitted)
-}
-
-/// The signature statistic of each effect (None: it needs a torque channel and there is none).
-fn signature(e: &EffectDef, f: &Features) -> Option<Signature> {
-    let torque_pairs = |x: &Vec<Vec<f64>>| -> Vec<(Vec<f64>, Vec<f64>)> {
-        x.iter().zip(&f.td_res).filter_map(|(a, r)| r.as_ref().map(|r| (a.clone(), r.clone()))).collect()
-    };
-    let reg_td = |x: &Vec<Vec<f64>>| {
-        let pairs = torque_pairs(x);
-        regress(pairs.iter().map(|(a, b)| (a.as_slice(), b.as_slice())))
-    };
-    let reg_ay = |x: &Vec<Vec<f64>>| regress(x.iter().zip(&f.ay_res).map(|(a, b)| (a.as_slice(), b.as_slice())));
-    let needs_torque = e.touches.iter().all(|&s| s == Signal::Torque);
-    if needs_torque && !f.has_torque() {
-        return None;
-    }
-    let (lo, hi) = f.speed_extremes();
-    let sig = match e.name {
-        "column_friction" => {
-            let sign: Vec<Vec<f64>> =
-                f.rate.iter().map(|r| r.iter().map(|v| (v / crate::model::steering::FRICTION_RATE_SCALE).tanh()).collect()).collect();
-            let (c, r) = reg_td(&sign);
-            Signature {
-                present: format!("torque leads the lateral acceleration by a constant offset of {c:.2} Nm that flips sign with the steering rate (correlation {r:.2}): friction above the torque sensor"),
-                absent: format!("no torque offset that flips sign with the steering rate ({c:.2} Nm, correlation {r:.2})"),
-                agrees: c > 0.0,
-            }
-        }
-        "tyre_relaxation" => {
-            let neg_rate: Vec<Vec<f64>> =
-                (0..f.ay_sim.len()).map(|k| central_difference(&f.ay_sim[k], f.dt[k]).iter().map(|v| -v).collect()).collect();
-            let ay_res: Vec<Option<&[f64]>> = f.ay_res.iter().map(|r| Some(r.as_slice())).collect();
-            let (tau_lo, tau_hi) = (f.regress_band(lo.0, &neg_rate, &ay_res), f.regress_band(hi.0, &neg_rate, &ay_res));
-            // Pooled: residual on -ay'/v (v of each sample), whose coefficient is a relaxation length.
-            let xs: Vec<Vec<f64>> =
-                neg_rate.iter().zip(&f.speed).map(|(r, v)| r.iter().zip(v).map(|(a, s)| a / (s / 3.6).max(1.0)).collect()).collect();
-            let (sigma, r) = reg_ay(&xs);
-            let lags = format!("{:.0} ms at {:.0} km/h and {:.0} ms at {:.0} km/h", 1e3 * tau_lo, lo.1, 1e3 * tau_hi, hi.1);
-            Signature {
-                present: format!("the measured lateral acceleration lags the model by {lags} (correlation {r:.2}): a lag that shrinks with speed, as a tyre relaxation length of {sigma:.2} m gives"),
-                absent: format!("no lag of the lateral acceleration that shrinks with speed ({lags})"),
-                agrees: tau_lo > 0.0 && tau_lo > tau_hi,
-            }
-        }
-        "tyre_saturation" => {
-            let amax = f.ay_sim.iter().flat_map(|v| v.iter()).fold(0.0f64, |m, v| m.max(v.abs())).max(1e-9);
-            let xs: Vec<Vec<f64>> = f.ay_sim.iter().map(|v| v.iter().map(|a| -a * a * a / (amax * amax)).collect()).collect();
-            let (c, r) = reg_ay(&xs);
-            Signature {
-                present: format!(
-                    "at the peaks ({:.2} g) the measured lateral acceleration falls {:.1} % short of the linear tyre's, growing with its cube (correlation {r:.2}): the tyres saturate",
-                    amax / G,
-                    100.0 * c
-                ),
-                absent: format!("no fall-off of the lateral acceleration at the peaks ({:.1} %, correlation with its cube {r:.2})", 100.0 * c),
-                agrees: c > 0.0,
-            }
-        }
-        "accel_offset" => {
-            let (xa, r) = reg_ay(&f.yaw_acc);
-            let side = if xa >= 0.0 { "ahead of" } else { "behind" };
-            Signature {
-                present: format!("the lateral-acceleration residual follows the yaw acceleration (correlation {r:.2}), as an accelerometer {:.2} m {side} the centre of gravity reads", xa.abs()),
-                absent: format!("the lateral-acceleration residual hardly follows the yaw acceleration (correlation {r:.2})"),
-                agrees: true,
-            }
-        }
-        "body_roll" => {
-            let xs: Vec<Vec<f64>> =
-                f.ay_sim.iter().zip(&f.dt).map(|(ay, &h)| roll_response(ay, h).iter().map(|p| G * p).collect()).collect();
-            let (k, r) = reg_ay(&xs);
-            Signature {
-                present: format!(
-                    "the measured lateral acceleration exceeds the model's by {:.1} % and trails it like a {ROLL_FREQ_HZ} Hz roll mode (correlation {r:.2}): the accelerometer tilts with the body ({:.1} deg/g)",
-                    100.0 * G * k,
-                    (k * G).to_degrees()
-                ),
-                absent: format!("no roll-mode signature in the lateral acceleration ({:+.1} %, correlation {r:.2})", 100.0 * G * k),
-                agrees: k > 0.0,
-            }
-        }
-        "speed_assist" => {
-            let td_res: Vec<Option<&[f64]>> = f.td_res.iter().map(|r| r.as_deref()).collect();
-            let (n, sum) = f.speed.iter().flatten().fold((0usize, 0.0), |(n, s), v| (n + 1, s + v));
-            let vbar = sum / n.max(1) as f64;
-            let xs: Vec<Vec<f64>> =
-                f.td_sim.iter().zip(&f.speed).map(|(t, v)| t.iter().zip(v).map(|(x, s)| x * (s - vbar)).collect()).collect();
-            let (_, r) = reg_td(&xs);
-            let (glo, ghi) = (f.regress_band(lo.0, &f.td_sim, &td_res), f.regress_band(hi.0, &f.td_sim, &td_res));
-            let trend =
-                format!("{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h", 100.0 * glo, lo.1, 100.0 * ghi, hi.1);
-            Signature {
-                present: format!("the measured torque is {trend} (correlation with torque x speed {r:.2}): the steering gets heavier with speed, as a speed-dependent assist makes it"),
-                absent: format!("the torque's deviation from the model does not grow with speed ({trend})"),
-                agrees: ghi > glo,
-            }
-        }
-        "wheel_inertia" => {
-            let (js, r) = reg_td(&f.accel);
-            Signature {
-                present: format!("the torque residual follows the steering acceleration (correlation {r:.2}), as a steering-wheel inertia of {js:.3} kg m^2 would"),
-                absent: format!("the torque residual does not follow the steering acceleration ({js:.3} kg m^2, correlation {r:.2})"),
-                agrees: js > 0.0,
-            }
-        }
-        "sensor_offsets" => {
-            let (mut say, mut nay, mut std, mut ntd) = (0.0, 0usize, 0.0, 0usize);
-            for k in 0..f.ay_res.len() {
-                let any = f.straight[k].iter().any(|&m| m);
-                let take = |i: usize| !any || f.straight[k][i];
-                for (i, v) in f.ay_res[k].iter().enumerate().filter(|(i, _)| take(*i)) {
-                    say += v;
-                    nay += 1;
-                    if let Some(td) = &f.td_res[k] {
-                        std += td[i];
-                        ntd += 1;
-                    }
-                }
-            }
-            let ay = say / nay.max(1) as f64 / G;
-            let td = if ntd > 0 { format!(" and the torque residual {:.3} Nm", std / ntd as f64) } else { String::new() };
-            let means = format!("on the straights the lateral-acceleration residual averages {ay:.4} g{td}");
-            Signature {
-                present: format!("{means} where the model reads zero: constant sensor offsets"),
-                absent: format!("no offset beyond the noise: {means}"),
-                agrees: true,
-            }
-        }
-        "axle_balance" => {
-            let ay_res: Vec<Option<&[f64]>> = f.ay_res.iter().map(|r| Some(r.as_slice())).collect();
-            let xs: Vec<Vec<f64>> =
-                f.ay_sim.iter().zip(&f.speed).map(|(a, v)| a.iter().zip(v).map(|(x, s)| -x * (s / 3.6).powi(2)).collect()).collect();
-            let (_, r) = reg_ay(&xs);
-            let (glo, ghi) = (f.regress_band(lo.0, &f.ay_sim, &ay_res), f.regress_band(hi.0, &f.ay_sim, &ay_res));
-            let trend =
-                format!("{:+.1} % against the model at {:.0} km/h and {:+.1} % at {:.0} km/h", 100.0 * glo, lo.1, 100.0 * ghi, hi.1);
-            Signature {
-                present: format!("the measured lateral acceleration per steering angle is {trend} (correlation {r:.2}): the car understeers, more so with speed"),
-                absent: format!("the steering sensitivity's deviation from the model does not fall with speed ({trend})"),
-                agrees: ghi < glo,
-            }
-        }
-        other => {
-            let s = if needs_torque { "torque" } else { "lateral acceleration" };
-            let t = format!("{other} has no dedicated signature; it is judged by the {s} residual it removes");
-            Signature { present: t.clone(), absent: t, agrees: true }
-        }
-    };
-    Some(sig)
-}
-
-/// Roll angle per unit roll gradient (kphi = 1) driven by ay: phi'' = w^2 (ay - phi) - 2 zeta w phi',
-/// the `body_roll` dynamics, integrated with the semi-implicit Euler at the sample step.
-fn roll_response(ay: &[f64], h: f64) -> Vec<f64> {
-    let w = 2.0 * std::f64::consts::PI * ROLL_FREQ_HZ;
-    let (mut phi, mut dphi) = (0.0, 0.0);
-    let sub = ((h * w / 0.05).ceil() as usize).max(1);
-    let hs = h / sub as f64;
-    ay.iter()
-        .map(|&a| {
-            let out = phi;
-            for _ in 0..sub {
-                dphi += hs * (w * w * (a - phi) - 2.0 * ROLL_DAMPING_RATIO * w * dphi);
-                phi += hs * dphi;
-            }
-            out
-        })
-        .collect()
+    (text + &fitted_note(e, fitted), sig.agrees)
 }
 
 #[cfg(test)]
@@ -826,13 +543,5 @@ mod tests {
     fn ln_gamma_is_right() {
         assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
         assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-12);
-    }
-
-    #[test]
-    fn roll_response_settles_at_the_input() {
-        let ay = vec![1.0; 500];
-        let phi = roll_response(&ay, 0.01);
-        assert!((phi[499] - 1.0).abs() < 1e-3);
-        assert!(phi[10] < 0.5);
     }
 }

@@ -1,5 +1,5 @@
 //! The parameters panel: every parameter of `model::PARAMS` and every effect of `model::EFFECTS`
-//! (iterating the tables, never a hand-written list), grouped, with unit, bounds, nominal value,
+//! (iterating the registry's tables, never a hand-written list), grouped, with unit, bounds, nominal value,
 //! change from the loaded preset, reset per parameter and per group, and undo/redo.
 
 use eframe::egui::{self, RichText};
@@ -209,4 +209,27 @@ fn short(v: f64) -> String {
     }
     let s = format!("{v:.4}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use egui_kittest::kittest::Queryable;
+    use egui_kittest::Harness;
+
+    use crate::app::{App, AppConfig};
+    use crate::model::P;
+
+    /// The effect panel lists the registry's effects: the test-only `probe` appears, and switching
+    /// it on sets its parameter to its typical size and shows its row.
+    #[test]
+    fn the_effect_panel_lists_a_registered_effect() {
+        let mut h = Harness::builder()
+            .with_size(eframe::egui::vec2(1500.0, 2300.0))
+            .build_ui_state(|ui, app: &mut App| app.show(ui), App::new(AppConfig::headless(None)));
+        h.run_steps(3);
+        h.get_by_label("probe").click();
+        h.run_steps(3);
+        assert_eq!(h.state().params[P::ProbeTorquePerAngle], 1.0);
+        assert!(h.query_by_label("probe_torque_per_angle").is_some());
+    }
 }

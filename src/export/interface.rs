@@ -26,7 +26,7 @@ pub const VR_ROAD_WHEEL_ANGLE: u32 = 11;
 pub const VR_RACK_POSITION: u32 = 12;
 pub const VR_LATERAL_ACCELERATION: u32 = 13;
 pub const VR_YAW_RATE: u32 = 14;
-/// Parameter `P::X` has the value reference `PARAM_VR_BASE + X as u32`.
+/// Parameter `P::X` has the value reference `PARAM_VR_BASE + P::X.index()`.
 pub const PARAM_VR_BASE: u32 = 100;
 
 /// Inputs, in declaration order. Their start values are [`INPUT_START`].
@@ -75,7 +75,7 @@ pub const OUTPUTS: [Signal; 5] = [
 
 /// Value reference of a parameter.
 pub fn param_vr(p: P) -> u32 {
-    PARAM_VR_BASE + p as u32
+    PARAM_VR_BASE + p.index() as u32
 }
 
 /// The parameter with a value reference, if any.

@@ -55,11 +55,12 @@ pub fn simulink_script(preset: &Preset, params: &Params) -> Result<String, Strin
         "% cornering stiffnesses Cf, Cr = {:.1}, {:.1} N/rad (eq. 8 at alpha_ref, axle_balance applied)",
         v.front.stiffness, v.rear.stiffness
     );
-    let k = v.understeer_gradient();
+    let k = crate::model::derived::understeer_gradient(params);
     let _ = writeln!(s, "% understeer gradient K = {:.6} rad/(m/s^2) = {:.4} deg/g", k, k.to_degrees() * G);
     for kmh in [10.0, 50.0, 100.0] {
         let vx: f64 = kmh / 3.6;
-        let ss = v.steady_state_gain(vx) / params.steering_ratio();
+        // ay / delta = vx^2 / (L + K vx^2) of the linear single-track model in steady state.
+        let ss = vx * vx / (params.wheelbase() + k * vx * vx) / params.steering_ratio();
         let _ = writeln!(
             s,
             "% steady-state gain at {kmh} km/h: ay / steering wheel angle = {:.4} (m/s^2)/rad = {:.4} g/100deg",

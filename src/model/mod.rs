@@ -16,7 +16,9 @@ pub mod steering;
 pub mod tyre;
 pub mod vehicle;
 
-pub use effects::{EffectDef, EFFECTS};
+use effects::body_roll::roll_accel;
+use effects::tyre_relaxation::decay_rate;
+pub use effects::{EffectDef, SensorModel, EFFECTS, REGISTRY};
 pub use params::{Group, ParamDef, ParamError, Params, G, N_PARAMS, P, PARAMS, TABLE5};
 use steering::Steering;
 use vehicle::Vehicle;
@@ -98,33 +100,30 @@ pub struct Model {
     pub vehicle: Vehicle,
     pub steering: Steering,
     pub mode: SteeringMode,
+    /// The sensor terms of the effects that are on (MODEL.md §12).
+    sensors: SensorModel,
+    /// What the angle sensor reads at a true angle of 0.
     angle_offset: f64,
-    lat_acc_offset: f64,
-    torque_offset: f64,
-    /// Sensor calibration: exp of the log gains, and the gyro bias.
-    lat_acc_gain: f64,
-    torque_gain: f64,
-    yaw_rate_bias: f64,
     relax: bool,
     roll: bool,
+    /// `body_roll` gradient kphi, rad/(m/s^2).
+    kphi: f64,
 }
 
 impl Model {
     pub fn new(params: &Params) -> Result<Self, ParamError> {
         params.validate()?;
+        let sensors = SensorModel::new(params);
         Ok(Model {
             params: *params,
             vehicle: Vehicle::new(params),
             steering: Steering::new(params),
             mode: SteeringMode::Compliant,
-            angle_offset: params[P::AngleOffset],
-            lat_acc_offset: params[P::LatAccOffset],
-            torque_offset: params[P::TorqueOffset],
-            lat_acc_gain: params[P::LatAccGainLog].exp(),
-            torque_gain: params[P::TorqueGainLog].exp(),
-            yaw_rate_bias: params[P::YawRateBias],
+            sensors,
+            angle_offset: sensors.measure(params, &effects::Truth::default(), 0.0).theta,
             relax: params[P::RelaxationLength] > 0.0,
             roll: params[P::RollGradient] != 0.0,
+            kphi: params[P::RollGradient],
         })
     }
 
@@ -175,7 +174,7 @@ impl Model {
         self
     }
 
-    /// Zero offset of the angle sensor: true angle = measured - offset.
+    /// Zero offset of the angle sensor (what it reads at a true 0): true angle = measured - offset.
     pub fn angle_offset(&self) -> f64 {
         self.angle_offset
     }
@@ -228,13 +227,13 @@ impl Model {
             d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, fr);
         }
         if self.relax {
-            let rate = u.vx.max(1.0) / veh.sigma;
+            let rate = decay_rate(u.vx, veh.sigma);
             d[ix::ALPHA_F] = rate * (raw.0 - x[ix::ALPHA_F]);
             d[ix::ALPHA_R] = rate * (raw.1 - x[ix::ALPHA_R]);
         }
         if self.roll {
             d[ix::PHI] = x[ix::PHI_DOT];
-            d[ix::PHI_DOT] = veh.roll_accel(ay, x[ix::PHI], x[ix::PHI_DOT]);
+            d[ix::PHI_DOT] = roll_accel(self.kphi, ay, x[ix::PHI], x[ix::PHI_DOT]);
         }
         d
     }
@@ -257,16 +256,24 @@ impl Model {
                 st.rigid_torsion(required, u.vx)
             }
         };
-        let phi = if self.roll { x[ix::PHI] } else { 0.0 };
+        let truth = effects::Truth {
+            ay,
+            yaw_accel: r_dot,
+            roll: if self.roll { x[ix::PHI] } else { 0.0 },
+            theta: u.theta,
+            theta_dot: u.theta_dot,
+            yaw_rate: x[ix::R],
+        };
+        let m = self.sensors.measure(&self.params, &truth, st.driver_torque(ts, u.theta_ddot));
         Outputs {
             ay,
-            ay_measured: self.lat_acc_gain * (veh.measured_lat_acc(ay, r_dot, phi) + self.lat_acc_offset),
+            ay_measured: m.lat_acc,
             torsion: ts,
             assist: st.assist(ts, u.vx),
-            torque_measured: self.torque_gain * (st.driver_torque(ts, u.theta_dot, u.theta_ddot) + self.torque_offset),
+            torque_measured: m.torque,
             delta,
-            theta_measured: u.theta + self.angle_offset,
-            yaw_rate: x[ix::R] + self.yaw_rate_bias,
+            theta_measured: m.theta,
+            yaw_rate: m.yaw_rate,
             yaw_accel: r_dot,
             front_force: ffy,
             rear_force: fry,

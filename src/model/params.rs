@@ -1,9 +1,12 @@
 //! Every model parameter, declared once (MODEL.md §2 and the effect parameters of §12).
 //!
-//! The `params!` table below is the only place a parameter's name, unit, nominal value, bounds,
-//! group and meaning are written. Preset files, CLI flags, the sensitivity table, the fitter and
-//! the GUI sliders all iterate [`PARAMS`]. Values live in a flat array ([`Params`]) indexed by
-//! [`P`], so a whole parameter set is `Copy` and cheap to perturb in a parallel sweep.
+//! The base model's parameters are the `base_params!` table below; each effect declares its own
+//! parameters in its module (`effects/<name>.rs`), and [`PARAMS`] is assembled from both at compile
+//! time in registry order (`effects::REGISTRY`). That table is the only place a parameter's name,
+//! unit, nominal value, bounds, group and meaning are written. Preset files, CLI flags, the
+//! sensitivity table, the fitter and the GUI sliders all iterate [`PARAMS`]. Values live in a flat
+//! array ([`Params`]) indexed by [`P`], so a whole parameter set is `Copy` and cheap to perturb in a
+//! parallel sweep.
 //!
 //! Bounds are the physically admissible range: a preset outside them is rejected with a sentence
 //! naming the parameter. They are deliberately wide (a tiny rack mass is admissible so that an
@@ -54,23 +57,61 @@ pub struct ParamDef {
     pub group: Group,
     /// One sentence for tooltips and reports.
     pub meaning: &'static str,
+    /// Effect parameters: fitted in step A (the lateral response, on ay) of the two-step fit.
+    pub lateral: bool,
+    /// Effect parameters: the lower end of the fit's search box when it is not 0 (the parameter's
+    /// smallest value the fit can simulate and tell from "off").
+    pub fit_min: Option<f64>,
 }
 
-macro_rules! params {
-    ($( $id:ident : $name:literal, $sym:literal, $unit:literal, $nom:expr, [$min:expr, $max:expr], $group:ident, $meaning:literal; )*) => {
-        /// Index of a parameter in [`Params`] (declaration order of [`PARAMS`]).
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-        pub enum P { $($id),* }
+/// Index of a parameter in [`Params`] (its row in [`PARAMS`]). The base parameters and every
+/// effect's parameters are associated constants (`P::Mass`, `P::FrictionTorque`, ...).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct P(u16);
 
-        /// The declaration table.
-        pub const PARAMS: &[ParamDef] = &[
+impl std::fmt::Debug for P {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Declaration of one effect parameter, written in the effect's module: always off at 0, in the
+/// group `Effect`.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamDecl {
+    pub name: &'static str,
+    pub symbol: &'static str,
+    pub unit: &'static str,
+    pub min: f64,
+    pub max: f64,
+    pub meaning: &'static str,
+    /// See [`ParamDef::lateral`].
+    pub lateral: bool,
+    /// See [`ParamDef::fit_min`].
+    pub fit_min: Option<f64>,
+}
+
+macro_rules! base_params {
+    ($( $id:ident : $name:literal, $sym:literal, $unit:literal, $nom:expr, [$min:expr, $max:expr], $group:ident, $meaning:literal; )*) => {
+        #[allow(non_camel_case_types, dead_code, clippy::upper_case_acronyms)]
+        #[repr(u16)]
+        enum BaseIndex { $($id),* }
+
+        #[allow(non_upper_case_globals)]
+        impl P {
+            $(pub const $id: P = P(BaseIndex::$id as u16);)*
+        }
+
+        /// The base model's rows (MODEL.md §2), in index order.
+        const BASE: &[ParamDef] = &[
             $(ParamDef { id: P::$id, name: $name, symbol: $sym, unit: $unit, nominal: $nom,
-                         min: $min, max: $max, group: Group::$group, meaning: $meaning }),*
+                         min: $min, max: $max, group: Group::$group, meaning: $meaning,
+                         lateral: false, fit_min: None }),*
         ];
     };
 }
 
-params! {
+base_params! {
     // --- vehicle (Table 3/5) ---
     Mass: "mass", "m", "kg", 1300.0, [50.0, 50_000.0], Vehicle, "Vehicle mass.";
     YawInertia: "yaw_inertia", "Iz", "kg m^2", 1900.0, [10.0, 500_000.0], Vehicle, "Yaw moment of inertia about the centre of gravity.";
@@ -95,25 +136,50 @@ params! {
     SteeringArm: "steering_arm", "Larm", "m", 0.1667, [0.01, 2.0], Steering, "Lever from tie-rod to upright: wheel angle = rack travel / Larm.";
     SteerTrail: "steer_trail", "Ltrail", "m", 0.05, [-0.2, 0.5], Steering, "Total steer trail (mechanical + pneumatic): aligning torque per front lateral force.";
     LiftLever: "lift_lever", "Llift", "m", 0.05, [-0.5, 0.5], Steering, "Lift-torque lever Ldist cos(caster) sin(kingpin): centring from raising the car.";
-    // --- candidate effects (MODEL.md §12); every one is off at 0 ---
-    FrictionTorque: "friction_torque", "Tc", "Nm", 0.0, [0.0, 20.0], Effect, "Coulomb friction above the torque sensor, felt directly by the driver.";
-    RelaxationLength: "relaxation_length", "sigma", "m", 0.0, [0.0, 5.0], Effect, "Tyre relaxation length (both axles): the lateral force lags the slip angle over this distance.";
-    Saturation: "saturation", "kappa", "-", 0.0, [0.0, 1.0], Effect, "Blend from the linear tyre (0) to the Magic Formula fall-off at large slip (1).";
-    AccelOffset: "accel_offset", "xa", "m", 0.0, [-5.0, 5.0], Effect, "Accelerometer position ahead of the centre of gravity.";
-    RollGradient: "roll_gradient", "kphi", "rad/(m/s^2)", 0.0, [0.0, 0.05], Effect, "Body roll angle per lateral acceleration, seen by a body-fixed accelerometer.";
-    AssistSpeedFactor: "assist_speed_factor", "kv", "s/m", 0.0, [0.0, 5.0], Effect, "Speed-dependent assist: assist divided by (1 + kv vx).";
-    AngleOffset: "angle_offset", "theta0", "rad", 0.0, [-0.5, 0.5], Effect, "Zero offset of the steering angle sensor.";
-    LatAccOffset: "lat_acc_offset", "ay0", "m/s^2", 0.0, [-5.0, 5.0], Effect, "Zero offset of the lateral accelerometer.";
-    TorqueOffset: "torque_offset", "Td0", "Nm", 0.0, [-10.0, 10.0], Effect, "Zero offset of the steering torque sensor.";
-    RearStiffnessRatio: "rear_stiffness_ratio", "k", "-", 0.0, [-0.9, 5.0], Effect, "Extra rear cornering stiffness per unit load (understeer): Cr' = Cr (1 + k).";
-    // --- sensor calibration (docs/MODEL.md §12): fitted when asked or when a unit is unknown ---
-    TorqueGainLog: "torque_gain_log", "ln gT", "-", 0.0, [-12.0, 12.0], Effect, "Natural log of the torque sensor's gain: measured = exp(gT) (true + torque_offset); a channel in raw counts has a large gain.";
-    LatAccGainLog: "lat_acc_gain_log", "ln ga", "-", 0.0, [-1.0, 1.0], Effect, "Natural log of the lateral accelerometer's gain: measured = exp(ga) (true + lat_acc_offset).";
-    YawRateBias: "yaw_rate_bias", "r0", "rad/s", 0.0, [-0.2, 0.2], Effect, "Zero offset (bias) of the yaw-rate gyro: measured = true + r0.";
 }
 
+/// Number of base-model parameters (the first rows of [`PARAMS`]).
+pub const N_BASE: usize = BASE.len();
+
 /// Number of parameters.
-pub const N_PARAMS: usize = PARAMS.len();
+pub const N_PARAMS: usize = N_BASE + super::effects::declared_params();
+
+/// The declaration table: the base rows, then each effect's in registry order.
+pub const PARAMS: &[ParamDef] = &build_table();
+
+const fn build_table() -> [ParamDef; N_PARAMS] {
+    let mut out = [BASE[0]; N_PARAMS];
+    let mut i = 0;
+    while i < N_BASE {
+        out[i] = BASE[i];
+        i += 1;
+    }
+    let decls = super::effects::DECLS;
+    let mut e = 0;
+    while e < decls.len() {
+        let mut k = 0;
+        while k < decls[e].len() {
+            let d = decls[e][k];
+            out[i] = ParamDef {
+                id: P(i as u16),
+                name: d.name,
+                symbol: d.symbol,
+                unit: d.unit,
+                nominal: 0.0,
+                min: d.min,
+                max: d.max,
+                group: Group::Effect,
+                meaning: d.meaning,
+                lateral: d.lateral,
+                fit_min: d.fit_min,
+            };
+            i += 1;
+            k += 1;
+        }
+        e += 1;
+    }
+    out
+}
 
 /// The twelve Table 5 parameters of the sensitivity analysis, in the paper's order.
 pub const TABLE5: [P; 12] = [
@@ -132,8 +198,21 @@ pub const TABLE5: [P; 12] = [
 ];
 
 impl P {
+    /// The `k`-th parameter declared by the effect in registry slot `slot` (const: an effect
+    /// module names its parameters with it, and a `k` beyond its declarations fails to compile).
+    pub(crate) const fn of_effect(slot: usize, k: usize) -> P {
+        assert!(k < super::effects::DECLS[slot].len(), "an effect names a parameter it does not declare");
+        P((N_BASE + super::effects::declared_before(slot) + k) as u16)
+    }
+
+    /// Row in [`PARAMS`] and index in [`Params::values`].
+    #[inline]
+    pub const fn index(self) -> usize {
+        self.0 as usize
+    }
+
     pub fn def(self) -> &'static ParamDef {
-        &PARAMS[self as usize]
+        &PARAMS[self.index()]
     }
     pub fn name(self) -> &'static str {
         self.def().name
@@ -142,9 +221,11 @@ impl P {
     pub fn from_name(name: &str) -> Option<P> {
         PARAMS.iter().find(|d| d.name == name).map(|d| d.id)
     }
-    /// Parameters of the paper's model (MODEL.md §2), i.e. not belonging to an effect only.
+    /// Parameters of the paper's model (MODEL.md §2), i.e. not declared by an effect. The
+    /// steering-wheel inertia Js of eq. 16 is one (the paper's value is 0); the `wheel_inertia`
+    /// effect switches it on.
     pub fn is_base(self) -> bool {
-        self.def().group != Group::Effect || self == P::SteeringWheelInertia
+        self.index() < N_BASE
     }
 }
 
@@ -164,14 +245,14 @@ impl std::ops::Index<P> for Params {
     type Output = f64;
     #[inline]
     fn index(&self, p: P) -> &f64 {
-        &self.values[p as usize]
+        &self.values[p.index()]
     }
 }
 
 impl std::ops::IndexMut<P> for Params {
     #[inline]
     fn index_mut(&mut self, p: P) -> &mut f64 {
-        &mut self.values[p as usize]
+        &mut self.values[p.index()]
     }
 }
 
@@ -198,7 +279,7 @@ impl Params {
     pub fn nominal() -> Self {
         let mut values = [0.0; N_PARAMS];
         for d in PARAMS {
-            values[d.id as usize] = d.nominal;
+            values[d.id.index()] = d.nominal;
         }
         Params { values }
     }
@@ -273,7 +354,7 @@ mod tests {
     #[test]
     fn table_order_matches_enum() {
         for (i, d) in PARAMS.iter().enumerate() {
-            assert_eq!(d.id as usize, i, "{}", d.name);
+            assert_eq!(d.id.index(), i, "{}", d.name);
             assert!(d.min <= d.nominal && d.nominal <= d.max, "{} nominal outside bounds", d.name);
         }
     }

@@ -1,10 +1,11 @@
-//! Electric power steering (paper eqs. 16-23, Fig. 7; MODEL.md §5) and the steering-side effects of
-//! §12 (`column_friction`, `speed_assist`, `wheel_inertia`).
+//! Electric power steering (paper eqs. 16-23, Fig. 7; MODEL.md §5), with the `speed_assist` divisor
+//! of §12 (`effects/speed_assist.rs`); Js of eq. 16 is what the `wheel_inertia` effect switches on.
 //!
 //! The steering wheel angle theta is an input (a recording, or the driver model). The torsion bar
 //! of stiffness ks and damping bs connects it to the pinion; the rack (mass mr, damping br) is pushed
 //! by the pinion torque plus assist and held back by the aligning moment of the front tyres.
 
+use super::effects::speed_assist::assist_divisor;
 use super::params::{Params, P};
 
 /// Smooth-step assist map (MODEL.md §5 choice for Fig. 7): zero below Tmin, cubic Hermite rise to Tmax
@@ -60,8 +61,6 @@ pub struct Steering {
     pub gain: f64,
     /// `speed_assist` kv, s/m.
     pub kv: f64,
-    /// `column_friction` Tc, Nm.
-    pub friction: f64,
     /// `wheel_inertia` Js, kg m^2.
     pub js: f64,
     // Reciprocals for the hot loop.
@@ -70,9 +69,6 @@ pub struct Steering {
     inv_larm: f64,
     inv_width: f64,
 }
-
-/// Steering-rate scale of the friction's tanh (MODEL.md §12), rad/s.
-pub const FRICTION_RATE_SCALE: f64 = 0.05;
 
 impl Steering {
     pub fn new(p: &Params) -> Self {
@@ -89,7 +85,6 @@ impl Steering {
             t_max: p[P::AssistTMax],
             gain: p[P::AssistGain],
             kv: p[P::AssistSpeedFactor],
-            friction: p[P::FrictionTorque],
             js: p[P::SteeringWheelInertia],
             inv_rs: 1.0 / p[P::PinionRadius],
             inv_mr: 1.0 / p[P::RackMass],
@@ -113,7 +108,7 @@ impl Steering {
         if self.kv == 0.0 {
             a
         } else {
-            a / (1.0 + self.kv * vx)
+            a / assist_divisor(self.kv, vx)
         }
     }
 
@@ -168,14 +163,11 @@ impl Steering {
         ((ts + tassist) * self.inv_rs - self.br * xr_dot - fr) * self.inv_mr
     }
 
-    /// Driver torque, eq. 16 plus the column-friction effect: Td = Ts + Js theta'' + Tc tanh(theta'/0.05).
+    /// Driver torque, eq. 16: Td = Ts + Js theta'' (the sensor effects, column friction among them,
+    /// are added by `effects::SensorModel`).
     #[inline]
-    pub fn driver_torque(&self, ts: f64, theta_dot: f64, theta_ddot: f64) -> f64 {
-        let mut td = ts + self.js * theta_ddot;
-        if self.friction != 0.0 {
-            td += self.friction * (theta_dot / FRICTION_RATE_SCALE).tanh();
-        }
-        td
+    pub fn driver_torque(&self, ts: f64, theta_ddot: f64) -> f64 {
+        ts + self.js * theta_ddot
     }
 
     /// Torsion torque in the rigid-torsion-bar limit (MODEL.md §11 step A): with xr = Rs theta the rack
@@ -184,7 +176,7 @@ impl Steering {
     pub fn rigid_torsion(&self, required: f64, vx: f64) -> f64 {
         let f = |ts: f64| ts + self.assist(ts, vx) - required;
         let (mut lo, mut hi) = if required >= 0.0 { (0.0, required) } else { (required, 0.0) };
-        let mut ts = required / (1.0 + self.gain / (1.0 + self.kv * vx)).max(1.0);
+        let mut ts = required / (1.0 + self.gain / assist_divisor(self.kv, vx)).max(1.0);
         for _ in 0..60 {
             let fx = f(ts);
             if fx.abs() <= 1e-12 * (1.0 + required.abs()) {
@@ -195,7 +187,7 @@ impl Steering {
             } else {
                 lo = ts;
             }
-            let slope = 1.0 + self.gain * assist_map_slope(ts, self.t_min, self.t_max) / (1.0 + self.kv * vx);
+            let slope = 1.0 + self.gain * assist_map_slope(ts, self.t_min, self.t_max) / assist_divisor(self.kv, vx);
             let next = ts - fx / slope;
             ts = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
         }

@@ -1,25 +1,27 @@
-//! Tyre lateral force (paper eqs. 4-8, MODEL.md §3, and the `tyre_saturation` effect of §12).
+//! Tyre lateral force (paper eqs. 4-8, MODEL.md §3), with the `tyre_saturation` and `axle_balance`
+//! effects of §12 (`effects/tyre_saturation.rs`, `effects/axle_balance.rs`).
 //!
-//! The paper evaluates the Magic Formula friction coefficient at a reference slip angle and uses
-//! the resulting *linear* cornering stiffness per axle (eq. 8). Static axle loads (eqs. 6-7) are
-//! used throughout: the single-track model has no load transfer.
+//! The paper evaluates the Magic Formula friction coefficient at a reference slip angle (eq. 4) and
+//! uses the resulting *linear* cornering stiffness per axle (eqs. 7-8). Static axle loads (eq. 5)
+//! are used throughout: the single-track model has no load transfer.
 
+use super::effects::{axle_balance, tyre_saturation};
 use super::params::{Params, G, P};
 
-/// Magic Formula friction coefficient mu(alpha) = D sin(C atan(B alpha)) (eq. 5).
+/// Magic Formula friction coefficient mu(alpha) = D sin(C atan(B alpha)) (eq. 4).
 #[inline]
 pub fn mu(b: f64, c: f64, d: f64, alpha: f64) -> f64 {
     d * (c * (b * alpha).atan()).sin()
 }
 
-/// Static front and rear axle loads Ffz = m g lr / L, Frz = m g lf / L (eqs. 6-7), N.
+/// Static front and rear axle loads Ffz = m g lr / L, Frz = m g lf / L (eq. 5), N.
 pub fn axle_loads(p: &Params) -> (f64, f64) {
     let l = p.wheelbase();
     let w = p[P::Mass] * G;
     (w * p[P::CgToRear] / l, w * p[P::CgToFront] / l)
 }
 
-/// Baseline cornering stiffnesses Cf, Cr = mu(alpha_ref) Fz / alpha_ref (eq. 8), N/rad.
+/// Baseline cornering stiffnesses Cf, Cr = mu(alpha_ref) Fz / alpha_ref (eqs. 7-8), N/rad.
 /// The `axle_balance` effect is not applied here; see [`effective_cornering_stiffness`].
 pub fn cornering_stiffness(p: &Params) -> (f64, f64) {
     let (ffz, frz) = axle_loads(p);
@@ -31,7 +33,7 @@ pub fn cornering_stiffness(p: &Params) -> (f64, f64) {
 /// Cornering stiffnesses including the `axle_balance` effect (Cr' = Cr (1 + k)).
 pub fn effective_cornering_stiffness(p: &Params) -> (f64, f64) {
     let (cf, cr) = cornering_stiffness(p);
-    (cf, cr * (1.0 + p[P::RearStiffnessRatio]))
+    (cf, axle_balance::rear_stiffness(cr, p))
 }
 
 /// An axle's lateral force law, precomputed for the hot loop.
@@ -58,8 +60,7 @@ impl AxleTyre {
         if self.kappa == 0.0 {
             self.stiffness * alpha
         } else {
-            let nl = mu(self.b, self.c, self.d, alpha) / (self.b * self.c * self.d);
-            self.stiffness * ((1.0 - self.kappa) * alpha + self.kappa * nl)
+            self.stiffness * tyre_saturation::blended_slip(self.kappa, self.b, self.c, self.d, alpha)
         }
     }
 }

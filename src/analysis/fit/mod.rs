@@ -46,8 +46,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
-use crate::model::effects::Signal;
-use crate::model::{EffectDef, Group, Params, SteeringMode, G, P};
+use crate::model::{Group, Params, SteeringMode, G, P};
 pub use bounds::{is_log_scale, physical_range, search_range, PHYSICAL_RANGES};
 pub(crate) use covariance::{normal_equations, pseudo_inverse, residual_kappa};
 pub use data::{estimate_noise, FitData, FitRun, NoiseLevels};
@@ -80,11 +79,11 @@ pub const FIT_MAX_DT: f64 = 2e-3;
 /// Default absolute convergence tolerance on the weighted cost S (see `FitConfig::tolerance`).
 pub const ABS_TOLERANCE: f64 = 0.2;
 
-/// Smallest relaxation length a fit tries, m ("off" for the fit: a lag of 3 ms at 60 km/h). The
-/// relaxed slip angles decay at the rate vx/sigma, which the replay step must resolve (see
-/// `integration_step`); near sigma = 0 that rate is unbounded and finite differences there would
-/// measure the integrator, not the tyre.
-pub const MIN_RELAXATION_M: f64 = 0.05;
+/// Smallest relaxation length a fit tries, m ("off" for the fit: a lag of 3 ms at 60 km/h), the
+/// `fit_min` of `relaxation_length`. The relaxed slip angles decay at the rate vx/sigma, which the
+/// replay step must resolve (see `integration_step`); near sigma = 0 that rate is unbounded and
+/// finite differences there would measure the integrator, not the tyre.
+pub const MIN_RELAXATION_M: f64 = crate::model::effects::tyre_relaxation::MIN_FITTED_RELAXATION_M;
 /// Forward-difference step in the scaled variables (a relative 1e-4 of a base parameter).
 const FD_STEP: f64 = 1e-4;
 /// |correlation| above which two parameters are reported as indistinguishable.
@@ -243,16 +242,13 @@ impl FitResult {
 pub type Observer<'a> = &'a mut dyn FnMut(&Iteration);
 
 /// Is a parameter fitted in step A (lateral response, on ay) of the two-step mode?
+/// Base parameters: the vehicle's, the tyres' and the steering ratio's; effect parameters: as
+/// their declaration says (`ParamDef::lateral`).
 pub fn is_lateral(p: P) -> bool {
-    match p {
-        P::TorqueOffset | P::TorqueGainLog => false,
-        P::AngleOffset | P::LatAccOffset | P::PinionRadius | P::SteeringArm => true,
-        _ => match p.def().group {
-            Group::Vehicle | Group::Tyre => true,
-            Group::Effect => EffectDef::owning(p).is_some_and(|e| e.touches.contains(&Signal::LatAcc)),
-            _ => false,
-        },
+    if !p.is_base() {
+        return p.def().lateral;
     }
+    matches!(p, P::PinionRadius | P::SteeringArm) || matches!(p.def().group, Group::Vehicle | Group::Tyre)
 }
 
 /// The free set actually fitted: the requested parameters, plus the parameters of every effect that

@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::bounds::{is_log_scale, search_range};
-use super::{FitData, FitError, FitRun, NoiseLevels, FD_STEP, MIN_RELAXATION_M};
+use super::{FitData, FitError, FitRun, NoiseLevels, FD_STEP};
 use crate::model::{EffectDef, Group, Model, Params, SteeringMode, G, P};
 use crate::sim::replay::replay_with_step;
 
@@ -159,7 +159,7 @@ impl Scaled {
         let owner = EffectDef::owning(p).filter(|_| d.group == Group::Effect);
         match owner {
             Some(e) => {
-                let typ = e.typical[e.params.iter().position(|&q| q == p).unwrap_or(0)].abs().max(1e-9);
+                let typ = e.typical_of(p).max(1e-9);
                 scale = typ;
                 if e.is_calibration() {
                     (lo, hi) = (d.min, d.max);
@@ -167,8 +167,8 @@ impl Scaled {
                     lo = if d.min < 0.0 { -10.0 * typ } else { 0.0 };
                     hi = 10.0 * typ;
                 }
-                if p == P::RelaxationLength {
-                    lo = MIN_RELAXATION_M;
+                if let Some(m) = d.fit_min {
+                    lo = m;
                 }
                 if let Some(&(_, a, b)) = user.iter().find(|(q, ..)| *q == p) {
                     (lo, hi) = (a, b);

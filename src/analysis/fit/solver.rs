@@ -156,8 +156,8 @@ pub(crate) fn run_lm(
         let determined = sd_z.is_some_and(|sz| v.determined(z[j], sz));
         let std = sd_z.map(|sz| v.sd(z[j], sz));
         let value = params[v.p];
-        // An effect parameter at its lower bound is simply "off" (0, or the relaxation floor).
-        let off_at_lo = EffectDef::owning(v.p).is_some() && (v.value(v.lo) == 0.0 || v.p == P::RelaxationLength);
+        // An effect parameter at its lower bound is simply "off" (0, or its declared fit floor).
+        let off_at_lo = EffectDef::owning(v.p).is_some() && (v.value(v.lo) == 0.0 || v.p.def().fit_min.is_some());
         let at_bound = (z[j] - v.hi).abs() < 1e-9 || ((z[j] - v.lo).abs() < 1e-9 && !off_at_lo);
         fitted.push(FittedParam {
             name: v.p.name(),

@@ -1,0 +1,99 @@
+//! A test-only effect (registered under `#[cfg(test)]`): shows that the parameter table, the effect
+//! list, the window's effect panel and the diagnosis are built from the registry alone.
+
+use super::evidence::MIN_CORRELATION;
+use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
+use crate::model::params::{ParamDecl, Params, P};
+
+const SLOT: usize = Slot::probe as usize;
+
+pub const PARAMS: &[ParamDecl] = &[ParamDecl {
+    name: "probe_torque_per_angle",
+    symbol: "kp",
+    unit: "Nm/rad",
+    min: 0.0,
+    max: 10.0,
+    meaning: "Test-only: a torque the sensor reads in proportion to the steering angle.",
+    lateral: false,
+    fit_min: None,
+}];
+
+#[allow(non_upper_case_globals)]
+impl P {
+    pub const ProbeTorquePerAngle: P = P::of_effect(SLOT, 0);
+}
+
+pub const EFFECT: EffectDef = EffectDef {
+    name: "probe",
+    params: &[P::ProbeTorquePerAngle],
+    typical: &[1.0],
+    physics: "Td_measured = Td + kp theta",
+    explanation: "A test-only effect.",
+    touches: &[Signal::Torque],
+    calibration: false,
+    measure: Some(measure),
+    signature,
+};
+
+fn measure(p: &Params, t: &Truth, m: &mut Measured) {
+    m.torque += p[P::ProbeTorquePerAngle] * t.theta;
+}
+
+fn signature(f: &Evidence) -> Signature {
+    let (k, r) = f.regress_td(&f.angle);
+    Signature {
+        present: format!("probe signature: {k:.3} Nm/rad (correlation {r:.2})"),
+        absent: format!("no probe signature: {k:.3} Nm/rad (correlation {r:.2})"),
+        agrees: k > 0.0 && r >= MIN_CORRELATION,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::AtomicBool;
+
+    use super::*;
+    use crate::analysis::diagnose::{diagnose, DiagnoseConfig};
+    use crate::analysis::fit::FitData;
+    use crate::model::{effects, Input, Model, PARAMS};
+    use crate::synth::{generate, SynthConfig};
+
+    #[test]
+    fn a_registered_effect_is_in_the_parameter_table_and_the_effect_list() {
+        let d = PARAMS.last().expect("rows");
+        assert_eq!((d.id, d.name, d.unit), (P::ProbeTorquePerAngle, "probe_torque_per_angle", "Nm/rad"));
+        assert_eq!(P::from_name("probe_torque_per_angle"), Some(P::ProbeTorquePerAngle));
+        assert!(!P::ProbeTorquePerAngle.is_base());
+        assert!(effects::EFFECTS.iter().any(|e| e.name == "probe"));
+        let e = EffectDef::by_name("probe").expect("by name");
+        assert_eq!(EffectDef::owning(P::ProbeTorquePerAngle).map(|e| e.name), Some("probe"));
+        let mut p = Params::nominal();
+        assert!(!e.is_on(&p));
+        p[P::ProbeTorquePerAngle] = 2.0;
+        assert_eq!(effects::active_effects(&p), ["probe"]);
+        // Its sensor term reaches the model's outputs without any edit of the model: at a steady
+        // angle the measured torque is the model's plus kp theta.
+        let u = Input { theta: 0.1, theta_dot: 0.0, theta_ddot: 0.0, vx: 15.0 };
+        let with = Model::new(&p).unwrap();
+        let without = Model::new(&Params::nominal()).unwrap();
+        let x = without.equilibrium(&u);
+        let gap = with.outputs(&x, &u).torque_measured - without.outputs(&x, &u).torque_measured;
+        assert!((gap - 2.0 * 0.1).abs() < 1e-12, "{gap}");
+    }
+
+    #[test]
+    fn the_diagnosis_proposes_a_registered_effect_from_its_signature() {
+        let truth = Params::nominal().with(P::ProbeTorquePerAngle, 1.0);
+        let mut cfg = SynthConfig::new(truth, "probe car");
+        cfg.speeds_kmh = vec![30.0, 50.0];
+        cfg.cone_distances_m = vec![35.0];
+        cfg.start_x_m = 20.0;
+        let data = FitData::new(&generate(&cfg).expect("recordings")).expect("prepared");
+        let d = diagnose(&data, &Params::nominal(), &DiagnoseConfig::default(), &mut |_| {}, &AtomicBool::new(false)).expect("diagnosis");
+        let c = d.candidate("probe").expect("the probe is a candidate");
+        assert_eq!(d.verdict, Some("probe"), "{:?}", d.candidates.iter().map(|c| (c.effect, c.explained_fraction)).collect::<Vec<_>>());
+        assert!(c.agrees && c.evidence.starts_with("probe signature"), "{}", c.evidence);
+        let k = c.parameters["probe_torque_per_angle"];
+        assert!((k - 1.0).abs() < 0.2, "fitted {k}");
+    }
+}

@@ -1,0 +1,83 @@
+//! `sensor_offsets` (MODEL.md §12): constant zero offsets of the steering-angle sensor, the lateral
+//! accelerometer and the torque sensor, measured = true + offset. A pure measurement effect.
+
+use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
+use crate::model::params::{ParamDecl, Params, G, P};
+
+const SLOT: usize = Slot::sensor_offsets as usize;
+
+/// |t| of a straight-line residual mean (batch means, `Evidence::straight_mean`) beyond which it is
+/// an offset: under "no offset" |t| exceeds 4 with a probability of about 1e-4.
+pub const MIN_OFFSET_T: f64 = 4.0;
+
+pub const PARAMS: &[ParamDecl] = &[
+    ParamDecl {
+        name: "angle_offset",
+        symbol: "theta0",
+        unit: "rad",
+        min: -0.5,
+        max: 0.5,
+        meaning: "Zero offset of the steering angle sensor.",
+        lateral: true,
+        fit_min: None,
+    },
+    ParamDecl {
+        name: "lat_acc_offset",
+        symbol: "ay0",
+        unit: "m/s^2",
+        min: -5.0,
+        max: 5.0,
+        meaning: "Zero offset of the lateral accelerometer.",
+        lateral: true,
+        fit_min: None,
+    },
+    ParamDecl {
+        name: "torque_offset",
+        symbol: "Td0",
+        unit: "Nm",
+        min: -10.0,
+        max: 10.0,
+        meaning: "Zero offset of the steering torque sensor.",
+        lateral: false,
+        fit_min: None,
+    },
+];
+
+#[allow(non_upper_case_globals)]
+impl P {
+    pub const AngleOffset: P = P::of_effect(SLOT, 0);
+    pub const LatAccOffset: P = P::of_effect(SLOT, 1);
+    pub const TorqueOffset: P = P::of_effect(SLOT, 2);
+}
+
+pub const EFFECT: EffectDef = EffectDef {
+    name: "sensor_offsets",
+    params: &[P::AngleOffset, P::LatAccOffset, P::TorqueOffset],
+    typical: &[0.01, 0.1, 0.2],
+    physics: "measured = true + offset (angle, lateral acceleration, torque)",
+    explanation: "A sensor reads a constant non-zero value when the true signal is zero (a misaligned steering wheel, a tilted accelerometer, a drifting torque amplifier): the loops shift off the origin.",
+    touches: &[Signal::Angle, Signal::LatAcc, Signal::Torque],
+    calibration: false,
+    measure: Some(measure),
+    signature,
+};
+
+fn measure(p: &Params, _: &Truth, m: &mut Measured) {
+    m.theta += p[P::AngleOffset];
+    m.lat_acc += p[P::LatAccOffset];
+    m.torque += p[P::TorqueOffset];
+}
+
+/// The residuals' means on the straights, where the model reads zero, tested against their batch
+/// standard errors.
+fn signature(f: &Evidence) -> Signature {
+    let (ay, t_ay) = f.straight_mean(&f.ay_res_slices());
+    let (td, t_td) = if f.has_torque() { f.straight_mean(&f.td_res_slices()) } else { (0.0, 0.0) };
+    let td_text = if f.has_torque() { format!(" and the torque residual {td:.3} Nm (t = {t_td:.1})") } else { String::new() };
+    let means = format!("on the straights the lateral-acceleration residual averages {:.4} g (t = {t_ay:.1}){td_text}", ay / G);
+    Signature {
+        present: format!("{means} where the model reads zero: constant sensor offsets"),
+        absent: format!("no offset beyond the noise: {means}"),
+        agrees: t_ay.abs() >= MIN_OFFSET_T || t_td.abs() >= MIN_OFFSET_T,
+    }
+}
