@@ -1,8 +1,8 @@
 //! On synthetic recordings with a hidden effect of MODEL.md §12 and base
 //! parameters moved 3-15 % away from the starting preset, `diagnose` (from that preset) names the
-//! hidden effect; fitting with it cuts the RMS of the affected signal by at least half and to
+//! hidden effect and that effect's signature statistic agrees; fitting with it cuts the RMS of the affected signal by at least half and to
 //! within 1.5x the noise floor; its parameters come back within 20 %. A control set with nothing
-//! hidden gives no verdict; two hidden effects are found one after the other.
+//! hidden gives no verdict and not every signature agrees; two hidden effects are found one after the other.
 //!
 //! Expected values are the truth the data were generated from. The noise floor is what the true
 //! parameter set itself leaves on the same noisy recordings (the best any fit can do); RMS values
@@ -123,7 +123,11 @@ fn check_hidden(name: &str, seed: u64) {
     assert_eq!(d.verdict, Some(name), "{name}: ranking {}", ranking(&d));
     assert_eq!(d.conclusion, Conclusion::Found);
     let best = &d.candidates[0];
-    assert!(best.significant && best.evidence.len() > 20, "{name}: {best:?}");
+    assert!(best.significant, "{name}: {best:?}");
+    // Its own signature, computed from the baseline residual independently of the refit, points
+    // its way.
+    assert!(best.agrees, "{name}: the signature does not agree: {}", best.evidence);
+    println!("{name}: evidence: {}", best.evidence);
     for w in d.candidates.windows(2) {
         assert!(w[0].explained_fraction >= w[1].explained_fraction, "{name}: candidates not sorted: {}", ranking(&d));
     }
@@ -298,6 +302,10 @@ fn control_with_nothing_hidden_has_no_verdict() {
     assert_eq!(d.conclusion, Conclusion::Noise, "{}", d.summary);
     assert!(d.summary.contains("looks like noise"), "{}", d.summary);
     assert!(d.candidates.iter().all(|c| !c.significant));
+    // The signatures are statistics, not constants: on data without any effect some do not agree.
+    let agreeing: Vec<&str> = d.candidates.iter().filter(|c| c.agrees).map(|c| c.effect).collect();
+    println!("control: signatures agreeing: {agreeing:?}");
+    assert!(agreeing.len() < d.candidates.len(), "every signature agrees on data without an effect: {agreeing:?}");
 }
 
 #[test]

@@ -226,9 +226,13 @@ mod tests {
         let mut h = Harness::builder()
             .with_size(eframe::egui::vec2(1500.0, 2300.0))
             .build_ui_state(|ui, app: &mut App| app.show(ui), App::new(AppConfig::headless(None)));
-        h.run_steps(3);
+        for _ in 0..3 {
+            h.step();
+        }
         h.get_by_label("probe").click();
-        h.run_steps(3);
+        for _ in 0..3 {
+            h.step();
+        }
         assert_eq!(h.state().params[P::ProbeTorquePerAngle], 1.0);
         assert!(h.query_by_label("probe_torque_per_angle").is_some());
     }

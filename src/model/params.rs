@@ -25,7 +25,7 @@ pub enum Group {
     Tyre,
     Steering,
     Assist,
-    /// A parameter of one of the candidate effects of MODEL.md §12 (see `effects.rs`).
+    /// A parameter of one of the candidate effects of MODEL.md §12 (see `effects/`).
     Effect,
 }
 
