@@ -130,40 +130,47 @@ impl Evidence {
         }
     }
 
-    /// Mean of a residual over the straights (all samples of a run without any) and its t
-    /// statistic from batch means (batches of `BATCH_S`, so slow residual structure does not
-    /// pass for many independent samples): (mean, t). t is 0 with fewer than two batches.
-    pub fn straight_mean(&self, y: &[Option<&[f64]>]) -> (f64, f64) {
-        let mut batches: Vec<f64> = Vec::new();
-        let (mut sum, mut n) = (0.0, 0usize);
+    /// Mean of a residual over the straights (all samples of a run without any) in each speed band,
+    /// with its t statistic from batch means (batches of `BATCH_S` within a run, so slow residual
+    /// structure does not pass for many independent samples): (mean speed km/h, mean, t) per band
+    /// with at least two batches, slowest first.
+    pub fn straight_means(&self, y: &[Option<&[f64]>]) -> Vec<(f64, f64, f64)> {
+        // band -> (batch means, sum of speeds, sum of values, samples)
+        let mut bands: std::collections::BTreeMap<i64, (Vec<f64>, f64, f64, usize)> = Default::default();
         for (k, yk) in y.iter().enumerate() {
             let Some(yk) = yk else { continue };
             let any = self.straight[k].iter().any(|&m| m);
             let len = ((BATCH_S / self.dt[k]).round() as usize).max(1);
-            let (mut bs, mut bn) = (0.0, 0usize);
+            let mut open: std::collections::BTreeMap<i64, (f64, usize)> = Default::default();
             for (i, v) in yk.iter().enumerate() {
                 if any && !self.straight[k].get(i).copied().unwrap_or(false) {
                     continue;
                 }
-                sum += v;
-                n += 1;
-                bs += v;
-                bn += 1;
-                if bn == len {
-                    batches.push(bs / bn as f64);
-                    (bs, bn) = (0.0, 0);
+                let b = self.band[k][i];
+                let e = bands.entry(b).or_default();
+                e.1 += self.speed[k][i];
+                e.2 += v;
+                e.3 += 1;
+                let o = open.entry(b).or_default();
+                o.0 += v;
+                o.1 += 1;
+                if o.1 == len {
+                    e.0.push(o.0 / len as f64);
+                    *o = (0.0, 0);
                 }
             }
         }
-        let mean = sum / n.max(1) as f64;
-        let nb = batches.len();
-        if nb < 2 {
-            return (mean, 0.0);
-        }
-        let bm = batches.iter().sum::<f64>() / nb as f64;
-        let var = batches.iter().map(|b| (b - bm) * (b - bm)).sum::<f64>() / (nb - 1) as f64;
-        let se = (var / nb as f64).sqrt();
-        (mean, if se > 0.0 { bm / se } else { 0.0 })
+        bands
+            .values()
+            .filter(|e| e.0.len() >= 2)
+            .map(|(batches, sv, sy, n)| {
+                let nb = batches.len();
+                let bm = batches.iter().sum::<f64>() / nb as f64;
+                let var = batches.iter().map(|b| (b - bm) * (b - bm)).sum::<f64>() / (nb - 1) as f64;
+                let se = (var / nb as f64).sqrt();
+                (sv / *n as f64, sy / *n as f64, if se > 0.0 { bm / se } else { 0.0 })
+            })
+            .collect()
     }
 }
 
@@ -203,10 +210,17 @@ mod tests {
         let noise: Vec<f64> = (0..n)
             .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 } + 0.3 * (2.0 * std::f64::consts::PI * i as f64 / 500.0).sin())
             .collect();
-        let ev = Evidence { straight: vec![vec![true; n]], dt: vec![0.01], ..Default::default() };
-        let (m0, t0) = ev.straight_mean(&[Some(&noise)]);
+        let ev = Evidence {
+            straight: vec![vec![true; n]],
+            dt: vec![0.01],
+            speed: vec![vec![50.0; n]],
+            band: vec![vec![5; n]],
+            ..Default::default()
+        };
+        let [(v0, m0, t0)] = ev.straight_means(&[Some(&noise)])[..] else { panic!("one band") };
         let shifted: Vec<f64> = noise.iter().map(|v| v + 0.5).collect();
-        let (m1, t1) = ev.straight_mean(&[Some(&shifted)]);
+        let [(_, m1, t1)] = ev.straight_means(&[Some(&shifted)])[..] else { panic!("one band") };
+        assert_eq!(v0, 50.0);
         assert!(m0.abs() < 1e-3 && t0.abs() < 1.0, "{m0} {t0}");
         // Batch means spread by the slow wave (sd 0.3/sqrt 2 over 20 batches): t near 10.
         assert!((m1 - 0.5).abs() < 1e-3 && t1 > 5.0, "{m1} {t1}");

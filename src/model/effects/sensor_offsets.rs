@@ -6,8 +6,8 @@ use crate::model::params::{ParamDecl, Params, G, P};
 
 const SLOT: usize = Slot::sensor_offsets as usize;
 
-/// |t| of a straight-line residual mean (batch means, `Evidence::straight_mean`) beyond which it is
-/// an offset: under "no offset" |t| exceeds 4 with a probability of about 1e-4.
+/// |t| of a straight-line residual mean (batch means, `Evidence::straight_means`) beyond which it
+/// is an offset: under "no offset" |t| exceeds 4 with a probability of about 1e-4 per band.
 pub const MIN_OFFSET_T: f64 = 4.0;
 
 pub const PARAMS: &[ParamDecl] = &[
@@ -68,16 +68,22 @@ fn measure(p: &Params, _: &Truth, m: &mut Measured) {
     m.torque += p[P::TorqueOffset];
 }
 
-/// The residuals' means on the straights, where the model reads zero, tested against their batch
-/// standard errors.
+/// The residuals' means on the straights, where the model reads zero, per speed band, tested against
+/// their batch standard errors. Per band, because the replay turns an angle offset into a lateral
+/// acceleration and a torque that grow with speed and can cancel another offset at one speed, never
+/// at all of them.
 fn signature(f: &Evidence) -> Signature {
-    let (ay, t_ay) = f.straight_mean(&f.ay_res_slices());
-    let (td, t_td) = if f.has_torque() { f.straight_mean(&f.td_res_slices()) } else { (0.0, 0.0) };
-    let td_text = if f.has_torque() { format!(" and the torque residual {td:.3} Nm (t = {t_td:.1})") } else { String::new() };
-    let means = format!("on the straights the lateral-acceleration residual averages {:.4} g (t = {t_ay:.1}){td_text}", ay / G);
+    let ay = f.straight_means(&f.ay_res_slices());
+    let td = if f.has_torque() { f.straight_means(&f.td_res_slices()) } else { Vec::new() };
+    let list = |v: &[(f64, f64, f64)], scale: f64, unit: &str, digits: usize| -> String {
+        v.iter().map(|(s, m, t)| format!("{:.prec$} {unit} at {s:.0} km/h (t = {t:.1})", m * scale, prec = digits)).collect::<Vec<_>>().join(", ")
+    };
+    let td_text = if td.is_empty() { String::new() } else { format!("; the torque residual {}", list(&td, 1.0, "Nm", 3)) };
+    let means = format!("on the straights the lateral-acceleration residual averages {}{td_text}", list(&ay, 1.0 / G, "g", 4));
+    let beyond = |v: &[(f64, f64, f64)]| v.iter().any(|&(_, _, t)| t.abs() >= MIN_OFFSET_T);
     Signature {
         present: format!("{means} where the model reads zero: constant sensor offsets"),
         absent: format!("no offset beyond the noise: {means}"),
-        agrees: t_ay.abs() >= MIN_OFFSET_T || t_td.abs() >= MIN_OFFSET_T,
+        agrees: beyond(&ay) || beyond(&td),
     }
 }
