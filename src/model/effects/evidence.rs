@@ -196,7 +196,7 @@ mod tests {
 
     #[test]
     fn regression_through_the_origin_recovers_a_slope() {
-        let x = vec![vec![1.0, 2.0, -3.0, 4.0]];
+        let x = [vec![1.0, 2.0, -3.0, 4.0]];
         let y: Vec<Vec<f64>> = x.iter().map(|v| v.iter().map(|a| 2.5 * a).collect()).collect();
         let (c, r) = regress(x.iter().zip(&y).map(|(a, b)| (a.as_slice(), b.as_slice())));
         assert!((c - 2.5).abs() < 1e-12 && (r - 1.0).abs() < 1e-12);
@@ -207,9 +207,8 @@ mod tests {
         // 20 s at 100 Hz, all straight: fast alternation plus a slow wave of four whole periods
         // (mean 0), against the same plus 0.5.
         let n = 2000;
-        let noise: Vec<f64> = (0..n)
-            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 } + 0.3 * (2.0 * std::f64::consts::PI * i as f64 / 500.0).sin())
-            .collect();
+        let noise: Vec<f64> =
+            (0..n).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 } + 0.3 * (2.0 * std::f64::consts::PI * i as f64 / 500.0).sin()).collect();
         let ev = Evidence {
             straight: vec![vec![true; n]],
             dt: vec![0.01],
