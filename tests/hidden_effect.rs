@@ -306,6 +306,11 @@ fn control_with_nothing_hidden_has_no_verdict() {
     let agreeing: Vec<&str> = d.candidates.iter().filter(|c| c.agrees).map(|c| c.effect).collect();
     println!("control: signatures agreeing: {agreeing:?}");
     assert!(agreeing.len() < d.candidates.len(), "every signature agrees on data without an effect: {agreeing:?}");
+    // In particular the two threshold tests (a correlation, a t statistic) stay below threshold.
+    for name in ["accel_offset", "sensor_offsets"] {
+        let c = d.candidate(name).expect("candidate");
+        assert!(!c.agrees, "{name} agrees on data without it: {}", c.evidence);
+    }
 }
 
 #[test]
