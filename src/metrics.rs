@@ -175,7 +175,8 @@ fn on_uniform_grid<R>(rec: &Recording, f: impl FnOnce(&MetricInput) -> Result<R,
         (&rec.time_s, &rec.steer_angle_rad, &rec.lat_acc_mps2, rec.steer_torque_nm.as_deref(), &rec.speed_mps)
     } else {
         let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
-        let t = resample::uniform_grid(rec.time_s[0], rec.time_s[rec.len() - 1], dt);
+        let t = resample::uniform_grid_checked(rec.time_s[0], rec.time_s[rec.len() - 1], dt)
+            .map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?;
         let f = |x: &[f64]| resample::interp_linear_many(&rec.time_s, x, &t);
         owned = (f(&rec.steer_angle_rad), f(&rec.lat_acc_mps2), rec.steer_torque_nm.as_deref().map(f), f(&rec.speed_mps), t);
         (&owned.4, &owned.0, &owned.1, owned.2.as_deref(), &owned.3)

@@ -76,3 +76,42 @@ fn events_json_out_dir_and_metrics_with_events() {
     assert_eq!(code, 1);
     assert!(err.contains("--min-speed"), "{err}");
 }
+
+#[test]
+fn report_and_plot_take_the_valid_events_as_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().display().to_string();
+    let (code, _, err) = steertune(&["synth", "--drive", "--out", &d]);
+    assert_eq!(code, 0, "{err}");
+    let drive = dir.path().join("drive.csv").display().to_string();
+    let html = dir.path().join("r.html").display().to_string();
+    // The whole drive is one recording; with --events it is its 8 valid manoeuvres.
+    let (code, text, err) = steertune(&["report", "--preset", "paper-nominal", &drive, "--out", &html]);
+    assert_eq!(code, 0, "{err}");
+    assert!(text.contains(": 1 recording(s)"), "{text}");
+    let (code, text, err) = steertune(&["report", "--preset", "paper-nominal", "--events", &drive, "--out", &html]);
+    assert_eq!(code, 0, "{err}");
+    assert!(text.contains(": 8 recording(s)"), "{text}");
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("8 of 9 manoeuvre(s) valid"), "the selection's note is in the report");
+    // plot: the metrics-vs-speed CSV has one measured point per valid event (4 at b = 35 m and 4 at
+    // 55 m: the drive's eight lane changes), where the whole drive gave none.
+    let csv = dir.path().join("m.csv").display().to_string();
+    let points = |args: &[&str]| {
+        let mut a = vec!["plot", "--view", "metrics-vs-speed", "--preset", "paper-nominal"];
+        a.extend_from_slice(args);
+        a.extend_from_slice(&[&drive, "--out", &csv]);
+        let (code, _, err) = steertune(&a);
+        assert_eq!(code, 0, "{err}");
+        let text = std::fs::read_to_string(&csv).unwrap();
+        // First panel: rows until the next "# " heading; a measured point fills the first column pair.
+        let panel: Vec<&str> = text.lines().skip(2).take_while(|l| !l.starts_with('#')).collect();
+        panel.iter().filter(|l| l.split(',').nth(1).is_some_and(|c| !c.trim().is_empty())).count()
+    };
+    let (with_events, whole) = (points(&["--events"]), points(&[]));
+    assert!(with_events >= 4 && with_events > whole, "{with_events} measured points with --events, {whole} without");
+    // A time range outside the drive leaves nothing, and says so.
+    let (code, _, err) = steertune(&["report", "--preset", "paper-nominal", "--time-range", "1e6,2e6", &drive, "--out", &html]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("drive.csv") && err.contains("time range") && err.contains("holds no samples"), "{err}");
+}

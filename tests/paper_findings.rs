@@ -89,8 +89,8 @@ fn finding_5_more_trail_gives_a_larger_torque_gradient() {
 
 #[test]
 fn finding_6_lateral_acceleration_range_hardly_moves() {
-    // The driver follows the same path whatever the car: the range stays within a few percent for
-    // every parameter except the tyre at its extremes where the car slips more.
+    // The driver follows the same path whatever the car: the range stays within 5 % for every
+    // parameter and level of Table 5, the tyre's Magic Formula factors at +-35 % included.
     for r in &table().rows {
         assert!(r.lat_acc_range.abs() < 0.05, "{} {}% at {} km/h: {}", r.parameter, r.change_pct, r.speed_kmh, r.lat_acc_range);
     }

@@ -280,7 +280,12 @@ impl Grid {
         let ax_raw = LONG_ACC_CHANNELS.iter().find_map(|n| rec.extra.iter().find(|(k, _)| k == n).map(|(_, v)| v.as_slice()));
         let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
         let uniform = resample::is_uniform(&rec.time_s, 1e-3);
-        let t = if uniform { rec.time_s.clone() } else { resample::uniform_grid(rec.time_s[0], rec.time_s[rec.len() - 1], dt) };
+        let t = if uniform {
+            rec.time_s.clone()
+        } else {
+            resample::uniform_grid_checked(rec.time_s[0], rec.time_s[rec.len() - 1], dt)
+                .map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?
+        };
         let on = |x: &[f64]| if uniform { x.to_vec() } else { resample::interp_linear_many(&rec.time_s, x, &t) };
         let fs = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
         Ok(Grid {

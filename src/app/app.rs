@@ -483,8 +483,7 @@ impl App {
                 match o {
                     LoadOutcome::Loaded(run) => self.add_run(*run),
                     LoadOutcome::NeedsMapping(n) => {
-                        let n = *n;
-                        self.mapping_queue.push_back(MappingDialog::new(n.path, n.bytes, n.layout, n.guess, n.state, &self.mappings));
+                        self.mapping_queue.push_back(MappingDialog::for_file(*n, &self.mappings));
                     }
                     LoadOutcome::NeedsSignals(n) => self.signal_queue.push_back(super::signal_picker::SignalPicker::new(*n)),
                     LoadOutcome::Failed(e) => self.problems.push(e),

@@ -30,6 +30,9 @@ pub struct NeedsMapping {
     pub layout: FileLayout,
     pub guess: Option<ColumnMapping>,
     pub state: RunState,
+    /// Why the file did not load without the dialog (a reader's error, a disputed sign), shown in
+    /// the dialog so the user sees what to change instead of a bare question.
+    pub reason: Option<String>,
 }
 
 /// A CAN log or MDF4 file seen for the first time: what the signal picker needs.
@@ -164,7 +167,14 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
         }
         (LayoutKind::Aim, None) => match data::read_aim(&bytes, &source, None) {
             Ok(r) => finish(path, Ok(r), None, &state),
-            Err(_) => LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: data::guess_mapping(&layout), path, bytes, layout, state })),
+            Err(e) => LoadOutcome::NeedsMapping(Box::new(NeedsMapping {
+                guess: data::guess_mapping(&layout),
+                path,
+                bytes,
+                layout,
+                state,
+                reason: Some(e.to_string()),
+            })),
         },
         (LayoutKind::Generic, None) => {
             // Names, units and values decide; only a file whose channels stay ambiguous asks.
@@ -173,8 +183,9 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
                     let info = MappedInfo { layout_key: key.clone(), car: default_car(&path), cone_distance_m: None, cone_offset_m: 3.0 };
                     match data::read_mapped(&bytes, &source, &m) {
                         // A sign the physics disputes stays a question for the user.
-                        Ok(r) if data::plausibility::check(&r.recording).0.iter().any(|w| w.kind == data::plausibility::Kind::Sign) => {
-                            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: Some(m), path, bytes, layout, state }))
+                        Ok(r) if sign_dispute(&r.recording).is_some() => {
+                            let reason = sign_dispute(&r.recording);
+                            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: Some(m), path, bytes, layout, state, reason }))
                         }
                         report => {
                             let report = report.map(|mut r| {
@@ -195,10 +206,18 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
                     bytes,
                     layout,
                     state,
+                    reason: None,
                 })),
             }
         }
     }
+}
+
+/// The plausibility checks' sign warnings, joined, if the physics disputes a channel's sign.
+fn sign_dispute(rec: &data::Recording) -> Option<String> {
+    let w: Vec<String> =
+        data::plausibility::check(rec).0.into_iter().filter(|w| w.kind == data::plausibility::Kind::Sign).map(|w| w.message).collect();
+    (!w.is_empty()).then(|| w.join(" "))
 }
 
 /// The proposal's confidence above which a CSV loads without asking.
@@ -245,4 +264,29 @@ pub fn apply_info(rec: &mut data::Recording, info: &MappedInfo) {
 /// A logger file names no car; its folder usually does.
 pub fn default_car(path: &Path) -> String {
     path.parent().and_then(Path::file_name).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "unknown car".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::logger_tests::AIM;
+
+    /// An AiM export whose channels are recognised but a sample is not a number: the dialog opens
+    /// (the user may pick other columns) and says which line failed, instead of a bare question.
+    #[test]
+    fn an_aim_read_error_reaches_the_mapping_dialog() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("session.csv");
+        std::fs::write(&path, AIM.replace("\"49.85\"", "\"fast\"")).unwrap();
+        let state = RunState { path: path.clone(), ..RunState::default() };
+        let LoadOutcome::NeedsMapping(n) = load_one(state, &BTreeMap::new()) else { panic!("expected the mapping dialog") };
+        let reason = n.reason.clone().expect("a reason");
+        assert!(reason.contains("session.csv") && reason.contains("fast"), "{reason}");
+        let d = super::super::mapping::MappingDialog::for_file(*n, &BTreeMap::new());
+        assert_eq!(d.error.as_deref(), Some(reason.as_str()));
+        // The well-formed export loads without the dialog.
+        std::fs::write(&path, AIM).unwrap();
+        let state = RunState { path, ..RunState::default() };
+        assert!(matches!(load_one(state, &BTreeMap::new()), LoadOutcome::Loaded(_)));
+    }
 }

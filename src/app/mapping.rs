@@ -65,6 +65,13 @@ impl MappingDialog {
         MappingDialog { path, bytes, layout, mapping, info, state, error: None, preview }
     }
 
+    /// The dialog for a file the loader could not read alone, showing why.
+    pub fn for_file(n: super::loading::NeedsMapping, remembered: &BTreeMap<String, ColumnMapping>) -> Self {
+        let mut d = Self::new(n.path, n.bytes, n.layout, n.guess, n.state, remembered);
+        d.error = n.reason;
+        d
+    }
+
     /// Read the file through the mapping.
     pub fn try_load(&self) -> Result<LoadedRun, String> {
         let source = self.path.display().to_string();

@@ -28,6 +28,8 @@ pub struct ReportArgs {
     pub main_car: Option<String>,
     #[command(flatten)]
     pub input: super::inputs::InputArgs,
+    #[command(flatten)]
+    pub selection: super::events::SelectionArgs,
     /// Add the diagnosis: which physical effect the model is missing (takes a while).
     #[arg(long)]
     pub diagnose: bool,
@@ -55,6 +57,8 @@ pub struct PlotArgs {
     pub recordings: Vec<PathBuf>,
     #[command(flatten)]
     pub input: super::inputs::InputArgs,
+    #[command(flatten)]
+    pub selection: super::events::SelectionArgs,
     /// The run time-series, loops and course show (part of its file name).
     #[arg(long)]
     pub run: Option<String>,
@@ -120,13 +124,39 @@ fn load_all(paths: &[PathBuf], input: &super::inputs::InputArgs) -> Result<Vec<L
         .collect()
 }
 
+/// `load_all`, then the `--events` / `--time-range` selection: each input becomes its runs (valid
+/// manoeuvres or the chosen time range), each run keeping its input's warnings plus the notes on
+/// what was left out.
+fn load_selected(
+    paths: &[PathBuf],
+    input: &super::inputs::InputArgs,
+    sel: &super::events::SelectionArgs,
+) -> Result<Vec<LoadReport>, String> {
+    let loaded = load_all(paths, input)?;
+    if !sel.is_set() || loaded.is_empty() {
+        return Ok(loaded);
+    }
+    let mut out = Vec::new();
+    for l in loaded {
+        let (runs, notes) = sel.apply(vec![l.recording])?;
+        for r in runs {
+            let warnings = l.warnings.iter().chain(&notes).cloned().collect();
+            out.push(LoadReport { recording: r, warnings, skipped_rows: l.skipped_rows });
+        }
+    }
+    if out.is_empty() {
+        return Err("no run left after the selection (--events: no valid manoeuvre; --time-range: outside every recording)".into());
+    }
+    Ok(out)
+}
+
 fn write(path: &Path, bytes: &[u8]) -> Result<(), String> {
     data::atomic_write(path, bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))
 }
 
 pub fn cmd_report(a: ReportArgs) -> Result<(), String> {
     let (preset, params) = build_params(&a.model)?;
-    let mut cars = report::by_car(load_all(&a.recordings, &a.input)?);
+    let mut cars = report::by_car(load_selected(&a.recordings, &a.input, &a.selection)?);
     let main = match &a.main_car {
         Some(name) => cars.iter().position(|(c, _)| c == name).ok_or_else(|| {
             format!(
@@ -138,7 +168,7 @@ pub fn cmd_report(a: ReportArgs) -> Result<(), String> {
     };
     let (_, car_recs) = cars.remove(main);
     let mut others = cars;
-    for (car, recs) in report::by_car(load_all(&a.compare, &a.input)?) {
+    for (car, recs) in report::by_car(load_selected(&a.compare, &a.input, &a.selection)?) {
         match others.iter_mut().find(|(c, _)| *c == car) {
             Some((_, v)) => v.extend(recs),
             None => others.push((car, recs)),
@@ -165,7 +195,7 @@ pub fn cmd_report(a: ReportArgs) -> Result<(), String> {
 pub fn cmd_plot(a: PlotArgs) -> Result<(), String> {
     let view = PlotView::parse(&a.view)?;
     let (preset, params) = build_params(&a.model)?;
-    let recs: Vec<Recording> = load_all(&a.recordings, &a.input)?.into_iter().map(|l| l.recording).collect();
+    let recs: Vec<Recording> = load_selected(&a.recordings, &a.input, &a.selection)?.into_iter().map(|l| l.recording).collect();
     let fig = report::view_figure(view, &preset, &params, &recs, a.run.as_deref())?;
     let ext = a.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).unwrap_or_default();
     let panel_height = match view {

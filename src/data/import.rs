@@ -293,6 +293,24 @@ fn import_can(bytes: &[u8], source: &str, db: &can::Dbc, opts: &ImportOptions) -
     Ok(out)
 }
 
+/// The time column of a table: the first whose name's first word is time, t, timestamp (or the
+/// German/French word).
+fn time_column(layout: &super::FileLayout) -> Option<usize> {
+    layout.columns.iter().position(|c| {
+        let w = super::propose::words(c);
+        w.first().is_some_and(|f| matches!(f.as_str(), "time" | "t" | "timestamp" | "zeit" | "temps"))
+    })
+}
+
+/// The time column's unit as written: its units-row cell, else what its name says (`time_ms`),
+/// else empty.
+fn time_unit_text(layout: &super::FileLayout, col: usize) -> String {
+    match layout.units.get(col).map(|u| u.trim()).filter(|u| !u.is_empty()) {
+        Some(u) => u.to_string(),
+        None => unit_from_time_name(&layout.columns[col]),
+    }
+}
+
 /// Every numeric column of a CSV (AiM or any dialect) as a signal on the time column.
 pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
     let layout = sniff_layout(bytes, source)?;
@@ -300,17 +318,10 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
     let delimiter = layout.delimiter as char;
     let decimal_comma = delimiter != ',';
     let cols = &layout.columns;
-    let time_col = cols
-        .iter()
-        .position(|c| {
-            let w = super::propose::words(c);
-            w.first().is_some_and(|f| matches!(f.as_str(), "time" | "t" | "timestamp" | "zeit" | "temps"))
-        })
+    let time_col = time_column(&layout)
         .ok_or_else(|| DataError::at_line(source, layout.header_line, "no time column (a column named time, t or timestamp)"))?;
     let time_unit = {
-        let u = layout.units.get(time_col).map_or("", |u| u.trim());
-        let u = if u.is_empty() { unit_from_time_name(&cols[time_col]) } else { u.to_string() };
-        match u.to_ascii_lowercase().as_str() {
+        match time_unit_text(&layout, time_col).to_ascii_lowercase().as_str() {
             "" | "s" | "sec" | "secs" | "seconds" => 1.0,
             "ms" | "msec" => 1e-3,
             "us" | "µs" => 1e-6,
@@ -403,16 +414,10 @@ pub fn column_mapping_proposal(bytes: &[u8], source: &str) -> Option<(super::Col
     let layout = sniff_layout(bytes, source).ok()?;
     let set = csv_signals(bytes, source).ok()?;
     let proposal = propose(&set);
-    let ti = layout.columns.iter().position(|c| {
-        let w = super::propose::words(c);
-        w.first().is_some_and(|f| matches!(f.as_str(), "time" | "t" | "timestamp" | "zeit" | "temps"))
-    })?;
-    let time_unit = match layout.units.get(ti).map(|u| u.trim()).filter(|u| !u.is_empty()) {
-        Some(u) => u.to_string(),
-        None => match unit_from_time_name(&layout.columns[ti]).as_str() {
-            "" => "s".to_string(),
-            u => u.to_string(),
-        },
+    let ti = time_column(&layout)?;
+    let time_unit = match time_unit_text(&layout, ti).as_str() {
+        "" => "s".to_string(),
+        u => u.to_string(),
     };
     let map = |role: Role| -> Option<(ChannelMap, f64)> {
         let (_, e) = proposal.get(role)?;

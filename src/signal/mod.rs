@@ -20,7 +20,7 @@ pub mod resample;
 pub mod robust;
 
 pub use butterworth::{butter_lowpass2, filtfilt, filtfilt_into, lowpass_zero_phase, Biquad};
-pub use resample::{interp_linear, interp_linear_many, is_uniform, median_step, resample_uniform, uniform_grid};
+pub use resample::{interp_linear, interp_linear_many, is_uniform, median_step, resample_uniform, uniform_grid, uniform_grid_checked};
 pub use robust::{ols_fit, pearson, poly_eval, robust_line, robust_poly, robustfit, LineFit, RobustFit};
 
 /// Errors from the signal-processing routines; each message is one sentence.

@@ -125,6 +125,20 @@ pub fn uniform_grid(t0: f64, t1: f64, dt: f64) -> Vec<f64> {
     }
 }
 
+/// [`uniform_grid`] for a recording's span: the error says why there is no grid (a step that is not
+/// positive, or more than [`MAX_GRID_LEN`] points, e.g. a time base in microseconds read as seconds)
+/// instead of an empty grid the caller would index.
+pub fn uniform_grid_checked(t0: f64, t1: f64, dt: f64) -> Result<Vec<f64>, SignalError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(SignalError::InvalidStep { dt });
+    }
+    let len = grid_len_f64(t0, t1, dt).ok_or(SignalError::TooFewSamples { len: 0, min: 2 })?;
+    if len > MAX_GRID_LEN as f64 {
+        return Err(SignalError::GridTooLarge { points: len, limit: MAX_GRID_LEN });
+    }
+    Ok(uniform_grid(t0, t1, dt))
+}
+
 /// Number of grid points, as f64 to survive absurd spans; `None` for invalid input.
 fn grid_len_f64(t0: f64, t1: f64, dt: f64) -> Option<f64> {
     let ok = t0.is_finite() && t1.is_finite() && dt.is_finite() && dt > 0.0 && t1 >= t0;
@@ -155,12 +169,7 @@ pub fn resample_uniform(t: &[f64], x: &[f64], dt: f64) -> Result<(Vec<f64>, Vec<
     if !(dt.is_finite() && dt > 0.0) {
         return Err(SignalError::InvalidStep { dt });
     }
-    let (t0, t1) = (t[0], t[t.len() - 1]);
-    let len = grid_len_f64(t0, t1, dt).unwrap_or(f64::INFINITY);
-    if len > MAX_GRID_LEN as f64 {
-        return Err(SignalError::GridTooLarge { points: len, limit: MAX_GRID_LEN });
-    }
-    let grid = uniform_grid(t0, t1, dt);
+    let grid = uniform_grid_checked(t[0], t[t.len() - 1], dt)?;
     let values = interp_linear_many(t, x, &grid);
     Ok((grid, values))
 }

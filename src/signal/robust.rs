@@ -459,7 +459,7 @@ mod tests {
     }
 
     // Reference values from an independent numpy transcription of MATLAB
-    // statrobustfit (numpy 2.4.6), kept at /work/scratch/ref/robustfit_ref.py:
+    // statrobustfit (numpy 2.4.6), the whole script below (not MATLAB output: MATLAB is not here):
     //
     //   def madsigma(r, p):
     //       rs = np.sort(np.abs(r)); return np.median(rs[max(1, p) - 1:]) / 0.6745
@@ -497,7 +497,7 @@ mod tests {
     }
 
     #[test]
-    fn matches_matlab_reference_line() {
+    fn matches_an_independent_numpy_transcription_of_matlab_robustfit_line() {
         let (x, y, _) = reference_data();
         let r = robustfit(&[&x], &y).unwrap();
         assert_rel(r.coefficients[0], 0.6619216257181957, 1e-10);
@@ -512,7 +512,7 @@ mod tests {
     }
 
     #[test]
-    fn matches_matlab_reference_quadratic() {
+    fn matches_an_independent_numpy_transcription_of_matlab_robustfit_quadratic() {
         let (x, _, yq) = reference_data();
         let x2: Vec<f64> = x.iter().map(|v| v * v).collect();
         let r = robustfit(&[&x, &x2], &yq).unwrap();

@@ -45,7 +45,8 @@ impl ReplayInput {
             (rec.time_s.clone(), rec.steer_angle_rad.clone(), rec.speed_mps.clone())
         } else {
             let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
-            let t = resample::uniform_grid(rec.time_s[0], rec.time_s[rec.len() - 1], dt);
+            let t = resample::uniform_grid_checked(rec.time_s[0], rec.time_s[rec.len() - 1], dt)
+                .map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?;
             let a = resample::interp_linear_many(&rec.time_s, &rec.steer_angle_rad, &t);
             let v = resample::interp_linear_many(&rec.time_s, &rec.speed_mps, &t);
             (t, a, v)
