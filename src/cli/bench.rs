@@ -23,6 +23,11 @@ pub struct BenchArgs {
     /// Only the CAN-import figure (an hour of candump log decoded with its DBC).
     #[arg(long)]
     pub can_only: bool,
+    /// Only the closed-loop figures (one run at 10 and 50 km/h, the window's metrics-vs-speed
+    /// refresh, the Table 8 sweep, the Sobol study), each the minimum over `reps` (sweeps and the
+    /// study: over three), for measuring on a shared machine.
+    #[arg(long)]
+    pub closed_loop_only: bool,
 }
 
 fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
@@ -37,7 +42,113 @@ fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
     ts[ts.len() / 2]
 }
 
+fn min_time(reps: usize, mut f: impl FnMut()) -> f64 {
+    (0..reps.max(1))
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The full Table 8 sweep (12 parameters x 6 levels x 5 speeds x 2 cone distances + nominals) on
+/// `threads` threads: (seconds, runs).
+fn sweep_time(p: &Params, threads: usize) -> Result<(f64, usize), String> {
+    use crate::analysis::sensitivity::{run_sweep, SweepConfig};
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+    let t0 = Instant::now();
+    let t = pool
+        .install(|| run_sweep(p, &SweepConfig::default(), &|_, _| {}, &std::sync::atomic::AtomicBool::new(false)))
+        .map_err(|e| e.to_string())?;
+    Ok((t0.elapsed().as_secs_f64(), t.rows.len() + t.nominal.len()))
+}
+
+/// What the window's metrics-vs-speed view recomputes after a parameter change on the bundled
+/// demo crossover (`app::jobs::run_course`, posted by `App::post_course` with the nominal
+/// preset): the closed-loop curves at the car's cone distances and the view's speeds, the
+/// comparison with the car's runs, and the course view's run, on the worker pool the window uses
+/// (one thread short of the machine). Seconds, or None without the bundled demo.
+fn metrics_speed_refresh(p: &Params, reps: usize) -> Result<Option<f64>, String> {
+    use crate::analysis::{evaluate, tune};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/demo-crossover-1730");
+    let mut files: Vec<std::path::PathBuf> = Vec::new();
+    for run in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+        for f in std::fs::read_dir(run.path()).into_iter().flatten().flatten() {
+            if f.path().extension().is_some_and(|e| e == "csv") {
+                files.push(f.path());
+            }
+        }
+    }
+    if files.is_empty() {
+        return Ok(None);
+    }
+    files.sort();
+    let recs: Vec<data::Recording> =
+        files.iter().map(|f| data::read_recording(f).map(|r| r.recording).map_err(|e| e.to_string())).collect::<Result<_, _>>()?;
+    let (runs, _) = tune::car_runs(&recs)?;
+    let mut bs: Vec<f64> = runs.iter().map(|r| r.cone_distance_m).collect();
+    bs.sort_by(f64::total_cmp);
+    bs.dedup_by(|a, b| (*a - *b).abs() < 0.5);
+    let (a0, b0, v0) = (runs[0].cone_offset_m, runs[0].cone_distance_m, runs[0].metrics.mean_speed_kmh.max(5.0));
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get()).saturating_sub(1).max(1);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+    let cfg = SimConfig::default();
+    let t = min_time(reps, || {
+        pool.install(|| {
+            evaluate::evaluate_grid(p, 3.0, &bs, &crate::plot::figures::CURVE_SPEEDS_KMH, &cfg).expect("curves");
+            tune::compare(p, &runs, &cfg).expect("comparison");
+            evaluate::evaluate_course(p, &Course::new(a0, b0), v0, &cfg).expect("course run");
+        })
+    });
+    Ok(Some(t))
+}
+
+/// `--closed-loop-only`.
+fn closed_loop_figures(reps: usize) -> Result<Value, String> {
+    let p = Params::nominal();
+    let (cfg, course) = (SimConfig::default(), Course::paper(35.0));
+    let run50 = min_time(reps, || {
+        sim::simulate_course(&p, &course, 50.0 / 3.6, &cfg).expect("nominal run");
+    });
+    let run10 = min_time(reps, || {
+        sim::simulate_course(&p, &course, 10.0 / 3.6, &cfg).expect("nominal run");
+    });
+    let refresh = metrics_speed_refresh(&p, reps)?;
+    let mut sweep_all = f64::INFINITY;
+    let mut sweep_one = f64::INFINITY;
+    let mut runs = 0;
+    for _ in 0..3 {
+        let (t, n) = sweep_time(&p, rayon::current_num_threads())?;
+        sweep_all = sweep_all.min(t);
+        runs = n;
+        sweep_one = sweep_one.min(sweep_time(&p, 1)?.0);
+    }
+    let mut sobol = f64::INFINITY;
+    let mut sobol_runs = Value::Null;
+    for _ in 0..3 {
+        let m = super::gsa::bench_figures()?;
+        sobol = sobol.min(m["gsa_sobol_paper_50kmh_s"].as_f64().unwrap_or(f64::NAN));
+        sobol_runs = m["gsa_sobol_paper_50kmh_runs"].clone();
+    }
+    Ok(json!({
+        "closed_loop_50kmh_b35_min_ms": run50 * 1e3,
+        "closed_loop_10kmh_b35_min_ms": run10 * 1e3,
+        "metrics_speed_refresh_demo_crossover_min_ms": refresh.map(|t| t * 1e3),
+        "sweep_table8_runs": runs,
+        "sweep_table8_all_threads_min_s": sweep_all,
+        "sweep_table8_one_thread_min_s": sweep_one,
+        "gsa_sobol_paper_50kmh_runs": sobol_runs,
+        "gsa_sobol_paper_50kmh_min_s": sobol,
+        "threads": rayon::current_num_threads(),
+    }))
+}
+
 pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
+    if a.closed_loop_only {
+        print_figures(&closed_loop_figures(a.reps)?, a.json);
+        return Ok(());
+    }
     let can = can_import_figures()?;
     if a.can_only {
         print_figures(&can, a.json);
@@ -92,18 +203,9 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         data::read_recording(&big).expect("bench file");
     });
     let _ = std::fs::remove_dir_all(&dir);
-    // The full Table 8 sweep (12 parameters x 6 levels x 5 speeds x 2 cone distances + nominals).
-    let sweep = |threads: usize| -> Result<(f64, usize), String> {
-        use crate::analysis::sensitivity::{run_sweep, SweepConfig};
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
-        let t0 = Instant::now();
-        let t = pool
-            .install(|| run_sweep(&p, &SweepConfig::default(), &|_, _| {}, &std::sync::atomic::AtomicBool::new(false)))
-            .map_err(|e| e.to_string())?;
-        Ok((t0.elapsed().as_secs_f64(), t.rows.len() + t.nominal.len()))
-    };
-    let (sweep_all, sweep_runs) = sweep(rayon::current_num_threads())?;
-    let (sweep_one, _) = sweep(1)?;
+    let (sweep_all, sweep_runs) = sweep_time(&p, rayon::current_num_threads())?;
+    let (sweep_one, _) = sweep_time(&p, 1)?;
+    let refresh = metrics_speed_refresh(&p, a.reps)?;
     let mut fig = json!({
         "sweep_table8_runs": sweep_runs,
         "sweep_table8_all_threads_s": sweep_all,
@@ -112,6 +214,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         "closed_loop_10kmh_b35_ms": run10 * 1e3,
         "metrics_of_one_run_ms": metrics50 * 1e3,
         "replay_20s_100hz_ms": replay * 1e3,
+        "metrics_speed_refresh_demo_crossover_min_ms": refresh.map(|t| t * 1e3),
         "read_1m_rows_ms": read * 1e3,
         "threads": rayon::current_num_threads(),
     });

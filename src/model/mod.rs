@@ -11,6 +11,7 @@
 
 pub mod derived;
 pub mod effects;
+pub mod jacobian;
 pub mod params;
 pub mod steering;
 pub mod tyre;
@@ -129,9 +130,10 @@ impl Model {
     }
 
     /// Largest stable-and-accurate RK4 step for this parameter set, s: 1.5 / |lambda_max| of the
-    /// rack mode (RK4's stability limit is 2.8; at 1.5 that mode's phase error is about 1 % per
-    /// step, and over the Table 8 grid every metric stays within 7e-4 and the loop area within
-    /// 2e-3 of a 0.25 ms reference).
+    /// rack mode at the steepest assist (RK4's stability limit is 2.8; at 1.5 an undamped mode
+    /// loses 1.4 % of its phase and 6 % of its amplitude per step: `sim::integrator` tests it).
+    /// The replay, the FMU and the fit step at this bound; the closed loop has its own
+    /// (`local_max_step` and the ROS2 step, docs/MODEL.md §5.5).
     pub fn max_step(&self) -> f64 {
         match self.mode {
             SteeringMode::Compliant => 1.5 / self.steering.rack_mode_rate().max(1e-9),
@@ -163,10 +165,16 @@ impl Model {
             SteeringMode::Compliant => RACK_STEP_FACTOR / self.steering.rack_mode_rate_between(ts_lo, ts_hi).max(1e-9),
             SteeringMode::Kinematic => f64::INFINITY,
         };
+        rack.min(self.tyre_max_step(vx))
+    }
+
+    /// With `tyre_relaxation` on, 0.5 sigma / vx: the relaxed slip decays at the rate vx/sigma,
+    /// and at half an explicit step's bound its error per step is below 3e-4; infinite otherwise.
+    pub fn tyre_max_step(&self, vx: f64) -> f64 {
         if self.relax && vx > 0.0 {
-            rack.min(0.5 * self.vehicle.sigma / vx)
+            0.5 * self.vehicle.sigma / vx
         } else {
-            rack
+            f64::INFINITY
         }
     }
 

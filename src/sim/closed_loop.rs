@@ -6,6 +6,7 @@ use serde::Serialize;
 use super::course::Course;
 use super::driver::{PreviewDriver, LAG, UPDATE_PERIOD};
 use super::integrator::{rk4_step, MIN_DT};
+use super::rosenbrock::ros2_step;
 use super::{check_state, SimError};
 use crate::model::{ix, Input, Model, Params, NX};
 
@@ -54,10 +55,6 @@ impl CourseRun {
     /// max |Y - Yd| over the whole course, m.
     pub fn max_path_error(&self) -> f64 {
         self.y.iter().zip(&self.y_desired).map(|(y, yd)| (y - yd).abs()).fold(0.0, f64::max)
-    }
-    /// max |Td| over the whole course, Nm.
-    pub fn max_driver_torque(&self) -> f64 {
-        self.torque.iter().map(|v| v.abs()).fold(0.0, f64::max)
     }
     /// max |dtheta/dt|, rad/s.
     pub fn max_steer_rate(&self) -> f64 {
@@ -123,6 +120,9 @@ pub fn simulate_course_with_remnant(
     };
     let t_max = 2.0 * end_x / vx + 10.0;
     let mut ts_prev = 0.0;
+    let (mut decay_dt, mut decay) = (0.0, 1.0);
+    let xp_ros = std::env::var("XP_ROS").is_ok();
+    let xp_h: f64 = std::env::var("XP_H").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
     for k in 0usize.. {
         let t = k as f64 * UPDATE_PERIOD;
         // States decaying after the lane change would reach subnormal numbers, whose arithmetic is
@@ -151,31 +151,56 @@ pub fn simulate_course_with_remnant(
         if x[ix::X] >= end_x || t > t_max {
             break;
         }
-        // Step for this period from the torsion torque band it can reach (docs/MODEL.md §5): the
-        // torque now, widened by twice its last change and a quarter newton metre.
+        // Step for this period (docs/MODEL.md §5.5): the requested step (at most the period, and the
+        // relaxed tyre's bound). Explicit RK4 where the rack mode allows it at that step, i.e.
+        // for the torsion torque band the period can reach: the torque now, widened by twice its
+        // last change and a quarter newton metre; the ROS2 W-method elsewhere.
         let ts = o.torsion.abs();
         let margin = 0.25 + 2.0 * (ts - ts_prev).abs();
         ts_prev = ts;
-        let h = cfg.dt.min(model.local_max_step((ts - margin).max(0.0), ts + margin, vx)).max(MIN_DT);
+        let h = cfg.dt.min(UPDATE_PERIOD).min(model.tyre_max_step(vx)).max(MIN_DT);
         let steps = (UPDATE_PERIOD / h - 1e-9).ceil().max(1.0) as usize;
         let dt = UPDATE_PERIOD / steps as f64;
-        for _ in 0..steps {
-            s = rk4_step(&s, dt, |_, st| {
-                let u = input(st, theta_c);
-                let xs: &[f64; NX] = st[..NX].try_into().expect("slice of NX");
-                let d = model.derivatives(xs, &u);
-                let mut out = [0.0; NX + 1];
-                out[..NX].copy_from_slice(&d);
-                out[NX] = u.theta_dot;
-                out
-            });
+        let h = h.min(xp_h);
+        let steps = (UPDATE_PERIOD / h - 1e-9).ceil().max(1.0) as usize;
+        let dt = UPDATE_PERIOD / steps as f64;
+        if !xp_ros && model.local_max_step((ts - margin).max(0.0), ts + margin, vx) >= dt {
+            for _ in 0..steps {
+                s = rk4_step(&s, dt, |_, st| {
+                    let u = input(st, theta_c);
+                    let xs: &[f64; NX] = st[..NX].try_into().expect("slice of NX");
+                    let d = model.derivatives(xs, &u);
+                    let mut out = [0.0; NX + 1];
+                    out[..NX].copy_from_slice(&d);
+                    out[NX] = u.theta_dot;
+                    out
+                });
+            }
+        } else {
+            // theta follows its lag exactly: theta = theta_c + (theta_0 - theta_c) exp(-tau/LAG).
+            if dt != decay_dt {
+                (decay_dt, decay) = (dt, (-dt / LAG).exp());
+            }
+            let at = |gap: f64| Input { theta: theta_c + gap, theta_dot: -gap / LAG, theta_ddot: gap / (LAG * LAG), vx };
+            let mut gap = s[NX] - theta_c;
+            let mut xs: [f64; NX] = s[..NX].try_into().expect("slice of NX");
+            for _ in 0..steps {
+                let next = gap * decay;
+                xs = ros2_step(&model, &xs, &at(gap), &at(next), dt);
+                gap = next;
+            }
+            s[..NX].copy_from_slice(&xs);
+            s[NX] = theta_c + gap;
         }
     }
     // Steering-wheel inertia (eq. 16, Td = Ts + Js theta''): the driver commands a new rate every
     // 10 ms, so theta' jumps at each decision and the instantaneous theta'' between decisions
     // (-theta'/LAG) misses the jumps; alone it would act as a negative damping. What a torque
     // sensor averaging over one logger sample reads is Js times the mean acceleration over the
-    // sample: the second difference of the sampled angle (jumps included), as in the replay.
+    // sample: the three-point second difference of the sampled angle (jumps included). The replay
+    // differs on purpose (docs/MODEL.md §5.3: central difference of the central difference of the
+    // smoothed angle, five samples): a recorded angle is quantised and noisy, this one is exact,
+    // and the three-point stencil makes the inertia's net work and impulse exact (test below).
     let js = params[crate::model::P::SteeringWheelInertia];
     if js != 0.0 {
         let (th, n) = (&run.theta, run.theta.len());

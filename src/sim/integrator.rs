@@ -105,6 +105,20 @@ mod tests {
         assert!((one[crate::model::ix::XR] - two[crate::model::ix::XR]).abs() < 1e-3 * one[crate::model::ix::XR].abs());
     }
 
+    /// What `Model::max_step` says of its bound: at omega h = 1.5, RK4 on x'' = -omega^2 x
+    /// advances the phase by 1.5 rad less 1.4 % and keeps 94 % of the amplitude per step (from
+    /// the amplification factor 1 - z^2/2 + z^4/24 + i (z - z^3/6), z = 1.5: 0.0859 + 0.9375 i).
+    #[test]
+    fn rk4_phase_and_amplitude_at_the_replay_step_bound() {
+        let (w, h) = (666.0, 1.5 / 666.0);
+        let x = rk4_step(&[1.0, 0.0], h, |_, s| [s[1], -w * w * s[0]]);
+        let (re, im) = (x[0], -x[1] / w);
+        let phase_err = 1.0 - im.atan2(re) / 1.5;
+        let amp = re.hypot(im);
+        assert!((phase_err - 0.0137).abs() < 5e-4, "phase error {phase_err}");
+        assert!((amp - 0.9414).abs() < 5e-4, "amplitude {amp}");
+    }
+
     #[test]
     fn fourth_order_on_an_oscillator() {
         // x'' = -x from (1, 0): exact cos t. Halving the step must cut the error ~16x.
