@@ -24,8 +24,8 @@ pub struct BenchArgs {
     #[arg(long)]
     pub can_only: bool,
     /// Only the closed-loop figures (one run at 10 and 50 km/h, the window's metrics-vs-speed
-    /// refresh, the Table 8 sweep, the Sobol study), each the minimum over `reps` (sweeps and the
-    /// study: over three), for measuring on a shared machine.
+    /// refresh, the Table 8 sweep, the Sobol study), each the minimum over `reps` (the sweeps: over
+    /// three; the study: one), for measuring on a shared machine.
     #[arg(long)]
     pub closed_loop_only: bool,
 }
@@ -124,13 +124,8 @@ fn closed_loop_figures(reps: usize) -> Result<Value, String> {
         runs = n;
         sweep_one = sweep_one.min(sweep_time(&p, 1)?.0);
     }
-    let mut sobol = f64::INFINITY;
-    let mut sobol_runs = Value::Null;
-    for _ in 0..3 {
-        let m = super::gsa::bench_figures()?;
-        sobol = sobol.min(m["gsa_sobol_paper_50kmh_s"].as_f64().unwrap_or(f64::NAN));
-        sobol_runs = m["gsa_sobol_paper_50kmh_runs"].clone();
-    }
+    let m = super::gsa::bench_figures()?;
+    let (sobol, sobol_runs) = (m["gsa_sobol_paper_50kmh_s"].clone(), m["gsa_sobol_paper_50kmh_runs"].clone());
     Ok(json!({
         "closed_loop_50kmh_b35_min_ms": run50 * 1e3,
         "closed_loop_10kmh_b35_min_ms": run10 * 1e3,
@@ -139,7 +134,7 @@ fn closed_loop_figures(reps: usize) -> Result<Value, String> {
         "sweep_table8_all_threads_min_s": sweep_all,
         "sweep_table8_one_thread_min_s": sweep_one,
         "gsa_sobol_paper_50kmh_runs": sobol_runs,
-        "gsa_sobol_paper_50kmh_min_s": sobol,
+        "gsa_sobol_paper_50kmh_s": sobol,
         "threads": rayon::current_num_threads(),
     }))
 }

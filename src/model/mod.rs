@@ -11,7 +11,6 @@
 
 pub mod derived;
 pub mod effects;
-pub mod jacobian;
 pub mod params;
 pub mod steering;
 pub mod tyre;

@@ -6,7 +6,6 @@ use serde::Serialize;
 use super::course::Course;
 use super::driver::{PreviewDriver, LAG, UPDATE_PERIOD};
 use super::integrator::{rk4_step, MIN_DT};
-use super::rosenbrock::ros2_step;
 use super::{check_state, SimError};
 use crate::model::{ix, Input, Model, Params, NX};
 
@@ -120,9 +119,6 @@ pub fn simulate_course_with_remnant(
     };
     let t_max = 2.0 * end_x / vx + 10.0;
     let mut ts_prev = 0.0;
-    let (mut decay_dt, mut decay) = (0.0, 1.0);
-    let xp_ros = std::env::var("XP_ROS").is_ok();
-    let xp_h: f64 = std::env::var("XP_H").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
     for k in 0usize.. {
         let t = k as f64 * UPDATE_PERIOD;
         // States decaying after the lane change would reach subnormal numbers, whose arithmetic is
@@ -151,46 +147,24 @@ pub fn simulate_course_with_remnant(
         if x[ix::X] >= end_x || t > t_max {
             break;
         }
-        // Step for this period (docs/MODEL.md §5.5): the requested step (at most the period, and the
-        // relaxed tyre's bound). Explicit RK4 where the rack mode allows it at that step, i.e.
-        // for the torsion torque band the period can reach: the torque now, widened by twice its
-        // last change and a quarter newton metre; the ROS2 W-method elsewhere.
+        // Step for this period from the torsion torque band it can reach (docs/MODEL.md §5): the
+        // torque now, widened by twice its last change and a quarter newton metre.
         let ts = o.torsion.abs();
         let margin = 0.25 + 2.0 * (ts - ts_prev).abs();
         ts_prev = ts;
-        let h = cfg.dt.min(UPDATE_PERIOD).min(model.tyre_max_step(vx)).max(MIN_DT);
+        let h = cfg.dt.min(model.local_max_step((ts - margin).max(0.0), ts + margin, vx)).max(MIN_DT);
         let steps = (UPDATE_PERIOD / h - 1e-9).ceil().max(1.0) as usize;
         let dt = UPDATE_PERIOD / steps as f64;
-        let h = h.min(xp_h);
-        let steps = (UPDATE_PERIOD / h - 1e-9).ceil().max(1.0) as usize;
-        let dt = UPDATE_PERIOD / steps as f64;
-        if !xp_ros && model.local_max_step((ts - margin).max(0.0), ts + margin, vx) >= dt {
-            for _ in 0..steps {
-                s = rk4_step(&s, dt, |_, st| {
-                    let u = input(st, theta_c);
-                    let xs: &[f64; NX] = st[..NX].try_into().expect("slice of NX");
-                    let d = model.derivatives(xs, &u);
-                    let mut out = [0.0; NX + 1];
-                    out[..NX].copy_from_slice(&d);
-                    out[NX] = u.theta_dot;
-                    out
-                });
-            }
-        } else {
-            // theta follows its lag exactly: theta = theta_c + (theta_0 - theta_c) exp(-tau/LAG).
-            if dt != decay_dt {
-                (decay_dt, decay) = (dt, (-dt / LAG).exp());
-            }
-            let at = |gap: f64| Input { theta: theta_c + gap, theta_dot: -gap / LAG, theta_ddot: gap / (LAG * LAG), vx };
-            let mut gap = s[NX] - theta_c;
-            let mut xs: [f64; NX] = s[..NX].try_into().expect("slice of NX");
-            for _ in 0..steps {
-                let next = gap * decay;
-                xs = ros2_step(&model, &xs, &at(gap), &at(next), dt);
-                gap = next;
-            }
-            s[..NX].copy_from_slice(&xs);
-            s[NX] = theta_c + gap;
+        for _ in 0..steps {
+            s = rk4_step(&s, dt, |_, st| {
+                let u = input(st, theta_c);
+                let xs: &[f64; NX] = st[..NX].try_into().expect("slice of NX");
+                let d = model.derivatives(xs, &u);
+                let mut out = [0.0; NX + 1];
+                out[..NX].copy_from_slice(&d);
+                out[NX] = u.theta_dot;
+                out
+            });
         }
     }
     // Steering-wheel inertia (eq. 16, Td = Ts + Js theta''): the driver commands a new rate every

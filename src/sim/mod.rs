@@ -6,7 +6,6 @@ pub mod course;
 pub mod driver;
 pub mod integrator;
 pub mod replay;
-pub mod rosenbrock;
 pub mod stepper;
 
 pub use closed_loop::{simulate_course, simulate_course_with_remnant, CourseRun, SimConfig};
