@@ -55,10 +55,6 @@ impl CourseRun {
     pub fn max_path_error(&self) -> f64 {
         self.y.iter().zip(&self.y_desired).map(|(y, yd)| (y - yd).abs()).fold(0.0, f64::max)
     }
-    /// max |Td| over the whole course, Nm.
-    pub fn max_driver_torque(&self) -> f64 {
-        self.torque.iter().map(|v| v.abs()).fold(0.0, f64::max)
-    }
     /// max |dtheta/dt|, rad/s.
     pub fn max_steer_rate(&self) -> f64 {
         self.theta_dot.iter().map(|v| v.abs()).fold(0.0, f64::max)
@@ -175,7 +171,10 @@ pub fn simulate_course_with_remnant(
     // 10 ms, so theta' jumps at each decision and the instantaneous theta'' between decisions
     // (-theta'/LAG) misses the jumps; alone it would act as a negative damping. What a torque
     // sensor averaging over one logger sample reads is Js times the mean acceleration over the
-    // sample: the second difference of the sampled angle (jumps included), as in the replay.
+    // sample: the three-point second difference of the sampled angle (jumps included). The replay
+    // differs on purpose (docs/MODEL.md §5.3: central difference of the central difference of the
+    // smoothed angle, five samples): a recorded angle is quantised and noisy, this one is exact,
+    // and the three-point stencil makes the inertia's net work and impulse exact (test below).
     let js = params[crate::model::P::SteeringWheelInertia];
     if js != 0.0 {
         let (th, n) = (&run.theta, run.theta.len());
