@@ -1,7 +1,8 @@
 //! The closed loop's step choice against a fine reference: every metric of the Table 8 grid
 //! (nominal and the 72 one-at-a-time variations, 10-50 km/h, b = 35 and 55 m: 730 runs) within
 //! 0.2 % of the same model integrated by RK4 at 0.25 ms, and the open-loop replay within 0.5 % RMS
-//! of the reference integrator (RK4 at the fixed 2 ms bound it used before).
+//! of the same replay at 0.25 ms (the 2 ms bound it used before equals the nominal car's step, so
+//! that comparison could not fail).
 
 use rayon::prelude::*;
 use steertune::analysis::evaluate::evaluate_course;
@@ -60,7 +61,7 @@ fn replay_is_within_half_a_percent_rms_of_the_reference_integrator() {
         let input = ReplayInput::from_recording(&rec, 5.0).unwrap();
         let model = Model::new(&p).unwrap();
         let ours = steertune::sim::replay(&model, &input).unwrap();
-        let reference = replay_with_step(&model, &input, 2e-3).unwrap();
+        let reference = replay_with_step(&model, &input, 0.25e-3).unwrap();
         let rms = |a: &[f64], b: &[f64]| (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
         for (name, a, r) in [("lat. acc.", &ours.lat_acc, &reference.lat_acc), ("torque", &ours.torque, &reference.torque)] {
             let e = rms(a, r) / rms(r, &vec![0.0; r.len()]);
