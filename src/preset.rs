@@ -6,7 +6,6 @@
 //! The five presets of MODEL.md §2 ship in `presets/` and are also compiled into the binary, so a name
 //! works from any directory.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde_json::{json, Map, Value};
@@ -182,19 +181,40 @@ impl Preset {
         s
     }
 
-    /// Relative change of every parameter against another preset (for reports).
-    pub fn changes_from(&self, base: &Params) -> BTreeMap<&'static str, f64> {
-        PARAMS
-            .iter()
-            .filter(|d| self.params[d.id] != base[d.id])
-            .map(|d| {
-                let b = base[d.id];
-                (d.name, if b != 0.0 { 100.0 * (self.params[d.id] - b) / b } else { f64::INFINITY })
-            })
-            .collect()
-    }
+}
+
+/// Parameter changes of `params` from `base`, by name, as a preset's provenance records them:
+/// percent ("+5.0 %"), or "a -> b unit" for a base of zero.
+pub fn changes_from(params: &Params, base: &Params) -> Map<String, Value> {
+    PARAMS
+        .iter()
+        .filter(|d| params[d.id] != base[d.id])
+        .map(|d| {
+            let (b, v) = (base[d.id], params[d.id]);
+            let change = if b != 0.0 { json!(format!("{:+.1} %", 100.0 * (v - b) / b)) } else { json!(format!("{b} -> {v} {}", d.unit)) };
+            (d.name.to_string(), change)
+        })
+        .collect()
 }
 
 fn file_stem(file: &str) -> String {
     Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| file.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn changes_from_names_only_changed_parameters_in_percent_or_from_zero() {
+        let base = Params::nominal();
+        let mut p = base;
+        p[P::Mass] = 1.05 * base[P::Mass]; // 1300 kg -> 1365 kg: +5 %
+        p[P::FrictionTorque] = 0.3; // from the nominal 0
+        let c = changes_from(&p, &base);
+        assert_eq!(c.len(), 2, "{c:?}");
+        assert_eq!(c["mass"], "+5.0 %");
+        assert_eq!(c["friction_torque"], "0 -> 0.3 Nm");
+        assert!(changes_from(&base, &base).is_empty());
+    }
 }

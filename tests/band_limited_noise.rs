@@ -10,7 +10,8 @@ use steertune::analysis::diagnose::{diagnose, Conclusion, DiagnoseConfig};
 use steertune::analysis::fit::{self, FitData};
 use steertune::model::{Params, G, P};
 use steertune::signal::butter_lowpass2;
-use steertune::synth::{generate, NoiseModel, Rng, SynthConfig};
+use steertune::stats::Rng;
+use steertune::synth::{generate, NoiseModel, SynthConfig};
 
 /// White noise through a one-way 2nd-order Butterworth at `fc`, scaled to standard deviation `std`.
 fn band_limited(n: usize, fs: f64, fc: f64, std: f64, rng: &mut Rng) -> Vec<f64> {

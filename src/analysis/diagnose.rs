@@ -14,7 +14,7 @@
 //!    absent", adding q parameters to a fit of N residuals lowers S by about q times the residual's
 //!    long-run variance (white noise: q s^2; a residual with slow structure the effect does not
 //!    describe: kappa q s^2, where kappa is the long-run variance factor of the candidate's own
-//!    residual, `residual::long_run_variance_factor`). The statistic
+//!    residual, `stats::long_run_variance_factor`). The statistic
 //!    F = ((S0 - S1)/q) / (kappa S1/(N - p - q))
 //!    is compared with the F(q, N/kappa - p - q) distribution; a candidate is significant when
 //!    p < `alpha` (default 1e-3 per candidate, about 1 % over the nine candidates by Bonferroni),
@@ -42,6 +42,8 @@ use crate::model::vehicle::{ROLL_DAMPING_RATIO, ROLL_FREQ_HZ};
 use crate::model::{EffectDef, Params, SteeringMode, EFFECTS, G, P};
 use crate::sim::integrator::DEFAULT_DT;
 use crate::sim::replay::central_difference;
+use crate::metrics::METRIC_FILTER_HZ;
+use crate::stats::f_survival;
 pub use screen::{screen, Score, Screening};
 
 /// Convergence tolerance of the candidate refits on the weighted cost (units of noise variance).
@@ -386,98 +388,6 @@ pub fn fmt_p(p: f64) -> String {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Statistics: the F distribution through the regularised incomplete beta function.
-
-/// ln Gamma(x), Lanczos approximation (g = 7, 9 terms), |error| < 1e-13 for x > 0.
-fn ln_gamma(x: f64) -> f64 {
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        let pi = std::f64::consts::PI;
-        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let mut a = C[0];
-    let t = x + 7.5;
-    for (i, c) in C.iter().enumerate().skip(1) {
-        a += c / (x + i as f64);
-    }
-    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
-}
-
-/// Continued fraction of the incomplete beta (modified Lentz).
-fn beta_cf(a: f64, b: f64, x: f64) -> f64 {
-    let tiny = 1e-300;
-    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
-    let mut c = 1.0;
-    let mut d = 1.0 - qab * x / qap;
-    if d.abs() < tiny {
-        d = tiny;
-    }
-    d = 1.0 / d;
-    let mut h = d;
-    for m in 1..500 {
-        let m = m as f64;
-        let m2 = 2.0 * m;
-        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < tiny { tiny } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < tiny { tiny } else { c };
-        d = 1.0 / d;
-        h *= d * c;
-        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-        d = 1.0 + aa * d;
-        d = if d.abs() < tiny { tiny } else { d };
-        c = 1.0 + aa / c;
-        c = if c.abs() < tiny { tiny } else { c };
-        d = 1.0 / d;
-        let del = d * c;
-        h *= del;
-        if (del - 1.0).abs() < 1e-15 {
-            break;
-        }
-    }
-    h
-}
-
-/// Regularised incomplete beta I_x(a, b).
-fn inc_beta(a: f64, b: f64, x: f64) -> f64 {
-    if x <= 0.0 {
-        return 0.0;
-    }
-    if x >= 1.0 {
-        return 1.0;
-    }
-    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln();
-    if x < (a + 1.0) / (a + b + 2.0) {
-        ln_front.exp() * beta_cf(a, b, x) / a
-    } else {
-        1.0 - ln_front.exp() * beta_cf(b, a, 1.0 - x) / b
-    }
-}
-
-/// P(F > f) for F ~ F(d1, d2).
-pub fn f_survival(f: f64, d1: f64, d2: f64) -> f64 {
-    if f.is_nan() || f <= 0.0 {
-        return 1.0;
-    }
-    if !f.is_finite() {
-        return 0.0;
-    }
-    inc_beta(d2 / 2.0, d1 / 2.0, d2 / (d2 + d1 * f)).clamp(0.0, 1.0)
-}
-
-// ---------------------------------------------------------------------------------------------
 // Evidence: each effect's signature in the baseline residual, computed from the data.
 
 /// Per-run signals the evidence sentences regress on.
@@ -536,7 +446,7 @@ impl Features {
             let v: Vec<f64> = on_grid(&run.input.vx).iter().map(|x| x * 3.6).collect();
             f.band.push(v.iter().map(|x| (x / SPEED_BAND_KMH).round() as i64).collect());
             f.speed.push(v);
-            let ay_f = crate::signal::lowpass_zero_phase(&run.lat_acc, 1.0 / h, 2.0).unwrap_or_else(|_| run.lat_acc.clone());
+            let ay_f = crate::signal::lowpass_zero_phase(&run.lat_acc, 1.0 / h, METRIC_FILTER_HZ).unwrap_or_else(|_| run.lat_acc.clone());
             f.straight.push(residual::phases(&ay_f).iter().map(|&p| p == Phase::Straight).collect());
             f.dt.push(h);
         }
@@ -811,22 +721,6 @@ fn roll_response(ay: &[f64], h: f64) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn f_distribution_matches_tables() {
-        // F(1, inf) is chi^2_1: P(F > 3.841) = 0.05. F(2, 20): 3.49 at 5 %, 5.85 at 1 %.
-        assert!((f_survival(3.841, 1.0, 1e7) - 0.05).abs() < 1e-3);
-        assert!((f_survival(3.4928, 2.0, 20.0) - 0.05).abs() < 1e-4);
-        assert!((f_survival(5.8489, 2.0, 20.0) - 0.01).abs() < 1e-4);
-        assert_eq!(f_survival(0.0, 1.0, 10.0), 1.0);
-        assert!(f_survival(1e6, 1.0, 1000.0) < 1e-12);
-    }
-
-    #[test]
-    fn ln_gamma_is_right() {
-        assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
-        assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-12);
-    }
 
     #[test]
     fn roll_response_settles_at_the_input() {

@@ -19,6 +19,7 @@ use serde::Serialize;
 
 use crate::data::Recording;
 use crate::metrics::METRIC_FILTER_HZ;
+use crate::stats::{filtered_noise_gain, white_noise_level};
 use crate::model::G;
 use crate::signal::{butterworth, resample};
 
@@ -306,20 +307,6 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     Some(*m)
 }
 
-/// Std of white noise of unit variance after `filtfilt` at `fc` (the root sum of squares of the
-/// zero-phase filter's impulse response).
-fn filtered_noise_gain(fs: f64, fc: f64) -> f64 {
-    let n = (20.0 * fs / fc) as usize + 64;
-    let mut imp = vec![0.0; n];
-    imp[n / 2] = 1.0;
-    butterworth::lowpass_zero_phase(&imp, fs, fc).map_or(1.0, |h| h.iter().map(|x| x * x).sum::<f64>().sqrt())
-}
-
-/// White-noise std from second differences (median absolute value / 0.6745 / sqrt 6).
-fn white_noise_std(x: &[f64]) -> f64 {
-    median(x.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect()).map_or(0.0, |m| m / 0.6745 / 6f64.sqrt())
-}
-
 /// Find the manoeuvres of a recording.
 pub fn find_events(rec: &Recording, th: &Thresholds) -> Result<DriveEvents, String> {
     th.validate()?;
@@ -358,7 +345,7 @@ pub fn find_events(rec: &Recording, th: &Thresholds) -> Result<DriveEvents, Stri
         }
     }
 
-    let noise_g = white_noise_std(&g.ay) * filtered_noise_gain(g.fs, METRIC_FILTER_HZ) / G;
+    let noise_g = white_noise_level(&[&g.ay]).unwrap_or(0.0) * filtered_noise_gain(g.fs, METRIC_FILTER_HZ) / G;
     let gaps = gap_list(&rec.time_s, th.max_gap_s);
     let yaw0 = g.yaw.as_ref().map(|y| median(y.iter().zip(&quiet).filter(|(_, &q)| q).map(|(v, _)| *v).collect()).unwrap_or(0.0));
     let ctx = Ctx { g: &g, theta_f: &theta_f, ay_f: &ay_f, ax: &ax, theta0, ay0, yaw0, noise_g, gaps: &gaps, th };
@@ -641,15 +628,5 @@ mod tests {
     fn bad_thresholds_are_refused_by_name() {
         let th = Thresholds { max_long_acc_mps2: -1.0, ..Thresholds::default() };
         assert!(th.validate().unwrap_err().contains("max_long_acc_mps2"));
-    }
-
-    #[test]
-    fn filtered_noise_gain_matches_the_filter_bandwidth() {
-        // filtfilt of the 2nd-order Butterworth has the power response 1 / (1 + (f/fc)^4)^2, whose
-        // integral over f is fc (3/4) (pi / (2 sqrt 2)) = 0.833 fc; white noise spread over
-        // [0, fs/2] keeps the share 0.833 fc / (fs/2) of its variance.
-        let want = (0.75 * std::f64::consts::PI / (2.0 * 2f64.sqrt()) * 2.0 / 50.0f64).sqrt();
-        let got = filtered_noise_gain(100.0, 2.0);
-        assert!((got - want).abs() / want < 0.02, "{got} vs {want}");
     }
 }

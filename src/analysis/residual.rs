@@ -22,17 +22,14 @@ use crate::model::{Model, Params, SteeringMode, G};
 use crate::signal::butterworth;
 use crate::sim::integrator::DEFAULT_DT;
 use crate::sim::replay::{replay_with_step, ANGLE_SMOOTHING_HZ};
-use crate::synth::Rng;
-
-/// Lags of the long-run variance factor (2 s at 100 Hz): long enough for the slow structure an
-/// unmodelled effect leaves in a double lane change.
-pub const KAPPA_MAX_LAG: usize = 200;
+use crate::stats::{autocorrelation, cross_correlation, long_run_variance_factor, quantisation_step, white_noise_level, Rng};
+use crate::metrics::METRIC_FILTER_HZ;
+use crate::stats::KAPPA_MAX_LAG;
 /// Lags shown in the correlograms (0.5 s at 100 Hz).
 pub const PLOT_MAX_LAG: usize = 50;
 /// Above this long-run variance factor a residual counts as structured rather than noise.
 pub const KAPPA_STRUCTURED: f64 = 2.0;
 
-const PHASE_FILTER_HZ: f64 = 2.0;
 const ACTIVE_FRACTION: f64 = 0.10;
 const PEAK_FRACTION: f64 = 0.75;
 
@@ -94,33 +91,6 @@ pub fn phases(ay_filtered: &[f64]) -> Vec<Phase> {
     out
 }
 
-/// Pooled autocorrelation of several segments at lags 0..=max_lag (each segment's lag products
-/// stay within it). Not demeaned: a constant offset is structure too.
-pub fn autocorrelation(segments: &[&[f64]], max_lag: usize) -> Vec<f64> {
-    let r0: f64 = segments.iter().map(|s| s.iter().map(|v| v * v).sum::<f64>()).sum();
-    (0..=max_lag)
-        .map(|k| {
-            if r0 == 0.0 {
-                return if k == 0 { 1.0 } else { 0.0 };
-            }
-            let c: f64 =
-                segments.iter().filter(|s| s.len() > k).map(|s| s[k..].iter().zip(s.iter()).map(|(a, b)| a * b).sum::<f64>()).sum();
-            c / r0
-        })
-        .collect()
-}
-
-/// Long-run variance factor kappa = 1 + 2 sum_k (1 - k/(K+1)) rho_k (Bartlett weights), at least 1:
-/// how many times larger the variance of a sum of residual samples is than for white noise of the
-/// same variance. A smooth regressor fitted to such a residual picks up about kappa times the
-/// energy it would from white noise, so significance tests divide by it.
-pub fn long_run_variance_factor(segments: &[&[f64]], max_lag: usize) -> f64 {
-    let rho = autocorrelation(segments, max_lag);
-    let k1 = (max_lag + 1) as f64;
-    let s: f64 = rho.iter().enumerate().skip(1).map(|(k, r)| (1.0 - k as f64 / k1) * r).sum();
-    (1.0 + 2.0 * s).max(1.0)
-}
-
 /// A correlogram with its 95 % band for a white residual.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Correlogram {
@@ -142,29 +112,6 @@ fn correlogram(lags: Vec<i64>, values: Vec<f64>, n: usize, skip_zero: bool) -> C
 fn demeaned(x: &[f64]) -> Vec<f64> {
     let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
     x.iter().map(|v| v - m).collect()
-}
-
-/// Cross-correlation of residual r with input u, lags -L..=L (positive: the input leads).
-fn cross_correlation(r: &[Vec<f64>], u: &[Vec<f64>], max_lag: usize) -> Vec<f64> {
-    let rr: f64 = r.iter().flat_map(|s| s.iter()).map(|v| v * v).sum();
-    let uu: f64 = u.iter().flat_map(|s| s.iter()).map(|v| v * v).sum();
-    let norm = (rr * uu).sqrt();
-    let l = max_lag as i64;
-    (-l..=l)
-        .map(|k| {
-            if norm == 0.0 {
-                return 0.0;
-            }
-            let mut c = 0.0;
-            for (rs, us) in r.iter().zip(u) {
-                let n = rs.len().min(us.len()) as i64;
-                for t in 0.max(k)..n.min(n + k) {
-                    c += rs[t as usize] * us[(t - k) as usize];
-                }
-            }
-            c / norm
-        })
-        .collect()
 }
 
 /// The structure checks of one signal's residual.
@@ -250,7 +197,7 @@ pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualRe
     let mut runs = Vec::with_capacity(data.runs.len());
     for (k, run) in data.runs.iter().enumerate() {
         let fs = 1.0 / ((run.input.t[run.input.t.len() - 1] - run.input.t[0]) / (run.input.t.len() - 1) as f64);
-        let ay_f = butterworth::lowpass_zero_phase(&run.lat_acc, fs, PHASE_FILTER_HZ)
+        let ay_f = butterworth::lowpass_zero_phase(&run.lat_acc, fs, METRIC_FILTER_HZ)
             .map_err(|e| FitError::Input(format!("{}: {e}", run.source)))?;
         runs.push(RunResidual {
             source: run.source.clone(),
@@ -329,6 +276,9 @@ fn summarise(group: String, runs: &[RunResidual], pick: impl Fn(&RunResidual, Ph
     }
 }
 
+/// Largest misfits marked or reported per signal (per run in a plot of one run), docs/window.md.
+pub const MISFIT_MARKS: usize = 3;
+
 /// Indices of the `n` largest |r|, at least `min_gap` apart in `x` (one per misfit, not a cluster
 /// of neighbouring samples), largest first. Non-finite samples are skipped.
 pub fn largest(x: &[f64], r: &[f64], n: usize, min_gap: f64) -> Vec<usize> {
@@ -384,7 +334,7 @@ impl ResidualReport {
                 };
                 let t = &run.t;
                 let fs = 1.0 / crate::signal::median_step(t).unwrap_or(0.01);
-                let f = butterworth::lowpass_zero_phase(r, fs, PHASE_FILTER_HZ).unwrap_or_else(|_| r.clone());
+                let f = butterworth::lowpass_zero_phase(r, fs, METRIC_FILTER_HZ).unwrap_or_else(|_| r.clone());
                 for i in largest(t, &f, n, 1.0) {
                     all.push(Misfit { channel, run: k, source: run.source.clone(), t: t[i], value: f[i], phase: run.phase[i] });
                 }
@@ -397,32 +347,14 @@ impl ResidualReport {
     }
 }
 
-/// Resolution of a quantised signal: its smallest non-zero step between samples, when at least
-/// 90 % of the non-zero steps are whole multiples of it (an encoder, or a logger's fixed decimals);
-/// None for a signal that is not quantised.
-pub fn quantisation_step(x: &[f64]) -> Option<f64> {
-    let steps: Vec<f64> = x.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|d| *d > 1e-12).collect();
-    let q = steps.iter().copied().fold(f64::INFINITY, f64::min);
-    if steps.len() < 20 || !q.is_finite() {
-        return None;
-    }
-    let whole = steps.iter().filter(|d| ((*d / q) - (*d / q).round()).abs() < 0.02).count();
-    (whole as f64 >= 0.9 * steps.len() as f64).then_some(q)
-}
-
 /// White-noise level of a run's recorded steering angle, rad: q/sqrt(12) for a quantised angle
-/// (the classic model of rounding error), else the second-difference estimate used for the outputs.
+/// (the classic model of rounding error), else the second-difference estimate used for the outputs
+/// (`stats::white_noise_level`).
 pub fn angle_noise_rad(run: &FitRun) -> f64 {
     if let Some(q) = quantisation_step(&run.angle) {
         return q / 12f64.sqrt();
     }
-    let mut d: Vec<f64> = run.angle.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect();
-    if d.is_empty() {
-        return 0.0;
-    }
-    let mid = d.len() / 2;
-    let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
-    *m / 0.6745 / 6f64.sqrt()
+    white_noise_level(&[&run.angle]).unwrap_or(0.0)
 }
 
 /// The output noise levels the floor adds: for each signal the larger of the fit's (white) level and
@@ -506,7 +438,6 @@ pub fn measurement_floor(data: &FitData, params: &Params) -> Result<Rms, FitErro
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synth::Rng;
 
     #[test]
     fn the_largest_misfits_are_distinct_peaks_largest_first() {
@@ -520,27 +451,14 @@ mod tests {
     }
 
     #[test]
-    fn a_quantised_angle_is_recognised_with_its_step() {
-        let q = 0.5f64.to_radians();
-        let x: Vec<f64> = (0..2000).map(|i| ((0.3 * (i as f64 * 0.01).sin()) / q).round() * q).collect();
-        let got = quantisation_step(&x).expect("quantised");
-        assert!((got - q).abs() < 1e-9, "{got} vs {q}");
-        let mut rng = Rng::new(5);
-        let y: Vec<f64> = (0..2000).map(|i| 0.3 * (i as f64 * 0.01).sin() + 1e-4 * rng.normal()).collect();
-        assert_eq!(quantisation_step(&y), None, "a continuous signal has no step");
-    }
-
-    #[test]
-    fn white_noise_is_white_and_a_sine_is_not() {
+    fn white_noise_passes_the_structure_checks() {
         let mut rng = Rng::new(3);
         let w: Vec<f64> = (0..20_000).map(|_| rng.normal()).collect();
-        let k = long_run_variance_factor(&[&w], KAPPA_MAX_LAG);
-        assert!(k < 1.4, "white kappa {k}");
         let one = std::slice::from_ref(&w);
         let c = checks(one, one, one);
         assert!(c.whiteness.outside_fraction < 0.15 && !c.structured);
-        let s: Vec<f64> = (0..20_000).map(|i| (i as f64 * 0.01).sin() + 0.3 * w[i]).collect();
-        assert!(long_run_variance_factor(&[&s], KAPPA_MAX_LAG) > 20.0);
+        let s: Vec<Vec<f64>> = vec![(0..20_000).map(|i| (i as f64 * 0.01).sin() + 0.3 * w[i]).collect()];
+        assert!(checks(&s, &s, &s).structured, "a sine in the residual is structure");
     }
 
     #[test]
@@ -559,13 +477,5 @@ mod tests {
         assert_eq!(ph[550], Phase::Straight);
     }
 
-    #[test]
-    fn cross_correlation_finds_a_delay() {
-        let mut rng = Rng::new(5);
-        let u: Vec<f64> = (0..5000).map(|_| rng.normal()).collect();
-        let r: Vec<f64> = (0..5000).map(|t| if t >= 3 { u[t - 3] } else { 0.0 }).collect();
-        let c = cross_correlation(&[r], &[u], 10);
-        let best = (0..c.len()).max_by(|&a, &b| c[a].total_cmp(&c[b])).unwrap();
-        assert_eq!(best as i64 - 10, 3);
-    }
+
 }

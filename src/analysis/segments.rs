@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 use super::events::{find_events, DriveEvents, Event, Thresholds};
-use crate::data::recording::{META_CONE_DISTANCE_M, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S};
+use crate::data::schema::{META_CONE_DISTANCE_M, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S};
 use crate::data::Recording;
 use crate::metrics::{self, Metrics};
 

@@ -232,7 +232,7 @@ fn finish(path: PathBuf, report: Result<data::LoadReport, data::DataError>, mapp
 
 /// The test conditions a logger file lacks, typed in the mapping dialog.
 pub fn apply_info(rec: &mut data::Recording, info: &MappedInfo) {
-    use crate::data::recording::{META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M};
+    use crate::data::schema::{META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M};
     if !info.car.trim().is_empty() {
         rec.set_meta(META_CAR, info.car.trim());
     }

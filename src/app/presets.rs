@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Value};
 
 use crate::data::atomic_write;
-use crate::model::{Params, PARAMS};
+use crate::model::Params;
 use crate::preset::{Preset, BUNDLED};
 
 /// Where the current parameters came from.
@@ -67,23 +67,10 @@ pub fn today() -> String {
     format!("{y:04}-{m:02}-{d:02}")
 }
 
-/// Parameter changes from the base preset, by name: percent, or "a -> b" for a base of zero.
-pub fn changes(params: &Params, base: &Params) -> serde_json::Map<String, Value> {
-    PARAMS
-        .iter()
-        .filter(|d| params[d.id] != base[d.id])
-        .map(|d| {
-            let (b, v) = (base[d.id], params[d.id]);
-            let change = if b != 0.0 { json!(format!("{:+.1} %", 100.0 * (v - b) / b)) } else { json!(format!("{b} -> {v} {}", d.unit)) };
-            (d.name.to_string(), change)
-        })
-        .collect()
-}
-
 /// The preset to write: current parameters, named after the file, with provenance (what it was
 /// based on, what changed, the runs it was compared with, the date, what was fitted).
 pub fn build(name: &str, params: &Params, base: &PresetSource, source_runs: &[String]) -> Preset {
-    let changed = changes(params, &base.preset.params);
+    let changed = crate::preset::changes_from(params, &base.preset.params);
     let description = if changed.is_empty() {
         format!("{} (unchanged)", base.preset.name)
     } else {

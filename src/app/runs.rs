@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::analysis::tune::{car_runs, CarRun};
-use crate::data::recording::{META_WINDOW_END_S, META_WINDOW_START_S};
+use crate::data::schema::{META_WINDOW_END_S, META_WINDOW_START_S};
 use crate::data::Recording;
 use crate::metrics::{self, LoopSignals, Metrics};
 use crate::sim::{replay::ANGLE_SMOOTHING_HZ, ReplayInput};

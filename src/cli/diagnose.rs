@@ -481,7 +481,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
     json!({
         "baseline": {"rms": rms_json(&d.baseline.rms_after), "rms_start": rms_json(&d.baseline.rms_before), "parameters": base_params, "warnings": d.baseline.warnings, "structured": d.baseline_residual.structured},
         "measurement_floor": rms_json(&d.floor),
-        "largest_misfits": d.baseline_residual.largest_misfits(3),
+        "largest_misfits": d.baseline_residual.largest_misfits(residual::MISFIT_MARKS),
         "candidates": cands,
         "verdict": d.verdict,
         "conclusion": match d.conclusion { Conclusion::Found => "found", Conclusion::Noise => "noise", Conclusion::Unexplained => "unexplained" },
@@ -543,7 +543,7 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
         println!("  residual during {:28} {:.4} g{td} (raw, {} samples)", g.group, g.lat_acc_rms_g, g.samples);
     }
     println!("largest misfits of the base model (2 Hz filtered residual, recorded - simulated):");
-    for m in d.baseline_residual.largest_misfits(3) {
+    for m in d.baseline_residual.largest_misfits(residual::MISFIT_MARKS) {
         let (what, unit) = match m.channel {
             residual::Channel::LatAcc => ("ay", "g"),
             residual::Channel::Torque => ("Td", "Nm"),

@@ -3,7 +3,8 @@
 
 use super::column_mapping::{column_list, guess_roles, read_mapped, ColumnMapping};
 use super::layout::{sniff_layout, LayoutKind};
-use super::recording::{sanitize_meta, DataError, LoadReport, META_CAR};
+use super::recording::{sanitize_meta, DataError, LoadReport};
+use super::schema::META_CAR;
 
 /// AiM header rows as metadata: `car` from Vehicle, then every row as
 /// `aim_<snake_case key>` in file order (repeated keys get `_2`, `_3`).

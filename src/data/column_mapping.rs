@@ -20,9 +20,11 @@
 
 use std::path::Path;
 
-use super::csv_format::{is_blank, is_reserved_column, line_text, read_rows, split_fields, split_lines, ChannelPlan, TablePlan};
+use super::csv_format::rows::{read_rows, ChannelPlan, TablePlan};
+use super::csv_text::{is_blank, line_text, split_fields, split_lines};
 use super::layout::{aim_block, aim_delimiter, normalize_name, unit_in_name, FileLayout, LayoutKind};
-use super::recording::{sanitize_meta, DataError, LoadReport, Quantity, Unit};
+use super::recording::{sanitize_meta, DataError, LoadReport};
+use super::schema::{is_reserved_column, Quantity, Unit};
 
 /// One log column feeding a recording channel.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -8,11 +8,13 @@
 use std::path::{Path, PathBuf};
 
 use super::can;
-use super::csv_format::{is_blank, line_text, parse_canonical, parse_number, split_fields, split_lines};
+use super::csv_format::parse_canonical;
+use super::csv_text::{is_blank, line_text, parse_number, split_fields, split_lines};
 use super::layout::{sniff_layout, LayoutKind};
 use super::plausibility::{self, ChannelFacts, Warning};
 use super::propose::propose;
-use super::recording::{DataError, LoadReport, Recording, META_CAR};
+use super::recording::{DataError, LoadReport, Recording};
+use super::schema::{FORMAT_KEY, META_CAR};
 use super::signal_map::{build_recording, channel_role, role_by_name, MappedChannel, Role, SignalMapping, RAW_TORQUE};
 use super::signals::{Signal, SignalSet};
 
@@ -126,7 +128,7 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
     let canonical = match layout.kind {
         LayoutKind::Canonical => match parse_canonical(bytes, source) {
             Ok(r) => Some(r),
-            Err(e) if layout.metadata.iter().any(|(k, _)| k == super::csv_format::FORMAT_KEY) => return Err(e),
+            Err(e) if layout.metadata.iter().any(|(k, _)| k == FORMAT_KEY) => return Err(e),
             Err(_) => None,
         },
         _ => None,

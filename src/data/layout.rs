@@ -2,8 +2,10 @@
 //! where its header, units row and data are, so a mapping can be proposed and remembered per file
 //! layout ([`layout_key`]).
 
-use super::csv_format::{canonical_column, is_blank, line_text, parse_number, read_meta_block, split_fields, split_lines};
+use super::csv_format::rows::read_meta_block;
+use super::csv_text::{is_blank, line_text, parse_number, split_fields, split_lines};
 use super::recording::DataError;
+use super::schema::canonical_column;
 
 /// Which reader a file needs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

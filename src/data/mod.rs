@@ -23,6 +23,7 @@ pub mod mdf4;
 pub mod plausibility;
 pub mod propose;
 pub mod recording;
+pub mod schema;
 pub mod signal_map;
 pub mod signals;
 
@@ -34,7 +35,8 @@ pub use column_mapping::{aim_default_mapping, guess_mapping, read_mapped, read_m
 pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
 pub use layout::{layout_key, sniff_layout, FileLayout, LayoutKind};
 pub use mdf4::{is_mdf4, read_mdf4};
-pub use recording::{ColumnRef, DataError, LoadReport, Quantity, Recording, Unit, G};
+pub use recording::{ColumnRef, DataError, LoadReport, Recording};
+pub use schema::{Quantity, Unit, G};
 pub use signals::{Signal, SignalSet};
 
 /// Loads a recording from disk: canonical files and AiM exports directly; anything else is refused

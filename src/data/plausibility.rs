@@ -16,7 +16,8 @@
 //!   against the channel's spread (more than a twentieth of its 5-95 % range).
 //! - **Range**: values a car cannot show.
 
-use super::recording::{Recording, G};
+use super::recording::Recording;
+use super::schema::G;
 use super::signal_map::Role;
 
 /// What kind of problem a warning is about (the `kind` of `import --json`).

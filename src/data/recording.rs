@@ -1,29 +1,12 @@
 //! The in-memory form of one steering test run ([`Recording`], always in SI
-//! units), the units the importers understand, and the error type every
-//! loader in `data` returns.
+//! units; its column names, units and metadata keys are in `schema`), and the
+//! error type every loader in `data` returns.
 //!
 //! Errors carry their location (file, 1-based physical line, 1-based column
 //! with its name) as fields so a GUI can highlight the cell, and render as one
 //! sentence such as `run.csv: line 17, column 3 (steer_angle_deg): "abc" is not a number`.
 
-use std::f64::consts::PI;
-use std::fmt::Write as _;
-
-/// Standard gravity used for every g <-> m/s^2 conversion (MODEL.md §1: exactly 9.81).
-pub const G: f64 = 9.81;
-
-/// Metadata keys with a meaning to SteerTune.
-pub const META_CAR: &str = "car";
-pub const META_CONE_OFFSET_M: &str = "cone_offset_m";
-pub const META_CONE_DISTANCE_M: &str = "cone_distance_m";
-pub const META_TEST_SPEED_KMH: &str = "test_speed_kmh";
-pub const META_SYNTHETIC: &str = "synthetic";
-pub const META_WINDOW_START_S: &str = "metric_window_start_s";
-pub const META_WINDOW_END_S: &str = "metric_window_end_s";
-
-/// Metadata keys whose value must be a finite number.
-pub const NUMERIC_META_KEYS: [&str; 5] =
-    [META_CONE_OFFSET_M, META_CONE_DISTANCE_M, META_TEST_SPEED_KMH, META_WINDOW_START_S, META_WINDOW_END_S];
+use super::schema::{is_reserved_column, FORMAT_KEY, META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M, META_SYNTHETIC, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S, NUMERIC_META_KEYS};
 
 /// A column position for error messages: 1-based index and the header name.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -106,133 +89,6 @@ impl DataError {
         match self {
             Self::Invalid { column, .. } => column.as_ref(),
             Self::Io { .. } => None,
-        }
-    }
-}
-
-/// What a channel measures; decides which units are acceptable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Quantity {
-    Time,
-    Speed,
-    SteerAngle,
-    LatAcc,
-    SteerTorque,
-    YawRate,
-}
-
-impl Quantity {
-    /// Human name used in messages.
-    pub fn label(self) -> &'static str {
-        match self {
-            Self::Time => "time",
-            Self::Speed => "speed",
-            Self::SteerAngle => "steering angle",
-            Self::LatAcc => "lateral acceleration",
-            Self::SteerTorque => "steering torque",
-            Self::YawRate => "yaw rate",
-        }
-    }
-
-    /// Units accepted for this quantity, canonical one first.
-    pub fn units(self) -> &'static [Unit] {
-        use Unit::*;
-        match self {
-            Self::Time => &[Second, Millisecond],
-            Self::Speed => &[KilometrePerHour, MetrePerSecond, MilePerHour, Knot],
-            Self::SteerAngle => &[Degree, Radian],
-            Self::LatAcc => &[StandardGravity, MetrePerSecondSquared],
-            Self::SteerTorque => &[NewtonMetre],
-            Self::YawRate => &[DegreePerSecond, RadianPerSecond],
-        }
-    }
-
-    /// "km/h (kph, kmh), m/s (mps), ..." for "unknown unit" messages.
-    pub fn accepted_units(self) -> String {
-        self.units()
-            .iter()
-            .map(|u| {
-                let alts = &u.spellings()[1..];
-                if alts.is_empty() {
-                    u.symbol().to_string()
-                } else {
-                    format!("{} ({})", u.symbol(), alts.join(", "))
-                }
-            })
-            .collect::<Vec<_>>()
-            .join(", ")
-    }
-}
-
-/// A unit a log may use; [`Unit::to_si`] converts to the SI unit of its quantity.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Unit {
-    Second,
-    Millisecond,
-    KilometrePerHour,
-    MetrePerSecond,
-    MilePerHour,
-    Knot,
-    Degree,
-    Radian,
-    StandardGravity,
-    MetrePerSecondSquared,
-    NewtonMetre,
-    DegreePerSecond,
-    RadianPerSecond,
-}
-
-impl Unit {
-    /// Display symbol.
-    pub fn symbol(self) -> &'static str {
-        match self {
-            Self::NewtonMetre => "Nm",
-            other => other.spellings()[0],
-        }
-    }
-
-    /// Accepted spellings, lower-case with whitespace removed (see [`Unit::parse`]).
-    fn spellings(self) -> &'static [&'static str] {
-        match self {
-            Self::Second => &["s", "sec", "secs"],
-            Self::Millisecond => &["ms", "msec"],
-            Self::KilometrePerHour => &["km/h", "kph", "kmh"],
-            Self::MetrePerSecond => &["m/s", "mps"],
-            Self::MilePerHour => &["mph", "mi/h"],
-            Self::Knot => &["kn", "kt", "kts", "knots"],
-            Self::Degree => &["deg", "°", "degrees"],
-            Self::Radian => &["rad", "radians"],
-            Self::StandardGravity => &["g"],
-            Self::MetrePerSecondSquared => &["m/s^2", "m/s2", "m/s²", "mps2"],
-            Self::NewtonMetre => &["nm", "n·m", "n.m", "n*m", "n⋅m"],
-            Self::DegreePerSecond => &["deg/s", "°/s", "dps"],
-            Self::RadianPerSecond => &["rad/s", "radps"],
-        }
-    }
-
-    /// Parses a unit of `quantity`, ignoring case and whitespace (so "N m" is Nm).
-    pub fn parse(quantity: Quantity, text: &str) -> Option<Unit> {
-        let norm: String = text.chars().filter(|c| !c.is_whitespace()).collect::<String>().to_lowercase();
-        quantity.units().iter().copied().find(|u| u.spellings().contains(&norm.as_str()))
-    }
-
-    /// Converts a value in this unit to SI (s, m/s, rad, m/s^2, N·m, rad/s).
-    pub fn to_si(self, v: f64) -> f64 {
-        match self {
-            Self::Second
-            | Self::MetrePerSecond
-            | Self::Radian
-            | Self::MetrePerSecondSquared
-            | Self::NewtonMetre
-            | Self::RadianPerSecond => v,
-            // Division keeps 1 ms -> 0.001 s exact where 0.001 * v would not be.
-            Self::Millisecond => v / 1000.0,
-            Self::KilometrePerHour => v / 3.6,
-            // International mile: exactly 1609.344 m.
-            Self::MilePerHour => v * 0.44704,
-            Self::Knot => v * (1852.0 / 3600.0),
-            Self::Degree | Self::DegreePerSecond => v * (PI / 180.0),
-            Self::StandardGravity => v * G,
         }
     }
 }
@@ -399,7 +255,7 @@ impl Recording {
             if name.is_empty() || name.trim() != name || name.chars().any(char::is_control) {
                 return fail(format!("extra channel name {name:?} must be non-empty text without surrounding spaces or line breaks"));
             }
-            if super::csv_format::is_reserved_column(&lower) {
+            if is_reserved_column(&lower) {
                 return fail(format!("extra channel {name:?} uses a reserved column name"));
             }
             if names.contains(&lower) {
@@ -412,7 +268,7 @@ impl Recording {
             if key.is_empty() || key.contains(':') || sanitize_meta(key) != *key {
                 return fail(format!("metadata key {key:?} must be non-empty text without ':', surrounding spaces or line breaks"));
             }
-            if key == super::csv_format::FORMAT_KEY {
+            if key == FORMAT_KEY {
                 return fail(format!("metadata key {key:?} is reserved for the file format version"));
             }
             if sanitize_meta(value) != *value {

@@ -10,7 +10,8 @@
 
 use std::collections::BTreeMap;
 
-use super::recording::{DataError, LoadReport, Quantity, Recording, Unit, G};
+use super::recording::{DataError, LoadReport, Recording};
+use super::schema::{Quantity, Unit, G};
 use super::signals::{Signal, SignalSet};
 
 /// Channel names of a canonical recording that a mapping can fill.

@@ -4,6 +4,7 @@
 //! assist map (Fig. 7, eq. 18) and the course (Fig. 1).
 
 use crate::analysis::evaluate::CourseResult;
+use crate::analysis::residual::MISFIT_MARKS;
 use crate::analysis::tune::{speed_fits, CarRun, Comparison};
 use crate::data::Recording;
 use crate::metrics::{self, LoopSignals, Metrics};
@@ -16,9 +17,6 @@ use super::{colour, Axes, Corner, Figure, Marker, Quantity, Series};
 
 /// Speeds of the model's closed-loop curves in metrics vs speed, km/h.
 pub const CURVE_SPEEDS_KMH: [f64; 11] = [10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0];
-
-/// Misfits marked per signal.
-pub const MISFIT_MARKS: usize = 3;
 
 /// The residual recorded − simulated of a replay, 2 Hz filtered as the RMS errors are, with the
 /// indices of its largest misfits (at least 1 s apart).

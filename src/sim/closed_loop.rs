@@ -7,6 +7,7 @@ use super::course::Course;
 use super::driver::{PreviewDriver, LAG, UPDATE_PERIOD};
 use super::integrator::{rk4_step, MIN_DT};
 use super::{check_state, SimError};
+use crate::data::schema::{META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M, META_SYNTHETIC, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S};
 use crate::model::{ix, Input, Model, Params, NX};
 
 /// Integration and sampling settings.
@@ -199,15 +200,15 @@ impl CourseRun {
         let n = self.len();
         let (w0, w1) = self.window;
         let mut metadata = vec![
-            ("car".to_string(), car.to_string()),
-            ("cone_offset_m".to_string(), course.cone_offset.to_string()),
-            ("cone_distance_m".to_string(), course.cone_distance.to_string()),
-            ("test_speed_kmh".to_string(), format!("{}", (self.speed_mps * 3.6 * 1e6).round() / 1e6)),
-            ("synthetic".to_string(), "true".to_string()),
+            (META_CAR.to_string(), car.to_string()),
+            (META_CONE_OFFSET_M.to_string(), course.cone_offset.to_string()),
+            (META_CONE_DISTANCE_M.to_string(), course.cone_distance.to_string()),
+            (META_TEST_SPEED_KMH.to_string(), format!("{}", (self.speed_mps * 3.6 * 1e6).round() / 1e6)),
+            (META_SYNTHETIC.to_string(), "true".to_string()),
         ];
         if w1 > w0 {
-            metadata.push(("metric_window_start_s".to_string(), self.t[w0].to_string()));
-            metadata.push(("metric_window_end_s".to_string(), self.t[w1 - 1].to_string()));
+            metadata.push((META_WINDOW_START_S.to_string(), self.t[w0].to_string()));
+            metadata.push((META_WINDOW_END_S.to_string(), self.t[w1 - 1].to_string()));
         }
         crate::data::Recording {
             source: format!("simulation of {car}"),

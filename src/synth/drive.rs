@@ -9,7 +9,9 @@
 
 use serde::Serialize;
 
-use super::{generate, measure, run_rng, NoiseModel, Rng, SynthConfig, LOGGER_DT};
+use super::{generate, measure, run_rng, NoiseModel, SynthConfig, LOGGER_DT};
+use crate::stats::Rng;
+use crate::data::schema::{META_CAR, META_CONE_OFFSET_M, META_SYNTHETIC};
 use crate::data::Recording;
 use crate::model::{Model, Params};
 use crate::sim::{self, Course, ReplayInput, SimConfig};
@@ -188,9 +190,9 @@ pub fn generate_drive(cfg: &DriveConfig) -> Result<Drive, String> {
     for (k, t) in drive.time_s.iter_mut().enumerate() {
         *t = (k as f64 * LOGGER_DT * 1e6).round() / 1e6;
     }
-    drive.set_meta("car", &cfg.car);
-    drive.set_meta("cone_offset_m", cfg.cone_offset_m);
-    drive.set_meta("synthetic", "true");
+    drive.set_meta(META_CAR, &cfg.car);
+    drive.set_meta(META_CONE_OFFSET_M, cfg.cone_offset_m);
+    drive.set_meta(META_SYNTHETIC, "true");
     drive.set_meta("synthetic_seed", cfg.seed);
     drive
         .set_meta("synthetic_note", "an ordinary drive stitched by steertune (double lane changes, straights, ramps, a stop, a slow turn)");

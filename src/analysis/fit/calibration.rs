@@ -4,7 +4,7 @@
 //! physics the model lacks).
 
 use super::{FitData, FitResult};
-use crate::analysis::residual::quantisation_step;
+use crate::stats::quantisation_step;
 use crate::model::{Model, Params, SteeringMode, G, P};
 use crate::sim::replay::replay_with_step;
 

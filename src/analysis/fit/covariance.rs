@@ -6,13 +6,13 @@ use rayon::prelude::*;
 
 use super::problem::{Problem, Scaled};
 use super::CORRELATION_WARNING;
-use crate::analysis::residual;
+use crate::stats::{long_run_variance_factor, KAPPA_MAX_LAG};
 use crate::model::P;
 
 /// Long-run variance factor of a scaled residual, pooled over runs and signals.
 pub(crate) fn residual_kappa(pb: &Problem, r: &[f64]) -> f64 {
     let segments: Vec<&[f64]> = pb.segments().into_iter().map(|(_, _, range)| &r[range]).collect();
-    residual::long_run_variance_factor(&segments, residual::KAPPA_MAX_LAG)
+    long_run_variance_factor(&segments, KAPPA_MAX_LAG)
 }
 
 /// J^T J and J^T r from Jacobian columns.

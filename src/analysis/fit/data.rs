@@ -7,6 +7,7 @@ use serde::Serialize;
 use super::{FitError, MIN_LAT_ACC_NOISE_MPS2, MIN_TORQUE_NOISE_NM, MIN_YAW_RATE_NOISE_RADPS};
 use crate::data::Recording;
 use crate::sim::replay::{ReplayInput, ANGLE_SMOOTHING_HZ};
+use crate::stats::white_noise_level;
 
 /// Measurement noise levels, SI units: the weights of the signals.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -108,23 +109,8 @@ impl FitData {
         Ok(FitData { runs, noise })
     }
 
-    /// Use given noise levels instead of the estimate.
-    pub fn with_noise(mut self, lat_acc_mps2: f64, torque_nm: f64, yaw_rate_radps: f64) -> Result<Self, FitError> {
-        for (name, v) in [("lateral acceleration noise", lat_acc_mps2), ("torque noise", torque_nm), ("yaw rate noise", yaw_rate_radps)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(FitError::Input(format!("{name} {v} must be a positive number")));
-            }
-        }
-        self.noise = NoiseLevels { lat_acc_mps2, torque_nm, yaw_rate_radps, estimated: false };
-        Ok(self)
-    }
-
     pub fn has_torque(&self) -> bool {
         self.runs.iter().any(|r| r.torque.is_some())
-    }
-
-    pub fn has_yaw_rate(&self) -> bool {
-        self.runs.iter().any(|r| r.yaw_rate.is_some())
     }
 
     pub fn samples(&self) -> usize {
@@ -136,22 +122,13 @@ impl FitData {
     }
 }
 
-/// White-noise level from second differences: x[k+1] - 2 x[k] + x[k-1] removes a smooth signal
-/// (at 100 Hz a manoeuvre's curvature contributes ~1e-4 of its amplitude) and leaves noise of
-/// variance 6 s^2; the median absolute value (/0.6745) ignores the few steps of quick reversals.
+/// White-noise levels of the recorded outputs pooled over runs (`stats::white_noise_level`,
+/// MODEL.md §17.1), each floored so noise-free synthetic data does not get weights of 1e12.
 pub fn estimate_noise(runs: &[FitRun]) -> NoiseLevels {
-    let level = |series: Vec<&[f64]>| -> Option<f64> {
-        let mut d: Vec<f64> = series.iter().flat_map(|x| x.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())).collect();
-        if d.is_empty() {
-            return None;
-        }
-        let mid = d.len() / 2;
-        let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
-        Some(*m / 0.6745 / 6f64.sqrt())
-    };
-    let ay = level(runs.iter().map(|r| r.lat_acc.as_slice()).collect()).unwrap_or(0.0);
-    let td = level(runs.iter().filter_map(|r| r.torque.as_deref()).collect()).unwrap_or(0.0);
-    let yr = level(runs.iter().filter_map(|r| r.yaw_rate.as_deref()).collect()).unwrap_or(0.0);
+    let level = |series: Vec<&[f64]>| white_noise_level(&series).unwrap_or(0.0);
+    let ay = level(runs.iter().map(|r| r.lat_acc.as_slice()).collect());
+    let td = level(runs.iter().filter_map(|r| r.torque.as_deref()).collect());
+    let yr = level(runs.iter().filter_map(|r| r.yaw_rate.as_deref()).collect());
     NoiseLevels {
         lat_acc_mps2: ay.max(MIN_LAT_ACC_NOISE_MPS2),
         torque_nm: td.max(MIN_TORQUE_NOISE_NM),

@@ -23,7 +23,7 @@
 //! - The Jacobian is by forward differences, one replay of every run per free parameter, in
 //!   parallel over (parameter, run).
 //! - Covariance: (J^T J)^-1 s^2 with s^2 = S/(N - n), inflated by the residual's long-run variance
-//!   factor (`residual::long_run_variance_factor`): a residual that is not white carries fewer
+//!   factor (`stats::long_run_variance_factor`): a residual that is not white carries fewer
 //!   independent samples than it has, and plain least squares would claim intervals too narrow.
 //!   95 % intervals are +-1.96 standard deviations.
 //! - Warnings name parameters the data cannot tell apart (|correlation| > 0.95), and the structural
@@ -53,7 +53,7 @@ pub(crate) use covariance::{normal_equations, pseudo_inverse, residual_kappa};
 pub use data::{estimate_noise, FitData, FitRun, NoiseLevels};
 pub(crate) use problem::integration_step;
 pub(crate) use problem::{cost, Problem, Scaled};
-pub use problem::{rms, rms_of_simulation, rms_of_simulation_in_nm, simulate, Rms, Signals, Simulation, RMS_FILTER_HZ};
+pub use problem::{rms, rms_of_simulation, rms_of_simulation_in_nm, simulate, Rms, Signals, Simulation};
 use solver::run_lm;
 
 /// The default free set, fitted when the user names only the recordings. It covers what real cars

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::bounds::{is_log_scale, search_range};
 use super::{FitData, FitError, FitRun, NoiseLevels, FD_STEP, MIN_RELAXATION_M};
+use crate::metrics::METRIC_FILTER_HZ;
 use crate::model::{EffectDef, Group, Model, Params, SteeringMode, G, P};
 use crate::sim::replay::replay_with_step;
 
@@ -99,9 +100,6 @@ impl Rms {
     };
 }
 
-/// Cut-off of the filter applied before RMS values are reported, Hz (MODEL.md §8).
-pub const RMS_FILTER_HZ: f64 = crate::metrics::METRIC_FILTER_HZ;
-
 /// Accumulates squared residuals, raw and filtered, over runs.
 #[derive(Default)]
 pub(crate) struct RmsAcc {
@@ -113,8 +111,8 @@ pub(crate) struct RmsAcc {
 impl RmsAcc {
     pub(crate) fn sums(x: &[f64], fs: f64) -> [f64; 2] {
         let raw = x.iter().map(|v| v * v).sum();
-        // Runs too short for the filter count with their raw residual.
-        let filt = crate::signal::lowpass_zero_phase(x, fs, RMS_FILTER_HZ).map(|f| f.iter().map(|v| v * v).sum()).unwrap_or(raw);
+        // Filtered as the metrics are (MODEL.md §8.3); runs too short for the filter count raw.
+        let filt = crate::signal::lowpass_zero_phase(x, fs, METRIC_FILTER_HZ).map(|f| f.iter().map(|v| v * v).sum()).unwrap_or(raw);
         [raw, filt]
     }
     pub(crate) fn add(&mut self, ch: Channel, x: &[f64], fs: f64) {

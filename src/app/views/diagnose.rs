@@ -12,9 +12,10 @@ use eframe::egui::{self, Color32, RichText};
 use egui_plot::{Bar, BarChart, Plot};
 
 use crate::analysis::diagnose::{at_floor, diagnose, fmt_p, Conclusion, DiagnoseConfig, Diagnosis, Progress, AT_FLOOR};
-use crate::analysis::fit::{fit, simulate, FitConfig, FitData, FitResult, FitRun, FitStatus, Iteration, Rms, Simulation, RMS_FILTER_HZ};
-use crate::analysis::residual::{GroupSummary, ResidualReport};
+use crate::analysis::fit::{fit, simulate, FitConfig, FitData, FitResult, FitRun, FitStatus, Iteration, Rms, Simulation};
+use crate::analysis::residual::{GroupSummary, ResidualReport, MISFIT_MARKS};
 use crate::data::Recording;
+use crate::metrics::METRIC_FILTER_HZ;
 use crate::model::{EffectDef, Params, SteeringMode, G};
 use crate::sim::integrator::DEFAULT_DT;
 
@@ -65,7 +66,7 @@ impl Traces {
 
 /// `x * scale`, low-pass filtered at the RMS filter's cut-off (unfiltered when the run is too short).
 fn smooth(x: &[f64], fs: f64, scale: f64) -> Vec<f64> {
-    let f = crate::signal::lowpass_zero_phase(x, fs, RMS_FILTER_HZ).unwrap_or_else(|_| x.to_vec());
+    let f = crate::signal::lowpass_zero_phase(x, fs, METRIC_FILTER_HZ).unwrap_or_else(|_| x.to_vec());
     f.into_iter().map(|v| v * scale).collect()
 }
 
@@ -91,8 +92,6 @@ pub struct Gap {
     pub worst_torque: Vec<usize>,
 }
 
-/// Misfits marked per signal and run.
-const MISFIT_MARKS: usize = 4;
 
 impl Gap {
     fn of(t: &[f64], rec: &Traces, base: &Traces) -> Gap {

@@ -15,8 +15,8 @@
 //!   taken robustly (median absolute value) and calibrated by the same band filter applied to
 //!   white noise of known variance, so the filter's exact shape does not enter.
 
+use super::Rng;
 use crate::signal::lowpass_zero_phase;
-use crate::synth::Rng;
 
 /// Band in which the noise's spectral level is read, Hz.
 pub const BAND_LO_HZ: f64 = 4.0;
@@ -35,10 +35,35 @@ fn robust_std(mut v: Vec<f64>) -> Option<f64> {
     Some(*m / 0.6745)
 }
 
-/// White-noise level of one or more series from their second differences.
+/// White-noise level of one or more series pooled, from their second differences (docs/MODEL.md
+/// §17.1): at 100 Hz a manoeuvre's curvature contributes ~1e-4 of its amplitude to them. None
+/// when no series has three samples.
 pub fn white_noise_level(series: &[&[f64]]) -> Option<f64> {
     let d: Vec<f64> = series.iter().flat_map(|x| x.windows(3).map(|w| w[2] - 2.0 * w[1] + w[0])).collect();
     robust_std(d).map(|s| s / 6f64.sqrt())
+}
+
+/// Resolution of a quantised signal: its smallest non-zero step between samples, when at least
+/// 90 % of the non-zero steps are whole multiples of it (an encoder, or a logger's fixed decimals);
+/// None for a signal that is not quantised (docs/MODEL.md §17.4).
+pub fn quantisation_step(x: &[f64]) -> Option<f64> {
+    let steps: Vec<f64> = x.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|d| *d > 1e-12).collect();
+    let q = steps.iter().copied().fold(f64::INFINITY, f64::min);
+    if steps.len() < 20 || !q.is_finite() {
+        return None;
+    }
+    let whole = steps.iter().filter(|d| ((*d / q) - (*d / q).round()).abs() < 0.02).count();
+    (whole as f64 >= 0.9 * steps.len() as f64).then_some(q)
+}
+
+/// Standard deviation of white noise of unit variance after `filtfilt` at `fc` Hz (sampled at `fs`):
+/// the root sum of squares of the zero-phase filter's impulse response. 1 when the filter cannot
+/// be built at that rate.
+pub fn filtered_noise_gain(fs: f64, fc: f64) -> f64 {
+    let n = (20.0 * fs / fc) as usize + 64;
+    let mut imp = vec![0.0; n];
+    imp[n / 2] = 1.0;
+    lowpass_zero_phase(&imp, fs, fc).map_or(1.0, |h| h.iter().map(|x| x * x).sum::<f64>().sqrt())
 }
 
 /// The band-passed series (low-pass at the top minus low-pass at the bottom), or None when the
@@ -121,6 +146,37 @@ mod tests {
         let z: Vec<f64> = y.iter().enumerate().map(|(k, v)| v + 5.0 * (k as f64 / fs * 0.7).sin()).collect();
         let e2 = equivalent_white_level(&[(&z, fs)]).unwrap();
         assert!((e2 / e - 1.0).abs() < 0.03, "{e2} vs {e}");
+    }
+
+    #[test]
+    fn second_differences_of_white_noise_give_its_level_and_ignore_a_slow_signal() {
+        // Var(x[k+1] - 2x[k] + x[k-1]) = (1 + 4 + 1) s^2 for white x; the 0.5 Hz sine at 100 Hz adds
+        // at most A (2 pi 0.5 / 100)^2 = 1e-3 A to each difference.
+        let x: Vec<f64> = white(50_000, 11).iter().enumerate().map(|(k, v)| 0.05 * v + 2.0 * (k as f64 * 0.01 * 3.14159).sin()).collect();
+        let w = white_noise_level(&[&x[..25_000], &x[25_000..]]).unwrap();
+        assert!((w / 0.05 - 1.0).abs() < 0.04, "{w}");
+        assert_eq!(white_noise_level(&[&[1.0, 2.0]]), None, "two samples have no second difference");
+    }
+
+    #[test]
+    fn quantised_signals_are_recognised_with_their_step() {
+        let q = 0.5f64.to_radians();
+        let x: Vec<f64> = (0..2000).map(|i| ((0.3 * (i as f64 * 0.01).sin()) / q).round() * q).collect();
+        let got = quantisation_step(&x).expect("quantised");
+        assert!((got - q).abs() < 1e-9, "{got} vs {q}");
+        let mut rng = Rng::new(5);
+        let y: Vec<f64> = (0..2000).map(|i| 0.3 * (i as f64 * 0.01).sin() + 1e-4 * rng.normal()).collect();
+        assert_eq!(quantisation_step(&y), None, "a continuous signal has no step");
+    }
+
+    #[test]
+    fn filtered_noise_gain_matches_the_filter_bandwidth() {
+        // filtfilt of the 2nd-order Butterworth has the power response 1 / (1 + (f/fc)^4)^2, whose
+        // integral over f is fc (3/4) (pi / (2 sqrt 2)) = 0.833 fc; white noise spread over
+        // [0, fs/2] keeps the share 0.833 fc / (fs/2) of its variance.
+        let want = (0.75 * std::f64::consts::PI / (2.0 * 2f64.sqrt()) * 2.0 / 50.0f64).sqrt();
+        let got = filtered_noise_gain(100.0, 2.0);
+        assert!((got - want).abs() / want < 0.02, "{got} vs {want}");
     }
 
     #[test]

@@ -1,0 +1,191 @@
+//! The canonical recording schema (MODEL.md §13): standard gravity, the metadata keys with a
+//! meaning to SteerTune, the quantities and units a log may use, and the canonical column names.
+//! Every other `data` module reads it; it depends on nothing.
+
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+
+/// Standard gravity used for every g <-> m/s^2 conversion (MODEL.md §1: exactly 9.81).
+pub const G: f64 = 9.81;
+
+/// Metadata keys with a meaning to SteerTune.
+pub const META_CAR: &str = "car";
+pub const META_CONE_OFFSET_M: &str = "cone_offset_m";
+pub const META_CONE_DISTANCE_M: &str = "cone_distance_m";
+pub const META_TEST_SPEED_KMH: &str = "test_speed_kmh";
+pub const META_SYNTHETIC: &str = "synthetic";
+pub const META_WINDOW_START_S: &str = "metric_window_start_s";
+pub const META_WINDOW_END_S: &str = "metric_window_end_s";
+
+/// Metadata keys whose value must be a finite number.
+pub const NUMERIC_META_KEYS: [&str; 5] =
+    [META_CONE_OFFSET_M, META_CONE_DISTANCE_M, META_TEST_SPEED_KMH, META_WINDOW_START_S, META_WINDOW_END_S];
+
+/// First metadata key of every canonical file; its value is the format version.
+pub const FORMAT_KEY: &str = "steertune-recording";
+pub const FORMAT_VERSION: &str = "1";
+
+/// Canonical column names (lower-case) and what they hold.
+const CANONICAL_COLUMNS: [(&str, Quantity, Unit); 10] = [
+    ("time_s", Quantity::Time, Unit::Second),
+    ("speed_kmh", Quantity::Speed, Unit::KilometrePerHour),
+    ("speed_mps", Quantity::Speed, Unit::MetrePerSecond),
+    ("steer_angle_deg", Quantity::SteerAngle, Unit::Degree),
+    ("steer_angle_rad", Quantity::SteerAngle, Unit::Radian),
+    ("lat_acc_g", Quantity::LatAcc, Unit::StandardGravity),
+    ("lat_acc_mps2", Quantity::LatAcc, Unit::MetrePerSecondSquared),
+    ("steer_torque_nm", Quantity::SteerTorque, Unit::NewtonMetre),
+    ("yaw_rate_dps", Quantity::YawRate, Unit::DegreePerSecond),
+    ("yaw_rate_radps", Quantity::YawRate, Unit::RadianPerSecond),
+];
+
+/// Name stem of each quantity's columns and the names the reader accepts,
+/// so a `speed_mph` column can be diagnosed as an unknown unit.
+const STEMS: [(Quantity, &str, &str); 6] = [
+    (Quantity::Time, "time", "time_s"),
+    (Quantity::Speed, "speed", "speed_kmh or speed_mps"),
+    (Quantity::SteerAngle, "steer_angle", "steer_angle_deg or steer_angle_rad"),
+    (Quantity::LatAcc, "lat_acc", "lat_acc_g or lat_acc_mps2"),
+    (Quantity::SteerTorque, "steer_torque", "steer_torque_nm"),
+    (Quantity::YawRate, "yaw_rate", "yaw_rate_dps or yaw_rate_radps"),
+];
+
+/// True for names the canonical reader interprets, which extras must avoid.
+pub(crate) fn is_reserved_column(lower: &str) -> bool {
+    CANONICAL_COLUMNS.iter().any(|(n, _, _)| *n == lower)
+}
+
+/// The quantity and unit of a canonical column name (case-insensitive).
+pub(crate) fn canonical_column(name: &str) -> Option<(Quantity, Unit)> {
+    let lower = name.to_ascii_lowercase();
+    CANONICAL_COLUMNS.iter().find(|(n, _, _)| *n == lower).map(|&(_, q, u)| (q, u))
+}
+
+
+/// What a channel measures; decides which units are acceptable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Quantity {
+    Time,
+    Speed,
+    SteerAngle,
+    LatAcc,
+    SteerTorque,
+    YawRate,
+}
+
+impl Quantity {
+    /// Human name used in messages.
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Time => "time",
+            Self::Speed => "speed",
+            Self::SteerAngle => "steering angle",
+            Self::LatAcc => "lateral acceleration",
+            Self::SteerTorque => "steering torque",
+            Self::YawRate => "yaw rate",
+        }
+    }
+
+    /// Units accepted for this quantity, canonical one first.
+    pub fn units(self) -> &'static [Unit] {
+        use Unit::*;
+        match self {
+            Self::Time => &[Second, Millisecond],
+            Self::Speed => &[KilometrePerHour, MetrePerSecond, MilePerHour, Knot],
+            Self::SteerAngle => &[Degree, Radian],
+            Self::LatAcc => &[StandardGravity, MetrePerSecondSquared],
+            Self::SteerTorque => &[NewtonMetre],
+            Self::YawRate => &[DegreePerSecond, RadianPerSecond],
+        }
+    }
+
+    /// "km/h (kph, kmh), m/s (mps), ..." for "unknown unit" messages.
+    pub fn accepted_units(self) -> String {
+        self.units()
+            .iter()
+            .map(|u| {
+                let alts = &u.spellings()[1..];
+                if alts.is_empty() {
+                    u.symbol().to_string()
+                } else {
+                    format!("{} ({})", u.symbol(), alts.join(", "))
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// A unit a log may use; [`Unit::to_si`] converts to the SI unit of its quantity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Unit {
+    Second,
+    Millisecond,
+    KilometrePerHour,
+    MetrePerSecond,
+    MilePerHour,
+    Knot,
+    Degree,
+    Radian,
+    StandardGravity,
+    MetrePerSecondSquared,
+    NewtonMetre,
+    DegreePerSecond,
+    RadianPerSecond,
+}
+
+impl Unit {
+    /// Display symbol.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Self::NewtonMetre => "Nm",
+            other => other.spellings()[0],
+        }
+    }
+
+    /// Accepted spellings, lower-case with whitespace removed (see [`Unit::parse`]).
+    fn spellings(self) -> &'static [&'static str] {
+        match self {
+            Self::Second => &["s", "sec", "secs"],
+            Self::Millisecond => &["ms", "msec"],
+            Self::KilometrePerHour => &["km/h", "kph", "kmh"],
+            Self::MetrePerSecond => &["m/s", "mps"],
+            Self::MilePerHour => &["mph", "mi/h"],
+            Self::Knot => &["kn", "kt", "kts", "knots"],
+            Self::Degree => &["deg", "°", "degrees"],
+            Self::Radian => &["rad", "radians"],
+            Self::StandardGravity => &["g"],
+            Self::MetrePerSecondSquared => &["m/s^2", "m/s2", "m/s²", "mps2"],
+            Self::NewtonMetre => &["nm", "n·m", "n.m", "n*m", "n⋅m"],
+            Self::DegreePerSecond => &["deg/s", "°/s", "dps"],
+            Self::RadianPerSecond => &["rad/s", "radps"],
+        }
+    }
+
+    /// Parses a unit of `quantity`, ignoring case and whitespace (so "N m" is Nm).
+    pub fn parse(quantity: Quantity, text: &str) -> Option<Unit> {
+        let norm: String = text.chars().filter(|c| !c.is_whitespace()).collect::<String>().to_lowercase();
+        quantity.units().iter().copied().find(|u| u.spellings().contains(&norm.as_str()))
+    }
+
+    /// Converts a value in this unit to SI (s, m/s, rad, m/s^2, N·m, rad/s).
+    pub fn to_si(self, v: f64) -> f64 {
+        match self {
+            Self::Second
+            | Self::MetrePerSecond
+            | Self::Radian
+            | Self::MetrePerSecondSquared
+            | Self::NewtonMetre
+            | Self::RadianPerSecond => v,
+            // Division keeps 1 ms -> 0.001 s exact where 0.001 * v would not be.
+            Self::Millisecond => v / 1000.0,
+            Self::KilometrePerHour => v / 3.6,
+            // International mile: exactly 1609.344 m.
+            Self::MilePerHour => v * 0.44704,
+            Self::Knot => v * (1852.0 / 3600.0),
+            Self::Degree | Self::DegreePerSecond => v * (PI / 180.0),
+            Self::StandardGravity => v * G,
+        }
+    }
+}
+
