@@ -180,7 +180,6 @@ impl Preset {
         }
         s
     }
-
 }
 
 /// Parameter changes of `params` from `base`, by name, as a preset's provenance records them:

@@ -37,12 +37,12 @@ mod screen;
 
 use super::fit::{fit, simulate, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, Iteration, Rms, Simulation};
 use super::residual::{self, Phase, ResidualReport};
+use crate::metrics::METRIC_FILTER_HZ;
 use crate::model::effects::Signal;
 use crate::model::vehicle::{ROLL_DAMPING_RATIO, ROLL_FREQ_HZ};
 use crate::model::{EffectDef, Params, SteeringMode, EFFECTS, G, P};
 use crate::sim::integrator::DEFAULT_DT;
 use crate::sim::replay::central_difference;
-use crate::metrics::METRIC_FILTER_HZ;
 use crate::stats::f_survival;
 pub use screen::{screen, Score, Screening};
 

@@ -19,9 +19,9 @@ use serde::Serialize;
 
 use crate::data::Recording;
 use crate::metrics::METRIC_FILTER_HZ;
-use crate::stats::{filtered_noise_gain, white_noise_level};
 use crate::model::G;
 use crate::signal::{butterworth, resample};
+use crate::stats::{filtered_noise_gain, white_noise_level};
 
 /// Speed floor, km/h: below it the single-track model's slip angles (vy / vx) become singular and
 /// the paper's own slowest runs (3 km/h) were left out of its fits (docs/MODEL.md §4).

@@ -18,13 +18,13 @@ use serde::Serialize;
 use rayon::prelude::*;
 
 use super::fit::{rms_of_simulation, simulate, FitData, FitError, FitRun, Rms, Simulation};
+use crate::metrics::METRIC_FILTER_HZ;
 use crate::model::{Model, Params, SteeringMode, G};
 use crate::signal::butterworth;
 use crate::sim::integrator::DEFAULT_DT;
 use crate::sim::replay::{replay_with_step, ANGLE_SMOOTHING_HZ};
-use crate::stats::{autocorrelation, cross_correlation, long_run_variance_factor, quantisation_step, white_noise_level, Rng};
-use crate::metrics::METRIC_FILTER_HZ;
 use crate::stats::KAPPA_MAX_LAG;
+use crate::stats::{autocorrelation, cross_correlation, long_run_variance_factor, quantisation_step, white_noise_level, Rng};
 /// Lags shown in the correlograms (0.5 s at 100 Hz).
 pub const PLOT_MAX_LAG: usize = 50;
 /// Above this long-run variance factor a residual counts as structured rather than noise.
@@ -476,6 +476,4 @@ mod tests {
         assert_eq!(ph[400], Phase::Peak);
         assert_eq!(ph[550], Phase::Straight);
     }
-
-
 }

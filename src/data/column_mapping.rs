@@ -22,7 +22,7 @@ use std::path::Path;
 
 use super::csv_format::rows::{read_rows, ChannelPlan, TablePlan};
 use super::csv_text::{is_blank, line_text, split_fields, split_lines};
-use super::layout::{aim_block, aim_delimiter, normalize_name, unit_in_name, FileLayout, LayoutKind};
+use super::layout::{aim_block, aim_delimiter, aim_metadata, normalize_name, unit_in_name, FileLayout, LayoutKind};
 use super::recording::{sanitize_meta, DataError, LoadReport};
 use super::schema::{is_reserved_column, Quantity, Unit};
 
@@ -353,7 +353,7 @@ pub fn read_mapped(bytes: &[u8], source: &str, mapping: &ColumnMapping) -> Resul
         let is_aim = std::str::from_utf8(lines[first]).ok().and_then(aim_delimiter) == Some(delimiter);
         if is_aim {
             match aim_block(&lines, first, delimiter, source) {
-                Ok((raw, _)) => report.recording.metadata = super::aim::aim_metadata(&raw),
+                Ok((raw, _)) => report.recording.metadata = aim_metadata(&raw),
                 Err(e) => warnings.push(format!("ignored the AiM header block: {e}")),
             }
         }

@@ -360,7 +360,7 @@ pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
         }
     }
     let mut set = SignalSet::new(source);
-    set.metadata = if layout.kind == LayoutKind::Aim { super::aim::aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
+    set.metadata = if layout.kind == LayoutKind::Aim { super::layout::aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
     if blank > 0 {
         set.warnings.push(format!("{source}: skipped {blank} blank lines among the data"));
     }

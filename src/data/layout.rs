@@ -4,8 +4,8 @@
 
 use super::csv_format::rows::read_meta_block;
 use super::csv_text::{is_blank, line_text, parse_number, split_fields, split_lines};
-use super::recording::DataError;
-use super::schema::canonical_column;
+use super::recording::{sanitize_meta, DataError};
+use super::schema::{canonical_column, META_CAR};
 
 /// Which reader a file needs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -103,6 +103,38 @@ pub(super) fn aim_delimiter(text: &str) -> Option<char> {
         split_fields(text, d)
             .is_ok_and(|f| f.len() >= 2 && f[0].eq_ignore_ascii_case("format") && f[1].eq_ignore_ascii_case("aim csv file"))
     })
+}
+
+/// AiM header rows as metadata: `car` from Vehicle, then every row as
+/// `aim_<snake_case key>` in file order (repeated keys get `_2`, `_3`).
+pub(super) fn aim_metadata(raw: &[(String, String)]) -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = Vec::new();
+    if let Some((_, vehicle)) = raw.iter().find(|(k, _)| k.eq_ignore_ascii_case("vehicle")) {
+        let vehicle = sanitize_meta(vehicle);
+        if !vehicle.is_empty() {
+            out.push((META_CAR.into(), vehicle));
+        }
+    }
+    for (key, value) in raw {
+        let mut snake = String::new();
+        for c in key.chars().flat_map(char::to_lowercase) {
+            if c.is_alphanumeric() {
+                snake.push(c);
+            } else if !snake.is_empty() && !snake.ends_with('_') {
+                snake.push('_');
+            }
+        }
+        let snake = snake.trim_end_matches('_');
+        let base = format!("aim_{}", if snake.is_empty() { "field" } else { snake });
+        let mut name = base.clone();
+        let mut n = 1;
+        while out.iter().any(|(k, _)| *k == name) {
+            n += 1;
+            name = format!("{base}_{n}");
+        }
+        out.push((name, sanitize_meta(value)));
+    }
+    out
 }
 
 /// The AiM key/value block starting at `first`, and the index just after it.

@@ -6,7 +6,12 @@
 //! with its name) as fields so a GUI can highlight the cell, and render as one
 //! sentence such as `run.csv: line 17, column 3 (steer_angle_deg): "abc" is not a number`.
 
-use super::schema::{is_reserved_column, FORMAT_KEY, META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M, META_SYNTHETIC, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S, NUMERIC_META_KEYS};
+use std::fmt::Write as _;
+
+use super::schema::{
+    is_reserved_column, FORMAT_KEY, META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M, META_SYNTHETIC, META_TEST_SPEED_KMH,
+    META_WINDOW_END_S, META_WINDOW_START_S, NUMERIC_META_KEYS,
+};
 
 /// A column position for error messages: 1-based index and the header name.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -323,6 +328,7 @@ pub struct LoadReport {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::data::schema::{Quantity, Unit};
 
     fn sample() -> Recording {
         Recording {

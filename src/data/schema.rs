@@ -3,7 +3,6 @@
 //! Every other `data` module reads it; it depends on nothing.
 
 use std::f64::consts::PI;
-use std::fmt::Write as _;
 
 /// Standard gravity used for every g <-> m/s^2 conversion (MODEL.md §1: exactly 9.81).
 pub const G: f64 = 9.81;
@@ -41,7 +40,7 @@ const CANONICAL_COLUMNS: [(&str, Quantity, Unit); 10] = [
 
 /// Name stem of each quantity's columns and the names the reader accepts,
 /// so a `speed_mph` column can be diagnosed as an unknown unit.
-const STEMS: [(Quantity, &str, &str); 6] = [
+pub(crate) const STEMS: [(Quantity, &str, &str); 6] = [
     (Quantity::Time, "time", "time_s"),
     (Quantity::Speed, "speed", "speed_kmh or speed_mps"),
     (Quantity::SteerAngle, "steer_angle", "steer_angle_deg or steer_angle_rad"),
@@ -60,7 +59,6 @@ pub(crate) fn canonical_column(name: &str) -> Option<(Quantity, Unit)> {
     let lower = name.to_ascii_lowercase();
     CANONICAL_COLUMNS.iter().find(|(n, _, _)| *n == lower).map(|&(_, q, u)| (q, u))
 }
-
 
 /// What a channel measures; decides which units are acceptable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -188,4 +186,3 @@ impl Unit {
         }
     }
 }
-

@@ -7,7 +7,9 @@ use super::course::Course;
 use super::driver::{PreviewDriver, LAG, UPDATE_PERIOD};
 use super::integrator::{rk4_step, MIN_DT};
 use super::{check_state, SimError};
-use crate::data::schema::{META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M, META_SYNTHETIC, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S};
+use crate::data::schema::{
+    META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M, META_SYNTHETIC, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S,
+};
 use crate::model::{ix, Input, Model, Params, NX};
 
 /// Integration and sampling settings.

@@ -10,11 +10,11 @@
 use serde::Serialize;
 
 use super::{generate, measure, run_rng, NoiseModel, SynthConfig, LOGGER_DT};
-use crate::stats::Rng;
 use crate::data::schema::{META_CAR, META_CONE_OFFSET_M, META_SYNTHETIC};
 use crate::data::Recording;
 use crate::model::{Model, Params};
 use crate::sim::{self, Course, ReplayInput, SimConfig};
+use crate::stats::Rng;
 
 /// One stretch of a drive.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

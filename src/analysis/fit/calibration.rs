@@ -4,9 +4,9 @@
 //! physics the model lacks).
 
 use super::{FitData, FitResult};
-use crate::stats::quantisation_step;
 use crate::model::{Model, Params, SteeringMode, G, P};
 use crate::sim::replay::replay_with_step;
+use crate::stats::quantisation_step;
 
 /// The names `fit --calibrate` accepts and the parameter each fits.
 pub const CALIBRATION_TERMS: &[(&str, P)] = &[

@@ -6,8 +6,8 @@ use rayon::prelude::*;
 
 use super::problem::{Problem, Scaled};
 use super::CORRELATION_WARNING;
-use crate::stats::{long_run_variance_factor, KAPPA_MAX_LAG};
 use crate::model::P;
+use crate::stats::{long_run_variance_factor, KAPPA_MAX_LAG};
 
 /// Long-run variance factor of a scaled residual, pooled over runs and signals.
 pub(crate) fn residual_kappa(pb: &Problem, r: &[f64]) -> f64 {

@@ -278,6 +278,23 @@ mod tests {
         CarRun { source: format!("b{b}_v{v}"), cone_distance_m: b, cone_offset_m: 3.0, metrics, lat_acc_noise_mps2: 0.0 }
     }
 
+    /// White noise of 0.1 m/s^2 on a 0.4 Hz lateral acceleration of 4 m/s^2 at 100 Hz: the estimate
+    /// is the noise's level (the sine adds 4 (2 pi 0.4 / 100)^2 = 0.0025 m/s^2 at most to a second
+    /// difference whose noise std is 0.1 sqrt 6 = 0.24); at 20 Hz it is not estimated.
+    #[test]
+    fn lat_acc_noise_is_the_white_level_and_needs_40_hz() {
+        let rec_at = |fs: f64| {
+            let mut rng = Rng::new(17);
+            let mut rec = Recording::new("noise.csv");
+            rec.time_s = (0..3000).map(|k| k as f64 / fs).collect();
+            rec.lat_acc_mps2 = rec.time_s.iter().map(|t| 4.0 * (2.0 * std::f64::consts::PI * 0.4 * t).sin() + 0.1 * rng.normal()).collect();
+            rec
+        };
+        let s = lat_acc_noise_std(&rec_at(100.0));
+        assert!((s / 0.1 - 1.0).abs() < 0.05, "{s}");
+        assert_eq!(lat_acc_noise_std(&rec_at(20.0)), 0.0);
+    }
+
     /// MODEL.md §9: the fits over speed are per cone distance. A 55 m lane change asks for half the
     /// lateral acceleration of a 35 m one at the same speed; one fit through both would miss both.
     #[test]

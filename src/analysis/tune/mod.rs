@@ -15,12 +15,14 @@
 //! misfit), each bounded to +-35 % per step. When every metric's error is already
 //! at the repeatability of the recordings, the proposal is "no change needed".
 
-
 mod comparison;
 mod proposal;
 mod session;
 
-pub use comparison::{car_runs, compare, lat_acc_noise_std, runs_for_step, speed_fits, CarRun, Comparison, Control, RmsErrors, RunComparison, SpeedFits, CANCELLED};
+pub use comparison::{
+    car_runs, compare, lat_acc_noise_std, runs_for_step, speed_fits, CarRun, Comparison, Control, RmsErrors, RunComparison, SpeedFits,
+    CANCELLED,
+};
 pub use proposal::{misfit, propose, Change, Proposal};
 pub use session::{apply, auto_tune, start_session, step_name, take_step, TuningRun, TuningStep};
 

@@ -92,7 +92,6 @@ pub struct Gap {
     pub worst_torque: Vec<usize>,
 }
 
-
 impl Gap {
     fn of(t: &[f64], rec: &Traces, base: &Traces) -> Gap {
         let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<f64>>();

@@ -1,9 +1,9 @@
 //! The canonical reader: metadata, header and rows of a SteerTune recording file.
 
 use super::rows::{read_meta_block, read_rows, ChannelPlan, TablePlan};
-use crate::data::csv_text::{is_blank, split_fields, split_lines};
+use crate::data::csv_text::{is_blank, line_text, split_fields, split_lines};
 use crate::data::recording::{meta_entry_problem, window_problem, DataError, LoadReport};
-use crate::data::schema::{canonical_column, Quantity, Unit, META_WINDOW_END_S, META_WINDOW_START_S};
+use crate::data::schema::{canonical_column, Quantity, META_WINDOW_END_S, META_WINDOW_START_S, STEMS};
 
 /// Parses a canonical recording. `source` names the file in messages.
 pub fn parse_canonical(bytes: &[u8], source: &str) -> Result<LoadReport, DataError> {
@@ -115,4 +115,3 @@ fn stem_unit<'n>(name: &'n str, stem: &str) -> Option<&'n str> {
         rest => rest.strip_prefix('_'),
     }
 }
-

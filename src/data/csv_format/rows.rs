@@ -1,7 +1,7 @@
 //! The row engine the canonical and the mapped readers share: a table's data rows into a
 //! [`Recording`] by a [`TablePlan`], and the `# key: value` metadata block before a header.
 
-use crate::data::csv_text::{describe_number_problem, is_blank, line_list, line_text, parse_number, split_fields};
+use crate::data::csv_text::{describe_number_problem, line_list, line_text, parse_number, split_fields};
 use crate::data::recording::{plural, sanitize_meta, DataError, LoadReport, Recording};
 use crate::data::schema::{Quantity, Unit, FORMAT_KEY, FORMAT_VERSION};
 
@@ -217,4 +217,3 @@ pub(in crate::data) fn read_meta_block(lines: &[&[u8]], file: &str) -> Result<Me
     }
     Ok(block)
 }
-

@@ -1,8 +1,9 @@
 //! The canonical reader's and writer's tests; `GOOD` and `assert_close` serve the importers' tests.
 
 use super::*;
-use crate::data::csv_text::{split_fields, split_lines};
+use crate::data::csv_text::{parse_number, split_fields, split_lines};
 use crate::data::recording::Recording;
+use crate::data::schema::FORMAT_KEY;
 
 pub(crate) const GOOD: &str = "# steertune-recording: 1\n# car: Toyota Avensis\n# cone_offset_m: 3\n# cone_distance_m: 35\n\
 # test_speed_kmh: 50\n# synthetic: false\ntime_s,speed_kmh,steer_angle_deg,steer_torque_nm,lat_acc_g\n\

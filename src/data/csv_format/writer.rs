@@ -9,7 +9,6 @@ use crate::data::schema::{FORMAT_KEY, FORMAT_VERSION, G};
 
 type OutColumn<'a> = (&'a [f64], fn(f64) -> f64);
 
-
 /// A channel's samples and the conversion from SI to the file's unit.
 
 /// Writes `rec` as a canonical file: the format line, metadata in order, the
@@ -98,4 +97,3 @@ pub fn write_recording(rec: &Recording, path: &Path) -> Result<(), DataError> {
     let text = recording_to_csv_string(rec);
     atomic_write(path, text.as_bytes()).map_err(|e| DataError::io(path.display().to_string(), "write", e))
 }
-
