@@ -13,5 +13,5 @@ pub mod rng;
 
 pub use correlation::{autocorrelation, cross_correlation, long_run_variance_factor, KAPPA_MAX_LAG};
 pub use distributions::{f_survival, inc_beta, ln_gamma, t_two_sided};
-pub use noise::{equivalent_white_level, filtered_noise_gain, noise_level, quantisation_step, white_noise_level};
+pub use noise::{equivalent_white_level, filtered_noise_gain, quantisation_step, white_noise_level};
 pub use rng::Rng;

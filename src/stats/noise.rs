@@ -1,6 +1,6 @@
 //! Measurement-noise levels as real sensors and loggers deliver them (docs/MODEL.md §17).
 //!
-//! Two estimates, and the larger is the level:
+//! Two estimates; the measurement floor uses the larger (`residual::floor_noise`, §17.4):
 //! - **White**: the second difference x[k+1] - 2 x[k] + x[k-1] removes a smooth signal and leaves
 //!   white noise of variance 6 s^2; its median absolute value / 0.6745 ignores the few quick
 //!   reversals. Low-pass filtered noise (a logger's anti-aliasing, a CAN sensor's internal filter)
@@ -99,16 +99,6 @@ pub fn equivalent_white_level(series: &[(&[f64], f64)]) -> Option<f64> {
     (n > 0).then(|| (sum / n as f64).sqrt())
 }
 
-/// The noise level to use: the larger of the white and the equivalent white estimates.
-pub fn noise_level(series: &[(&[f64], f64)]) -> Option<f64> {
-    let xs: Vec<&[f64]> = series.iter().map(|(x, _)| *x).collect();
-    let w = white_noise_level(&xs);
-    match (w, equivalent_white_level(series)) {
-        (Some(a), Some(b)) => Some(a.max(b)),
-        (a, b) => a.or(b),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,7 +142,8 @@ mod tests {
     fn second_differences_of_white_noise_give_its_level_and_ignore_a_slow_signal() {
         // Var(x[k+1] - 2x[k] + x[k-1]) = (1 + 4 + 1) s^2 for white x; the 0.5 Hz sine at 100 Hz adds
         // at most A (2 pi 0.5 / 100)^2 = 1e-3 A to each difference.
-        let x: Vec<f64> = white(50_000, 11).iter().enumerate().map(|(k, v)| 0.05 * v + 2.0 * (k as f64 * 0.01 * 3.14159).sin()).collect();
+        let x: Vec<f64> =
+            white(50_000, 11).iter().enumerate().map(|(k, v)| 0.05 * v + 2.0 * (k as f64 * 0.01 * std::f64::consts::PI).sin()).collect();
         let w = white_noise_level(&[&x[..25_000], &x[25_000..]]).unwrap();
         assert!((w / 0.05 - 1.0).abs() < 0.04, "{w}");
         assert_eq!(white_noise_level(&[&[1.0, 2.0]]), None, "two samples have no second difference");
@@ -183,6 +174,6 @@ mod tests {
     fn too_slow_a_sample_rate_has_no_band() {
         let x = white(1000, 3);
         assert!(equivalent_white_level(&[(&x, 12.0)]).is_none());
-        assert!(noise_level(&[(&x, 12.0)]).is_some());
+        assert!(white_noise_level(&[&x]).is_some(), "the white level needs no band");
     }
 }

@@ -7,9 +7,8 @@ use crate::data::atomic::atomic_write;
 use crate::data::recording::{DataError, Recording};
 use crate::data::schema::{FORMAT_KEY, FORMAT_VERSION, G};
 
-type OutColumn<'a> = (&'a [f64], fn(f64) -> f64);
-
 /// A channel's samples and the conversion from SI to the file's unit.
+type OutColumn<'a> = (&'a [f64], fn(f64) -> f64);
 
 /// Writes `rec` as a canonical file: the format line, metadata in order, the
 /// header `time_s,speed_kmh,steer_angle_deg[,steer_torque_nm],lat_acc_g[,yaw_rate_dps],extras…`
