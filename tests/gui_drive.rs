@@ -3,9 +3,10 @@
 //! the library's per-event metrics, and an event ticked out of the comparisons.
 #![cfg(feature = "gui")]
 
-use std::time::{Duration, Instant};
+mod common;
 
 use egui_kittest::kittest::Queryable;
+use common::{empty_app, harness_sized, settle};
 use egui_kittest::Harness;
 use steertune::analysis::events::Thresholds;
 use steertune::analysis::segments::analyse;
@@ -15,20 +16,6 @@ use steertune::data;
 use steertune::model::Params;
 use steertune::synth::drive::{generate_drive, DriveConfig};
 
-fn settle(h: &mut Harness<'_, App>) {
-    let t0 = Instant::now();
-    let mut quiet = 0;
-    while quiet < 3 {
-        h.step();
-        if h.state().busy() {
-            quiet = 0;
-            std::thread::sleep(Duration::from_millis(5));
-        } else {
-            quiet += 1;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "background work did not finish");
-    }
-}
 
 #[test]
 fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
@@ -38,12 +25,10 @@ fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
     data::write_recording(&d.recording, &path).unwrap();
     let want = analyse(&d.recording, &Thresholds::default()).unwrap();
 
-    let mut cfg = AppConfig::headless(None);
-    cfg.demo_on_first_start = false;
-    let mut app = App::new(cfg);
+    let mut app = empty_app();
     app.load_paths(std::slice::from_ref(&path));
     app.view = View::Drive;
-    let mut h = Harness::builder().with_size(egui::vec2(1600.0, 1600.0)).build_ui_state(|ui, app: &mut App| app.show(ui), app);
+    let mut h = harness_sized(app, 1600.0, 1600.0);
     settle(&mut h);
     h.run_steps(3);
     settle(&mut h);

@@ -3,33 +3,18 @@
 //! SVG; the metrics-vs-speed view shows the five demo cars at once with their table.
 #![cfg(feature = "gui")]
 
+mod common;
+
 use std::path::Path;
-use std::time::{Duration, Instant};
 
 use egui_kittest::kittest::Queryable;
+use common::{harness_sized, settle};
 use egui_kittest::Harness;
 use steertune::app::egui;
 use steertune::app::views::metrics_speed::ALL_CARS;
 use steertune::app::{App, AppConfig, View};
 
-fn harness(app: App) -> Harness<'static, App> {
-    Harness::builder().with_size(egui::vec2(1500.0, 1400.0)).build_ui_state(|ui, app: &mut App| app.show(ui), app)
-}
 
-fn settle(h: &mut Harness<'_, App>) {
-    let t0 = Instant::now();
-    let mut quiet = 0;
-    while quiet < 3 {
-        h.step();
-        if h.state().busy() {
-            quiet = 0;
-            std::thread::sleep(Duration::from_millis(5));
-        } else {
-            quiet += 1;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "background work did not finish");
-    }
-}
 
 /// Right-click inside the plot under the label `title`, pick `entry`, type `path` in the path bar
 /// (native dialogs are off headless).
@@ -63,7 +48,7 @@ fn export_plot(h: &mut Harness<'_, App>, title: &str, entry: &str, path: &Path, 
 
 #[test]
 fn a_plot_exports_its_visible_data_as_csv_and_itself_as_svg() {
-    let mut h = harness(App::new(AppConfig::headless(None)));
+    let mut h = harness_sized(App::new(AppConfig::headless(None)), 1500.0, 1400.0);
     settle(&mut h);
     h.get_by_label(View::TimeSeries.label()).click();
     settle(&mut h);
@@ -102,7 +87,7 @@ fn a_plot_exports_its_visible_data_as_csv_and_itself_as_svg() {
 
 #[test]
 fn the_five_demo_cars_side_by_side_in_metrics_vs_speed() {
-    let mut h = harness(App::new(AppConfig::headless(None)));
+    let mut h = harness_sized(App::new(AppConfig::headless(None)), 1500.0, 1400.0);
     settle(&mut h);
     h.get_by_label(View::MetricsVsSpeed.label()).click();
     settle(&mut h);

@@ -3,11 +3,12 @@
 //! archive does not look inside it; the real one is tested in `fmu/tests/`).
 #![cfg(feature = "gui")]
 
+mod common;
+
 use std::io::Read;
-use std::time::{Duration, Instant};
 
 use egui_kittest::kittest::Queryable;
-use egui_kittest::Harness;
+use common::{harness, settle};
 use steertune::app::egui;
 use steertune::app::{App, AppConfig};
 use steertune::model::P;
@@ -18,19 +19,7 @@ fn export_fmu_from_the_window_carries_the_current_parameters() {
     let lib = dir.path().join("libsteertune_fmu.so");
     std::fs::write(&lib, b"stand-in library").unwrap();
     std::env::set_var("STEERTUNE_FMU_LIBRARY", &lib);
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1500.0, 2300.0))
-        .build_ui_state(|ui, app: &mut App| app.show(ui), App::new(AppConfig::headless(None)));
-    let settle = |h: &mut Harness<'_, App>| {
-        let t0 = Instant::now();
-        let mut quiet = 0;
-        while quiet < 3 {
-            h.step();
-            quiet = if h.state().busy() { 0 } else { quiet + 1 };
-            std::thread::sleep(Duration::from_millis(2));
-            assert!(t0.elapsed() < Duration::from_secs(120), "background work did not finish");
-        }
-    };
+    let mut h = harness(App::new(AppConfig::headless(None)));
     settle(&mut h);
     h.get_by_label("assist_gain").set_value_accesskit(12.5);
     settle(&mut h);

@@ -3,9 +3,12 @@
 //! computed, the metric can be switched, and a running study can be cancelled.
 #![cfg(feature = "gui")]
 
+mod common;
+
 use std::time::{Duration, Instant};
 
 use egui_kittest::kittest::Queryable;
+use common::{harness, settle};
 use egui_kittest::Harness;
 use steertune::analysis::gsa::study::Indices;
 use steertune::app::egui;
@@ -13,24 +16,7 @@ use steertune::app::views::gsa::interval_text;
 use steertune::app::{App, AppConfig, View};
 use steertune::model::P;
 
-fn harness(app: App) -> Harness<'static, App> {
-    Harness::builder().with_size(egui::vec2(1500.0, 2300.0)).build_ui_state(|ui, app: &mut App| app.show(ui), app)
-}
 
-fn settle(h: &mut Harness<'_, App>) {
-    let t0 = Instant::now();
-    let mut quiet = 0;
-    while quiet < 3 {
-        h.step();
-        if h.state().busy() {
-            quiet = 0;
-            std::thread::sleep(Duration::from_millis(5));
-        } else {
-            quiet += 1;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(180), "background work did not finish");
-    }
-}
 
 fn gsa_view() -> Harness<'static, App> {
     let mut h = harness(App::new(AppConfig::headless(None)));

@@ -3,34 +3,21 @@
 //! one-click fix, Load).
 #![cfg(feature = "gui")]
 
+mod common;
+
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use egui_kittest::kittest::Queryable;
+use common::{empty_app, harness_sized, settle};
 use egui_kittest::Harness;
 use steertune::app::egui;
 use steertune::app::{App, AppConfig};
 
 fn harness() -> Harness<'static, App> {
-    let mut cfg = AppConfig::headless(None);
-    cfg.demo_on_first_start = false;
-    Harness::builder().with_size(egui::vec2(1500.0, 1400.0)).build_ui_state(|ui, app: &mut App| app.show(ui), App::new(cfg))
+    harness_sized(empty_app(), 1500.0, 1400.0)
 }
 
-fn settle(h: &mut Harness<'_, App>) {
-    let t0 = Instant::now();
-    let mut quiet = 0;
-    while quiet < 3 {
-        h.step();
-        if h.state().busy() {
-            quiet = 0;
-            std::thread::sleep(Duration::from_millis(5));
-        } else {
-            quiet += 1;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "background work did not finish");
-    }
-}
 
 /// Correlation of lateral acceleration with speed × yaw rate: positive when the signs agree.
 fn ay_vs_vr(rec: &steertune::data::Recording) -> f64 {

@@ -2,8 +2,10 @@
 //! parameters panel shows the derived quantities of whatever is current.
 #![cfg(feature = "gui")]
 
+mod common;
+
 use egui_kittest::kittest::Queryable;
-use egui_kittest::Harness;
+use common::{empty_app, harness};
 use steertune::app::egui;
 use steertune::app::{App, AppConfig};
 use steertune::model::derived::derive;
@@ -11,9 +13,7 @@ use steertune::model::P;
 
 #[test]
 fn a_data_sheet_becomes_the_current_car_with_its_derived_quantities() {
-    let mut cfg = AppConfig::headless(None);
-    cfg.demo_on_first_start = false;
-    let mut h = Harness::builder().with_size(egui::vec2(1500.0, 2300.0)).build_ui_state(|ui, app: &mut App| app.show(ui), App::new(cfg));
+    let mut h = harness(empty_app());
     for _ in 0..3 {
         h.step();
     }

@@ -6,6 +6,7 @@ pub mod diagnose;
 pub mod evaluate;
 pub mod events;
 pub mod fit;
+pub mod gap;
 pub mod gsa;
 pub mod residual;
 pub mod segments;

@@ -1,22 +1,20 @@
 //! The application state and the frame: panels, background results, session, shortcuts.
 
-use std::collections::{BTreeMap, HashMap, VecDeque};
-use std::hash::{Hash, Hasher};
+use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::Receiver;
+use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::{Duration, Instant};
 
 use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
 
-use crate::analysis::evaluate::CourseResult;
-use crate::analysis::tune::{CarRun, Comparison};
 use crate::data::ColumnMapping;
 use crate::model::{Params, PARAMS};
-use crate::sim::CourseRun;
 
 use super::demo;
 use super::dialogs::{Dialogs, Purpose};
-use super::jobs::{CourseRequest, Jobs, ReplayJob, ReplayRequest, Reply, RunSim};
+use super::frame_stats::FrameStats;
+use super::jobs::{Jobs, Reply, RunSim, Spawner, Threads};
+use super::sim_results::SimResults;
 use super::loading::{self, LoadItem, LoadOutcome};
 use super::mapping::{self, MappingDialog};
 use super::params_panel::{self, History};
@@ -25,10 +23,6 @@ use super::runs::{LoadedRun, RunId, RunSet};
 use super::runs_panel;
 use super::session::{RunState, Session};
 use super::views::{self, View};
-
-/// Speeds of the simulated metric-vs-speed curves, km/h (the paper's sweep spans 10-50; the demo
-/// runs reach ~51).
-pub const CURVE_SPEEDS_KMH: [f64; 11] = [10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0];
 
 /// How the window starts.
 #[derive(Clone, Debug)]
@@ -44,17 +38,33 @@ pub struct AppConfig {
     pub native_dialogs: bool,
     /// Load the bundled demo when there is no session (first start).
     pub demo_on_first_start: bool,
+    /// Starts every background thread (the loader, the workers, the guided flows' jobs).
+    pub spawner: Spawner,
 }
 
 impl AppConfig {
     pub fn for_desktop(files: Vec<PathBuf>) -> Self {
         let continuous_redraw = std::env::var_os("STEERTUNE_FRAME_BENCH").is_some_and(|v| v == "1");
-        AppConfig { session_file: Session::default_path(), files, native_dialogs: true, demo_on_first_start: true, continuous_redraw }
+        AppConfig {
+            session_file: Session::default_path(),
+            files,
+            native_dialogs: true,
+            demo_on_first_start: true,
+            continuous_redraw,
+            spawner: Spawner::os(),
+        }
     }
 
     /// Headless: no dialogs; session in the given file (a temp dir) if any.
     pub fn headless(session_file: Option<PathBuf>) -> Self {
-        AppConfig { session_file, files: Vec::new(), native_dialogs: false, demo_on_first_start: true, continuous_redraw: false }
+        AppConfig {
+            session_file,
+            files: Vec::new(),
+            native_dialogs: false,
+            demo_on_first_start: true,
+            continuous_redraw: false,
+            spawner: Spawner::os(),
+        }
     }
 }
 
@@ -64,89 +74,6 @@ pub struct Notice {
     pub text: String,
     pub error: bool,
     pub at: Instant,
-}
-
-/// Latest simulation results and their generations.
-#[derive(Default)]
-pub struct SimResults {
-    pub replay_posted: u64,
-    pub replay_done: u64,
-    pub runs: HashMap<RunId, Result<RunSim, String>>,
-    pub replay_ms: f64,
-    pub course_posted: u64,
-    pub course_done: u64,
-    pub curves: Option<Result<Vec<CourseResult>, String>>,
-    pub comparison: Option<Result<Comparison, String>>,
-    pub course: Option<Result<(CourseResult, CourseRun), String>>,
-    pub course_ms: f64,
-    /// The parameters cannot be simulated (sentence naming the parameter).
-    pub invalid: Option<String>,
-}
-
-impl SimResults {
-    pub fn replay_updating(&self) -> bool {
-        self.replay_done < self.replay_posted
-    }
-    pub fn course_updating(&self) -> bool {
-        self.course_done < self.course_posted
-    }
-}
-
-/// Time spent building each frame (the part the app controls; rendering is the backend's).
-#[derive(Default)]
-pub struct FrameStats {
-    recent: VecDeque<(Instant, f64)>,
-    /// Start-to-start intervals of consecutive frames, ms (the frame rate while redrawing
-    /// continuously, e.g. during a drag; idle gaps over 100 ms are not frames and are left out).
-    intervals: VecDeque<(Instant, f64)>,
-    last_start: Option<Instant>,
-}
-
-impl FrameStats {
-    fn start(&mut self, now: Instant) {
-        if let Some(prev) = self.last_start {
-            let gap = now.duration_since(prev).as_secs_f64() * 1e3;
-            if gap < 100.0 {
-                self.intervals.push_back((now, gap));
-            }
-        }
-        self.last_start = Some(now);
-        while self.intervals.front().is_some_and(|(t, _)| now.duration_since(*t) > Duration::from_secs(2)) {
-            self.intervals.pop_front();
-        }
-    }
-
-    fn record(&mut self, ms: f64) {
-        let now = Instant::now();
-        self.recent.push_back((now, ms));
-        while self.recent.front().is_some_and(|(t, _)| now.duration_since(*t) > Duration::from_secs(2)) {
-            self.recent.pop_front();
-        }
-    }
-
-    /// Median frame-to-frame interval over the last two seconds, ms (None when idle).
-    pub fn interval(&self) -> Option<f64> {
-        let mut v: Vec<f64> = self.intervals.iter().map(|(_, m)| *m).collect();
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied()
-    }
-
-    /// Forget the history (benchmarks measure a gesture, not the load before it).
-    pub fn clear(&mut self) {
-        self.recent.clear();
-        self.intervals.clear();
-    }
-
-    /// (last, median, max) over the last two seconds, ms.
-    pub fn summary(&self) -> (f64, f64, f64) {
-        let mut v: Vec<f64> = self.recent.iter().map(|(_, m)| *m).collect();
-        if v.is_empty() {
-            return (0.0, 0.0, 0.0);
-        }
-        let last = *v.last().unwrap_or(&0.0);
-        v.sort_by(f64::total_cmp);
-        (last, v[v.len() / 2], v[v.len() - 1])
-    }
 }
 
 pub struct App {
@@ -182,8 +109,6 @@ pub struct App {
     pub(super) jobs: Jobs,
     loading: Vec<Receiver<LoadOutcome>>,
     config: AppConfig,
-    replay_key: Option<u64>,
-    course_key: Option<u64>,
     saved_session: Option<Session>,
     last_save: Instant,
     waker_set: bool,
@@ -218,16 +143,17 @@ impl App {
             drive: Default::default(),
             export: None,
             report_task: None,
-            jobs: Jobs::start(),
+            jobs: Jobs::start(config.spawner.clone()),
             loading: Vec::new(),
-            replay_key: None,
-            course_key: None,
             saved_session: None,
             last_save: Instant::now(),
             waker_set: false,
             pending_selection: None,
             config,
         };
+        for e in app.jobs.down() {
+            app.notify(e, true);
+        }
         app.start();
         app
     }
@@ -263,10 +189,22 @@ impl App {
             Err(e) => self.problems.push(format!("the session's preset could not be restored: {e}")),
         }
         let mut params = self.base.preset.params;
+        let mut unknown = Vec::new();
         for (name, v) in &s.params {
-            if let Some(d) = PARAMS.iter().find(|d| d.name == name) {
-                params[d.id] = *v;
+            match PARAMS.iter().find(|d| d.name == name) {
+                Some(d) => params[d.id] = *v,
+                None => unknown.push(name.as_str()),
             }
+        }
+        if !unknown.is_empty() {
+            let file = self.config.session_file.as_ref().map_or("the saved session".into(), |p| p.display().to_string());
+            self.notify(
+                format!(
+                    "{file}: unknown parameter(s) {} ignored (not parameters of this version); the other values were restored",
+                    unknown.join(", ")
+                ),
+                true,
+            );
         }
         self.params = params;
         self.history = History::new(params);
@@ -336,7 +274,7 @@ impl App {
             return;
         }
         let waker = self.jobs.waker.clone();
-        let rx = loading::spawn(items, self.mappings.clone(), move || {
+        let rx = loading::spawn(items, self.mappings.clone(), &self.config.spawner, move || {
             if let Ok(g) = waker.lock() {
                 if let Some(f) = g.as_ref() {
                     f();
@@ -479,7 +417,16 @@ impl App {
         let mut i = 0;
         while i < self.loading.len() {
             let mut done = false;
-            while let Ok(o) = self.loading[i].try_recv() {
+            loop {
+                let o = match self.loading[i].try_recv() {
+                    Ok(o) => o,
+                    Err(TryRecvError::Empty) => break,
+                    // The loader died before `Done`: nothing more will come.
+                    Err(TryRecvError::Disconnected) => {
+                        done = true;
+                        break;
+                    }
+                };
                 match o {
                     LoadOutcome::Loaded(run) => self.add_run(*run),
                     LoadOutcome::NeedsMapping(n) => {
@@ -499,25 +446,8 @@ impl App {
         }
         while let Ok(reply) = self.jobs.replies.try_recv() {
             match reply {
-                Reply::Replay(r) if r.gen >= self.sim.replay_done => {
-                    // An early reply (selected run only) is done for what the views draw; the
-                    // rest follows unless a newer request superseded it.
-                    if r.complete || r.gen == self.sim.replay_posted {
-                        self.sim.replay_done = r.gen;
-                    }
-                    self.sim.replay_ms = r.elapsed_ms;
-                    for (id, res) in r.runs {
-                        self.sim.runs.insert(id, res);
-                    }
-                }
-                Reply::Course(r) if r.gen >= self.sim.course_done => {
-                    self.sim.course_done = r.gen;
-                    self.sim.course_ms = r.elapsed_ms;
-                    self.sim.curves = Some(r.curves);
-                    self.sim.comparison = r.comparison;
-                    self.sim.course = r.course;
-                }
-                _ => {}
+                Reply::Replay(r) => self.sim.take_replay(r),
+                Reply::Course(r) => self.sim.take_course(*r),
             }
         }
         if let Some((purpose, paths)) = self.dialogs.poll() {
@@ -541,9 +471,9 @@ impl App {
         }
     }
 
-    /// Wakes the UI from a background job (the guided flows' tasks).
-    pub(super) fn waker(&self) -> super::jobs::Waker {
-        self.jobs.waker.clone()
+    /// What the guided flows' tasks start with (thread spawner and the UI's waker).
+    pub(super) fn threads(&self) -> Threads {
+        self.jobs.threads()
     }
 
     pub fn add_run(&mut self, run: LoadedRun) {
@@ -558,79 +488,6 @@ impl App {
             if wanted {
                 self.pending_selection = None;
             }
-        }
-    }
-
-    /// Post simulation requests when what they depend on changed (a hash over parameters and
-    /// the runs in play, compared frame to frame).
-    fn submit_jobs(&mut self) {
-        if let Err(e) = self.params.validate() {
-            self.sim.invalid = Some(e.to_string());
-            return;
-        }
-        self.sim.invalid = None;
-        let car = self.active_car();
-        let mut jobs: Vec<ReplayJob> = Vec::new();
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        self.params.values.iter().for_each(|v| v.to_bits().hash(&mut h));
-        for r in &self.runs.runs {
-            let in_play = (!r.hidden && Some(r.car()) == car) || Some(r.id) == self.selected;
-            if let (true, Ok(input)) = (in_play, &r.input) {
-                (r.id, r.trim.map(|(a, b)| (a.to_bits(), b.to_bits()))).hash(&mut h);
-                jobs.push(ReplayJob { id: r.id, rec: r.rec.clone(), input: input.clone() });
-            }
-        }
-        // The selected run first: the worker replies with it alone before the others.
-        if let Some(i) = jobs.iter().position(|j| Some(j.id) == self.selected) {
-            jobs.swap(0, i);
-        }
-        self.selected.hash(&mut h);
-        let key = h.finish();
-        if self.replay_key != Some(key) {
-            self.replay_key = Some(key);
-            self.sim.replay_posted += 1;
-            self.jobs.post_replay(ReplayRequest { gen: self.sim.replay_posted, params: self.params, runs: jobs });
-        }
-        // Closed-loop runs only for the views that draw them (they cost tens of ms each).
-        if !self.view.needs_course_runs() {
-            return;
-        }
-        let car_runs: Vec<CarRun> = match &car {
-            Some(c) => self.runs.visible_of(c).filter_map(|r| r.car_run.clone()).collect(),
-            None => Vec::new(),
-        };
-        let mut bs: Vec<f64> = car_runs.iter().map(|r| r.cone_distance_m).collect();
-        bs.sort_by(f64::total_cmp);
-        bs.dedup_by(|a, b| (*a - *b).abs() < 0.5);
-        if bs.is_empty() {
-            bs = vec![35.0, 55.0];
-        }
-        let course = match self.selected_run() {
-            Some(r) => Some((
-                r.rec.cone_offset_m().unwrap_or(3.0),
-                r.cone_distance().unwrap_or(35.0),
-                r.metrics.as_ref().map(|m| m.mean_speed_kmh).unwrap_or(50.0).max(5.0),
-            )),
-            None => Some((3.0, 35.0, 50.0)),
-        };
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        key.hash(&mut h);
-        for r in &car_runs {
-            (r.source.as_str(), r.metrics.mean_speed_kmh.to_bits(), r.metrics.steering_sensitivity_g_per_100deg.to_bits()).hash(&mut h);
-        }
-        course.map(|(a, b, v)| (a.to_bits(), b.to_bits(), v.to_bits())).hash(&mut h);
-        let ckey = h.finish();
-        if self.course_key != Some(ckey) {
-            self.course_key = Some(ckey);
-            self.sim.course_posted += 1;
-            self.jobs.post_course(CourseRequest {
-                gen: self.sim.course_posted,
-                params: self.params,
-                car_runs,
-                cone_distances: bs,
-                speeds_kmh: CURVE_SPEEDS_KMH.to_vec(),
-                course,
-            });
         }
     }
 

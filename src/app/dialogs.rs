@@ -121,7 +121,7 @@ impl Dialogs {
         let (tx, rx) = channel();
         let dir = self.last_dir.clone();
         let name = suggested_name.to_string();
-        std::thread::spawn(move || {
+        let started = std::thread::Builder::new().name("steertune-dialog".into()).spawn(move || {
             let mut d = rfd::FileDialog::new().set_title(purpose.title());
             if let Some(dir) = dir {
                 d = d.set_directory(dir);
@@ -145,7 +145,11 @@ impl Dialogs {
             };
             let _ = tx.send(picked);
         });
-        self.pending = Some((purpose, rx));
+        match started {
+            Ok(_) => self.pending = Some((purpose, rx)),
+            // The typed-path field instead, saying why.
+            Err(e) => self.show_field(purpose, suggested_name, Some(format!("no file dialog: the system refused a thread ({e})"))),
+        }
     }
 
     /// A finished native dialog: (purpose, chosen paths; empty = cancelled).

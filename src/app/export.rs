@@ -233,7 +233,7 @@ pub fn report_to(app: &mut App, path: &Path) {
     let others: Vec<(String, Vec<crate::data::LoadReport>)> =
         app.runs.cars().into_iter().filter(|c| *c != car).map(|c| (c.clone(), load(&c))).filter(|(_, v)| !v.is_empty()).collect();
     let (preset, params, out) = (app.base.preset.clone(), app.params, path.to_path_buf());
-    let task = super::jobs::Task::spawn("report", app.waker(), move |_| {
+    let task = super::jobs::Task::spawn("report", app.threads(), move |_| {
         let r = report::build(&preset, &params, mine, others, &ReportOptions::default())?;
         let html = report::html::render(&r);
         crate::data::atomic_write(&out, html.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", out.display()))?;

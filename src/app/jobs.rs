@@ -28,6 +28,49 @@ use super::runs::RunId;
 /// Wakes the UI when a result arrives (set to `Context::request_repaint` once a context exists).
 pub type Waker = Arc<Mutex<Option<Box<dyn Fn() + Send>>>>;
 
+type SpawnFn = dyn Fn(String, Box<dyn FnOnce() + Send>) -> std::io::Result<()> + Send + Sync;
+
+/// Starts the window's named threads. The operating system can refuse a thread (limits, memory);
+/// every caller turns that refusal into the job's error instead of waiting for a result that never
+/// comes. Tests pass a spawner that refuses some names.
+#[derive(Clone)]
+pub struct Spawner(Arc<SpawnFn>);
+
+impl Spawner {
+    /// `std::thread::Builder` with the given name.
+    pub fn os() -> Spawner {
+        Spawner(Arc::new(|name, f| std::thread::Builder::new().name(name).spawn(f).map(drop)))
+    }
+
+    pub fn new(f: impl Fn(String, Box<dyn FnOnce() + Send>) -> std::io::Result<()> + Send + Sync + 'static) -> Spawner {
+        Spawner(Arc::new(f))
+    }
+
+    /// Start `f` on a thread called `name`; Err is one sentence naming the job.
+    pub fn spawn(&self, name: &str, what: &str, f: impl FnOnce() + Send + 'static) -> Result<(), String> {
+        (self.0)(name.to_string(), Box::new(f)).map_err(|e| format!("cannot start {what}: the system refused a thread ({e})"))
+    }
+}
+
+impl Default for Spawner {
+    fn default() -> Self {
+        Spawner::os()
+    }
+}
+
+impl std::fmt::Debug for Spawner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Spawner")
+    }
+}
+
+/// What a background job needs to start: the thread spawner and the UI's waker.
+#[derive(Clone)]
+pub struct Threads {
+    pub spawner: Spawner,
+    pub waker: Waker,
+}
+
 fn wake(w: &Waker) {
     if let Ok(g) = w.lock() {
         if let Some(f) = g.as_ref() {
@@ -147,11 +190,17 @@ pub struct Jobs {
     course: Arc<Slot<CourseRequest>>,
     pub replies: Receiver<Reply>,
     pub waker: Waker,
+    spawner: Spawner,
+    /// Answers requests itself when a worker could not start (the reason, per worker).
+    tx: Sender<Reply>,
+    replay_down: Option<String>,
+    course_down: Option<String>,
 }
 
 impl Jobs {
-    pub fn start() -> Self {
+    pub fn start(spawner: Spawner) -> Self {
         let (tx, rx) = channel();
+        let tx_self = tx.clone();
         let waker: Waker = Arc::new(Mutex::new(None));
         let replay: Arc<Slot<ReplayRequest>> = Slot::new();
         let course = Slot::new();
@@ -161,9 +210,9 @@ impl Jobs {
         let pool =
             rayon::ThreadPoolBuilder::new().num_threads(threads).thread_name(|i| format!("steertune-sim-{i}")).build().ok().map(Arc::new);
         let (p1, p2) = (pool.clone(), pool);
-        {
+        let replay_down = {
             let (slot, tx, waker) = (replay.clone(), tx.clone(), waker.clone());
-            let _ = std::thread::Builder::new().name("steertune-replay".into()).spawn(move || {
+            spawner.spawn("steertune-replay", "the replay worker", move || {
                 while let Some(req) = slot.take() {
                     let t0 = Instant::now();
                     let (first, rest) = req.runs.split_at(req.runs.len().min(1));
@@ -196,20 +245,53 @@ impl Jobs {
                     }
                     wake(&waker);
                 }
-            });
-        }
-        spawn_worker("steertune-course", course.clone(), tx, waker.clone(), move |r| {
+            })
+            .err()
+        };
+        let course_down = spawn_worker(&spawner, "steertune-course", "the closed-loop worker", course.clone(), tx, waker.clone(), move |r| {
             Reply::Course(Box::new(in_pool(&p2, || run_course(r))))
-        });
-        Jobs { replay, course, replies: rx, waker }
+        })
+        .err();
+        Jobs { replay, course, replies: rx, waker, spawner, tx: tx_self, replay_down, course_down }
     }
 
+    /// Why a worker is not running (each reason once), for the status bar.
+    pub fn down(&self) -> Vec<String> {
+        self.replay_down.iter().chain(&self.course_down).cloned().collect()
+    }
+
+    /// What the guided flows' tasks start with.
+    pub fn threads(&self) -> Threads {
+        Threads { spawner: self.spawner.clone(), waker: self.waker.clone() }
+    }
+
+    /// Post a request; without a worker it is answered at once with the reason as every run's
+    /// error, so the window never waits for it.
     pub fn post_replay(&self, r: ReplayRequest) {
-        self.replay.post(r);
+        match &self.replay_down {
+            None => self.replay.post(r),
+            Some(e) => {
+                let runs = r.runs.iter().map(|j| (j.id, Err(e.clone()))).collect();
+                let _ = self.tx.send(Reply::Replay(ReplayReply { gen: r.gen, runs, complete: true, elapsed_ms: 0.0 }));
+            }
+        }
     }
 
     pub fn post_course(&self, r: CourseRequest) {
-        self.course.post(r);
+        match &self.course_down {
+            None => self.course.post(r),
+            Some(e) => {
+                let err = || Err(e.clone());
+                let reply = CourseReply {
+                    gen: r.gen,
+                    curves: err(),
+                    comparison: (!r.car_runs.is_empty()).then(err),
+                    course: r.course.map(|_| err()),
+                    elapsed_ms: 0.0,
+                };
+                let _ = self.tx.send(Reply::Course(Box::new(reply)));
+            }
+        }
     }
 }
 
@@ -221,20 +303,22 @@ impl Drop for Jobs {
 }
 
 fn spawn_worker<T: Send + 'static>(
+    spawner: &Spawner,
     name: &str,
+    what: &str,
     slot: Arc<Slot<T>>,
     tx: Sender<Reply>,
     waker: Waker,
     work: impl Fn(T) -> Reply + Send + 'static,
-) {
-    let _ = std::thread::Builder::new().name(name.into()).spawn(move || {
+) -> Result<(), String> {
+    spawner.spawn(name, what, move || {
         while let Some(req) = slot.take() {
             if tx.send(work(req)).is_err() {
                 return; // the window is gone
             }
             wake(&waker);
         }
-    });
+    })
 }
 
 fn in_pool<R: Send>(pool: &Option<Arc<rayon::ThreadPool>>, f: impl FnOnce() -> R + Send) -> R {
@@ -298,6 +382,11 @@ pub struct TaskCtx {
 }
 
 impl TaskCtx {
+    /// Redraw the window (progress kept outside the counters changed).
+    pub fn wake(&self) {
+        wake(&self.waker);
+    }
+
     pub fn progress(&self, done: usize, total: usize) {
         use std::sync::atomic::Ordering::Relaxed;
         self.total.store(total, Relaxed);
@@ -308,12 +397,15 @@ impl TaskCtx {
 }
 
 impl<T: Send + 'static> Task<T> {
-    pub fn spawn(name: &str, waker: Waker, work: impl FnOnce(&TaskCtx) -> Result<T, String> + Send + 'static) -> Self {
+    /// Start `work` on its own thread. When no thread can be started the task is finished at
+    /// once with that sentence as its error, so its view leaves the busy state and says why.
+    pub fn spawn(name: &str, threads: Threads, work: impl FnOnce(&TaskCtx) -> Result<T, String> + Send + 'static) -> Self {
         let (tx, rx) = channel();
-        let ctx = TaskCtx { done: Default::default(), total: Default::default(), cancel: Default::default(), waker };
+        let ctx = TaskCtx { done: Default::default(), total: Default::default(), cancel: Default::default(), waker: threads.waker };
         let task = Task { rx, done: ctx.done.clone(), total: ctx.total.clone(), cancel: ctx.cancel.clone() };
         let what = name.to_string();
-        let spawned = std::thread::Builder::new().name(format!("steertune-{name}")).spawn(move || {
+        let on_error = tx.clone();
+        let spawned = threads.spawner.spawn(&format!("steertune-{name}"), &format!("the {name}"), move || {
             let threads = std::thread::available_parallelism().map_or(2, |n| n.get()).saturating_sub(1).max(1);
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().ok().map(Arc::new);
             let out = in_pool(&pool, || guarded(&what, || work(&ctx)));
@@ -321,8 +413,7 @@ impl<T: Send + 'static> Task<T> {
             wake(&ctx.waker);
         });
         if let Err(e) = spawned {
-            // The receiver then reports the job as ended; say why in the status instead.
-            eprintln!("steertune: cannot start {name}: {e}");
+            let _ = on_error.send(Err(e));
         }
         task
     }

@@ -11,6 +11,7 @@ use std::sync::mpsc::{channel, Receiver};
 
 use crate::data::{self, ColumnMapping, FileLayout, LayoutKind};
 
+use super::jobs::Spawner;
 use super::runs::LoadedRun;
 use super::session::{MappedInfo, RunState};
 
@@ -83,9 +84,16 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>, errors: &mut Vec<String>) {
 }
 
 /// Start loading on a background thread; outcomes arrive on the receiver, then `Done`.
-pub fn spawn(items: Vec<LoadItem>, mappings: BTreeMap<String, ColumnMapping>, wake: impl Fn() + Send + 'static) -> Receiver<LoadOutcome> {
+/// When no thread can be started the receiver gets that sentence as a failure, then `Done`.
+pub fn spawn(
+    items: Vec<LoadItem>,
+    mappings: BTreeMap<String, ColumnMapping>,
+    spawner: &Spawner,
+    wake: impl Fn() + Send + 'static,
+) -> Receiver<LoadOutcome> {
     let (tx, rx) = channel();
-    std::thread::spawn(move || {
+    let on_error = tx.clone();
+    let started = spawner.spawn("steertune-loader", "loading the files", move || {
         use rayon::prelude::*;
         // Files are independent; the replay input and metrics of each take a few ms.
         let outcomes: Vec<LoadOutcome> = items
@@ -106,6 +114,10 @@ pub fn spawn(items: Vec<LoadItem>, mappings: BTreeMap<String, ColumnMapping>, wa
         let _ = tx.send(LoadOutcome::Done);
         wake();
     });
+    if let Err(e) = started {
+        let _ = on_error.send(LoadOutcome::Failed(e));
+        let _ = on_error.send(LoadOutcome::Done);
+    }
     rx
 }
 

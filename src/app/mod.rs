@@ -14,7 +14,10 @@
 //! ```
 //!
 //! Views are a [`View`] enum with one file each in `views/`; the guided sensitivity, tuning and
-//! diagnosis views plug in as more variants.
+//! diagnosis views plug in as more variants. A guided flow keeps its state and jobs in its own
+//! `State` (a field of [`App`]); the diagnose view draws from it and returns actions that its
+//! `state::apply` carries out (`views/diagnose/`). Every background thread starts through one
+//! [`Spawner`], so a thread the system refuses becomes the job's error.
 
 // `app::app` holds the `App` struct itself; the module is the window as a whole.
 #[allow(clippy::module_inception)]
@@ -22,6 +25,7 @@ mod app;
 mod demo;
 mod dialogs;
 mod export;
+mod frame_stats;
 mod jobs;
 mod loading;
 mod mapping;
@@ -32,6 +36,8 @@ mod presets;
 mod runs;
 mod runs_panel;
 mod session;
+mod param_picker;
+mod sim_results;
 mod signal_picker;
 mod toolbar;
 pub mod views;
@@ -39,6 +45,9 @@ pub mod views;
 use std::path::PathBuf;
 
 pub use app::{App, AppConfig};
+pub use frame_stats::FrameStats;
+pub use jobs::Spawner;
+pub use sim_results::SimResults;
 pub use demo::demo_dir;
 pub use runs::{LoadedRun, RunId};
 pub use session::{Session, SignalChoice};

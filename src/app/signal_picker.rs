@@ -79,11 +79,14 @@ impl SignalPicker {
     pub fn start(&mut self, load: bool, wake: impl Fn() + Send + 'static) {
         let (tx, rx) = channel();
         let (path, opts) = (self.path.clone(), self.options());
-        std::thread::spawn(move || {
+        let started = std::thread::Builder::new().name("steertune-import".into()).spawn(move || {
             let _ = tx.send(import(&path, &opts).map_err(|e| e.to_string()));
             wake();
         });
-        self.job = Some((load, rx));
+        match started {
+            Ok(_) => self.job = Some((load, rx)),
+            Err(e) => self.error = Some(format!("cannot start the import: the system refused a thread ({e})")),
+        }
     }
 
     pub fn busy(&self) -> bool {

@@ -72,7 +72,7 @@ fn follow_selection(app: &mut App) {
     }
     let (path, rec) = (run.path.clone(), run.original.clone());
     let work = rec.clone();
-    let task = Task::spawn("drive analysis", app.waker(), move |_| segments::analyse(&work, &Thresholds::default()));
+    let task = Task::spawn("drive analysis", app.threads(), move |_| segments::analyse(&work, &Thresholds::default()));
     app.drive.task = Some((id, path, rec, task));
 }
 

@@ -221,7 +221,7 @@ fn controls(ui: &mut egui::Ui, app: &mut App) {
             .on_hover_text(format!("{runs} closed-loop runs from the current parameters"))
             .clicked()
         {
-            app.gsa.task = Some(Task::spawn("global sensitivity", app.waker(), move |ctx| {
+            app.gsa.task = Some(Task::spawn("global sensitivity", app.threads(), move |ctx| {
                 study::run(&spec, &|d, t| ctx.progress(d, t), &ctx.cancel).map_err(|e| match e {
                     GsaError::Cancelled => "the study was cancelled; the previous result (if any) is kept".to_string(),
                     e => e.to_string(),
@@ -281,19 +281,7 @@ fn settings(ui: &mut egui::Ui, s: &mut State) {
                     ui.selectable_value(&mut s.cone_distance_m, b, format!("b = {b:.0} m"));
                 }
             });
-            ui.horizontal_wrapped(|ui| {
-                ui.label("parameters:");
-                for &p in TABLE5.iter() {
-                    let mut on = s.parameters.contains(&p);
-                    if ui.checkbox(&mut on, p.name()).changed() {
-                        s.parameters.retain(|&q| q != p);
-                        if on {
-                            s.parameters.push(p);
-                            s.parameters.sort_by_key(|q| TABLE5.iter().position(|t| t == q));
-                        }
-                    }
-                }
-            });
+            super::super::param_picker::ui(ui, &mut s.parameters);
         });
     });
 }

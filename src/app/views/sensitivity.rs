@@ -160,7 +160,7 @@ fn controls(ui: &mut egui::Ui, app: &mut App) {
             .clicked()
         {
             let (params, cfg) = (app.params, app.sensitivity.config.clone());
-            app.sensitivity.task = Some(Task::spawn("sensitivity sweep", app.waker(), move |ctx| {
+            app.sensitivity.task = Some(Task::spawn("sensitivity sweep", app.threads(), move |ctx| {
                 run_sweep(&params, &cfg, &|d, t| ctx.progress(d, t), &ctx.cancel).map_err(|e| match e {
                     SweepError::Cancelled => "the sweep was cancelled; the previous table (if any) is kept".to_string(),
                     e => e.to_string(),
@@ -170,7 +170,10 @@ fn controls(ui: &mut egui::Ui, app: &mut App) {
         }
         ui.label(RichText::new(format!("{n_runs} runs")).weak());
         if let Some(task) = &app.sensitivity.task {
+            // Until the sweep reports its count, the count its grid implies (the grid is locked
+            // while it runs).
             let (done, total) = task.progress();
+            let total = if total > 0 { total } else { n_runs };
             let frac = if total > 0 { done as f32 / total as f32 } else { 0.0 };
             ui.add(egui::ProgressBar::new(frac).desired_width(220.0).text(format!("{done} / {total} runs")));
             if ui.add_enabled(!task.cancelling(), egui::Button::new("Cancel")).clicked() {
@@ -222,28 +225,14 @@ fn grid(ui: &mut egui::Ui, c: &mut SweepConfig, enabled: bool) {
                     toggle(ui, &mut c.cone_distances_m, b, &format!("{b:.0}"));
                 }
             });
-            ui.horizontal_wrapped(|ui| {
-                ui.label("parameters:");
-                for &p in TABLE5.iter() {
-                    let mut on = c.parameters.contains(&p);
-                    if ui.checkbox(&mut on, p.name()).changed() {
-                        if on {
-                            c.parameters.push(p);
-                            // Keep Table 5's order, so the heatmap rows read as the paper's.
-                            c.parameters.sort_by_key(|q| TABLE5.iter().position(|t| t == q));
-                        } else {
-                            c.parameters.retain(|&q| q != p);
-                        }
-                    }
-                }
-            });
+            super::super::param_picker::ui(ui, &mut c.parameters);
             ui.horizontal(|ui| {
                 if ui.button("Paper grid").on_hover_text("every Table 5 parameter at every speed and cone distance (Table 8)").clicked() {
                     let sim = c.sim;
                     *c = SweepConfig { sim, ..SweepConfig::default() };
                 }
-                if c.speeds_kmh.is_empty() || c.cone_distances_m.is_empty() || c.parameters.is_empty() {
-                    ui.label(RichText::new("pick at least one speed, one cone distance and one parameter").color(plots::WARN));
+                if c.speeds_kmh.is_empty() || c.cone_distances_m.is_empty() {
+                    ui.label(RichText::new("pick at least one speed and one cone distance").color(plots::WARN));
                 }
             });
         });

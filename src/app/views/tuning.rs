@@ -88,7 +88,7 @@ impl State {
     }
 
     /// Simulate the accepted changes from the last step (off the UI thread).
-    pub fn apply(&mut self, waker: super::super::jobs::Waker) {
+    pub fn apply(&mut self, threads: super::super::jobs::Threads) {
         let Some(prev) = self.steps.last().cloned() else { return };
         let changes: Vec<Change> = self.edits.iter().filter(|e| e.accepted && e.change.pct != 0.0).map(|e| e.change.clone()).collect();
         if changes.is_empty() {
@@ -96,7 +96,7 @@ impl State {
             return;
         }
         let index = self.steps.len();
-        self.task = Some(Task::spawn("tuning step", waker, move |ctx| {
+        self.task = Some(Task::spawn("tuning step", threads, move |ctx| {
             let cfg = SimConfig::default();
             ctx.progress(0, runs_for_step(prev.comparison.runs.len()));
             let ctl = Control { cancel: &ctx.cancel, runs_done: Some(&ctx.done) };
@@ -155,7 +155,7 @@ fn header(ui: &mut egui::Ui, app: &mut App, car: &str, car_runs: Vec<CarRun>) {
             let params = app.params;
             app.tuning.starting = Some(car.to_string());
             app.tuning.error = None;
-            app.tuning.task = Some(Task::spawn("tuning session", app.waker(), move |ctx| {
+            app.tuning.task = Some(Task::spawn("tuning session", app.threads(), move |ctx| {
                 let cfg = SimConfig::default();
                 ctx.progress(0, runs_for_step(car_runs.len()));
                 let ctl = Control { cancel: &ctx.cancel, runs_done: Some(&ctx.done) };
@@ -311,8 +311,8 @@ fn edit_controls(ui: &mut egui::Ui, app: &mut App, next: &str) {
     ui.horizontal_wrapped(|ui| {
         let can = !app.tuning.running() && app.tuning.edits.iter().any(|e| e.accepted && e.change.pct != 0.0);
         if ui.add_enabled(can, egui::Button::new("Apply")).on_hover_text(format!("simulate the ticked changes as {next}")).clicked() {
-            let waker = app.waker();
-            app.tuning.apply(waker);
+            let threads = app.threads();
+            app.tuning.apply(threads);
         }
         if ui.button("Reject all").on_hover_text("untick every proposed change (tick the ones to keep, or add your own)").clicked() {
             app.tuning.edits.iter_mut().for_each(|e| e.accepted = false);

@@ -1,0 +1,285 @@
+//! The diagnose view's plots: recorded against the base model and the model with the effect,
+//! the residual with the shown candidate's signature, the residual by phase and speed, and the
+//! fits' RMS per iteration. They draw from the state and change nothing.
+
+use eframe::egui::{self, Color32, RichText};
+use egui_plot::{Bar, BarChart, Plot};
+
+use crate::analysis::fit::{Iteration, Rms};
+use crate::analysis::gap::Traces;
+use crate::analysis::residual::{GroupSummary, ResidualReport};
+
+use super::super::super::plots::{self, line, misfit_marks, xy};
+use super::state::{Found, State};
+
+/// A run's file name and its folder: the full path does not fit and says nothing more.
+pub(super) fn short(src: &str) -> String {
+    let p = std::path::Path::new(src);
+    let file = p.file_name().map_or(src.to_string(), |f| f.to_string_lossy().into_owned());
+    match p.parent().and_then(|d| d.file_name()) {
+        Some(d) => format!("{}/{file}", d.to_string_lossy()),
+        None => file,
+    }
+}
+
+/// Recorded against the base model and, once added, the model with the effect: ay and Td over
+/// time and the torque loop, with the largest misfits of the base model marked.
+pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
+    let k = s.run;
+    let (Some(rec), Some(base), Some(run)) = (f.gap.recorded.get(k), f.gap.base.get(k), f.diagnosis.baseline_residual.runs.get(k)) else { return };
+    // The model with the effect: the finished fit, else the running fit's latest iteration.
+    let live = s.live_traces(k);
+    let (with, label): (Option<Traces>, String) = match (&s.added, live) {
+        (_, Some(t)) => (Some(t), "with the effect (fit running)".into()),
+        (Some(a), None) => (a.traces.get(k).cloned(), format!("with {}", a.effect)),
+        (None, None) => (None, String::new()),
+    };
+    ui.label(RichText::new(if with.is_some() { "Closing the gap" } else { "Recorded against the fitted base model" }).strong());
+    ui.label(
+        RichText::new("2 Hz filtered as the RMS errors are (MODEL.md §8); crosses: the base model's largest misfits, on the recording; the legend of the ay plot holds for all three").weak(),
+    );
+    let t = &run.t;
+    let Some(gap) = f.gap.gaps.get(k) else { return };
+    let (ay_worst, td_worst) = (&gap.worst_lat_acc, &gap.worst_torque);
+    let at = |idx: &[usize], y: &[f64], x: Option<&[f64]>| -> Vec<[f64; 2]> {
+        idx.iter().filter(|&&i| i < y.len()).map(|&i| [x.map_or(t[i], |x| x[i]), y[i]]).collect()
+    };
+    let group = egui::Id::unique("diagnose_gap_x");
+    let w = (ui.available_width() * 0.62).max(260.0);
+    ui.horizontal_top(|ui| {
+        ui.vertical(|ui| {
+            ui.set_width(w);
+            plots::nice_y(Plot::new("diagnose_gap_ay"))
+                .allow_scroll(false)
+                .height(150.0)
+                .width(w)
+                .link_axis(group, [true, false])
+                .y_axis_label("ay (g)")
+                .legend(plots::legend())
+                .show(ui, |p| {
+                    p.line(line("recorded", xy(t, &rec.lat_acc_g, 2000), plots::RECORDED));
+                    p.line(line("base model", xy(t, &base.lat_acc_g, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+                    if let Some(wt) = &with {
+                        p.line(line(label.clone(), xy(t, &wt.lat_acc_g, 2000), plots::SIMULATED));
+                    }
+                    p.points(misfit_marks(at(ay_worst, &rec.lat_acc_g, None)));
+                });
+            match (&rec.torque_nm, &base.torque_nm) {
+                (Some(rt), Some(bt)) => {
+                    plots::nice_y(Plot::new("diagnose_gap_td"))
+                        .allow_scroll(false)
+                        .height(150.0)
+                        .width(w)
+                        .link_axis(group, [true, false])
+                        .x_axis_label("time (s)")
+                        .y_axis_label("Td (Nm)")
+                        .show(ui, |p| {
+                            p.line(line("recorded", xy(t, rt, 2000), plots::RECORDED));
+                            p.line(line("base model", xy(t, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+                            if let Some(wt) = with.as_ref().and_then(|w| w.torque_nm.as_ref()) {
+                                p.line(line(label.clone(), xy(t, wt, 2000), plots::SIMULATED));
+                            }
+                            p.points(misfit_marks(at(td_worst, rt, None)));
+                        });
+                }
+                _ => plots::no_torque_note(ui, "no torque to compare"),
+            }
+        });
+        // The torque loop (Td against ay, paper Fig. 8): where the hysteresis differs.
+        if let (Some(rt), Some(bt)) = (&rec.torque_nm, &base.torque_nm) {
+            plots::nice_x(plots::nice_y(Plot::new("diagnose_gap_loop")))
+                .allow_scroll(false)
+                .height(306.0)
+                .width((ui.available_width() - 4.0).max(200.0))
+                .x_axis_label("ay (g)")
+                .y_axis_label("Td (Nm)")
+                .show(ui, |p| {
+                    p.line(line("recorded", xy(&rec.lat_acc_g, rt, 2000), plots::RECORDED));
+                    p.line(line("base model", xy(&base.lat_acc_g, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+                    if let Some(wt) = &with {
+                        if let Some(wtd) = &wt.torque_nm {
+                            p.line(line(label.clone(), xy(&wt.lat_acc_g, wtd, 2000), plots::SIMULATED));
+                        }
+                    }
+                    p.points(misfit_marks(at(td_worst, rt, Some(&rec.lat_acc_g))));
+                });
+        }
+    });
+}
+
+/// Residual of ay and Td over time for the picked run with the shown candidate's signature drawn
+/// over it, and the RMS by manoeuvre phase and by speed (before and, once added, after).
+pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
+    let rep = &f.diagnosis.baseline_residual;
+    ui.label(RichText::new("Where it fails").strong());
+    let after = s.added.as_ref().map(|a| &a.residual);
+    by_group(ui, rep, after);
+    let Some(run) = rep.runs.get(s.run) else { return };
+    ui.label(
+        RichText::new(format!(
+            "residual (recorded − fitted base model) of {} at {:.0} km/h; thin: raw, bold: 2 Hz filtered; crosses: the largest misfits; dashed: the shown candidate's predicted signature",
+            short(&run.source),
+            run.speed_kmh
+        ))
+        .weak(),
+    );
+    let sig = f.gap.signatures.get(s.run).and_then(|sigs| sigs.iter().find(|g| Some(g.effect) == s.shown));
+    let gap = f.gap.gaps.get(s.run);
+    let group = egui::Id::unique("diagnose_residual_x");
+    for (name, res, filt, sig) in [
+        ("ay residual (g)", Some(&run.lat_acc_g), gap.map(|g| (&g.lat_acc_g, &g.worst_lat_acc)), sig.map(|g| &g.lat_acc_g)),
+        (
+            "Td residual (Nm)",
+            run.torque_nm.as_ref(),
+            gap.and_then(|g| Some((g.torque_nm.as_ref()?, &g.worst_torque))),
+            sig.and_then(|g| g.torque_nm.as_ref()),
+        ),
+    ] {
+        let Some(res) = res else {
+            plots::no_torque_note(ui, "no torque residual");
+            continue;
+        };
+        let mut plot = plots::nice_y(Plot::new(("diagnose_residual", name)))
+            .allow_scroll(false)
+            .height(140.0)
+            .link_axis(group, [true, false])
+            .y_axis_label(name);
+        // One legend for both (the Td plot's lines are the same kinds).
+        if name.starts_with("ay") {
+            plot = plot.legend(plots::legend());
+        }
+        plot.show(ui, |p| {
+            p.line(line("residual", xy(&run.t, res, 2000), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
+            if let Some((fr, idx)) = filt {
+                p.line(line("filtered", xy(&run.t, fr, 2000), plots::RESIDUAL).width(2.0));
+                p.points(misfit_marks(idx.iter().filter(|&&i| i < fr.len()).map(|&i| [run.t[i], fr[i]]).collect()));
+            }
+            if let Some(sig) = sig {
+                p.line(
+                    line(format!("{} signature", s.shown.unwrap_or("")), xy(&run.t, sig, 2000), plots::SIMULATED)
+                        .style(egui_plot::LineStyle::dashed_loose()),
+                );
+            }
+        });
+    }
+}
+
+/// RMS of the residual by manoeuvre phase and by speed as bars, base model against the model with
+/// the added effect; the table below gives the numbers and the means (a mean off zero is a bias).
+fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualReport>) {
+    let groups: Vec<&GroupSummary> = before.by_phase.iter().chain(&before.by_speed).collect();
+    let labels: Vec<String> =
+        groups.iter().map(|g| g.group.replace("peak lateral acceleration", "peak ay").replace("steering ", "")).collect();
+    // Phases at 0.., speeds after a one-slot gap.
+    let xs: Vec<f64> = (0..groups.len()).map(|i| i as f64 + if i >= before.by_phase.len() { 1.0 } else { 0.0 }).collect();
+    let find = |rep: &ResidualReport, name: &str| rep.by_phase.iter().chain(&rep.by_speed).find(|g| g.group == name).cloned();
+    let w = ui.available_width().max(300.0);
+    ui.label(
+        RichText::new(if after.is_some() {
+            "RMS of the residual by manoeuvre phase and by speed: grey the base model, orange with the effect"
+        } else {
+            "RMS of the residual by manoeuvre phase and by speed"
+        })
+        .weak(),
+    );
+    ui.vertical(|ui| {
+        for (title, pick) in [
+            ("ay RMS (g)", (|g: &GroupSummary| Some(g.lat_acc_rms_g)) as fn(&GroupSummary) -> Option<f64>),
+            ("Td RMS (Nm)", |g: &GroupSummary| g.torque_rms_nm),
+        ] {
+            let bars = |rep: Option<&ResidualReport>, shift: f64, colour: Color32, name: &str| {
+                let b: Vec<Bar> = groups
+                    .iter()
+                    .zip(&xs)
+                    .filter_map(|(g, &x)| {
+                        let g = match rep {
+                            Some(r) => find(r, &g.group)?,
+                            None => (*g).clone(),
+                        };
+                        Some(Bar::new(x + shift, pick(&g)?).width(0.38).fill(colour).name(&g.group))
+                    })
+                    .collect();
+                BarChart::new(name.to_string(), b).color(colour)
+            };
+            let top = groups.iter().filter_map(|g| pick(g)).fold(0.0, f64::max);
+            let (labels, marks, at) = (labels.clone(), xs.clone(), xs.clone());
+            // Group names need less room than the default 60 points between x labels.
+            let x_axis = egui_plot::AxisHints::new_x()
+                .label_spacing(30.0..=40.0)
+                .formatter(move |m, _| at.iter().position(|&x| (x - m.value).abs() < 1e-6).map(|i| labels[i].clone()).unwrap_or_default());
+            Plot::new(("diagnose_groups", title))
+                .allow_scroll(false)
+                .height(115.0)
+                .width(w)
+                .custom_x_axes(vec![x_axis])
+                .y_axis_label(title)
+                .include_y(0.0)
+                .include_y(1.15 * top)
+                .include_x(-0.6)
+                .include_x(xs.last().copied().unwrap_or(0.0) + 0.6)
+                .allow_drag(false)
+                .allow_zoom(false)
+                .show_grid([false, true])
+                // One mark per group, labelled with its name.
+                .x_grid_spacer(move |_| marks.iter().map(|&x| egui_plot::GridMark { value: x, step_size: 1.0 }).collect())
+                .show(ui, |p| {
+                    let shift = if after.is_some() { -0.2 } else { 0.0 };
+                    p.bar_chart(bars(None, shift, plots::FIT, "base model"));
+                    if let Some(a) = after {
+                        p.bar_chart(bars(Some(a), 0.2, plots::SIMULATED, "with the effect"));
+                    }
+                });
+        }
+    });
+    egui::CollapsingHeader::new("residual by phase and speed (numbers)").id_salt("diagnose_groups_table").show(ui, |ui| {
+        egui::Grid::new("diagnose_groups").striped(true).spacing([14.0, 2.0]).show(ui, |ui| {
+            for h in ["group", "ay RMS (g)", "ay mean (g)", "Td RMS (Nm)", "Td mean (Nm)"] {
+                ui.strong(h);
+            }
+            ui.end_row();
+            for (kind, groups) in [("phase", &before.by_phase), ("speed", &before.by_speed)] {
+                for g in groups.iter() {
+                    ui.label(format!("{kind}: {}", g.group));
+                    ui.label(format!("{:.4}", g.lat_acc_rms_g));
+                    ui.label(format!("{:+.4}", g.lat_acc_mean_g));
+                    ui.label(plots::fmt_opt(g.torque_rms_nm, 3, ""));
+                    ui.label(plots::fmt_opt(g.torque_mean_nm, 3, ""));
+                    ui.end_row();
+                }
+            }
+        });
+    });
+}
+
+/// The filtered RMS of ay and Td per fit iteration, with the measurement floor when known.
+pub(super) fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>) {
+    let ay: Vec<[f64; 2]> = its.iter().map(|i| [i.iteration as f64, i.rms_lat_acc_g]).collect();
+    let td: Vec<[f64; 2]> = its.iter().filter_map(|i| Some([i.iteration as f64, i.rms_torque_nm?])).collect();
+    ui.horizontal(|ui| {
+        let w = (ui.available_width() / 2.0 - 8.0).max(150.0);
+        for (name, axis, pts, colour, floor) in [
+            ("ay RMS", "ay RMS (g)", ay, plots::RECORDED, floor.map(|f| f.lat_acc_g)),
+            ("Td RMS", "Td RMS (Nm)", td, plots::SIMULATED, floor.and_then(|f| f.torque_nm)),
+        ] {
+            if pts.is_empty() {
+                continue;
+            }
+            plots::nice_y(Plot::new((id, name)))
+                .allow_scroll(false)
+                .height(120.0)
+                .width(w)
+                .x_axis_label("iteration")
+                .y_axis_label(axis)
+                .include_y(0.0)
+                .legend(plots::legend())
+                .show(ui, |p| {
+                    p.line(line(name, pts.into(), colour));
+                    if let Some(v) = floor {
+                        p.hline(
+                            egui_plot::HLine::new("measurement floor", v).color(plots::FIT).style(egui_plot::LineStyle::dashed_loose()),
+                        );
+                    }
+                });
+        }
+    });
+}

@@ -1,0 +1,263 @@
+//! Files in and out of the window driven headless: recordings (malformed, logger CSVs through
+//! the mapping dialog, dropped folders, the shipped logger example), presets, and the session.
+#![cfg(feature = "gui")]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use common::{demo_app, empty_app, harness, settle, shows, type_path, write_run};
+use egui_kittest::kittest::Queryable;
+use steertune::app::egui;
+use steertune::app::{App, AppConfig, View};
+use steertune::model::{Params, P};
+use steertune::preset::Preset;
+use steertune::sim::{self, Course, SimConfig};
+
+#[test]
+fn a_malformed_file_shows_one_sentence_and_the_rest_still_load() {
+    let dir = tempfile::tempdir().unwrap();
+    write_run(dir.path(), "good.csv", 50.0, 35.0, true);
+    let mut bad = String::from(
+        "# steertune-recording: 1\n# car: test car\n# cone_distance_m: 35\ntime_s,speed_kmh,steer_angle_deg,steer_torque_nm,lat_acc_g\n",
+    );
+    for i in 0..20 {
+        bad.push_str(&format!("{:.2},50,1.0,0.5,0.01\n", i as f64 * 0.01));
+    }
+    bad.push_str("0.20,50,abc,0.5,0.01\n");
+    std::fs::write(dir.path().join("bad.csv"), bad).unwrap();
+
+    let mut h = harness(empty_app());
+    settle(&mut h);
+    type_path(&mut h, "Open recordings…", "Open path", dir.path());
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.runs.runs.len(), 1, "the good file loaded");
+    assert_eq!(app.problems.len(), 1, "{:?}", app.problems);
+    let p = &app.problems[0];
+    assert!(p.contains("bad.csv") && p.contains("line 25"), "names file and line: {p}");
+    assert!(!p.trim_end_matches('.').contains(". "), "one sentence: {p}");
+    assert!(h.query_all_by_label_contains("bad.csv").next().is_some(), "the sentence is on screen");
+}
+
+#[test]
+fn a_preset_saves_atomically_and_loads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("my-car.json");
+    let mut h = demo_app();
+    h.get_by_label("assist_gain").set_value_accesskit(12.5);
+    settle(&mut h);
+    assert_eq!(h.state().params[P::AssistGain], 12.5);
+    assert!(h.query_by_label_contains("(modified)").is_some());
+    type_path(&mut h, "Save as…", "Save to path", &path);
+    settle(&mut h);
+    let (saved, _) = Preset::load(&path).unwrap();
+    assert_eq!(saved.name, "my-car");
+    assert_eq!(saved.params[P::AssistGain], 12.5);
+    for key in ["date", "based_on", "changed_parameters", "source_runs", "fitted"] {
+        assert!(saved.provenance.contains_key(key), "provenance has {key}: {:?}", saved.provenance);
+    }
+    assert!(saved.provenance["changed_parameters"].get("assist_gain").is_some());
+    assert_eq!(h.state().base.preset.name, "my-car", "save as makes it the current preset");
+    assert!(std::fs::read_dir(dir.path()).unwrap().count() == 1, "no temporary file left behind");
+
+    // Flat table export.
+    let table = dir.path().join("table.csv");
+    h.get_by_label("Export").click();
+    h.step();
+    h.step();
+    type_path(&mut h, "Flat parameter table (CSV)…", "Export to path", &table);
+    settle(&mut h);
+    let text = std::fs::read_to_string(&table).unwrap();
+    assert!(text.starts_with("parameter,symbol,value,unit") && text.contains("assist_gain,Tgain,12.5"), "{text}");
+
+    // Back to nominal, then open the saved preset.
+    h.get_by_label("Presets").click();
+    h.step();
+    h.step();
+    h.get_by_label("paper-nominal").click();
+    settle(&mut h);
+    assert_eq!(h.state().params[P::AssistGain], 9.0);
+    h.get_by_label("Presets").click();
+    h.step();
+    h.step();
+    type_path(&mut h, "Open preset file…", "Open path", &path);
+    settle(&mut h);
+    assert_eq!(h.state().params[P::AssistGain], 12.5);
+    assert_eq!(h.state().base.preset.name, "my-car");
+}
+
+#[test]
+fn a_logger_csv_goes_through_the_mapping_dialog_which_remembers_the_layout() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = sim::simulate_course(&Params::nominal(), &Course::paper(35.0), 40.0 / 3.6, &SimConfig::default()).unwrap();
+    let write = |name: &str| {
+        let mut s = String::from("Zeit;Geschw;Lenkwinkel;QuerBeschl\ns;km/h;deg;m/s2\n");
+        for i in 0..run.t.len() {
+            // Angle logged positive to the right: the dialog must invert it.
+            s.push_str(&format!("{:.3};{:.2};{:.3};{:.4}\n", run.t[i], run.speed_mps * 3.6, -run.theta[i].to_degrees(), run.lat_acc[i]));
+        }
+        let p = dir.path().join(name);
+        std::fs::write(&p, s).unwrap();
+        p
+    };
+    let first = write("log1.csv");
+    let mut cfg = AppConfig::headless(None);
+    cfg.files = vec![first];
+    let mut h = harness(App::new(cfg));
+    settle(&mut h);
+    assert_eq!(h.state().mapping_queue.len(), 1, "asks for a mapping");
+    assert!(h.query_by_label("Column mapping").is_some());
+    // Time, speed, angle and lateral acceleration are guessed in column order; invert the angle.
+    let invert = h.get_all_by_label("invert").nth(2).expect("angle row");
+    invert.click();
+    h.step();
+    h.get_by_label("Load").click();
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.mapping_queue.is_empty());
+    assert_eq!(app.runs.runs.len(), 1);
+    let m = app.runs.runs[0].metrics.as_ref().unwrap();
+    assert!(m.steering_sensitivity_g_per_100deg > 0.0, "inverted angle gives a positive sensitivity");
+    assert_eq!(app.mappings.len(), 1, "the mapping is remembered for the layout");
+    // A second file of the same layout loads without asking.
+    let second = write("log2.csv");
+    h.state_mut().load_paths(&[second]);
+    settle(&mut h);
+    assert!(h.state().mapping_queue.is_empty());
+    assert_eq!(h.state().runs.runs.len(), 2);
+}
+
+#[test]
+fn the_session_is_restored_on_the_next_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("session.json");
+    let mut h = harness(App::new(AppConfig::headless(Some(session.clone()))));
+    settle(&mut h);
+    h.get_by_label(View::Loops.label()).click();
+    h.get_by_label("mass").set_value_accesskit(1555.0);
+    settle(&mut h);
+    let hidden = h.state().runs.runs[3].path.clone();
+    let id = h.state().runs.runs[3].id;
+    h.state_mut().runs.get_mut(id).unwrap().hidden = true;
+    h.state_mut().autosave(true);
+    drop(h);
+    assert!(session.is_file());
+
+    let mut h = harness(App::new(AppConfig::headless(Some(session))));
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.view, View::Loops);
+    assert_eq!(app.params[P::Mass], 1555.0);
+    assert_eq!(app.runs.runs.len(), 40);
+    assert!(app.runs.by_path(&hidden).unwrap().hidden);
+}
+
+/// A file dropped on the window, as the windowing backend would hand it over.
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+#[test]
+fn dropping_a_folder_loads_its_runs_grouped_by_cone_distance() {
+    let dir = tempfile::tempdir().unwrap();
+    let sub = dir.path().join("car");
+    std::fs::create_dir(&sub).unwrap();
+    write_run(&sub, "b35_v30.csv", 30.0, 35.0, true);
+    write_run(&sub, "b55_v30.csv", 30.0, 55.0, true);
+    std::fs::write(sub.join("notes.md"), "not a recording").unwrap();
+    let mut h = harness(empty_app());
+    settle(&mut h);
+    h.input_mut().dropped_files.push(std::sync::Arc::new(Dropped(dir.path().to_path_buf())));
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.runs.runs.len(), 2, "{:?}", app.problems);
+    assert!(app.problems.is_empty(), "{:?}", app.problems);
+    let groups = app.runs.groups();
+    assert_eq!(groups.len(), 1);
+    assert_eq!(groups[0].cones.iter().map(|c| c.cone_distance).collect::<Vec<_>>(), vec![Some(35.0), Some(55.0)]);
+    assert!(h.query_by_label("b = 35 m").is_some() && h.query_by_label("b = 55 m").is_some());
+}
+
+#[test]
+fn the_shipped_logger_example_maps_itself_without_torque() {
+    // Semicolons, a units row in ms, m/s, rad, m/s2, and an angle whose name says positive is to
+    // the right: the proposal is sure of every channel, so no dialog asks.
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/examples/logger-no-torque.csv");
+    let mut cfg = AppConfig::headless(None);
+    cfg.files = vec![example];
+    let mut h = harness(App::new(cfg));
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.mapping_queue.is_empty(), "nothing stays ambiguous");
+    assert_eq!(app.runs.runs.len(), 1, "{:?}", app.problems);
+    let m = app.runs.runs[0].metrics.as_ref().unwrap();
+    assert!(m.torque_gradient_nm_per_g.is_none());
+    assert!((m.mean_speed_kmh - 50.0).abs() < 3.0, "units from the file's units row: {}", m.mean_speed_kmh);
+    // Positive only if the right-positive angle was inverted.
+    assert!(m.steering_sensitivity_g_per_100deg > 0.5, "{}", m.steering_sensitivity_g_per_100deg);
+    assert!(h.query_all_by_label_contains("no torque channel").next().is_some());
+}
+
+/// A logger CSV in a layout no mapping is remembered for (the mapping dialog asks for it).
+fn write_logger_csv(dir: &Path, name: &str) -> PathBuf {
+    let run = sim::simulate_course(&Params::nominal(), &Course::paper(35.0), 40.0 / 3.6, &SimConfig::default()).unwrap();
+    let mut s = String::from("Zeit;Geschw;Lenkwinkel;QuerBeschl\ns;km/h;deg;m/s2\n");
+    for i in 0..run.t.len() {
+        s.push_str(&format!("{:.3};{:.2};{:.3};{:.4}\n", run.t[i], run.speed_mps * 3.6, run.theta[i].to_degrees(), run.lat_acc[i]));
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+/// A session written by another version names a parameter this one does not have: the known
+/// values are restored and the status bar names the ignored one and the session file.
+#[test]
+fn unknown_parameter_names_in_a_saved_session_are_named_not_dropped_silently() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("session.json");
+    let text = r#"{"version":1,"runs":[],"preset":"paper-nominal","params":{"mass":1555.0,"tyre_wear_factor":0.3},"view":"Loops","selected":null,"mappings":{}}"#;
+    std::fs::write(&session, text).unwrap();
+    let mut h = harness(App::new(AppConfig::headless(Some(session.clone()))));
+    settle(&mut h);
+    let app = h.state();
+    assert_eq!(app.params[P::Mass], 1555.0, "the known value is restored");
+    assert_eq!(app.view, View::Loops);
+    let said: Vec<&str> = app.notices.iter().map(|n| n.text.as_str()).collect();
+    let notice = said.iter().find(|t| t.contains("tyre_wear_factor")).unwrap_or_else(|| panic!("the ignored name is reported: {said:?}"));
+    assert!(notice.contains(&session.display().to_string()), "names the session file: {notice}");
+    assert!(!notice.contains("mass"), "only the unknown name is listed: {notice}");
+    assert!(shows(&h, "tyre_wear_factor"), "the notice is on screen");
+}
+
+/// While the mapping dialog waits for the user, parameter edits still reach the session file.
+#[test]
+fn the_session_is_saved_while_a_mapping_dialog_is_open() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("session.json");
+    let mut cfg = AppConfig::headless(Some(session.clone()));
+    cfg.files = vec![write_logger_csv(dir.path(), "log1.csv")];
+    let mut h = harness(App::new(cfg));
+    settle(&mut h);
+    assert_eq!(h.state().mapping_queue.len(), 1, "the dialog is open");
+    h.get_by_label("mass").set_value_accesskit(1555.0);
+    // Autosave runs at most once a second.
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(1500) {
+        h.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(h.state().mapping_queue.len(), 1, "the dialog is still open");
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&session).expect("a session was written")).unwrap();
+    assert_eq!(saved["params"]["mass"].as_f64(), Some(1555.0), "the edit is in the session file");
+}
