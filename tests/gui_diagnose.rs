@@ -120,6 +120,7 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
 fn a_car_with_nothing_missing_gets_no_effect_promoted() {
     let mut h = demo_app();
     start_diagnosis(&mut h, "demo-small-970");
+    h.step();
     // The bar says which phase runs: the base fit first, never "0 / 0".
     assert!(shows(&h, "base fit"), "the bar names the base fit");
     assert!(!shows(&h, "0 / 0"));

@@ -32,6 +32,7 @@ fn the_sensitivity_sweep_runs_in_the_background_and_fills_the_heatmap() {
     // The window keeps drawing while it runs: a progress bar with done / total, the total being
     // the grid's runs: (1 nominal + 3 parameters x 6 levels) x 2 speeds x 1 cone distance.
     let total = (1 + 3 * 6) * 2;
+    h.step();
     let bar = labels_containing(&h, " / ").into_iter().find(|l| l.ends_with(" runs")).expect("a progress bar");
     assert!(bar.ends_with(&format!(" / {total} runs")), "{bar}");
     settle(&mut h);

@@ -281,12 +281,11 @@ impl Jobs {
         match &self.course_down {
             None => self.course.post(r),
             Some(e) => {
-                let err = || Err(e.clone());
                 let reply = CourseReply {
                     gen: r.gen,
-                    curves: err(),
-                    comparison: (!r.car_runs.is_empty()).then(err),
-                    course: r.course.map(|_| err()),
+                    curves: Err(e.clone()),
+                    comparison: (!r.car_runs.is_empty()).then(|| Err(e.clone())),
+                    course: r.course.map(|_| Err(e.clone())),
                     elapsed_ms: 0.0,
                 };
                 let _ = self.tx.send(Reply::Course(Box::new(reply)));

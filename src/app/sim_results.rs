@@ -42,7 +42,6 @@ impl SimResults {
     pub fn course_updating(&self) -> bool {
         self.course_done < self.course_posted
     }
-}
 
     /// Take a replay reply unless a newer one is already in.
     pub(super) fn take_replay(&mut self, r: ReplayReply) {
