@@ -5,17 +5,15 @@
 
 mod common;
 
-use egui_kittest::kittest::Queryable;
 use common::{empty_app, harness_sized, settle};
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::analysis::events::Thresholds;
 use steertune::analysis::segments::analyse;
-use steertune::app::egui;
-use steertune::app::{App, AppConfig, View};
+use steertune::app::{App, View};
 use steertune::data;
 use steertune::model::Params;
 use steertune::synth::drive::{generate_drive, DriveConfig};
-
 
 #[test]
 fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {

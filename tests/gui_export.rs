@@ -7,14 +7,12 @@ mod common;
 
 use std::path::Path;
 
-use egui_kittest::kittest::Queryable;
 use common::{harness_sized, settle};
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::app::egui;
 use steertune::app::views::metrics_speed::ALL_CARS;
 use steertune::app::{App, AppConfig, View};
-
-
 
 /// Right-click inside the plot under the label `title`, pick `entry`, type `path` in the path bar
 /// (native dialogs are off headless).

@@ -7,8 +7,8 @@ mod common;
 
 use std::io::Read;
 
-use egui_kittest::kittest::Queryable;
 use common::{harness, settle};
+use egui_kittest::kittest::Queryable;
 use steertune::app::egui;
 use steertune::app::{App, AppConfig};
 use steertune::model::P;

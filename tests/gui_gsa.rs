@@ -5,18 +5,13 @@
 
 mod common;
 
-use std::time::{Duration, Instant};
-
-use egui_kittest::kittest::Queryable;
 use common::{harness, settle};
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::analysis::gsa::study::Indices;
-use steertune::app::egui;
 use steertune::app::views::gsa::interval_text;
 use steertune::app::{App, AppConfig, View};
 use steertune::model::P;
-
-
 
 fn gsa_view() -> Harness<'static, App> {
     let mut h = harness(App::new(AppConfig::headless(None)));

@@ -6,18 +6,15 @@
 mod common;
 
 use std::path::Path;
-use std::time::{Duration, Instant};
 
-use egui_kittest::kittest::Queryable;
 use common::{empty_app, harness_sized, settle};
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
-use steertune::app::egui;
-use steertune::app::{App, AppConfig};
+use steertune::app::App;
 
 fn harness() -> Harness<'static, App> {
     harness_sized(empty_app(), 1500.0, 1400.0)
 }
-
 
 /// Correlation of lateral acceleration with speed × yaw rate: positive when the signs agree.
 fn ay_vs_vr(rec: &steertune::data::Recording) -> f64 {

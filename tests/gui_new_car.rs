@@ -4,10 +4,9 @@
 
 mod common;
 
-use egui_kittest::kittest::Queryable;
 use common::{empty_app, harness};
-use steertune::app::egui;
-use steertune::app::{App, AppConfig};
+use egui_kittest::kittest::Queryable;
+
 use steertune::model::derived::derive;
 use steertune::model::P;
 

@@ -7,7 +7,7 @@ mod common;
 use std::path::Path;
 use std::time::Instant;
 
-use common::{demo_app, settle};
+use common::{demo_app, settle, type_path};
 use egui_kittest::kittest::Queryable;
 use steertune::app::View;
 use steertune::model::P;

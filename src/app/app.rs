@@ -14,7 +14,6 @@ use super::demo;
 use super::dialogs::{Dialogs, Purpose};
 use super::frame_stats::FrameStats;
 use super::jobs::{Jobs, Reply, RunSim, Spawner, Threads};
-use super::sim_results::SimResults;
 use super::loading::{self, LoadItem, LoadOutcome};
 use super::mapping::{self, MappingDialog};
 use super::params_panel::{self, History};
@@ -22,6 +21,7 @@ use super::presets::{self, PresetSource};
 use super::runs::{LoadedRun, RunId, RunSet};
 use super::runs_panel;
 use super::session::{RunState, Session};
+use super::sim_results::SimResults;
 use super::views::{self, View};
 
 /// How the window starts.

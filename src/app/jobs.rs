@@ -212,46 +212,48 @@ impl Jobs {
         let (p1, p2) = (pool.clone(), pool);
         let replay_down = {
             let (slot, tx, waker) = (replay.clone(), tx.clone(), waker.clone());
-            spawner.spawn("steertune-replay", "the replay worker", move || {
-                while let Some(req) = slot.take() {
-                    let t0 = Instant::now();
-                    let (first, rest) = req.runs.split_at(req.runs.len().min(1));
-                    let early = ReplayReply {
-                        gen: req.gen,
-                        runs: in_pool(&p1, || replay_all(&req.params, first)),
-                        complete: rest.is_empty(),
-                        elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
-                    };
-                    let complete = early.complete;
-                    if tx.send(Reply::Replay(early)).is_err() {
-                        return;
-                    }
-                    wake(&waker);
-                    // A newer request makes the other runs' replays stale: skip them.
-                    if complete || slot.has_waiting() {
-                        continue;
-                    }
-                    let runs = in_pool(&p1, || replay_all(&req.params, rest));
-                    if tx
-                        .send(Reply::Replay(ReplayReply {
+            spawner
+                .spawn("steertune-replay", "the replay worker", move || {
+                    while let Some(req) = slot.take() {
+                        let t0 = Instant::now();
+                        let (first, rest) = req.runs.split_at(req.runs.len().min(1));
+                        let early = ReplayReply {
                             gen: req.gen,
-                            runs,
-                            complete: true,
+                            runs: in_pool(&p1, || replay_all(&req.params, first)),
+                            complete: rest.is_empty(),
                             elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
-                        }))
-                        .is_err()
-                    {
-                        return;
+                        };
+                        let complete = early.complete;
+                        if tx.send(Reply::Replay(early)).is_err() {
+                            return;
+                        }
+                        wake(&waker);
+                        // A newer request makes the other runs' replays stale: skip them.
+                        if complete || slot.has_waiting() {
+                            continue;
+                        }
+                        let runs = in_pool(&p1, || replay_all(&req.params, rest));
+                        if tx
+                            .send(Reply::Replay(ReplayReply {
+                                gen: req.gen,
+                                runs,
+                                complete: true,
+                                elapsed_ms: t0.elapsed().as_secs_f64() * 1e3,
+                            }))
+                            .is_err()
+                        {
+                            return;
+                        }
+                        wake(&waker);
                     }
-                    wake(&waker);
-                }
-            })
-            .err()
+                })
+                .err()
         };
-        let course_down = spawn_worker(&spawner, "steertune-course", "the closed-loop worker", course.clone(), tx, waker.clone(), move |r| {
-            Reply::Course(Box::new(in_pool(&p2, || run_course(r))))
-        })
-        .err();
+        let course_down =
+            spawn_worker(&spawner, "steertune-course", "the closed-loop worker", course.clone(), tx, waker.clone(), move |r| {
+                Reply::Course(Box::new(in_pool(&p2, || run_course(r))))
+            })
+            .err();
         Jobs { replay, course, replies: rx, waker, spawner, tx: tx_self, replay_down, course_down }
     }
 

@@ -30,28 +30,28 @@ mod jobs;
 mod loading;
 mod mapping;
 mod new_car;
+mod param_picker;
 mod params_panel;
 mod plots;
 mod presets;
 mod runs;
 mod runs_panel;
 mod session;
-mod param_picker;
-mod sim_results;
 mod signal_picker;
+mod sim_results;
 mod toolbar;
 pub mod views;
 
 use std::path::PathBuf;
 
 pub use app::{App, AppConfig};
+pub use demo::demo_dir;
 pub use frame_stats::FrameStats;
 pub use jobs::Spawner;
-pub use sim_results::SimResults;
-pub use demo::demo_dir;
 pub use runs::{LoadedRun, RunId};
 pub use session::{Session, SignalChoice};
 pub use signal_picker::SignalPicker;
+pub use sim_results::SimResults;
 pub use views::View;
 
 /// The egui version the window uses (for headless tests driving it).

@@ -68,8 +68,6 @@ pub fn fmt_opt(v: Option<f64>, decimals: usize, unit: &str) -> String {
     }
 }
 
-/// Indices of the `n` largest |r|, at least `min_gap` apart in `x` (the library's definition).
-
 /// The crosses that mark the largest misfits, in every view alike.
 pub fn misfit_marks(pts: Vec<[f64; 2]>) -> Points<'static> {
     Points::new("largest misfit", pts).shape(egui_plot::MarkerShape::Cross).radius(7.0).color(ERROR)

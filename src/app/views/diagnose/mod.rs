@@ -132,7 +132,8 @@ fn verdict(ui: &mut egui::Ui, d: &Diagnosis) {
 fn run_picker(ui: &mut egui::Ui, s: &State, f: &Found, out: &mut Vec<Action>) {
     ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new("Run").strong());
-        let name = |k: usize| f.data.runs.get(k).map_or(String::new(), |r| format!("{} ({:.0} km/h)", plots::short(&r.source), r.speed_kmh()));
+        let name =
+            |k: usize| f.data.runs.get(k).map_or(String::new(), |r| format!("{} ({:.0} km/h)", plots::short(&r.source), r.speed_kmh()));
         egui::ComboBox::from_id_salt("diagnose_run").selected_text(name(s.run)).width(240.0).show_ui(ui, |ui| {
             for k in 0..f.data.runs.len() {
                 if ui.selectable_label(s.run == k, name(k)).clicked() {

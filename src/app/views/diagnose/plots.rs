@@ -26,7 +26,9 @@ pub(super) fn short(src: &str) -> String {
 /// time and the torque loop, with the largest misfits of the base model marked.
 pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
     let k = s.run;
-    let (Some(rec), Some(base), Some(run)) = (f.gap.recorded.get(k), f.gap.base.get(k), f.diagnosis.baseline_residual.runs.get(k)) else { return };
+    let (Some(rec), Some(base), Some(run)) = (f.gap.recorded.get(k), f.gap.base.get(k), f.diagnosis.baseline_residual.runs.get(k)) else {
+        return;
+    };
     // The model with the effect: the finished fit, else the running fit's latest iteration.
     let live = s.live_traces(k);
     let (with, label): (Option<Traces>, String) = match (&s.added, live) {
