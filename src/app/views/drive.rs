@@ -21,11 +21,13 @@ use super::super::plots;
 use super::super::runs::{LoadedRun, RunId};
 use super::super::App;
 
+/// (run, its path, its recording, the analysis) of the drive on show.
+pub type Shown = (RunId, PathBuf, Arc<Recording>, Result<Arc<DriveAnalysis>, String>);
+
 /// The analysed drive and the job analysing the next one.
 #[derive(Default)]
 pub struct State {
-    /// (run, its recording, the analysis) of the drive on show.
-    pub shown: Option<(RunId, PathBuf, Arc<Recording>, Result<Arc<DriveAnalysis>, String>)>,
+    pub shown: Option<Shown>,
     task: Option<(RunId, PathBuf, Arc<Recording>, Task<DriveAnalysis>)>,
     /// Reused by every line's decimation.
     buf: Vec<[f64; 2]>,
