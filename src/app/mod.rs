@@ -14,7 +14,10 @@
 //! ```
 //!
 //! Views are a [`View`] enum with one file each in `views/`; the guided sensitivity, tuning and
-//! diagnosis views plug in as more variants.
+//! diagnosis views plug in as more variants. A guided flow keeps its state and jobs in its own
+//! `State` (a field of [`App`]); the diagnose view draws from it and returns actions that its
+//! `state::apply` carries out (`views/diagnose/`). Every background thread starts through one
+//! [`Spawner`], so a thread the system refuses becomes the job's error.
 
 // `app::app` holds the `App` struct itself; the module is the window as a whole.
 #[allow(clippy::module_inception)]
@@ -22,10 +25,12 @@ mod app;
 mod demo;
 mod dialogs;
 mod export;
+mod frame_stats;
 mod jobs;
 mod loading;
 mod mapping;
 mod new_car;
+mod param_picker;
 mod params_panel;
 mod plots;
 mod presets;
@@ -33,6 +38,7 @@ mod runs;
 mod runs_panel;
 mod session;
 mod signal_picker;
+mod sim_results;
 mod toolbar;
 pub mod views;
 
@@ -40,9 +46,12 @@ use std::path::PathBuf;
 
 pub use app::{App, AppConfig};
 pub use demo::demo_dir;
+pub use frame_stats::FrameStats;
+pub use jobs::Spawner;
 pub use runs::{LoadedRun, RunId};
 pub use session::{Session, SignalChoice};
 pub use signal_picker::SignalPicker;
+pub use sim_results::SimResults;
 pub use views::View;
 
 /// The egui version the window uses (for headless tests driving it).
