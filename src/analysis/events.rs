@@ -21,6 +21,7 @@ use crate::data::Recording;
 use crate::metrics::METRIC_FILTER_HZ;
 use crate::model::G;
 use crate::signal::{butterworth, resample};
+use crate::stats::{filtered_noise_gain, white_noise_level};
 
 /// Speed floor, km/h: below it the single-track model's slip angles (vy / vx) become singular and
 /// the paper's own slowest runs (3 km/h) were left out of its fits (docs/MODEL.md §4).
@@ -280,7 +281,12 @@ impl Grid {
         let ax_raw = LONG_ACC_CHANNELS.iter().find_map(|n| rec.extra.iter().find(|(k, _)| k == n).map(|(_, v)| v.as_slice()));
         let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
         let uniform = resample::is_uniform(&rec.time_s, 1e-3);
-        let t = if uniform { rec.time_s.clone() } else { resample::uniform_grid(rec.time_s[0], rec.time_s[rec.len() - 1], dt) };
+        let t = if uniform {
+            rec.time_s.clone()
+        } else {
+            resample::uniform_grid_checked(rec.time_s[0], rec.time_s[rec.len() - 1], dt)
+                .map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?
+        };
         let on = |x: &[f64]| if uniform { x.to_vec() } else { resample::interp_linear_many(&rec.time_s, x, &t) };
         let fs = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
         Ok(Grid {
@@ -304,20 +310,6 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     let mid = v.len() / 2;
     let (_, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
     Some(*m)
-}
-
-/// Std of white noise of unit variance after `filtfilt` at `fc` (the root sum of squares of the
-/// zero-phase filter's impulse response).
-fn filtered_noise_gain(fs: f64, fc: f64) -> f64 {
-    let n = (20.0 * fs / fc) as usize + 64;
-    let mut imp = vec![0.0; n];
-    imp[n / 2] = 1.0;
-    butterworth::lowpass_zero_phase(&imp, fs, fc).map_or(1.0, |h| h.iter().map(|x| x * x).sum::<f64>().sqrt())
-}
-
-/// White-noise std from second differences (median absolute value / 0.6745 / sqrt 6).
-fn white_noise_std(x: &[f64]) -> f64 {
-    median(x.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect()).map_or(0.0, |m| m / 0.6745 / 6f64.sqrt())
 }
 
 /// Find the manoeuvres of a recording.
@@ -358,7 +350,7 @@ pub fn find_events(rec: &Recording, th: &Thresholds) -> Result<DriveEvents, Stri
         }
     }
 
-    let noise_g = white_noise_std(&g.ay) * filtered_noise_gain(g.fs, METRIC_FILTER_HZ) / G;
+    let noise_g = white_noise_level(&[&g.ay]).unwrap_or(0.0) * filtered_noise_gain(g.fs, METRIC_FILTER_HZ) / G;
     let gaps = gap_list(&rec.time_s, th.max_gap_s);
     let yaw0 = g.yaw.as_ref().map(|y| median(y.iter().zip(&quiet).filter(|(_, &q)| q).map(|(v, _)| *v).collect()).unwrap_or(0.0));
     let ctx = Ctx { g: &g, theta_f: &theta_f, ay_f: &ay_f, ax: &ax, theta0, ay0, yaw0, noise_g, gaps: &gaps, th };
@@ -641,15 +633,5 @@ mod tests {
     fn bad_thresholds_are_refused_by_name() {
         let th = Thresholds { max_long_acc_mps2: -1.0, ..Thresholds::default() };
         assert!(th.validate().unwrap_err().contains("max_long_acc_mps2"));
-    }
-
-    #[test]
-    fn filtered_noise_gain_matches_the_filter_bandwidth() {
-        // filtfilt of the 2nd-order Butterworth has the power response 1 / (1 + (f/fc)^4)^2, whose
-        // integral over f is fc (3/4) (pi / (2 sqrt 2)) = 0.833 fc; white noise spread over
-        // [0, fs/2] keeps the share 0.833 fc / (fs/2) of its variance.
-        let want = (0.75 * std::f64::consts::PI / (2.0 * 2f64.sqrt()) * 2.0 / 50.0f64).sqrt();
-        let got = filtered_noise_gain(100.0, 2.0);
-        assert!((got - want).abs() / want < 0.02, "{got} vs {want}");
     }
 }

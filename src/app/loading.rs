@@ -11,6 +11,7 @@ use std::sync::mpsc::{channel, Receiver};
 
 use crate::data::{self, ColumnMapping, FileLayout, LayoutKind};
 
+use super::jobs::Spawner;
 use super::runs::LoadedRun;
 use super::session::{MappedInfo, RunState};
 
@@ -30,6 +31,9 @@ pub struct NeedsMapping {
     pub layout: FileLayout,
     pub guess: Option<ColumnMapping>,
     pub state: RunState,
+    /// Why the file did not load without the dialog (a reader's error, a disputed sign), shown in
+    /// the dialog so the user sees what to change instead of a bare question.
+    pub reason: Option<String>,
 }
 
 /// A CAN log or MDF4 file seen for the first time: what the signal picker needs.
@@ -83,9 +87,16 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>, errors: &mut Vec<String>) {
 }
 
 /// Start loading on a background thread; outcomes arrive on the receiver, then `Done`.
-pub fn spawn(items: Vec<LoadItem>, mappings: BTreeMap<String, ColumnMapping>, wake: impl Fn() + Send + 'static) -> Receiver<LoadOutcome> {
+/// When no thread can be started the receiver gets that sentence as a failure, then `Done`.
+pub fn spawn(
+    items: Vec<LoadItem>,
+    mappings: BTreeMap<String, ColumnMapping>,
+    spawner: &Spawner,
+    wake: impl Fn() + Send + 'static,
+) -> Receiver<LoadOutcome> {
     let (tx, rx) = channel();
-    std::thread::spawn(move || {
+    let on_error = tx.clone();
+    let started = spawner.spawn("steertune-loader", "loading the files", move || {
         use rayon::prelude::*;
         // Files are independent; the replay input and metrics of each take a few ms.
         let outcomes: Vec<LoadOutcome> = items
@@ -106,6 +117,10 @@ pub fn spawn(items: Vec<LoadItem>, mappings: BTreeMap<String, ColumnMapping>, wa
         let _ = tx.send(LoadOutcome::Done);
         wake();
     });
+    if let Err(e) = started {
+        let _ = on_error.send(LoadOutcome::Failed(e));
+        let _ = on_error.send(LoadOutcome::Done);
+    }
     rx
 }
 
@@ -164,7 +179,14 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
         }
         (LayoutKind::Aim, None) => match data::read_aim(&bytes, &source, None) {
             Ok(r) => finish(path, Ok(r), None, &state),
-            Err(_) => LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: data::guess_mapping(&layout), path, bytes, layout, state })),
+            Err(e) => LoadOutcome::NeedsMapping(Box::new(NeedsMapping {
+                guess: data::guess_mapping(&layout),
+                path,
+                bytes,
+                layout,
+                state,
+                reason: Some(e.to_string()),
+            })),
         },
         (LayoutKind::Generic, None) => {
             // Names, units and values decide; only a file whose channels stay ambiguous asks.
@@ -173,8 +195,9 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
                     let info = MappedInfo { layout_key: key.clone(), car: default_car(&path), cone_distance_m: None, cone_offset_m: 3.0 };
                     match data::read_mapped(&bytes, &source, &m) {
                         // A sign the physics disputes stays a question for the user.
-                        Ok(r) if data::plausibility::check(&r.recording).0.iter().any(|w| w.kind == data::plausibility::Kind::Sign) => {
-                            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: Some(m), path, bytes, layout, state }))
+                        Ok(r) if sign_dispute(&r.recording).is_some() => {
+                            let reason = sign_dispute(&r.recording);
+                            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: Some(m), path, bytes, layout, state, reason }))
                         }
                         report => {
                             let report = report.map(|mut r| {
@@ -195,10 +218,18 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
                     bytes,
                     layout,
                     state,
+                    reason: None,
                 })),
             }
         }
     }
+}
+
+/// The plausibility checks' sign warnings, joined, if the physics disputes a channel's sign.
+fn sign_dispute(rec: &data::Recording) -> Option<String> {
+    let w: Vec<String> =
+        data::plausibility::check(rec).0.into_iter().filter(|w| w.kind == data::plausibility::Kind::Sign).map(|w| w.message).collect();
+    (!w.is_empty()).then(|| w.join(" "))
 }
 
 /// The proposal's confidence above which a CSV loads without asking.
@@ -232,7 +263,7 @@ fn finish(path: PathBuf, report: Result<data::LoadReport, data::DataError>, mapp
 
 /// The test conditions a logger file lacks, typed in the mapping dialog.
 pub fn apply_info(rec: &mut data::Recording, info: &MappedInfo) {
-    use crate::data::recording::{META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M};
+    use crate::data::schema::{META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M};
     if !info.car.trim().is_empty() {
         rec.set_meta(META_CAR, info.car.trim());
     }
@@ -245,4 +276,29 @@ pub fn apply_info(rec: &mut data::Recording, info: &MappedInfo) {
 /// A logger file names no car; its folder usually does.
 pub fn default_car(path: &Path) -> String {
     path.parent().and_then(Path::file_name).map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "unknown car".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::logger_tests::AIM;
+
+    /// An AiM export whose channels are recognised but a sample is not a number: the dialog opens
+    /// (the user may pick other columns) and says which line failed, instead of a bare question.
+    #[test]
+    fn an_aim_read_error_reaches_the_mapping_dialog() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("session.csv");
+        std::fs::write(&path, AIM.replace("\"49.85\"", "\"fast\"")).unwrap();
+        let state = RunState { path: path.clone(), ..RunState::default() };
+        let LoadOutcome::NeedsMapping(n) = load_one(state, &BTreeMap::new()) else { panic!("expected the mapping dialog") };
+        let reason = n.reason.clone().expect("a reason");
+        assert!(reason.contains("session.csv") && reason.contains("fast"), "{reason}");
+        let d = super::super::mapping::MappingDialog::for_file(*n, &BTreeMap::new());
+        assert_eq!(d.error.as_deref(), Some(reason.as_str()));
+        // The well-formed export loads without the dialog.
+        std::fs::write(&path, AIM).unwrap();
+        let state = RunState { path, ..RunState::default() };
+        assert!(matches!(load_one(state, &BTreeMap::new()), LoadOutcome::Loaded(_)));
+    }
 }

@@ -7,6 +7,9 @@ use super::course::Course;
 use super::driver::{PreviewDriver, LAG, UPDATE_PERIOD};
 use super::integrator::{rk4_step, MIN_DT};
 use super::{check_state, SimError};
+use crate::data::schema::{
+    META_CAR, META_CONE_DISTANCE_M, META_CONE_OFFSET_M, META_SYNTHETIC, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S,
+};
 use crate::model::{ix, Input, Model, Params, NX};
 
 /// Integration and sampling settings.
@@ -54,10 +57,6 @@ impl CourseRun {
     /// max |Y - Yd| over the whole course, m.
     pub fn max_path_error(&self) -> f64 {
         self.y.iter().zip(&self.y_desired).map(|(y, yd)| (y - yd).abs()).fold(0.0, f64::max)
-    }
-    /// max |Td| over the whole course, Nm.
-    pub fn max_driver_torque(&self) -> f64 {
-        self.torque.iter().map(|v| v.abs()).fold(0.0, f64::max)
     }
     /// max |dtheta/dt|, rad/s.
     pub fn max_steer_rate(&self) -> f64 {
@@ -175,7 +174,10 @@ pub fn simulate_course_with_remnant(
     // 10 ms, so theta' jumps at each decision and the instantaneous theta'' between decisions
     // (-theta'/LAG) misses the jumps; alone it would act as a negative damping. What a torque
     // sensor averaging over one logger sample reads is Js times the mean acceleration over the
-    // sample: the second difference of the sampled angle (jumps included), as in the replay.
+    // sample: the three-point second difference of the sampled angle (jumps included). The replay
+    // differs on purpose (docs/MODEL.md §5.3: central difference of the central difference of the
+    // smoothed angle, five samples): a recorded angle is quantised and noisy, this one is exact,
+    // and the three-point stencil makes the inertia's net work and impulse exact (test below).
     let js = params[crate::model::P::SteeringWheelInertia];
     if js != 0.0 {
         let (th, n) = (&run.theta, run.theta.len());
@@ -199,15 +201,15 @@ impl CourseRun {
         let n = self.len();
         let (w0, w1) = self.window;
         let mut metadata = vec![
-            ("car".to_string(), car.to_string()),
-            ("cone_offset_m".to_string(), course.cone_offset.to_string()),
-            ("cone_distance_m".to_string(), course.cone_distance.to_string()),
-            ("test_speed_kmh".to_string(), format!("{}", (self.speed_mps * 3.6 * 1e6).round() / 1e6)),
-            ("synthetic".to_string(), "true".to_string()),
+            (META_CAR.to_string(), car.to_string()),
+            (META_CONE_OFFSET_M.to_string(), course.cone_offset.to_string()),
+            (META_CONE_DISTANCE_M.to_string(), course.cone_distance.to_string()),
+            (META_TEST_SPEED_KMH.to_string(), format!("{}", (self.speed_mps * 3.6 * 1e6).round() / 1e6)),
+            (META_SYNTHETIC.to_string(), "true".to_string()),
         ];
         if w1 > w0 {
-            metadata.push(("metric_window_start_s".to_string(), self.t[w0].to_string()));
-            metadata.push(("metric_window_end_s".to_string(), self.t[w1 - 1].to_string()));
+            metadata.push((META_WINDOW_START_S.to_string(), self.t[w0].to_string()));
+            metadata.push((META_WINDOW_END_S.to_string(), self.t[w1 - 1].to_string()));
         }
         crate::data::Recording {
             source: format!("simulation of {car}"),
