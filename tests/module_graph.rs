@@ -3,6 +3,10 @@
 //! each other, directly or round a longer loop. A file and its own parent or child modules do not
 //! count (a `mod.rs` declares and re-exports its children, and they use its shared items).
 //!
+//! One pair is one concept in two places and allowed by name: the parameter table
+//! (`model::params`) is assembled at compile time from the effects' declarations
+//! (`model::effects`, the registry), and the effects read parameter sets.
+//!
 //! The paths are read from the source text: `use` trees (braces expanded) and inline paths starting
 //! with `crate::` or `super::`, resolved to the deepest module file they name. Inline test modules
 //! at the end of a file are left out (their `super` is the file itself).
@@ -114,6 +118,11 @@ fn no_two_library_modules_import_each_other() {
     rust_files(&src, &mut files);
     let modules: BTreeMap<Vec<String>, PathBuf> = files.iter().map(|f| (module_of(&src, f), f.clone())).collect();
     let skip = |m: &[String]| m.is_empty() || m[0] == "app" || m[0] == "cli" || m[0] == "main";
+    let allowed = |a: &[String], b: &[String]| {
+        let (a, b) = (a.join("::"), b.join("::"));
+        let pair = ["model::params", "model::effects"];
+        (a == pair[0] && b == pair[1]) || (a == pair[1] && b == pair[0])
+    };
     let mut edges: BTreeMap<Vec<String>, BTreeSet<Vec<String>>> = BTreeMap::new();
     for (m, f) in &modules {
         if skip(m) {
@@ -124,7 +133,7 @@ fn no_two_library_modules_import_each_other() {
             // The deepest module file the path names.
             let Some(target) = (1..=p.len()).rev().map(|n| p[..n].to_vec()).find(|c| modules.contains_key(c)) else { continue };
             let related = target.starts_with(m) || m.starts_with(&target);
-            if !related && !skip(&target) {
+            if !related && !skip(&target) && !allowed(m, &target) {
                 edges.entry(m.clone()).or_default().insert(target);
             }
         }

@@ -39,10 +39,10 @@ mod screen;
 
 use super::fit::{fit, simulate, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, Iteration, Rms, Simulation};
 use super::residual::{self, Phase, ResidualReport};
+use crate::metrics::METRIC_FILTER_HZ;
 use crate::model::effects::evidence::SPEED_BAND_KMH;
 use crate::model::effects::{Evidence, Signal};
 use crate::model::{EffectDef, Params, SteeringMode, EFFECTS, P};
-use crate::metrics::METRIC_FILTER_HZ;
 use crate::sim::integrator::DEFAULT_DT;
 use crate::sim::replay::central_difference;
 use crate::stats::f_survival;
@@ -434,4 +434,3 @@ pub fn evidence(e: &EffectDef, f: &Evidence, fitted: &Params, found: bool) -> (S
     };
     (text + &fitted_note(e, fitted), sig.agrees)
 }
-

@@ -11,6 +11,7 @@
 
 pub mod derived;
 pub mod effects;
+pub mod magic_formula;
 pub mod params;
 pub mod steering;
 pub mod tyre;

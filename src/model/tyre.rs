@@ -8,11 +8,7 @@
 use super::effects::{axle_balance, tyre_saturation};
 use super::params::{Params, G, P};
 
-/// Magic Formula friction coefficient mu(alpha) = D sin(C atan(B alpha)) (eq. 4).
-#[inline]
-pub fn mu(b: f64, c: f64, d: f64, alpha: f64) -> f64 {
-    d * (c * (b * alpha).atan()).sin()
-}
+pub use super::magic_formula::mu;
 
 /// Static front and rear axle loads Ffz = m g lr / L, Frz = m g lf / L (eq. 5), N.
 pub fn axle_loads(p: &Params) -> (f64, f64) {
@@ -68,13 +64,6 @@ impl AxleTyre {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn nominal_mu_at_reference_slip() {
-        // Independent hand calculation: atan(0.69) = 0.60425, x1.7 = 1.02723, sin = 0.85570, x0.9.
-        let m = mu(6.9, 1.7, 0.9, 0.1);
-        assert!((m - 0.77013).abs() < 1e-4, "{m}");
-    }
 
     #[test]
     fn saturation_keeps_the_on_centre_slope_and_falls_off() {

@@ -4,7 +4,7 @@
 
 use super::{EffectDef, Evidence, Signal, Signature, Slot};
 use crate::model::params::{ParamDecl, G, P};
-use crate::model::tyre::mu;
+use crate::model::magic_formula::mu;
 
 const SLOT: usize = Slot::tyre_saturation as usize;
 
