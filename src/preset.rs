@@ -1,4 +1,4 @@
-//! Parameter presets (MODEL.md §14): JSON files with every parameter by its SPEC name, SI units.
+//! Parameter presets (MODEL.md §14): JSON files with every parameter by its name in the parameter table (MODEL.md §2), SI units.
 //!
 //! `{"format": "steertune-preset", "version": 1, "name", "description", "parameters": {name: value},
 //! "effects": {effect: {param: value}}, "provenance": {...}}`. Unknown names are errors; missing
