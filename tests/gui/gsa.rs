@@ -1,11 +1,8 @@
 //! The Global sensitivity view driven headless (egui_kittest): a small Sobol study runs off the
 //! UI thread with a progress bar, its sorted bars carry the indices and intervals the library
 //! computed, the metric can be switched, and a running study can be cancelled.
-#![cfg(feature = "gui")]
 
-mod common;
-
-use common::{harness, settle};
+use crate::common::{harness, settle};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::analysis::gsa::study::Indices;

@@ -1,13 +1,10 @@
 //! The diagnose view driven headless: the hidden effect found, added and fitted down to the
 //! measurement floor; nothing promoted on a car with nothing missing; the progress shown by phase.
-#![cfg(feature = "gui")]
-
-mod common;
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use common::{demo_app, labels_containing, settle, settle_long, shows};
+use crate::common::{demo_app, labels_containing, settle, settle_long, shows};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::analysis::diagnose::Progress;

@@ -1,11 +1,8 @@
 //! The drive overview headless (egui_kittest): a stitched drive loaded as one recording, its
 //! manoeuvres listed from the library's event finder, an event clicked into the selected run with
 //! the library's per-event metrics, and an event ticked out of the comparisons.
-#![cfg(feature = "gui")]
 
-mod common;
-
-use common::{empty_app, harness_sized, settle};
+use crate::common::{empty_app, harness_sized, settle};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::analysis::events::Thresholds;

@@ -1,10 +1,7 @@
 //! The *New car* form: from the Presets menu, a data sheet becomes the current preset, and the
 //! parameters panel shows the derived quantities of whatever is current.
-#![cfg(feature = "gui")]
 
-mod common;
-
-use common::{empty_app, harness};
+use crate::common::{empty_app, harness};
 use egui_kittest::kittest::Queryable;
 
 use steertune::model::derived::derive;

@@ -1,13 +1,10 @@
 //! The plot views and the parameters panel driven headless: every view draws on the demo, a
 //! pointer drag re-simulates and is one undo step, runs without torque or too short to replay say
 //! so, trimming and hiding a run, and a background thread the system refuses.
-#![cfg(feature = "gui")]
-
-mod common;
 
 use std::time::Instant;
 
-use common::{demo_app, harness, settle, shows, write_run};
+use crate::common::{demo_app, harness, settle, shows, write_run};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::app::egui;

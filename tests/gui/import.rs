@@ -1,13 +1,10 @@
 //! Measured data in the window: the RAV4 minute one click away as a measured example, and a CAN
 //! log opened with its DBC going through the signal picker (proposal, the sign warning and its
 //! one-click fix, Load).
-#![cfg(feature = "gui")]
-
-mod common;
 
 use std::path::Path;
 
-use common::{empty_app, harness_sized, settle};
+use crate::common::{empty_app, harness_sized, settle};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::app::App;

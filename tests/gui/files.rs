@@ -1,13 +1,10 @@
 //! Files in and out of the window driven headless: recordings (malformed, logger CSVs through
 //! the mapping dialog, dropped folders, the shipped logger example), presets, and the session.
-#![cfg(feature = "gui")]
-
-mod common;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use common::{demo_app, empty_app, harness, settle, shows, type_path, write_run};
+use crate::common::{demo_app, empty_app, harness, settle, shows, type_path, write_run};
 use egui_kittest::kittest::Queryable;
 use steertune::app::egui;
 use steertune::app::{App, AppConfig, View};

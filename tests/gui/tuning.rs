@@ -1,13 +1,10 @@
 //! The tuning view driven headless: two proposed steps lower the RMS error against the car, and a
 //! cancelled step leaves the history as it was.
-#![cfg(feature = "gui")]
-
-mod common;
 
 use std::path::Path;
 use std::time::Instant;
 
-use common::{demo_app, settle, type_path};
+use crate::common::{demo_app, settle, type_path};
 use egui_kittest::kittest::Queryable;
 use steertune::app::View;
 use steertune::model::P;

@@ -1,7 +1,5 @@
 //! What every GUI test shares: the window driven headless (egui_kittest, no GPU) through the real
-//! `App::show` each frame, and waiting for its background work. Each `tests/gui_*.rs` uses what it
-//! needs of this, so some helpers are unused in some binaries.
-#![allow(dead_code)]
+//! `App::show` each frame, and waiting for its background work.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};

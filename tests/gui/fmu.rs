@@ -1,13 +1,10 @@
 //! *Export → FMU…* in the window, headless (egui_kittest): the FMU written carries the window's
 //! current parameters. The model library is a stand-in given through `STEERTUNE_FMU_LIBRARY` (the
 //! archive does not look inside it; the real one is tested in `fmu/tests/`).
-#![cfg(feature = "gui")]
-
-mod common;
 
 use std::io::Read;
 
-use common::{harness, settle};
+use crate::common::{harness, settle};
 use egui_kittest::kittest::Queryable;
 use steertune::app::egui;
 use steertune::app::{App, AppConfig};

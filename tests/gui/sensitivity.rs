@@ -1,10 +1,7 @@
 //! The sensitivity view driven headless: a reduced sweep in the background filling the heatmap,
 //! cancelling it, and the parameter picker it shares with the global study.
-#![cfg(feature = "gui")]
 
-mod common;
-
-use common::{demo_app, labels_containing, settle, shows, type_path};
+use crate::common::{demo_app, labels_containing, settle, shows, type_path};
 use egui_kittest::kittest::Queryable;
 use steertune::app::egui::accesskit::Role;
 use steertune::app::View;

@@ -1,13 +1,10 @@
 //! The window's exports and the cars side by side, driven headless (egui_kittest): a plot's
 //! context menu saves its visible data as CSV (zoomed: only the visible range) and the plot as
 //! SVG; the metrics-vs-speed view shows the five demo cars at once with their table.
-#![cfg(feature = "gui")]
-
-mod common;
 
 use std::path::Path;
 
-use common::{harness_sized, settle};
+use crate::common::{harness_sized, settle};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::app::egui;
