@@ -2,10 +2,8 @@
 //! (`src/app/`) and the command line (`src/cli/`, whose files are subcommands of one parser) import
 //! each other, directly or round a longer loop. A file and its own parent or child modules do not
 //! count (a `mod.rs` declares and re-exports its children, and they use its shared items).
-//!
-//! One pair is one concept in two places and allowed by name: the parameter table
-//! (`model::params`) is assembled at compile time from the effects' declarations
-//! (`model::effects`, the registry), and the effects read parameter sets.
+//! No pair is exempt: the parameter types the effects read sit below the registry
+//! (`model::param_def`), and the full table is assembled above both (`model::params`).
 //!
 //! The paths are read from the source text: `use` trees (braces expanded) and inline paths starting
 //! with `crate::` or `super::`, resolved to the deepest module file they name. Inline test modules
@@ -118,11 +116,6 @@ fn no_two_library_modules_import_each_other() {
     rust_files(&src, &mut files);
     let modules: BTreeMap<Vec<String>, PathBuf> = files.iter().map(|f| (module_of(&src, f), f.clone())).collect();
     let skip = |m: &[String]| m.is_empty() || m[0] == "app" || m[0] == "cli" || m[0] == "main";
-    let allowed = |a: &[String], b: &[String]| {
-        let (a, b) = (a.join("::"), b.join("::"));
-        let pair = ["model::params", "model::effects"];
-        (a == pair[0] && b == pair[1]) || (a == pair[1] && b == pair[0])
-    };
     let mut edges: BTreeMap<Vec<String>, BTreeSet<Vec<String>>> = BTreeMap::new();
     for (m, f) in &modules {
         if skip(m) {
@@ -133,7 +126,7 @@ fn no_two_library_modules_import_each_other() {
             // The deepest module file the path names.
             let Some(target) = (1..=p.len()).rev().map(|n| p[..n].to_vec()).find(|c| modules.contains_key(c)) else { continue };
             let related = target.starts_with(m) || m.starts_with(&target);
-            if !related && !skip(&target) && !allowed(m, &target) {
+            if !related && !skip(&target) {
                 edges.entry(m.clone()).or_default().insert(target);
             }
         }

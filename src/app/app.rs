@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use eframe::egui::{self, Key, KeyboardShortcut, Modifiers};
 
 use crate::data::ColumnMapping;
-use crate::model::{Params, PARAMS};
+use crate::model::Params;
 
 use super::demo;
 use super::dialogs::{Dialogs, Purpose};
@@ -20,7 +20,7 @@ use super::params_panel::{self, History};
 use super::presets::{self, PresetSource};
 use super::runs::{LoadedRun, RunId, RunSet};
 use super::runs_panel;
-use super::session::{RunState, Session};
+use super::session::{self, RunState, Session};
 use super::sim_results::SimResults;
 use super::views::{self, View};
 
@@ -109,8 +109,8 @@ pub struct App {
     pub(super) jobs: Jobs,
     loading: Vec<Receiver<LoadOutcome>>,
     config: AppConfig,
-    saved_session: Option<Session>,
-    last_save: Instant,
+    /// The session file: where, and what was last written there.
+    pub(super) store: session::Store,
     waker_set: bool,
     /// The session's selected run, selected once it has loaded.
     pending_selection: Option<PathBuf>,
@@ -145,8 +145,7 @@ impl App {
             report_task: None,
             jobs: Jobs::start(config.spawner.clone()),
             loading: Vec::new(),
-            saved_session: None,
-            last_save: Instant::now(),
+            store: session::Store::new(config.session_file.clone()),
             waker_set: false,
             pending_selection: None,
             config,
@@ -160,22 +159,10 @@ impl App {
 
     /// Restore the session (or start with the demo), then apply command-line files.
     fn start(&mut self) {
-        let session = match self.config.session_file.as_deref().map(Session::load) {
-            Some(Ok(s)) => s,
-            Some(Err(e)) => {
-                self.problems.push(e);
-                None
-            }
-            None => None,
-        };
         let cli_files = std::mem::take(&mut self.config.files);
-        match session {
-            Some(s) => {
-                self.saved_session = Some(s.clone());
-                self.restore(s, cli_files.is_empty());
-            }
-            None if cli_files.is_empty() && self.config.demo_on_first_start => self.load_demo(),
-            None => {}
+        let restored = session::restore_saved(self, cli_files.is_empty());
+        if !restored && cli_files.is_empty() && self.config.demo_on_first_start {
+            self.load_demo();
         }
         if !cli_files.is_empty() {
             self.runs = RunSet::default();
@@ -183,38 +170,10 @@ impl App {
         }
     }
 
-    fn restore(&mut self, s: Session, with_runs: bool) {
-        match PresetSource::resolve(&s.preset) {
-            Ok((p, _)) => self.base = p,
-            Err(e) => self.problems.push(format!("the session's preset could not be restored: {e}")),
-        }
-        let mut params = self.base.preset.params;
-        let mut unknown = Vec::new();
-        for (name, v) in &s.params {
-            match PARAMS.iter().find(|d| d.name == name) {
-                Some(d) => params[d.id] = *v,
-                None => unknown.push(name.as_str()),
-            }
-        }
-        if !unknown.is_empty() {
-            let file = self.config.session_file.as_ref().map_or("the saved session".into(), |p| p.display().to_string());
-            self.notify(
-                format!(
-                    "{file}: unknown parameter(s) {} ignored (not parameters of this version); the other values were restored",
-                    unknown.join(", ")
-                ),
-                true,
-            );
-        }
-        self.params = params;
-        self.history = History::new(params);
-        self.view = s.view;
-        self.mappings = s.mappings.clone();
-        if with_runs {
-            let items: Vec<LoadItem> = s.runs.iter().cloned().map(|state| LoadItem { state }).collect();
-            self.pending_selection = s.selected.clone();
-            self.spawn_load(items);
-        }
+    /// Load the runs of a session; `select` is selected once it has loaded.
+    pub(super) fn load_runs(&mut self, runs: &[RunState], select: Option<PathBuf>) {
+        self.pending_selection = select;
+        self.spawn_load(runs.iter().cloned().map(|state| LoadItem { state }).collect());
     }
 
     /// The bundled demo (five synthetic cars) and the nominal preset.
@@ -455,6 +414,7 @@ impl App {
         self.sensitivity.poll();
         self.gsa.poll();
         self.tuning.poll();
+        self.drive.poll();
         if let Some((effect, previous, fitted)) = self.diagnose.poll() {
             if self.params == previous {
                 // One undo step: Undo (or the view's "Remove it") takes the effect out again.
@@ -490,40 +450,16 @@ impl App {
         }
     }
 
-    // ----- session ---------------------------------------------------------------------------
+    // ----- session (`session.rs`) -------------------------------------------------------------
 
+    /// The window's state as the session file stores it.
     pub fn session(&self) -> Session {
-        let params = PARAMS.iter().map(|d| (d.name.to_string(), self.params[d.id])).collect();
-        Session {
-            version: 1,
-            runs: self.runs.runs.iter().map(LoadedRun::state).collect(),
-            preset: self.base.reference(),
-            params,
-            view: self.view,
-            selected: self.selected_run().map(|r| r.path.clone()),
-            mappings: self.mappings.clone(),
-        }
+        session::capture(self)
     }
 
     /// Save the session if it changed (at most once a second; always when `force`).
     pub fn autosave(&mut self, force: bool) {
-        let Some(path) = self.config.session_file.clone() else { return };
-        // While files are still loading the run list is incomplete: do not overwrite the session.
-        if self.loading() && !force {
-            return;
-        }
-        if !force && self.last_save.elapsed() < Duration::from_secs(1) {
-            return;
-        }
-        let s = self.session();
-        if self.saved_session.as_ref() == Some(&s) {
-            return;
-        }
-        self.last_save = Instant::now();
-        match s.save(&path) {
-            Ok(()) => self.saved_session = Some(s),
-            Err(e) => self.notify(e, true),
-        }
+        session::autosave(self, force);
     }
 
     // ----- the frame ---------------------------------------------------------------------

@@ -442,3 +442,19 @@ impl<T: Send + 'static> Task<T> {
         self.cancel.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
+
+/// Threads for the flows' unit tests, which apply actions to a state without a window.
+#[cfg(test)]
+pub mod test_threads {
+    use super::{Spawner, Threads};
+
+    /// Accepts every job and never runs it: the task stays running (its cancel flag can be read).
+    pub fn idle() -> Threads {
+        Threads { spawner: Spawner::new(|_, _job| Ok(())), waker: Default::default() }
+    }
+
+    /// Refuses every thread, as a system at its limit does.
+    pub fn refusing() -> Threads {
+        Threads { spawner: Spawner::new(|_, _job| Err(std::io::Error::other("test refusal"))), waker: Default::default() }
+    }
+}

@@ -1,15 +1,23 @@
 //! The session: what the window restores on the next start (loaded files, preset and parameter
 //! edits, view state, remembered column mappings). Stored as JSON in the user's config folder,
 //! written atomically (`data::atomic_write`), so a crash mid-save never leaves a broken file.
+//! The file format is [`Session`]; [`capture`], [`restore_saved`] and [`autosave`] move it in and
+//! out of the [`App`] through its public state and `App::load_runs`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
 use crate::data::{atomic_write, ColumnMapping};
+use crate::model::PARAMS;
 
+use super::params_panel::History;
+use super::presets::PresetSource;
+use super::runs::LoadedRun;
 use super::views::View;
+use super::App;
 
 pub const SESSION_FILE: &str = "session.json";
 /// Overrides the config folder (tests, portable installs).
@@ -107,5 +115,109 @@ impl Session {
         }
         let text = serde_json::to_string_pretty(self).map_err(|e| format!("cannot serialise the session: {e}"))? + "\n";
         atomic_write(path, text.as_bytes()).map_err(|e| format!("{}: cannot save the session: {e}", path.display()))
+    }
+}
+
+/// The session file of a window: its path (None: no session, as in most tests), the session last
+/// written or read there, and when it was written.
+pub struct Store {
+    path: Option<PathBuf>,
+    saved: Option<Session>,
+    last_save: Instant,
+}
+
+impl Store {
+    pub fn new(path: Option<PathBuf>) -> Store {
+        Store { path, saved: None, last_save: Instant::now() }
+    }
+
+    /// How notices name the file.
+    fn name(&self) -> String {
+        self.path.as_ref().map_or("the saved session".into(), |p| p.display().to_string())
+    }
+}
+
+/// The window's state as a session.
+pub fn capture(app: &App) -> Session {
+    let params = PARAMS.iter().map(|d| (d.name.to_string(), app.params[d.id])).collect();
+    Session {
+        version: 1,
+        runs: app.runs.runs.iter().map(LoadedRun::state).collect(),
+        preset: app.base.reference(),
+        params,
+        view: app.view,
+        selected: app.selected_run().map(|r| r.path.clone()),
+        mappings: app.mappings.clone(),
+    }
+}
+
+/// Restore the saved session, if there is one (its runs only when `with_runs`: files on the
+/// command line replace them). False when there was none; an unreadable file is a problem listed
+/// in the runs panel and the window starts fresh.
+pub fn restore_saved(app: &mut App, with_runs: bool) -> bool {
+    let Some(path) = app.store.path.clone() else { return false };
+    match Session::load(&path) {
+        Ok(Some(s)) => {
+            restore(app, &s, with_runs);
+            app.store.saved = Some(s);
+            true
+        }
+        Ok(None) => false,
+        Err(e) => {
+            app.problems.push(e);
+            false
+        }
+    }
+}
+
+/// Put a session's preset, parameters, view and mappings into the window and start loading its
+/// runs. Parameters this version does not know are named in a notice, never dropped silently.
+pub fn restore(app: &mut App, s: &Session, with_runs: bool) {
+    match PresetSource::resolve(&s.preset) {
+        Ok((p, _)) => app.base = p,
+        Err(e) => app.problems.push(format!("the session's preset could not be restored: {e}")),
+    }
+    let mut params = app.base.preset.params;
+    let mut unknown = Vec::new();
+    for (name, v) in &s.params {
+        match PARAMS.iter().find(|d| d.name == name) {
+            Some(d) => params[d.id] = *v,
+            None => unknown.push(name.as_str()),
+        }
+    }
+    if !unknown.is_empty() {
+        let file = app.store.name();
+        app.notify(
+            format!("{file}: unknown parameter(s) {} ignored (not parameters of this version); the other values were restored", unknown.join(", ")),
+            true,
+        );
+    }
+    app.params = params;
+    app.history = History::new(params);
+    app.view = s.view;
+    app.mappings = s.mappings.clone();
+    if with_runs {
+        app.load_runs(&s.runs, s.selected.clone());
+    }
+}
+
+/// Save the session if it changed (at most once a second; always when `force`).
+pub fn autosave(app: &mut App, force: bool) {
+    let Some(path) = app.store.path.clone() else { return };
+    // While files are still loading the run list is incomplete: do not overwrite the session.
+    if app.loading() && !force {
+        return;
+    }
+    if !force && app.store.last_save.elapsed() < Duration::from_secs(1) {
+        return;
+    }
+    let s = capture(app);
+    if app.store.saved.as_ref() == Some(&s) {
+        return;
+    }
+    app.store.last_save = Instant::now();
+    match s.save(&path) {
+        Ok(()) => app.store.saved = Some(s),
+        Err(e) => app.notify(e, true),
     }
 }

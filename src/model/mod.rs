@@ -12,6 +12,7 @@
 pub mod derived;
 pub mod effects;
 pub mod magic_formula;
+mod param_def;
 pub mod params;
 pub mod steering;
 pub mod tyre;

@@ -3,7 +3,7 @@
 
 use super::evidence::MIN_CORRELATION;
 use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
-use crate::model::params::{ParamDecl, Params, P};
+use crate::model::param_def::{P, ParamDecl, Values};
 
 const SLOT: usize = Slot::accel_offset as usize;
 
@@ -35,7 +35,7 @@ pub const EFFECT: EffectDef = EffectDef {
     signature,
 };
 
-fn measure(p: &Params, t: &Truth, m: &mut Measured) {
+fn measure(p: &Values, t: &Truth, m: &mut Measured) {
     m.lat_acc += p[P::AccelOffset] * t.yaw_accel;
 }
 

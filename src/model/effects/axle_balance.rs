@@ -2,7 +2,7 @@
 //! Cr' = Cr (1 + k). `tyre::effective_cornering_stiffness` calls [`rear_stiffness`].
 
 use super::{EffectDef, Evidence, Signal, Signature, Slot};
-use crate::model::params::{ParamDecl, Params, P};
+use crate::model::param_def::{P, ParamDecl, Values};
 
 const SLOT: usize = Slot::axle_balance as usize;
 
@@ -36,7 +36,7 @@ pub const EFFECT: EffectDef = EffectDef {
 
 /// The rear axle's cornering stiffness with the effect, N/rad, from the baseline's (eq. 8).
 #[inline]
-pub fn rear_stiffness(cr: f64, p: &Params) -> f64 {
+pub fn rear_stiffness(cr: f64, p: &Values) -> f64 {
     cr * (1.0 + p[P::RearStiffnessRatio])
 }
 

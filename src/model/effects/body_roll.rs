@@ -5,7 +5,7 @@
 //! [`roll_accel`] with the simulated ay.
 
 use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
-use crate::model::params::{ParamDecl, Params, G, P};
+use crate::model::param_def::{G, P, ParamDecl, Values};
 
 const SLOT: usize = Slot::body_roll as usize;
 
@@ -33,7 +33,7 @@ pub const EFFECT: EffectDef = EffectDef {
     name: "body_roll",
     params: &[P::RollGradient],
     typical: &[0.005],
-    physics: "phi'' = w^2 (kphi ay - phi) - 2 zeta w phi' (1.5 Hz, zeta 0.5); ay_measured = ay + g phi",
+    physics: "phi'' = w^2 (kphi ay - phi) - 2 zeta w phi', w = 2 pi 1.5 Hz, zeta = 0.5; ay_measured = ay + g phi",
     explanation: "The body rolls in a corner and a body-fixed accelerometer tilts with it, so it picks up a share of gravity: measured lateral acceleration is larger and lags the true one by the roll dynamics.",
     touches: &[Signal::LatAcc],
     calibration: false,
@@ -48,7 +48,7 @@ pub fn roll_accel(kphi: f64, ay: f64, phi: f64, phi_dot: f64) -> f64 {
     w * w * (kphi * ay - phi) - 2.0 * ROLL_DAMPING_RATIO * w * phi_dot
 }
 
-fn measure(_: &Params, t: &Truth, m: &mut Measured) {
+fn measure(_: &Values, t: &Truth, m: &mut Measured) {
     m.lat_acc += G * t.roll;
 }
 

@@ -2,7 +2,7 @@
 //! torque sensor, Td = Ts + Js theta'' + Tc tanh(theta' / 0.05 rad/s).
 
 use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
-use crate::model::params::{ParamDecl, Params, P};
+use crate::model::param_def::{P, ParamDecl, Values};
 
 const SLOT: usize = Slot::column_friction as usize;
 
@@ -29,7 +29,7 @@ pub const EFFECT: EffectDef = EffectDef {
     name: "column_friction",
     params: &[P::FrictionTorque],
     typical: &[0.3],
-    physics: "Td = Ts + Tc tanh(dtheta/dt / 0.05 rad/s)",
+    physics: "Td = Ts + Tc tanh((dtheta/dt) / 0.05 rad/s)",
     explanation: "Coulomb friction in the column bearings and seals above the torque sensor: the driver feels a constant extra torque that opposes the steering rate, widening the torque loop at zero lateral acceleration.",
     touches: &[Signal::Torque],
     calibration: false,
@@ -43,7 +43,7 @@ pub fn friction_torque(tc: f64, theta_dot: f64) -> f64 {
     tc * (theta_dot / FRICTION_RATE_SCALE).tanh()
 }
 
-fn measure(p: &Params, t: &Truth, m: &mut Measured) {
+fn measure(p: &Values, t: &Truth, m: &mut Measured) {
     m.torque += friction_torque(p[P::FrictionTorque], t.theta_dot);
 }
 

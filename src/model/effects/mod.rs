@@ -11,7 +11,7 @@
 //! the paper's model. The registry order fixes the parameters' indices and the order in which the
 //! measurement hooks apply.
 
-use super::params::{ParamDecl, Params, P};
+use super::param_def::{ParamDecl, Values, N_BASE, P};
 
 pub mod evidence;
 pub use evidence::{Evidence, Signature};
@@ -48,6 +48,15 @@ effects! {
     sensor_calibration,
     #[cfg(test)]
     probe,
+}
+
+impl P {
+    /// The `k`-th parameter declared by the effect in registry slot `slot` (const: an effect
+    /// module names its parameters with it, and a `k` beyond its declarations fails to compile).
+    pub(crate) const fn of_effect(slot: usize, k: usize) -> P {
+        assert!(k < DECLS[slot].len(), "an effect names a parameter it does not declare");
+        P::at(N_BASE + declared_before(slot) + k)
+    }
 }
 
 /// Number of parameters the effects declare.
@@ -100,7 +109,7 @@ pub struct Measured {
 }
 
 /// A measurement hook: how an effect changes what the sensors read.
-pub type MeasureHook = fn(&Params, &Truth, &mut Measured);
+pub type MeasureHook = fn(&Values, &Truth, &mut Measured);
 
 #[derive(Clone, Copy, Debug)]
 pub struct EffectDef {
@@ -178,12 +187,12 @@ impl EffectDef {
         self.calibration
     }
 
-    pub fn is_on(&self, params: &Params) -> bool {
+    pub fn is_on(&self, params: &Values) -> bool {
         self.params.iter().any(|&p| params[p] != 0.0)
     }
 
     /// Switch the effect off (all its parameters to zero).
-    pub fn switch_off(&self, params: &mut Params) {
+    pub fn switch_off(&self, params: &mut Values) {
         for &p in self.params {
             params[p] = 0.0;
         }
@@ -196,7 +205,7 @@ impl EffectDef {
 }
 
 /// Names of the effects that are on in a parameter set.
-pub fn active_effects(params: &Params) -> Vec<&'static str> {
+pub fn active_effects(params: &Values) -> Vec<&'static str> {
     all_effects().filter(|e| e.is_on(params)).map(|e| e.name).collect()
 }
 
@@ -208,7 +217,7 @@ pub struct SensorModel {
 }
 
 impl SensorModel {
-    pub fn new(params: &Params) -> Self {
+    pub fn new(params: &Values) -> Self {
         let mut hooks = [None; REGISTRY.len()];
         for (slot, e) in hooks.iter_mut().zip(REGISTRY) {
             if e.is_on(params) {
@@ -220,7 +229,7 @@ impl SensorModel {
 
     /// What the sensors read, from the truth and the driver torque of eq. 16.
     #[inline]
-    pub fn measure(&self, params: &Params, t: &Truth, driver_torque: f64) -> Measured {
+    pub fn measure(&self, params: &Values, t: &Truth, driver_torque: f64) -> Measured {
         let mut m = Measured { lat_acc: t.ay, torque: driver_torque, theta: t.theta, yaw_rate: t.yaw_rate };
         for h in self.hooks.iter().flatten() {
             h(params, t, &mut m);
@@ -232,7 +241,7 @@ impl SensorModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::params::{Group, PARAMS};
+    use crate::model::params::{Group, Params, PARAMS};
 
     #[test]
     fn every_effect_parameter_belongs_to_exactly_one_effect() {

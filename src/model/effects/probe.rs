@@ -3,7 +3,7 @@
 
 use super::evidence::MIN_CORRELATION;
 use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
-use crate::model::params::{ParamDecl, Params, P};
+use crate::model::param_def::{P, ParamDecl, Values};
 
 const SLOT: usize = Slot::probe as usize;
 
@@ -35,7 +35,7 @@ pub const EFFECT: EffectDef = EffectDef {
     signature,
 };
 
-fn measure(p: &Params, t: &Truth, m: &mut Measured) {
+fn measure(p: &Values, t: &Truth, m: &mut Measured) {
     m.torque += p[P::ProbeTorquePerAngle] * t.theta;
 }
 
@@ -55,7 +55,7 @@ mod tests {
     use super::*;
     use crate::analysis::diagnose::{diagnose, DiagnoseConfig};
     use crate::analysis::fit::FitData;
-    use crate::model::{effects, Input, Model, PARAMS};
+    use crate::model::{effects, Input, Model, Params, PARAMS};
     use crate::synth::{generate, SynthConfig};
 
     #[test]

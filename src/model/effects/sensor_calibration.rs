@@ -3,7 +3,7 @@
 //! r_measured = r + r0. A calibration term, not physics a car lacks (`EffectDef::calibration`).
 
 use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
-use crate::model::params::{ParamDecl, Params, P};
+use crate::model::param_def::{P, ParamDecl, Values};
 
 const SLOT: usize = Slot::sensor_calibration as usize;
 
@@ -60,7 +60,7 @@ pub const EFFECT: EffectDef = EffectDef {
 };
 
 /// Applied after every other term (the last slot of the registry but test-only ones).
-fn measure(p: &Params, _: &Truth, m: &mut Measured) {
+fn measure(p: &Values, _: &Truth, m: &mut Measured) {
     m.lat_acc *= p[P::LatAccGainLog].exp();
     m.torque *= p[P::TorqueGainLog].exp();
     m.yaw_rate += p[P::YawRateBias];

@@ -2,7 +2,7 @@
 //! accelerometer and the torque sensor, measured = true + offset. A pure measurement effect.
 
 use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
-use crate::model::params::{ParamDecl, Params, G, P};
+use crate::model::param_def::{G, P, ParamDecl, Values};
 
 const SLOT: usize = Slot::sensor_offsets as usize;
 
@@ -54,7 +54,7 @@ pub const EFFECT: EffectDef = EffectDef {
     name: "sensor_offsets",
     params: &[P::AngleOffset, P::LatAccOffset, P::TorqueOffset],
     typical: &[0.01, 0.1, 0.2],
-    physics: "measured = true + offset (angle, lateral acceleration, torque)",
+    physics: "measured = true + offset, for the angle, ay and Td",
     explanation: "A sensor reads a constant non-zero value when the true signal is zero (a misaligned steering wheel, a tilted accelerometer, a drifting torque amplifier): the loops shift off the origin.",
     touches: &[Signal::Angle, Signal::LatAcc, Signal::Torque],
     calibration: false,
@@ -62,7 +62,7 @@ pub const EFFECT: EffectDef = EffectDef {
     signature,
 };
 
-fn measure(p: &Params, _: &Truth, m: &mut Measured) {
+fn measure(p: &Values, _: &Truth, m: &mut Measured) {
     m.theta += p[P::AngleOffset];
     m.lat_acc += p[P::LatAccOffset];
     m.torque += p[P::TorqueOffset];

@@ -3,7 +3,7 @@
 //! [`assist_divisor`].
 
 use super::{EffectDef, Evidence, Signal, Signature, Slot};
-use crate::model::params::{ParamDecl, P};
+use crate::model::param_def::{P, ParamDecl};
 
 const SLOT: usize = Slot::speed_assist as usize;
 

@@ -4,7 +4,7 @@
 //! its step by the decay (`Model::max_step_at`).
 
 use super::{EffectDef, Evidence, Signal, Signature, Slot};
-use crate::model::params::{ParamDecl, P};
+use crate::model::param_def::{P, ParamDecl};
 
 const SLOT: usize = Slot::tyre_relaxation as usize;
 
@@ -32,7 +32,7 @@ pub const EFFECT: EffectDef = EffectDef {
     name: "tyre_relaxation",
     params: &[P::RelaxationLength],
     typical: &[0.4],
-    physics: "sigma dalpha_eff/dt + vx alpha_eff = vx alpha; forces use alpha_eff",
+    physics: "sigma d(alpha_eff)/dt + v alpha_eff = v alpha, per axle, v = max(vx, 1 m/s); the forces use alpha_eff",
     explanation: "A tyre builds lateral force only after rolling about one relaxation length: force, lateral acceleration and aligning torque lag the steering more at low speed.",
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,

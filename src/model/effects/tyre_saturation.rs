@@ -3,7 +3,7 @@
 //! calls [`blended_slip`].
 
 use super::{EffectDef, Evidence, Signal, Signature, Slot};
-use crate::model::params::{ParamDecl, G, P};
+use crate::model::param_def::{G, P, ParamDecl};
 use crate::model::magic_formula::mu;
 
 const SLOT: usize = Slot::tyre_saturation as usize;
@@ -28,7 +28,7 @@ pub const EFFECT: EffectDef = EffectDef {
     name: "tyre_saturation",
     params: &[P::Saturation],
     typical: &[0.5],
-    physics: "Fy = C [(1-kappa) alpha + kappa mu(alpha)/(Bpac Cpac Dpac)]",
+    physics: "Fy = C [(1 - kappa) alpha + kappa mu(alpha)/(Bpac Cpac Dpac)], per axle",
     explanation: "Real tyres lose stiffness at larger slip angles: lateral acceleration and aligning torque grow less than linearly at the peaks of the manoeuvre.",
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,

@@ -3,7 +3,7 @@
 //! presets), so this effect declares none of its own and only switches that one on.
 
 use super::{EffectDef, Evidence, Signal, Signature};
-use crate::model::params::{ParamDecl, P};
+use crate::model::param_def::{P, ParamDecl};
 
 pub const PARAMS: &[ParamDecl] = &[];
 

@@ -3,23 +3,25 @@
 //! the metrics' relative change (eq. 24) as a heatmap parameter × level. Clicking a parameter
 //! draws its metric-vs-speed curves for every level beside the nominal.
 //!
-//! The sweep is ~900 closed-loop runs (tens of seconds), so it runs as a [`Task`] with a progress
+//! The sweep is ~900 closed-loop runs (tens of seconds), so it runs as a `Task` with a progress
 //! bar and Cancel; the table of the last finished sweep stays on screen meanwhile.
+//!
+//! `state.rs` holds the sweep's state and job; this file draws from `&App` and returns
+//! [`Action`]s, which `state::apply` carries out after the frame's drawing.
 
-use std::path::Path;
-
-use super::super::dialogs::Purpose;
+mod state;
 
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{Plot, Points};
 
-use crate::analysis::sensitivity::{levels, run_sweep, SensitivityRow, SensitivityTable, SweepConfig, SweepError};
+use crate::analysis::sensitivity::{levels, SensitivityRow, SensitivityTable, SweepConfig};
 use crate::metrics::Metrics;
 use crate::model::{P, TABLE5};
 
-use super::super::jobs::Task;
 use super::super::plots::{self, line};
 use super::super::App;
+
+pub use state::{apply, export_csv, Action, State};
 
 /// The three metrics of the paper, as the guided flows show them.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -65,111 +67,55 @@ impl Metric {
     }
 }
 
-/// The sweep's state (kept in the App so it survives switching views).
-pub struct State {
-    /// What the next sweep runs (the paper's grid; tests use a smaller one).
-    pub config: SweepConfig,
-    task: Option<Task<SensitivityTable>>,
-    pub table: Option<SensitivityTable>,
-    pub error: Option<String>,
-    pub metric: Metric,
-    pub speed_kmh: f64,
-    pub cone_distance_m: f64,
-    /// Parameter whose Fig. 10 curves are drawn.
-    pub selected: Option<P>,
-}
-
-impl Default for State {
-    fn default() -> Self {
-        State {
-            config: SweepConfig::default(),
-            task: None,
-            table: None,
-            error: None,
-            metric: Metric::Sensitivity,
-            speed_kmh: 50.0,
-            cone_distance_m: 35.0,
-            selected: None,
-        }
-    }
-}
-
-impl State {
-    pub fn running(&self) -> bool {
-        self.task.is_some()
-    }
-
-    /// Take the finished sweep's result (called every frame from the App's poll).
-    pub fn poll(&mut self) {
-        let Some(out) = self.task.as_ref().and_then(Task::poll) else { return };
-        self.task = None;
-        match out {
-            Ok(t) => {
-                // Keep the chosen speed and cone distance if the new grid has them.
-                let speeds: Vec<f64> = t.nominal.iter().map(|r| r.speed_kmh).collect();
-                let cones: Vec<f64> = t.nominal.iter().map(|r| r.cone_distance_m).collect();
-                if !speeds.contains(&self.speed_kmh) {
-                    self.speed_kmh = speeds.iter().copied().fold(f64::NAN, f64::max);
-                }
-                if !cones.contains(&self.cone_distance_m) {
-                    self.cone_distance_m = cones.first().copied().unwrap_or(35.0);
-                }
-                self.table = Some(t);
-                self.error = None;
-            }
-            Err(e) => self.error = Some(e),
-        }
-    }
-}
-
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    controls(ui, app);
-    let idle = !app.sensitivity.running();
-    grid(ui, &mut app.sensitivity.config, idle);
-    if let Some(e) = &app.sensitivity.error {
+    for a in draw(ui, app) {
+        apply(app, a);
+    }
+}
+
+/// The view from the window's state; what the user asked for comes back as actions.
+pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+    let mut out = Vec::new();
+    let s = &app.sensitivity;
+    controls(ui, s, app.sim.invalid.is_none(), &mut out);
+    let mut config = s.config.clone();
+    grid(ui, &mut config, !s.running());
+    if config != s.config {
+        out.push(Action::SetConfig(config));
+    }
+    if let Some(e) = &s.error {
         ui.label(RichText::new(e).color(plots::ERROR));
     }
-    let Some(table) = app.sensitivity.table.take() else {
+    let Some(table) = &s.table else {
         plots::placeholder(
             ui,
             "Run the sweep to see how much each parameter moves each metric (paper Tables 6 and 8): every parameter changed alone by each level from the current parameters.",
             120.0,
         );
-        return;
+        return out;
     };
-    selectors(ui, &mut app.sensitivity, &table);
+    selectors(ui, s, table, &mut out);
     egui::ScrollArea::vertical().id_salt("sensitivity_scroll").show(ui, |ui| {
-        heatmap(ui, &mut app.sensitivity, &table);
+        heatmap(ui, s, table, &mut out);
         ui.separator();
-        curves(ui, &app.sensitivity, &table);
+        curves(ui, s, table);
     });
-    app.sensitivity.table = Some(table);
+    out
 }
 
 /// Run / Cancel, progress and export.
-fn controls(ui: &mut egui::Ui, app: &mut App) {
+fn controls(ui: &mut egui::Ui, s: &State, valid: bool, out: &mut Vec<Action>) {
     ui.horizontal_wrapped(|ui| {
-        let running = app.sensitivity.running();
-        let n_runs = sweep_runs(&app.sensitivity.config);
+        let n_runs = sweep_runs(&s.config);
         if ui
-            .add_enabled(
-                !running && app.sim.invalid.is_none() && n_runs > 0 && !app.sensitivity.config.parameters.is_empty(),
-                egui::Button::new("Run sweep"),
-            )
+            .add_enabled(!s.running() && valid && n_runs > 0 && !s.config.parameters.is_empty(), egui::Button::new("Run sweep"))
             .on_hover_text(format!("{n_runs} closed-loop runs from the current parameters"))
             .clicked()
         {
-            let (params, cfg) = (app.params, app.sensitivity.config.clone());
-            app.sensitivity.task = Some(Task::spawn("sensitivity sweep", app.threads(), move |ctx| {
-                run_sweep(&params, &cfg, &|d, t| ctx.progress(d, t), &ctx.cancel).map_err(|e| match e {
-                    SweepError::Cancelled => "the sweep was cancelled; the previous table (if any) is kept".to_string(),
-                    e => e.to_string(),
-                })
-            }));
-            app.sensitivity.error = None;
+            out.push(Action::RunSweep);
         }
         ui.label(RichText::new(format!("{n_runs} runs")).weak());
-        if let Some(task) = &app.sensitivity.task {
+        if let Some(task) = &s.task {
             // Until the sweep reports its count, the count its grid implies (the grid is locked
             // while it runs).
             let (done, total) = task.progress();
@@ -177,32 +123,20 @@ fn controls(ui: &mut egui::Ui, app: &mut App) {
             let frac = if total > 0 { done as f32 / total as f32 } else { 0.0 };
             ui.add(egui::ProgressBar::new(frac).desired_width(220.0).text(format!("{done} / {total} runs")));
             if ui.add_enabled(!task.cancelling(), egui::Button::new("Cancel")).clicked() {
-                task.request_cancel();
+                out.push(Action::Cancel);
             }
         }
         ui.separator();
         let export = ui
-            .add_enabled(app.sensitivity.table.is_some(), egui::Button::new("Export CSV…"))
+            .add_enabled(s.table.is_some(), egui::Button::new("Export CSV…"))
             .on_hover_text("Table 8: every row, relative changes in %, with the absolute metrics behind them");
         if export.clicked() {
-            app.dialogs.request(Purpose::ExportSensitivityCsv, "sensitivity.csv");
+            out.push(Action::ExportCsv);
         }
-        if let Some(t) = &app.sensitivity.table {
+        if let Some(t) = &s.table {
             ui.label(RichText::new(format!("last sweep: {} runs in {:.1} s", t.rows.len() + t.nominal.len(), t.elapsed_s)).weak());
         }
     });
-}
-
-/// Write the last sweep's table to `path` (chosen in a dialog or typed).
-pub fn export_csv(app: &mut App, path: &Path) {
-    let Some(t) = &app.sensitivity.table else {
-        app.notify("there is no sensitivity table to export: run the sweep first", true);
-        return;
-    };
-    match crate::data::atomic_write(path, t.to_csv().as_bytes()) {
-        Ok(()) => app.notify(format!("sensitivity table written to {}", path.display()), false),
-        Err(e) => app.notify(format!("cannot write {}: {e}", path.display()), true),
-    }
 }
 
 /// Speeds the grid offers: the paper's, MODEL.md §10.
@@ -251,13 +185,13 @@ fn toggle(ui: &mut egui::Ui, list: &mut Vec<f64>, v: f64, label: &str) {
     }
 }
 
-fn sweep_runs(c: &SweepConfig) -> usize {
+pub(super) fn sweep_runs(c: &SweepConfig) -> usize {
     let variants = 1 + c.parameters.iter().map(|&p| levels(p).len()).sum::<usize>();
     variants * c.speeds_kmh.len() * c.cone_distances_m.len()
 }
 
 /// Metric, speed and cone distance of the heatmap.
-fn selectors(ui: &mut egui::Ui, s: &mut State, t: &SensitivityTable) {
+fn selectors(ui: &mut egui::Ui, s: &State, t: &SensitivityTable, out: &mut Vec<Action>) {
     let mut speeds: Vec<f64> = t.nominal.iter().map(|r| r.speed_kmh).collect();
     let mut cones: Vec<f64> = t.nominal.iter().map(|r| r.cone_distance_m).collect();
     for v in [&mut speeds, &mut cones] {
@@ -267,17 +201,23 @@ fn selectors(ui: &mut egui::Ui, s: &mut State, t: &SensitivityTable) {
     ui.horizontal_wrapped(|ui| {
         ui.label("metric");
         for m in Metric::ALL {
-            ui.selectable_value(&mut s.metric, m, m.label());
+            if ui.selectable_label(s.metric == m, m.label()).clicked() {
+                out.push(Action::SetMetric(m));
+            }
         }
         ui.separator();
         ui.label("speed");
         for v in speeds {
-            ui.selectable_value(&mut s.speed_kmh, v, format!("{v} km/h"));
+            if ui.selectable_label(s.speed_kmh == v, format!("{v} km/h")).clicked() {
+                out.push(Action::SetSpeed(v));
+            }
         }
         ui.separator();
         ui.label("cone distance");
         for b in cones {
-            ui.selectable_value(&mut s.cone_distance_m, b, format!("b = {b} m"));
+            if ui.selectable_label(s.cone_distance_m == b, format!("b = {b} m")).clicked() {
+                out.push(Action::SetConeDistance(b));
+            }
         }
     });
 }
@@ -303,7 +243,7 @@ pub fn cell_text(v: f64) -> String {
     }
 }
 
-fn heatmap(ui: &mut egui::Ui, s: &mut State, t: &SensitivityTable) {
+fn heatmap(ui: &mut egui::Ui, s: &State, t: &SensitivityTable, out: &mut Vec<Action>) {
     let (metric, speed, b) = (s.metric, s.speed_kmh, s.cone_distance_m);
     let params: Vec<P> = TABLE5.iter().copied().filter(|p| t.rows.iter().any(|r| r.parameter == p.name())).collect();
     let max_abs = t
@@ -331,7 +271,7 @@ fn heatmap(ui: &mut egui::Ui, s: &mut State, t: &SensitivityTable) {
                 let lv = levels(p);
                 let picked = s.selected == Some(p);
                 if ui.selectable_label(picked, p.name()).on_hover_text("draw its metric-vs-speed curves per level (Fig. 10)").clicked() {
-                    s.selected = if picked { None } else { Some(p) };
+                    out.push(Action::Select(if picked { None } else { Some(p) }));
                 }
                 for &l in lv {
                     match t.row(p, l, speed, b) {
@@ -341,7 +281,7 @@ fn heatmap(ui: &mut egui::Ui, s: &mut State, t: &SensitivityTable) {
                                 .fill(cell_colour(v, max_abs))
                                 .min_size(egui::vec2(66.0, 0.0));
                             if ui.add(btn).on_hover_text(format!("{} {l:+} %: {} {} ", p.name(), metric.label(), cell_text(v))).clicked() {
-                                s.selected = Some(p);
+                                out.push(Action::Select(Some(p)));
                             }
                         }
                         None => {

@@ -1,112 +1,63 @@
 //! Global sensitivity, beside the one-at-a-time table: which parameters, over their whole range,
 //! drive each metric alone (first-order Sobol index) and together with others (total index; the
 //! difference is the interaction share), or a Morris screening (mu*, sigma). A thin shell over
-//! `analysis::gsa::study`: the study runs as a [`Task`] with progress and Cancel, and the last
+//! `analysis::gsa::study`: the study runs as a `Task` with progress and Cancel, and the last
 //! finished result stays on screen meanwhile.
+
+mod state;
 
 use eframe::egui::{self, Color32, RichText, Sense};
 
-use crate::analysis::gsa::study::{self, default_factors, GsaError, Indices, Method, StudyResult, StudySpec, METRICS};
-use crate::model::{P, TABLE5};
+use crate::analysis::gsa::study::{Indices, METRICS};
 
-use super::super::jobs::Task;
 use super::super::plots;
 use super::super::App;
+
+pub use state::{apply, Action, State};
 
 const SPEEDS_KMH: [f64; 5] = [10.0, 20.0, 30.0, 40.0, 50.0];
 const CONES_M: [f64; 2] = [35.0, 55.0];
 const FIRST: Color32 = Color32::from_rgb(60, 110, 220);
 const TOTAL: Color32 = Color32::from_rgb(230, 140, 40);
 
-/// The study's settings and last result (kept in the App so they survive switching views).
-pub struct State {
-    pub parameters: Vec<P>,
-    /// Vary every parameter by +- this %; None: Table 5's ranges.
-    pub range_pct: Option<f64>,
-    pub sobol: bool,
-    /// Sobol base samples N, or Morris trajectories r.
-    pub samples: usize,
-    pub speed_kmh: f64,
-    pub cone_distance_m: f64,
-    pub seed: u64,
-    /// Index into [`METRICS`] of the metric shown.
-    pub metric: usize,
-    task: Option<Task<StudyResult>>,
-    pub result: Option<StudyResult>,
-    pub error: Option<String>,
-}
-
-impl Default for State {
-    fn default() -> Self {
-        State {
-            parameters: TABLE5.to_vec(),
-            range_pct: None,
-            sobol: true,
-            samples: 256,
-            speed_kmh: 50.0,
-            cone_distance_m: 35.0,
-            seed: 1,
-            metric: 0,
-            task: None,
-            result: None,
-            error: None,
-        }
-    }
-}
-
-impl State {
-    pub fn running(&self) -> bool {
-        self.task.is_some()
-    }
-
-    pub fn poll(&mut self) {
-        let Some(out) = self.task.as_ref().and_then(Task::poll) else { return };
-        self.task = None;
-        match out {
-            Ok(r) => {
-                self.result = Some(r);
-                self.error = None;
-            }
-            Err(e) => self.error = Some(e),
-        }
-    }
-
-    /// The study the Run button starts, around `base`.
-    pub fn spec(&self, base: &crate::model::Params) -> StudySpec {
-        let method = if self.sobol {
-            Method::Sobol { samples: self.samples }
-        } else {
-            Method::Morris { trajectories: self.samples, levels: 4, candidates: (10 * self.samples).clamp(self.samples, 400) }
-        };
-        let mut spec = StudySpec::new(base, method, vec![self.speed_kmh], self.seed);
-        spec.factors = default_factors(base, &self.parameters, self.range_pct);
-        spec.cone_distances_m = vec![self.cone_distance_m];
-        spec.bootstrap = 500;
-        spec
-    }
-}
-
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    controls(ui, app);
-    settings(ui, &mut app.gsa);
-    if let Some(e) = &app.gsa.error {
+    for a in draw(ui, app) {
+        apply(app, a);
+    }
+}
+
+/// The view from the window's state; what the user asked for comes back as actions.
+pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+    let mut out = Vec::new();
+    let s = &app.gsa;
+    controls(ui, app, &mut out);
+    settings(ui, s, &mut out);
+    if let Some(e) = &s.error {
         ui.label(RichText::new(e).color(plots::ERROR));
     }
-    let Some(r) = &app.gsa.result else {
+    let Some(r) = &s.result else {
         plots::placeholder(
             ui,
             "Run the study to see which parameters, over their whole range, drive each metric: alone (first-order index) and through interactions with the others (total − first order).",
             120.0,
         );
-        return;
+        return out;
     };
     ui.horizontal_wrapped(|ui| {
         ui.label("metric");
         for (i, m) in METRICS.iter().enumerate() {
-            ui.selectable_value(&mut app.gsa.metric, i, m.replace('_', " "));
+            if ui.selectable_label(s.metric == i, m.replace('_', " ")).clicked() {
+                out.push(Action::ShowMetric(i));
+            }
         }
     });
-    let metric = METRICS[app.gsa.metric.min(METRICS.len() - 1)];
+    indices(ui, s, r);
+    out
+}
+
+/// The shown metric's indices, as bars and numbers.
+fn indices(ui: &mut egui::Ui, s: &State, r: &crate::analysis::gsa::study::StudyResult) {
+    let metric = METRICS[s.metric.min(METRICS.len() - 1)];
     let Some(case) = r.results.iter().find(|c| c.metric == metric) else { return };
     ui.label(
         RichText::new(format!(
@@ -210,78 +161,83 @@ fn bars(ui: &mut egui::Ui, items: &[(f64, [f64; 2], Color32)], scale: f64) {
 }
 
 /// Run / Cancel and progress.
-fn controls(ui: &mut egui::Ui, app: &mut App) {
+fn controls(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
+    let s = &app.gsa;
     ui.horizontal_wrapped(|ui| {
-        let spec = app.gsa.spec(&app.params);
+        let spec = s.spec(&app.params);
         let runs = spec.runs().unwrap_or(0);
         let valid = spec.validate();
-        let running = app.gsa.running();
         if ui
-            .add_enabled(!running && app.sim.invalid.is_none() && valid.is_ok(), egui::Button::new("Run study"))
+            .add_enabled(!s.running() && app.sim.invalid.is_none() && valid.is_ok(), egui::Button::new("Run study"))
             .on_hover_text(format!("{runs} closed-loop runs from the current parameters"))
             .clicked()
         {
-            app.gsa.task = Some(Task::spawn("global sensitivity", app.threads(), move |ctx| {
-                study::run(&spec, &|d, t| ctx.progress(d, t), &ctx.cancel).map_err(|e| match e {
-                    GsaError::Cancelled => "the study was cancelled; the previous result (if any) is kept".to_string(),
-                    e => e.to_string(),
-                })
-            }));
-            app.gsa.error = None;
+            out.push(Action::Run);
         }
         ui.label(RichText::new(format!("{runs} runs")).weak());
         if let Err(e) = valid {
             ui.label(RichText::new(e).color(plots::WARN));
         }
-        if let Some(task) = &app.gsa.task {
+        if let Some(task) = &s.task {
             let (done, total) = task.progress();
             let frac = if total > 0 { done as f32 / total as f32 } else { 0.0 };
             ui.add(egui::ProgressBar::new(frac).desired_width(220.0).text(format!("{done} / {total} runs")));
             if ui.add_enabled(!task.cancelling(), egui::Button::new("Cancel")).clicked() {
-                task.request_cancel();
+                out.push(Action::Cancel);
             }
         }
     });
 }
 
 /// Method, samples, parameters, ranges, speed and cone distance of the next study.
-fn settings(ui: &mut egui::Ui, s: &mut State) {
-    let enabled = !s.running();
+fn settings(ui: &mut egui::Ui, s: &State, out: &mut Vec<Action>) {
     egui::CollapsingHeader::new("Study settings").id_salt("gsa_settings").default_open(true).show(ui, |ui| {
-        ui.add_enabled_ui(enabled, |ui| {
+        ui.add_enabled_ui(!s.running(), |ui| {
             ui.horizontal_wrapped(|ui| {
                 ui.label("method:");
                 if ui.selectable_label(s.sobol, "Sobol indices").on_hover_text("first-order and total indices, N (k + 2) runs").clicked() {
-                    s.sobol = true;
+                    out.push(Action::SetSobol(true));
                 }
                 if ui.selectable_label(!s.sobol, "Morris screening").on_hover_text("elementary effects, r (k + 1) runs").clicked() {
-                    s.sobol = false;
+                    out.push(Action::SetSobol(false));
                 }
                 ui.separator();
                 ui.label(if s.sobol { "samples N" } else { "trajectories r" });
-                ui.add(egui::DragValue::new(&mut s.samples).range(2..=65536));
+                let mut samples = s.samples;
+                if ui.add(egui::DragValue::new(&mut samples).range(2..=65536)).changed() {
+                    out.push(Action::SetSamples(samples));
+                }
                 ui.separator();
                 let mut table5 = s.range_pct.is_none();
                 if ui.checkbox(&mut table5, "Table 5 ranges (±35 %, tyre ±15 %)").changed() {
-                    s.range_pct = if table5 { None } else { Some(35.0) };
+                    out.push(Action::SetRange(if table5 { None } else { Some(35.0) }));
                 }
-                if let Some(r) = &mut s.range_pct {
+                if let Some(mut r) = s.range_pct {
                     ui.label("±");
-                    ui.add(egui::DragValue::new(r).range(1.0..=90.0).suffix(" %"));
+                    if ui.add(egui::DragValue::new(&mut r).range(1.0..=90.0).suffix(" %")).changed() {
+                        out.push(Action::SetRange(Some(r)));
+                    }
                 }
             });
             ui.horizontal_wrapped(|ui| {
                 ui.label("speed:");
                 for v in SPEEDS_KMH {
-                    ui.selectable_value(&mut s.speed_kmh, v, format!("{v:.0} km/h"));
+                    if ui.selectable_label(s.speed_kmh == v, format!("{v:.0} km/h")).clicked() {
+                        out.push(Action::SetSpeed(v));
+                    }
                 }
                 ui.separator();
                 ui.label("cone distance:");
                 for b in CONES_M {
-                    ui.selectable_value(&mut s.cone_distance_m, b, format!("b = {b:.0} m"));
+                    if ui.selectable_label(s.cone_distance_m == b, format!("b = {b:.0} m")).clicked() {
+                        out.push(Action::SetConeDistance(b));
+                    }
                 }
             });
-            super::super::param_picker::ui(ui, &mut s.parameters);
+            let mut parameters = s.parameters.clone();
+            if super::super::param_picker::ui(ui, &mut parameters) {
+                out.push(Action::SetParameters(parameters));
+            }
         });
     });
 }

@@ -3,47 +3,23 @@
 //! acceleration. Clicking a band or a row makes that event the selected run; ticking an event puts
 //! its run into the comparisons (metrics vs speed, tuning) and unticking hides it. Lines are
 //! decimated to min/max per pixel column (`signal::decimate`), so an hour of driving stays fluid.
+//!
+//! `state.rs` holds the drive on show and the job analysing the next; this file draws from `&App`
+//! and returns [`Action`]s, which `state::apply` carries out after the frame's drawing.
 
-use std::path::PathBuf;
-use std::sync::Arc;
+mod state;
 
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{Line, Plot, Span};
 
-use crate::analysis::events::{EventKind, Thresholds};
-use crate::analysis::segments::{self, DriveAnalysis};
-use crate::data::Recording;
+use crate::analysis::events::EventKind;
 use crate::model::G;
 use crate::signal::decimate;
 
-use super::super::jobs::Task;
 use super::super::plots;
-use super::super::runs::{LoadedRun, RunId};
 use super::super::App;
 
-/// (run, its path, its recording, the analysis) of the drive on show.
-pub type Shown = (RunId, PathBuf, Arc<Recording>, Result<Arc<DriveAnalysis>, String>);
-
-/// The analysed drive and the job analysing the next one.
-#[derive(Default)]
-pub struct State {
-    pub shown: Option<Shown>,
-    task: Option<(RunId, PathBuf, Arc<Recording>, Task<DriveAnalysis>)>,
-    /// Reused by every line's decimation.
-    buf: Vec<[f64; 2]>,
-}
-
-impl State {
-    /// True while a drive is being analysed.
-    pub fn busy(&self) -> bool {
-        self.task.is_some()
-    }
-
-    /// The analysis on show, when done.
-    pub fn analysis(&self) -> Option<&DriveAnalysis> {
-        self.shown.as_ref().and_then(|s| s.3.as_ref().ok().map(|a| a.as_ref()))
-    }
-}
+pub use state::{apply, event_path, follow_selection, use_event, Action, Shown, State};
 
 /// Band colour of an event kind (valid events opaque, invalid ones faint and grey-bordered).
 fn kind_colour(k: EventKind) -> Color32 {
@@ -56,70 +32,6 @@ fn kind_colour(k: EventKind) -> Color32 {
     }
 }
 
-/// The path an event's run is known by (the drive's path with `#eventN`).
-pub fn event_path(drive: &std::path::Path, index: usize) -> PathBuf {
-    PathBuf::from(format!("{}#event{index}", drive.display()))
-}
-
-/// Start analysing the selected run unless it is on show (or is itself an event of it).
-fn follow_selection(app: &mut App) {
-    let Some(run) = app.selected_run() else { return };
-    if run.rec.meta("event_of").is_some() {
-        return;
-    }
-    let id = run.id;
-    let on_show = app.drive.shown.as_ref().is_some_and(|s| s.0 == id) || app.drive.task.as_ref().is_some_and(|t| t.0 == id);
-    if on_show {
-        return;
-    }
-    let (path, rec) = (run.path.clone(), run.original.clone());
-    let work = rec.clone();
-    let task = Task::spawn("drive analysis", app.threads(), move |_| segments::analyse(&work, &Thresholds::default()));
-    app.drive.task = Some((id, path, rec, task));
-}
-
-fn poll(app: &mut App) {
-    let done = app.drive.task.as_ref().and_then(|t| t.3.poll());
-    if let Some(res) = done {
-        let (id, path, rec, _) = app.drive.task.take().expect("polled task");
-        app.drive.shown = Some((id, path, rec, res.map(Arc::new)));
-    }
-}
-
-/// Make event `index` of the drive on show a run (added once, grouped under the drive by its car
-/// name) and select it if `select`; `visible` sets whether the comparisons use it.
-pub fn use_event(app: &mut App, index: usize, select: bool, visible: bool) {
-    let (path, recording) = match &app.drive.shown {
-        Some((_, p, _, Ok(an))) => match an.runs.iter().find(|r| r.event.index == index) {
-            Some(r) => (p.clone(), r.recording.clone()),
-            None => return,
-        },
-        _ => return,
-    };
-    let ep = event_path(&path, index);
-    let existing = app.runs.by_path(&ep).map(|r| r.id);
-    let id = match existing {
-        Some(id) => id,
-        None => {
-            let mut rec = recording;
-            let drive = path.file_stem().map_or("drive".to_string(), |s| s.to_string_lossy().into_owned());
-            let car = rec.car().unwrap_or("unknown car").to_string();
-            rec.set_meta("car", format!("{car} · {drive}"));
-            app.add_run(LoadedRun::new(ep.clone(), rec, Vec::new(), None, None));
-            match app.runs.by_path(&ep) {
-                Some(r) => r.id,
-                None => return,
-            }
-        }
-    };
-    if let Some(r) = app.runs.get_mut(id) {
-        r.hidden = !visible;
-    }
-    if select {
-        app.selected = Some(id);
-    }
-}
-
 /// Whether event `index` of the drive on show is a visible run (ticked into the comparisons).
 fn ticked(app: &App, index: usize) -> bool {
     let Some((_, path, _, _)) = &app.drive.shown else { return false };
@@ -127,21 +39,29 @@ fn ticked(app: &App, index: usize) -> bool {
 }
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    poll(app);
+    // Before drawing: the drive on show follows the selected run.
     follow_selection(app);
+    for a in draw(ui, app) {
+        apply(app, a);
+    }
+}
+
+/// The view from the window's state; what the user asked for comes back as actions.
+pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+    let mut out = Vec::new();
     if app.selected_run().is_none() {
         plots::placeholder(ui, "Select a recording of a drive in the runs panel to find its manoeuvres.", 200.0);
-        return;
+        return out;
     }
-    let Some((_, path, rec, res)) = app.drive.shown.clone() else {
+    let Some((_, path, rec, res)) = &app.drive.shown else {
         ui.label(RichText::new("finding the manoeuvres…").color(plots::WARN));
-        return;
+        return out;
     };
     let an = match res {
         Ok(a) => a,
         Err(e) => {
             ui.label(RichText::new(format!("cannot find manoeuvres: {e}")).color(plots::ERROR));
-            return;
+            return out;
         }
     };
     let d = &an.drive;
@@ -158,7 +78,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         ));
         if ui.button("Use all valid events").on_hover_text("add every valid event as a run for the comparisons").clicked() {
             for r in an.runs.iter().filter(|r| r.metrics.is_some()) {
-                use_event(app, r.event.index, false, true);
+                out.push(Action::UseEvent { index: r.event.index, select: false, visible: true });
             }
         }
     });
@@ -181,7 +101,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     ];
     for (k, (name, y, colour)) in series.iter().enumerate() {
         ui.label(RichText::new(*name).small());
-        let mut buf = std::mem::take(&mut app.drive.buf);
+        let mut buf = Vec::with_capacity(2 * columns + 2);
         let resp = plots::nice_y(Plot::new(("drive", k)))
             // The whole drive until the user zooms (the lines only hold what is on screen).
             .include_x(t[0])
@@ -203,17 +123,16 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
                 let (x0, x1) = (b.min()[0], b.max()[0]);
                 let (x0, x1) = if x1 > x0 { (x0, x1) } else { (t[0], t[t.len() - 1]) };
                 decimate::min_max_into(t, y, x0, x1, columns, &mut buf);
-                p.line(Line::new(*name, buf.clone()).color(*colour).width(1.2));
+                p.line(Line::new(*name, std::mem::take(&mut buf)).color(*colour).width(1.2));
                 p.pointer_coordinate()
             });
-        app.drive.buf = buf;
         if resp.response.clicked() {
             clicked_at = resp.inner.map(|c| c.x);
         }
     }
     if let Some(x) = clicked_at {
         if let Some(r) = an.runs.iter().find(|r| x >= r.event.start_s && x <= r.event.end_s) {
-            use_event(app, r.event.index, true, r.metrics.is_some());
+            out.push(Action::UseEvent { index: r.event.index, select: true, visible: r.metrics.is_some() });
         }
     }
 
@@ -230,11 +149,11 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
                 let enabled = r.metrics.is_some();
                 let tick = egui::Checkbox::new(&mut on, format!("use {}", e.index));
                 if ui.add_enabled(enabled, tick).on_hover_text(format!("use event {} in the comparisons", e.index)).changed() {
-                    use_event(app, e.index, false, on);
+                    out.push(Action::UseEvent { index: e.index, select: false, visible: on });
                 }
-                let selected = app.selected_run().is_some_and(|s| s.path == event_path(&path, e.index));
+                let selected = app.selected_run().is_some_and(|s| s.path == event_path(path, e.index));
                 if ui.selectable_label(selected, format!("event {}", e.index)).clicked() {
-                    use_event(app, e.index, true, enabled && (on || !ticked_exists(app, &path, e.index)));
+                    out.push(Action::UseEvent { index: e.index, select: true, visible: enabled && (on || !ticked_exists(app, path, e.index)) });
                 }
                 ui.label(RichText::new(e.kind.name()).color(kind_colour(e.kind)));
                 ui.label(format!("{:.1}–{:.1}", e.start_s, e.end_s));
@@ -263,6 +182,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             ui.label(format!("sensor readings driving straight: angle {a:+.2}°, ay {y:+.4} g{td} ({} samples)", o.samples));
         }
     });
+    out
 }
 
 /// Whether event `index` already has a run (ticked or not).

@@ -1,0 +1,161 @@
+//! What a parameter is, below the effect registry (MODEL.md §2): the declaration types, the index
+//! [`P`] with the base model's constants (`P::Mass`, ...), the base model's rows, and [`Values`],
+//! a parameter set as the effects read it. Nothing here knows the effects, so every effect module
+//! imports it; the full table (`params::PARAMS`, base rows then every effect's declarations) and
+//! the sized [`Params`](super::params::Params) are assembled above both, in `params.rs`.
+
+use serde::{Deserialize, Serialize};
+
+/// Gravitational acceleration (MODEL.md §1); also the unit "g".
+pub const G: f64 = 9.81;
+
+/// Where a parameter belongs in the UI and in reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Group {
+    Vehicle,
+    Tyre,
+    Steering,
+    Assist,
+    /// A parameter of one of the candidate effects of MODEL.md §12 (see `effects/`).
+    Effect,
+}
+
+impl Group {
+    pub fn label(self) -> &'static str {
+        match self {
+            Group::Vehicle => "vehicle",
+            Group::Tyre => "tyre",
+            Group::Steering => "steering",
+            Group::Assist => "assist",
+            Group::Effect => "effects",
+        }
+    }
+}
+
+/// Declaration of one parameter.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamDef {
+    pub id: P,
+    /// Name in code, files and CLI (MODEL.md §2 / §12).
+    pub name: &'static str,
+    /// Symbol in the paper.
+    pub symbol: &'static str,
+    /// SI unit as displayed.
+    pub unit: &'static str,
+    pub nominal: f64,
+    pub min: f64,
+    pub max: f64,
+    pub group: Group,
+    /// One sentence for tooltips and reports.
+    pub meaning: &'static str,
+    /// Effect parameters: fitted in step A (the lateral response, on ay) of the two-step fit.
+    pub lateral: bool,
+    /// Effect parameters: the lower end of the fit's search box when it is not 0 (the parameter's
+    /// smallest value the fit can simulate and tell from "off").
+    pub fit_min: Option<f64>,
+}
+
+/// Index of a parameter in [`Params`] (its row in [`PARAMS`]). The base parameters and every
+/// effect's parameters are associated constants (`P::Mass`, `P::FrictionTorque`, ...).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct P(u16);
+
+/// Declaration of one effect parameter, written in the effect's module: always off at 0, in the
+/// group `Effect`.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamDecl {
+    pub name: &'static str,
+    pub symbol: &'static str,
+    pub unit: &'static str,
+    pub min: f64,
+    pub max: f64,
+    pub meaning: &'static str,
+    /// See [`ParamDef::lateral`].
+    pub lateral: bool,
+    /// See [`ParamDef::fit_min`].
+    pub fit_min: Option<f64>,
+}
+
+macro_rules! base_params {
+    ($( $id:ident : $name:literal, $sym:literal, $unit:literal, $nom:expr, [$min:expr, $max:expr], $group:ident, $meaning:literal; )*) => {
+        #[allow(non_camel_case_types, dead_code, clippy::upper_case_acronyms)]
+        #[repr(u16)]
+        enum BaseIndex { $($id),* }
+
+        #[allow(non_upper_case_globals)]
+        impl P {
+            $(pub const $id: P = P(BaseIndex::$id as u16);)*
+        }
+
+        /// The base model's rows (MODEL.md §2), in index order.
+        pub(crate) const BASE: &[ParamDef] = &[
+            $(ParamDef { id: P::$id, name: $name, symbol: $sym, unit: $unit, nominal: $nom,
+                         min: $min, max: $max, group: Group::$group, meaning: $meaning,
+                         lateral: false, fit_min: None }),*
+        ];
+    };
+}
+
+base_params! {
+    // --- vehicle (Table 3/5) ---
+    Mass: "mass", "m", "kg", 1300.0, [50.0, 50_000.0], Vehicle, "Vehicle mass.";
+    YawInertia: "yaw_inertia", "Iz", "kg m^2", 1900.0, [10.0, 500_000.0], Vehicle, "Yaw moment of inertia about the centre of gravity.";
+    CgToFront: "cg_to_front", "lf", "m", 1.04, [0.05, 10.0], Vehicle, "Distance from the centre of gravity to the front axle.";
+    CgToRear: "cg_to_rear", "lr", "m", 1.56, [0.05, 10.0], Vehicle, "Distance from the centre of gravity to the rear axle.";
+    // --- tyre (eqs. 4-8) ---
+    PacejkaB: "pacejka_b", "Bpac", "-", 6.9, [0.1, 100.0], Tyre, "Magic Formula stiffness factor B.";
+    PacejkaC: "pacejka_c", "Cpac", "-", 1.7, [0.05, 3.0], Tyre, "Magic Formula shape factor C.";
+    PacejkaD: "pacejka_d", "Dpac", "-", 0.9, [0.01, 3.0], Tyre, "Magic Formula peak factor D (peak friction coefficient).";
+    CorneringSlipRef: "cornering_slip_ref", "alpha_ref", "rad", 0.1, [1e-4, 0.5], Tyre, "Slip angle at which the linear cornering stiffness is taken from the Magic Formula.";
+    // --- power assist (eq. 18, Fig. 7) ---
+    AssistTMin: "assist_t_min", "Tmin", "Nm", 0.7, [0.0, 50.0], Assist, "Torsion-bar torque below which the assist is zero.";
+    AssistTMax: "assist_t_max", "Tmax", "Nm", 8.0, [0.01, 100.0], Assist, "Torsion-bar torque at which the assist reaches its maximum.";
+    AssistGain: "assist_gain", "Tgain", "-", 9.0, [0.0, 10_000.0], Assist, "Power-assist gain: assist torque = gain x map(torsion).";
+    // --- steering system (eqs. 16-23, Table 4) ---
+    PinionRadius: "pinion_radius", "Rs", "m", 0.011, [1e-4, 0.2], Steering, "Pinion gear radius; with the steering arm it sets the steering ratio Larm/Rs.";
+    TorsionBarStiffness: "torsion_bar_stiffness", "ks", "Nm/rad", 170.0, [0.1, 1e7], Steering, "Torsion bar stiffness between steering wheel and pinion.";
+    SteeringWheelInertia: "steering_wheel_inertia", "Js", "kg m^2", 0.0, [0.0, 2.0], Effect, "Steering wheel inertia felt by the driver (paper: 0).";
+    TorsionBarDamping: "torsion_bar_damping", "bs", "Nm s/rad", 0.07, [0.0, 1000.0], Steering, "Damping across the torsion bar (Table 4 column damping).";
+    RackDamping: "rack_damping", "br", "N s/m", 0.2, [0.0, 1e6], Steering, "Rack damping (Table 4, as printed).";
+    RackMass: "rack_mass", "mr", "kg", 50.0, [1e-4, 10_000.0], Steering, "Equivalent mass of rack, suspension and wheels.";
+    SteeringArm: "steering_arm", "Larm", "m", 0.1667, [0.01, 2.0], Steering, "Lever from tie-rod to upright: wheel angle = rack travel / Larm.";
+    SteerTrail: "steer_trail", "Ltrail", "m", 0.05, [-0.2, 0.5], Steering, "Total steer trail (mechanical + pneumatic): aligning torque per front lateral force.";
+    LiftLever: "lift_lever", "Llift", "m", 0.05, [-0.5, 0.5], Steering, "Lift-torque lever Ldist cos(caster) sin(kingpin): centring from raising the car.";
+}
+
+/// Number of base-model parameters (the first rows of the table).
+pub const N_BASE: usize = BASE.len();
+
+impl P {
+    /// The parameter at row `i` of the table (the table's assembly and the effect registry
+    /// number the effect parameters with it).
+    pub(crate) const fn at(i: usize) -> P {
+        assert!(i < u16::MAX as usize);
+        P(i as u16)
+    }
+
+    /// Row in the table and index in a parameter set's values.
+    #[inline]
+    pub const fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// A parameter set as the effects read it: every value, indexed by [`P`] (`p[P::FrictionTorque]`).
+/// A `Params` derefs to it, so a `&Params` is passed where a `&Values` is asked for.
+pub type Values = [f64];
+
+impl std::ops::Index<P> for Values {
+    type Output = f64;
+    #[inline]
+    fn index(&self, p: P) -> &f64 {
+        &self[p.index()]
+    }
+}
+
+impl std::ops::IndexMut<P> for Values {
+    #[inline]
+    fn index_mut(&mut self, p: P) -> &mut f64 {
+        &mut self[p.index()]
+    }
+}
