@@ -188,7 +188,10 @@ pub fn restore(app: &mut App, s: &Session, with_runs: bool) {
     if !unknown.is_empty() {
         let file = app.store.name();
         app.notify(
-            format!("{file}: unknown parameter(s) {} ignored (not parameters of this version); the other values were restored", unknown.join(", ")),
+            format!(
+                "{file}: unknown parameter(s) {} ignored (not parameters of this version); the other values were restored",
+                unknown.join(", ")
+            ),
             true,
         );
     }

@@ -15,8 +15,8 @@
 //! box around the starting point.
 
 use super::effects;
-pub use super::param_def::{Group, ParamDecl, ParamDef, Values, G, N_BASE, P};
 use super::param_def::BASE;
+pub use super::param_def::{Group, ParamDecl, ParamDef, Values, G, N_BASE, P};
 
 /// Number of parameters.
 pub const N_PARAMS: usize = N_BASE + effects::declared_params();

@@ -94,6 +94,20 @@ impl View {
     }
 }
 
+/// Carry out a view's actions after its drawing. When there were any the pass is drawn again at
+/// once (its input is not replayed), so what a click did (a started job's Cancel button, a new
+/// selection) shows in the same frame rather than the next.
+pub(crate) fn apply_after_drawing<A>(ui: &egui::Ui, app: &mut App, actions: Vec<A>, apply: fn(&mut App, A)) {
+    if actions.is_empty() {
+        return;
+    }
+    for a in actions {
+        apply(app, a);
+    }
+    ui.ctx().request_discard("a view's actions changed the state it draws");
+    ui.ctx().request_repaint();
+}
+
 pub fn show(view: View, ui: &mut egui::Ui, app: &mut App) {
     match view {
         View::TimeSeries => time_series::ui(ui, app),

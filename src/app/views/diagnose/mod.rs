@@ -29,9 +29,8 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         app_plots::placeholder(ui, "Load a car's recordings to find what the model is missing.", 200.0);
         return;
     };
-    for a in draw(ui, app, &car) {
-        apply(app, a);
-    }
+    let actions = draw(ui, app, &car);
+    super::apply_after_drawing(ui, app, actions, apply);
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.

@@ -41,9 +41,8 @@ fn ticked(app: &App, index: usize) -> bool {
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     // Before drawing: the drive on show follows the selected run.
     follow_selection(app);
-    for a in draw(ui, app) {
-        apply(app, a);
-    }
+    let actions = draw(ui, app);
+    super::apply_after_drawing(ui, app, actions, apply);
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.
@@ -153,7 +152,11 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
                 }
                 let selected = app.selected_run().is_some_and(|s| s.path == event_path(path, e.index));
                 if ui.selectable_label(selected, format!("event {}", e.index)).clicked() {
-                    out.push(Action::UseEvent { index: e.index, select: true, visible: enabled && (on || !ticked_exists(app, path, e.index)) });
+                    out.push(Action::UseEvent {
+                        index: e.index,
+                        select: true,
+                        visible: enabled && (on || !ticked_exists(app, path, e.index)),
+                    });
                 }
                 ui.label(RichText::new(e.kind.name()).color(kind_colour(e.kind)));
                 ui.label(format!("{:.1}–{:.1}", e.start_s, e.end_s));

@@ -21,9 +21,8 @@ const FIRST: Color32 = Color32::from_rgb(60, 110, 220);
 const TOTAL: Color32 = Color32::from_rgb(230, 140, 40);
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    for a in draw(ui, app) {
-        apply(app, a);
-    }
+    let actions = draw(ui, app);
+    super::apply_after_drawing(ui, app, actions, apply);
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.

@@ -68,9 +68,8 @@ impl Metric {
 }
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    for a in draw(ui, app) {
-        apply(app, a);
-    }
+    let actions = draw(ui, app);
+    super::apply_after_drawing(ui, app, actions, apply);
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.

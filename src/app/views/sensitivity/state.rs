@@ -149,9 +149,10 @@ pub fn export_csv(app: &mut App, path: &Path) {
 mod tests {
     use super::super::super::super::jobs::test_threads;
     use super::*;
-    
+
     fn small() -> State {
-        let config = SweepConfig { speeds_kmh: vec![50.0], cone_distances_m: vec![35.0], parameters: vec![P::Mass], ..SweepConfig::default() };
+        let config =
+            SweepConfig { speeds_kmh: vec![50.0], cone_distances_m: vec![35.0], parameters: vec![P::Mass], ..SweepConfig::default() };
         State { config, ..State::default() }
     }
 

@@ -26,9 +26,8 @@ use super::sensitivity::Metric;
 pub use state::{apply, export_step, Action, Edit, State};
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    for a in draw(ui, app) {
-        apply(app, a);
-    }
+    let actions = draw(ui, app);
+    super::apply_after_drawing(ui, app, actions, apply);
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.
@@ -150,7 +149,11 @@ fn history(ui: &mut egui::Ui, s: &State, out: &mut Vec<Action>) {
 fn step_actions(ui: &mut egui::Ui, s: &State, out: &mut Vec<Action>) {
     let Some(step) = s.steps.get(s.chosen) else { return };
     ui.horizontal_wrapped(|ui| {
-        if ui.button(format!("Use {}", step.name)).on_hover_text("make this step's parameters the current ones (Ctrl+Z undoes it)").clicked() {
+        if ui
+            .button(format!("Use {}", step.name))
+            .on_hover_text("make this step's parameters the current ones (Ctrl+Z undoes it)")
+            .clicked()
+        {
             out.push(Action::UseChosen);
         }
         ui.separator();

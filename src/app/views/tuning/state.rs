@@ -256,12 +256,20 @@ mod tests {
         use crate::analysis::tune::{Comparison, RmsErrors};
         let rms = RmsErrors { steering_sensitivity: 0.1, torque_gradient: Default::default(), lat_acc_range: 0.1 };
         let comparison = Comparison { runs: Vec::new(), rms: rms.clone() };
-        TuningStep { name: "Sim nominal".into(), params: Params::nominal(), changes: Default::default(), rms, reasons: Vec::new(), comparison }
+        TuningStep {
+            name: "Sim nominal".into(),
+            params: Params::nominal(),
+            changes: Default::default(),
+            rms,
+            reasons: Vec::new(),
+            comparison,
+        }
     }
 
     #[test]
     fn nothing_ticked_is_refused_with_a_sentence() {
-        let mut s = State { steps: vec![one_step()], edits: vec![edit(P::Mass, 5.0, false), edit(P::PinionRadius, 0.0, true)], ..State::default() };
+        let mut s =
+            State { steps: vec![one_step()], edits: vec![edit(P::Mass, 5.0, false), edit(P::PinionRadius, 0.0, true)], ..State::default() };
         s.apply(Action::TakeStep, test_threads::idle());
         assert!(!s.running(), "an unticked change and a 0 % one are no step");
         assert!(s.error.as_deref().is_some_and(|e| e.contains("no change is accepted")), "{:?}", s.error);
