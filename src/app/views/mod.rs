@@ -1,6 +1,8 @@
 //! The views: each is one plot or table of the paper, for the user's data and the model side by
-//! side, in its own file with one `ui(ui, app)` function. Adding a view (the guided flows: sensitivity,
-//! tuning, diagnosis) is a variant here, a file, and a line in [`show`].
+//! side, in its own file with one `ui(ui, app)` function. Adding a view is a variant here, a file,
+//! and a line in [`show`]. A view with jobs (the guided flows) is a folder: `state.rs` with its
+//! `State`, `Action` and `apply`, and `mod.rs`, whose `draw(ui, &App)` returns the actions that
+//! [`apply_after_drawing`] carries out.
 
 use eframe::egui;
 use serde::{Deserialize, Serialize};

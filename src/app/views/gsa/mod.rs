@@ -3,6 +3,9 @@
 //! difference is the interaction share), or a Morris screening (mu*, sigma). A thin shell over
 //! `analysis::gsa::study`: the study runs as a `Task` with progress and Cancel, and the last
 //! finished result stays on screen meanwhile.
+//!
+//! `state.rs` holds the study's settings, job and result; this file draws from `&App` and
+//! returns [`Action`]s, which `state::apply` carries out after the frame's drawing.
 
 mod state;
 
