@@ -82,6 +82,8 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
     let mut b0 = vec![0.0; p];
     let mut w = vec![1.0; n];
     let mut radj = vec![0.0; n];
+    let mut scratch: Vec<u64> = Vec::with_capacity(n);
+    let mut prev_s = f64::NAN;
     let mut iterations = 0;
     let converged = loop {
         if iterations > 0 && b.iter().zip(&b0).all(|(bj, b0j)| (bj - b0j).abs() <= tol * bj.abs().max(b0j.abs())) {
@@ -93,7 +95,8 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
         iterations += 1;
 
         adjusted_residuals(&x, y, &b, &adj, &mut radj);
-        let s = madsigma(&radj, p);
+        let s = madsigma_near(&radj, p, &mut scratch, (iterations > 1).then_some(prev_s * MAD_NORMALIZER));
+        prev_s = s;
         let denom = s.max(tiny_s) * BISQUARE_TUNE;
         for (wi, ri) in w.iter_mut().zip(&radj) {
             let u = ri / denom;
@@ -109,7 +112,7 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
     };
 
     adjusted_residuals(&x, y, &b, &adj, &mut radj);
-    let scale = madsigma(&radj, p);
+    let scale = madsigma_near(&radj, p, &mut scratch, Some(prev_s * MAD_NORMALIZER));
     Ok(RobustFit { coefficients: b, weights: w, iterations, converged, scale })
 }
 
@@ -221,6 +224,13 @@ fn design(columns: &[&[f64]], y: &[f64]) -> Result<Vec<Vec<f64>>, SignalError> {
 
 /// `radj = (y - X b) .* adj`.
 fn adjusted_residuals(x: &[Vec<f64>], y: &[f64], b: &[f64], adj: &[f64], radj: &mut [f64]) {
+    // A line, every metric's fit: without the loop over columns (this runs once per iteration).
+    if let ([_, x1], [b0, b1]) = (x, b) {
+        for (((ri, yi), ai), xi) in radj.iter_mut().zip(y).zip(adj).zip(x1) {
+            *ri = (yi - (b0 + xi * b1)) * ai;
+        }
+        return;
+    }
     for (i, (ri, (yi, ai))) in radj.iter_mut().zip(y.iter().zip(adj)).enumerate() {
         let fit: f64 = x.iter().zip(b).map(|(col, bj)| col[i] * bj).sum();
         *ri = (yi - fit) * ai;
@@ -228,20 +238,51 @@ fn adjusted_residuals(x: &[Vec<f64>], y: &[f64], b: &[f64], adj: &[f64], radj: &
 }
 
 /// MATLAB `madsigma`: median of `|r|` without its `p-1` smallest values, over 0.6745.
-fn madsigma(r: &[f64], p: usize) -> f64 {
-    // Median of the sorted |r| after its p-1 smallest, by selection (O(n)) rather than a full sort:
-    // it runs once per IRLS iteration on every metric fit of a sweep.
-    let mut rs: Vec<f64> = r.iter().map(|v| v.abs()).collect();
+/// `scratch` is reused between the iterations of one fit.
+///
+/// With a guess of that median (the previous IRLS iteration's), one pass
+/// counts the values below a band around the guess and keeps those inside it, and the median is
+/// selected among the kept ones (about a tenth of them) when it lies in the band; otherwise, or
+/// without a guess, among all. The same value either way.
+fn madsigma_near(r: &[f64], p: usize, scratch: &mut Vec<u64>, guess: Option<f64>) -> f64 {
+    // Non-negative finite doubles order as their bit patterns do, so selections compare integers.
     let drop = p.max(1) - 1;
-    let m = rs.len().saturating_sub(drop);
+    let m = r.len().saturating_sub(drop);
     if m == 0 {
         return f64::NAN;
     }
-    let hi_idx = drop + m / 2;
-    let (lower, hi, _) = rs.select_nth_unstable_by(hi_idx, f64::total_cmp);
-    let hi = *hi;
-    let med = if m % 2 == 1 { hi } else { 0.5 * (lower.iter().copied().fold(f64::MIN, f64::max) + hi) };
-    med / MAD_NORMALIZER
+    // Rank of the (upper) median in the whole sorted |r|, and whether the rank below is needed.
+    let k = drop + m / 2;
+    let even = m % 2 == 0;
+    let med = |hi: u64, below: u64| {
+        let hi = f64::from_bits(hi);
+        (if even { 0.5 * (f64::from_bits(below) + hi) } else { hi }) / MAD_NORMALIZER
+    };
+    if let Some(g) = guess.filter(|g| g.is_finite() && *g > 0.0) {
+        let (lo, hi) = ((0.9 * g).to_bits(), (1.1 * g).to_bits());
+        scratch.clear();
+        let (mut below, mut max_below) = (0usize, 0u64);
+        for v in r {
+            let b = v.abs().to_bits();
+            if b < lo {
+                below += 1;
+                max_below = max_below.max(b);
+            } else if b <= hi {
+                scratch.push(b);
+            }
+        }
+        if below <= k && k < below + scratch.len() {
+            let (lower, at, _) = scratch.select_nth_unstable(k - below);
+            let at = *at;
+            let under = if k > below { lower.iter().copied().max().unwrap_or(0) } else { max_below };
+            return med(at, under);
+        }
+    }
+    scratch.clear();
+    scratch.extend(r.iter().map(|v| v.abs().to_bits()));
+    let (lower, at, _) = scratch.select_nth_unstable(k);
+    let at = *at;
+    med(at, lower.iter().copied().max().unwrap_or(0))
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -416,6 +457,33 @@ mod tests {
 
     fn assert_rel(got: f64, want: f64, rel: f64) {
         assert!((got - want).abs() <= rel * want.abs().max(1e-300), "{got} vs {want}");
+    }
+
+    /// The banded selection returns what the full one does, whether the median is in the band,
+    /// below it, above it or at its edge, for odd and even counts and p = 1..3.
+    #[test]
+    fn madsigma_with_a_guess_equals_without_one() {
+        let mut scratch = Vec::new();
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for n in [3usize, 4, 5, 10, 11, 200, 201] {
+            let r: Vec<f64> = (0..n).map(|_| next()).collect();
+            for p in 1..=3 {
+                if n <= p {
+                    continue;
+                }
+                let want = madsigma_near(&r, p, &mut scratch, None);
+                let exact = want * MAD_NORMALIZER;
+                let mut abs: Vec<f64> = r.iter().map(|v| v.abs()).collect();
+                abs.sort_by(f64::total_cmp);
+                for guess in [exact, 0.5 * exact, 2.0 * exact, exact / 0.9, exact / 1.1, abs[0], abs[n - 1], 1e-300, 0.0, f64::NAN] {
+                    assert_eq!(madsigma_near(&r, p, &mut scratch, Some(guess)), want, "n {n} p {p} guess {guess}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -69,6 +69,13 @@ impl Course {
         }
     }
 
+    /// Yd at `N` points ahead of X, the first `first` metres ahead and then every `dx` metres
+    /// (the preview driver's targets, [`PathAhead`]).
+    pub fn path_ahead(&self, first: f64, dx: f64) -> PathAhead {
+        let (sin_step, cos_step) = (std::f64::consts::PI * dx / self.cone_distance).sin_cos();
+        PathAhead { course: *self, first, dx, cos_step, sin_step }
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         if !(self.cone_offset.is_finite() && self.cone_offset > 0.0 && self.cone_offset <= 20.0) {
             return Err(format!("cone offset {} m must be in (0, 20] m", self.cone_offset));
@@ -77,6 +84,41 @@ impl Course {
             return Err(format!("cone distance {} m must be in [5, 500] m", self.cone_distance));
         }
         Ok(())
+    }
+}
+
+/// The desired path at evenly spaced points ahead: one sine and cosine per call instead of one
+/// cosine per point (the driver asks every 10 ms). On (X1, X3) both half-cosine transitions are
+/// Yd = -a (1 - cos u) with u = pi (X - X1) / b (the second is -2a (1 - S1(u - pi)) and
+/// cos(u - pi) = -cos u), so neighbouring points are one rotation by pi dx / b apart.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathAhead {
+    course: Course,
+    first: f64,
+    dx: f64,
+    cos_step: f64,
+    sin_step: f64,
+}
+
+impl PathAhead {
+    /// Yd(X + first + k dx) for k = 0..N, m.
+    #[inline]
+    pub fn at<const N: usize>(&self, x: f64) -> [f64; N] {
+        let mut out = [0.0; N];
+        let [x1, _, x3] = self.course.cones();
+        let x0 = x + self.first;
+        if N == 0 || x0 + (N - 1) as f64 * self.dx <= x1 || x0 >= x3 {
+            return out;
+        }
+        let (mut s, mut c) = (std::f64::consts::PI * (x0 - x1) / self.course.cone_distance).sin_cos();
+        for (k, y) in out.iter_mut().enumerate() {
+            let xk = x0 + k as f64 * self.dx;
+            if xk > x1 && xk < x3 {
+                *y = -self.course.cone_offset * (1.0 - c);
+            }
+            (c, s) = (c * self.cos_step - s * self.sin_step, s * self.cos_step + c * self.sin_step);
+        }
+        out
     }
 }
 
@@ -98,5 +140,21 @@ mod tests {
             assert!((c.desired_y(x + 1e-6) - c.desired_y(x)).abs() < 1e-5);
         }
         assert_eq!(c.end_x(), 160.0);
+    }
+
+    #[test]
+    fn path_ahead_is_the_desired_path_at_its_points() {
+        for (b, first, dx) in [(35.0, 0.56, 0.56), (55.0, 2.8, 2.8), (35.0, 1.0, 0.3)] {
+            let c = Course::paper(b);
+            let ahead = c.path_ahead(first, dx);
+            for i in 0..4000 {
+                let x = i as f64 * 0.05;
+                let got = ahead.at::<6>(x);
+                for (k, g) in got.iter().enumerate() {
+                    let want = c.desired_y(x + first + k as f64 * dx);
+                    assert!((g - want).abs() < 1e-12, "b {b} x {x} point {k}: {g} vs {want}");
+                }
+            }
+        }
     }
 }

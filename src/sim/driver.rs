@@ -17,9 +17,9 @@
 //!
 //! The gains (preview times, lags) are fixed, never retuned per parameter set.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SMatrix;
 
-use super::course::Course;
+use super::course::{Course, PathAhead};
 use crate::model::tyre::effective_cornering_stiffness;
 use crate::model::{ix, Params, State, P};
 
@@ -33,7 +33,8 @@ pub const UPDATE_PERIOD: f64 = 0.01;
 /// A driver who knows one car at one constant speed.
 #[derive(Clone, Debug)]
 pub struct PreviewDriver {
-    vx: f64,
+    /// The desired path at the preview points (evenly spaced: see the test below).
+    path: PathAhead,
     ratio: f64,
     /// Y row of exp(A tau_i) for each preview time.
     phi: [[f64; 5]; PREVIEW_TIMES.len()],
@@ -43,7 +44,7 @@ pub struct PreviewDriver {
 }
 
 impl PreviewDriver {
-    pub fn new(params: &Params, vx: f64) -> Self {
+    pub fn new(params: &Params, vx: f64, course: &Course) -> Self {
         let (cf, cr) = effective_cornering_stiffness(params);
         let (m, iz) = (params[P::Mass], params[P::YawInertia]);
         let (lf, lr) = (params[P::CgToFront], params[P::CgToRear]);
@@ -71,19 +72,34 @@ impl PreviewDriver {
             gamma[i] = e[(3, 5)];
         }
         let gamma_sq = gamma.iter().map(|g| g * g).sum();
-        PreviewDriver { vx, ratio: params.steering_ratio(), phi, gamma, gamma_sq }
+        let path = course.path_ahead(vx * PREVIEW_TIMES[0], vx * (PREVIEW_TIMES[1] - PREVIEW_TIMES[0]));
+        PreviewDriver { path, ratio: params.steering_ratio(), phi, gamma, gamma_sq }
     }
 
     /// Steering wheel angle command theta_c (rad) for the current vehicle state and wheel angle.
     #[inline]
-    pub fn command(&self, course: &Course, x: &State, theta: f64) -> f64 {
-        let z = SVector::<f64, 5>::new(x[ix::VY], x[ix::R], x[ix::PSI], x[ix::Y], theta / self.ratio);
+    pub fn command(&self, x: &State, theta: f64) -> f64 {
+        let z = [x[ix::VY], x[ix::R], x[ix::PSI], x[ix::Y], theta / self.ratio];
+        let targets = self.path.at::<{ PREVIEW_TIMES.len() }>(x[ix::X]);
         let mut num = 0.0;
-        for (i, &tau) in PREVIEW_TIMES.iter().enumerate() {
-            let free: f64 = (0..5).map(|j| self.phi[i][j] * z[j]).sum();
-            let target = course.desired_y(x[ix::X] + self.vx * tau);
-            num += self.gamma[i] * (target - free);
+        for ((phi, gamma), target) in self.phi.iter().zip(&self.gamma).zip(targets) {
+            let free: f64 = phi.iter().zip(&z).map(|(p, z)| p * z).sum();
+            num += gamma * (target - free);
         }
         self.ratio * num / self.gamma_sq
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PREVIEW_TIMES;
+
+    /// `PathAhead` takes the preview points as evenly spaced.
+    #[test]
+    fn preview_times_are_evenly_spaced() {
+        let step = PREVIEW_TIMES[1] - PREVIEW_TIMES[0];
+        for (k, t) in PREVIEW_TIMES.iter().enumerate() {
+            assert!((t - (PREVIEW_TIMES[0] + k as f64 * step)).abs() < 1e-12, "{t}");
+        }
     }
 }
