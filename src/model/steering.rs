@@ -29,14 +29,22 @@ pub fn assist_map_slope(ts: f64, t_min: f64, t_max: f64) -> f64 {
 }
 
 /// sin(x): an odd Taylor polynomial to x^15 for |x| <= 0.5 rad (truncation below 3e-20, so
-/// within rounding of the library sine; a road-wheel angle is never larger), the library sine
-/// beyond. Eq. 23 is evaluated four times per integration step, and the call was a tenth of it.
+/// within rounding of the library sine; a road-wheel angle is never larger), to x^11 for
+/// |x| <= 1/8 (truncation below 1e-20 relative: the wheel angles of a lane change), the library
+/// sine beyond. Eq. 23 is evaluated four times per integration step, and the call was a tenth of it.
 #[inline(always)]
 pub fn small_sin(x: f64) -> f64 {
+    let x2 = x * x;
+    if x2 <= 1.0 / 64.0 {
+        let mut p = -1.0 / 39_916_800.0;
+        for c in [1.0 / 362_880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0, 1.0] {
+            p = p * x2 + c;
+        }
+        return p * x;
+    }
     if x.abs() > 0.5 {
         return x.sin();
     }
-    let x2 = x * x;
     // Horner in x^2 of sum (-1)^n x^(2n+1) / (2n+1)!, n = 0..7.
     let mut p = -1.0 / 1_307_674_368_000.0;
     for c in [1.0 / 6_227_020_800.0, -1.0 / 39_916_800.0, 1.0 / 362_880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0, 1.0] {

@@ -66,12 +66,21 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
     let x = design(columns, y)?;
     let (n, p) = (y.len(), x.len());
 
-    let qr = Qr::new(x.clone());
-    if qr.rank() < p {
-        return Err(SignalError::RankDeficient);
-    }
-    let mut b = qr.solve(y);
-    let adj: Vec<f64> = qr.leverage().into_iter().map(|h| 1.0 / (1.0 - h.min(MAX_LEVERAGE)).sqrt()).collect();
+    let (mut b, leverage) = if let [_, x1] = x.as_slice() {
+        // A line: least squares and leverage in closed form (h = 1/n + (x - xm)^2 / Sxx), the
+        // values the QR gives up to rounding, with the QR's rank test.
+        let b = weighted_line_by(x1, y, |_| 1.0).ok_or(SignalError::RankDeficient)?;
+        let xm = x1.iter().sum::<f64>() / n as f64;
+        let sxx: f64 = x1.iter().map(|v| (v - xm) * (v - xm)).sum();
+        (b, x1.iter().map(|v| 1.0 / n as f64 + (v - xm) * (v - xm) / sxx).collect())
+    } else {
+        let qr = Qr::new(x.clone());
+        if qr.rank() < p {
+            return Err(SignalError::RankDeficient);
+        }
+        (qr.solve(y), qr.leverage())
+    };
+    let adj: Vec<f64> = leverage.into_iter().map(|h| 1.0 / (1.0 - h.min(MAX_LEVERAGE)).sqrt()).collect();
 
     let tiny_s = match 1e-6 * sample_std(y) {
         0.0 => 1.0,
@@ -316,8 +325,15 @@ fn weighted_fit(x: &[Vec<f64>], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
 /// |r11| = sqrt(det G) / |r00|, with det G = (sum w) (sum w (x - xm)^2); rank 2 needs |r11| above
 /// n eps |r00|.
 fn weighted_line(x: &[f64], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
+    weighted_line_by(x, y, |i| w[i])
+}
+
+/// [`weighted_line`] with the weight of sample `i` given by `w(i)`.
+#[inline]
+fn weighted_line_by(x: &[f64], y: &[f64], w: impl Fn(usize) -> f64) -> Option<Vec<f64>> {
     let (mut sw, mut swx, mut swy, mut swxx) = (0.0, 0.0, 0.0, 0.0);
-    for ((&xi, &yi), &wi) in x.iter().zip(y).zip(w) {
+    for (i, (&xi, &yi)) in x.iter().zip(y).enumerate() {
+        let wi = w(i);
         sw += wi;
         swx += wi * xi;
         swy += wi * yi;
@@ -329,7 +345,8 @@ fn weighted_line(x: &[f64], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
     }
     let (xm, ym) = (swx / sw, swy / sw);
     let (mut sxx, mut sxy) = (0.0, 0.0);
-    for ((&xi, &yi), &wi) in x.iter().zip(y).zip(w) {
+    for (i, (&xi, &yi)) in x.iter().zip(y).enumerate() {
+        let wi = w(i);
         let dx = xi - xm;
         sxx += wi * dx * dx;
         sxy += wi * dx * (yi - ym);

@@ -25,6 +25,7 @@ pub enum SimError {
 }
 
 /// Bounds a physically meaningful state never leaves; outside them (or at NaN) the run has diverged.
+#[inline]
 pub fn check_state(x: &State, t: f64) -> Result<(), SimError> {
     let bad = |what: &str| Err(SimError::Diverged { t, what: what.to_string() });
     if x.iter().any(|v| !v.is_finite()) {
