@@ -69,7 +69,7 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
     let (mut b, leverage) = if let [_, x1] = x.as_slice() {
         // A line: least squares and leverage in closed form (h = 1/n + (x - xm)^2 / Sxx), the
         // values the QR gives up to rounding, with the QR's rank test.
-        let b = weighted_line_by(x1, y, |_| 1.0).ok_or(SignalError::RankDeficient)?;
+        let b = weighted_line(x1, y, &vec![1.0; n]).ok_or(SignalError::RankDeficient)?;
         let xm = x1.iter().sum::<f64>() / n as f64;
         let sxx: f64 = x1.iter().map(|v| (v - xm) * (v - xm)).sum();
         (b, x1.iter().map(|v| 1.0 / n as f64 + (v - xm) * (v - xm) / sxx).collect())
@@ -106,9 +106,9 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
         adjusted_residuals(&x, y, &b, &adj, &mut radj);
         let s = madsigma_near(&radj, p, &mut scratch, (iterations > 1).then_some(prev_s * MAD_NORMALIZER));
         prev_s = s;
-        let denom = s.max(tiny_s) * BISQUARE_TUNE;
+        let inv_denom = 1.0 / (s.max(tiny_s) * BISQUARE_TUNE);
         for (wi, ri) in w.iter_mut().zip(&radj) {
-            let u = ri / denom;
+            let u = ri * inv_denom;
             *wi = if u.abs() < 1.0 {
                 let t = 1.0 - u * u;
                 t * t
@@ -325,32 +325,37 @@ fn weighted_fit(x: &[Vec<f64>], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
 /// |r11| = sqrt(det G) / |r00|, with det G = (sum w) (sum w (x - xm)^2); rank 2 needs |r11| above
 /// n eps |r00|.
 fn weighted_line(x: &[f64], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
-    weighted_line_by(x, y, |i| w[i])
-}
-
-/// [`weighted_line`] with the weight of sample `i` given by `w(i)`.
-#[inline]
-fn weighted_line_by(x: &[f64], y: &[f64], w: impl Fn(usize) -> f64) -> Option<Vec<f64>> {
-    let (mut sw, mut swx, mut swy, mut swxx) = (0.0, 0.0, 0.0, 0.0);
-    for (i, (&xi, &yi)) in x.iter().zip(y).enumerate() {
-        let wi = w(i);
-        sw += wi;
-        swx += wi * xi;
-        swy += wi * yi;
-        swxx += wi * xi * xi;
-    }
+    // The sums run in four interleaved partial sums (samples i mod 4) added at the end: one
+    // running sum is a chain of dependent additions, four run side by side. Only rounding differs.
+    let lanes = |f: &dyn Fn(f64, f64, f64) -> [f64; 2]| -> [f64; 2] {
+        let mut acc = [[0.0; 2]; 4];
+        let (xc, yc, wc) = (x.chunks_exact(4), y.chunks_exact(4), w.chunks_exact(4));
+        let tail = xc.remainder().iter().zip(yc.remainder()).zip(wc.remainder());
+        for ((xs, ys), ws) in xc.zip(yc).zip(wc) {
+            for l in 0..4 {
+                let v = f(xs[l], ys[l], ws[l]);
+                acc[l][0] += v[0];
+                acc[l][1] += v[1];
+            }
+        }
+        for ((&xi, &yi), &wi) in tail {
+            let v = f(xi, yi, wi);
+            acc[0][0] += v[0];
+            acc[0][1] += v[1];
+        }
+        [(acc[0][0] + acc[1][0]) + (acc[2][0] + acc[3][0]), (acc[0][1] + acc[1][1]) + (acc[2][1] + acc[3][1])]
+    };
+    let [sw, swx] = lanes(&|xi, _, wi| [wi, wi * xi]);
+    let [swy, swxx] = lanes(&|xi, yi, wi| [wi * yi, wi * xi * xi]);
     // (Weights are finite and non-negative, so sum w is a number.)
     if sw <= 0.0 {
         return None;
     }
     let (xm, ym) = (swx / sw, swy / sw);
-    let (mut sxx, mut sxy) = (0.0, 0.0);
-    for (i, (&xi, &yi)) in x.iter().zip(y).enumerate() {
-        let wi = w(i);
+    let [sxx, sxy] = lanes(&|xi, yi, wi| {
         let dx = xi - xm;
-        sxx += wi * dx * dx;
-        sxy += wi * dx * (yi - ym);
-    }
+        [wi * dx * dx, wi * dx * (yi - ym)]
+    });
     let r00_sq = sw.max(swxx);
     let tol = x.len().max(2) as f64 * f64::EPSILON;
     let r11_r00 = (sw * sxx).sqrt();
