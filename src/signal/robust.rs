@@ -262,7 +262,7 @@ fn madsigma_near(r: &[f64], p: usize, scratch: &mut Vec<u64>, guess: Option<f64>
     }
     // Rank of the (upper) median in the whole sorted |r|, and whether the rank below is needed.
     let k = drop + m / 2;
-    let even = m % 2 == 0;
+    let even = m.is_multiple_of(2);
     let med = |hi: u64, below: u64| {
         let hi = f64::from_bits(hi);
         (if even { 0.5 * (f64::from_bits(below) + hi) } else { hi }) / MAD_NORMALIZER
