@@ -118,8 +118,9 @@ pub fn simulate_course_with_remnant(
     let mut s = [0.0; NX + 1];
     let input = |s: &[f64; NX + 1], theta_c: f64| {
         let theta = s[NX];
-        let theta_dot = (theta_c - theta) / LAG;
-        Input { theta, theta_dot, theta_ddot: -theta_dot / LAG, vx }
+        // A product, not a division: this is on every RK4 stage's chain of dependent operations.
+        let theta_dot = (theta_c - theta) * (1.0 / LAG);
+        Input { theta, theta_dot, theta_ddot: -theta_dot * (1.0 / LAG), vx }
     };
     let t_max = 2.0 * end_x / vx + 10.0;
     // Until the driver's preview reaches the first cone, the car goes straight from the zero
