@@ -231,9 +231,8 @@ impl Model {
             let (xr, xr_dot) = (x[ix::XR], x[ix::XR_DOT]);
             let ts = st.torsion(u.theta, u.theta_dot, xr, xr_dot);
             let ta = st.assist(ts, u.vx);
-            let fr = st.rack_force(ffy, veh.ffz, delta);
             d[ix::XR] = xr_dot;
-            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, fr);
+            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, ffy, veh.ffz, delta);
         }
         if self.relax {
             let rate = decay_rate(u.vx, veh.sigma);

@@ -36,11 +36,13 @@ pub fn assist_map_slope(ts: f64, t_min: f64, t_max: f64) -> f64 {
 pub fn small_sin(x: f64) -> f64 {
     let x2 = x * x;
     if x2 <= 1.0 / 64.0 {
-        let mut p = -1.0 / 39_916_800.0;
-        for c in [1.0 / 362_880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0, 1.0] {
-            p = p * x2 + c;
-        }
-        return p * x;
+        // Estrin's scheme: the three pairs side by side, a shorter chain of dependent operations
+        // than Horner's (this is on the rack's path through every RK4 stage).
+        let x4 = x2 * x2;
+        let p01 = 1.0 - x2 * (1.0 / 6.0);
+        let p23 = 1.0 / 120.0 - x2 * (1.0 / 5040.0);
+        let p45 = 1.0 / 362_880.0 - x2 * (1.0 / 39_916_800.0);
+        return x * (p01 + x4 * (p23 + x4 * p45));
     }
     if x.abs() > 0.5 {
         return x.sin();
@@ -76,6 +78,11 @@ pub struct Steering {
     inv_mr: f64,
     inv_larm: f64,
     inv_width: f64,
+    /// 1/(Rs mr), br/mr, Ltrail/(Larm mr), Llift/(Larm mr): eq. 19's coefficients.
+    acc_drive: f64,
+    acc_damp: f64,
+    acc_trail: f64,
+    acc_lift: f64,
 }
 
 impl Steering {
@@ -98,6 +105,10 @@ impl Steering {
             inv_mr: 1.0 / p[P::RackMass],
             inv_larm: 1.0 / p[P::SteeringArm],
             inv_width: 1.0 / (p[P::AssistTMax] - p[P::AssistTMin]),
+            acc_drive: 1.0 / (p[P::PinionRadius] * p[P::RackMass]),
+            acc_damp: p[P::RackDamping] / p[P::RackMass],
+            acc_trail: p[P::SteerTrail] / (p[P::SteeringArm] * p[P::RackMass]),
+            acc_lift: p[P::LiftLever] / (p[P::SteeringArm] * p[P::RackMass]),
         }
     }
 
@@ -165,10 +176,12 @@ impl Steering {
         (ffy * self.ltrail + self.llift * ffz * small_sin(delta)) * self.inv_larm
     }
 
-    /// Rack acceleration, eq. 19.
+    /// Rack acceleration, eq. 19 with the rack force of eqs. 21-23:
+    /// xr'' = ((Ts + Tassist)/Rs - br xr' - (Ffy Ltrail + Llift Ffz sin delta)/Larm) / mr,
+    /// the constants multiplied out beforehand so the terms add side by side.
     #[inline]
-    pub fn rack_accel(&self, ts: f64, tassist: f64, xr_dot: f64, fr: f64) -> f64 {
-        ((ts + tassist) * self.inv_rs - self.br * xr_dot - fr) * self.inv_mr
+    pub fn rack_accel(&self, ts: f64, tassist: f64, xr_dot: f64, ffy: f64, ffz: f64, delta: f64) -> f64 {
+        (ts + tassist) * self.acc_drive - (self.acc_damp * xr_dot + (ffy * self.acc_trail + ffz * self.acc_lift * small_sin(delta)))
     }
 
     /// Driver torque, eq. 16: Td = Ts + Js theta'' (the sensor effects, column friction among them,

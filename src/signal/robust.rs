@@ -63,6 +63,12 @@ pub struct LineFit {
 /// MATLAB `robustfit(X, y)` with default bisquare weights; `columns` are the
 /// predictors `x1..xk` (the intercept is added). Needs `n >= k + 2` samples.
 pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError> {
+    irls(columns, y, true)
+}
+
+/// [`robustfit`]; without `with_scale` the final scale (one more residual pass and selection) is
+/// not computed and is NaN.
+fn irls(columns: &[&[f64]], y: &[f64], with_scale: bool) -> Result<RobustFit, SignalError> {
     let x = design(columns, y)?;
     let (n, p) = (y.len(), x.len());
 
@@ -107,6 +113,15 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
         let s = madsigma_near(&radj, p, &mut scratch, (iterations > 1).then_some(prev_s * MAD_NORMALIZER));
         prev_s = s;
         let inv_denom = 1.0 / (s.max(tiny_s) * BISQUARE_TUNE);
+        if let [_, x1] = x.as_slice() {
+            // A line: the weights and the weighted sums in one pass, shifted by the last fit's
+            // point on the line (any shift gives the same sums up to rounding).
+            let shift = (x1[n / 2], b[0] + b[1] * x1[n / 2]);
+            b0 = b;
+            b = weights_and_line(x1, y, &radj, inv_denom, &mut w, shift)
+                .ok_or(SignalError::WeightedRankDeficient { iteration: iterations })?;
+            continue;
+        }
         for (wi, ri) in w.iter_mut().zip(&radj) {
             let u = ri * inv_denom;
             *wi = if u.abs() < 1.0 {
@@ -120,8 +135,12 @@ pub fn robustfit(columns: &[&[f64]], y: &[f64]) -> Result<RobustFit, SignalError
         b = weighted_fit(&x, y, &w).ok_or(SignalError::WeightedRankDeficient { iteration: iterations })?;
     };
 
-    adjusted_residuals(&x, y, &b, &adj, &mut radj);
-    let scale = madsigma_near(&radj, p, &mut scratch, Some(prev_s * MAD_NORMALIZER));
+    let scale = if with_scale {
+        adjusted_residuals(&x, y, &b, &adj, &mut radj);
+        madsigma_near(&radj, p, &mut scratch, Some(prev_s * MAD_NORMALIZER))
+    } else {
+        f64::NAN
+    };
     Ok(RobustFit { coefficients: b, weights: w, iterations, converged, scale })
 }
 
@@ -139,7 +158,7 @@ pub fn ols_fit(columns: &[&[f64]], y: &[f64]) -> Result<Vec<f64>, SignalError> {
 
 /// Robust line fit (MATLAB `robustfit(x, y)`) plus the Pearson correlation.
 pub fn robust_line(x: &[f64], y: &[f64]) -> Result<LineFit, SignalError> {
-    let fit = robustfit(&[x], y)?;
+    let fit = irls(&[x], y, false)?;
     // x varies (else the fit was rank deficient); a constant y has no
     // measurable association, reported as 0 rather than NaN.
     let correlation = match pearson(x, y) {
@@ -359,6 +378,48 @@ fn weighted_line(x: &[f64], y: &[f64], w: &[f64]) -> Option<Vec<f64>> {
     let r00_sq = sw.max(swxx);
     let tol = x.len().max(2) as f64 * f64::EPSILON;
     let r11_r00 = (sw * sxx).sqrt();
+    if r11_r00.is_nan() || r11_r00 <= tol * r00_sq {
+        return None;
+    }
+    let b1 = sxy / sxx;
+    Some(vec![ym - b1 * xm, b1])
+}
+
+/// The bisquare weights of the adjusted residuals `radj` (scale folded into `inv_denom`), written
+/// to `w`, and the weighted line fit with them: [`weighted_line`] in one pass, its sums taken
+/// about `shift` (a point near the weighted means) and corrected, sum w (x - xm)^2 =
+/// sum w (x - c)^2 - (sum w (x - c))^2 / sum w, in four interleaved partial sums.
+fn weights_and_line(x: &[f64], y: &[f64], radj: &[f64], inv_denom: f64, w: &mut [f64], shift: (f64, f64)) -> Option<Vec<f64>> {
+    let (c, d) = shift;
+    let mut acc = [[0.0; 5]; 4];
+    let n = x.len().min(y.len()).min(radj.len()).min(w.len());
+    let (x, y, radj, w) = (&x[..n], &y[..n], &radj[..n], &mut w[..n]);
+    for i in 0..n {
+        let u = radj[i] * inv_denom;
+        let t = 1.0 - u * u;
+        let wi = if u.abs() < 1.0 { t * t } else { 0.0 };
+        w[i] = wi;
+        let (dx, dy) = (x[i] - c, y[i] - d);
+        let a = &mut acc[i % 4];
+        a[0] += wi;
+        a[1] += wi * dx;
+        a[2] += wi * dy;
+        a[3] += wi * dx * dx;
+        a[4] += wi * dx * dy;
+    }
+    let t = |k: usize| (acc[0][k] + acc[1][k]) + (acc[2][k] + acc[3][k]);
+    let (sw, sx, sy, sxx_c, sxy_c) = (t(0), t(1), t(2), t(3), t(4));
+    if sw <= 0.0 {
+        return None;
+    }
+    let (xm, ym) = (c + sx / sw, d + sy / sw);
+    let sxx = sxx_c - sx * sx / sw;
+    let sxy = sxy_c - sx * sy / sw;
+    // The rank test of `weighted_line`: sum w x^2 from the shifted sums.
+    let swxx = sxx_c + 2.0 * c * sx + c * c * sw;
+    let r00_sq = sw.max(swxx);
+    let tol = n.max(2) as f64 * f64::EPSILON;
+    let r11_r00 = (sw * sxx.max(0.0)).sqrt();
     if r11_r00.is_nan() || r11_r00 <= tol * r00_sq {
         return None;
     }
