@@ -121,9 +121,17 @@ impl Steering {
     /// Assist torque, eq. 18 (with the `speed_assist` divisor, 1 when kv = 0).
     #[inline]
     pub fn assist(&self, ts: f64, vx: f64) -> f64 {
-        // Same as `assist_map`, with the division by (Tmax - Tmin) precomputed.
-        let u = ((ts.abs() - self.t_min) * self.inv_width).clamp(0.0, 1.0);
-        let a = (self.gain * self.t_max * u * u * (3.0 - 2.0 * u)).copysign(ts);
+        // Same as `assist_map`, with the division by (Tmax - Tmin) precomputed, and the clamp as
+        // branches: the torque stays on one side of Tmin or Tmax for many steps, so they are
+        // predicted, and off the map's slope the result does not wait for u at all.
+        let u = (ts.abs() - self.t_min) * self.inv_width;
+        let a = if u <= 0.0 {
+            0.0f64.copysign(ts)
+        } else if u >= 1.0 {
+            (self.gain * self.t_max).copysign(ts)
+        } else {
+            (self.gain * self.t_max * u * u * (3.0 - 2.0 * u)).copysign(ts)
+        };
         if self.kv == 0.0 {
             a
         } else {

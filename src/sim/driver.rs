@@ -64,8 +64,13 @@ impl PreviewDriver {
         a[(4, 5)] = 1.0 / LAG;
         let mut phi = [[0.0; 5]; PREVIEW_TIMES.len()];
         let mut gamma = [0.0; PREVIEW_TIMES.len()];
-        for (i, &tau) in PREVIEW_TIMES.iter().enumerate() {
-            let e = (a * tau).exp();
+        // The preview times are 1, 2, ... times the first (tested below), so exp(A tau_i) is the
+        // i-th power of exp(A tau_1): one matrix exponential and products, a tenth of the
+        // driver's set-up, which a sweep pays once per run.
+        let step = (a * PREVIEW_TIMES[0]).exp();
+        let mut e = SMatrix::<f64, 6, 6>::identity();
+        for i in 0..PREVIEW_TIMES.len() {
+            e *= step;
             for j in 0..5 {
                 phi[i][j] = e[(3, j)];
             }
@@ -94,12 +99,14 @@ impl PreviewDriver {
 mod tests {
     use super::PREVIEW_TIMES;
 
-    /// `PathAhead` takes the preview points as evenly spaced.
+    /// `PathAhead` takes the preview points as evenly spaced, and `PreviewDriver::new` as multiples of the first.
     #[test]
     fn preview_times_are_evenly_spaced() {
         let step = PREVIEW_TIMES[1] - PREVIEW_TIMES[0];
         for (k, t) in PREVIEW_TIMES.iter().enumerate() {
             assert!((t - (PREVIEW_TIMES[0] + k as f64 * step)).abs() < 1e-12, "{t}");
         }
+        // `PreviewDriver::new` takes powers of exp(A tau_1).
+        assert!((PREVIEW_TIMES[0] - step).abs() < 1e-12);
     }
 }
