@@ -27,7 +27,7 @@ fn steering_ratios_match_the_paper() {
 }
 
 #[test]
-fn presets_carry_the_values_of_spec_section_2() {
+fn presets_carry_the_values_of_model_md_section_2() {
     let a = preset("paper-sim-a");
     assert_eq!(
         (a[P::AssistTMin], a[P::AssistTMax], a[P::LiftLever], a[P::SteerTrail], a[P::PinionRadius]),
@@ -125,7 +125,7 @@ fn a_short_relaxation_length_is_integrated_stably_and_accurately() {
 /// MODEL.md §7 over the whole grid: speeds 10-50 km/h, b = 35 and 55 m, nominal and every Table 5
 /// parameter at every level.
 #[test]
-fn driver_meets_spec_section_7_over_the_sensitivity_grid() {
+fn driver_meets_model_md_section_7_over_the_sensitivity_grid() {
     let speeds = [10.0, 20.0, 30.0, 40.0, 50.0];
     let cfg = SimConfig::default();
     let mut sets = vec![("nominal".to_string(), Params::nominal())];
