@@ -8,10 +8,9 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rayon::prelude::*;
 use serde::Serialize;
 
-use super::evaluate::{evaluate_course, CourseResult};
+use super::evaluate::{evaluate_some, pairwise, CourseResult};
 use crate::model::{Params, P, TABLE5};
 use crate::sim::{Course, SimConfig};
 
@@ -167,25 +166,37 @@ pub fn run_sweep(
     }
     let total = jobs.len();
     let done = AtomicUsize::new(0);
-    let results: Vec<Result<CourseResult, SweepError>> = jobs
-        .par_iter()
-        .map(|&(v, b, speed)| {
+    // Two runs per task, of one course and speed, simulated side by side (`evaluate_pair`).
+    let results: Vec<Result<CourseResult, SweepError>> = pairwise(
+        &jobs,
+        |&(_, b, speed)| (b, speed),
+        |pair| {
             if cancel.load(Ordering::Relaxed) {
-                return Err(SweepError::Cancelled);
+                return vec![Err(SweepError::Cancelled); pair.len()];
             }
-            let mut p = *base;
-            if let Some((id, l)) = v {
-                p[id] *= 1.0 + l / 100.0;
-            }
-            let course = Course::new(cfg.cone_offset_m, b);
-            let r = evaluate_course(&p, &course, speed, &cfg.sim).map(|(r, _)| r).map_err(|e| {
-                let what = v.map_or("base".to_string(), |(id, l)| format!("{} {l:+}%", id.name()));
-                SweepError::Run(format!("{what} at {speed} km/h, b = {b} m: {e}"))
-            });
-            progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-            r
-        })
-        .collect();
+            let runs: Vec<(Params, Course, f64)> = pair
+                .iter()
+                .map(|&&(v, b, speed)| {
+                    let mut p = *base;
+                    if let Some((id, l)) = v {
+                        p[id] *= 1.0 + l / 100.0;
+                    }
+                    (p, Course::new(cfg.cone_offset_m, b), speed)
+                })
+                .collect();
+            evaluate_some(&runs, &cfg.sim)
+                .into_iter()
+                .zip(pair)
+                .map(|(r, &&(v, b, speed))| {
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                    r.map_err(|e| {
+                        let what = v.map_or("base".to_string(), |(id, l)| format!("{} {l:+}%", id.name()));
+                        SweepError::Run(format!("{what} at {speed} km/h, b = {b} m: {e}"))
+                    })
+                })
+                .collect()
+        },
+    );
     if cancel.load(Ordering::Relaxed) {
         return Err(SweepError::Cancelled);
     }

@@ -8,7 +8,7 @@ pub mod integrator;
 pub mod replay;
 pub mod stepper;
 
-pub use closed_loop::{simulate_course, simulate_course_with_remnant, CourseRun, SimConfig};
+pub use closed_loop::{simulate_course, simulate_course_pair, simulate_course_with_remnant, CourseRun, SimConfig};
 pub use course::Course;
 pub use replay::{replay, ReplayInput, ReplayRun};
 

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use super::morris::{self, MorrisIndices, MorrisPlan};
 use super::saltelli::{self, SobolDesign, SobolIndices};
-use crate::analysis::evaluate::evaluate_course;
+use crate::analysis::evaluate::{evaluate_some, pairwise};
 use crate::analysis::sensitivity::levels;
 use crate::model::{Params, P, PARAMS, TABLE5};
 use crate::sim::{Course, SimConfig};
@@ -266,31 +266,43 @@ pub fn run_shard(
     let total = jobs.len();
     let done = AtomicUsize::new(0);
     let sim = SimConfig::default();
-    let results: Vec<Result<[f64; 4], String>> = jobs
-        .par_iter()
-        .map(|&(p, c)| {
+    // Two runs per task, of one case (course and speed), simulated side by side (`evaluate_pair`).
+    let results: Vec<Result<[f64; 4], String>> = pairwise(
+        &jobs,
+        |&(p, c)| (c, p),
+        |pair| {
             if cancel.load(Ordering::Relaxed) {
-                return Err(String::new());
+                return vec![Err(String::new()); pair.len()];
             }
-            let mut u = vec![0.0; ids.len()];
-            design.point(p, &mut u);
-            let params = spec.params_at(&base, &ids, &u);
-            let (b, v) = cases[c];
-            let r = evaluate_course(&params, &Course::new(spec.cone_offset_m, b), v, &sim)
-                .map(|(r, _)| {
-                    let m = r.metrics;
-                    [
-                        m.steering_sensitivity_g_per_100deg,
-                        m.torque_gradient_nm_per_g.unwrap_or(f64::NAN),
-                        m.lat_acc_range_g,
-                        m.max_driver_torque_nm.unwrap_or(f64::NAN),
-                    ]
+            let runs: Vec<(Params, Course, f64)> = pair
+                .iter()
+                .map(|&&(p, c)| {
+                    let mut u = vec![0.0; ids.len()];
+                    design.point(p, &mut u);
+                    let (b, v) = cases[c];
+                    (spec.params_at(&base, &ids, &u), Course::new(spec.cone_offset_m, b), v)
                 })
-                .map_err(|e| format!("design point {p} at {v} km/h, b = {b} m: {e}"));
-            progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-            r
-        })
-        .collect();
+                .collect();
+            evaluate_some(&runs, &sim)
+                .into_iter()
+                .zip(pair)
+                .map(|(r, &&(p, c))| {
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                    let (b, v) = cases[c];
+                    r.map(|r| {
+                        let m = r.metrics;
+                        [
+                            m.steering_sensitivity_g_per_100deg,
+                            m.torque_gradient_nm_per_g.unwrap_or(f64::NAN),
+                            m.lat_acc_range_g,
+                            m.max_driver_torque_nm.unwrap_or(f64::NAN),
+                        ]
+                    })
+                    .map_err(|e| format!("design point {p} at {v} km/h, b = {b} m: {e}"))
+                })
+                .collect()
+        },
+    );
     if cancel.load(Ordering::Relaxed) {
         return Err(GsaError::Cancelled);
     }
