@@ -78,7 +78,18 @@ pub fn compute(source: &str, inp: &MetricInput) -> Result<Metrics, MetricsError>
     if w1 <= w0 || w1 > inp.lat_acc_mps2.len() || w1 - w0 < 8 {
         return Err(err(format!("the metric window holds {} samples; at least 8 are needed", w1.saturating_sub(w0))));
     }
-    let ay_f = butterworth::lowpass_zero_phase(inp.lat_acc_mps2, inp.sample_rate_hz, METRIC_FILTER_HZ).map_err(sig)?;
+    // Lateral acceleration and torque filtered side by side (each exactly as alone).
+    let filter = butterworth::butter_lowpass2(METRIC_FILTER_HZ, inp.sample_rate_hz).map_err(sig)?;
+    let (ay_f, td_f) = match inp.torque_nm {
+        Some(td) if td.len() == inp.lat_acc_mps2.len() => {
+            let (a, t) = butterworth::filtfilt_pair(&filter, inp.lat_acc_mps2, td).map_err(sig)?;
+            (a, Some(t))
+        }
+        Some(td) => {
+            (butterworth::filtfilt(&filter, inp.lat_acc_mps2).map_err(sig)?, Some(butterworth::filtfilt(&filter, td).map_err(sig)?))
+        }
+        None => (butterworth::filtfilt(&filter, inp.lat_acc_mps2).map_err(sig)?, None),
+    };
     let ay_g: Vec<f64> = ay_f[w0..w1].iter().map(|a| a / G).collect();
     let theta_deg: Vec<f64> = inp.theta_rad[w0..w1].iter().map(|a| a.to_degrees()).collect();
     let sens = robust::robust_line(&theta_deg, &ay_g).map_err(|e| err(format!("steering sensitivity fit: {e}")))?;
@@ -86,8 +97,7 @@ pub fn compute(source: &str, inp: &MetricInput) -> Result<Metrics, MetricsError>
     let speed = &inp.speed_mps[w0..w1];
     let mean_speed_kmh = speed.iter().sum::<f64>() / speed.len() as f64 * 3.6;
     let (mut grad, mut corr, mut max_td, mut hyst) = (None, None, None, None);
-    if let Some(td) = inp.torque_nm {
-        let td_f = butterworth::lowpass_zero_phase(td, inp.sample_rate_hz, METRIC_FILTER_HZ).map_err(sig)?;
+    if let Some(td_f) = td_f {
         let td_w = &td_f[w0..w1];
         let fit = robust::robust_line(&ay_g, td_w).map_err(|e| err(format!("torque gradient fit: {e}")))?;
         grad = Some(fit.slope);

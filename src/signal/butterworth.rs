@@ -166,6 +166,63 @@ pub fn filtfilt_into(f: &Biquad, x: &[f64], scratch: &mut Vec<f64>, out: &mut Ve
     Ok(())
 }
 
+/// Two passes of the DF2T recursion side by side, over two buffers of one length walked in the
+/// same direction: each is exactly [`run_pass`]; the two recursions are independent chains of
+/// dependent operations, so together they take little longer than one.
+#[inline]
+fn run_pass_pair(f: &Biquad, a: &mut [f64], b: &mut [f64], zi: ([f64; 2], [f64; 2]), reverse: bool) {
+    let [b0, b1, b2] = f.b;
+    let [_, a1, a2] = f.a;
+    let ([mut p1, mut p2], [mut q1, mut q2]) = zi;
+    let n = a.len().min(b.len());
+    for k in 0..n {
+        let i = if reverse { n - 1 - k } else { k };
+        let (x, w) = (a[i], b[i]);
+        let (y, v) = (b0 * x + p1, b0 * w + q1);
+        p1 = b1 * x - a1 * y + p2;
+        q1 = b1 * w - a1 * v + q2;
+        p2 = b2 * x - a2 * y;
+        q2 = b2 * w - a2 * v;
+        a[i] = y;
+        b[i] = v;
+    }
+}
+
+/// [`filtfilt`] of two signals of one length, each exactly as alone, filtered side by side.
+pub fn filtfilt_pair(f: &Biquad, x: &[f64], y: &[f64]) -> Result<(Vec<f64>, Vec<f64>), SignalError> {
+    let n = x.len();
+    if y.len() != n {
+        return Err(SignalError::LengthMismatch { what: "second signal", expected: n, found: y.len() });
+    }
+    if n <= FILTFILT_PAD {
+        return Err(SignalError::SignalTooShort { len: n, min: FILTFILT_PAD + 1 });
+    }
+    check_finite("signal", x)?;
+    check_finite("signal", y)?;
+    let f = f.normalized()?;
+    let zi = f.steady_state_zi()?;
+    let pad = |x: &[f64]| {
+        let (first, last) = (x[0], x[n - 1]);
+        let mut v = Vec::with_capacity(n + 2 * FILTFILT_PAD);
+        v.extend((1..=FILTFILT_PAD).rev().map(|i| 2.0 * first - x[i]));
+        v.extend_from_slice(x);
+        v.extend((1..=FILTFILT_PAD).map(|i| 2.0 * last - x[n - 1 - i]));
+        v
+    };
+    let (mut a, mut b) = (pad(x), pad(y));
+    let init = |v: &[f64], at: usize| [zi[0] * v[at], zi[1] * v[at]];
+    let start = (init(&a, 0), init(&b, 0));
+    run_pass_pair(&f, &mut a, &mut b, start, false);
+    let end = a.len() - 1;
+    let start = (init(&a, end), init(&b, end));
+    run_pass_pair(&f, &mut a, &mut b, start, true);
+    a.truncate(FILTFILT_PAD + n);
+    a.drain(..FILTFILT_PAD);
+    b.truncate(FILTFILT_PAD + n);
+    b.drain(..FILTFILT_PAD);
+    Ok((a, b))
+}
+
 /// Zero-phase second-order Butterworth low-pass: `filtfilt(butter(2, fc/(fs/2)), x)`.
 pub fn lowpass_zero_phase(x: &[f64], sample_rate_hz: f64, cutoff_hz: f64) -> Result<Vec<f64>, SignalError> {
     let f = butter_lowpass2(cutoff_hz, sample_rate_hz)?;
@@ -176,6 +233,17 @@ pub fn lowpass_zero_phase(x: &[f64], sample_rate_hz: f64, cutoff_hz: f64) -> Res
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    #[test]
+    fn a_pair_filters_each_signal_exactly_as_alone() {
+        let f = butter_lowpass2(2.0, 100.0).unwrap();
+        let x: Vec<f64> = (0..500).map(|i| (0.05 * i as f64).sin() + 0.3 * (1.7 * i as f64).cos()).collect();
+        let y: Vec<f64> = (0..500).map(|i| 2.0 + (0.013 * i as f64).cos() * (i % 7) as f64).collect();
+        let (a, b) = filtfilt_pair(&f, &x, &y).unwrap();
+        assert_eq!(a, filtfilt(&f, &x).unwrap());
+        assert_eq!(b, filtfilt(&f, &y).unwrap());
+        assert!(filtfilt_pair(&f, &x, &y[..499]).is_err());
+    }
 
     fn sine(freq_hz: f64, fs: f64, n: usize, amp: f64) -> Vec<f64> {
         (0..n).map(|i| amp * (2.0 * PI * freq_hz * i as f64 / fs).sin()).collect()
