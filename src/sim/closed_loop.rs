@@ -86,18 +86,7 @@ pub fn simulate_course_with_remnant(
     cfg: &SimConfig,
     remnant: &[f64],
 ) -> Result<CourseRun, SimError> {
-    let mut r = Runner::new(params, course, speed_mps, cfg, remnant)?;
-    while let Some(p) = r.begin_period()? {
-        for _ in 0..p.steps {
-            r.s = rk4_step(
-                &r.s,
-                p.dt,
-                #[inline(always)]
-                |_, st| r.rates(st, p.theta_c),
-            );
-        }
-    }
-    Ok(r.finish())
+    Runner::new(params, course, speed_mps, cfg, remnant)?.run_alone()
 }
 
 /// Two runs at once, each exactly as [`simulate_course`] gives it. Their RK4 steps are taken side
@@ -131,39 +120,19 @@ pub fn simulate_course_pair(runs: [(&Params, &Course, f64); 2], cfg: &SimConfig)
                         |st| b.rates(st, pb.theta_c),
                     );
                 }
-                for _ in both..pa.steps {
-                    a.s = rk4_step(
-                        &a.s,
-                        pa.dt,
-                        #[inline(always)]
-                        |_, st| a.rates(st, pa.theta_c),
-                    );
-                }
-                for _ in both..pb.steps {
-                    b.s = rk4_step(
-                        &b.s,
-                        pb.dt,
-                        #[inline(always)]
-                        |_, st| b.rates(st, pb.theta_c),
-                    );
-                }
+                a.steps(&pa, both);
+                b.steps(&pb, both);
             }
             // One run has ended (or failed): the other goes on alone from this period.
             (ra, rb) => {
-                let rest = |r: Runner, p: Result<Option<Period>, SimError>| -> Result<CourseRun, SimError> {
-                    let mut r = r;
-                    if let Some(p) = p? {
-                        for _ in 0..p.steps {
-                            r.s = rk4_step(
-                                &r.s,
-                                p.dt,
-                                #[inline(always)]
-                                |_, st| r.rates(st, p.theta_c),
-                            );
+                let rest = |mut r: Runner, p: Result<Option<Period>, SimError>| -> Result<CourseRun, SimError> {
+                    match p? {
+                        Some(p) => {
+                            r.steps(&p, 0);
+                            r.run_alone()
                         }
-                        return r.run_alone();
+                        None => Ok(r.finish()),
                     }
-                    Ok(r.finish())
                 };
                 return [rest(a, ra), rest(b, rb)];
             }
@@ -311,25 +280,21 @@ impl<'a> Runner<'a> {
     fn begin_period(&mut self) -> Result<Option<Period>, SimError> {
         let t = self.k as f64 * UPDATE_PERIOD;
         self.k += 1;
-        let s = &mut self.s;
         // States decaying after the lane change would reach subnormal numbers, whose arithmetic is
         // tens of times slower; below 1e-200 of their units they are zero for every output.
-        for v in s.iter_mut() {
+        for v in self.s.iter_mut() {
             if f64::abs(*v) < 1e-200 {
                 *v = 0.0;
             }
         }
+        let s = self.s;
         let x: [f64; NX] = s[..NX].try_into().expect("slice of NX");
         check_state(&x, t)?;
-        let run = &mut self.run;
-        let theta_c = self.driver.command(&x, s[NX]) + self.remnant.get(run.t.len()).copied().unwrap_or(0.0);
-        let u = {
-            let theta = s[NX];
-            let theta_dot = (theta_c - theta) * (1.0 / LAG);
-            Input { theta, theta_dot, theta_ddot: 0.0, vx: self.vx }
-        };
+        let theta_c = self.driver.command(&x, s[NX]) + self.remnant.get(self.run.t.len()).copied().unwrap_or(0.0);
         // The inertia term Js theta'' is added from the sampled angle after the run (`finish`).
+        let u = Input { theta_ddot: 0.0, ..self.input(&s, theta_c) };
         let o = self.model.outputs(&x, &u);
+        let run = &mut self.run;
         run.t.push(t);
         run.x.push(x[ix::X]);
         run.y.push(x[ix::Y]);
@@ -354,7 +319,7 @@ impl<'a> Runner<'a> {
         if self.straight_is_fixed && theta_c == 0.0 && s.iter().enumerate().all(|(i, &v)| i == ix::X || v == 0.0) {
             let vx = self.vx;
             for _ in 0..steps {
-                s[ix::X] += dt / 6.0 * (vx + 2.0 * vx + 2.0 * vx + vx);
+                self.s[ix::X] += dt / 6.0 * (vx + 2.0 * vx + 2.0 * vx + vx);
             }
             return Ok(Some(Period { theta_c, steps: 0, dt }));
         }
@@ -364,16 +329,22 @@ impl<'a> Runner<'a> {
     /// The rest of the run on its own.
     fn run_alone(mut self) -> Result<CourseRun, SimError> {
         while let Some(p) = self.begin_period()? {
-            for _ in 0..p.steps {
-                self.s = rk4_step(
-                    &self.s,
-                    p.dt,
-                    #[inline(always)]
-                    |_, st| self.rates(st, p.theta_c),
-                );
-            }
+            self.steps(&p, 0);
         }
         Ok(self.finish())
+    }
+
+    /// The period's RK4 sub-steps from the `from`-th on.
+    #[inline]
+    fn steps(&mut self, p: &Period, from: usize) {
+        for _ in from..p.steps {
+            self.s = rk4_step(
+                &self.s,
+                p.dt,
+                #[inline(always)]
+                |_, st| self.rates(st, p.theta_c),
+            );
+        }
     }
 
     /// The sampled run, with the steering-wheel inertia torque and the metric window.
