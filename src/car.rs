@@ -176,13 +176,13 @@ impl CarSpec {
             CgSpec::ToFront(lf) => {
                 check("--cg-to-front", lf, 0.1 * l, 0.9 * l, "m (10-90 % of the wheelbase)")?;
                 prov.push((P::CgToFront, given.clone()));
-                prov.push((P::CgToRear, "wheelbase - cg_to_front".into()));
+                prov.push((P::CgToRear, "wheelbase - cg_to_front (given)".into()));
                 lf
             }
             CgSpec::FrontLoadPct(pct) => {
                 check("--front-axle-load-pct", pct, 10.0, 90.0, "%")?;
-                prov.push((P::CgToFront, format!("wheelbase (1 - front axle load {pct} %)")));
-                prov.push((P::CgToRear, format!("wheelbase x front axle load {pct} %")));
+                prov.push((P::CgToFront, format!("wheelbase (1 - front axle load {pct} %) (given)")));
+                prov.push((P::CgToRear, format!("wheelbase x front axle load {pct} % (given)")));
                 l * (1.0 - pct / 100.0)
             }
         };
@@ -211,7 +211,7 @@ impl CarSpec {
                 for (n, c, load) in [("--cornering-stiffness-front", cf, ffz), ("--cornering-stiffness-rear", cr, frz)] {
                     check(n, c / load, 2.0, 40.0, "N/rad per N of axle load")?;
                 }
-                (cf, cr, "from the given axle cornering stiffnesses".to_string())
+                (cf, cr, "from the axle cornering stiffnesses (given)".to_string())
             }
             Some(TyreSpec::Class(t)) => {
                 let (a, b) = t.coefficients();
@@ -227,8 +227,8 @@ impl CarSpec {
         let shape = mu(p[P::PacejkaB], p[P::PacejkaC], 1.0, a);
         p[P::PacejkaD] = cf * a / (ffz * shape);
         p[P::RearStiffnessRatio] = cr / (cf * frz / ffz) - 1.0;
-        prov.push((P::PacejkaD, format!("front cornering stiffness {:.0} N/rad {rule}", cf)));
-        prov.push((P::RearStiffnessRatio, format!("rear cornering stiffness {:.0} N/rad {rule}", cr)));
+        prov.push((P::PacejkaD, format!("front cornering stiffness {cf:.0} N/rad {rule}")));
+        prov.push((P::RearStiffnessRatio, format!("rear cornering stiffness {cr:.0} N/rad {rule}")));
         let eps = self.eps.unwrap_or(DEFAULT_EPS);
         let (tmin, tmax, gain, mr) = eps.values();
         p[P::AssistTMin] = tmin;
@@ -263,6 +263,6 @@ impl CarSpec {
 impl Car {
     /// Parameters the user gave.
     pub fn given(&self) -> Vec<P> {
-        self.provenance.iter().filter(|(_, s)| s == "given").map(|(p, _)| *p).collect()
+        self.provenance.iter().filter(|(_, s)| crate::preset::is_given(s)).map(|(p, _)| *p).collect()
     }
 }

@@ -44,7 +44,21 @@ pub enum PresetError {
     NotFound(String, String),
 }
 
+/// Is a provenance entry a value the user gave (a data sheet's figure, or a value derived from one
+/// alone: "given", "… (given)")? The default fit holds such values (`fit::free_set`).
+pub fn is_given(provenance: &str) -> bool {
+    let s = provenance.trim();
+    s == "given" || s.ends_with("(given)")
+}
+
 impl Preset {
+    /// The parameters whose provenance says the user gave them (`is_given`); empty for a preset
+    /// without provenance.
+    pub fn given(&self) -> Vec<P> {
+        let Some(per) = self.provenance.get("parameters").and_then(Value::as_object) else { return Vec::new() };
+        per.iter().filter(|(_, v)| v.as_str().is_some_and(is_given)).filter_map(|(k, _)| P::from_name(k)).collect()
+    }
+
     pub fn new(name: &str, description: &str, params: Params) -> Self {
         Preset { name: name.into(), description: description.into(), params, provenance: Map::new() }
     }

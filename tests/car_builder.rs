@@ -69,7 +69,12 @@ fn given_stiffnesses_inertia_and_classes_are_used_exactly() {
     let (cf, cr) = effective_cornering_stiffness(&p);
     assert!((cf - 95_000.0).abs() < 1e-6 && (cr - 110_000.0).abs() < 1e-6, "{cf} {cr}");
     assert_eq!((p[P::AssistTMin], p[P::AssistGain], p[P::RackMass]), (1.0, 12.0, 60.0));
-    assert_eq!(car.given(), vec![P::CgToFront, P::Mass, P::YawInertia]);
+    // Given, or derived from given figures alone (the ratio, the wheelbase's split, the stiffnesses).
+    let mut given = car.given();
+    given.sort();
+    let mut want = vec![P::CgToFront, P::CgToRear, P::Mass, P::PinionRadius, P::YawInertia, P::PacejkaD, P::RearStiffnessRatio];
+    want.sort();
+    assert_eq!(given, want);
     // The paper's tyre class is the paper's tyre: neutral steer, nominal D.
     let mut s = spec();
     s.tyre = Some(TyreSpec::Class(TyreClass::Paper));

@@ -37,7 +37,7 @@ use serde::Serialize;
 
 mod screen;
 
-use super::fit::{fit, simulate, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, Iteration, Rms, Simulation};
+use super::fit::{fit, fit_default, simulate, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, Iteration, Rms, Simulation};
 use super::residual::{self, Phase, ResidualReport};
 use crate::metrics::METRIC_FILTER_HZ;
 use crate::model::effects::evidence::SPEED_BAND_KMH;
@@ -67,6 +67,10 @@ pub struct DiagnoseConfig {
     pub refit_top: usize,
     /// Smallest explained fraction a significant candidate must reach.
     pub min_explained: f64,
+    /// The default base fit (`fit::free_set`) with these parameters given by the user (the
+    /// preset's provenance): the baseline's free set is then chosen from what the data can see,
+    /// and `fit.free` lists only what the user named. None: `fit.free` is the base free set.
+    pub given: Option<Vec<P>>,
 }
 
 impl Default for DiagnoseConfig {
@@ -78,6 +82,7 @@ impl Default for DiagnoseConfig {
             candidate_iterations: 8,
             refit_top: 3,
             min_explained: 0.01,
+            given: None,
         }
     }
 }
@@ -197,9 +202,21 @@ pub fn diagnose(
         }
         None => EFFECTS.iter().map(|e| e.name).collect(),
     };
-    let candidates: Vec<&'static EffectDef> = names.iter().filter_map(|n| EffectDef::by_name(n)).filter(|e| !e.is_on(start)).collect();
     let base_cfg = FitConfig { mode: FitMode::Joint, ..cfg.fit.clone() };
-    let baseline = fit(data, start, &base_cfg, &mut |it| progress(Progress::Baseline(it.clone())), cancel)?;
+    let mut on_base = |it: &Iteration| progress(Progress::Baseline(it.clone()));
+    // The configuration every fit of the diagnosis shares: the default choice when asked for.
+    let (baseline, fit_cfg) = match &cfg.given {
+        Some(given) => fit_default(data, start, given, &base_cfg, &mut on_base, cancel)?,
+        None => (fit(data, start, &base_cfg, &mut on_base, cancel)?, base_cfg),
+    };
+    // Without the torque in the cost, an effect that acts only through it cannot be seen.
+    let torque = fit_cfg.use_torque && data.has_torque();
+    let candidates: Vec<&'static EffectDef> = names
+        .iter()
+        .filter_map(|n| EffectDef::by_name(n))
+        .filter(|e| !e.is_on(start))
+        .filter(|e| torque || e.params.iter().any(|&p| super::fit::is_lateral(p)))
+        .collect();
     let base_sim = simulate(data, &baseline.params, SteeringMode::Compliant, DEFAULT_DT)?;
     let baseline_residual = residual::analyse_simulation(data, &base_sim)?;
     let floor = residual::measurement_floor(data, &baseline.params)?;
@@ -211,7 +228,7 @@ pub fn diagnose(
     let screening = if candidates.is_empty() || cancelled {
         None
     } else {
-        Some(screen(data, &baseline.params, &base_free, &groups, &cfg.fit, cfg.refit_top)?)
+        Some(screen(data, &baseline.params, &base_free, &groups, &fit_cfg, cfg.refit_top)?)
     };
     // Refit order: best linearised gain first.
     let mut order: Vec<usize> = (0..candidates.len()).collect();
@@ -282,7 +299,7 @@ pub fn diagnose(
             mode: FitMode::Joint,
             max_iterations: cfg.candidate_iterations,
             abs_tolerance: CANDIDATE_ABS_TOLERANCE,
-            ..cfg.fit.clone()
+            ..fit_cfg.clone()
         };
         let name = e.name;
         let res =

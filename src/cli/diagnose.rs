@@ -355,13 +355,15 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         None => (all, super::inputs::load_recordings(&a.validate, &a.input)?),
     };
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
-    let mut free = free_set(&a.free)?;
+    // No --free: the default free set from what the preset gives and what the data can see.
+    let auto = a.free.is_empty();
+    let mut free = if auto { Vec::new() } else { free_set(&a.free)? };
     for p in fit::calibration::parse_terms(&a.calibrate)? {
         if !free.contains(&p) {
             free.push(p);
         }
     }
-    let cfg = FitConfig {
+    let base = FitConfig {
         free,
         bounds: parse_bounds(&a.bounds)?,
         mode: if a.two_step { FitMode::TwoStep } else { FitMode::Joint },
@@ -371,18 +373,18 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         ..FitConfig::default()
     };
     let quiet = a.json;
-    let res = fit::fit(
-        &data,
-        &start,
-        &cfg,
-        &mut |it| {
-            if !quiet {
-                let td = it.rms_torque_nm.map_or(String::new(), |t| format!(", {t:.4} Nm"));
-                eprintln!("  iteration {:3} ({}): {:.5} g{td}", it.iteration, it.step, it.rms_lat_acc_g);
-            }
-        },
-        &AtomicBool::new(false),
-    )
+    let mut observer = |it: &fit::Iteration| {
+        if !quiet {
+            let td = it.rms_torque_nm.map_or(String::new(), |t| format!(", {t:.4} Nm"));
+            eprintln!("  iteration {:3} ({}): {:.5} g{td}", it.iteration, it.step, it.rms_lat_acc_g);
+        }
+    };
+    let never = AtomicBool::new(false);
+    let (res, cfg) = if auto {
+        fit::fit_default(&data, &start, &preset.given(), &base, &mut observer, &never)
+    } else {
+        fit::fit(&data, &start, &base, &mut observer, &never).map(|r| (r, base))
+    }
     .map_err(|e| e.to_string())?;
     if let Some(out) = &a.out {
         save_fitted(out, &preset, &res, &a.recordings)?;
@@ -402,6 +404,8 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         v["data_notes"] = json!(data_notes);
         v["derived"] = json!(derived);
         v["calibration"] = json!(res.calibration);
+        v["held"] = json!(res.held);
+        v["priors"] = json!(res.priors);
         v["validation"] = validation.as_ref().map_or(
             Value::Null,
             |val| json!({"training": rms_json(&val.training), "validation": rms_json(&val.validation), "samples": val.samples}),
@@ -427,6 +431,7 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         let ci = f.ci95.map_or("not determined".to_string(), |[lo, hi]| format!("[{lo:.5}, {hi:.5}]"));
         println!("  {:24} {:>12.6} {:>12.6} {:>27} {}", f.name, f.start, f.value, ci, P::from_name(f.name).map_or("", |p| p.def().unit));
     }
+    print_held(&res);
     if let Some(val) = &validation {
         println!("  training   {}", fmt_rms(&val.training));
         println!("  validation {}   ({} samples the fit has not seen)", fmt_rms(&val.validation), val.samples);
@@ -448,6 +453,17 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         println!("fitted preset written to {}", out.display());
     }
     Ok(())
+}
+
+/// The parameters held and why, and the priors from the straights (text output).
+fn print_held(res: &FitResult) {
+    for h in &res.held {
+        let unit = P::from_name(h.name).map_or("", |p| p.def().unit);
+        println!("  {:24} {:>12.6} {unit:8} {}", h.name, h.value, h.reason);
+    }
+    for q in &res.priors {
+        println!("  prior: {} = {:.6} +- {:.6} (its reading while driving straight)", q.name, q.mean, q.sd);
+    }
 }
 
 fn save_fitted(out: &Path, preset: &Preset, res: &FitResult, files: &[PathBuf]) -> Result<(), String> {
@@ -479,7 +495,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
         .collect();
     let base_params: Map<String, Value> = d.baseline.free.iter().map(|f| (f.name.to_string(), num(f.value))).collect();
     json!({
-        "baseline": {"rms": rms_json(&d.baseline.rms_after), "rms_start": rms_json(&d.baseline.rms_before), "parameters": base_params, "warnings": d.baseline.warnings, "structured": d.baseline_residual.structured},
+        "baseline": {"rms": rms_json(&d.baseline.rms_after), "rms_start": rms_json(&d.baseline.rms_before), "parameters": base_params, "held": d.baseline.held, "priors": d.baseline.priors, "calibration": d.baseline.calibration, "warnings": d.baseline.warnings, "structured": d.baseline_residual.structured},
         "measurement_floor": rms_json(&d.floor),
         "largest_misfits": d.baseline_residual.largest_misfits(residual::MISFIT_MARKS),
         "candidates": cands,
@@ -494,8 +510,11 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     let (preset, start) = start_params(&a.preset, &a.effects, &a.sets)?;
     let (recs, data_notes) = a.select.apply(super::inputs::load_recordings(&a.recordings, &a.input)?)?;
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
+    // No --free: the default base fit from what the preset gives and what the data can see.
+    let auto = a.free.is_empty();
     let cfg = DiagnoseConfig {
-        fit: FitConfig { free: free_set(&a.free)?, use_yaw_rate: !a.no_yaw_rate, ..FitConfig::default() },
+        fit: FitConfig { free: if auto { Vec::new() } else { free_set(&a.free)? }, use_yaw_rate: !a.no_yaw_rate, ..FitConfig::default() },
+        given: auto.then(|| preset.given()),
         alpha: a.alpha,
         refit_top: if a.refit_all { usize::MAX } else { DiagnoseConfig::default().refit_top },
         ..DiagnoseConfig::default()
@@ -538,6 +557,7 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
         fmt_rms(&b.rms_before)
     );
     println!("measurement floor: {}  (what a model identical to the car would leave)", fmt_rms(&d.floor));
+    print_held(b);
     for g in &d.baseline_residual.by_phase {
         let td = g.torque_rms_nm.map_or(String::new(), |t| format!(", {t:.3} Nm"));
         println!("  residual during {:28} {:.4} g{td} (raw, {} samples)", g.group, g.lat_acc_rms_g, g.samples);

@@ -33,12 +33,17 @@ pub struct InputArgs {
     /// Car name stored in the recordings' metadata.
     #[arg(long)]
     pub car: Option<String>,
+    /// Keep a channel's sign even when speed, yaw rate and angle agree that it is inverted (by
+    /// default such a channel is flipped to ISO 8855, with a note).
+    #[arg(long)]
+    pub keep_sign: bool,
 }
 
 impl InputArgs {
     /// The library options for one input file (finding a DBC next to a log if none is given).
     pub fn options_for(&self, path: &Path) -> Result<ImportOptions, String> {
-        let mut o = ImportOptions { invert: self.invert.clone(), car: self.car.clone(), ..ImportOptions::default() };
+        let mut o =
+            ImportOptions { invert: self.invert.clone(), car: self.car.clone(), fix_sign: !self.keep_sign, ..ImportOptions::default() };
         for m in &self.maps {
             o.maps.push(ImportOptions::parse_map(m)?);
         }

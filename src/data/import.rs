@@ -28,6 +28,10 @@ pub struct ImportOptions {
     /// Channels or stems (`lat_acc`) whose sign to flip after mapping.
     pub invert: Vec<String>,
     pub car: Option<String>,
+    /// Flip a channel whose sign the physics vote calls inverted beyond doubt
+    /// (`plausibility::sure_inversion`), with a note saying so. The command line does by default
+    /// (`--keep-sign` turns it off); the library's default keeps the file's sign and warns.
+    pub fix_sign: bool,
 }
 
 impl ImportOptions {
@@ -42,7 +46,12 @@ impl ImportOptions {
 
     /// True when nothing beyond plain loading was asked.
     pub fn is_plain(&self) -> bool {
-        self.dbc.is_none() && self.maps.is_empty() && self.mapping.is_none() && self.invert.is_empty() && self.car.is_none()
+        self.dbc.is_none()
+            && self.maps.is_empty()
+            && self.mapping.is_none()
+            && self.invert.is_empty()
+            && self.car.is_none()
+            && !self.fix_sign
     }
 }
 
@@ -235,13 +244,32 @@ fn finish(
             None => return Err(DataError::in_file(&set.source, format!("--invert {name}: no {} channel is mapped", role.label()))),
         }
     }
-    let report: LoadReport = build_recording(&set, &mapping)?;
+    let mut report: LoadReport = build_recording(&set, &mapping)?;
+    let mut fixed = None;
+    if opts.fix_sign {
+        if let Some((role, evidence)) = plausibility::sure_inversion(&report.recording) {
+            // Not a channel the user already set the sign of.
+            let asked = opts.invert.iter().any(|n| role_by_name(n) == Some(role));
+            let key = mapping.channels.keys().find(|k| channel_role(k).map(|c| c.0) == Some(role)).cloned();
+            if let (false, Some(k)) = (asked, key) {
+                if let Some(e) = mapping.channels.get_mut(&k) {
+                    e.inverted = !e.inverted;
+                }
+                report = build_recording(&set, &mapping)?;
+                fixed = Some(format!(
+                    "{evidence}: the sign of the {} was inverted, so it was flipped to ISO 8855 (positive to the left); --keep-sign keeps the file's sign",
+                    role.label()
+                ));
+            }
+        }
+    }
     let mut rec = report.recording;
     if let Some(car) = &opts.car {
         rec.set_meta(META_CAR, car);
     }
     let mut notes = set.warnings.clone();
     notes.extend(report.warnings);
+    notes.extend(fixed);
     let (warnings, facts) = plausibility::check(&rec);
     Ok(Imported { kind, recording: rec, mapping, notes, warnings, facts, ignored_frames, signals: Some(preview.unwrap_or(set)) })
 }

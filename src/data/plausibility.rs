@@ -347,6 +347,40 @@ fn sign_and_scale(rec: &Recording, dt: f64, warnings: &mut Vec<Warning>) {
     }
 }
 
+/// Correlation every pair of the sign vote must reach for an import to flip a channel by itself
+/// (`sure_inversion`): each of the three checks then says the same on its own.
+pub const SURE_SIGN_CORRELATION: f64 = 0.6;
+
+/// The channel whose sign is inverted beyond doubt, with the evidence: the three-way vote of
+/// ay, v·r and the angle, each pair's |correlation| at least `SURE_SIGN_CORRELATION`, the odd one
+/// negative on both its pairs. None without a yaw rate (two channels cannot outvote each other).
+pub fn sure_inversion(rec: &Recording) -> Option<(Role, String)> {
+    let dt = median_step(&rec.time_s);
+    let keep: Vec<usize> = (0..rec.len()).filter(|&i| rec.speed_mps[i] > MIN_SPEED_FOR_SIGN_MPS).collect();
+    let r = rec.yaw_rate_radps.as_ref()?;
+    if keep.len() < 50 || dt <= 0.0 {
+        return None;
+    }
+    let half = ((0.25 / dt).round() as usize).max(1);
+    let pick = |x: &[f64]| -> Vec<f64> { moving_mean(&keep.iter().map(|&i| x[i]).collect::<Vec<_>>(), half) };
+    let (ay, angle, yaw) = (pick(&rec.lat_acc_mps2), pick(&rec.steer_angle_rad), pick(r));
+    let vr: Vec<f64> = moving_mean(&keep.iter().map(|&i| rec.speed_mps[i] * r[i]).collect::<Vec<_>>(), half);
+    let (a, b, c) = (correlation(&ay, &vr), correlation(&angle, &yaw), correlation(&angle, &ay));
+    if ![a, b, c].iter().all(|v| v.abs() >= SURE_SIGN_CORRELATION) {
+        return None;
+    }
+    let evidence = format!(
+        "lateral acceleration correlates {a:.2} with speed × yaw rate, the steering angle {b:.2} with the yaw rate and {c:.2} with the lateral acceleration"
+    );
+    let role = match (a > 0.0, b > 0.0, c > 0.0) {
+        (false, true, false) => Role::LatAcc,
+        (false, false, true) => Role::YawRate,
+        (true, false, false) => Role::SteerAngle,
+        _ => return None,
+    };
+    Some((role, evidence))
+}
+
 fn sign_warning(role: Role, evidence: String) -> Warning {
     Warning {
         channel: role.stem().to_string(),

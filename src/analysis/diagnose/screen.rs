@@ -72,9 +72,10 @@ pub fn screen(
         base: *params,
         vars: base_vars,
         mode: SteeringMode::Compliant,
-        signals: Signals::ALL.without_yaw_rate(!cfg.use_yaw_rate),
+        signals: Signals { torque: cfg.use_torque, ..Signals::ALL }.without_yaw_rate(!cfg.use_yaw_rate),
         dt,
         wheelbase: None,
+        priors: cfg.priors.iter().filter(|q| base_free.contains(&q.param)).copied().collect(),
     };
     let z = vec![0.0; base_free.len()];
     let r = pb.residual(&z)?;

@@ -5,6 +5,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{FitError, MIN_LAT_ACC_NOISE_MPS2, MIN_TORQUE_NOISE_NM, MIN_YAW_RATE_NOISE_RADPS};
+use crate::analysis::events::{find_events, SensorReadings, Thresholds};
 use crate::data::Recording;
 use crate::sim::replay::{ReplayInput, ANGLE_SMOOTHING_HZ};
 use crate::stats::white_noise_level;
@@ -40,6 +41,12 @@ pub struct FitRun {
     pub test_speed_kmh: Option<f64>,
     /// Sample rate of the recording (of its median step when it is not uniform), Hz.
     pub sample_rate_hz: f64,
+    /// Recorded on a real car (not `# synthetic: true`): its sensors' zero points are unknown, so
+    /// the default fit estimates them (`zero_points`).
+    pub measured: bool,
+    /// The sensor readings while driving straight (`analysis::events`), where the model's zero
+    /// is; None when the run has no such stretch.
+    pub straight: Option<SensorReadings>,
 }
 
 impl FitRun {
@@ -102,6 +109,8 @@ impl FitData {
                     mean_speed_mps: mean,
                     test_speed_kmh: rec.test_speed_kmh(),
                     sample_rate_hz: 1.0 / crate::signal::median_step(&rec.time_s).unwrap_or(0.01),
+                    measured: !rec.synthetic(),
+                    straight: find_events(rec, &Thresholds::default()).ok().map(|d| d.offsets.driving_straight).filter(|s| s.samples > 0),
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -115,6 +124,15 @@ impl FitData {
 
     pub fn samples(&self) -> usize {
         self.runs.iter().map(FitRun::len).sum()
+    }
+
+    /// Any run recorded on a real car?
+    pub fn measured(&self) -> bool {
+        self.runs.iter().any(|r| r.measured)
+    }
+
+    pub fn has_yaw_rate(&self) -> bool {
+        self.runs.iter().any(|r| r.yaw_rate.is_some())
     }
 
     pub fn max_speed_mps(&self) -> f64 {

@@ -38,9 +38,11 @@ mod bounds;
 pub mod calibration;
 mod covariance;
 mod data;
+pub mod free_set;
 mod problem;
 mod solver;
 pub mod validate;
+pub mod zero_points;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -50,10 +52,12 @@ use crate::model::{Group, Params, SteeringMode, G, P};
 pub use bounds::{is_log_scale, physical_range, search_range, PHYSICAL_RANGES};
 pub(crate) use covariance::{normal_equations, pseudo_inverse, residual_kappa};
 pub use data::{estimate_noise, FitData, FitRun, NoiseLevels};
+pub use free_set::{fit_default, Held};
 pub(crate) use problem::integration_step;
 pub(crate) use problem::{cost, Problem, Scaled};
 pub use problem::{rms, rms_of_simulation, rms_of_simulation_in_nm, simulate, Rms, Signals, Simulation};
 use solver::run_lm;
+pub use zero_points::Prior;
 
 /// The default free set, fitted when the user names only the recordings. It covers what real cars
 /// differ in, one parameter per thing the data can see:
@@ -137,6 +141,13 @@ pub struct FitConfig {
     /// Search ranges the user tightened, (parameter, low, high) in SI units; the others search
     /// their physical range (`bounds::PHYSICAL_RANGES`).
     pub bounds: Vec<(P, f64, f64)>,
+    /// Parameters held at their start, with the reason (`free_set::choose`): never fitted, even
+    /// when their effect is on, and reported in the result.
+    pub held: Vec<Held>,
+    /// Priors on free parameters (the zero points from the straights, `zero_points::priors`).
+    pub priors: Vec<Prior>,
+    /// Sentences on how the free set was chosen, reported with the warnings.
+    pub notes: Vec<String>,
 }
 
 impl Default for FitConfig {
@@ -151,6 +162,9 @@ impl Default for FitConfig {
             use_yaw_rate: true,
             use_torque: true,
             bounds: Vec::new(),
+            held: Vec::new(),
+            priors: Vec::new(),
+            notes: Vec::new(),
         }
     }
 }
@@ -230,6 +244,10 @@ pub struct FitResult {
     pub mode: FitMode,
     /// What the fit found for each sensor calibration term, one sentence each.
     pub calibration: Vec<String>,
+    /// Parameters held at their start and why (the default free set's choice).
+    pub held: Vec<Held>,
+    /// The priors the fit used (zero points from the straights).
+    pub priors: Vec<Prior>,
 }
 
 impl FitResult {
@@ -255,6 +273,11 @@ pub fn is_lateral(p: P) -> bool {
 /// is on in the start set (an effect the user switched on is part of the model and is fitted with
 /// it), without duplicates, in the order given.
 pub fn effective_free(start: &Params, requested: &[P]) -> Vec<P> {
+    effective_free_holding(start, requested, &[])
+}
+
+/// As [`effective_free`], leaving out the parameters `held` (by name).
+fn effective_free_holding(start: &Params, requested: &[P], held: &[Held]) -> Vec<P> {
     let mut free: Vec<P> = Vec::new();
     for &p in requested {
         if !free.contains(&p) {
@@ -263,7 +286,7 @@ pub fn effective_free(start: &Params, requested: &[P]) -> Vec<P> {
     }
     for e in crate::model::effects::all_effects().filter(|e| e.is_on(start)) {
         for &p in e.params {
-            if !free.contains(&p) {
+            if !free.contains(&p) && !held.iter().any(|h| h.name == p.name()) {
                 free.push(p);
             }
         }
@@ -278,9 +301,9 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
     if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
         return Err(FitError::Input(format!("integration step {} s must be positive", cfg.dt)));
     }
-    let mut free = effective_free(start, &cfg.free);
+    let mut free = effective_free_holding(start, &cfg.free, &cfg.held);
     for p in calibration::required_terms(data).into_iter().filter(|_| cfg.use_torque) {
-        if !free.contains(&p) {
+        if !free.contains(&p) && !cfg.held.iter().any(|h| h.name == p.name()) {
             free.push(p);
         }
     }
@@ -305,7 +328,8 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
     }
     let start = &start;
     let rms_before = rms(data, start, rms_dt)?;
-    let mut warnings = structural_warnings(&free, start);
+    let mut warnings = cfg.notes.clone();
+    warnings.extend(structural_warnings(&free, start));
     let mut history = Vec::new();
     let mut observer = observer;
     let result = match cfg.mode {
@@ -379,7 +403,9 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
                 .into(),
         );
     }
-    let mut out = FitResult { rms_before, rms_after, history, warnings, ..result };
+    let held = cfg.held.clone();
+    let priors = cfg.priors.iter().filter(|q| free.contains(&q.param)).copied().collect();
+    let mut out = FitResult { rms_before, rms_after, history, warnings, held, priors, ..result };
     let (found, flags) = calibration::findings(&out, data);
     out.calibration = found;
     out.warnings.extend(flags);
@@ -475,6 +501,8 @@ fn merge_steps(parts: Vec<FitResult>, params: Params) -> FitResult {
         noise: noise.unwrap_or(NoiseLevels { lat_acc_mps2: f64::NAN, torque_nm: f64::NAN, yaw_rate_radps: f64::NAN, estimated: false }),
         mode: FitMode::TwoStep,
         calibration: Vec::new(),
+        held: Vec::new(),
+        priors: Vec::new(),
     }
 }
 

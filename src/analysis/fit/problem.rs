@@ -286,6 +286,8 @@ pub(crate) struct Problem<'a> {
     pub(crate) dt: f64,
     /// Keep lf + lr fixed when only one of them is free (MODEL.md §11).
     pub(crate) wheelbase: Option<(P, P, f64)>,
+    /// Prior rows appended after the samples (`zero_points`): not part of any RMS or segment.
+    pub(crate) priors: Vec<super::zero_points::Prior>,
 }
 
 impl Problem<'_> {
@@ -358,7 +360,10 @@ impl Problem<'_> {
             }
             out.push(match err {
                 Some(e) => Err(e),
-                None => Ok(all),
+                None => {
+                    all.extend(self.priors.iter().map(|q| q.residual(sets[out.len()][q.param])));
+                    Ok(all)
+                }
             });
         }
         out

@@ -32,7 +32,8 @@ pub(crate) fn run_lm(
         (false, true) => Some((P::CgToRear, P::CgToFront, start.wheelbase())),
         _ => None,
     };
-    let pb = Problem { data, base: *start, vars, mode, signals, dt, wheelbase };
+    let priors = cfg.priors.iter().filter(|q| free.contains(&q.param)).copied().collect();
+    let pb = Problem { data, base: *start, vars, mode, signals, dt, wheelbase, priors };
     let n = free.len();
     let mut z: Vec<f64> = vec![0.0; n];
     // A start outside the box was clamped into it by `Scaled::new` (reference = clamped start).
@@ -185,8 +186,11 @@ pub(crate) fn run_lm(
             };
         }
     }
-    // The Pacejka case has its own, more specific warning (`structural_warnings`).
-    let mut warnings = correlation_warnings(&pb.vars, &corr, &linear_tyre_pacejka(free, start));
+    // The Pacejka case has its own, more specific warning (`structural_warnings`); a pair one of
+    // whose members has a prior is told apart by it (the straights' readings).
+    let mut skip = linear_tyre_pacejka(free, start);
+    skip.extend(pb.priors.iter().map(|q| q.param));
+    let mut warnings = correlation_warnings(&pb.vars, &corr, &skip);
     for (j, v) in pb.vars.iter().enumerate() {
         if a[(j, j)] == 0.0 {
             let sig_name = match (signals.lat_acc, signals.torque) {
@@ -213,5 +217,7 @@ pub(crate) fn run_lm(
         noise: data.noise,
         mode: if step == "joint" { FitMode::Joint } else { FitMode::TwoStep },
         calibration: Vec::new(),
+        held: Vec::new(),
+        priors: Vec::new(),
     })
 }
