@@ -222,6 +222,11 @@ pub fn diagnose(
     let floor = residual::measurement_floor(data, &baseline.params)?;
     let features = evidence_of(data, &base_sim);
     let base_free: Vec<P> = baseline.free.iter().filter_map(|f| P::from_name(f.name)).collect();
+    // A candidate adds something only through a parameter the baseline does not fit already.
+    let candidates: Vec<&'static EffectDef> = candidates
+        .into_iter()
+        .filter(|e| e.params.iter().any(|&q| !base_free.contains(&q) && (torque || super::fit::is_lateral(q))))
+        .collect();
     let (s0, n, p) = (baseline.cost, baseline.residuals, base_free.len());
     let mut cancelled = baseline.status == FitStatus::Cancelled;
     let groups: Vec<Vec<P>> = candidates.iter().map(|e| e.params.to_vec()).collect();

@@ -155,7 +155,9 @@ fn identifiable(
     let cands: Vec<P> = forced.iter().chain(optional).copied().collect();
     let vars: Vec<Scaled> = cands.iter().map(|&p| Scaled::new(p, start[p], &cfg.bounds)).collect();
     let dt = integration_step(start, &vars, cfg.dt, data.max_speed_mps())?;
-    let pb = Problem { data, base: *start, vars, mode: SteeringMode::Compliant, signals, dt, wheelbase: None, priors: Vec::new() };
+    // The straights' priors take part: a zero point they pin down is not confused with another.
+    let priors = zero_points::priors(data, &cands);
+    let pb = Problem { data, base: *start, vars, mode: SteeringMode::Compliant, signals, dt, wheelbase: None, priors };
     let z = vec![0.0; cands.len()];
     let r = pb.residual(&z)?;
     let cols = pb.jacobian(&z, &r);
@@ -179,6 +181,12 @@ fn identifiable(
         let j = left.remove(k);
         let rest = norm(&resid[j]);
         let v = &pb.vars[j];
+        // A zero point with a prior from the straights is bounded by it: fitted, and kept out of
+        // the others' tests (its data column alone may well repeat another's).
+        if pb.priors.iter().any(|q| q.param == cands[j]) {
+            chosen.push(j);
+            continue;
+        }
         let is_forced = j < forced.len();
         if is_forced && rest > 0.0 && rest.is_finite() {
             project_out(&mut resid, &left, j, rest);

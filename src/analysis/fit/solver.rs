@@ -9,6 +9,7 @@ use super::problem::{cost, integration_step, rms_of, Problem, Scaled};
 use super::{
     linear_tyre_pacejka, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, FittedParam, Iteration, Observer, Rms, Signals,
 };
+use super::zero_points::commensurate_weight;
 use crate::model::{EffectDef, Params, SteeringMode, P};
 
 /// One bounded Levenberg-Marquardt run. Appends to `history` (continuing its numbering).
@@ -33,7 +34,7 @@ pub(crate) fn run_lm(
         _ => None,
     };
     let priors = cfg.priors.iter().filter(|q| free.contains(&q.param)).copied().collect();
-    let pb = Problem { data, base: *start, vars, mode, signals, dt, wheelbase, priors };
+    let mut pb = Problem { data, base: *start, vars, mode, signals, dt, wheelbase, priors };
     let n = free.len();
     let mut z: Vec<f64> = vec![0.0; n];
     // A start outside the box was clamped into it by `Scaled::new` (reference = clamped start).
@@ -41,6 +42,15 @@ pub(crate) fn run_lm(
         FitError::Simulation(m) => FitError::Simulation(format!("the start parameters cannot be simulated: {m}")),
         other => other,
     })?;
+    if !pb.priors.is_empty() {
+        // The priors on the samples' footing at the start (fixed for the fit, so the cost stays one function).
+        let samples = r.len() - pb.priors.len();
+        let w = commensurate_weight(cost(&r[..samples]) / samples.max(1) as f64, residual_kappa(&pb, &r));
+        for q in &mut pb.priors {
+            q.weight = w;
+        }
+        r = pb.residual(&z)?;
+    }
     if r.is_empty() {
         return Err(FitError::Input("the recordings hold no samples of the fitted signals".into()));
     }

@@ -24,25 +24,39 @@ pub struct Prior {
     pub name: &'static str,
     pub mean: f64,
     pub sd: f64,
+    /// The row's weight against the samples' (`commensurate_weight`; 1 until the fit sets it).
+    #[serde(skip)]
+    pub weight: f64,
 }
 
 impl Prior {
     pub fn new(param: P, mean: f64, sd: f64) -> Self {
-        Prior { param, name: param.name(), mean, sd }
+        Prior { param, name: param.name(), mean, sd, weight: 1.0 }
     }
 
     /// The residual row for a parameter value.
     pub fn residual(&self, value: f64) -> f64 {
-        (value - self.mean) / self.sd
+        self.weight * (value - self.mean) / self.sd
     }
+}
+
+/// The weight that puts a prior row on the samples' footing. The samples are weighted by their
+/// white noise, but a real car's residual is mostly model error: S/N noise variances per sample,
+/// and slow (a long-run variance factor kappa), so N samples carry about N/(kappa S/N) units of
+/// information, not N. A prior row in plain units would then count for nothing against them and
+/// the zero points would drift wherever the model's error pulls them; scaled by sqrt(kappa S/N) it
+/// counts as one reading of its own uncertainty, as it should.
+pub fn commensurate_weight(cost_per_sample: f64, kappa: f64) -> f64 {
+    (cost_per_sample.max(1.0) * kappa.max(1.0)).sqrt()
 }
 
 /// Least straight driving that vouches for a zero point, s: a few seconds of a straight average out
 /// the driver's small corrections.
 pub const MIN_STRAIGHT_S: f64 = 3.0;
-/// Floor of the yaw-rate bias's uncertainty from the straights, rad/s (0.05 deg/s: a MEMS gyro's
-/// bias drifts by about that much over minutes).
-pub const YAW_BIAS_SD_RADPS: f64 = 0.05 * std::f64::consts::PI / 180.0;
+/// Floor of the yaw-rate bias's uncertainty from the straights, rad/s (0.15 deg/s: a MEMS gyro's
+/// bias drifts by 0.1-0.2 deg/s over minutes with temperature, so the straights of one part of a
+/// drive vouch for another's only that well).
+pub const YAW_BIAS_SD_RADPS: f64 = 0.15 * std::f64::consts::PI / 180.0;
 /// Floor of the angle offset's uncertainty from the straights, rad (0.25 deg: a 2 % crossfall or a
 /// slightly pulling car needs a few tenths of a degree at the wheel to go straight).
 pub const ANGLE_OFFSET_SD_RAD: f64 = 0.25 * std::f64::consts::PI / 180.0;
