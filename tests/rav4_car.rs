@@ -79,3 +79,49 @@ fn a_data_sheet_rav4_fitted_on_the_first_half_predicts_the_second_better_than_op
         }
     }
 }
+
+/// The new user's path on the real minute, through the command line with no expert flag: `car`
+/// from the data sheet, then `fit` on the first half validated on the second, then `diagnose`.
+/// The data sheet kept, the zero points small, nothing free undetermined, the unseen half predicted
+/// at least as well as openpilot's stock model with the same offsets (`tests/data`).
+#[test]
+fn the_default_path_on_the_real_minute_keeps_the_data_sheet_and_predicts_the_unseen_half() {
+    use std::process::Command;
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_steertune")).args(args).output().expect("run steertune");
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).expect("JSON")
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let car = tmp.path().join("car.json");
+    let car = car.to_str().unwrap();
+    let log = dir().join("rav4_2018-08-02_seg40.log");
+    let log = log.to_str().unwrap();
+    run(&["car", "--name", "rav4", "--mass", "1791.6", "--wheelbase", "2.65", "--cg-to-front", "1.166", "--steering-ratio", "16.88", "--out", car, "--json"]);
+    let fit = run(&["fit", "--preset", car, log, "--holdout-pct", "50", "--json"]);
+    let ratio = fit["derived"]["steering_ratio"].as_f64().expect("derived steering ratio");
+    assert!((ratio / 16.88 - 1.0).abs() <= 0.01, "steering ratio {ratio}");
+    assert!(fit["held"].as_array().unwrap().iter().any(|h| h["name"] == "pinion_radius"), "{}", fit["held"]);
+    let angle = fit["effects"]["sensor_offsets"]["angle_offset"].as_f64().expect("angle offset fitted").to_degrees();
+    assert!(angle.abs() <= 0.5, "angle offset {angle} deg");
+    assert!(fit["effects"]["sensor_calibration"]["yaw_rate_bias"].is_number(), "{}", fit["effects"]);
+    for (name, ci) in fit["confidence"].as_object().unwrap() {
+        assert!(ci.is_array(), "{name} is free but {ci}");
+    }
+    let val = &fit["validation"]["validation"];
+    let (ay, yr) = (val["lat_acc_g"].as_f64().unwrap(), val["yaw_rate_dps"].as_f64().unwrap());
+    eprintln!("default path, validation: {ay:.4} g, {yr:.3} deg/s, angle offset {angle:.2} deg");
+    // openpilot's stock model given the first half's offsets: 0.00566 g and 0.1008 deg/s; the
+    // limits allow 3 % (the two lateral models differ by less than the minute resolves).
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/rav4_openpilot_peer.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let (pay, pyr) = (v["with_first_half_offsets"]["validation_rms_lat_acc_g"].as_f64().unwrap(), v["with_first_half_offsets"]["validation_rms_yaw_rate_dps"].as_f64().unwrap());
+    assert!(ay <= 0.0059 && ay <= 1.04 * pay, "lateral acceleration {ay} against openpilot's {pay}");
+    assert!(yr <= 0.1035 && yr <= 1.03 * pyr, "yaw rate {yr} against openpilot's {pyr}");
+    // The diagnosis's base fit on the whole minute keeps the same.
+    let d = run(&["diagnose", "--preset", car, log, "--json"]);
+    let base = &d["baseline"]["parameters"];
+    assert!(base.get("pinion_radius").is_none(), "{base}");
+    let angle = base["angle_offset"].as_f64().unwrap().to_degrees();
+    assert!(angle.abs() <= 0.5, "diagnosis base angle offset {angle} deg");
+}

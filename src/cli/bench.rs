@@ -28,6 +28,10 @@ pub struct BenchArgs {
     /// three; the study: one), for measuring on a shared machine.
     #[arg(long)]
     pub closed_loop_only: bool,
+    /// Only the fit and diagnosis figures (synthetic torque runs, and a car at the limit without
+    /// a torque channel through the default path, 2 and 10 minutes).
+    #[arg(long)]
+    pub diagnose_only: bool,
 }
 
 fn median_time(reps: usize, mut f: impl FnMut()) -> f64 {
@@ -142,6 +146,10 @@ fn closed_loop_figures(reps: usize) -> Result<Value, String> {
 pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     if a.closed_loop_only {
         print_figures(&closed_loop_figures(a.reps)?, a.json);
+        return Ok(());
+    }
+    if a.diagnose_only {
+        print_figures(&Value::Object(diagnose::bench_figures()?), a.json);
         return Ok(());
     }
     let can = can_import_figures()?;

@@ -623,7 +623,14 @@ pub fn bench_figures() -> Result<Map<String, Value>, String> {
     let t0 = Instant::now();
     let d = diagnose::diagnose(&data, &Params::nominal(), &DiagnoseConfig::default(), &mut |_| {}, &never).map_err(|e| e.to_string())?;
     let diag = t0.elapsed().as_secs_f64();
+    let (real_2, real_2_s, real_2_verdict) = real_car_diagnosis(2.0)?;
+    let (real_10, real_10_s, _) = real_car_diagnosis(10.0)?;
     let mut m = Map::new();
+    m.insert("diagnose_limit_no_torque_data_s".into(), num(real_2));
+    m.insert("diagnose_limit_no_torque_s".into(), num(real_2_s));
+    m.insert("diagnose_limit_no_torque_verdict".into(), json!(real_2_verdict));
+    m.insert("diagnose_limit_no_torque_long_data_s".into(), num(real_10));
+    m.insert("diagnose_limit_no_torque_long_s".into(), num(real_10_s));
     m.insert("fit_runs".into(), json!(recs.len()));
     m.insert("fit_data_s".into(), num(seconds));
     m.insert("fit_iteration_s".into(), num(per_iteration));
@@ -631,4 +638,54 @@ pub fn bench_figures() -> Result<Map<String, Value>, String> {
     m.insert("diagnose_s".into(), num(diag));
     m.insert("diagnose_verdict".into(), json!(d.verdict));
     Ok(m)
+}
+
+/// The default diagnosis of a car at the limit without a torque channel, as a new user runs it
+/// (`tests/real_car_defaults.rs` builds the same kind of data): a data-sheet performance car with
+/// saturating tyres and a real logger's zero points, tight lane changes at 60-80 km/h (b = 25-35 m, a = 6 m, above 1 g),
+/// about `minutes` of 100 Hz data, not marked synthetic, no torque. Returns the seconds of data,
+/// the diagnosis's wall time and its verdict.
+fn real_car_diagnosis(minutes: f64) -> Result<(f64, f64, Option<&'static str>), String> {
+    use crate::car::{CarSpec, CgSpec, TyreClass, TyreSpec};
+    use std::time::Instant;
+    let car = CarSpec {
+        name: "bench-limit".into(),
+        mass_kg: 1250.0,
+        wheelbase_m: 2.6,
+        cg: CgSpec::ToFront(1.17),
+        steering_ratio: 16.0,
+        yaw_inertia: None,
+        tyre: Some(TyreSpec::Class(TyreClass::Performance)),
+        eps: None,
+    }
+    .build()
+    .map_err(|e| e.0)?;
+    let sheet = car.preset.params;
+    let mut truth = sheet;
+    truth[P::PacejkaD] *= 1.35;
+    truth[P::YawInertia] *= 0.88;
+    truth[P::Saturation] = 0.7;
+    truth[P::AngleOffset] = 0.3f64.to_radians();
+    truth[P::YawRateBias] = (-0.4f64).to_radians();
+    let mut recs = Vec::new();
+    let mut seed = 1;
+    while recs.iter().map(|r: &crate::data::Recording| r.time_s[r.len() - 1] - r.time_s[0]).sum::<f64>() < 60.0 * minutes {
+        let mut cfg = SynthConfig::new(truth, "bench-limit");
+        cfg.speeds_kmh = vec![60.0, 65.0, 70.0, 75.0, 80.0];
+        cfg.cone_distances_m = vec![25.0, 30.0, 35.0];
+        cfg.cone_offset_m = 6.0;
+        cfg.seed = seed;
+        seed += 1;
+        recs.extend(synth::generate(&cfg)?);
+    }
+    for r in &mut recs {
+        r.steer_torque_nm = None;
+        r.metadata.retain(|(k, _)| k != crate::data::schema::META_SYNTHETIC);
+    }
+    let seconds: f64 = recs.iter().map(|r| r.time_s[r.len() - 1] - r.time_s[0]).sum();
+    let t0 = Instant::now();
+    let data = FitData::new(&recs).map_err(|e| e.to_string())?;
+    let cfg = DiagnoseConfig { fit: FitConfig { free: Vec::new(), ..FitConfig::default() }, given: Some(car.given()), ..DiagnoseConfig::default() };
+    let d = diagnose::diagnose(&data, &sheet, &cfg, &mut |_| {}, &AtomicBool::new(false)).map_err(|e| e.to_string())?;
+    Ok((seconds, t0.elapsed().as_secs_f64(), d.verdict))
 }

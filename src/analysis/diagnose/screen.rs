@@ -25,6 +25,9 @@ pub struct Score {
     pub start_cost: f64,
 }
 
+/// The probe step into an effect's feasible side, in units of its typical size.
+pub const PROBE: f64 = 0.05;
+
 /// One Jacobian at a fitted point, scoring several candidate groups at once.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Screening {
@@ -80,12 +83,21 @@ pub fn screen(
     let z = vec![0.0; base_free.len()];
     let r = pb.residual(&z)?;
     let mut cols = pb.jacobian(&z, &r);
-    // Secant columns, per unit of typical size.
+    // Secant columns per unit of typical size, then the probe columns: a small step from "off"
+    // into the feasible side, per unit of typical size (a one-sided score test). The secant alone
+    // can miss an effect whose full typical size overshoots (a saturation whose typical fall-off is
+    // far more than the data show scores as a loss); the probe sees the slope where it starts.
+    let ne = effect_vars.len();
     let secant_sets: Vec<Params> = effect_vars.iter().map(|v| params.with(v.p, v.scale)).collect();
-    for res in pb.residuals(&secant_sets) {
+    // Never below an effect's fit floor (a relaxation length shorter than the step resolves).
+    let probe_at: Vec<f64> = effect_vars.iter().map(|v| (PROBE * v.scale).max(v.value(v.lo)).min(v.scale)).collect();
+    let probe_sets: Vec<Params> = effect_vars.iter().zip(&probe_at).map(|(v, &x)| params.with(v.p, x)).collect();
+    let all_sets: Vec<Params> = secant_sets.into_iter().chain(probe_sets).collect();
+    for (k, res) in pb.residuals(&all_sets).into_iter().enumerate() {
+        let per = if k < ne { 1.0 } else { probe_at[k - ne] / effect_vars[k - ne].scale };
         cols.push(match res {
-            Ok(rt) if rt.len() == r.len() => rt.iter().zip(&r).map(|(a, b)| a - b).collect(),
-            // Not simulable at its typical size: the effect cannot be scored.
+            Ok(rt) if rt.len() == r.len() => rt.iter().zip(&r).map(|(a, b)| (a - b) / per).collect(),
+            // Not simulable there: the effect cannot be scored that way.
             _ => vec![0.0; r.len()],
         });
     }
@@ -107,21 +119,29 @@ pub fn screen(
     let mut trials_of: Vec<[Params; 3]> = Vec::with_capacity(groups.len());
     for grp in groups {
         let gi: Vec<usize> = grp.iter().filter_map(|p| effect_params.iter().position(|q| q == p)).map(|k| nb + k).collect();
-        let mut idx = base_idx.clone();
-        idx.extend(gi.iter().copied());
-        let (total, step) = gain(&idx);
-        let mut delta = (total - base_gain).max(0.0);
+        // The secant's and the probe's predictions; the better one scores the group.
+        let score_with = |offset: usize| -> (f64, Vec<f64>) {
+            let mut idx = base_idx.clone();
+            idx.extend(gi.iter().map(|&j| j + offset));
+            let (total, step) = gain(&idx);
+            let mut delta = (total - base_gain).max(0.0);
+            // A one-sided effect asked to go below "off" explains nothing.
+            for (k, &j) in gi.iter().enumerate() {
+                let v = &effect_vars[j - nb];
+                if step[nb + k] < 0.0 && v.value(v.lo) >= 0.0 && gi.len() == 1 {
+                    delta = 0.0;
+                }
+            }
+            (delta, step)
+        };
+        let (sec, probe) = (score_with(0), score_with(ne));
+        let (delta, step) = if probe.0 > sec.0 { probe } else { sec };
         let mut values = Vec::new();
         let (mut only, mut typical) = (*params, *params);
         for (k, &j) in gi.iter().enumerate() {
             let v = &effect_vars[j - nb];
             // z counts from "off" (0) in units of the typical size.
-            let zj = step[nb + k];
-            let value = (zj * v.scale).clamp(v.value(v.lo), v.value(v.hi));
-            // A one-sided effect asked to go below "off" explains nothing.
-            if zj < 0.0 && v.value(v.lo) >= 0.0 && gi.len() == 1 {
-                delta = 0.0;
-            }
+            let value = (step[nb + k] * v.scale).clamp(v.value(v.lo), v.value(v.hi));
             values.push((v.p, value));
             only[v.p] = value;
             typical[v.p] = v.scale;

@@ -107,11 +107,11 @@ pub fn findings(res: &FitResult, data: &FitData) -> (Vec<String>, Vec<String>) {
             found.push(format!("{what}: {:+.4} {unit_name}", f.value * unit));
             let limit = (OFFSET_RESOLUTIONS * res).max(min);
             if f.value.abs() > limit {
+                let resolution = if res > 0.0 { format!("{} {unit_name}", sig3(res * unit)) } else { "not found in the data".to_string() };
                 flags.push(format!(
-                    "the {what} {:+.3} {unit_name} is larger than {OFFSET_RESOLUTIONS} x the sensor's resolution ({:.3} {unit_name}, at least {:.3}): it probably stands in for something the model lacks (an asymmetry, a drift, a missing effect)",
+                    "the {what} {:+.3} {unit_name} is larger than {OFFSET_RESOLUTIONS} x the sensor's resolution ({resolution}), at least {} {unit_name}: it probably stands in for something the model lacks (an asymmetry, a drift, a missing effect)",
                     f.value * unit,
-                    res * unit,
-                    limit * unit
+                    sig3(limit * unit)
                 ));
             }
         }
@@ -123,4 +123,25 @@ pub fn findings(res: &FitResult, data: &FitData) -> (Vec<String>, Vec<String>) {
     let yr = resolution(data.runs.iter().filter_map(|r| r.yaw_rate.as_deref()));
     offset(P::YawRateBias, deg, "deg/s", yr, MIN_FLAGGED_YAW_RATE_RADPS, "yaw-rate bias", &mut found, &mut flags);
     (found, flags)
+}
+
+/// Three significant digits, never "0.000" for a small non-zero value (a 0.1 deg fine part and a
+/// 0.0004 g accelerometer step both read right).
+fn sig3(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn small_resolutions_keep_three_significant_digits() {
+        assert_eq!(super::sig3(0.1), "0.100");
+        assert_eq!(super::sig3(0.000392), "0.000392");
+        assert_eq!(super::sig3(12.345), "12.3");
+        assert_eq!(super::sig3(0.5), "0.500");
+    }
 }

@@ -1,4 +1,4 @@
-//! The default free set (docs/MODEL.md §11.4): what a fit frees when the user names no parameter,
+//! The default free set (docs/MODEL.md §11.9): what a fit frees when the user names no parameter,
 //! chosen from what the user gave and what the recordings can see, with the reason for every
 //! parameter held.
 //!

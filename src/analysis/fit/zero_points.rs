@@ -1,4 +1,4 @@
-//! Sensor zero points of measured recordings (docs/MODEL.md §11.5). A real car's steering-angle
+//! Sensor zero points of measured recordings (docs/MODEL.md §11.10). A real car's steering-angle
 //! sensor, accelerometer and gyro each read something other than zero when the car goes straight,
 //! and the model's zero is "straight". A fit of a measured car therefore estimates the three zero
 //! points with the physics, by default.

@@ -1,0 +1,137 @@
+//! The path a new user takes on a real car, with no expert flag: a data-sheet preset, recordings
+//! without a torque channel at the limit, `diagnose` with its defaults. Generated with the same
+//! physics as the held-out race car of docs/MODEL.md §11.9: a human-like preview driver at
+//! 60-80 km/h through tight lane changes (b = 25-35 m, a = 6 m, above 1 g), road-wheel angle, lateral
+//! acceleration, yaw rate and speed at 100 Hz, no torque channel, sensor zero points that a real
+//! logger has, and tyres that saturate. The data sheet gives the mass, wheelbase, centre of
+//! gravity and steering ratio; the truth differs from its other defaults as a real car would.
+
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use steertune::analysis::diagnose::{diagnose, DiagnoseConfig};
+use steertune::analysis::fit::{self, validate, FitConfig, FitData, FIT_MAX_DT};
+use steertune::car::{CarSpec, CgSpec, TyreClass, TyreSpec};
+use steertune::data::Recording;
+use steertune::model::{Params, G, P};
+use steertune::synth::{self, SynthConfig};
+
+fn race_car() -> steertune::car::Car {
+    CarSpec {
+        name: "race-car".into(),
+        mass_kg: 1250.0,
+        wheelbase_m: 2.6,
+        cg: CgSpec::ToFront(1.17),
+        steering_ratio: 16.0,
+        yaw_inertia: None,
+        tyre: Some(TyreSpec::Class(TyreClass::Performance)),
+        eps: None,
+    }
+    .build()
+    .expect("data sheet")
+}
+
+/// The true car: the data sheet's figures, a grippier tyre than the class default (slicks), a
+/// lighter yaw inertia, saturating tyres, and the zero points of a real logger.
+fn truth(sheet: &Params, saturation: f64) -> Params {
+    let mut t = *sheet;
+    t[P::PacejkaD] *= 1.35;
+    t[P::YawInertia] *= 0.88;
+    t[P::RearStiffnessRatio] = sheet[P::RearStiffnessRatio] * 1.1;
+    t[P::Saturation] = saturation;
+    t[P::AngleOffset] = 0.3f64.to_radians();
+    t[P::YawRateBias] = (-0.4f64).to_radians();
+    t
+}
+
+/// Recordings as a logger without a torque sensor writes them: not marked synthetic (a real car's
+/// zero points are unknown), no torque channel.
+fn logged(params: &Params, cone_distances: &[f64], seed: u64) -> Vec<Recording> {
+    let mut cfg = SynthConfig::new(*params, "race-car");
+    cfg.speeds_kmh = vec![60.0, 65.0, 70.0, 75.0, 80.0];
+    cfg.cone_distances_m = cone_distances.to_vec();
+    // A wide lane change (6 m) at the limit, as a circuit's chicane asks.
+    cfg.cone_offset_m = 6.0;
+    cfg.seed = seed;
+    let mut recs = synth::generate(&cfg).expect("synthetic runs");
+    for r in &mut recs {
+        r.steer_torque_nm = None;
+        r.metadata.retain(|(k, _)| k != "synthetic");
+    }
+    recs
+}
+
+fn peak_g(recs: &[Recording]) -> f64 {
+    recs.iter().flat_map(|r| r.lat_acc_mps2.iter()).fold(0.0f64, |m, a| m.max(a.abs())) / G
+}
+
+#[test]
+fn the_default_diagnosis_names_tyre_saturation_at_the_limit_without_a_torque_channel_and_keeps_the_ratio() {
+    let car = race_car();
+    let sheet = car.preset.params;
+    let t = truth(&sheet, 0.7);
+    let train = logged(&t, &[25.0, 30.0, 35.0], 11);
+    let valid = logged(&t, &[27.5, 32.5], 12);
+    let seconds: f64 = train.iter().map(|r| r.time_s[r.len() - 1] - r.time_s[0]).sum();
+    let peak = peak_g(&train);
+    eprintln!("{} runs, {seconds:.0} s, peak {peak:.2} g", train.len());
+    assert!(peak >= 1.0, "the runs must reach the limit: {peak:.2} g");
+    let data = FitData::new(&train).unwrap();
+    let vdata = FitData::new(&valid).unwrap();
+    assert!(data.measured() && !data.has_torque());
+
+    let cfg = DiagnoseConfig { fit: FitConfig { free: Vec::new(), ..FitConfig::default() }, given: Some(car.given()), ..DiagnoseConfig::default() };
+    let t0 = Instant::now();
+    let d = diagnose(&data, &sheet, &cfg, &mut |_| {}, &AtomicBool::new(false)).expect("diagnosis");
+    eprintln!("diagnosis in {:.2} s: {:?} — {}", t0.elapsed().as_secs_f64(), d.verdict, d.summary);
+    for c in &d.candidates {
+        eprintln!("  {} {:.3} {} {}", c.effect, c.explained_fraction, c.significant, c.evidence);
+    }
+    for h in &d.baseline.held {
+        eprintln!("  held {} = {}: {}", h.name, h.value, h.reason);
+    }
+    // The data sheet kept: the steering ratio is given, so it is held, not fitted.
+    assert_eq!(d.baseline.params[P::PinionRadius], sheet[P::PinionRadius]);
+    assert!(d.baseline.held.iter().any(|h| h.name == "pinion_radius"));
+    // Only what the data can see: nothing that acts through the torque is free, nothing free is undetermined.
+    for f in &d.baseline.free {
+        let p = P::from_name(f.name).unwrap();
+        assert!(fit::is_lateral(p), "{} is free without a torque channel", f.name);
+        assert!(f.determined, "{} left free but not determined", f.name);
+    }
+    // The zero points found.
+    let deg = |p: P| d.baseline.params[p].to_degrees();
+    assert!((deg(P::YawRateBias) + 0.4).abs() < 0.1, "yaw-rate bias {} deg/s", deg(P::YawRateBias));
+    assert!((deg(P::AngleOffset) - 0.3).abs() < 0.25, "angle offset {} deg", deg(P::AngleOffset));
+    // No torque effect is a candidate.
+    assert!(d.candidates.iter().all(|c| !["column_friction", "speed_assist", "wheel_inertia"].contains(&c.effect)));
+    assert_eq!(d.verdict, Some("tyre_saturation"), "{}", d.summary);
+
+    // Adding it: the unseen runs' error falls by at least 30 %.
+    let found = d.candidate("tyre_saturation").unwrap();
+    let before = validate::validate(&data, &vdata, &d.baseline.params, FIT_MAX_DT).unwrap().validation;
+    let after = validate::validate(&data, &vdata, &found.params, FIT_MAX_DT).unwrap().validation;
+    eprintln!("validation: {:.4} g, {:.3} deg/s -> {:.4} g, {:.3} deg/s", before.lat_acc_g, before.yaw_rate_dps.unwrap(), after.lat_acc_g, after.yaw_rate_dps.unwrap());
+    assert!(after.lat_acc_g <= 0.7 * before.lat_acc_g, "{} -> {}", before.lat_acc_g, after.lat_acc_g);
+    assert_eq!(found.params[P::PinionRadius], sheet[P::PinionRadius]);
+}
+
+#[test]
+fn a_yaw_rate_only_recording_is_fitted_by_default_with_the_ratio_kept() {
+    // The same car on a logger with a gyro and no accelerometer in the cost would need item 4;
+    // here: the default fit with the yaw rate and ay but no torque keeps the data sheet and
+    // finds the zero points on a car without saturation (the default must not invent one).
+    let car = race_car();
+    let sheet = car.preset.params;
+    let t = truth(&sheet, 0.0);
+    let train = logged(&t, &[30.0, 35.0], 21);
+    let data = FitData::new(&train).unwrap();
+    let (res, used) = fit::fit_default(&data, &sheet, &car.given(), &FitConfig { free: Vec::new(), ..FitConfig::default() }, &mut |_| {}, &AtomicBool::new(false)).unwrap();
+    assert!(!used.use_torque || !data.has_torque());
+    assert_eq!(res.params[P::PinionRadius], sheet[P::PinionRadius]);
+    assert!(res.free.iter().all(|f| f.determined), "{:?}", res.free);
+    let rel = |p: P| res.params[p] / t[p] - 1.0;
+    eprintln!("pacejka_d {:+.3}, yaw_inertia {:+.3}", rel(P::PacejkaD), rel(P::YawInertia));
+    assert!(rel(P::PacejkaD).abs() < 0.05, "pacejka_d off by {:.3}", rel(P::PacejkaD));
+    assert!((res.params[P::YawRateBias].to_degrees() + 0.4).abs() < 0.05);
+}
