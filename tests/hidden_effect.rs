@@ -238,8 +238,11 @@ fn recordings_without_torque_are_fitted_on_what_they_have() {
     // The lateral parameters still come out.
     assert!((res.value(P::PinionRadius) / truth[P::PinionRadius] - 1.0).abs() < 0.02);
     let d = run_diagnose(&data, &start());
-    let friction = d.candidate("column_friction").expect("candidate");
-    assert!(!friction.significant && friction.evidence.contains("no recording has a torque channel"), "{}", friction.evidence);
+    // An effect that acts only through the torque cannot be seen without it: it is not tried.
+    for e in ["column_friction", "speed_assist", "wheel_inertia"] {
+        assert!(d.candidate(e).is_none(), "{e} is a candidate without a torque channel");
+    }
+    assert!(d.verdict.is_none(), "{:?}", d.verdict);
 }
 
 #[test]

@@ -143,9 +143,25 @@ pub struct Diagnosis {
     /// The conclusion in plain language.
     pub summary: String,
     pub cancelled: bool,
+    /// The configuration the baseline was fitted with (the default free set's choice, its held
+    /// parameters and priors): a fit that adds an effect to the baseline starts from it.
+    #[serde(skip)]
+    pub fit_config: FitConfig,
 }
 
 impl Diagnosis {
+    /// The fit configuration that adds `effect` to the baseline: the baseline's free set plus the
+    /// effect's parameters, with its held parameters and priors.
+    pub fn config_with(&self, effect: &EffectDef) -> FitConfig {
+        let mut free: Vec<P> = self.baseline.free.iter().filter_map(|f| P::from_name(f.name)).collect();
+        for &p in effect.params {
+            if !free.contains(&p) {
+                free.push(p);
+            }
+        }
+        FitConfig { free, mode: FitMode::Joint, ..self.fit_config.clone() }
+    }
+
     pub fn candidate(&self, effect: &str) -> Option<&Candidate> {
         self.candidates.iter().find(|c| c.effect == effect)
     }
@@ -366,7 +382,7 @@ pub fn diagnose(
         ),
         None => (Conclusion::Noise, "nothing in the library explains what is left; the residual looks like noise".to_string()),
     };
-    Ok(Diagnosis { baseline, baseline_residual, floor, candidates: out, verdict, conclusion, summary, cancelled })
+    Ok(Diagnosis { baseline, baseline_residual, floor, candidates: out, verdict, conclusion, summary, cancelled, fit_config: fit_cfg })
 }
 
 /// How far above the measurement floor an error may be and still count as at it (the floor is an

@@ -257,6 +257,12 @@ fn start_diagnosis(app: &mut App, car: &str) {
     // Copied once, on the click: the worker owns them while the user may unload runs.
     let recs: Vec<Recording> = app.runs.visible_of(car).map(|r| (*r.rec).clone()).collect();
     let params = app.params;
+    // The default base fit, as on the command line: what the preset gives stays (its provenance).
+    let cfg = DiagnoseConfig {
+        fit: FitConfig { free: Vec::new(), ..FitConfig::default() },
+        given: Some(app.base.preset.given()),
+        ..DiagnoseConfig::default()
+    };
     let live = Arc::new(Mutex::new(DiagnoseProgress::default()));
     let start_on = app.selected_run().filter(|r| r.car() == car).map(|r| r.rec.source.clone());
     app.diagnose = State { car: Some(car.to_string()), live: live.clone(), start_on, ..Default::default() };
@@ -268,7 +274,7 @@ fn start_diagnosis(app: &mut App, car: &str) {
             }
             ctx.wake();
         };
-        let d = diagnose(&data, &params, &DiagnoseConfig::default(), &mut on, &ctx.cancel).map_err(|e| e.to_string())?;
+        let d = diagnose(&data, &params, &cfg, &mut on, &ctx.cancel).map_err(|e| e.to_string())?;
         if let Ok(mut g) = live.lock() {
             g.drawing();
         }
@@ -286,6 +292,7 @@ fn start_fit(app: &mut App, name: &'static str) {
         start[q] = v;
     }
     let data = f.data.clone();
+    let cfg = f.diagnosis.config_with(effect);
     let live = Arc::new(Mutex::new(LiveFit { run: app.diagnose.run, ..Default::default() }));
     app.diagnose.fit_live = live.clone();
     app.diagnose.added = None;
@@ -303,9 +310,9 @@ fn start_fit(app: &mut App, name: &'static str) {
                     g.traces = Some((k, tr));
                 }
             }
-            ctx.progress(it.iteration, FitConfig::default().max_iterations);
+            ctx.progress(it.iteration, cfg.max_iterations);
         };
-        let result = fit(&data, &start, &FitConfig::default(), &mut obs, &ctx.cancel).map_err(|e| e.to_string())?;
+        let result = fit(&data, &start, &cfg, &mut obs, &ctx.cancel).map_err(|e| e.to_string())?;
         // A cancelled fit stops with half-fitted parameters: nothing to apply.
         if result.status == FitStatus::Cancelled {
             return Err(format!("the fit of {name} was cancelled; the parameters are unchanged"));
