@@ -13,6 +13,10 @@
 //! saturate), realistic measurement noise, recordings starting 20 m before the first cone. Each
 //! case has its own seed; `SEED_OFFSET=N cargo test --test hidden_effect` reruns them on other
 //! noise realisations (0, 100 and 200 pass).
+//!
+//! The closed loop drives at a constant speed, so an effect of the longitudinal acceleration
+//! (`long_load_transfer`) cannot show in those runs: its case adds a minute of braked corners
+//! (`DriveConfig::corners`: braking at 0.3-0.6 g into turns, accelerating out) to the same runs.
 
 use std::sync::atomic::AtomicBool;
 
@@ -21,6 +25,7 @@ use steertune::analysis::fit::{self, FitConfig, FitData, FitResult, Rms, DEFAULT
 use steertune::analysis::residual::{self, ResidualReport};
 use steertune::model::effects::Signal;
 use steertune::model::{EffectDef, Params, EFFECTS, P};
+use steertune::synth::drive::{generate_drive, DriveConfig};
 use steertune::synth::{generate, NoiseModel, SynthConfig};
 
 /// Each effect of MODEL.md §12 at a realistic magnitude. Relaxation 0.6 m and a roll gradient of
@@ -38,6 +43,8 @@ const HIDDEN: &[(&str, &[(P, f64)])] = &[
     ("wheel_inertia", &[(P::SteeringWheelInertia, 0.05)]),
     ("sensor_offsets", &[(P::AngleOffset, 0.0175), (P::LatAccOffset, 0.1), (P::TorqueOffset, 0.2)]),
     ("axle_balance", &[(P::RearStiffnessRatio, 0.3)]),
+    // A family car's centre of gravity: 0.55 m above the road.
+    ("long_load_transfer", &[(P::CgHeight, 0.55)]),
 ];
 
 /// How the true car differs from the starting preset (paper-nominal): every parameter of the
@@ -68,13 +75,35 @@ fn truth_with(effects: &[(P, f64)]) -> Params {
 }
 
 fn dataset(truth: &Params, seed: u64) -> FitData {
+    FitData::new(&lane_changes(truth, seed)).expect("prepared recordings")
+}
+
+fn lane_changes(truth: &Params, seed: u64) -> Vec<steertune::data::Recording> {
     let mut cfg = SynthConfig::new(*truth, "hidden-effect test car");
     cfg.speeds_kmh = vec![20.0, 40.0, 60.0];
     cfg.cone_distances_m = vec![35.0, 55.0];
     cfg.start_x_m = 20.0;
     cfg.seed = seed;
-    let recs = generate(&cfg).expect("synthetic recordings");
+    generate(&cfg).expect("synthetic recordings")
+}
+
+/// The lane changes and a minute of braked corners (the speed changes at up to 0.6 g).
+fn dataset_with_corners(truth: &Params, seed: u64) -> FitData {
+    let mut recs = lane_changes(truth, seed);
+    let mut drive = DriveConfig::corners(*truth, "hidden-effect test car");
+    drive.seed = seed;
+    recs.push(generate_drive(&drive).expect("corners").recording);
     FitData::new(&recs).expect("prepared recordings")
+}
+
+/// The data of an effect's case: the lane changes, with the braked corners for an effect of the
+/// longitudinal acceleration.
+fn dataset_for(name: &str, truth: &Params, seed: u64) -> FitData {
+    if name == "long_load_transfer" {
+        dataset_with_corners(truth, seed)
+    } else {
+        dataset(truth, seed)
+    }
 }
 
 fn never() -> AtomicBool {
@@ -116,7 +145,7 @@ fn check_hidden(name: &str, seed: u64) {
     let (_, values) = HIDDEN.iter().find(|(n, _)| *n == name).expect("listed effect");
     let e = EffectDef::by_name(name).expect("known effect");
     let truth = truth_with(values);
-    let data = dataset(&truth, seed);
+    let data = dataset_for(name, &truth, seed);
     let floor = fit::rms(&data, &truth, 1e-3).expect("replay of the truth");
 
     let d = run_diagnose(&data, &start());
@@ -292,6 +321,11 @@ fn hidden_sensor_offsets() {
 #[test]
 fn hidden_axle_balance() {
     check_hidden("axle_balance", 19);
+}
+
+#[test]
+fn hidden_long_load_transfer() {
+    check_hidden("long_load_transfer", 24);
 }
 
 #[test]

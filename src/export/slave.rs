@@ -322,7 +322,8 @@ impl Slave {
 
     fn input_now_for(&self, model: &Model) -> Input {
         let w = self.rate_now();
-        Input { theta: self.d.angle - model.angle_offset(), theta_dot: w, theta_ddot: self.accel_now(w), vx: self.d.inputs[1] }
+        // The FMU has no longitudinal-acceleration input: ax = 0 (`long_load_transfer` is inert).
+        Input { theta: self.d.angle - model.angle_offset(), theta_dot: w, theta_ddot: self.accel_now(w), vx: self.d.inputs[1], ax: 0.0 }
     }
 
     fn input_now(&self) -> Input {
@@ -348,7 +349,7 @@ impl Slave {
         let theta0 = self.d.angle - self.model.angle_offset();
         let model = &self.model;
         let sub = stepper::substeps(model, h, DEFAULT_DT, vx.abs());
-        let x = stepper::advance(model, &self.d.x, h, sub, |f| Input { theta: theta0 + w * (f * h), theta_dot: w, theta_ddot: a, vx });
+        let x = stepper::advance(model, &self.d.x, h, sub, |f| Input { theta: theta0 + w * (f * h), theta_dot: w, theta_ddot: a, vx, ax: 0.0 });
         if let Err(e) = check_state(&x, t + h) {
             self.d.phase = Phase::Error;
             return err(format!("fmi2DoStep: {e}"));

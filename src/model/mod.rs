@@ -62,13 +62,17 @@ pub enum SteeringMode {
     Kinematic,
 }
 
-/// Inputs at one instant: the *true* steering wheel angle and its derivatives, and forward speed.
+/// Inputs at one instant: the *true* steering wheel angle and its derivatives, forward speed and
+/// its derivative (the longitudinal acceleration, used only by `long_load_transfer`; 0 at a
+/// constant speed).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Input {
     pub theta: f64,
     pub theta_dot: f64,
     pub theta_ddot: f64,
     pub vx: f64,
+    /// dvx/dt, m/s^2.
+    pub ax: f64,
 }
 
 /// Everything observable at one instant.
@@ -213,8 +217,7 @@ impl Model {
         let st = &self.steering;
         let delta = self.delta(x, u);
         let (raw, (af, ar)) = self.force_slips(x, delta, u.vx);
-        let ffy = veh.front.force(af);
-        let fry = veh.rear.force(ar);
+        let (ffy, fry, ffz) = veh.forces(af, ar, u.ax);
         let (ay, r_dot) = veh.accelerations(ffy, fry);
         let (vy, r) = (x[ix::VY], x[ix::R]);
         let (c, s) = (1.0 + x[ix::COS_PSI_M1], x[ix::SIN_PSI]);
@@ -232,7 +235,7 @@ impl Model {
             let ts = st.torsion(u.theta, u.theta_dot, xr, xr_dot);
             let ta = st.assist(ts, u.vx);
             d[ix::XR] = xr_dot;
-            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, ffy, veh.ffz, delta);
+            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, ffy, ffz, delta);
         }
         if self.relax {
             let rate = decay_rate(u.vx, veh.sigma);
@@ -252,10 +255,9 @@ impl Model {
         let st = &self.steering;
         let delta = self.delta(x, u);
         let (_, (af, ar)) = self.force_slips(x, delta, u.vx);
-        let ffy = veh.front.force(af);
-        let fry = veh.rear.force(ar);
+        let (ffy, fry, ffz) = veh.forces(af, ar, u.ax);
         let (ay, r_dot) = veh.accelerations(ffy, fry);
-        let fr = st.rack_force(ffy, veh.ffz, delta);
+        let fr = st.rack_force(ffy, ffz, delta);
         let ts = match self.mode {
             SteeringMode::Compliant => st.torsion(u.theta, u.theta_dot, x[ix::XR], x[ix::XR_DOT]),
             SteeringMode::Kinematic => {

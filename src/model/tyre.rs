@@ -1,11 +1,13 @@
-//! Tyre lateral force (paper eqs. 4-8, MODEL.md §3), with the `tyre_saturation` and `axle_balance`
-//! effects of §12 (`effects/tyre_saturation.rs`, `effects/axle_balance.rs`).
+//! Tyre lateral force (paper eqs. 4-8, MODEL.md §3), with the `tyre_saturation`, `axle_balance`
+//! and `long_load_transfer` effects of §12 (`effects/tyre_saturation.rs`, `effects/axle_balance.rs`,
+//! `effects/long_load_transfer.rs`).
 //!
 //! The paper evaluates the Magic Formula friction coefficient at a reference slip angle (eq. 4) and
 //! uses the resulting *linear* cornering stiffness per axle (eqs. 7-8). Static axle loads (eq. 5)
-//! are used throughout: the single-track model has no load transfer.
+//! are used throughout (the stiffnesses here are the static ones); the `long_load_transfer` effect
+//! scales each axle's force law with its load at the instant ([`AxleTyre::force_at_load`]).
 
-use super::effects::{axle_balance, tyre_saturation};
+use super::effects::{axle_balance, long_load_transfer, tyre_saturation};
 use super::params::{Params, G, P};
 
 pub use super::magic_formula::mu;
@@ -58,6 +60,13 @@ impl AxleTyre {
         } else {
             self.stiffness * tyre_saturation::blended_slip(self.kappa, self.b, self.c, self.d, alpha)
         }
+    }
+
+    /// The force at `lambda` times the static axle load (`long_load_transfer`): on-centre slope
+    /// C lambda^n and, with saturation, peak force in proportion to the load (`loaded_slip`).
+    #[inline]
+    pub fn force_at_load(&self, alpha: f64, lambda: f64) -> f64 {
+        self.stiffness * long_load_transfer::loaded_slip(self.kappa, self.b, self.c, self.d, alpha, lambda)
     }
 }
 

@@ -2,8 +2,10 @@
 //! §12 (`accel_offset`, `body_roll`) live in `effects/`.
 //!
 //! Assumptions, as in the paper: constant forward speed given from outside (never integrated),
-//! small angles (cos delta = 1), linear slip angles, static axle loads, no load transfer.
+//! small angles (cos delta = 1), linear slip angles, static axle loads; the `long_load_transfer`
+//! effect moves load between the axles with the longitudinal acceleration (an input, like vx).
 
+use super::effects::long_load_transfer::LoadTransfer;
 use super::params::{Params, P};
 use super::tyre::{axle_loads, effective_cornering_stiffness, AxleTyre};
 
@@ -20,6 +22,8 @@ pub struct Vehicle {
     pub rear: AxleTyre,
     /// `tyre_relaxation` length sigma, m (0: forces follow the slip angle instantly).
     pub sigma: f64,
+    /// `long_load_transfer` (None when off).
+    pub load_transfer: Option<LoadTransfer>,
     // Reciprocals: the derivative is called ~10^5 times a run and divisions dominate its latency.
     inv_m: f64,
     inv_iz: f64,
@@ -38,6 +42,7 @@ impl Vehicle {
             front: AxleTyre::new(cf, p),
             rear: AxleTyre::new(cr, p),
             sigma: p[P::RelaxationLength],
+            load_transfer: LoadTransfer::new(p[P::CgHeight], p[P::CgToFront], p[P::CgToRear]),
             inv_m: 1.0 / p[P::Mass],
             inv_iz: 1.0 / p[P::YawInertia],
         }
@@ -48,6 +53,20 @@ impl Vehicle {
     pub fn slip_angles(&self, delta: f64, vy: f64, r: f64, vx: f64) -> (f64, f64) {
         let inv_v = 1.0 / vx.max(1.0);
         (delta - (vy + self.lf * r) * inv_v, -(vy - self.lr * r) * inv_v)
+    }
+
+    /// Axle lateral forces at the slips the forces use and the front axle load the lift torque
+    /// sees (eq. 23), at the longitudinal acceleration `ax`: (Ffy, Fry, Ffz). Static loads unless
+    /// `long_load_transfer` is on.
+    #[inline(always)]
+    pub fn forces(&self, af: f64, ar: f64, ax: f64) -> (f64, f64, f64) {
+        match &self.load_transfer {
+            None => (self.front.force(af), self.rear.force(ar), self.ffz),
+            Some(lt) => {
+                let (lf, lr) = lt.factors(ax);
+                (self.front.force_at_load(af, lf), self.rear.force_at_load(ar, lr), self.ffz * lf)
+            }
+        }
     }
 
     /// Lateral and yaw accelerations from the axle forces (eqs. 12-13): (ay, dr/dt).

@@ -259,7 +259,8 @@ impl<'a> Runner<'a> {
         let theta = s[NX];
         // A product, not a division: this is on every RK4 stage's chain of dependent operations.
         let theta_dot = (theta_c - theta) * (1.0 / LAG);
-        Input { theta, theta_dot, theta_ddot: -theta_dot * (1.0 / LAG), vx: self.vx }
+        // Constant speed: ax = 0 (`long_load_transfer` is inert in the closed loop).
+        Input { theta, theta_dot, theta_ddot: -theta_dot * (1.0 / LAG), vx: self.vx, ax: 0.0 }
     }
 
     /// d/dt of the augmented state.

@@ -5,12 +5,15 @@
 //! choice: an encoder quantised to 0.5 deg times ks = 170 Nm/rad would otherwise inject 1.5 Nm
 //! steps into the torsion torque), and both theta and its derivatives come from the smoothed angle
 //! (central differences). A sensor's zero offset (`sensor_offsets` effect) is removed from the input
-//! and added to the outputs, so the model sees the true angle.
+//! and added to the outputs, so the model sees the true angle. The longitudinal acceleration (an
+//! input of the `long_load_transfer` effect) is the derivative of the speed after a zero-phase
+//! low-pass at 2 Hz (`long_load_transfer::longitudinal_accel`); vx itself is used as recorded.
 
 use super::integrator::DEFAULT_DT;
 use super::stepper;
 use super::{check_state, SimError};
 use crate::data::Recording;
+use crate::model::effects::long_load_transfer::longitudinal_accel;
 use crate::model::{Input, Model};
 use crate::signal::{butterworth, resample};
 
@@ -28,6 +31,8 @@ pub struct ReplayInput {
     pub theta_dot: Vec<f64>,
     pub theta_ddot: Vec<f64>,
     pub vx: Vec<f64>,
+    /// Longitudinal acceleration from the speed, m/s^2 (`longitudinal_accel`).
+    pub ax: Vec<f64>,
     /// Sample times of the original recording (outputs are returned there).
     pub t_recorded: Vec<f64>,
     /// True when the recording was resampled to a uniform grid.
@@ -61,7 +66,8 @@ impl ReplayInput {
         };
         let theta_dot = central_difference(&theta, h);
         let theta_ddot = central_difference(&theta_dot, h);
-        Ok(ReplayInput { t, theta, theta_dot, theta_ddot, vx: speed, t_recorded: rec.time_s.clone(), resampled: !uniform })
+        let ax = longitudinal_accel(&speed, fs).map_err(err)?;
+        Ok(ReplayInput { t, theta, theta_dot, theta_ddot, vx: speed, ax, t_recorded: rec.time_s.clone(), resampled: !uniform })
     }
 
     /// The same input with an angle error `e` (rad, on the uniform grid `t`) added before the
@@ -95,6 +101,7 @@ impl ReplayInput {
             theta_dot: lerp(&self.theta_dot),
             theta_ddot: lerp(&self.theta_ddot),
             vx: lerp(&self.vx),
+            ax: lerp(&self.ax),
         }
     }
 }

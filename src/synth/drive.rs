@@ -1,6 +1,8 @@
 //! Synthetic ordinary drives: closed-loop double lane changes (the data-set runs of
 //! [`super::generate`], measured as there) stitched together with straights, speed ramps, a stop and
-//! a slow turn, and the truth of where each manoeuvre starts and ends.
+//! a slow turn, and the truth of where each manoeuvre starts and ends. [`DriveConfig::corners`] is
+//! a drive of braked corners (braking into the turn, accelerating out of it) for the
+//! longitudinal load transfer.
 //!
 //! The pieces between the lane changes are driven by a prescribed steering angle and speed through
 //! the same true model (open-loop replay, docs/MODEL.md §5.3), so a hidden effect is in every piece;
@@ -42,6 +44,17 @@ pub enum Piece {
         speed_kmh: f64,
         angle_deg: f64,
         seconds: f64,
+    },
+    /// A braked corner: over `brake_s` the speed falls linearly from `entry_kmh` to `apex_kmh`
+    /// while the angle eases (half a cosine) to `angle_deg`; both hold for `hold_s`; over `exit_s`
+    /// the speed rises linearly back to `entry_kmh` while the angle eases back to 0.
+    Corner {
+        entry_kmh: f64,
+        apex_kmh: f64,
+        angle_deg: f64,
+        brake_s: f64,
+        hold_s: f64,
+        exit_s: f64,
     },
 }
 
@@ -85,6 +98,50 @@ impl DriveConfig {
             Straight { speed_kmh: 50.0, seconds: 3.0 },
             lc(50.0, 55.0),
             Straight { speed_kmh: 50.0, seconds: 4.0 },
+        ];
+        DriveConfig {
+            params,
+            car: car.to_string(),
+            pieces,
+            noise: NoiseModel { speed_spread: 0.0, ..NoiseModel::realistic() },
+            seed: 1,
+            cone_offset_m: 3.0,
+        }
+    }
+}
+
+impl DriveConfig {
+    /// About a minute of braked corners, left and right: braking at 0.35-0.55 g from 55-80 km/h
+    /// into turns of 0.3-0.5 g at the apex, accelerating out at 0.2-0.35 g, with straights between
+    /// them. Realistic noise (the speed from the 10 Hz GPS), speed spread off.
+    pub fn corners(params: Params, car: &str) -> Self {
+        use Piece::*;
+        let corner = |entry: f64, apex: f64, angle: f64, brake: f64, exit: f64| Corner {
+            entry_kmh: entry,
+            apex_kmh: apex,
+            angle_deg: angle,
+            brake_s: brake,
+            hold_s: 1.0,
+            exit_s: exit,
+        };
+        let pieces = vec![
+            Straight { speed_kmh: 60.0, seconds: 2.0 },
+            corner(60.0, 35.0, 60.0, 1.6, 3.0),
+            Straight { speed_kmh: 60.0, seconds: 1.5 },
+            corner(60.0, 35.0, -60.0, 1.6, 3.0),
+            Ramp { from_kmh: 60.0, to_kmh: 70.0, seconds: 2.0 },
+            corner(70.0, 40.0, 50.0, 2.2, 4.0),
+            Straight { speed_kmh: 70.0, seconds: 1.5 },
+            corner(70.0, 40.0, -50.0, 1.8, 3.5),
+            Ramp { from_kmh: 70.0, to_kmh: 55.0, seconds: 2.0 },
+            corner(55.0, 30.0, 80.0, 1.8, 3.0),
+            Straight { speed_kmh: 55.0, seconds: 1.5 },
+            corner(55.0, 30.0, -80.0, 1.5, 2.5),
+            Ramp { from_kmh: 55.0, to_kmh: 80.0, seconds: 3.0 },
+            corner(80.0, 50.0, 35.0, 2.4, 4.5),
+            Straight { speed_kmh: 80.0, seconds: 1.5 },
+            corner(80.0, 50.0, -35.0, 2.0, 4.0),
+            Straight { speed_kmh: 80.0, seconds: 2.0 },
         ];
         DriveConfig {
             params,
@@ -184,6 +241,21 @@ pub fn generate_drive(cfg: &DriveConfig) -> Result<Drive, String> {
                 });
                 part
             }
+            Piece::Corner { entry_kmh, apex_kmh, angle_deg, brake_s, hold_s, exit_s } => {
+                let (v, angle) = corner_profile(entry_kmh / 3.6, apex_kmh / 3.6, angle_deg.to_radians(), [brake_s, hold_s, exit_s]);
+                if v.iter().any(|&x| x < 1.0) {
+                    return Err("a corner piece needs a speed of at least 3.6 km/h (the model is singular at a standstill)".into());
+                }
+                truth.push(TruthEvent {
+                    kind: "braked_corner",
+                    start_s: t0,
+                    end_s: t0 + brake_s + hold_s + exit_s,
+                    speed_kmh: apex_kmh,
+                    cone_distance_m: None,
+                    run: None,
+                });
+                replayed(&model, &straight, &cfg.noise, &mut rng, v, &angle)?
+            }
         };
         append(&mut drive, &part);
     }
@@ -236,30 +308,65 @@ fn prescribed(
     peak_angle: f64,
 ) -> Result<Recording, String> {
     let n = ((seconds / LOGGER_DT).round() as usize).max(2);
-    let mut r = Recording::new("piece");
-    r.time_s = (0..n).map(|k| k as f64 * LOGGER_DT).collect();
     let v: Vec<f64> = (0..n).map(|k| speeds[0] + (speeds[1] - speeds[0]) * k as f64 / (n - 1) as f64).collect();
-    let ease = |t: f64| 0.5 * (1.0 - (std::f64::consts::PI * (t / TURN_EASE_S).clamp(0.0, 1.0)).cos());
-    let angle: Vec<f64> = r.time_s.iter().map(|&t| peak_angle * ease(t).min(ease(seconds - t))).collect();
-    r.steer_angle_rad = angle.iter().map(|a| a + straight[3]).collect();
-    r.speed_mps = v.clone();
     if peak_angle == 0.0 {
+        let mut r = Recording::new("piece");
+        r.time_s = (0..n).map(|k| k as f64 * LOGGER_DT).collect();
+        r.steer_angle_rad = vec![straight[3]; n];
+        r.speed_mps = v.clone();
         r.lat_acc_mps2 = vec![straight[0]; n];
         r.steer_torque_nm = Some(vec![straight[1]; n]);
         r.yaw_rate_radps = Some(vec![straight[2]; n]);
+        measure(&mut r, noise, rng, &v);
+        Ok(r)
     } else {
         if v.iter().any(|&x| x < 1.0) {
             return Err("a turn piece needs a speed of at least 3.6 km/h (the model is singular at a standstill)".into());
         }
-        r.lat_acc_mps2 = vec![0.0; n];
-        let input = ReplayInput::from_recording(&r, 0.0).map_err(|e| e.to_string())?;
-        let out = sim::replay(model, &input).map_err(|e| e.to_string())?;
-        r.lat_acc_mps2 = out.lat_acc;
-        r.steer_torque_nm = Some(out.torque);
-        r.yaw_rate_radps = Some(out.yaw_rate);
+        let ease = |t: f64| 0.5 * (1.0 - (std::f64::consts::PI * (t / TURN_EASE_S).clamp(0.0, 1.0)).cos());
+        let angle: Vec<f64> = (0..n).map(|k| k as f64 * LOGGER_DT).map(|t| peak_angle * ease(t).min(ease(seconds - t))).collect();
+        replayed(model, straight, noise, rng, v, &angle)
     }
+}
+
+/// The true model replayed (open loop, exact inputs) with the true angle `angle` and speed `v` at
+/// the logger's rate, then measured.
+fn replayed(model: &Model, straight: &[f64; 4], noise: &NoiseModel, rng: &mut Rng, v: Vec<f64>, angle: &[f64]) -> Result<Recording, String> {
+    let n = v.len();
+    let mut r = Recording::new("piece");
+    r.time_s = (0..n).map(|k| k as f64 * LOGGER_DT).collect();
+    r.steer_angle_rad = angle.iter().map(|a| a + straight[3]).collect();
+    r.speed_mps = v.clone();
+    r.lat_acc_mps2 = vec![0.0; n];
+    let input = ReplayInput::from_recording(&r, 0.0).map_err(|e| e.to_string())?;
+    let out = sim::replay(model, &input).map_err(|e| e.to_string())?;
+    r.lat_acc_mps2 = out.lat_acc;
+    r.steer_torque_nm = Some(out.torque);
+    r.yaw_rate_radps = Some(out.yaw_rate);
     measure(&mut r, noise, rng, &v);
     Ok(r)
+}
+
+/// Speed (m/s) and true angle (rad) of a braked corner at the logger's rate (see [`Piece::Corner`]).
+fn corner_profile(entry: f64, apex: f64, peak_angle: f64, [brake, hold, exit]: [f64; 3]) -> (Vec<f64>, Vec<f64>) {
+    let total = brake + hold + exit;
+    let n = ((total / LOGGER_DT).round() as usize).max(2);
+    let ease = |f: f64| 0.5 * (1.0 - (std::f64::consts::PI * f.clamp(0.0, 1.0)).cos());
+    let (mut v, mut a) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for k in 0..n {
+        let t = k as f64 * LOGGER_DT;
+        let (speed, f) = if t < brake {
+            (entry + (apex - entry) * t / brake, ease(t / brake))
+        } else if t < brake + hold {
+            (apex, 1.0)
+        } else {
+            let s = ((t - brake - hold) / exit).min(1.0);
+            (apex + (entry - apex) * s, 1.0 - ease(s))
+        };
+        v.push(speed);
+        a.push(peak_angle * f);
+    }
+    (v, a)
 }
 
 fn append(drive: &mut Recording, part: &Recording) {

@@ -46,6 +46,7 @@ effects! {
     sensor_offsets,
     axle_balance,
     sensor_calibration,
+    long_load_transfer,
     #[cfg(test)]
     probe,
 }
