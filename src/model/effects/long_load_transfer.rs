@@ -225,7 +225,7 @@ mod tests {
         assert!((peak(1.0) - 1.0 / (b * c)).abs() < 1e-5);
         // A transfer lowers the sum of the static stiffnesses Cf + Cr (n < 1): 7651.8 N and
         // 5101.2 N front and rear, 1348.9 N moved forward.
-        let (f0, r0) = (7651.8, 5101.2);
+        let (f0, r0): (f64, f64) = (7651.8, 5101.2);
         let sum = f0 * (1.0 + 1348.9 / f0).powf(0.7) + r0 * (1.0 - 1348.9 / r0).powf(0.7);
         assert!(sum < f0 + r0);
     }
