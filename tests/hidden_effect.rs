@@ -372,6 +372,64 @@ fn two_hidden_effects_are_found_one_after_the_other() {
 }
 
 #[test]
+fn saturation_and_load_transfer_are_found_one_after_the_other() {
+    // What a car at the limit leaves (issue 20 item 6): saturating tyres, and braking into the
+    // corners moving load between the axles. The first pass names one, the second (with it in the
+    // model) the other, and the lateral-acceleration error falls after each.
+    let values = [(P::Saturation, 0.95), (P::CgHeight, 0.55)];
+    let names = ["tyre_saturation", "long_load_transfer"];
+    let seed = 25 + std::env::var("SEED_OFFSET").ok().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+    let data = dataset_with_corners(&truth_with(&values), seed);
+    let first = run_diagnose(&data, &start());
+    let a = first.verdict.expect("a first effect");
+    assert!(names.contains(&a), "first verdict {a}: {}", ranking(&first));
+    let with_a = first.candidate(a).expect("candidate").params;
+    let second = run_diagnose(&data, &with_a);
+    let b = second.verdict.expect("a second effect");
+    assert!(names.contains(&b) && b != a, "second verdict {b} after {a}: {}", ranking(&second));
+    let with_both = second.candidate(b).expect("candidate").params;
+    let third = run_diagnose(&data, &with_both);
+    let e = [first.baseline.rms_after.lat_acc_g, second.baseline.rms_after.lat_acc_g, third.baseline.rms_after.lat_acc_g];
+    println!(
+        "saturation + load transfer: {a} then {b}; ay RMS {:.5} -> {:.5} -> {:.5} g; third pass: {}",
+        e[0],
+        e[1],
+        e[2],
+        ranking(&third)
+    );
+    assert!(e[1] < 0.8 * e[0] && e[2] < 0.8 * e[1], "ay RMS {e:?}");
+    for (p, v) in values {
+        let got = third.baseline.value(p);
+        println!("  {} fitted {got:.4}, truth {v}", p.name());
+        assert!((got - v).abs() <= 0.2 * v, "{} fitted {got}, truth {v}", p.name());
+    }
+}
+
+/// The braked corners are the replay of the true model: without noise, replaying the truth gives
+/// the recording back (up to the replay's 2 Hz smoothing of ax across the corners' seams and the
+/// angle's smoothing), and the same car without the load transfer misses it by far more.
+#[test]
+fn braked_corners_are_the_truth_s_replay() {
+    let truth = truth_with(&[(P::CgHeight, 0.55)]);
+    let mut cfg = DriveConfig::corners(truth, "corners");
+    cfg.noise = NoiseModel::none();
+    let rec = generate_drive(&cfg).expect("corners").recording;
+    let data = FitData::new(std::slice::from_ref(&rec)).expect("prepared");
+    let same = fit::rms(&data, &truth, 1e-3).expect("replay");
+    let without = fit::rms(&data, &truth.with(P::CgHeight, 0.0), 1e-3).expect("replay");
+    let peak_ay = rec.lat_acc_mps2.iter().fold(0.0f64, |m, v| m.max(v.abs())) / 9.81;
+    let dv: Vec<f64> = rec.speed_mps.windows(2).map(|w| (w[1] - w[0]) / 0.01).collect();
+    let peak_brake = -dv.iter().copied().fold(0.0f64, f64::min) / 9.81;
+    println!(
+        "corners: peak ay {peak_ay:.2} g, braking up to {peak_brake:.2} g; ay RMS truth {:.5} g, without the transfer {:.5} g",
+        same.raw_lat_acc_g, without.raw_lat_acc_g
+    );
+    assert!((0.4..0.7).contains(&peak_ay) && (0.5..0.65).contains(&peak_brake), "{peak_ay} g, {peak_brake} g");
+    assert!(same.raw_lat_acc_g < 0.002, "{same:?}");
+    assert!(without.raw_lat_acc_g > 10.0 * same.raw_lat_acc_g, "{without:?} against {same:?}");
+}
+
+#[test]
 fn noise_none_is_the_model_and_realistic_noise_has_the_advertised_size() {
     let truth = truth_with(&[]);
     let mut cfg = SynthConfig::new(truth, "noise check");
@@ -481,4 +539,38 @@ fn the_measurement_floor_is_the_error_the_true_model_leaves() {
             assert!((0.7..=1.4).contains(&r), "{name}: floor {f} against the true model's {a}");
         }
     }
+}
+
+/// cg_height is what the braked corners determine: from the exact speed the fit of h alone (from
+/// 0.3 m) finds the truth; from the 10 Hz GPS speed held by the logger it finds less, since the
+/// held speed lags the true one by half a GPS period (0.05 s): while braking the replay's vx is
+/// too high (more lateral acceleration for the angle), while accelerating too low, which is what
+/// a load transfer of the opposite sign does.
+#[test]
+fn cg_height_comes_from_the_speed_and_a_held_gps_speed_reads_as_less_transfer() {
+    let truth = truth_with(&[(P::CgHeight, 0.55)]);
+    let realistic = NoiseModel { speed_spread: 0.0, ..NoiseModel::realistic() };
+    let mut got = Vec::new();
+    for (label, noise) in [
+        ("no noise", NoiseModel::none()),
+        ("exact speed", NoiseModel { gps_rate_hz: 0.0, gps_speed_std_kmh: 0.0, ..realistic }),
+        ("10 Hz GPS speed", realistic),
+    ] {
+        let mut cfg = DriveConfig::corners(truth, "corners");
+        cfg.noise = noise;
+        let rec = generate_drive(&cfg).expect("corners").recording;
+        let data = FitData::new(std::slice::from_ref(&rec)).expect("prepared");
+        let fc = FitConfig { free: vec![P::CgHeight], ..FitConfig::default() };
+        let res = fit::fit(&data, &truth.with(P::CgHeight, 0.3), &fc, &mut |_| {}, &never()).expect("fit");
+        let floor = fit::rms(&data, &truth, 1e-3).expect("replay");
+        println!(
+            "{label}: cg_height {:.4} m; ay RMS {:.5} g, the truth's {:.5} g",
+            res.value(P::CgHeight),
+            res.rms_after.lat_acc_g,
+            floor.lat_acc_g
+        );
+        got.push(res.value(P::CgHeight));
+    }
+    assert!((got[0] / 0.55 - 1.0).abs() < 0.02 && (got[1] / 0.55 - 1.0).abs() < 0.02, "{got:?}");
+    assert!(got[2] < 0.55 && got[2] > 0.8 * 0.55, "{got:?}");
 }

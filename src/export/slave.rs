@@ -349,7 +349,8 @@ impl Slave {
         let theta0 = self.d.angle - self.model.angle_offset();
         let model = &self.model;
         let sub = stepper::substeps(model, h, DEFAULT_DT, vx.abs());
-        let x = stepper::advance(model, &self.d.x, h, sub, |f| Input { theta: theta0 + w * (f * h), theta_dot: w, theta_ddot: a, vx, ax: 0.0 });
+        let x =
+            stepper::advance(model, &self.d.x, h, sub, |f| Input { theta: theta0 + w * (f * h), theta_dot: w, theta_ddot: a, vx, ax: 0.0 });
         if let Err(e) = check_state(&x, t + h) {
             self.d.phase = Phase::Error;
             return err(format!("fmi2DoStep: {e}"));

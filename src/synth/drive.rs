@@ -128,7 +128,7 @@ impl DriveConfig {
             Straight { speed_kmh: 60.0, seconds: 2.0 },
             corner(60.0, 35.0, 60.0, 1.6, 3.0),
             Straight { speed_kmh: 60.0, seconds: 1.5 },
-            corner(60.0, 35.0, -60.0, 1.6, 3.0),
+            corner(60.0, 35.0, -60.0, 1.3, 3.0),
             Ramp { from_kmh: 60.0, to_kmh: 70.0, seconds: 2.0 },
             corner(70.0, 40.0, 50.0, 2.2, 4.0),
             Straight { speed_kmh: 70.0, seconds: 1.5 },
@@ -136,7 +136,7 @@ impl DriveConfig {
             Ramp { from_kmh: 70.0, to_kmh: 55.0, seconds: 2.0 },
             corner(55.0, 30.0, 80.0, 1.8, 3.0),
             Straight { speed_kmh: 55.0, seconds: 1.5 },
-            corner(55.0, 30.0, -80.0, 1.5, 2.5),
+            corner(55.0, 30.0, -80.0, 1.2, 2.5),
             Ramp { from_kmh: 55.0, to_kmh: 80.0, seconds: 3.0 },
             corner(80.0, 50.0, 35.0, 2.4, 4.5),
             Straight { speed_kmh: 80.0, seconds: 1.5 },
@@ -331,7 +331,14 @@ fn prescribed(
 
 /// The true model replayed (open loop, exact inputs) with the true angle `angle` and speed `v` at
 /// the logger's rate, then measured.
-fn replayed(model: &Model, straight: &[f64; 4], noise: &NoiseModel, rng: &mut Rng, v: Vec<f64>, angle: &[f64]) -> Result<Recording, String> {
+fn replayed(
+    model: &Model,
+    straight: &[f64; 4],
+    noise: &NoiseModel,
+    rng: &mut Rng,
+    v: Vec<f64>,
+    angle: &[f64],
+) -> Result<Recording, String> {
     let n = v.len();
     let mut r = Recording::new("piece");
     r.time_s = (0..n).map(|k| k as f64 * LOGGER_DT).collect();

@@ -148,12 +148,11 @@ fn signature(f: &Evidence) -> Signature {
     // Gain of the ay residual on ay_sim over the braking and the accelerating samples.
     let phase = |braking: bool| {
         let (mut sxy, mut sxx) = (0.0, 0.0);
-        for k in 0..ax.len() {
-            for i in 0..ax[k].len().min(f.ay_res[k].len()) {
-                let a = ax[k][i];
+        for ((a, y), r) in ax.iter().zip(&f.ay_sim).zip(&f.ay_res) {
+            for ((&a, &y), &r) in a.iter().zip(y).zip(r) {
                 if (braking && a <= -AX_PHASE_MPS2) || (!braking && a >= AX_PHASE_MPS2) {
-                    sxy += f.ay_sim[k][i] * f.ay_res[k][i];
-                    sxx += f.ay_sim[k][i] * f.ay_sim[k][i];
+                    sxy += y * r;
+                    sxx += y * y;
                 }
             }
         }
