@@ -89,9 +89,15 @@ fn lane_changes(truth: &Params, seed: u64) -> Vec<steertune::data::Recording> {
 
 /// The lane changes and a minute of braked corners (the speed changes at up to 0.6 g).
 fn dataset_with_corners(truth: &Params, seed: u64) -> FitData {
+    dataset_with_corners_measured(truth, seed, DriveConfig::corners(*truth, "").noise)
+}
+
+/// The same with the corners measured by `noise`.
+fn dataset_with_corners_measured(truth: &Params, seed: u64, noise: NoiseModel) -> FitData {
     let mut recs = lane_changes(truth, seed);
     let mut drive = DriveConfig::corners(*truth, "hidden-effect test car");
     drive.seed = seed;
+    drive.noise = noise;
     recs.push(generate_drive(&drive).expect("corners").recording);
     FitData::new(&recs).expect("prepared recordings")
 }
@@ -347,6 +353,26 @@ fn control_with_nothing_hidden_has_no_verdict() {
     }
 }
 
+/// The braked corners alone do not make the load transfer: with nothing hidden the same data give
+/// no verdict, whether the speed is measured exactly or by the 10 Hz GPS (whose lag reads as a
+/// transfer of the wrong sign, which h >= 0 cannot take; see
+/// `cg_height_comes_from_the_speed_and_a_held_gps_speed_reads_as_less_transfer`). Its signature is
+/// a sign statistic: on such data it comes out either way.
+#[test]
+fn control_with_braked_corners_and_nothing_hidden_has_no_verdict() {
+    let seed = 26 + std::env::var("SEED_OFFSET").ok().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+    let realistic = DriveConfig::corners(truth_with(&[]), "").noise;
+    for (label, noise) in [("exact speed", NoiseModel { gps_rate_hz: 0.0, gps_speed_std_kmh: 0.0, ..realistic }), ("GPS speed", realistic)]
+    {
+        let data = dataset_with_corners_measured(&truth_with(&[]), seed, noise);
+        let d = run_diagnose(&data, &start());
+        let c = d.candidate("long_load_transfer").expect("candidate");
+        println!("control with corners, {label}: {}; long_load_transfer: {}", ranking(&d), c.evidence);
+        assert!(!c.significant, "{label}: {}", c.evidence);
+        assert_eq!(d.verdict, None, "{label}: ranking {}", ranking(&d));
+    }
+}
+
 #[test]
 fn two_hidden_effects_are_found_one_after_the_other() {
     let values = [(P::FrictionTorque, 0.3), (P::RearStiffnessRatio, 0.3)];
@@ -406,8 +432,9 @@ fn saturation_and_load_transfer_are_found_one_after_the_other() {
 }
 
 /// The braked corners are the replay of the true model: without noise, replaying the truth gives
-/// the recording back (up to the replay's 2 Hz smoothing of ax across the corners' seams and the
-/// angle's smoothing), and the same car without the load transfer misses it by far more.
+/// the recording back (up to the replay's smoothing of the angle and of ax across the pieces'
+/// seams, where the car drives straight), and the same car without the load transfer misses it by
+/// far more.
 #[test]
 fn braked_corners_are_the_truth_s_replay() {
     let truth = truth_with(&[(P::CgHeight, 0.55)]);
@@ -425,7 +452,7 @@ fn braked_corners_are_the_truth_s_replay() {
         same.raw_lat_acc_g, without.raw_lat_acc_g
     );
     assert!((0.4..0.7).contains(&peak_ay) && (0.5..0.65).contains(&peak_brake), "{peak_ay} g, {peak_brake} g");
-    assert!(same.raw_lat_acc_g < 0.002, "{same:?}");
+    assert!(same.raw_lat_acc_g < 5e-4, "{same:?}");
     assert!(without.raw_lat_acc_g > 10.0 * same.raw_lat_acc_g, "{without:?} against {same:?}");
 }
 

@@ -47,7 +47,8 @@ pub enum Piece {
     },
     /// A braked corner: over `brake_s` the speed falls linearly from `entry_kmh` to `apex_kmh`
     /// while the angle eases (half a cosine) to `angle_deg`; both hold for `hold_s`; over `exit_s`
-    /// the speed rises linearly back to `entry_kmh` while the angle eases back to 0.
+    /// the speed rises linearly back to `entry_kmh` while the angle eases back to 0; then 1.5 s
+    /// straight at that speed while the car settles.
     Corner {
         entry_kmh: f64,
         apex_kmh: f64,
@@ -354,9 +355,15 @@ fn replayed(
     Ok(r)
 }
 
-/// Speed (m/s) and true angle (rad) of a braked corner at the logger's rate (see [`Piece::Corner`]).
+/// Straight driving at the entry speed a corner piece ends with, s: each piece is replayed from
+/// the straight-ahead state, so the car must have settled (the yaw and rack transients decayed) when
+/// the next one starts, or the drive would hold a jump the model cannot follow.
+const CORNER_SETTLE_S: f64 = 1.5;
+
+/// Speed (m/s) and true angle (rad) of a braked corner at the logger's rate (see [`Piece::Corner`]),
+/// with [`CORNER_SETTLE_S`] of straight driving after it.
 fn corner_profile(entry: f64, apex: f64, peak_angle: f64, [brake, hold, exit]: [f64; 3]) -> (Vec<f64>, Vec<f64>) {
-    let total = brake + hold + exit;
+    let total = brake + hold + exit + CORNER_SETTLE_S;
     let n = ((total / LOGGER_DT).round() as usize).max(2);
     let ease = |f: f64| 0.5 * (1.0 - (std::f64::consts::PI * f.clamp(0.0, 1.0)).cos());
     let (mut v, mut a) = (Vec::with_capacity(n), Vec::with_capacity(n));
