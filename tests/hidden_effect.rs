@@ -16,7 +16,7 @@
 //!
 //! The closed loop drives at a constant speed, so an effect of the longitudinal acceleration
 //! (`long_load_transfer`) cannot show in those runs: its case adds a minute of braked corners
-//! (`DriveConfig::corners`: braking at 0.3-0.6 g into turns, accelerating out) to the same runs.
+//! (`DriveConfig::corners`: braking at 0.35-0.6 g into turns, accelerating out) to the same runs.
 
 use std::sync::atomic::AtomicBool;
 

@@ -112,9 +112,9 @@ impl DriveConfig {
 }
 
 impl DriveConfig {
-    /// About a minute of braked corners, left and right: braking at 0.35-0.55 g from 55-80 km/h
-    /// into turns of 0.3-0.5 g at the apex, accelerating out at 0.2-0.35 g, with straights between
-    /// them. Realistic noise (the speed from the 10 Hz GPS), speed spread off.
+    /// About a minute of braked corners, left and right: braking at 0.35-0.6 g from 55-80 km/h
+    /// into turns of up to 0.5 g, accelerating out at 0.2-0.3 g, with straights between them.
+    /// Realistic noise (the speed from the 10 Hz GPS), speed spread off.
     pub fn corners(params: Params, car: &str) -> Self {
         use Piece::*;
         let corner = |entry: f64, apex: f64, angle: f64, brake: f64, exit: f64| Corner {
