@@ -13,6 +13,10 @@
 //! saturate), realistic measurement noise, recordings starting 20 m before the first cone. Each
 //! case has its own seed; `SEED_OFFSET=N cargo test --test hidden_effect` reruns them on other
 //! noise realisations (0, 100 and 200 pass).
+//!
+//! The closed loop drives at a constant speed, so an effect of the longitudinal acceleration
+//! (`long_load_transfer`) cannot show in those runs: its case adds a minute of braked corners
+//! (`DriveConfig::corners`: braking at 0.35-0.6 g into turns, accelerating out) to the same runs.
 
 use std::sync::atomic::AtomicBool;
 
@@ -21,6 +25,7 @@ use steertune::analysis::fit::{self, FitConfig, FitData, FitResult, Rms, DEFAULT
 use steertune::analysis::residual::{self, ResidualReport};
 use steertune::model::effects::Signal;
 use steertune::model::{EffectDef, Params, EFFECTS, P};
+use steertune::synth::drive::{generate_drive, DriveConfig};
 use steertune::synth::{generate, NoiseModel, SynthConfig};
 
 /// Each effect of MODEL.md §12 at a realistic magnitude. Relaxation 0.6 m and a roll gradient of
@@ -38,6 +43,8 @@ const HIDDEN: &[(&str, &[(P, f64)])] = &[
     ("wheel_inertia", &[(P::SteeringWheelInertia, 0.05)]),
     ("sensor_offsets", &[(P::AngleOffset, 0.0175), (P::LatAccOffset, 0.1), (P::TorqueOffset, 0.2)]),
     ("axle_balance", &[(P::RearStiffnessRatio, 0.3)]),
+    // A family car's centre of gravity: 0.55 m above the road.
+    ("long_load_transfer", &[(P::CgHeight, 0.55)]),
 ];
 
 /// How the true car differs from the starting preset (paper-nominal): every parameter of the
@@ -68,13 +75,41 @@ fn truth_with(effects: &[(P, f64)]) -> Params {
 }
 
 fn dataset(truth: &Params, seed: u64) -> FitData {
+    FitData::new(&lane_changes(truth, seed)).expect("prepared recordings")
+}
+
+fn lane_changes(truth: &Params, seed: u64) -> Vec<steertune::data::Recording> {
     let mut cfg = SynthConfig::new(*truth, "hidden-effect test car");
     cfg.speeds_kmh = vec![20.0, 40.0, 60.0];
     cfg.cone_distances_m = vec![35.0, 55.0];
     cfg.start_x_m = 20.0;
     cfg.seed = seed;
-    let recs = generate(&cfg).expect("synthetic recordings");
+    generate(&cfg).expect("synthetic recordings")
+}
+
+/// The lane changes and a minute of braked corners (the speed changes at up to 0.6 g).
+fn dataset_with_corners(truth: &Params, seed: u64) -> FitData {
+    dataset_with_corners_measured(truth, seed, DriveConfig::corners(*truth, "").noise)
+}
+
+/// The same with the corners measured by `noise`.
+fn dataset_with_corners_measured(truth: &Params, seed: u64, noise: NoiseModel) -> FitData {
+    let mut recs = lane_changes(truth, seed);
+    let mut drive = DriveConfig::corners(*truth, "hidden-effect test car");
+    drive.seed = seed;
+    drive.noise = noise;
+    recs.push(generate_drive(&drive).expect("corners").recording);
     FitData::new(&recs).expect("prepared recordings")
+}
+
+/// The data of an effect's case: the lane changes, with the braked corners for an effect of the
+/// longitudinal acceleration.
+fn dataset_for(name: &str, truth: &Params, seed: u64) -> FitData {
+    if name == "long_load_transfer" {
+        dataset_with_corners(truth, seed)
+    } else {
+        dataset(truth, seed)
+    }
 }
 
 fn never() -> AtomicBool {
@@ -116,7 +151,7 @@ fn check_hidden(name: &str, seed: u64) {
     let (_, values) = HIDDEN.iter().find(|(n, _)| *n == name).expect("listed effect");
     let e = EffectDef::by_name(name).expect("known effect");
     let truth = truth_with(values);
-    let data = dataset(&truth, seed);
+    let data = dataset_for(name, &truth, seed);
     let floor = fit::rms(&data, &truth, 1e-3).expect("replay of the truth");
 
     let d = run_diagnose(&data, &start());
@@ -298,6 +333,11 @@ fn hidden_axle_balance() {
 }
 
 #[test]
+fn hidden_long_load_transfer() {
+    check_hidden("long_load_transfer", 24);
+}
+
+#[test]
 fn control_with_nothing_hidden_has_no_verdict() {
     let data = dataset(&truth_with(&[]), 20);
     let d = run_diagnose(&data, &start());
@@ -313,6 +353,26 @@ fn control_with_nothing_hidden_has_no_verdict() {
     for name in ["accel_offset", "sensor_offsets"] {
         let c = d.candidate(name).expect("candidate");
         assert!(!c.agrees, "{name} agrees on data without it: {}", c.evidence);
+    }
+}
+
+/// The braked corners alone do not make the load transfer: with nothing hidden the same data give
+/// no verdict, whether the speed is measured exactly or by the 10 Hz GPS (whose lag reads as a
+/// transfer of the wrong sign, which h >= 0 cannot take; see
+/// `cg_height_comes_from_the_speed_and_a_held_gps_speed_reads_as_less_transfer`). Its signature is
+/// a sign statistic: on such data it comes out either way.
+#[test]
+fn control_with_braked_corners_and_nothing_hidden_has_no_verdict() {
+    let seed = 26 + std::env::var("SEED_OFFSET").ok().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+    let realistic = DriveConfig::corners(truth_with(&[]), "").noise;
+    for (label, noise) in [("exact speed", NoiseModel { gps_rate_hz: 0.0, gps_speed_std_kmh: 0.0, ..realistic }), ("GPS speed", realistic)]
+    {
+        let data = dataset_with_corners_measured(&truth_with(&[]), seed, noise);
+        let d = run_diagnose(&data, &start());
+        let c = d.candidate("long_load_transfer").expect("candidate");
+        println!("control with corners, {label}: {}; long_load_transfer: {}", ranking(&d), c.evidence);
+        assert!(!c.significant, "{label}: {}", c.evidence);
+        assert_eq!(d.verdict, None, "{label}: ranking {}", ranking(&d));
     }
 }
 
@@ -338,6 +398,65 @@ fn two_hidden_effects_are_found_one_after_the_other() {
         let got = third.baseline.value(p);
         assert!((got - v).abs() <= 0.2 * v, "{} fitted {got}, truth {v}", p.name());
     }
+}
+
+#[test]
+fn saturation_and_load_transfer_are_found_one_after_the_other() {
+    // What a car at the limit leaves (issue 20 item 6): saturating tyres, and braking into the
+    // corners moving load between the axles. The first pass names one, the second (with it in the
+    // model) the other, and the lateral-acceleration error falls after each.
+    let values = [(P::Saturation, 0.95), (P::CgHeight, 0.55)];
+    let names = ["tyre_saturation", "long_load_transfer"];
+    let seed = 25 + std::env::var("SEED_OFFSET").ok().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+    let data = dataset_with_corners(&truth_with(&values), seed);
+    let first = run_diagnose(&data, &start());
+    let a = first.verdict.expect("a first effect");
+    assert!(names.contains(&a), "first verdict {a}: {}", ranking(&first));
+    let with_a = first.candidate(a).expect("candidate").params;
+    let second = run_diagnose(&data, &with_a);
+    let b = second.verdict.expect("a second effect");
+    assert!(names.contains(&b) && b != a, "second verdict {b} after {a}: {}", ranking(&second));
+    let with_both = second.candidate(b).expect("candidate").params;
+    let third = run_diagnose(&data, &with_both);
+    let e = [first.baseline.rms_after.lat_acc_g, second.baseline.rms_after.lat_acc_g, third.baseline.rms_after.lat_acc_g];
+    println!(
+        "saturation + load transfer: {a} then {b}; ay RMS {:.5} -> {:.5} -> {:.5} g; third pass: {}",
+        e[0],
+        e[1],
+        e[2],
+        ranking(&third)
+    );
+    assert!(e[1] < 0.8 * e[0] && e[2] < 0.8 * e[1], "ay RMS {e:?}");
+    for (p, v) in values {
+        let got = third.baseline.value(p);
+        println!("  {} fitted {got:.4}, truth {v}", p.name());
+        assert!((got - v).abs() <= 0.2 * v, "{} fitted {got}, truth {v}", p.name());
+    }
+}
+
+/// The braked corners are the replay of the true model: without noise, replaying the truth gives
+/// the recording back (up to the replay's smoothing of the angle and of ax across the pieces'
+/// seams, where the car drives straight), and the same car without the load transfer misses it by
+/// far more.
+#[test]
+fn braked_corners_are_the_truth_s_replay() {
+    let truth = truth_with(&[(P::CgHeight, 0.55)]);
+    let mut cfg = DriveConfig::corners(truth, "corners");
+    cfg.noise = NoiseModel::none();
+    let rec = generate_drive(&cfg).expect("corners").recording;
+    let data = FitData::new(std::slice::from_ref(&rec)).expect("prepared");
+    let same = fit::rms(&data, &truth, 1e-3).expect("replay");
+    let without = fit::rms(&data, &truth.with(P::CgHeight, 0.0), 1e-3).expect("replay");
+    let peak_ay = rec.lat_acc_mps2.iter().fold(0.0f64, |m, v| m.max(v.abs())) / 9.81;
+    let dv: Vec<f64> = rec.speed_mps.windows(2).map(|w| (w[1] - w[0]) / 0.01).collect();
+    let peak_brake = -dv.iter().copied().fold(0.0f64, f64::min) / 9.81;
+    println!(
+        "corners: peak ay {peak_ay:.2} g, braking up to {peak_brake:.2} g; ay RMS truth {:.5} g, without the transfer {:.5} g",
+        same.raw_lat_acc_g, without.raw_lat_acc_g
+    );
+    assert!((0.4..0.7).contains(&peak_ay) && (0.5..0.65).contains(&peak_brake), "{peak_ay} g, {peak_brake} g");
+    assert!(same.raw_lat_acc_g < 5e-4, "{same:?}");
+    assert!(without.raw_lat_acc_g > 10.0 * same.raw_lat_acc_g, "{without:?} against {same:?}");
 }
 
 #[test]
@@ -450,4 +569,38 @@ fn the_measurement_floor_is_the_error_the_true_model_leaves() {
             assert!((0.7..=1.4).contains(&r), "{name}: floor {f} against the true model's {a}");
         }
     }
+}
+
+/// cg_height is what the braked corners determine: from the exact speed the fit of h alone (from
+/// 0.3 m) finds the truth; from the 10 Hz GPS speed held by the logger it finds less, since the
+/// held speed lags the true one by half a GPS period (0.05 s): while braking the replay's vx is
+/// too high (more lateral acceleration for the angle), while accelerating too low, which is what
+/// a load transfer of the opposite sign does.
+#[test]
+fn cg_height_comes_from_the_speed_and_a_held_gps_speed_reads_as_less_transfer() {
+    let truth = truth_with(&[(P::CgHeight, 0.55)]);
+    let realistic = NoiseModel { speed_spread: 0.0, ..NoiseModel::realistic() };
+    let mut got = Vec::new();
+    for (label, noise) in [
+        ("no noise", NoiseModel::none()),
+        ("exact speed", NoiseModel { gps_rate_hz: 0.0, gps_speed_std_kmh: 0.0, ..realistic }),
+        ("10 Hz GPS speed", realistic),
+    ] {
+        let mut cfg = DriveConfig::corners(truth, "corners");
+        cfg.noise = noise;
+        let rec = generate_drive(&cfg).expect("corners").recording;
+        let data = FitData::new(std::slice::from_ref(&rec)).expect("prepared");
+        let fc = FitConfig { free: vec![P::CgHeight], ..FitConfig::default() };
+        let res = fit::fit(&data, &truth.with(P::CgHeight, 0.3), &fc, &mut |_| {}, &never()).expect("fit");
+        let floor = fit::rms(&data, &truth, 1e-3).expect("replay");
+        println!(
+            "{label}: cg_height {:.4} m; ay RMS {:.5} g, the truth's {:.5} g",
+            res.value(P::CgHeight),
+            res.rms_after.lat_acc_g,
+            floor.lat_acc_g
+        );
+        got.push(res.value(P::CgHeight));
+    }
+    assert!((got[0] / 0.55 - 1.0).abs() < 0.02 && (got[1] / 0.55 - 1.0).abs() < 0.02, "{got:?}");
+    assert!(got[2] < 0.55 && got[2] > 0.8 * 0.55, "{got:?}");
 }
