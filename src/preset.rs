@@ -136,7 +136,8 @@ impl Preset {
 
     pub fn load(path: &Path) -> Result<(Preset, Vec<String>), PresetError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| PresetError::Io { file: file.clone(), source })?;
+        let text = crate::data::bounded::read_bounded_text(path, crate::data::bounded::MAX_JSON_BYTES, "a preset")
+            .map_err(|source| PresetError::Io { file: file.clone(), source })?;
         Preset::parse(&text, &file)
     }
 

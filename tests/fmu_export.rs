@@ -17,10 +17,20 @@ fn steertune(args: &[&str], envs: &[(&str, &str)]) -> (i32, String, String) {
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
 }
 
-/// A stand-in for the model library (the archive does not look inside it).
+/// A stand-in for the model library: the export checks only an ELF shared-object header and the
+/// name `fmi2Instantiate`, then packs the bytes as they are.
+fn fake_elf(tag: &[u8]) -> Vec<u8> {
+    let mut b = b"\x7fELF\x02\x01\x01".to_vec();
+    b.resize(16, 0);
+    b.extend_from_slice(&3u16.to_le_bytes()); // e_type ET_DYN
+    b.extend_from_slice(b"\0fmi2Instantiate\0");
+    b.extend_from_slice(tag);
+    b
+}
+
 fn fake_library(dir: &Path, bytes: &[u8]) -> PathBuf {
     let p = dir.join("libsteertune_fmu.so");
-    std::fs::write(&p, bytes).unwrap();
+    std::fs::write(&p, fake_elf(bytes)).unwrap();
     p
 }
 
@@ -66,7 +76,7 @@ fn the_model_description_keeps_the_fmi_2_0_rules() {
     let names: BTreeSet<&str> = files.keys().map(String::as_str).collect();
     let so = format!("binaries/linux64/{}.so", report.model_identifier);
     assert_eq!(names, BTreeSet::from(["modelDescription.xml", so.as_str(), "resources/steertune-fmu.json"]));
-    assert_eq!(files[&so], b"library bytes");
+    assert_eq!(files[&so], fake_elf(b"library bytes"));
 
     let xml = String::from_utf8(files["modelDescription.xml"].clone()).unwrap();
     let doc = roxmltree::Document::parse(&xml).expect("well-formed XML");

@@ -128,7 +128,7 @@ pub fn spawn(
 pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> LoadOutcome {
     let path = state.path.clone();
     let source = path.display().to_string();
-    let bytes = match std::fs::read(&path) {
+    let bytes = match data::bounded::read_bounded(&path, data::bounded::MAX_RECORDING_BYTES, "a recording") {
         Ok(b) => b,
         Err(e) => return LoadOutcome::Failed(data::DataError::io(&source, "read", e).to_string()),
     };

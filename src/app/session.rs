@@ -100,7 +100,7 @@ impl Session {
     /// Ok(None) when there is no session yet; Err with a sentence when the file is unreadable
     /// (the window then starts fresh and says so).
     pub fn load(path: &Path) -> Result<Option<Session>, String> {
-        match std::fs::read_to_string(path) {
+        match crate::data::bounded::read_bounded_text(path, crate::data::bounded::MAX_JSON_BYTES, "a session") {
             Ok(text) => serde_json::from_str(&text)
                 .map(Some)
                 .map_err(|e| format!("{}: line {}: the saved session is not readable ({e}); starting a new one", path.display(), e.line())),

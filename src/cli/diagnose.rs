@@ -123,6 +123,13 @@ fn parse_bounds(items: &[String]) -> Result<Vec<(P, f64, f64)>, String> {
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                 return Err(bad());
             }
+            let d = p.def();
+            if lo < d.min || hi > d.max {
+                return Err(format!(
+                    "--bound {it}: {} must stay within its physical range [{}, {}] {}",
+                    d.name, d.min, d.max, d.unit
+                ));
+            }
             Ok((p, lo, hi))
         })
         .collect()

@@ -14,11 +14,11 @@ use crate::data::{self, Recording};
 /// The event thresholds a user is most likely to change.
 #[derive(Args, Debug, Clone, Default)]
 pub struct ThresholdArgs {
-    /// Speed floor, km/h (default 10): slower samples are not valid and not fitted.
-    #[arg(long, value_name = "KMH")]
+    /// Speed floor, km/h (default 10, 1-360): slower samples are not valid and not fitted.
+    #[arg(long, value_name = "KMH", value_parser = super::values::speed_kmh)]
     pub min_speed: Option<f64>,
     /// Largest |longitudinal acceleration| of a valid event, m/s^2 (default 0.5).
-    #[arg(long, value_name = "MPS2")]
+    #[arg(long, value_name = "MPS2", value_parser = super::values::long_acc_mps2)]
     pub max_long_acc: Option<f64>,
     /// Any other event threshold: NAME=VALUE (e.g. detect_lat_acc_g=0.02). Repeatable.
     #[arg(long = "threshold", value_name = "NAME=VALUE")]

@@ -11,7 +11,7 @@ use std::time::Instant;
 use clap::Args;
 use serde_json::{json, Map, Value};
 
-use super::{build_params, print_json, ModelArgs};
+use super::{build_params, print_json, values, ModelArgs};
 use crate::analysis::gsa::study::{self, default_factors, Indices, Method, Shard, StudyResult, StudySpec};
 use crate::data;
 use crate::model::{P, TABLE5};
@@ -29,28 +29,29 @@ pub struct GsaArgs {
     pub params: Vec<String>,
     /// Vary every parameter by +-this % of its preset value (default: Table 5's ranges, +-35 %,
     /// the tyre +-15 %).
-    #[arg(long)]
+    #[arg(long, value_parser = values::percent)]
     pub range_pct: Option<f64>,
-    /// Sobol: base samples N (default 1024); Morris: trajectories r (default 20).
-    #[arg(long)]
+    /// Sobol: base samples N (default 1024, at most 65536); Morris: trajectories r (default 20,
+    /// at most 400).
+    #[arg(long, value_parser = values::samples)]
     pub samples: Option<usize>,
-    /// Morris grid levels (even).
-    #[arg(long, default_value_t = 4)]
+    /// Morris grid levels (even, 2-100).
+    #[arg(long, default_value_t = 4, value_parser = values::levels)]
     pub levels: usize,
     /// Test speeds, km/h (comma separated).
-    #[arg(long, value_delimiter = ',', default_value = "50")]
+    #[arg(long, value_delimiter = ',', default_value = "50", value_parser = values::speed_kmh)]
     pub speeds: Vec<f64>,
     /// Cone distances b, m (comma separated).
-    #[arg(long, value_delimiter = ',', default_value = "35")]
+    #[arg(long, value_delimiter = ',', default_value = "35", value_parser = values::cone_distance_m)]
     pub cone_distance: Vec<f64>,
-    /// Cone offset a, m.
-    #[arg(long, default_value_t = 3.0)]
+    /// Cone offset a, m (0-20).
+    #[arg(long, default_value_t = 3.0, value_parser = values::cone_offset_m)]
     pub cone_offset: f64,
     /// Seed of the design and the bootstrap: the same seed gives the same numbers.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Bootstrap resamples for the 95 % intervals.
-    #[arg(long, default_value_t = 1000)]
+    /// Bootstrap resamples for the 95 % intervals (10-100000).
+    #[arg(long, default_value_t = 1000, value_parser = values::bootstrap)]
     pub bootstrap: usize,
     /// Run only part K of N (1 <= K <= N) and write its raw outputs to --out (JSON).
     #[arg(long, value_name = "K/N")]
@@ -64,6 +65,9 @@ pub struct GsaArgs {
     #[arg(long)]
     pub json: bool,
 }
+
+/// Most Morris trajectories: the design picks them among at most this many candidates.
+pub const MAX_MORRIS_TRAJECTORIES: usize = 400;
 
 /// Set by Ctrl-C; the running study polls it and stops cleanly.
 static CANCEL: AtomicBool = AtomicBool::new(false);
@@ -94,7 +98,10 @@ fn build_spec(a: &GsaArgs) -> Result<StudySpec, String> {
         "sobol" => Method::Sobol { samples: a.samples.unwrap_or(1024) },
         "morris" => {
             let r = a.samples.unwrap_or(20);
-            Method::Morris { trajectories: r, levels: a.levels, candidates: (10 * r).clamp(r, 400) }
+            if r > MAX_MORRIS_TRAJECTORIES {
+                return Err(format!("--samples {r}: Morris takes at most {MAX_MORRIS_TRAJECTORIES} trajectories"));
+            }
+            Method::Morris { trajectories: r, levels: a.levels, candidates: (10 * r).clamp(r, MAX_MORRIS_TRAJECTORIES) }
         }
         m => return Err(format!("--method {m}: expected morris or sobol")),
     };
@@ -132,7 +139,8 @@ pub fn cmd_gsa(a: GsaArgs) -> Result<(), String> {
             .merge
             .iter()
             .map(|p| {
-                let text = std::fs::read_to_string(p).map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
+                let text = data::bounded::read_bounded_text(p, data::bounded::MAX_SHARD_BYTES, "a gsa shard file")
+                    .map_err(|e| format!("{}: cannot read: {e}", p.display()))?;
                 serde_json::from_str(&text).map_err(|e| format!("{}: not a steertune gsa shard file: {e}", p.display()))
             })
             .collect::<Result<_, String>>()?;

@@ -11,6 +11,7 @@ pub mod gsa;
 pub mod import;
 pub mod inputs;
 pub mod report;
+pub mod values;
 
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -99,20 +100,20 @@ pub struct ModelArgs {
 pub struct SimulateArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Test speed, km/h.
-    #[arg(long)]
+    /// Test speed, km/h (1-360).
+    #[arg(long, value_parser = values::speed_kmh)]
     pub speed: f64,
-    /// Cone distance b, m.
-    #[arg(long)]
+    /// Cone distance b, m (5-500).
+    #[arg(long, value_parser = values::cone_distance_m)]
     pub cone_distance: f64,
-    /// Cone offset a, m.
-    #[arg(long, default_value_t = 3.0)]
+    /// Cone offset a, m (0-20).
+    #[arg(long, default_value_t = 3.0, value_parser = values::cone_offset_m)]
     pub cone_offset: f64,
     /// Write the run as a canonical recording with the course columns.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Largest integration step, s.
-    #[arg(long, default_value_t = SimConfig::default().dt)]
+    /// Largest integration step, s (1e-5 to 1).
+    #[arg(long, default_value_t = SimConfig::default().dt, value_parser = values::step_s)]
     pub dt: f64,
     #[arg(long)]
     pub json: bool,
@@ -127,8 +128,8 @@ pub struct ReplayArgs {
     pub input: inputs::InputArgs,
     #[arg(long)]
     pub out: PathBuf,
-    /// Cut-off of the zero-phase smoothing of the recorded angle, Hz (0 = none).
-    #[arg(long, default_value_t = sim::replay::ANGLE_SMOOTHING_HZ)]
+    /// Cut-off of the zero-phase smoothing of the recorded angle, Hz (0 = none, at most 1000).
+    #[arg(long, default_value_t = sim::replay::ANGLE_SMOOTHING_HZ, value_parser = values::smoothing_hz)]
     pub smoothing_hz: f64,
 }
 
@@ -157,10 +158,10 @@ pub struct SensitivityArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Cone distances b, m (comma separated).
-    #[arg(long, value_delimiter = ',', default_value = "35,55")]
+    #[arg(long, value_delimiter = ',', default_value = "35,55", value_parser = values::cone_distance_m)]
     pub cone_distance: Vec<f64>,
     /// Test speeds, km/h (comma separated).
-    #[arg(long, value_delimiter = ',', default_value = "10,20,30,40,50")]
+    #[arg(long, value_delimiter = ',', default_value = "10,20,30,40,50", value_parser = values::speed_kmh)]
     pub speeds: Vec<f64>,
     /// Write Table 8 (every row) as CSV.
     #[arg(long)]
@@ -178,8 +179,8 @@ pub struct TuneArgs {
     pub recordings: Vec<PathBuf>,
     #[command(flatten)]
     pub input: inputs::InputArgs,
-    /// Proposed steps to apply.
-    #[arg(long, default_value_t = 2)]
+    /// Proposed steps to apply (at most 100).
+    #[arg(long, default_value_t = 2, value_parser = values::tune_steps)]
     pub steps: usize,
     /// Write the final step as a preset.
     #[arg(long)]

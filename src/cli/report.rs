@@ -33,8 +33,8 @@ pub struct ReportArgs {
     /// Add the diagnosis: which physical effect the model is missing (takes a while).
     #[arg(long)]
     pub diagnose: bool,
-    /// Add N guided tuning steps (Sim nominal -> A -> B ...) with their RMS errors.
-    #[arg(long, default_value_t = 0)]
+    /// Add N guided tuning steps (Sim nominal -> A -> B ...) with their RMS errors (at most 100).
+    #[arg(long, default_value_t = 0, value_parser = super::values::tune_steps)]
     pub tune_steps: usize,
     #[arg(long)]
     pub title: Option<String>,
@@ -68,8 +68,8 @@ pub struct PlotArgs {
     /// PNG scale factor.
     #[arg(long, default_value_t = 2.0)]
     pub scale: f32,
-    /// Width of the drawing, px.
-    #[arg(long, default_value_t = 900.0)]
+    /// Width of the drawing, px (100-10000).
+    #[arg(long, default_value_t = 900.0, value_parser = super::values::width_px)]
     pub width: f64,
 }
 

@@ -10,24 +10,92 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// in the name distinguishes processes.
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// How many symlinks [`atomic_write`] follows before it gives up (the kernel's own limit is 40).
+const MAX_SYMLINKS: usize = 40;
+
 /// Writes `bytes` to `path` atomically: a temp file in the same directory (so
 /// the rename never crosses filesystems), fsync, then rename over the target.
 /// An existing target's permissions are carried over. On error the temp file
 /// is removed and the target is untouched.
+///
+/// The one rule for every output path of SteerTune:
+/// - a path that does not exist, or a regular file, is written by temp file + rename;
+/// - a symlink is followed (up to 40 levels) to its target, which is then replaced (or created)
+///   atomically, so the link itself stays a link;
+/// - a directory, device, FIFO or socket is refused with one sentence and left as it is (a rename
+///   over `/dev/null` would replace the device node with a regular file).
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let name = path.file_name().ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"))?;
-    let dir = match path.parent() {
+    let target = output_target(path)?;
+    let name = target.file_name().ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path has no file name"))?;
+    let dir = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     let (tmp_path, file) = create_temp(dir, &name.to_string_lossy())?;
-    let result = fill_and_rename(file, &tmp_path, path, bytes);
+    let result = fill_and_rename(file, &tmp_path, &target, bytes);
     if result.is_err() {
         let _ = fs::remove_file(&tmp_path);
     }
     result?;
     sync_dir(dir);
     Ok(())
+}
+
+/// The file [`atomic_write`] replaces for `path`: `path` itself when it is a regular file or does
+/// not exist, the final target of a chain of symlinks, or an error for anything that is not a
+/// regular file.
+pub fn output_target(path: &Path) -> io::Result<PathBuf> {
+    let mut current = path.to_path_buf();
+    for _ in 0..=MAX_SYMLINKS {
+        let meta = match fs::symlink_metadata(&current) {
+            Ok(m) => m,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(current),
+            Err(e) => return Err(e),
+        };
+        let kind = meta.file_type();
+        if kind.is_symlink() {
+            let link = fs::read_link(&current)?;
+            current = if link.is_absolute() {
+                link
+            } else {
+                match current.parent() {
+                    Some(p) if !p.as_os_str().is_empty() => p.join(link),
+                    _ => link,
+                }
+            };
+            continue;
+        }
+        if kind.is_file() {
+            return Ok(current);
+        }
+        let what = if kind.is_dir() { "a directory" } else { special_kind(&kind) };
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("it is {what}, not a regular file; SteerTune writes only regular files or new paths and leaves it untouched"),
+        ));
+    }
+    Err(io::Error::new(io::ErrorKind::InvalidInput, format!("it is a chain of more than {MAX_SYMLINKS} symlinks")))
+}
+
+#[cfg(unix)]
+fn special_kind(kind: &fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if kind.is_char_device() {
+        "a character device"
+    } else if kind.is_block_device() {
+        "a block device"
+    } else if kind.is_fifo() {
+        "a FIFO"
+    } else if kind.is_socket() {
+        "a socket"
+    } else {
+        "a special file"
+    }
+}
+
+#[cfg(not(unix))]
+fn special_kind(_: &fs::FileType) -> &'static str {
+    "a special file"
 }
 
 fn create_temp(dir: &Path, name: &str) -> io::Result<(PathBuf, File)> {
@@ -113,6 +181,74 @@ mod tests {
         assert!(atomic_write(&sub, b"x").is_err());
         assert_eq!(entries(dir.path()), ["taken"]);
         assert!(atomic_write(Path::new("/"), b"x").is_err(), "no file name");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_device_node_is_refused_and_stays_a_device() {
+        use std::os::unix::fs::FileTypeExt;
+        let dev = Path::new("/dev/null");
+        if !fs::metadata(dev).is_ok_and(|m| m.file_type().is_char_device()) {
+            return; // no /dev/null on this machine
+        }
+        let e = atomic_write(dev, b"x").unwrap_err();
+        assert!(e.to_string().contains("character device"), "{e}");
+        assert!(fs::metadata(dev).unwrap().file_type().is_char_device(), "/dev/null is still a character device");
+        // Through a symlink as well.
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("out.csv");
+        std::os::unix::fs::symlink(dev, &link).unwrap();
+        assert!(atomic_write(&link, b"x").unwrap_err().to_string().contains("character device"));
+        assert!(fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert_eq!(entries(dir.path()), ["out.csv"]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_is_refused_without_blocking() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("pipe");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if !made.is_ok_and(|s| s.success()) {
+            return; // no mkfifo
+        }
+        let e = atomic_write(&fifo, b"x").unwrap_err();
+        assert!(e.to_string().contains("FIFO"), "{e}");
+        use std::os::unix::fs::FileTypeExt;
+        assert!(fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_symlink_is_kept_and_its_target_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        let real_dir = dir.path().join("real");
+        fs::create_dir(&real_dir).unwrap();
+        let target = real_dir.join("run.csv");
+        fs::write(&target, b"old").unwrap();
+        // A relative link, through a second link.
+        let link1 = dir.path().join("link1.csv");
+        std::os::unix::fs::symlink("real/run.csv", &link1).unwrap();
+        let link2 = dir.path().join("link2.csv");
+        std::os::unix::fs::symlink(&link1, &link2).unwrap();
+        atomic_write(&link2, b"new").unwrap();
+        assert_eq!(fs::read(&target).unwrap(), b"new");
+        for l in [&link1, &link2] {
+            assert!(fs::symlink_metadata(l).unwrap().file_type().is_symlink(), "{} is still a symlink", l.display());
+        }
+        assert_eq!(entries(&real_dir), ["run.csv"]);
+        // A dangling link: its target is created, the link stays.
+        let dangling = dir.path().join("dangling.csv");
+        std::os::unix::fs::symlink("real/new.csv", &dangling).unwrap();
+        atomic_write(&dangling, b"made").unwrap();
+        assert_eq!(fs::read(real_dir.join("new.csv")).unwrap(), b"made");
+        assert!(fs::symlink_metadata(&dangling).unwrap().file_type().is_symlink());
+        // A link cycle is an error, not a hang.
+        let a = dir.path().join("a");
+        let b = dir.path().join("b");
+        std::os::unix::fs::symlink(&b, &a).unwrap();
+        std::os::unix::fs::symlink(&a, &b).unwrap();
+        assert!(atomic_write(&a, b"x").unwrap_err().to_string().contains("symlinks"));
     }
 
     #[test]

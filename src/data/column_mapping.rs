@@ -367,6 +367,7 @@ pub fn read_mapped(bytes: &[u8], source: &str, mapping: &ColumnMapping) -> Resul
 /// Reads a file through `mapping`.
 pub fn read_mapped_file(path: &Path, mapping: &ColumnMapping) -> Result<LoadReport, DataError> {
     let source = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| DataError::io(&source, "read", e))?;
+    let bytes = super::bounded::read_bounded(path, super::bounded::MAX_RECORDING_BYTES, "a recording")
+        .map_err(|e| DataError::io(&source, "read", e))?;
     read_mapped(&bytes, &source, mapping)
 }

@@ -99,7 +99,8 @@ pub fn sniff_kind(bytes: &[u8]) -> InputKind {
 
 /// Reads a file, naming it in the error.
 fn read(path: &Path) -> Result<Vec<u8>, DataError> {
-    std::fs::read(path).map_err(|e| DataError::io(path.display().to_string(), "read", e))
+    super::bounded::read_bounded(path, super::bounded::MAX_RECORDING_BYTES, "a recording")
+        .map_err(|e| DataError::io(path.display().to_string(), "read", e))
 }
 
 /// Imports one input file.
@@ -178,14 +179,23 @@ fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
     m
 }
 
+/// The channel `--invert NAME` flips; the speed is refused, since a speed is never negative.
+fn invert_role(name: &str, source: &str) -> Result<Role, DataError> {
+    let role = role_by_name(name).ok_or_else(|| {
+        DataError::in_file(source, format!("--invert {name:?}: not a channel (use steer_angle, steer_torque, lat_acc or yaw_rate)"))
+    })?;
+    if role == Role::Speed {
+        return Err(DataError::in_file(
+            source,
+            format!("--invert {name}: a speed is never negative, so it cannot be inverted (invert steer_angle, steer_torque, lat_acc or yaw_rate)"),
+        ));
+    }
+    Ok(role)
+}
+
 fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), DataError> {
     for name in &opts.invert {
-        let role = role_by_name(name).ok_or_else(|| {
-            DataError::in_file(
-                &rec.source,
-                format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"),
-            )
-        })?;
+        let role = invert_role(name, &rec.source)?;
         let flip = |v: &mut Vec<f64>| v.iter_mut().for_each(|x| *x = -*x);
         match role {
             Role::Speed => flip(&mut rec.speed_mps),
@@ -220,12 +230,7 @@ fn finish(
     let mut mapping = resolve_mapping(&set, opts);
     // Inversions are part of the mapping so a saved mapping reproduces the import.
     for name in &opts.invert {
-        let role = role_by_name(name).ok_or_else(|| {
-            DataError::in_file(
-                &set.source,
-                format!("--invert {name:?}: not a channel (use speed, steer_angle, steer_torque, lat_acc or yaw_rate)"),
-            )
-        })?;
+        let role = invert_role(name, &set.source)?;
         let key = mapping.get(role).map(|(k, _)| k.to_string());
         match key {
             Some(k) => {

@@ -11,6 +11,7 @@
 
 pub mod aim;
 pub mod atomic;
+pub mod bounded;
 pub mod can;
 pub mod column_mapping;
 pub mod csv_format;
@@ -31,6 +32,7 @@ use std::path::Path;
 
 pub use aim::read_aim;
 pub use atomic::atomic_write;
+pub use bounded::read_bounded;
 pub use column_mapping::{aim_default_mapping, guess_mapping, read_mapped, read_mapped_file, ChannelMap, ColumnMapping};
 pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
 pub use layout::{layout_key, sniff_layout, FileLayout, LayoutKind};
@@ -43,7 +45,7 @@ pub use signals::{Signal, SignalSet};
 /// with a request for a column mapping (`data::import` reads every other source).
 pub fn read_recording(path: &Path) -> Result<LoadReport, DataError> {
     let source = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| DataError::io(&source, "read", e))?;
+    let bytes = bounded::read_bounded(path, bounded::MAX_RECORDING_BYTES, "a recording").map_err(|e| DataError::io(&source, "read", e))?;
     let layout = sniff_layout(&bytes, &source)?;
     match layout.kind {
         LayoutKind::Canonical => parse_canonical(&bytes, &source),

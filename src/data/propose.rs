@@ -212,8 +212,39 @@ fn min_max(v: &[f64]) -> (f64, f64) {
     v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)))
 }
 
+/// Words that make a signal protocol bookkeeping, never a physical quantity: checksums, CRCs,
+/// message and alive counters.
+const BOOKKEEPING: [&str; 14] =
+    ["checksum", "chksum", "crc", "counter", "cnt", "alive", "alivecounter", "rolling", "msgcnt", "msgcounter", "sequence", "seq", "parity", "chk"];
+
+/// True when the name (or a word of it) says the signal is a checksum or a counter.
+pub fn is_bookkeeping(name: &str) -> bool {
+    let w = words(name);
+    let joined = w.concat();
+    w.iter().any(|x| BOOKKEEPING.contains(&x.as_str()) || x.starts_with("crc") || x.starts_with("checksum"))
+        || ["checksum", "counter", "alivecnt", "alivecount"].iter().any(|b| joined.contains(b))
+}
+
+/// A cap on the confidence of `s` as `role` when its values do not look like the quantity,
+/// with the reason: an angle, acceleration or yaw rate that takes only whole numbers 0-255 is a
+/// raw byte (a checksum, a counter or a status), and a quantity without a unit is a guess.
+fn plausibility_cap(s: &Signal, role: Role, unit: &str) -> Option<(f64, &'static str)> {
+    let (lo, hi) = min_max(&s.values);
+    let whole = s.values.iter().all(|v| v.fract() == 0.0);
+    if matches!(role, Role::SteerAngle | Role::LatAcc | Role::YawRate) && whole && lo >= 0.0 && hi <= 255.0 {
+        return Some((0.3, "its values are only whole numbers 0-255, like a raw byte or a counter, not a signed physical quantity"));
+    }
+    if unit.is_empty() && role != Role::SteerTorque {
+        return Some((0.6, "it has no unit, so its scale is a guess"));
+    }
+    None
+}
+
 /// Scores `s` for `role`; `None` when it is excluded.
 fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
+    if is_bookkeeping(&s.name) {
+        return None;
+    }
     let rw = role_words(role);
     let mut w = words(&s.name);
     let own = w.clone();
@@ -325,9 +356,15 @@ pub fn propose(set: &SignalSet) -> SignalMapping {
         used.push(best.signal);
         let s = &set.signals[best.signal];
         let margin = cands.get(1).map_or(3.0, |c| best.score - c.score);
-        let confidence = (0.5 + margin / 6.0).clamp(0.3, 0.99);
+        let mut confidence = (0.5 + margin / 6.0).clamp(0.3, 0.99);
         let mut terms = vec![Term { coefficient: 1.0, signal: s.qualified_name() }];
         let mut reason = best.reason.clone();
+        if let Some((cap, why)) = plausibility_cap(s, role, &best.unit) {
+            if confidence > cap {
+                confidence = cap;
+                reason.push_str(&format!("; not sure: {why}"));
+            }
+        }
         if role == Role::SteerAngle {
             if let Some(f) = fine_part(set, best.signal) {
                 used.push(f);

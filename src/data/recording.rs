@@ -254,7 +254,7 @@ impl Recording {
                 ));
             }
         }
-        let mut names: Vec<String> = Vec::with_capacity(self.extra.len());
+        let mut names: std::collections::HashSet<String> = std::collections::HashSet::with_capacity(self.extra.len());
         for (name, _) in &self.extra {
             let lower = name.to_lowercase();
             if name.is_empty() || name.trim() != name || name.chars().any(char::is_control) {
@@ -263,10 +263,9 @@ impl Recording {
             if is_reserved_column(&lower) {
                 return fail(format!("extra channel {name:?} uses a reserved column name"));
             }
-            if names.contains(&lower) {
+            if !names.insert(lower) {
                 return fail(format!("extra channel {name:?} appears twice"));
             }
-            names.push(lower);
         }
         let mut keys: Vec<&str> = Vec::with_capacity(self.metadata.len());
         for (key, value) in &self.metadata {

@@ -330,7 +330,8 @@ impl SignalMapping {
     /// Loads a mapping JSON file (the `mapping` object `import --json` prints).
     pub fn load(path: &std::path::Path) -> Result<Self, DataError> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| DataError::io(&source, "read", e))?;
+        let text = super::bounded::read_bounded_text(path, super::bounded::MAX_JSON_BYTES, "a mapping file")
+            .map_err(|e| DataError::io(&source, "read", e))?;
         let value: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| DataError::at_line(&source, e.line(), format!("column {}: {e}", e.column())))?;
         // Accept the whole `import --json` output too.

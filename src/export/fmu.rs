@@ -162,6 +162,42 @@ pub fn check_exportable(preset_name: &str, params: &Params) -> Result<(), String
     Ok(())
 }
 
+/// A cheap check that `bytes` is a shared library of `platform` that exports the FMI entry points:
+/// the executable format's magic number (an ELF shared object, a PE/COFF DLL, a Mach-O image) and
+/// the name `fmi2Instantiate` in its symbol table. `/bin/ls` or a text file is refused.
+pub fn check_model_library(platform: Platform, bytes: &[u8]) -> Result<(), String> {
+    let format_ok = match platform {
+        // ELF, with e_type ET_DYN (3) in either byte order.
+        Platform::Linux64 => {
+            bytes.len() >= 18
+                && bytes.starts_with(b"\x7fELF")
+                && match bytes[5] {
+                    1 => u16::from_le_bytes([bytes[16], bytes[17]]) == 3,
+                    2 => u16::from_be_bytes([bytes[16], bytes[17]]) == 3,
+                    _ => false,
+                }
+        }
+        Platform::Win64 => bytes.starts_with(b"MZ"),
+        Platform::Darwin64 => {
+            const MAGICS: [[u8; 4]; 4] = [[0xcf, 0xfa, 0xed, 0xfe], [0xfe, 0xed, 0xfa, 0xcf], [0xca, 0xfe, 0xba, 0xbe], [0xbe, 0xba, 0xfe, 0xca]];
+            MAGICS.iter().any(|m| bytes.starts_with(m))
+        }
+    };
+    let kind = match platform {
+        Platform::Linux64 => "an ELF shared library (.so)",
+        Platform::Win64 => "a Windows DLL",
+        Platform::Darwin64 => "a Mach-O dynamic library (.dylib)",
+    };
+    if !format_ok {
+        return Err(format!("it is not {kind} for {}", platform.folder()));
+    }
+    const SYMBOL: &[u8] = b"fmi2Instantiate";
+    if !bytes.windows(SYMBOL.len()).any(|w| w == SYMBOL) {
+        return Err(format!("it is {kind} but exports no fmi2Instantiate"));
+    }
+    Ok(())
+}
+
 /// What was written.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FmuReport {
@@ -183,7 +219,9 @@ pub fn export_fmu(preset: &Preset, params: &Params, binaries: &[(Platform, PathB
         if libs.iter().any(|(p, _)| p == platform) {
             return Err(format!("two model libraries given for {}", platform.folder()));
         }
-        let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read the model library: {e}", path.display()))?;
+        let bytes = crate::data::bounded::read_bounded(path, crate::data::bounded::MAX_LIBRARY_BYTES, "a model library")
+            .map_err(|e| format!("{}: cannot read the model library: {e}", path.display()))?;
+        check_model_library(*platform, &bytes).map_err(|e| format!("{}: not an FMI model library: {e}", path.display()))?;
         libs.push((*platform, bytes));
     }
     libs.sort_by_key(|(p, _)| *p);

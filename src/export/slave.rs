@@ -109,6 +109,14 @@ impl Dynamic {
     }
 }
 
+/// Longest communication step `fmi2DoStep` takes, s: the cost of a step is linear in its length
+/// (the model's own step is at most a few ms), so a longer step is refused at once with `fmi2Error`
+/// instead of running for hours (1e300 s asked for `usize::MAX` sub-steps).
+pub const MAX_COMMUNICATION_STEP_S: f64 = 10.0;
+
+/// Largest |vehicle_speed| the FMU takes, m/s (360 km/h, the range of the closed-loop runs).
+pub const MAX_VEHICLE_SPEED_MPS: f64 = crate::sim::closed_loop::MAX_SPEED_KMH / 3.6;
+
 /// Outcome of a call that did not succeed: the FMI status to return and the sentence to log.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Fail {
@@ -225,6 +233,11 @@ impl Slave {
             }
             match var {
                 Var::Input(i) => {
+                    if INPUTS[i].vr == iface::VR_VEHICLE_SPEED && v.abs() > MAX_VEHICLE_SPEED_MPS {
+                        return err(format!(
+                            "fmi2SetReal: input vehicle_speed = {v} m/s is outside its range [-{MAX_VEHICLE_SPEED_MPS}, {MAX_VEHICLE_SPEED_MPS}] m/s"
+                        ));
+                    }
                     self.d.inputs[i] = v;
                     match INPUTS[i].vr {
                         iface::VR_STEERING_WHEEL_ANGLE => self.d.angle = v,
@@ -335,6 +348,11 @@ impl Slave {
         let d = &self.d;
         if !(h > 0.0 && h.is_finite()) {
             return err(format!("fmi2DoStep: communicationStepSize = {h} s must be a positive number"));
+        }
+        if h > MAX_COMMUNICATION_STEP_S {
+            return err(format!(
+                "fmi2DoStep: communicationStepSize = {h} s is longer than the largest step of {MAX_COMMUNICATION_STEP_S} s; take several shorter steps"
+            ));
         }
         if !t.is_finite() || (t - d.t).abs() > 1e-9 * d.t.abs().max(1.0) {
             return err(format!("fmi2DoStep: currentCommunicationPoint = {t} s, but the FMU is at {} s", d.t));

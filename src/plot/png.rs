@@ -15,6 +15,9 @@ fn fonts() -> &'static std::sync::Arc<usvg::fontdb::Database> {
     })
 }
 
+/// Largest PNG, pixels (64 megapixels, 256 MB of RGBA while it is drawn).
+pub const MAX_PIXELS: u64 = 64 << 20;
+
 /// PNG bytes of `svg` at `scale` (2 = twice the SVG's pixel size, the window's "2x" export).
 pub fn render(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
     if fonts().is_empty() {
@@ -23,6 +26,15 @@ pub fn render(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
     let opt = usvg::Options { fontdb: fonts().clone(), ..usvg::Options::default() };
     let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| format!("the plot's SVG could not be read for the PNG: {e}"))?;
     let size = tree.size().to_int_size().scale_by(scale).ok_or("the PNG would be empty")?;
+    let pixels = u64::from(size.width()) * u64::from(size.height());
+    if pixels > MAX_PIXELS {
+        return Err(format!(
+            "the PNG would be {} x {} px, more than the limit of {} megapixels (lower --width or --scale)",
+            size.width(),
+            size.height(),
+            MAX_PIXELS >> 20
+        ));
+    }
     let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height()).ok_or("the PNG would be too large")?;
     pixmap.fill(tiny_skia::Color::WHITE);
     resvg::render(&tree, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());

@@ -59,7 +59,7 @@ pub enum SignalError {
     TooFewSamples { len: usize, min: usize },
 
     /// The requested grid would be unreasonably large.
-    #[error("resampling grid would have {points} points, more than the limit of {limit}")]
+    #[error("resampling grid would have {points} points, more than the limit of {limit} (64 MB per channel): the time stamps have a gap of hours or more, or are in the wrong unit")]
     GridTooLarge { points: f64, limit: usize },
 
     /// Resampling step is zero, negative or not finite.

@@ -12,8 +12,11 @@
 
 use super::{check_finite, SignalError};
 
-/// Largest grid [`resample_uniform`] builds (2^28 points, 2 GiB of `f64`).
-pub const MAX_GRID_LEN: usize = 1 << 28;
+/// Largest grid [`resample_uniform`] builds: a memory budget of 64 MiB per resampled channel
+/// (2^23 = 8,388,608 points of `f64`; 23 h at 100 Hz), so the handful of channels a metric or a
+/// replay resamples stay well under 1 GB. A longer grid means a gap of hours or days in the time
+/// stamps, or a time base read in the wrong unit.
+pub const MAX_GRID_LEN: usize = 1 << 23;
 
 /// Slack (in steps) so a span that is a whole number of steps up to rounding keeps its end point.
 const GRID_SLACK: f64 = 1e-9;

@@ -12,6 +12,12 @@ use crate::data::schema::{
 };
 use crate::model::{ix, Input, Model, Params, NX};
 
+/// Slowest test speed a run accepts, km/h: slower, the course takes hours and its samples use
+/// memory in proportion (0.01 km/h asked for 825 MB).
+pub const MIN_SPEED_KMH: f64 = 1.0;
+/// Fastest test speed a run accepts, km/h.
+pub const MAX_SPEED_KMH: f64 = 360.0;
+
 /// Integration and sampling settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct SimConfig {
@@ -200,8 +206,9 @@ struct Runner<'a> {
 impl<'a> Runner<'a> {
     fn new(params: &Params, course: &Course, speed_mps: f64, cfg: &SimConfig, remnant: &'a [f64]) -> Result<Self, SimError> {
         course.validate().map_err(SimError::Input)?;
-        if !(speed_mps.is_finite() && speed_mps > 0.0 && speed_mps < 100.0) {
-            return Err(SimError::Input(format!("speed {:.2} km/h must be between 0 and 360 km/h", speed_mps * 3.6)));
+        let kmh = speed_mps * 3.6;
+        if !(kmh.is_finite() && (MIN_SPEED_KMH..=MAX_SPEED_KMH).contains(&kmh)) {
+            return Err(SimError::Input(format!("speed {kmh} km/h is outside the range [{MIN_SPEED_KMH}, {MAX_SPEED_KMH}] km/h")));
         }
         if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
             return Err(SimError::Input(format!("integration step {} s must be positive", cfg.dt)));

@@ -105,6 +105,28 @@ impl Dbc {
                         format!("signal {}.{} has {} bits; SteerTune decodes signals of 1 to 64 bits", m.name, s.name, s.size),
                     ));
                 }
+                let start_bit = u32::try_from(s.start_bit).unwrap_or(u32::MAX);
+                let little_endian = s.byte_order == ByteOrder::LittleEndian;
+                // Vector's pseudo-message for signals not sent in any frame has no payload.
+                if m.name != "VECTOR__INDEPENDENT_SIG_MSG" {
+                    let bits = 8 * m.size;
+                    // The signal's first bit in the stream of its byte order, then `size` bits on.
+                    let first = if little_endian { u64::from(start_bit) } else { 8 * u64::from(start_bit / 8) + 7 - u64::from(start_bit % 8) };
+                    if first + u64::from(size) > bits {
+                        return Err(DataError::in_file(
+                            source,
+                            format!(
+                                "signal {}.{} (start bit {}, {} bits, {}) does not fit in its {}-byte message",
+                                m.name,
+                                s.name,
+                                start_bit,
+                                size,
+                                if little_endian { "Intel" } else { "Motorola" },
+                                m.size
+                            ),
+                        ));
+                    }
+                }
                 let (mux_value, is_multiplexor) = match s.multiplexer_indicator {
                     MultiplexIndicator::Plain => (None, false),
                     MultiplexIndicator::Multiplexor => (None, true),
@@ -113,9 +135,9 @@ impl Dbc {
                 };
                 signals.push(SignalDef {
                     name: s.name.clone(),
-                    start_bit: u32::try_from(s.start_bit).unwrap_or(u32::MAX),
+                    start_bit,
                     size,
-                    little_endian: s.byte_order == ByteOrder::LittleEndian,
+                    little_endian,
                     kind,
                     factor: s.factor,
                     offset: s.offset,
@@ -145,7 +167,8 @@ impl Dbc {
     /// Reads and parses a DBC file (UTF-8, or Windows-1252 as many editors write it).
     pub fn load(path: &std::path::Path) -> Result<Self, DataError> {
         let source = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| DataError::io(&source, "read", e))?;
+        let bytes = crate::data::bounded::read_bounded(path, crate::data::bounded::MAX_DBC_BYTES, "a DBC file")
+            .map_err(|e| DataError::io(&source, "read", e))?;
         let text = match String::from_utf8(bytes) {
             Ok(t) => t,
             // Windows-1252 bytes above 0x7F appear only in comments; Latin-1 keeps every line.

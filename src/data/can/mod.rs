@@ -171,6 +171,28 @@ pub fn decode(
             msg.name, msg.id
         ));
     }
+    // Signals whose frames were seen but whose time stamps never advanced (a reversed, constant or
+    // all-zero time column): when that is every signal with frames, say so instead of leaving the
+    // mapping to report a missing channel.
+    let mut stuck: Option<(String, usize, usize)> = None;
+    let mut any_advancing = false;
+    for (k, r) in wanted.iter().enumerate() {
+        let Some(s) = chosen[r.message].and_then(|i| series[k].get(i)) else { continue };
+        if s.time_s.len() >= 2 {
+            any_advancing = true;
+        } else if s.backwards > 0 && stuck.is_none() {
+            let name = format!("{}.{}", db.messages[r.message].name, db.signal(*r).name);
+            stuck = Some((name, s.backwards + s.time_s.len(), s.first_backwards_line));
+        }
+    }
+    if let (Some((name, frames, line)), false) = (stuck, any_advancing) {
+        return Err(DataError::in_file(
+            source,
+            format!(
+                "the time stamps never increase: the {frames} frames of {name} repeat or go back in time from line {line} on, so the log's time stamps are reversed, constant or zero"
+            ),
+        ));
+    }
     for (k, r) in wanted.iter().enumerate() {
         let def = db.signal(*r);
         let msg = &db.messages[r.message];

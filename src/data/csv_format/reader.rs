@@ -49,13 +49,16 @@ fn canonical_plan(file: &str, line: usize, header: Vec<String>) -> Result<Canoni
     let mut channels: Vec<ChannelPlan> = Vec::new();
     let mut extras = Vec::new();
     let mut warnings = Vec::new();
+    // Linear in the number of columns: a header of 250,000 columns is checked at once.
+    let mut seen: std::collections::HashMap<String, usize> = std::collections::HashMap::with_capacity(header.len());
     for (index, name) in header.iter().enumerate() {
         if name.is_empty() {
             return Err(DataError::at_line(file, line, format!("column {} has no name", index + 1)));
         }
-        if let Some(first) = header[..index].iter().position(|n| n.eq_ignore_ascii_case(name)) {
+        if let Some(&first) = seen.get(&name.to_ascii_lowercase()) {
             return Err(DataError::at_cell(file, line, index + 1, name, format!("repeats column {}", first + 1)));
         }
+        seen.insert(name.to_ascii_lowercase(), index);
         match canonical_column(name) {
             Some((quantity, unit)) => {
                 if let Some(other) = channels.iter().find(|c| c.quantity == quantity) {

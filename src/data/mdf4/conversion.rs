@@ -130,7 +130,11 @@ pub(super) fn read(mdf: &Mdf, from: &Block, at: u64, what: &str) -> Result<(Resu
             let formula = mdf.plain_text(&b, "the formula", b.link(4))?;
             match Expr::parse(&formula) {
                 Ok(e) => Ok(Conversion::Algebraic(e)),
-                Err(why) => Err(Unsupported(format!("its formula \"{formula}\" cannot be read ({why})"))),
+                Err(why) => {
+                    let shown: String = formula.chars().take(60).collect();
+                    let more = if shown.len() < formula.len() { "..." } else { "" };
+                    Err(Unsupported(format!("its formula \"{shown}{more}\" cannot be read ({why})")))
+                }
             }
         }
         4 | 5 => {
@@ -159,45 +163,100 @@ pub(super) fn read(mdf: &Mdf, from: &Block, at: u64, what: &str) -> Result<(Resu
     Ok((conv, unit))
 }
 
-/// A parsed algebraic formula in `X` (also `X1`): numbers, `+ - * /`, `^` or `**` for powers,
-/// parentheses and the usual functions (sqrt, exp, ln/log, log10, abs, trigonometric).
-#[derive(Clone, Debug)]
-pub(super) enum Expr {
+/// Longest formula read, characters (MDF formulas are one short line).
+pub(super) const MAX_FORMULA_LEN: usize = 4096;
+/// Deepest nesting of parentheses, signs and powers in a formula.
+const MAX_DEPTH: usize = 64;
+
+/// One instruction of a formula in postfix order.
+#[derive(Clone, Copy, Debug)]
+enum Op {
     X,
     Num(f64),
-    Neg(Box<Expr>),
-    Bin(char, Box<Expr>, Box<Expr>),
-    Call(fn(f64) -> f64, Box<Expr>),
+    Neg,
+    Bin(char),
+    Call(fn(f64) -> f64),
+}
+
+/// A parsed algebraic formula in `X` (also `X1`): numbers, `+ - * /`, `^` or `**` for powers,
+/// parentheses and the usual functions (sqrt, exp, ln/log, log10, abs, trigonometric).
+///
+/// Kept as a flat postfix program, not a tree: evaluating and dropping it recurse into nothing, so
+/// a formula of a million terms cannot overflow the stack; the parser's own recursion is bounded
+/// by [`MAX_DEPTH`] (every parenthesis, sign and power counts) and the text by
+/// [`MAX_FORMULA_LEN`].
+#[derive(Clone, Debug)]
+pub(super) struct Expr {
+    ops: Vec<Op>,
+    /// Largest evaluation stack the program needs.
+    stack: usize,
 }
 
 impl Expr {
     pub fn eval(&self, x: f64) -> f64 {
-        match self {
-            Self::X => x,
-            Self::Num(v) => *v,
-            Self::Neg(e) => -e.eval(x),
-            Self::Bin(op, a, b) => {
-                let (a, b) = (a.eval(x), b.eval(x));
-                match op {
-                    '+' => a + b,
-                    '-' => a - b,
-                    '*' => a * b,
-                    '/' => a / b,
-                    _ => a.powf(b),
+        // Small formulas (all real ones) evaluate on a fixed array; longer ones on a vector.
+        let mut small = [0.0f64; 32];
+        let mut big = Vec::new();
+        let st: &mut [f64] = if self.stack <= small.len() {
+            &mut small
+        } else {
+            big.resize(self.stack, 0.0);
+            &mut big
+        };
+        let mut n = 0usize;
+        for op in &self.ops {
+            match *op {
+                Op::X => {
+                    st[n] = x;
+                    n += 1;
+                }
+                Op::Num(v) => {
+                    st[n] = v;
+                    n += 1;
+                }
+                Op::Neg => st[n - 1] = -st[n - 1],
+                Op::Call(f) => st[n - 1] = f(st[n - 1]),
+                Op::Bin(op) => {
+                    let (a, b) = (st[n - 2], st[n - 1]);
+                    n -= 1;
+                    st[n - 1] = match op {
+                        '+' => a + b,
+                        '-' => a - b,
+                        '*' => a * b,
+                        '/' => a / b,
+                        _ => a.powf(b),
+                    };
                 }
             }
-            Self::Call(f, e) => f(e.eval(x)),
+        }
+        if n == 1 {
+            st[0]
+        } else {
+            f64::NAN
         }
     }
 
     pub fn parse(text: &str) -> Result<Self, String> {
-        let mut p = Parser { s: text.as_bytes(), i: 0, depth: 0 };
-        let e = p.sum()?;
+        if text.len() > MAX_FORMULA_LEN {
+            return Err(format!("it is {} characters long, more than the {MAX_FORMULA_LEN} SteerTune reads", text.len()));
+        }
+        let mut p = Parser { s: text.as_bytes(), i: 0, depth: 0, ops: Vec::new() };
+        p.sum()?;
         p.space();
         if p.i < p.s.len() {
             return Err(format!("unexpected '{}' at character {}", p.s[p.i] as char, p.i + 1));
         }
-        Ok(e)
+        // The stack depth the program reaches.
+        let (mut n, mut most) = (0usize, 0usize);
+        for op in &p.ops {
+            match op {
+                Op::X | Op::Num(_) => n += 1,
+                Op::Bin(_) => n -= 1,
+                Op::Neg | Op::Call(_) => {}
+            }
+            most = most.max(n);
+        }
+        Ok(Expr { ops: p.ops, stack: most })
     }
 }
 
@@ -205,6 +264,7 @@ struct Parser<'a> {
     s: &'a [u8],
     i: usize,
     depth: usize,
+    ops: Vec<Op>,
 }
 
 impl Parser<'_> {
@@ -224,73 +284,97 @@ impl Parser<'_> {
         }
     }
 
-    fn sum(&mut self) -> Result<Expr, String> {
-        let mut e = self.product()?;
+    /// Enter one level of nesting; every recursive rule calls this, so the recursion is bounded.
+    fn enter(&mut self) -> Result<(), String> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return Err(format!("it is nested more than {MAX_DEPTH} levels deep"));
+        }
+        Ok(())
+    }
+
+    fn sum(&mut self) -> Result<(), String> {
+        self.enter()?;
+        self.product()?;
         loop {
             let op = if self.eat("+") {
                 '+'
             } else if self.eat("-") {
                 '-'
             } else {
-                return Ok(e);
+                self.depth -= 1;
+                return Ok(());
             };
-            e = Expr::Bin(op, Box::new(e), Box::new(self.product()?));
+            self.product()?;
+            self.ops.push(Op::Bin(op));
         }
     }
 
-    fn product(&mut self) -> Result<Expr, String> {
-        let mut e = self.unary()?;
+    fn product(&mut self) -> Result<(), String> {
+        self.unary()?;
         loop {
             let op = if self.eat("**") {
                 // `**` binds tighter than `*`; handled in `power`, so put it back.
                 self.i -= 2;
-                return Ok(e);
+                return Ok(());
             } else if self.eat("*") {
                 '*'
             } else if self.eat("/") {
                 '/'
             } else {
-                return Ok(e);
+                return Ok(());
             };
-            e = Expr::Bin(op, Box::new(e), Box::new(self.unary()?));
+            self.unary()?;
+            self.ops.push(Op::Bin(op));
         }
     }
 
-    fn unary(&mut self) -> Result<Expr, String> {
-        if self.eat("-") {
-            return Ok(Expr::Neg(Box::new(self.unary()?)));
+    fn unary(&mut self) -> Result<(), String> {
+        // Signs in a row are counted, not recursed into.
+        let mut negate = false;
+        let mut signs = 0usize;
+        loop {
+            if self.eat("-") {
+                negate = !negate;
+            } else if self.eat("+") {
+            } else {
+                break;
+            }
+            signs += 1;
+            if signs > MAX_DEPTH {
+                return Err(format!("it has more than {MAX_DEPTH} signs in a row"));
+            }
         }
-        if self.eat("+") {
-            return self.unary();
+        self.power()?;
+        if negate {
+            self.ops.push(Op::Neg);
         }
-        self.power()
+        Ok(())
     }
 
-    fn power(&mut self) -> Result<Expr, String> {
-        let base = self.atom()?;
+    fn power(&mut self) -> Result<(), String> {
+        self.atom()?;
         if self.eat("^") || self.eat("**") {
             // Right-associative, and the exponent may carry a sign.
-            return Ok(Expr::Bin('^', Box::new(base), Box::new(self.unary()?)));
+            self.enter()?;
+            self.unary()?;
+            self.depth -= 1;
+            self.ops.push(Op::Bin('^'));
         }
-        Ok(base)
+        Ok(())
     }
 
-    fn atom(&mut self) -> Result<Expr, String> {
-        self.depth += 1;
-        if self.depth > 64 {
-            return Err("nested too deeply".to_string());
-        }
+    fn atom(&mut self) -> Result<(), String> {
         self.space();
         let start = self.i;
-        let e = match self.s.get(self.i) {
+        match self.s.get(self.i) {
             None => return Err("it ends early".to_string()),
             Some(b'(') => {
                 self.i += 1;
-                let e = self.sum()?;
+                self.sum()?;
                 if !self.eat(")") {
                     return Err(format!("missing ')' for the '(' at character {}", start + 1));
                 }
-                e
             }
             Some(c) if c.is_ascii_digit() || *c == b'.' => {
                 while self.s.get(self.i).is_some_and(|c| c.is_ascii_digit() || *c == b'.') {
@@ -306,7 +390,7 @@ impl Parser<'_> {
                     }
                 }
                 let t = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("");
-                Expr::Num(t.parse().map_err(|_| format!("'{t}' is not a number"))?)
+                self.ops.push(Op::Num(t.parse().map_err(|_| format!("'{t}' is not a number"))?));
             }
             Some(c) if c.is_ascii_alphabetic() || *c == b'_' => {
                 while self.s.get(self.i).is_some_and(|c| c.is_ascii_alphanumeric() || *c == b'_') {
@@ -314,8 +398,8 @@ impl Parser<'_> {
                 }
                 let name = std::str::from_utf8(&self.s[start..self.i]).unwrap_or("").to_ascii_lowercase();
                 match name.as_str() {
-                    "x" | "x1" => Expr::X,
-                    "pi" => Expr::Num(std::f64::consts::PI),
+                    "x" | "x1" => self.ops.push(Op::X),
+                    "pi" => self.ops.push(Op::Num(std::f64::consts::PI)),
                     _ => {
                         let f: fn(f64) -> f64 = match name.as_str() {
                             "sqrt" => f64::sqrt,
@@ -337,18 +421,17 @@ impl Parser<'_> {
                         if !self.eat("(") {
                             return Err(format!("'{name}' must be followed by '('"));
                         }
-                        let arg = self.sum()?;
+                        self.sum()?;
                         if !self.eat(")") {
                             return Err(format!("missing ')' after the argument of '{name}'"));
                         }
-                        Expr::Call(f, Box::new(arg))
+                        self.ops.push(Op::Call(f));
                     }
                 }
             }
             Some(c) => return Err(format!("unexpected '{}' at character {}", *c as char, start + 1)),
-        };
-        self.depth -= 1;
-        Ok(e)
+        }
+        Ok(())
     }
 }
 
@@ -369,6 +452,30 @@ mod tests {
             assert!(Expr::parse(bad).is_err(), "{bad}");
         }
         assert!(Expr::parse(&"(".repeat(1000)).is_err());
+    }
+
+    #[test]
+    fn hostile_formulas_are_refused_or_evaluated_without_deep_recursion() {
+        // Signs, powers and parentheses in a row: refused with a sentence, on a small stack.
+        let deep = [format!("{}X", "-".repeat(30_000)), format!("X{}", "^X".repeat(30_000)), format!("{}X{}", "(".repeat(3000), ")".repeat(3000))];
+        let long_sum = format!("X{}", "+X".repeat(1_000_000));
+        std::thread::Builder::new()
+            .stack_size(256 * 1024)
+            .spawn(move || {
+                for f in &deep {
+                    assert!(Expr::parse(f).is_err(), "{} characters", f.len());
+                }
+                assert!(Expr::parse(&long_sum).unwrap_err().contains("4096"));
+                // A long but legal sum evaluates iteratively.
+                let sum = format!("X{}", "+X".repeat(2000));
+                assert_eq!(Expr::parse(&sum).unwrap().eval(1.0), 2001.0);
+                // Sixty signs are still fine: an even count is +X.
+                assert_eq!(Expr::parse(&format!("{}X", "-".repeat(60))).unwrap().eval(2.0), 2.0);
+                assert_eq!(Expr::parse("2^-X^2").unwrap().eval(1.0), 0.5);
+            })
+            .unwrap()
+            .join()
+            .unwrap();
     }
 
     #[test]

@@ -54,9 +54,9 @@ pub fn is_mdf4(bytes: &[u8]) -> bool {
     bytes.starts_with(b"MDF     ") || bytes.starts_with(b"UnFinMF ")
 }
 
-/// More decoded samples than this (over all channels) is refused rather than allocated: about
-/// 2 GB of times and values, far beyond any test drive.
-const MAX_SAMPLES: usize = 1 << 27;
+/// More decoded samples than this (over all channels, 2^25 = 33.5 M) is refused rather than
+/// allocated: at most about 512 MB of times and values, hours of a test drive.
+const MAX_SAMPLES: usize = 1 << 25;
 
 /// Reads an MDF 4.x file (`source` labels messages). Every numeric channel of every channel group
 /// becomes a [`Signal`] with its group's master time; `metadata` carries the header fields.

@@ -12,6 +12,11 @@ use crate::data::DataError;
 /// a DZ block claiming more is corrupt, and is refused before anything is allocated.
 const DEFLATE_MAX_RATIO: u64 = 1032;
 
+/// Most bytes the DZ blocks of one data group may inflate to (256 MB), checked against the
+/// lengths the blocks declare before anything is allocated: a small file of zeros compressed
+/// 1000:1 is refused at once instead of filling the memory.
+pub(super) const MAX_INFLATED_BYTES: u64 = 256 << 20;
+
 /// The data of the data group `dg`: one DT's bytes borrowed, anything else joined into one buffer.
 /// Every data block may appear once, so a corrupt list cannot repeat or loop.
 pub(super) fn group_data<'a>(mdf: &Mdf<'a>, dg: &Block) -> Result<Cow<'a, [u8]>, DataError> {
@@ -22,10 +27,11 @@ pub(super) fn group_data<'a>(mdf: &Mdf<'a>, dg: &Block) -> Result<Cow<'a, [u8]>,
     let first = mdf.follow(dg, "its data", at, &[b"DT", b"DZ", b"DL", b"HL", b"DV", b"DI", b"RD", b"RV", b"RI"])?;
     match &first.id {
         b"DT" => Ok(Cow::Borrowed(first.data)),
-        b"DZ" => Ok(Cow::Owned(inflate(mdf, &first)?)),
+        b"DZ" => Ok(Cow::Owned(inflate(mdf, &first, &mut { MAX_INFLATED_BYTES })?)),
         b"DL" | b"HL" => {
             let list = if &first.id == b"HL" { mdf.follow(&first, "its first data list", first.link(0), &[b"DL"])? } else { first };
             let mut out = Vec::new();
+            let mut budget = MAX_INFLATED_BYTES;
             let mut seen = HashSet::new();
             let lists = mdf.chain(&list, "data list", list.at, b"DL", 0)?;
             for dl in &lists {
@@ -44,7 +50,7 @@ pub(super) fn group_data<'a>(mdf: &Mdf<'a>, dg: &Block) -> Result<Cow<'a, [u8]>,
                     if &b.id == b"DT" {
                         out.extend_from_slice(b.data);
                     } else {
-                        out.extend_from_slice(&inflate(mdf, &b)?);
+                        out.extend_from_slice(&inflate(mdf, &b, &mut budget)?);
                     }
                 }
             }
@@ -60,7 +66,7 @@ pub(super) fn group_data<'a>(mdf: &Mdf<'a>, dg: &Block) -> Result<Cow<'a, [u8]>,
 
 /// Inflates a DZ block (zlib deflate, optionally transposed: the bytes of each record column
 /// stored together), checking the lengths it declares against the file first.
-fn inflate(mdf: &Mdf, dz: &Block) -> Result<Vec<u8>, DataError> {
+fn inflate(mdf: &Mdf, dz: &Block, budget: &mut u64) -> Result<Vec<u8>, DataError> {
     let d = dz.data;
     let bad = |m: String| Err(mdf.block_error("##DZ", dz.at, m));
     if d.len() < 24 {
@@ -79,6 +85,13 @@ fn inflate(mdf: &Mdf, dz: &Block) -> Result<Vec<u8>, DataError> {
     if zip_type > 1 {
         return bad(format!("compression type {zip_type} is not deflate (0) or transposed deflate (1)"));
     }
+    if org_len > *budget {
+        return bad(format!(
+            "it inflates to {org_len} bytes, more than the {} MB SteerTune inflates per data group (with the blocks before it)",
+            MAX_INFLATED_BYTES >> 20
+        ));
+    }
+    *budget -= org_len;
     // Reserve at most 64 MB up front: the declared length is only trusted as far as the stream
     // really inflates.
     let mut out = Vec::with_capacity(org_len.min(64 << 20) as usize);
