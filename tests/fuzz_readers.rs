@@ -17,9 +17,9 @@ use steertune::data::{parse_canonical, read_mdf4};
 
 const SEED: u64 = 0x5EED_2026_0021;
 /// Cases per reader.
-const CASES: usize = 400;
+const CASES: usize = 1000;
 /// Time budget per reader: the cases stop early on a slow machine, never the test.
-const BUDGET: Duration = Duration::from_secs(12);
+const BUDGET: Duration = Duration::from_secs(15);
 
 /// splitmix64: small, fast and the same on every platform.
 struct Rng(u64);
@@ -121,6 +121,12 @@ fn mutate(rng: &mut Rng, b: &mut Vec<u8>, binary: bool) {
 /// `source`.
 fn fuzz(name: &str, seeds: &[Vec<u8>], binary: bool, source: &str, reader: impl Fn(&[u8]) -> Result<(), String>) {
     let mut rng = Rng(SEED ^ name.bytes().fold(0u64, |h, c| h.wrapping_mul(31).wrapping_add(u64::from(c))));
+    // The unmutated inputs read, so the mutations start from something valid.
+    for (k, seed) in seeds.iter().enumerate() {
+        if let Err(e) = reader(seed) {
+            panic!("{name}: seed input {k} does not read: {e}");
+        }
+    }
     let start = Instant::now();
     let mut ran = 0;
     for case in 0..CASES {
@@ -217,7 +223,13 @@ fn mdf4_files() {
     let opts = ImportOptions::default();
     fuzz("mdf4", &seeds, true, "run.mf4", |b| {
         read_mdf4(b, "run.mf4").map_err(|e| e.to_string())?;
-        import_bytes(b, "run.mf4", &opts).map(|_| ()).map_err(|e| e.to_string())
+        // The fixtures are not all drives (no speed channel, say): the import may refuse them, in
+        // one sentence naming the file.
+        if let Err(e) = import_bytes(b, "run.mf4", &opts) {
+            let e = e.to_string();
+            assert!(!e.contains('\n') && e.starts_with("run.mf4"), "import: {e}");
+        }
+        Ok(())
     });
 }
 

@@ -288,12 +288,15 @@ fn a_header_of_250000_columns_imports_fast() {
     let out = dir.path().join("out.csv");
     let r = steertune(&["import", s(&p), "--out", s(&out)]);
     assert!(r.elapsed < Duration::from_secs(20), "{:.1} s", r.elapsed.as_secs_f64());
-    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
-    // And a repeated column among them is still found.
-    let dup = std::fs::read_to_string(&p).unwrap().replacen(",c249999", ",C7", 1);
-    std::fs::write(&p, dup).unwrap();
-    let e = refused(&["import", s(&p), "--out", s(&out)]);
-    assert!(e.contains("repeats column"), "{e}");
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    // The canonical reader checks the same header, and still finds a repeated column, at once.
+    let text = std::fs::read_to_string(&p).unwrap();
+    let t = Instant::now();
+    assert!(steertune::data::parse_canonical(text.as_bytes(), "wide.csv").is_ok());
+    let dup = text.replacen(",c249999", ",C7", 1);
+    let e = steertune::data::parse_canonical(dup.as_bytes(), "wide.csv").map(|_| ()).unwrap_err().to_string();
+    assert!(e.contains("repeats column 12"), "{e}");
+    assert!(t.elapsed() < Duration::from_secs(10), "{:.1} s", t.elapsed().as_secs_f64());
 }
 
 // ---- plausibility ------------------------------------------------------------------------------
@@ -344,16 +347,20 @@ fn a_lone_raw_byte_is_not_99_percent_sure() {
 #[test]
 fn a_dbc_signal_outside_its_message_is_an_error_naming_it() {
     let dbc = "VERSION \"\"\n\nBU_: A\n\nBO_ 37 ANGLE: 8 A\n SG_ WIDE : 64|8@1+ (1,0) [0|0] \"deg\" A\n";
-    let e = Dbc::parse(dbc, "t.dbc").unwrap_err().to_string();
+    let e = Dbc::parse(dbc, "t.dbc").map(|_| ()).unwrap_err().to_string();
     assert!(e.contains("ANGLE.WIDE") && e.contains("does not fit"), "{e}");
     // Motorola: start bit 7 is the first bit; 64 bits from there fit, 65 do not.
     let ok = "VERSION \"\"\n\nBU_: A\n\nBO_ 37 M: 8 A\n SG_ S : 7|64@0+ (1,0) [0|0] \"\" A\n";
     assert!(Dbc::parse(ok, "t.dbc").is_ok());
-    let bad = "VERSION \"\"\n\nBU_: A\n\nBO_ 37 M: 8 A\n SG_ S : 0|16@0+ (1,0) [0|0] \"\" A\n";
-    assert!(Dbc::parse(bad, "t.dbc").unwrap_err().to_string().contains("M.S"));
+    let ok = "VERSION \"\"\n\nBU_: A\n\nBO_ 37 M: 8 A\n SG_ S : 0|16@0+ (1,0) [0|0] \"\" A\n";
+    assert!(Dbc::parse(ok, "t.dbc").is_ok(), "Motorola from bit 0 runs into bytes 1 and 2");
+    // Motorola from bit 56 (byte 7, bit 0) runs on past byte 7.
+    let bad = "VERSION \"\"\n\nBU_: A\n\nBO_ 37 M: 8 A\n SG_ S : 56|16@0+ (1,0) [0|0] \"\" A\n";
+    let e = Dbc::parse(bad, "t.dbc").map(|_| ()).unwrap_err().to_string();
+    assert!(e.contains("M.S") && e.contains("Motorola"), "{e}");
     // The real DBC still reads.
     let real = std::fs::read_to_string(rav4().join("toyota_2017.dbc")).unwrap();
-    Dbc::parse(&real, "toyota_2017.dbc").unwrap();
+    assert!(Dbc::parse(&real, "toyota_2017.dbc").is_ok());
 }
 
 // ---- FMU ---------------------------------------------------------------------------------------

@@ -125,10 +125,7 @@ fn parse_bounds(items: &[String]) -> Result<Vec<(P, f64, f64)>, String> {
             }
             let d = p.def();
             if lo < d.min || hi > d.max {
-                return Err(format!(
-                    "--bound {it}: {} must stay within its physical range [{}, {}] {}",
-                    d.name, d.min, d.max, d.unit
-                ));
+                return Err(format!("--bound {it}: {} must stay within its physical range [{}, {}] {}", d.name, d.min, d.max, d.unit));
             }
             Ok((p, lo, hi))
         })

@@ -64,7 +64,8 @@ pub fn read_bounded(path: &Path, limit: u64, what: &str) -> io::Result<Vec<u8>> 
 /// [`read_bounded`] as UTF-8 text.
 pub fn read_bounded_text(path: &Path, limit: u64, what: &str) -> io::Result<String> {
     let bytes = read_bounded(path, limit, what)?;
-    String::from_utf8(bytes).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, format!("it is not UTF-8 text (byte {})", e.utf8_error().valid_up_to())))
+    String::from_utf8(bytes)
+        .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, format!("it is not UTF-8 text (byte {})", e.utf8_error().valid_up_to())))
 }
 
 fn human(bytes: u64) -> String {

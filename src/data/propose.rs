@@ -214,8 +214,22 @@ fn min_max(v: &[f64]) -> (f64, f64) {
 
 /// Words that make a signal protocol bookkeeping, never a physical quantity: checksums, CRCs,
 /// message and alive counters.
-const BOOKKEEPING: [&str; 14] =
-    ["checksum", "chksum", "crc", "counter", "cnt", "alive", "alivecounter", "rolling", "msgcnt", "msgcounter", "sequence", "seq", "parity", "chk"];
+const BOOKKEEPING: [&str; 14] = [
+    "checksum",
+    "chksum",
+    "crc",
+    "counter",
+    "cnt",
+    "alive",
+    "alivecounter",
+    "rolling",
+    "msgcnt",
+    "msgcounter",
+    "sequence",
+    "seq",
+    "parity",
+    "chk",
+];
 
 /// True when the name (or a word of it) says the signal is a checksum or a counter.
 pub fn is_bookkeeping(name: &str) -> bool {
@@ -226,12 +240,16 @@ pub fn is_bookkeeping(name: &str) -> bool {
 }
 
 /// A cap on the confidence of `s` as `role` when its values do not look like the quantity,
-/// with the reason: an angle, acceleration or yaw rate that takes only whole numbers 0-255 is a
-/// raw byte (a checksum, a counter or a status), and a quantity without a unit is a guess.
+/// with the reason: an angle, acceleration or yaw rate that takes only whole numbers 0-255 over a
+/// span of at least 16 is a raw byte (a checksum, a counter or a status), and a quantity without a
+/// unit is a guess. A column named exactly as the canonical channel is taken at its word.
 fn plausibility_cap(s: &Signal, role: Role, unit: &str) -> Option<(f64, &'static str)> {
+    if s.name.eq_ignore_ascii_case(role.canonical_channel()) {
+        return None;
+    }
     let (lo, hi) = min_max(&s.values);
     let whole = s.values.iter().all(|v| v.fract() == 0.0);
-    if matches!(role, Role::SteerAngle | Role::LatAcc | Role::YawRate) && whole && lo >= 0.0 && hi <= 255.0 {
+    if matches!(role, Role::SteerAngle | Role::LatAcc | Role::YawRate) && whole && lo >= 0.0 && hi <= 255.0 && hi - lo >= 16.0 {
         return Some((0.3, "its values are only whole numbers 0-255, like a raw byte or a counter, not a signed physical quantity"));
     }
     if unit.is_empty() && role != Role::SteerTorque {

@@ -111,7 +111,8 @@ impl Dbc {
                 if m.name != "VECTOR__INDEPENDENT_SIG_MSG" {
                     let bits = 8 * m.size;
                     // The signal's first bit in the stream of its byte order, then `size` bits on.
-                    let first = if little_endian { u64::from(start_bit) } else { 8 * u64::from(start_bit / 8) + 7 - u64::from(start_bit % 8) };
+                    let first =
+                        if little_endian { u64::from(start_bit) } else { 8 * u64::from(start_bit / 8) + 7 - u64::from(start_bit % 8) };
                     if first + u64::from(size) > bits {
                         return Err(DataError::in_file(
                             source,

@@ -457,7 +457,8 @@ mod tests {
     #[test]
     fn hostile_formulas_are_refused_or_evaluated_without_deep_recursion() {
         // Signs, powers and parentheses in a row: refused with a sentence, on a small stack.
-        let deep = [format!("{}X", "-".repeat(30_000)), format!("X{}", "^X".repeat(30_000)), format!("{}X{}", "(".repeat(3000), ")".repeat(3000))];
+        let deep =
+            [format!("{}X", "-".repeat(30_000)), format!("X{}", "^X".repeat(30_000)), format!("{}X{}", "(".repeat(3000), ")".repeat(3000))];
         let long_sum = format!("X{}", "+X".repeat(1_000_000));
         std::thread::Builder::new()
             .stack_size(256 * 1024)
