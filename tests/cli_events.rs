@@ -72,8 +72,10 @@ fn events_json_out_dir_and_metrics_with_events() {
     let (code, _, err) = steertune(&["events", &drive, "--threshold", "no_such=1"]);
     assert_eq!(code, 1);
     assert!(err.contains("unknown event threshold 'no_such'"), "{err}");
+    // Refused where clap parses it (a usage error, exit 2), with the range and unit.
     let (code, _, err) = steertune(&["events", &drive, "--min-speed=-3"]);
-    assert_eq!(code, 1);
+    assert_eq!(code, 2);
+    assert!(err.contains("km/h"), "{err}");
     assert!(err.contains("--min-speed"), "{err}");
 }
 

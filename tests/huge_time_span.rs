@@ -11,7 +11,7 @@ use steertune::metrics;
 use steertune::sim::ReplayInput;
 
 /// Twenty samples 10 ms apart, then one stamp 3e7 s later: the median step is 10 ms, so the uniform
-/// grid over the span would have 3e9 points, more than the 2^28 (2.7e8) limit.
+/// grid over the span would have 3e9 points, more than the 2^23 (8.4e6) limit.
 fn stray_stamp() -> Recording {
     let mut r = Recording::new("stray.csv");
     let n = 21;

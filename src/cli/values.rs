@@ -5,7 +5,7 @@
 use crate::sim::closed_loop::{MAX_SPEED_KMH, MIN_SPEED_KMH};
 
 /// Largest `--bootstrap` (resamples of the 95 % intervals).
-pub const MAX_BOOTSTRAP: usize = 100_000;
+pub const MAX_BOOTSTRAP: usize = crate::analysis::gsa::study::MAX_BOOTSTRAP;
 /// Largest `gsa --samples` (Sobol base samples N; Morris trajectories are further limited to
 /// [`crate::cli::gsa::MAX_MORRIS_TRAJECTORIES`]).
 pub const MAX_SAMPLES: usize = 65_536;

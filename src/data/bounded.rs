@@ -69,7 +69,7 @@ pub fn read_bounded_text(path: &Path, limit: u64, what: &str) -> io::Result<Stri
 }
 
 fn human(bytes: u64) -> String {
-    if bytes % MB == 0 {
+    if bytes.is_multiple_of(MB) {
         format!("{} MB", bytes / MB)
     } else {
         format!("{bytes} bytes")

@@ -349,16 +349,16 @@ impl Slave {
         if !(h > 0.0 && h.is_finite()) {
             return err(format!("fmi2DoStep: communicationStepSize = {h} s must be a positive number"));
         }
-        if h > MAX_COMMUNICATION_STEP_S {
-            return err(format!(
-                "fmi2DoStep: communicationStepSize = {h} s is longer than the largest step of {MAX_COMMUNICATION_STEP_S} s; take several shorter steps"
-            ));
-        }
         if !t.is_finite() || (t - d.t).abs() > 1e-9 * d.t.abs().max(1.0) {
             return err(format!("fmi2DoStep: currentCommunicationPoint = {t} s, but the FMU is at {} s", d.t));
         }
         if t + h > d.stop_time + 1e-9 * d.stop_time.abs().max(1.0) {
             return err(format!("fmi2DoStep: a step to {} s goes past the experiment's stopTime = {} s", t + h, d.stop_time));
+        }
+        if h > MAX_COMMUNICATION_STEP_S {
+            return err(format!(
+                "fmi2DoStep: communicationStepSize = {h} s is longer than the largest step of {MAX_COMMUNICATION_STEP_S} s; take several shorter steps"
+            ));
         }
         let w = self.rate_now();
         let a = self.accel_now(w);

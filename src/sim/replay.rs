@@ -40,6 +40,10 @@ impl ReplayInput {
         if rec.len() < 7 {
             return Err(err(format!("{} samples; a replay needs at least 7", rec.len())));
         }
+        // A negative or NaN cut-off used to act as 0 (no smoothing) without a word.
+        if !(smoothing_hz.is_finite() && smoothing_hz >= 0.0) {
+            return Err(err(format!("angle smoothing cut-off {smoothing_hz} Hz must be 0 (none) or a positive number")));
+        }
         let uniform = resample::is_uniform(&rec.time_s, 1e-3);
         let (t, angle, speed) = if uniform {
             (rec.time_s.clone(), rec.steer_angle_rad.clone(), rec.speed_mps.clone())

@@ -22,6 +22,9 @@ use crate::analysis::sensitivity::levels;
 use crate::model::{Params, P, PARAMS, TABLE5};
 use crate::sim::{Course, SimConfig};
 
+/// Most bootstrap resamples of a study (each output keeps its resampled indices).
+pub const MAX_BOOTSTRAP: usize = 100_000;
+
 /// The outputs of every run, in this order.
 pub const METRICS: [&str; 4] = ["steering_sensitivity", "torque_gradient", "lat_acc_range", "max_driver_torque"];
 
@@ -144,11 +147,22 @@ impl StudySpec {
                 return Err(format!("parameter '{}' is listed twice", a.name()));
             }
         }
-        if self.speeds_kmh.is_empty() || self.speeds_kmh.iter().any(|v| !(v.is_finite() && *v > 0.0 && *v < 360.0)) {
-            return Err(format!("speeds {:?} km/h: give one or more between 0 and 360", self.speeds_kmh));
+        use crate::sim::closed_loop::{MAX_SPEED_KMH, MIN_SPEED_KMH};
+        if self.speeds_kmh.is_empty() || self.speeds_kmh.iter().any(|v| !(v.is_finite() && (MIN_SPEED_KMH..=MAX_SPEED_KMH).contains(v))) {
+            return Err(format!(
+                "speeds {:?} km/h: give one or more in the range [{MIN_SPEED_KMH}, {MAX_SPEED_KMH}] km/h",
+                self.speeds_kmh
+            ));
         }
         if self.cone_distances_m.is_empty() || self.cone_distances_m.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
             return Err(format!("cone distances {:?} m: give one or more positive values", self.cone_distances_m));
+        }
+        // The course as every run builds it: a bad cone offset would make each run fail and be left out.
+        for &b in &self.cone_distances_m {
+            Course::new(self.cone_offset_m, b).validate()?;
+        }
+        if !(10..=MAX_BOOTSTRAP).contains(&self.bootstrap) {
+            return Err(format!("{} bootstrap resamples: use 10 to {MAX_BOOTSTRAP}", self.bootstrap));
         }
         if !(self.confidence > 0.0 && self.confidence < 1.0) {
             return Err(format!("confidence {} must be between 0 and 1", self.confidence));

@@ -41,7 +41,16 @@ struct Series {
     /// Frames whose time did not advance (dropped) and the first such line.
     backwards: usize,
     first_backwards_line: usize,
+    /// Frames stamped far ahead of the frames after them (dropped), the first such line, and the
+    /// line of the last kept frame.
+    ahead: usize,
+    first_ahead_line: usize,
+    last_line: usize,
 }
+
+/// A frame this far ahead of the one before it, followed by frames back before it, is a stray
+/// stamp (a clock glitch): it is dropped instead of every frame after it.
+const STRAY_AHEAD_S: f64 = 60.0;
 
 /// Decodes `wanted` from the log `bytes`. `limit_s`: stop after this many seconds of log (for a
 /// quick preview of every signal); `None` reads everything.
@@ -116,14 +125,26 @@ pub fn decode(
             }
             let s = &mut per_iface[iface];
             if s.time_s.last().is_some_and(|&last| f.time_s <= last) {
-                if s.backwards == 0 {
-                    s.first_backwards_line = f.line;
+                let n = s.time_s.len();
+                if n >= 2 && s.time_s[n - 1] - s.time_s[n - 2] > STRAY_AHEAD_S && f.time_s > s.time_s[n - 2] {
+                    // The last kept frame jumped ahead and this one is back on time: drop that one.
+                    s.time_s.pop();
+                    s.values.pop();
+                    if s.ahead == 0 {
+                        s.first_ahead_line = s.last_line;
+                    }
+                    s.ahead += 1;
+                } else {
+                    if s.backwards == 0 {
+                        s.first_backwards_line = f.line;
+                    }
+                    s.backwards += 1;
+                    continue;
                 }
-                s.backwards += 1;
-                continue;
             }
             s.time_s.push(f.time_s);
             s.values.push(v);
+            s.last_line = f.line;
             used = true;
         }
         if used {
@@ -197,6 +218,12 @@ pub fn decode(
         let def = db.signal(*r);
         let msg = &db.messages[r.message];
         let s = chosen[r.message].and_then(|i| series[k].get_mut(i).map(std::mem::take)).unwrap_or_default();
+        if s.ahead > 0 {
+            set.warnings.push(format!(
+                "{source}: {} frames of {}.{} are stamped more than {STRAY_AHEAD_S} s ahead of the frames after them and were dropped (first: line {})",
+                s.ahead, msg.name, def.name, s.first_ahead_line
+            ));
+        }
         if s.backwards > 0 {
             set.warnings.push(format!(
                 "{source}: {} frames of {}.{} do not advance in time and were dropped (first: line {})",
@@ -240,5 +267,21 @@ mod tests {
         assert!(w.contains("do not advance in time") && w.contains("line 5"), "{w}");
         assert!(w.contains("too short"), "{w}");
         assert!(w.contains("other interfaces"), "{w}");
+    }
+
+    #[test]
+    fn a_stray_frame_far_ahead_is_dropped_not_everything_after_it() {
+        let db = Dbc::parse(DBC, "t.dbc").unwrap();
+        let want = [db.resolve("SPEED").unwrap()];
+        let f = |t: f64| format!("({t:.6}) can0 0B4#00000000001D4C00\n");
+        let log: String = [1.0, 1.01, 1_000_001.02, 1.03, 1.04, 1.05].iter().map(|&t| f(t)).collect();
+        let (set, _) = decode(log.as_bytes(), "t.log", &db, &want, None).unwrap();
+        assert_eq!(set.signals[0].time_s, [1.0, 1.01, 1.03, 1.04, 1.05]);
+        let w = set.warnings.join("\n");
+        assert!(w.contains("ahead") && w.contains("line 3"), "{w}");
+        // Stamps that never increase are named as such.
+        let zero: String = (0..5).map(|_| f(0.0)).collect();
+        let e = decode(zero.as_bytes(), "t.log", &db, &want, None).map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains("time stamps never increase"), "{e}");
     }
 }
