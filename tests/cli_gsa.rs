@@ -76,15 +76,16 @@ fn morris_json_and_refusals() {
     assert_eq!(v["runs"], 3 * 3);
     assert!(v["results"][0]["mu_star"]["pinion_radius"].as_f64().unwrap() > 0.0);
     assert!(!v["results"][0]["sigma"]["mass"].is_null());
-    for (args, want) in [
-        (vec!["gsa", "--method", "fast"], "--method fast: expected morris or sobol"),
-        (vec!["gsa", "--params", "wheel_colour"], "unknown parameter 'wheel_colour'"),
-        (vec!["gsa", "--shard", "5/4", "--out", "x.json"], "expected K/N"),
-        (vec!["gsa", "--shard", "1/4"], "--shard needs --out"),
-        (vec!["gsa", "--range-pct", "140"], "--range-pct 140"),
+    for (args, want, exit) in [
+        (vec!["gsa", "--method", "fast"], "--method fast: expected morris or sobol", 1),
+        (vec!["gsa", "--params", "wheel_colour"], "unknown parameter 'wheel_colour'", 1),
+        (vec!["gsa", "--shard", "5/4", "--out", "x.json"], "expected K/N", 1),
+        (vec!["gsa", "--shard", "1/4"], "--shard needs --out", 1),
+        // Numbers are checked where clap parses them: a usage error (exit 2), still one line.
+        (vec!["gsa", "--range-pct", "140"], "'140' for '--range-pct <RANGE_PCT>': 140 % is outside the range (0, 100) %", 2),
     ] {
         let (code, _, err) = steertune(&args);
-        assert_eq!(code, 1, "{args:?}");
+        assert_eq!(code, exit, "{args:?}");
         assert!(err.contains(want) && err.trim().lines().count() == 1, "{args:?}: {err}");
     }
 }

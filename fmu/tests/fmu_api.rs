@@ -273,6 +273,8 @@ fn bad_calls_return_fmi2_error_with_a_logged_message() {
     refused(&inst, inst.get(&[VR_YAW_RATE, 4]).unwrap_err(), "no Real variable has the value reference 4");
     refused(&inst, inst.set(&[VR_YAW_RATE], &[1.0]), "yaw_rate is an output; it cannot be set");
     refused(&inst, inst.set(&[VR_STEERING_WHEEL_ANGLE], &[f64::NAN]), "steering_wheel_angle = NaN is not a finite number");
+    // An input out of range is named as an input, not blamed on the parameters.
+    refused(&inst, inst.set(&[VR_VEHICLE_SPEED], &[1000.0]), "input vehicle_speed = 1000 m/s is outside its range [-100, 100] m/s");
 
     // Parameters: fixed ones only before the run; tunable ones within their range; a refused
     // call changes nothing.

@@ -208,6 +208,13 @@ where
     let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
+            // A value refused by a range parser (`values`): its one sentence, without clap's
+            // "For more information" footer.
+            if e.kind() == clap::error::ErrorKind::ValueValidation {
+                let text = e.render().to_string();
+                eprintln!("{}", text.lines().next().unwrap_or("error: invalid value"));
+                return 2;
+            }
             let _ = e.print();
             return if e.use_stderr() { 2 } else { 0 };
         }
