@@ -384,3 +384,98 @@ fn the_fmu_refuses_a_huge_step_at_once_and_names_an_out_of_range_input() {
     // The instance is intact: an ordinary step still works.
     sl.do_step(0.0, 0.01).unwrap();
 }
+
+// ---- MDF4 ----------------------------------------------------------------------------------------
+
+/// The deflate fixture with its first data group's data replaced by a DZ block that declares
+/// `org_len` inflated bytes over `comp_len` bytes of stream (zeros: it is refused before any of it
+/// is inflated).
+fn mdf4_with_big_dz(org_len: u64, comp_len: usize) -> Vec<u8> {
+    let mut b = std::fs::read(root().join("tests/fixtures/mdf4/deflate.mf4")).unwrap();
+    let dz = b.windows(4).enumerate().find(|(i, w)| i % 8 == 0 && *w == b"##DZ").unwrap().0 as u64;
+    let dg = (0..b.len() - 48)
+        .step_by(8)
+        .find(|&i| &b[i..i + 4] == b"##DG" && u64::from_le_bytes(b[i + 40..i + 48].try_into().unwrap()) == dz)
+        .expect("a data group linking the DZ block");
+    while b.len() % 8 != 0 {
+        b.push(0);
+    }
+    let at = b.len() as u64;
+    b.extend_from_slice(b"##DZ\0\0\0\0");
+    b.extend_from_slice(&(48 + comp_len as u64).to_le_bytes());
+    b.extend_from_slice(&0u64.to_le_bytes());
+    b.extend_from_slice(b"DT\0\0");
+    b.extend_from_slice(&0u32.to_le_bytes());
+    b.extend_from_slice(&org_len.to_le_bytes());
+    b.extend_from_slice(&(comp_len as u64).to_le_bytes());
+    b.resize(b.len() + comp_len, 0);
+    b[dg + 40..dg + 48].copy_from_slice(&at.to_le_bytes());
+    b
+}
+
+#[test]
+fn a_dz_block_inflating_beyond_the_budget_is_refused_before_it_allocates() {
+    // 1.6 GB declared over 1.6 MB of stream: within deflate's 1032:1, beyond the 256 MB budget.
+    let b = mdf4_with_big_dz(1_600_000_000, 1_600_000);
+    let t = Instant::now();
+    let e = steertune::data::read_mdf4(&b, "bomb.mf4").map(|_| ()).unwrap_err().to_string();
+    assert!(e.contains("bomb.mf4") && e.contains("##DZ") && e.contains("256 MB"), "{e}");
+    assert!(t.elapsed() < Duration::from_secs(1));
+    // The same through the command, under the memory limit.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bomb.mf4");
+    std::fs::write(&p, &b).unwrap();
+    let e = refused(&["metrics", s(&p)]);
+    assert!(e.contains("256 MB"), "{e}");
+}
+
+/// The multi-rate fixture with its algebraic conversion's formula replaced by `formula`.
+fn mdf4_with_formula(formula: &str) -> Vec<u8> {
+    let mut b = std::fs::read(root().join("tests/fixtures/mdf4/multi_rate.mf4")).unwrap();
+    let u64_at = |b: &[u8], i: usize| u64::from_le_bytes(b[i..i + 8].try_into().unwrap());
+    let cc = (0..b.len() - 32)
+        .step_by(8)
+        .find(|&i| {
+            &b[i..i + 4] == b"##CC" && {
+                let links = u64_at(&b, i + 16) as usize;
+                links >= 5 && b.get(i + 24 + 8 * links) == Some(&3)
+            }
+        })
+        .expect("an algebraic conversion");
+    while b.len() % 8 != 0 {
+        b.push(0);
+    }
+    let at = b.len() as u64;
+    let mut text = formula.as_bytes().to_vec();
+    text.push(0);
+    while text.len() % 8 != 0 {
+        text.push(0);
+    }
+    b.extend_from_slice(b"##TX\0\0\0\0");
+    b.extend_from_slice(&(24 + text.len() as u64).to_le_bytes());
+    b.extend_from_slice(&0u64.to_le_bytes());
+    b.extend_from_slice(&text);
+    b[cc + 24 + 32..cc + 24 + 40].copy_from_slice(&at.to_le_bytes());
+    b
+}
+
+#[test]
+fn deep_and_long_formulas_neither_overflow_the_stack_nor_load() {
+    for f in [format!("{}X", "-".repeat(30_000)), format!("X{}", "^X".repeat(30_000)), format!("X{}", "+X".repeat(1_000_000))] {
+        let b = mdf4_with_formula(&f);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("formula.mf4");
+        std::fs::write(&p, &b).unwrap();
+        // In a child process: a stack overflow would abort it, not this test.
+        let r = steertune(&["import", s(&p), "--out", s(&dir.path().join("out.csv"))]);
+        assert!(!r.stderr.contains("overflow") && !r.stderr.contains("panicked"), "{}", r.stderr);
+        assert!(matches!(r.code, Some(0) | Some(1)), "{:?}: {}", r.code, r.stderr);
+        assert!(r.elapsed < Duration::from_secs(20));
+        // In-process: the channel is skipped with a warning that quotes only the formula's start.
+        let set = steertune::data::read_mdf4(&b, "formula.mf4").unwrap();
+        let w = set.warnings.join("\n");
+        assert!(w.contains("cannot be read") && w.len() < 10_000, "{}", &w[..w.len().min(300)]);
+    }
+    // A sane formula in the same place still converts.
+    assert!(steertune::data::read_mdf4(&mdf4_with_formula("X * 2 + 1"), "ok.mf4").is_ok());
+}
