@@ -279,6 +279,19 @@ fn speed_unit(rec: &Recording, warnings: &mut Vec<Warning>) {
             });
         }
     }
+    // A speed is never negative: a car reversing for a moment is possible, a run mostly below
+    // zero is a sign error in the mapping.
+    if v_med < -1.0 {
+        warnings.push(Warning {
+            channel: "speed_kmh".into(),
+            kind: Kind::Sign,
+            message: format!(
+                "the speed is negative for most of the run (median {:.1} km/h): a speed is never negative, so its sign is wrong (fix: map its magnitude, e.g. --map speed_kmh=-SIGNAL)",
+                v_med * 3.6
+            ),
+            fix: None,
+        });
+    }
     let v_max = rec.speed_mps.iter().fold(0.0f64, |m, &v| m.max(v));
     if v_max > 90.0 {
         warnings.push(Warning {
@@ -382,6 +395,14 @@ mod tests {
         assert_eq!(sign[0].fix, Some(Fix::Invert("lat_acc".into())));
         let (w, _) = check(&weave(false));
         assert!(w.iter().all(|w| w.kind != Kind::Sign && w.kind != Kind::Unit), "{w:?}");
+    }
+
+    #[test]
+    fn a_negative_speed_is_a_sign_warning() {
+        let mut rec = weave(false);
+        rec.speed_mps.iter_mut().for_each(|v| *v = -*v);
+        let (w, _) = check(&rec);
+        assert!(w.iter().any(|w| w.kind == Kind::Sign && w.channel == "speed_kmh" && w.message.contains("never negative")), "{w:?}");
     }
 
     #[test]
