@@ -167,7 +167,7 @@ fn endless_files_are_refused_at_a_stated_limit() {
         (vec!["simulate", "--speed", "30", "--cone-distance", "35", "--preset", "/dev/zero"], "16 MB"),
         (vec!["metrics", s(&log), "--dbc", "/dev/zero"], "16 MB"),
         (vec!["metrics", s(&demo_run()), "--mapping", "/dev/zero"], "16 MB"),
-        (vec!["gsa", "--merge", "/dev/zero"], "256 MB"),
+        (vec!["gsa", "--merge", "/dev/zero"], "64 MB"),
         (vec!["export-fmu", "--binary", "linux64=/dev/zero", "--out", s(&fmu)], "64 MB"),
     ] {
         let e = refused(&args);

@@ -15,7 +15,7 @@ pub const MAX_DBC_BYTES: u64 = 16 * MB;
 /// Largest JSON file: a preset, a saved mapping or a session.
 pub const MAX_JSON_BYTES: u64 = 16 * MB;
 /// Largest `gsa --merge` shard file.
-pub const MAX_SHARD_BYTES: u64 = 256 * MB;
+pub const MAX_SHARD_BYTES: u64 = 64 * MB;
 /// Largest model library `export-fmu --binary` packs.
 pub const MAX_LIBRARY_BYTES: u64 = 64 * MB;
 

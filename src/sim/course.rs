@@ -78,10 +78,10 @@ impl Course {
 
     pub fn validate(&self) -> Result<(), String> {
         if !(self.cone_offset.is_finite() && self.cone_offset > 0.0 && self.cone_offset <= 20.0) {
-            return Err(format!("cone offset {} m must be in (0, 20] m", self.cone_offset));
+            return Err(format!("cone offset {} m is outside the range (0, 20] m", self.cone_offset));
         }
         if !(self.cone_distance.is_finite() && self.cone_distance >= 5.0 && self.cone_distance <= 500.0) {
-            return Err(format!("cone distance {} m must be in [5, 500] m", self.cone_distance));
+            return Err(format!("cone distance {} m is outside the range [5, 500] m", self.cone_distance));
         }
         Ok(())
     }
