@@ -226,7 +226,7 @@ fn rav4_head(n: usize) -> Vec<String> {
 }
 
 #[test]
-fn a_candump_frame_a_million_seconds_ahead_is_refused_with_a_sentence() {
+fn a_candump_frame_a_million_seconds_ahead_is_dropped_not_the_frames_after_it() {
     let mut lines = rav4_head(20_000);
     // Move one speed frame (0x0B4) in the middle 1e6 s ahead.
     let k = lines.iter().enumerate().skip(10_000).find(|(_, l)| l.contains(" 0B4#")).unwrap().0;
@@ -240,11 +240,10 @@ fn a_candump_frame_a_million_seconds_ahead_is_refused_with_a_sentence() {
     let r = steertune(&["metrics", s(&p), "--dbc", s(&dbc)]);
     assert!(!r.stderr.contains("panicked") && !r.stderr.contains("memory allocation"), "{}", r.stderr);
     assert!(r.elapsed < Duration::from_secs(20));
-    assert!(matches!(r.code, Some(0) | Some(1)), "{}", r.stderr);
-    if r.code == Some(1) {
-        assert!(r.stderr.contains("ahead.log"), "{}", r.stderr);
-    }
-    let _ = r.stdout;
+    // The stray frame is dropped with a note; the frames after it are kept, so the drive reads.
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(r.stderr.contains("SPEED.SPEED are stamped more than 60 s ahead") && !r.stderr.contains("do not advance"), "{}", r.stderr);
+    assert!(r.stdout.contains("ahead.log"), "{}", r.stdout);
 }
 
 fn opts() -> ImportOptions {
