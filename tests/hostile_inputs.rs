@@ -396,7 +396,7 @@ fn mdf4_with_big_dz(org_len: u64, comp_len: usize) -> Vec<u8> {
         .step_by(8)
         .find(|&i| &b[i..i + 4] == b"##DG" && u64::from_le_bytes(b[i + 40..i + 48].try_into().unwrap()) == dz)
         .expect("a data group linking the DZ block");
-    while b.len() % 8 != 0 {
+    while !b.len().is_multiple_of(8) {
         b.push(0);
     }
     let at = b.len() as u64;
@@ -441,13 +441,13 @@ fn mdf4_with_formula(formula: &str) -> Vec<u8> {
             }
         })
         .expect("an algebraic conversion");
-    while b.len() % 8 != 0 {
+    while !b.len().is_multiple_of(8) {
         b.push(0);
     }
     let at = b.len() as u64;
     let mut text = formula.as_bytes().to_vec();
     text.push(0);
-    while text.len() % 8 != 0 {
+    while !text.len().is_multiple_of(8) {
         text.push(0);
     }
     b.extend_from_slice(b"##TX\0\0\0\0");
