@@ -25,7 +25,9 @@ fn steertune(args: &[&str]) -> Run {
     let t = Instant::now();
     let out = Command::new("sh")
         .arg("-c")
-        .arg(format!("ulimit -v {MEMORY_LIMIT_KIB} && exec \"$0\" \"$@\""))
+        // On Linux the limit must hold; elsewhere, where `ulimit -v` may be unsupported, the
+        // command runs without it.
+        .arg(format!("ulimit -v {MEMORY_LIMIT_KIB} {} exec \"$0\" \"$@\"", if cfg!(target_os = "linux") { "&&" } else { "2>/dev/null;" }))
         .arg(env!("CARGO_BIN_EXE_steertune"))
         .args(args)
         .output()
