@@ -109,6 +109,14 @@ impl Dynamic {
     }
 }
 
+/// Longest communication step `fmi2DoStep` takes, s: the cost of a step is linear in its length
+/// (the model's own step is at most a few ms), so a longer step is refused at once with `fmi2Error`
+/// instead of running for hours (1e300 s asked for `usize::MAX` sub-steps).
+pub const MAX_COMMUNICATION_STEP_S: f64 = 10.0;
+
+/// Largest |vehicle_speed| the FMU takes, m/s (360 km/h, the range of the closed-loop runs).
+pub const MAX_VEHICLE_SPEED_MPS: f64 = crate::sim::closed_loop::MAX_SPEED_KMH / 3.6;
+
 /// Outcome of a call that did not succeed: the FMI status to return and the sentence to log.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Fail {
@@ -225,6 +233,11 @@ impl Slave {
             }
             match var {
                 Var::Input(i) => {
+                    if INPUTS[i].vr == iface::VR_VEHICLE_SPEED && v.abs() > MAX_VEHICLE_SPEED_MPS {
+                        return err(format!(
+                            "fmi2SetReal: input vehicle_speed = {v} m/s is outside its range [-{MAX_VEHICLE_SPEED_MPS}, {MAX_VEHICLE_SPEED_MPS}] m/s"
+                        ));
+                    }
                     self.d.inputs[i] = v;
                     match INPUTS[i].vr {
                         iface::VR_STEERING_WHEEL_ANGLE => self.d.angle = v,
@@ -342,6 +355,11 @@ impl Slave {
         }
         if t + h > d.stop_time + 1e-9 * d.stop_time.abs().max(1.0) {
             return err(format!("fmi2DoStep: a step to {} s goes past the experiment's stopTime = {} s", t + h, d.stop_time));
+        }
+        if h > MAX_COMMUNICATION_STEP_S {
+            return err(format!(
+                "fmi2DoStep: communicationStepSize = {h} s is longer than the largest step of {MAX_COMMUNICATION_STEP_S} s; take several shorter steps"
+            ));
         }
         let w = self.rate_now();
         let a = self.accel_now(w);
