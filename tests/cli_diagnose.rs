@@ -194,7 +194,11 @@ fn errors_are_one_sentence_naming_the_culprit() {
     let out = tmp.path().to_str().expect("utf-8");
     bad(&["synth", "--noise", "loud", "--out", out], "--noise loud");
     bad(&["synth", "--effect", "magic=1", "--out", out], "unknown effect 'magic'");
-    bad(&["synth", "--speeds", "500", "--out", out], "500 km/h");
+    // A value out of its range is refused where it is parsed (exit 2, like every command's).
+    let out500 = steertune(&["synth", "--speeds", "500", "--out", out]);
+    assert_eq!(out500.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out500.stderr);
+    assert!(err.starts_with("error: ") && err.contains("500 km/h") && err.lines().count() == 1, "{err}");
     let missing = tmp.path().join("missing.csv");
     bad(&["fit", missing.to_str().expect("utf-8")], "missing.csv");
     let files = synth_set(tmp.path(), None, "8");

@@ -97,7 +97,22 @@ fn the_default_path_on_the_real_minute_keeps_the_data_sheet_and_predicts_the_uns
     let car = car.to_str().unwrap();
     let log = dir().join("rav4_2018-08-02_seg40.log");
     let log = log.to_str().unwrap();
-    run(&["car", "--name", "rav4", "--mass", "1791.6", "--wheelbase", "2.65", "--cg-to-front", "1.166", "--steering-ratio", "16.88", "--out", car, "--json"]);
+    run(&[
+        "car",
+        "--name",
+        "rav4",
+        "--mass",
+        "1791.6",
+        "--wheelbase",
+        "2.65",
+        "--cg-to-front",
+        "1.166",
+        "--steering-ratio",
+        "16.88",
+        "--out",
+        car,
+        "--json",
+    ]);
     let fit = run(&["fit", "--preset", car, log, "--holdout-pct", "50", "--json"]);
     let ratio = fit["derived"]["steering_ratio"].as_f64().expect("derived steering ratio");
     assert!((ratio / 16.88 - 1.0).abs() <= 0.01, "steering ratio {ratio}");
@@ -115,7 +130,10 @@ fn the_default_path_on_the_real_minute_keeps_the_data_sheet_and_predicts_the_uns
     // limits allow 3 % (the two lateral models differ by less than the minute resolves).
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/rav4_openpilot_peer.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let (pay, pyr) = (v["with_first_half_offsets"]["validation_rms_lat_acc_g"].as_f64().unwrap(), v["with_first_half_offsets"]["validation_rms_yaw_rate_dps"].as_f64().unwrap());
+    let (pay, pyr) = (
+        v["with_first_half_offsets"]["validation_rms_lat_acc_g"].as_f64().unwrap(),
+        v["with_first_half_offsets"]["validation_rms_yaw_rate_dps"].as_f64().unwrap(),
+    );
     assert!(ay <= 0.0059 && ay <= 1.04 * pay, "lateral acceleration {ay} against openpilot's {pay}");
     assert!(yr <= 0.1035 && yr <= 1.03 * pyr, "yaw rate {yr} against openpilot's {pyr}");
     // The diagnosis's base fit on the whole minute keeps the same.

@@ -80,7 +80,11 @@ fn the_default_diagnosis_names_tyre_saturation_at_the_limit_without_a_torque_cha
     let vdata = FitData::new(&valid).unwrap();
     assert!(data.measured() && !data.has_torque());
 
-    let cfg = DiagnoseConfig { fit: FitConfig { free: Vec::new(), ..FitConfig::default() }, given: Some(car.given()), ..DiagnoseConfig::default() };
+    let cfg = DiagnoseConfig {
+        fit: FitConfig { free: Vec::new(), ..FitConfig::default() },
+        given: Some(car.given()),
+        ..DiagnoseConfig::default()
+    };
     let t0 = Instant::now();
     let d = diagnose(&data, &sheet, &cfg, &mut |_| {}, &AtomicBool::new(false)).expect("diagnosis");
     eprintln!("diagnosis in {:.2} s: {:?} — {}", t0.elapsed().as_secs_f64(), d.verdict, d.summary);
@@ -111,7 +115,13 @@ fn the_default_diagnosis_names_tyre_saturation_at_the_limit_without_a_torque_cha
     let found = d.candidate("tyre_saturation").unwrap();
     let before = validate::validate(&data, &vdata, &d.baseline.params, FIT_MAX_DT).unwrap().validation;
     let after = validate::validate(&data, &vdata, &found.params, FIT_MAX_DT).unwrap().validation;
-    eprintln!("validation: {:.4} g, {:.3} deg/s -> {:.4} g, {:.3} deg/s", before.lat_acc_g, before.yaw_rate_dps.unwrap(), after.lat_acc_g, after.yaw_rate_dps.unwrap());
+    eprintln!(
+        "validation: {:.4} g, {:.3} deg/s -> {:.4} g, {:.3} deg/s",
+        before.lat_acc_g,
+        before.yaw_rate_dps.unwrap(),
+        after.lat_acc_g,
+        after.yaw_rate_dps.unwrap()
+    );
     assert!(after.lat_acc_g <= 0.7 * before.lat_acc_g, "{} -> {}", before.lat_acc_g, after.lat_acc_g);
     assert_eq!(found.params[P::PinionRadius], sheet[P::PinionRadius]);
 }
@@ -126,7 +136,15 @@ fn a_yaw_rate_only_recording_is_fitted_by_default_with_the_ratio_kept() {
     let t = truth(&sheet, 0.0);
     let train = logged(&t, &[30.0, 35.0], 21);
     let data = FitData::new(&train).unwrap();
-    let (res, used) = fit::fit_default(&data, &sheet, &car.given(), &FitConfig { free: Vec::new(), ..FitConfig::default() }, &mut |_| {}, &AtomicBool::new(false)).unwrap();
+    let (res, used) = fit::fit_default(
+        &data,
+        &sheet,
+        &car.given(),
+        &FitConfig { free: Vec::new(), ..FitConfig::default() },
+        &mut |_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
     assert!(!used.use_torque || !data.has_torque());
     assert_eq!(res.params[P::PinionRadius], sheet[P::PinionRadius]);
     assert!(res.free.iter().all(|f| f.determined), "{:?}", res.free);

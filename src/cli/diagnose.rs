@@ -22,13 +22,13 @@ pub struct SynthArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Nominal test speeds, km/h, comma separated.
-    #[arg(long, value_delimiter = ',', default_value = "20,30,40,50")]
+    #[arg(long, value_delimiter = ',', default_value = "20,30,40,50", value_parser = super::values::speed_kmh)]
     pub speeds: Vec<f64>,
     /// Cone distances b, m, comma separated.
-    #[arg(long = "cone-distances", value_delimiter = ',', default_value = "35,55")]
+    #[arg(long = "cone-distances", value_delimiter = ',', default_value = "35,55", value_parser = super::values::cone_distance_m)]
     pub cone_distances: Vec<f64>,
     /// Cone offset a, m.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = super::values::cone_offset_m)]
     pub cone_offset: f64,
     /// Seed of the noise and of the driver's remnant (same seed, same files).
     #[arg(long, default_value_t = 1)]
@@ -77,7 +77,7 @@ pub struct FitArgs {
     /// Ignore a recorded yaw rate (fit on ay and Td only, as the paper).
     #[arg(long)]
     pub no_yaw_rate: bool,
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = 40, value_parser = max_iterations)]
     pub max_iterations: usize,
     #[arg(long)]
     pub json: bool,
@@ -100,14 +100,22 @@ pub struct FitArgs {
     #[arg(long, num_args = 1.., value_name = "REC")]
     pub validate: Vec<PathBuf>,
     /// Hold out the last P % of each recording for validation instead.
-    #[arg(long, conflicts_with = "validate")]
+    #[arg(long, conflicts_with = "validate", value_parser = super::values::percent)]
     pub holdout_pct: Option<f64>,
     /// Speeds of the derived quantities, km/h (comma separated).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = super::values::speed_kmh)]
     pub speeds: Option<Vec<f64>>,
     /// Ignore the torque (fit the lateral response alone: angle to lateral acceleration and yaw rate).
     #[arg(long)]
     pub no_torque: bool,
+}
+
+/// Fit iterations: at least one, at most 1000 (each replays every run once per free parameter).
+fn max_iterations(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(v) if (1..=1000).contains(&v) => Ok(v),
+        _ => Err(format!("'{}' iterations is outside the range [1, 1000]", s.trim())),
+    }
 }
 
 /// `PARAM=LO:HI` search ranges.
@@ -150,8 +158,8 @@ pub struct DiagnoseArgs {
     pub effects: Vec<String>,
     #[arg(long = "set", value_name = "PARAM=VALUE")]
     pub sets: Vec<String>,
-    /// Significance level of each candidate's test.
-    #[arg(long, default_value_t = 1e-3)]
+    /// Significance level of each candidate's test, in (0, 1).
+    #[arg(long, default_value_t = 1e-3, value_parser = significance)]
     pub alpha: f64,
     /// Refit every candidate to convergence (default: the three best-scored and any already significant).
     #[arg(long)]
@@ -163,6 +171,14 @@ pub struct DiagnoseArgs {
     pub json: bool,
     #[command(flatten)]
     pub select: super::events::SelectionArgs,
+}
+
+/// A significance level strictly between 0 and 1.
+fn significance(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v < 1.0 => Ok(v),
+        _ => Err(format!("'{}' is not a significance level in (0, 1)", s.trim())),
+    }
 }
 
 fn parse_noise(name: &str) -> Result<NoiseModel, String> {
@@ -689,7 +705,11 @@ fn real_car_diagnosis(minutes: f64) -> Result<(f64, f64, Option<&'static str>), 
     let seconds: f64 = recs.iter().map(|r| r.time_s[r.len() - 1] - r.time_s[0]).sum();
     let t0 = Instant::now();
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
-    let cfg = DiagnoseConfig { fit: FitConfig { free: Vec::new(), ..FitConfig::default() }, given: Some(car.given()), ..DiagnoseConfig::default() };
+    let cfg = DiagnoseConfig {
+        fit: FitConfig { free: Vec::new(), ..FitConfig::default() },
+        given: Some(car.given()),
+        ..DiagnoseConfig::default()
+    };
     let d = diagnose::diagnose(&data, &sheet, &cfg, &mut |_| {}, &AtomicBool::new(false)).map_err(|e| e.to_string())?;
     Ok((seconds, t0.elapsed().as_secs_f64(), d.verdict))
 }

@@ -122,11 +122,12 @@ pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> 
 /// Correlation of the recorded torque with the start model's over the runs that have one (None
 /// when it cannot be formed). A raw channel in counts correlates just the same.
 fn torque_correlation(data: &FitData, start: &Params, dt: f64) -> Option<f64> {
+    let dt = integration_step(start, &[], dt.min(FIT_MAX_DT), data.max_speed_mps()).ok()?;
     let model = Model::new(&start.with(P::TorqueGainLog, 0.0)).ok()?.with_mode(SteeringMode::Compliant);
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
     for run in &data.runs {
         let Some(td) = &run.torque else { continue };
-        let sim = replay_with_step(&model, &run.input, dt.min(FIT_MAX_DT)).ok()?;
+        let sim = replay_with_step(&model, &run.input, dt).ok()?;
         let mx = td.iter().sum::<f64>() / td.len() as f64;
         let my = sim.torque.iter().sum::<f64>() / sim.torque.len() as f64;
         for (x, y) in td.iter().zip(&sim.torque) {
@@ -139,6 +140,9 @@ fn torque_correlation(data: &FitData, start: &Params, dt: f64) -> Option<f64> {
     r.is_finite().then_some(r)
 }
 
+/// A candidate the identifiability test left out, with the reason.
+type Unseen = (P, String);
+
 /// Step 4: `forced` and the identifiable subset of `optional` at the start, and the reason for
 /// each one left out.
 fn identifiable(
@@ -148,7 +152,7 @@ fn identifiable(
     optional: &[P],
     signals: Signals,
     cfg: &FitConfig,
-) -> Result<(Vec<P>, Vec<(P, String)>), FitError> {
+) -> Result<(Vec<P>, Vec<Unseen>), FitError> {
     if optional.is_empty() {
         return Ok((forced.to_vec(), Vec::new()));
     }

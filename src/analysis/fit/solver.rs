@@ -6,10 +6,10 @@ use nalgebra::{DMatrix, DVector};
 
 use super::covariance::{correlation_warnings, normal_equations, pseudo_inverse, residual_kappa};
 use super::problem::{cost, integration_step, rms_of, Problem, Scaled};
+use super::zero_points::commensurate_weight;
 use super::{
     linear_tyre_pacejka, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, FittedParam, Iteration, Observer, Rms, Signals,
 };
-use super::zero_points::commensurate_weight;
 use crate::model::{EffectDef, Params, SteeringMode, P};
 
 /// One bounded Levenberg-Marquardt run. Appends to `history` (continuing its numbering).

@@ -74,13 +74,16 @@ pub fn default_terms(data: &FitData, use_yaw_rate: bool) -> Vec<P> {
     t
 }
 
+/// One sensor's straight reading (deg or deg/s).
+type Reading = fn(&crate::analysis::events::SensorReadings) -> Option<f64>;
+
 /// Priors from the straights for the free zero points among `free` (the angle offset and the yaw-rate
 /// bias), pooled over the runs weighted by their straight samples. None for a term without
 /// `MIN_STRAIGHT_S` of straight driving.
 pub fn priors(data: &FitData, free: &[P]) -> Vec<Prior> {
     let deg = std::f64::consts::PI / 180.0;
     let mut out = Vec::new();
-    let terms: [(P, fn(&crate::analysis::events::SensorReadings) -> Option<f64>, f64); 2] =
+    let terms: [(P, Reading, f64); 2] =
         [(P::AngleOffset, |s| s.angle_deg, ANGLE_OFFSET_SD_RAD), (P::YawRateBias, |s| s.yaw_rate_dps, YAW_BIAS_SD_RADPS)];
     for (p, read, floor) in terms {
         if !free.contains(&p) {

@@ -127,18 +127,23 @@ fn verdict(ui: &mut egui::Ui, d: &Diagnosis) {
     );
     // What the base fit fitted and what it held, with the reasons (MODEL.md §11.9).
     let b = &d.baseline;
-    egui::CollapsingHeader::new(format!("Base fit: {} fitted, {} held", b.free.len(), b.held.len())).id_salt("diagnose_free_held").show(ui, |ui| {
-        for f in &b.free {
-            let ci = f.ci95.map_or("not determined".to_string(), |[lo, hi]| format!("[{lo:.4}, {hi:.4}]"));
-            ui.label(format!("fitted  {} = {:.5} {ci}", f.name, f.value));
-        }
-        for h in &b.held {
-            ui.label(RichText::new(format!("held  {} = {:.5}: {}", h.name, h.value, h.reason)).weak());
-        }
-        for q in &b.priors {
-            ui.label(RichText::new(format!("prior  {} = {:.5} +- {:.5} (its reading while driving straight)", q.name, q.mean, q.sd)).weak());
-        }
-    });
+    egui::CollapsingHeader::new(format!("Base fit: {} fitted, {} held", b.free.len(), b.held.len())).id_salt("diagnose_free_held").show(
+        ui,
+        |ui| {
+            for f in &b.free {
+                let ci = f.ci95.map_or("not determined".to_string(), |[lo, hi]| format!("[{lo:.4}, {hi:.4}]"));
+                ui.label(format!("fitted  {} = {:.5} {ci}", f.name, f.value));
+            }
+            for h in &b.held {
+                ui.label(RichText::new(format!("held  {} = {:.5}: {}", h.name, h.value, h.reason)).weak());
+            }
+            for q in &b.priors {
+                ui.label(
+                    RichText::new(format!("prior  {} = {:.5} +- {:.5} (its reading while driving straight)", q.name, q.mean, q.sd)).weak(),
+                );
+            }
+        },
+    );
 }
 
 /// Which run the residual and gap plots show.
