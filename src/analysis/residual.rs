@@ -204,7 +204,12 @@ pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualRe
             speed_kmh: run.speed_kmh(),
             t: run.input.t_recorded.clone(),
             lat_acc_g: run.lat_acc.iter().zip(&sim.lat_acc[k]).map(|(m, y)| (m - y) / G).collect(),
-            torque_nm: run.torque.as_ref().map(|td| td.iter().zip(&sim.torque[k]).map(|(m, y)| m - y).collect()),
+            // A torque in raw counts is no residual in Nm: it is left out, never shown as one.
+            torque_nm: run
+                .torque
+                .as_ref()
+                .filter(|_| run.torque_unit_known)
+                .map(|td| td.iter().zip(&sim.torque[k]).map(|(m, y)| m - y).collect()),
             phase: phases(&ay_f),
         });
     }
