@@ -1,6 +1,6 @@
 //! *Export → FMU…* in the window, headless (egui_kittest): the FMU written carries the window's
 //! current parameters. The model library is a stand-in given through `STEERTUNE_FMU_LIBRARY` (the
-//! archive does not look inside it; the real one is tested in `fmu/tests/`).
+//! exporter checks only its ELF header and exported name; the real one is tested in `fmu/tests/`).
 
 use std::io::Read;
 
@@ -14,7 +14,12 @@ use steertune::model::P;
 fn export_fmu_from_the_window_carries_the_current_parameters() {
     let dir = tempfile::tempdir().unwrap();
     let lib = dir.path().join("libsteertune_fmu.so");
-    std::fs::write(&lib, b"stand-in library").unwrap();
+    // The exporter checks an ELF shared-object header and the name fmi2Instantiate, nothing more.
+    let mut stand_in = b"\x7fELF\x02\x01\x01".to_vec();
+    stand_in.resize(16, 0);
+    stand_in.extend_from_slice(&3u16.to_le_bytes()); // e_type ET_DYN
+    stand_in.extend_from_slice(b"\0fmi2Instantiate\0stand-in library");
+    std::fs::write(&lib, &stand_in).unwrap();
     std::env::set_var("STEERTUNE_FMU_LIBRARY", &lib);
     let mut h = harness(App::new(AppConfig::headless(None)));
     settle(&mut h);
@@ -45,5 +50,5 @@ fn export_fmu_from_the_window_carries_the_current_parameters() {
     assert_eq!(params[P::AssistGain], 12.5);
     let mut so = Vec::new();
     z.by_name("binaries/linux64/steertune_from_window.so").unwrap().read_to_end(&mut so).unwrap();
-    assert_eq!(so, b"stand-in library");
+    assert_eq!(so, stand_in, "the library is packed as it is");
 }
