@@ -48,6 +48,10 @@ use crate::sim::replay::central_difference;
 use crate::stats::f_survival;
 pub use screen::{screen, Score, Screening};
 
+/// A candidate is refitted only when its screening gain is at least this share of the smallest
+/// explained fraction a finding needs (`DiagnoseConfig::min_explained`).
+pub const REFIT_MIN_SHARE: f64 = 0.2;
+
 /// Convergence tolerance of the candidate refits on the weighted cost (units of noise variance).
 pub const CANDIDATE_ABS_TOLERANCE: f64 = 1.0;
 
@@ -269,7 +273,9 @@ pub fn diagnose(
             let rank = order.iter().position(|&j| j == i).unwrap_or(usize::MAX);
             let ds = scr.scores[i].delta_cost;
             let (_, p_lin) = test(ds, s0 - ds, candidates[i].params.len(), scr.kappa);
-            ds > 0.0 && (rank < cfg.refit_top || p_lin < cfg.alpha)
+            // Neither the secant nor the probe sees a fifth of what a finding must explain: a
+            // refit would not change the ranking (on a drive at constant speed, load transfer).
+            ds > REFIT_MIN_SHARE * cfg.min_explained * s0 && (rank < cfg.refit_top || p_lin < cfg.alpha)
         })
         .collect();
     progress(Progress::Screened { candidates: candidates.len(), refits: refit.iter().filter(|&&r| r).count() });

@@ -687,22 +687,28 @@ fn real_car_diagnosis(minutes: f64) -> Result<(f64, f64, Option<&'static str>), 
     truth[P::Saturation] = 0.7;
     truth[P::AngleOffset] = 0.3f64.to_radians();
     truth[P::YawRateBias] = (-0.4f64).to_radians();
-    let mut recs = Vec::new();
+    let mut recs: Vec<crate::data::Recording> = Vec::new();
+    let mut seconds = 0.0;
     let mut seed = 1;
-    while recs.iter().map(|r: &crate::data::Recording| r.time_s[r.len() - 1] - r.time_s[0]).sum::<f64>() < 60.0 * minutes {
+    'fill: loop {
         let mut cfg = SynthConfig::new(truth, "bench-limit");
         cfg.speeds_kmh = vec![60.0, 65.0, 70.0, 75.0, 80.0];
         cfg.cone_distances_m = vec![25.0, 30.0, 35.0];
         cfg.cone_offset_m = 6.0;
         cfg.seed = seed;
         seed += 1;
-        recs.extend(synth::generate(&cfg)?);
+        for r in synth::generate(&cfg)? {
+            if seconds >= 60.0 * minutes {
+                break 'fill;
+            }
+            seconds += r.time_s[r.len() - 1] - r.time_s[0];
+            recs.push(r);
+        }
     }
     for r in &mut recs {
         r.steer_torque_nm = None;
         r.metadata.retain(|(k, _)| k != crate::data::schema::META_SYNTHETIC);
     }
-    let seconds: f64 = recs.iter().map(|r| r.time_s[r.len() - 1] - r.time_s[0]).sum();
     let t0 = Instant::now();
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
     let cfg = DiagnoseConfig {
