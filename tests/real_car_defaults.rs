@@ -127,10 +127,9 @@ fn the_default_diagnosis_names_tyre_saturation_at_the_limit_without_a_torque_cha
 }
 
 #[test]
-fn a_yaw_rate_only_recording_is_fitted_by_default_with_the_ratio_kept() {
-    // The same car on a logger with a gyro and no accelerometer in the cost would need item 4;
-    // here: the default fit with the yaw rate and ay but no torque keeps the data sheet and
-    // finds the zero points on a car without saturation (the default must not invent one).
+fn below_the_limit_without_torque_the_default_fit_keeps_the_data_sheet_and_recovers_the_tyre_and_zero_points() {
+    // The same car with linear tyres, lateral acceleration and yaw rate but no torque: the
+    // default fit keeps the data sheet, recovers the tyre and finds the gyro's zero point.
     let car = race_car();
     let sheet = car.preset.params;
     let t = truth(&sheet, 0.0);
