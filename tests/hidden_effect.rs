@@ -402,7 +402,7 @@ fn two_hidden_effects_are_found_one_after_the_other() {
 
 #[test]
 fn saturation_and_load_transfer_are_found_one_after_the_other() {
-    // What a car at the limit leaves (issue 20 item 6): saturating tyres, and braking into the
+    // What a car at the limit leaves: saturating tyres, and braking into the
     // corners moving load between the axles. The first pass names one, the second (with it in the
     // model) the other, and the lateral-acceleration error falls after each.
     let values = [(P::Saturation, 0.95), (P::CgHeight, 0.55)];

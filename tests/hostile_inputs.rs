@@ -1,4 +1,4 @@
-//! Hostile inputs (issue 21): each case that once crashed, hung, exhausted memory, touched what it
+//! Hostile inputs: each case that once crashed, hung, exhausted memory, touched what it
 //! should not or was accepted silently, rebuilt by a small generator. Every command ends with exit
 //! 0 or a one-sentence error, within 20 s, under a 1 GB address-space limit, with no panic; device
 //! nodes and symlink targets stay intact.
