@@ -171,11 +171,12 @@ fn identifiable(
     let s2 = residual_kappa(&pb, &r).max(1.0);
     let norms: Vec<f64> = cols.iter().map(|c| c.iter().map(|v| v * v).sum::<f64>().sqrt()).collect();
     let mut chosen: Vec<usize> = Vec::new();
+    // The chosen columns projected out of the rest (the zero points with priors are not).
+    let mut projected: Vec<usize> = Vec::new();
     let mut left: Vec<usize> = (0..cands.len()).collect();
     let mut out = Vec::new();
     let mut resid: Vec<Vec<f64>> = cols.clone();
     while !left.is_empty() {
-        // The column with the most information left.
         // The forced ones first, then the column with the most information left.
         let k = if left[0] < forced.len() {
             0
@@ -194,6 +195,7 @@ fn identifiable(
         let is_forced = j < forced.len();
         if is_forced && rest > 0.0 && rest.is_finite() {
             project_out(&mut resid, &left, j, rest);
+            projected.push(j);
             chosen.push(j);
             continue;
         }
@@ -202,7 +204,7 @@ fn identifiable(
             continue;
         }
         if rest < MIN_INDEPENDENCE * norms[j] {
-            let like = chosen
+            let like = projected
                 .iter()
                 .copied()
                 .max_by(|&a, &b| cosine(&cols[a], &cols[j]).abs().total_cmp(&cosine(&cols[b], &cols[j]).abs()))
@@ -224,6 +226,7 @@ fn identifiable(
             continue;
         }
         project_out(&mut resid, &left, j, rest);
+        projected.push(j);
         chosen.push(j);
     }
     chosen.sort_unstable();
