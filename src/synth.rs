@@ -33,6 +33,7 @@ use crate::sim::{simulate_course_with_remnant, Course, SimConfig};
 use crate::stats::Rng;
 
 pub mod drive;
+pub mod limit;
 
 /// Sample period of the closed-loop runs and of the synthetic logger, s (MODEL.md §7: 10 ms decisions).
 const LOGGER_DT: f64 = 0.01;

@@ -11,54 +11,20 @@ use std::time::Instant;
 
 use steertune::analysis::diagnose::{diagnose, DiagnoseConfig};
 use steertune::analysis::fit::{self, validate, FitConfig, FitData, FIT_MAX_DT};
-use steertune::car::{CarSpec, CgSpec, TyreClass, TyreSpec};
 use steertune::data::Recording;
 use steertune::model::{Params, G, P};
-use steertune::synth::{self, SynthConfig};
+use steertune::synth::limit;
 
 fn race_car() -> steertune::car::Car {
-    CarSpec {
-        name: "race-car".into(),
-        mass_kg: 1250.0,
-        wheelbase_m: 2.6,
-        cg: CgSpec::ToFront(1.17),
-        steering_ratio: 16.0,
-        yaw_inertia: None,
-        tyre: Some(TyreSpec::Class(TyreClass::Performance)),
-        eps: None,
-    }
-    .build()
-    .expect("data sheet")
+    limit::data_sheet()
 }
 
-/// The true car: the data sheet's figures, a grippier tyre than the class default (slicks), a
-/// lighter yaw inertia, saturating tyres, and the zero points of a real logger.
 fn truth(sheet: &Params, saturation: f64) -> Params {
-    let mut t = *sheet;
-    t[P::PacejkaD] *= 1.35;
-    t[P::YawInertia] *= 0.88;
-    t[P::RearStiffnessRatio] = sheet[P::RearStiffnessRatio] * 1.1;
-    t[P::Saturation] = saturation;
-    t[P::AngleOffset] = 0.3f64.to_radians();
-    t[P::YawRateBias] = (-0.4f64).to_radians();
-    t
+    limit::truth(sheet, saturation)
 }
 
-/// Recordings as a logger without a torque sensor writes them: not marked synthetic (a real car's
-/// zero points are unknown), no torque channel.
 fn logged(params: &Params, cone_distances: &[f64], seed: u64) -> Vec<Recording> {
-    let mut cfg = SynthConfig::new(*params, "race-car");
-    cfg.speeds_kmh = vec![60.0, 65.0, 70.0, 75.0, 80.0];
-    cfg.cone_distances_m = cone_distances.to_vec();
-    // A wide lane change (6 m) at the limit, as a circuit's chicane asks.
-    cfg.cone_offset_m = 6.0;
-    cfg.seed = seed;
-    let mut recs = synth::generate(&cfg).expect("synthetic runs");
-    for r in &mut recs {
-        r.steer_torque_nm = None;
-        r.metadata.retain(|(k, _)| k != "synthetic");
-    }
-    recs
+    limit::logged(params, cone_distances, seed).expect("synthetic runs")
 }
 
 fn peak_g(recs: &[Recording]) -> f64 {
@@ -105,8 +71,8 @@ fn the_default_diagnosis_names_tyre_saturation_at_the_limit_without_a_torque_cha
     }
     // The zero points found.
     let deg = |p: P| d.baseline.params[p].to_degrees();
-    assert!((deg(P::YawRateBias) + 0.4).abs() < 0.1, "yaw-rate bias {} deg/s", deg(P::YawRateBias));
-    assert!((deg(P::AngleOffset) - 0.3).abs() < 0.25, "angle offset {} deg", deg(P::AngleOffset));
+    assert!((deg(P::YawRateBias) - limit::YAW_RATE_BIAS_DPS).abs() < 0.1, "yaw-rate bias {} deg/s", deg(P::YawRateBias));
+    assert!((deg(P::AngleOffset) - limit::ANGLE_OFFSET_DEG).abs() < 0.25, "angle offset {} deg", deg(P::AngleOffset));
     // No torque effect is a candidate.
     assert!(d.candidates.iter().all(|c| !["column_friction", "speed_assist", "wheel_inertia"].contains(&c.effect)));
     assert_eq!(d.verdict, Some("tyre_saturation"), "{}", d.summary);
@@ -150,5 +116,5 @@ fn below_the_limit_without_torque_the_default_fit_keeps_the_data_sheet_and_recov
     let rel = |p: P| res.params[p] / t[p] - 1.0;
     eprintln!("pacejka_d {:+.3}, yaw_inertia {:+.3}", rel(P::PacejkaD), rel(P::YawInertia));
     assert!(rel(P::PacejkaD).abs() < 0.05, "pacejka_d off by {:.3}", rel(P::PacejkaD));
-    assert!((res.params[P::YawRateBias].to_degrees() + 0.4).abs() < 0.05);
+    assert!((res.params[P::YawRateBias].to_degrees() - limit::YAW_RATE_BIAS_DPS).abs() < 0.05);
 }

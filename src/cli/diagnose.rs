@@ -661,53 +661,26 @@ pub fn bench_figures() -> Result<Map<String, Value>, String> {
 }
 
 /// The default diagnosis of a car at the limit without a torque channel, as a new user runs it
-/// (`tests/real_car_defaults.rs` builds the same kind of data): a data-sheet performance car with
-/// saturating tyres and a real logger's zero points, tight lane changes at 60-80 km/h (b = 25-35 m, a = 6 m, above 1 g),
-/// about `minutes` of 100 Hz data, not marked synthetic, no torque. Returns the seconds of data,
-/// the diagnosis's wall time and its verdict.
+/// (`synth::limit`: saturation 0.7, b = 25-35 m), on about `minutes` of 100 Hz data. Returns the
+/// seconds of data, the diagnosis's wall time and its verdict.
 fn real_car_diagnosis(minutes: f64) -> Result<(f64, f64, Option<&'static str>), String> {
-    use crate::car::{CarSpec, CgSpec, TyreClass, TyreSpec};
+    use crate::synth::limit;
     use std::time::Instant;
-    let car = CarSpec {
-        name: "bench-limit".into(),
-        mass_kg: 1250.0,
-        wheelbase_m: 2.6,
-        cg: CgSpec::ToFront(1.17),
-        steering_ratio: 16.0,
-        yaw_inertia: None,
-        tyre: Some(TyreSpec::Class(TyreClass::Performance)),
-        eps: None,
-    }
-    .build()
-    .map_err(|e| e.0)?;
+    let car = limit::data_sheet();
     let sheet = car.preset.params;
-    let mut truth = sheet;
-    truth[P::PacejkaD] *= 1.35;
-    truth[P::YawInertia] *= 0.88;
-    truth[P::Saturation] = 0.7;
-    truth[P::AngleOffset] = 0.3f64.to_radians();
-    truth[P::YawRateBias] = (-0.4f64).to_radians();
+    let truth = limit::truth(&sheet, 0.7);
     let mut recs: Vec<crate::data::Recording> = Vec::new();
     let mut seconds = 0.0;
     let mut seed = 1;
     'fill: loop {
-        let mut cfg = SynthConfig::new(truth, "bench-limit");
-        cfg.speeds_kmh = vec![60.0, 65.0, 70.0, 75.0, 80.0];
-        cfg.cone_distances_m = vec![25.0, 30.0, 35.0];
-        cfg.cone_offset_m = 6.0;
-        cfg.seed = seed;
-        seed += 1;
-        for r in synth::generate(&cfg)? {
+        for r in limit::logged(&truth, &[25.0, 30.0, 35.0], seed)? {
             if seconds >= 60.0 * minutes {
                 break 'fill;
             }
             seconds += r.time_s[r.len() - 1] - r.time_s[0];
             recs.push(r);
         }
-    }
-    for r in &mut recs {
-        r.steer_torque_nm = None;
-        r.metadata.retain(|(k, _)| k != crate::data::schema::META_SYNTHETIC);
+        seed += 1;
     }
     let t0 = Instant::now();
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
