@@ -179,16 +179,19 @@ fn on_uniform_grid<R>(rec: &Recording, f: impl FnOnce(&MetricInput) -> Result<R,
     if rec.len() < 8 {
         return Err(err(format!("{} samples; the metrics need at least 8", rec.len())));
     }
+    let ay_rec = rec.lat_acc_mps2.as_deref().ok_or_else(|| {
+        err("unavailable: no lateral acceleration channel, and the steering sensitivity and torque gradient are slopes on a measured one".into())
+    })?;
     let uniform = resample::is_uniform(&rec.time_s, 1e-3);
     let owned;
     let (t, theta, ay, td, v): Channels = if uniform {
-        (&rec.time_s, &rec.steer_angle_rad, &rec.lat_acc_mps2, rec.steer_torque_nm.as_deref(), &rec.speed_mps)
+        (&rec.time_s, &rec.steer_angle_rad, ay_rec, rec.steer_torque_nm.as_deref(), &rec.speed_mps)
     } else {
         let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
         let t = resample::uniform_grid_checked(rec.time_s[0], rec.time_s[rec.len() - 1], dt)
             .map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?;
         let f = |x: &[f64]| resample::interp_linear_many(&rec.time_s, x, &t);
-        owned = (f(&rec.steer_angle_rad), f(&rec.lat_acc_mps2), rec.steer_torque_nm.as_deref().map(f), f(&rec.speed_mps), t);
+        owned = (f(&rec.steer_angle_rad), f(ay_rec), rec.steer_torque_nm.as_deref().map(f), f(&rec.speed_mps), t);
         (&owned.4, &owned.0, &owned.1, owned.2.as_deref(), &owned.3)
     };
     let window = match rec.metric_window() {
@@ -214,7 +217,7 @@ fn with_replay_signals(rec: &Recording, run: &ReplayRun) -> Result<Recording, Me
         });
     }
     let mut sim = rec.clone();
-    sim.lat_acc_mps2.clone_from(&run.lat_acc);
+    sim.lat_acc_mps2 = Some(run.lat_acc.clone());
     sim.steer_torque_nm = Some(run.torque.clone());
     Ok(sim)
 }

@@ -333,7 +333,7 @@ pub(crate) fn measure(rec: &mut Recording, nz: &NoiseModel, rng: &mut Rng, true_
         td.iter_mut().for_each(|v| *v += nz.torque_std_nm * rng.normal());
     }
     let ay_std = nz.lat_acc_std_g * crate::model::G;
-    rec.lat_acc_mps2.iter_mut().for_each(|v| *v += ay_std * rng.normal());
+    rec.lat_acc_mps2.iter_mut().flatten().for_each(|v| *v += ay_std * rng.normal());
     if let Some(r) = rec.yaw_rate_radps.as_mut() {
         let s = nz.yaw_rate_std_dps.to_radians();
         r.iter_mut().for_each(|v| *v += s * rng.normal());
@@ -369,7 +369,9 @@ fn crop_front(rec: &mut Recording, first: usize) {
     cut(&mut rec.time_s);
     cut(&mut rec.speed_mps);
     cut(&mut rec.steer_angle_rad);
-    cut(&mut rec.lat_acc_mps2);
+    if let Some(v) = rec.lat_acc_mps2.as_mut() {
+        cut(v);
+    }
     if let Some(v) = rec.steer_torque_nm.as_mut() {
         cut(v);
     }

@@ -56,7 +56,7 @@ fn band_limited_noise_is_called_noise_with_a_floor_at_the_true_model_s_error() {
         let fs = 1.0 / steertune::signal::median_step(&r.time_s).unwrap();
         let ay = band_limited(n, fs, 10.0, 0.01 * G, &mut rng);
         let td = band_limited(n, fs, 10.0, 0.05, &mut rng);
-        r.lat_acc_mps2.iter_mut().zip(&ay).for_each(|(v, e)| *v += e);
+        r.lat_acc_mps2.iter_mut().flatten().zip(&ay).for_each(|(v, e)| *v += e);
         if let Some(t) = r.steer_torque_nm.as_mut() {
             t.iter_mut().zip(&td).for_each(|(v, e)| *v += e);
         }
@@ -64,8 +64,8 @@ fn band_limited_noise_is_called_noise_with_a_floor_at_the_true_model_s_error() {
     let data = FitData::new(&recs).expect("prepared");
     let d = diagnose(&data, &Params::nominal(), &DiagnoseConfig::default(), &mut |_| {}, &AtomicBool::new(false)).expect("diagnosis");
     let at_truth = fit::rms(&data, &truth, 1e-3).expect("replay of the truth");
-    let (fa, ft) = (d.floor.lat_acc_g, d.floor.torque_nm.unwrap());
-    let (ta, tt) = (at_truth.lat_acc_g, at_truth.torque_nm.unwrap());
+    let (fa, ft) = (d.floor.lat_acc_g.unwrap(), d.floor.torque_nm.unwrap());
+    let (ta, tt) = (at_truth.lat_acc_g.unwrap(), at_truth.torque_nm.unwrap());
     eprintln!("floor {fa:.5} g {ft:.4} Nm; true model leaves {ta:.5} g {tt:.4} Nm; {}", d.summary);
     assert!(d.candidates.iter().all(|c| !c.significant), "{}", d.summary);
     assert_eq!(d.verdict, None, "{}", d.summary);

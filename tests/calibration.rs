@@ -47,7 +47,7 @@ fn a_torque_channel_in_raw_counts_gets_its_scale() {
 fn an_accelerometer_gain_and_a_gyro_bias_are_found_when_asked() {
     let mut rs = recs(&Params::nominal());
     for r in &mut rs {
-        r.lat_acc_mps2.iter_mut().for_each(|v| *v *= 1.04);
+        r.lat_acc_mps2.iter_mut().flatten().for_each(|v| *v *= 1.04);
         r.yaw_rate_radps.as_mut().unwrap().iter_mut().for_each(|v| *v += 0.01);
     }
     let res = run(&rs, vec![P::LatAccGainLog, P::YawRateBias]);

@@ -88,10 +88,10 @@ fn speed_changes_gaps_and_small_steering_make_an_event_invalid_with_the_reason()
     // A logger drop-out of 0.5 s in the middle.
     let mut rec = d.recording.clone();
     let mid = (a + b) / 2;
-    for v in [&mut rec.time_s, &mut rec.speed_mps, &mut rec.steer_angle_rad, &mut rec.lat_acc_mps2] {
+    for v in [&mut rec.time_s, &mut rec.speed_mps, &mut rec.steer_angle_rad] {
         v.drain(mid..mid + 50);
     }
-    for v in [rec.steer_torque_nm.as_mut().unwrap(), rec.yaw_rate_radps.as_mut().unwrap()] {
+    for v in [rec.lat_acc_mps2.as_mut().unwrap(), rec.steer_torque_nm.as_mut().unwrap(), rec.yaw_rate_radps.as_mut().unwrap()] {
         v.drain(mid..mid + 50);
     }
     let got = find_events(&rec, &th).unwrap();
@@ -147,4 +147,49 @@ fn fits_get_moving_stretches_valid_events_or_a_time_range() {
     assert!(range.recordings[0].time_s[0] >= 100.0 && range.recordings[1].time_s.last().unwrap() <= &160.0);
     let err = select(&recs, Selection::TimeRange(500.0, 600.0), &th).unwrap_err();
     assert!(err.contains("holds no samples"), "{err}");
+}
+
+/// Every start and end within 1.5 s of the generator's truth, whatever the car: the standard drive
+/// driven by the paper's nominal car, by cars 3-12 % off it with a hidden effect (the drives the
+/// diagnosis tests use), with saturating tyres, and by the paper's Sim B.
+#[test]
+fn event_boundaries_hold_for_other_cars_and_hidden_effects() {
+    let shifted = |effects: &[(P, f64)]| {
+        let mut t = Params::nominal();
+        for (p, f) in [(P::PinionRadius, 1.08), (P::YawInertia, 0.90), (P::AssistTMin, 1.12), (P::AssistGain, 0.92), (P::SteerTrail, 1.10)]
+        {
+            t[p] *= f;
+        }
+        for &(p, v) in effects {
+            t[p] = v;
+        }
+        t
+    };
+    let sim_b = steertune::preset::Preset::parse(include_str!("../presets/paper-sim-b.json"), "paper-sim-b").unwrap().0.params;
+    let cars = [
+        ("speed-assist car", shifted(&[(P::AssistSpeedFactor, 0.045)])),
+        ("plain car", shifted(&[])),
+        ("saturating car", shifted(&[(P::Saturation, 0.7)])),
+        ("Sim B", sim_b),
+    ];
+    for (name, params) in cars {
+        let d = generate_drive(&DriveConfig::standard(params, name)).unwrap();
+        let found = find_events(&d.recording, &Thresholds::default()).unwrap();
+        let overlaps =
+            |e: &steertune::analysis::events::Event, t: &steertune::synth::drive::TruthEvent| e.start_s < t.end_s && t.start_s < e.end_s;
+        for truth in &d.truth {
+            let hits: Vec<_> = found.events.iter().filter(|e| overlaps(e, truth)).collect();
+            assert_eq!(hits.len(), 1, "{name}: {truth:?} is found once: {hits:#?}");
+            let ev = hits[0];
+            assert_eq!(ev.kind.name(), truth.kind, "{name}");
+            let (ds, de) = (ev.start_s - truth.start_s, ev.end_s - truth.end_s);
+            eprintln!("{name}: {} at {:.0} km/h: start {ds:+.2} s, end {de:+.2} s", truth.kind, truth.speed_kmh);
+            assert!(ds.abs() <= 1.5 && de.abs() <= 1.5, "{name}: {ev:?} against {truth:?}");
+        }
+        // Anything else is a driver's small correction on a straight, never a valid run.
+        for e in found.events.iter().filter(|e| !d.truth.iter().any(|t| overlaps(e, t))) {
+            eprintln!("{name}: also {:?} at {:.2}-{:.2} s", e.kind, e.start_s, e.end_s);
+            assert!(e.kind == EventKind::Correction && !e.valid, "{name}: {e:?}");
+        }
+    }
 }

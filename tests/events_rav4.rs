@@ -70,7 +70,7 @@ fn the_rav4_straights_give_the_sensor_offsets() {
     let s = o.driving_straight;
     assert!(s.samples > rec.len() / 2, "{s:?}");
     assert!((s.angle_deg.unwrap() - outside(&rec.steer_angle_rad).to_degrees()).abs() < 0.11, "{s:?}");
-    assert!((s.lat_acc_g.unwrap() - outside(&rec.lat_acc_mps2) / 9.81).abs() < 0.004, "{s:?}");
+    assert!((s.lat_acc_g.unwrap() - outside(rec.lat_acc_mps2.as_ref().unwrap()) / 9.81).abs() < 0.004, "{s:?}");
     // The torque sensor has no scale: its straight-ahead reading is given in counts.
     assert!(s.torque_nm.is_none());
     let raw = &rec.extra.iter().find(|(k, _)| k == "steer_torque_raw").unwrap().1;

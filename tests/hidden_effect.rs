@@ -130,7 +130,7 @@ fn ranking(d: &Diagnosis) -> String {
 
 fn signal_rms(r: &Rms, s: Signal) -> f64 {
     match s {
-        Signal::LatAcc => r.lat_acc_g,
+        Signal::LatAcc => r.lat_acc_g.unwrap(),
         Signal::Torque => r.torque_nm.expect("torque channel"),
         Signal::Angle => unreachable!("an angle effect is judged on the signals it moves"),
     }
@@ -238,7 +238,7 @@ fn residual_report_tells_structure_from_noise() {
     let peak_rate = td(&without).vs_rate.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(peak_rate > 0.3, "cross-correlation with the steering rate {peak_rate}");
     // The true model leaves noise.
-    assert!(!with.structured, "kappa {} / {}", with.lat_acc.kappa, td(&with).kappa);
+    assert!(!with.structured, "kappa {} / {}", with.lat_acc.as_ref().unwrap().kappa, td(&with).kappa);
     assert!(td(&with).vs_rate.values.iter().all(|v| v.abs() < 0.1));
     // Summaries by phase (all four occur in a double lane change) and by speed (three speeds).
     let phases: Vec<&str> = without.by_phase.iter().map(|g| g.group.as_str()).collect();
@@ -418,7 +418,11 @@ fn saturation_and_load_transfer_are_found_one_after_the_other() {
     assert!(names.contains(&b) && b != a, "second verdict {b} after {a}: {}", ranking(&second));
     let with_both = second.candidate(b).expect("candidate").params;
     let third = run_diagnose(&data, &with_both);
-    let e = [first.baseline.rms_after.lat_acc_g, second.baseline.rms_after.lat_acc_g, third.baseline.rms_after.lat_acc_g];
+    let e = [
+        first.baseline.rms_after.lat_acc_g.unwrap(),
+        second.baseline.rms_after.lat_acc_g.unwrap(),
+        third.baseline.rms_after.lat_acc_g.unwrap(),
+    ];
     println!(
         "saturation + load transfer: {a} then {b}; ay RMS {:.5} -> {:.5} -> {:.5} g; third pass: {}",
         e[0],
@@ -447,16 +451,17 @@ fn braked_corners_are_the_truth_s_replay() {
     let data = FitData::new(std::slice::from_ref(&rec)).expect("prepared");
     let same = fit::rms(&data, &truth, 1e-3).expect("replay");
     let without = fit::rms(&data, &truth.with(P::CgHeight, 0.0), 1e-3).expect("replay");
-    let peak_ay = rec.lat_acc_mps2.iter().fold(0.0f64, |m, v| m.max(v.abs())) / 9.81;
+    let peak_ay = rec.lat_acc_mps2.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs())) / 9.81;
     let dv: Vec<f64> = rec.speed_mps.windows(2).map(|w| (w[1] - w[0]) / 0.01).collect();
     let peak_brake = -dv.iter().copied().fold(0.0f64, f64::min) / 9.81;
     println!(
         "corners: peak ay {peak_ay:.2} g, braking up to {peak_brake:.2} g; ay RMS truth {:.5} g, without the transfer {:.5} g",
-        same.raw_lat_acc_g, without.raw_lat_acc_g
+        same.raw_lat_acc_g.unwrap(),
+        without.raw_lat_acc_g.unwrap()
     );
     assert!((0.4..0.7).contains(&peak_ay) && (0.5..0.65).contains(&peak_brake), "{peak_ay} g, {peak_brake} g");
-    assert!(same.raw_lat_acc_g < 5e-4, "{same:?}");
-    assert!(without.raw_lat_acc_g > 10.0 * same.raw_lat_acc_g, "{without:?} against {same:?}");
+    assert!(same.raw_lat_acc_g.unwrap() < 5e-4, "{same:?}");
+    assert!(without.raw_lat_acc_g.unwrap() > 10.0 * same.raw_lat_acc_g.unwrap(), "{without:?} against {same:?}");
 }
 
 #[test]
@@ -472,17 +477,17 @@ fn noise_none_is_the_model_and_realistic_noise_has_the_advertised_size() {
     assert!(exact.iter().all(|r| r.speed_mps.iter().all(|&v| (v - r.speed_mps[0]).abs() < 1e-12)));
     let data = FitData::new(&exact).expect("prepared");
     let rms = fit::rms(&data, &truth, 1e-3).expect("replay");
-    assert!(rms.raw_lat_acc_g < 5e-4 && rms.raw_torque_nm.expect("torque") < 0.01, "{rms:?}");
+    assert!(rms.raw_lat_acc_g.unwrap() < 5e-4 && rms.raw_torque_nm.expect("torque") < 0.01, "{rms:?}");
     cfg.noise = NoiseModel::realistic();
     let noisy = generate(&cfg).expect("noisy recordings");
     let data = FitData::new(&noisy).expect("prepared");
     let rms = fit::rms(&data, &truth, 1e-3).expect("replay");
-    assert!((rms.raw_lat_acc_g / 0.01 - 1.0).abs() < 0.1, "{rms:?}");
+    assert!((rms.raw_lat_acc_g.unwrap() / 0.01 - 1.0).abs() < 0.1, "{rms:?}");
     assert!((rms.raw_torque_nm.expect("torque") / 0.05 - 1.0).abs() < 0.1, "{rms:?}");
     // The fit's coarser replay step (the rack mode's bound, not 1 ms) changes nothing visible.
     let coarse = fit::rms(&data, &truth, fit::FIT_MAX_DT).expect("replay");
     assert!((coarse.torque_nm.expect("torque") / rms.torque_nm.expect("torque") - 1.0).abs() < 0.01, "{coarse:?} against {rms:?}");
-    assert!((coarse.lat_acc_g / rms.lat_acc_g - 1.0).abs() < 0.01);
+    assert!((coarse.lat_acc_g.unwrap() / rms.lat_acc_g.unwrap() - 1.0).abs() < 0.01);
     // The noise estimate of the fit finds the same levels.
     assert!((data.noise.lat_acc_mps2 / (0.01 * 9.81) - 1.0).abs() < 0.1, "{:?}", data.noise);
     assert!((data.noise.torque_nm / 0.05 - 1.0).abs() < 0.1, "{:?}", data.noise);
@@ -560,7 +565,7 @@ fn the_measurement_floor_is_the_error_the_true_model_leaves() {
         let actual = residual::analyse(&data, &truth).unwrap().rms;
         let ratio = |f: f64, a: f64| f / a;
         for (name, f, a) in [
-            ("ay", floor.lat_acc_g, actual.lat_acc_g),
+            ("ay", floor.lat_acc_g.unwrap(), actual.lat_acc_g.unwrap()),
             ("Td", floor.torque_nm.unwrap(), actual.torque_nm.unwrap()),
             ("yaw rate", floor.yaw_rate_dps.unwrap(), actual.yaw_rate_dps.unwrap()),
         ] {
@@ -596,8 +601,8 @@ fn cg_height_comes_from_the_speed_and_a_held_gps_speed_reads_as_less_transfer() 
         println!(
             "{label}: cg_height {:.4} m; ay RMS {:.5} g, the truth's {:.5} g",
             res.value(P::CgHeight),
-            res.rms_after.lat_acc_g,
-            floor.lat_acc_g
+            res.rms_after.lat_acc_g.unwrap(),
+            floor.lat_acc_g.unwrap()
         );
         got.push(res.value(P::CgHeight));
     }

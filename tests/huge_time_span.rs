@@ -18,7 +18,7 @@ fn stray_stamp() -> Recording {
     r.time_s = (0..n).map(|i| if i + 1 < n { 0.01 * i as f64 } else { 3.0e7 }).collect();
     r.speed_mps = vec![10.0; n];
     r.steer_angle_rad = (0..n).map(|i| 0.01 * i as f64).collect();
-    r.lat_acc_mps2 = (0..n).map(|i| 0.1 * i as f64).collect();
+    r.lat_acc_mps2 = Some((0..n).map(|i| 0.1 * i as f64).collect());
     r.steer_torque_nm = Some(vec![1.0; n]);
     r
 }

@@ -59,7 +59,7 @@ fn export(rec: &Recording, sep: char, ay_sign: f64, header: &[&str]) -> String {
             v_kph * 1.001,
             v_kph * 0.999,
             rate,
-            ay_sign * rec.lat_acc_mps2[i],
+            ay_sign * rec.lat_acc_mps2.as_ref().unwrap()[i],
             0.01,
             rec.steer_angle_rad[i].to_degrees(),
             yaw[i].to_degrees(),
@@ -102,7 +102,7 @@ fn names_with_units_and_sign_hints_map_themselves() {
     }
     let r = &imp.recording;
     assert!(close(&r.steer_angle_rad, &rec.steer_angle_rad, 1e-12));
-    assert!(close(&r.lat_acc_mps2, &rec.lat_acc_mps2, 1e-12));
+    assert!(close(r.lat_acc_mps2.as_ref().unwrap(), rec.lat_acc_mps2.as_ref().unwrap(), 1e-12));
     assert!(close(&r.speed_mps, &rec.speed_mps, 1e-12));
     assert!(imp.warnings.iter().all(|w| w.kind != Kind::Sign && w.kind != Kind::Unit), "{:?}", imp.warnings);
 }
@@ -114,7 +114,7 @@ fn a_right_positive_hint_inverts_and_an_unhinted_inverted_column_gets_the_sign_w
     header[8] = "lat_accel_mps2_right_pos";
     let imp = import_bytes(export(&rec, ',', -1.0, &header).as_bytes(), "right.csv", &ImportOptions::default()).unwrap();
     assert!(imp.mapping.channels["lat_acc_g"].inverted);
-    assert!(close(&imp.recording.lat_acc_mps2, &rec.lat_acc_mps2, 1e-12));
+    assert!(close(imp.recording.lat_acc_mps2.as_ref().unwrap(), rec.lat_acc_mps2.as_ref().unwrap(), 1e-12));
     assert!(imp.warnings.iter().all(|w| w.kind != Kind::Sign), "{:?}", imp.warnings);
 
     header[8] = "lat_accel_mps2";
@@ -137,7 +137,7 @@ fn semicolons_decimal_commas_and_a_units_row() {
             rec.time_s[i],
             rec.speed_mps[i] * 3.6,
             rec.steer_angle_rad[i],
-            rec.lat_acc_mps2[i] / 9.81,
+            rec.lat_acc_mps2.as_ref().unwrap()[i] / 9.81,
             yaw[i].to_degrees(),
             0.0,
             rec.speed_mps[i] * 3.6,
@@ -150,7 +150,7 @@ fn semicolons_decimal_commas_and_a_units_row() {
     assert_eq!(m["steer_angle_deg"].unit, "rad");
     assert_eq!(m["speed_kmh"].source, "\"Vehicle Speed\"");
     assert_eq!(m["lat_acc_g"].unit, "g");
-    assert!(close(&imp.recording.lat_acc_mps2, &rec.lat_acc_mps2, 1e-9));
+    assert!(close(imp.recording.lat_acc_mps2.as_ref().unwrap(), rec.lat_acc_mps2.as_ref().unwrap(), 1e-9));
     assert!(close(&imp.recording.steer_angle_rad, &rec.steer_angle_rad, 1e-12));
 }
 

@@ -62,10 +62,10 @@ fn a_data_sheet_rav4_fitted_on_the_first_half_predicts_the_second_better_than_op
     for c in &res.calibration {
         eprintln!("calibration: {c}");
     }
-    let (ay, yr) = (val.validation.lat_acc_g, val.validation.yaw_rate_dps.unwrap());
+    let (ay, yr) = (val.validation.lat_acc_g.unwrap(), val.validation.yaw_rate_dps.unwrap());
     let (pay, pyr) = (peer("validation_rms_lat_acc_g"), peer("validation_rms_yaw_rate_dps"));
     eprintln!("validation (2 Hz): SteerTune {ay:.4} g, {yr:.3} deg/s; openpilot stock {pay:.4} g, {pyr:.3} deg/s");
-    eprintln!("training (2 Hz): {:.4} g, {:.3} deg/s", val.training.lat_acc_g, val.training.yaw_rate_dps.unwrap());
+    eprintln!("training (2 Hz): {:.4} g, {:.3} deg/s", val.training.lat_acc_g.unwrap(), val.training.yaw_rate_dps.unwrap());
     assert!(ay <= pay, "lateral acceleration: {ay} against openpilot's {pay}");
     assert!(yr <= pyr, "yaw rate: {yr} against openpilot's {pyr}");
     // Physically plausible: an SUV understeers (openpilot's own model of it: 1.7 deg/g), the

@@ -105,7 +105,7 @@ fn explicit_map_matches_a_hand_decode_to_one_lsb() {
         let t = rec.time_s[i] + t0;
         let d = [
             (rec.steer_angle_rad[i].to_degrees() - interp(&ang, t)).abs() / 0.1,
-            (rec.lat_acc_mps2[i] + interp(&ay, t)).abs() / 0.03589,
+            (rec.lat_acc_mps2.as_ref().unwrap()[i] + interp(&ay, t)).abs() / 0.03589,
             (rec.yaw_rate_radps.as_ref().unwrap()[i].to_degrees() - interp(&yaw, t)).abs() / 0.244,
             (rec.speed_mps[i] * 3.6 - interp(&v, t)).abs() / 0.01,
         ];

@@ -28,7 +28,7 @@ fn logged(params: &Params, cone_distances: &[f64], seed: u64) -> Vec<Recording> 
 }
 
 fn peak_g(recs: &[Recording]) -> f64 {
-    recs.iter().flat_map(|r| r.lat_acc_mps2.iter()).fold(0.0f64, |m, a| m.max(a.abs())) / G
+    recs.iter().flat_map(|r| r.lat_acc_mps2.iter().flatten()).fold(0.0f64, |m, a| m.max(a.abs())) / G
 }
 
 #[test]
@@ -83,12 +83,13 @@ fn the_default_diagnosis_names_tyre_saturation_at_the_limit_without_a_torque_cha
     let after = validate::validate(&data, &vdata, &found.params, FIT_MAX_DT).unwrap().validation;
     eprintln!(
         "validation: {:.4} g, {:.3} deg/s -> {:.4} g, {:.3} deg/s",
-        before.lat_acc_g,
+        before.lat_acc_g.unwrap(),
         before.yaw_rate_dps.unwrap(),
-        after.lat_acc_g,
+        after.lat_acc_g.unwrap(),
         after.yaw_rate_dps.unwrap()
     );
-    assert!(after.lat_acc_g <= 0.7 * before.lat_acc_g, "{} -> {}", before.lat_acc_g, after.lat_acc_g);
+    let (b, a) = (before.lat_acc_g.unwrap(), after.lat_acc_g.unwrap());
+    assert!(a <= 0.7 * b, "{b} -> {a}");
     assert_eq!(found.params[P::PinionRadius], sheet[P::PinionRadius]);
 }
 

@@ -124,7 +124,7 @@ fn the_demo_cars_report_holds_every_section_and_figure_and_the_librarys_numbers(
     let model = steertune::model::Model::new(&pr.params).unwrap();
     let rec = &recs[0];
     let run = sim::replay(&model, &ReplayInput::from_recording(rec, sim::replay::ANGLE_SMOOTHING_HZ).unwrap()).unwrap();
-    let ay: Vec<f64> = rec.lat_acc_mps2.iter().zip(&run.lat_acc).map(|(a, b)| (a - b) / steertune::model::G).collect();
+    let ay: Vec<f64> = rec.lat_acc_mps2.as_ref().unwrap().iter().zip(&run.lat_acc).map(|(a, b)| (a - b) / steertune::model::G).collect();
     let rms = (ay.iter().map(|x| x * x).sum::<f64>() / ay.len() as f64).sqrt();
     assert!((value(&doc, "res0.ay") - rms).abs() <= 1e-12 * rms.max(1.0));
 }
@@ -215,13 +215,13 @@ fn a_csv_export_of_a_zoomed_time_series_holds_only_the_visible_range() {
     for r in &rows {
         assert!((t0..=t1).contains(&r[0]));
         let i = rec.time_s.iter().position(|&t| t == r[0]).unwrap();
-        assert_eq!(r[1], rec.lat_acc_mps2[i] / steertune::model::G);
+        assert_eq!(r[1], rec.lat_acc_mps2.as_ref().unwrap()[i] / steertune::model::G);
         assert_eq!(r[2], run.lat_acc[i] / steertune::model::G);
     }
     // Zoomed in y as well: values outside are blank cells, the rows (time) stay.
     let csv = ay.visible_csv(t0, t1, 0.0, f64::INFINITY);
     let blank = csv.lines().skip(1).filter(|l| l.split(',').nth(1) == Some("")).count();
-    let negative = rec.time_s.iter().zip(&rec.lat_acc_mps2).filter(|(t, a)| (t0..=t1).contains(*t) && **a < 0.0).count();
+    let negative = rec.time_s.iter().zip(rec.lat_acc_mps2.as_ref().unwrap()).filter(|(t, a)| (t0..=t1).contains(*t) && **a < 0.0).count();
     assert_eq!(blank, negative);
 }
 

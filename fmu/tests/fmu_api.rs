@@ -40,7 +40,7 @@ fn at_1khz(rec: &steertune::data::Recording) -> steertune::data::Recording {
     let mut out = rec.clone();
     out.speed_mps = interp_linear_many(&rec.time_s, &rec.speed_mps, &t);
     out.steer_angle_rad = interp_linear_many(&rec.time_s, &rec.steer_angle_rad, &t);
-    out.lat_acc_mps2 = interp_linear_many(&rec.time_s, &rec.lat_acc_mps2, &t);
+    out.lat_acc_mps2 = rec.lat_acc_mps2.as_ref().map(|a| interp_linear_many(&rec.time_s, a, &t));
     out.steer_torque_nm = None;
     out.yaw_rate_radps = None;
     out.extra.clear();

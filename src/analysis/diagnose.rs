@@ -401,18 +401,11 @@ pub fn at_floor(rms: &Rms, floor: &Rms) -> bool {
         (Some(e), Some(f)) => e <= AT_FLOOR * f,
         _ => true,
     };
-    ok(Some(rms.lat_acc_g), Some(floor.lat_acc_g)) && ok(rms.torque_nm, floor.torque_nm) && ok(rms.yaw_rate_dps, floor.yaw_rate_dps)
+    ok(rms.lat_acc_g, floor.lat_acc_g) && ok(rms.torque_nm, floor.torque_nm) && ok(rms.yaw_rate_dps, floor.yaw_rate_dps)
 }
 
 fn fmt_rms_short(r: &Rms) -> String {
-    let mut s = format!("{:.4} g", r.lat_acc_g);
-    if let Some(t) = r.torque_nm {
-        s += &format!(", {t:.3} Nm");
-    }
-    if let Some(y) = r.yaw_rate_dps {
-        s += &format!(", {y:.3} deg/s");
-    }
-    s
+    r.short()
 }
 
 /// A p-value for messages: "p < 1e-12", "p = 3.2e-5", "p = 0.041".
@@ -438,7 +431,14 @@ fn evidence_of(data: &FitData, sim: &Simulation) -> Evidence {
         let t = &run.input.t_recorded;
         let h = (t[n - 1] - t[0]) / (n - 1).max(1) as f64;
         let on_grid = |v: &[f64]| if run.input.resampled { crate::signal::interp_linear_many(&run.input.t, v, t) } else { v.to_vec() };
-        f.ay_res.push(run.lat_acc.iter().zip(&sim.lat_acc[k]).map(|(m, y)| m - y).collect());
+        // Without an accelerometer the evidence reads v (r - r_model), the lateral acceleration
+        // the gyro's residual stands for (MODEL.md §15.7); an EPS log has no lateral evidence.
+        let ay_res: Vec<f64> = match (&run.lat_acc, &run.yaw_rate) {
+            (Some(a), _) => a.iter().zip(&sim.lat_acc[k]).map(|(m, y)| m - y).collect(),
+            (None, Some(r)) => run.speed_at_samples().iter().zip(r.iter().zip(&sim.yaw_rate[k])).map(|(v, (m, y))| v * (m - y)).collect(),
+            (None, None) => vec![0.0; n],
+        };
+        f.ay_res.push(ay_res);
         f.td_res.push(run.torque.as_ref().map(|td| td.iter().zip(&sim.torque[k]).map(|(m, y)| m - y).collect()));
         f.ay_sim.push(sim.lat_acc[k].clone());
         f.ay_sim_rate.push(central_difference(&sim.lat_acc[k], h));
@@ -450,7 +450,8 @@ fn evidence_of(data: &FitData, sim: &Simulation) -> Evidence {
         let v: Vec<f64> = on_grid(&run.input.vx).iter().map(|x| x * 3.6).collect();
         f.band.push(v.iter().map(|x| (x / SPEED_BAND_KMH).round() as i64).collect());
         f.speed.push(v);
-        let ay_f = crate::signal::lowpass_zero_phase(&run.lat_acc, 1.0 / h, METRIC_FILTER_HZ).unwrap_or_else(|_| run.lat_acc.clone());
+        let ay = run.lateral_response().map_or_else(|| sim.lat_acc[k].clone(), |a| a.into_owned());
+        let ay_f = crate::signal::lowpass_zero_phase(&ay, 1.0 / h, METRIC_FILTER_HZ).unwrap_or(ay);
         f.straight.push(residual::phases(&ay_f).iter().map(|&p| p == Phase::Straight).collect());
         f.dt.push(h);
     }

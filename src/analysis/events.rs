@@ -239,6 +239,8 @@ pub struct DriveEvents {
     pub standstill_s: f64,
     /// White-noise level of the accelerometer after the 2 Hz filter, g.
     pub filtered_lat_acc_noise_g: f64,
+    /// No accelerometer: the lateral accelerations above are v r from the gyro (MODEL.md §15.7).
+    pub lat_acc_estimated: bool,
     pub thresholds: Thresholds,
 }
 
@@ -264,7 +266,9 @@ pub(crate) struct Grid {
     pub t: Vec<f64>,
     pub fs: f64,
     pub theta: Vec<f64>,
+    /// Measured, or v r when the car had no lateral accelerometer (`ay_estimated`).
     pub ay: Vec<f64>,
+    pub ay_estimated: bool,
     pub v: Vec<f64>,
     pub td: Option<Vec<f64>>,
     pub td_raw: Option<Vec<f64>>,
@@ -289,10 +293,20 @@ impl Grid {
         };
         let on = |x: &[f64]| if uniform { x.to_vec() } else { resample::interp_linear_many(&rec.time_s, x, &t) };
         let fs = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
+        // Without an accelerometer the manoeuvres are found from v r, the steady-state lateral
+        // acceleration the gyro sees (MODEL.md §15.7); it is never reported as a measurement.
+        let (ay, ay_estimated) = match (&rec.lat_acc_mps2, &rec.yaw_rate_radps) {
+            (Some(a), _) => (on(a), false),
+            (None, Some(r)) => (on(&rec.speed_mps.iter().zip(r).map(|(v, r)| v * r).collect::<Vec<_>>()), true),
+            (None, None) => {
+                return Err(err("no lateral acceleration or yaw-rate channel: manoeuvres are found from the car's lateral response".into()))
+            }
+        };
         Ok(Grid {
             fs,
             theta: on(&rec.steer_angle_rad),
-            ay: on(&rec.lat_acc_mps2),
+            ay,
+            ay_estimated,
             v: on(&rec.speed_mps),
             td: rec.steer_torque_nm.as_deref().map(on),
             td_raw: rec.extra.iter().find(|(k, _)| k == TORQUE_RAW_CHANNEL).map(|(_, v)| on(v)),
@@ -367,6 +381,7 @@ pub fn find_events(rec: &Recording, th: &Thresholds) -> Result<DriveEvents, Stri
         moving_s: moving.iter().filter(|&&m| m).count() as f64 * h,
         standstill_s: at_rest.iter().filter(|&&m| m).count() as f64 * h,
         filtered_lat_acc_noise_g: noise_g,
+        lat_acc_estimated: g.ay_estimated,
         thresholds: *th,
     })
 }
@@ -426,7 +441,7 @@ fn readings(g: &Grid, mask: &[bool]) -> SensorReadings {
     let pick = |x: &[f64]| median(x.iter().zip(mask).filter(|(_, &m)| m).map(|(v, _)| *v).collect());
     SensorReadings {
         angle_deg: pick(&g.theta).map(f64::to_degrees),
-        lat_acc_g: pick(&g.ay).map(|a| a / G),
+        lat_acc_g: if g.ay_estimated { None } else { pick(&g.ay).map(|a| a / G) },
         torque_nm: g.td.as_deref().and_then(pick),
         torque_raw: g.td_raw.as_deref().and_then(pick),
         yaw_rate_dps: g.yaw.as_deref().and_then(pick).map(f64::to_degrees),

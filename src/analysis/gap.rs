@@ -24,7 +24,8 @@ pub struct Signature {
 /// RMS filter's cut-off.
 #[derive(Clone, Debug, Default)]
 pub struct Traces {
-    pub lat_acc_g: Vec<f64>,
+    /// None for a recording without a lateral accelerometer.
+    pub lat_acc_g: Option<Vec<f64>>,
     pub torque_nm: Option<Vec<f64>>,
 }
 
@@ -32,15 +33,25 @@ impl Traces {
     /// The recorded signals of `run`.
     pub fn recorded(run: &FitRun) -> Traces {
         let fs = run.sample_rate_hz;
-        Traces { lat_acc_g: smooth(&run.lat_acc, fs, 1.0 / G), torque_nm: run.torque.as_deref().map(|x| smooth(x, fs, 1.0)) }
+        Traces {
+            lat_acc_g: run.lat_acc.as_deref().map(|a| smooth(a, fs, 1.0 / G)),
+            // A torque in raw counts is no torque in Nm: left out, never drawn on an Nm axis.
+            torque_nm: run.torque.as_deref().filter(|_| run.torque_unit_known).map(|x| smooth(x, fs, 1.0)),
+        }
     }
 
     /// Run `k` of a simulation of the data set.
     pub fn simulated(data: &FitData, sim: &Simulation, k: usize) -> Traces {
         let (run, fs) = (&data.runs[k], data.runs[k].sample_rate_hz);
         Traces {
-            lat_acc_g: smooth(&sim.lat_acc[k], fs, 1.0 / G),
-            torque_nm: run.torque.as_ref().and(sim.torque.get(k)).filter(|t| !t.is_empty()).map(|x| smooth(x, fs, 1.0)),
+            lat_acc_g: Some(smooth(&sim.lat_acc[k], fs, 1.0 / G)),
+            torque_nm: run
+                .torque
+                .as_ref()
+                .filter(|_| run.torque_unit_known)
+                .and(sim.torque.get(k))
+                .filter(|t| !t.is_empty())
+                .map(|x| smooth(x, fs, 1.0)),
         }
     }
 
@@ -61,7 +72,8 @@ fn smooth(x: &[f64], fs: f64, scale: f64) -> Vec<f64> {
 /// The filtered residual (recorded - model) on one run and where it is largest.
 #[derive(Clone, Debug)]
 pub struct Gap {
-    pub lat_acc_g: Vec<f64>,
+    /// None for a recording without a lateral accelerometer.
+    pub lat_acc_g: Option<Vec<f64>>,
     pub torque_nm: Option<Vec<f64>>,
     pub worst_lat_acc: Vec<usize>,
     pub worst_torque: Vec<usize>,
@@ -70,10 +82,10 @@ pub struct Gap {
 impl Gap {
     pub fn of(t: &[f64], rec: &Traces, model: &Traces) -> Gap {
         let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<f64>>();
-        let lat_acc_g = diff(&rec.lat_acc_g, &model.lat_acc_g);
+        let lat_acc_g = rec.lat_acc_g.as_deref().zip(model.lat_acc_g.as_deref()).map(|(a, b)| diff(a, b));
         let torque_nm = rec.torque_nm.as_deref().zip(model.torque_nm.as_deref()).map(|(a, b)| diff(a, b));
         Gap {
-            worst_lat_acc: largest(t, &lat_acc_g, MISFIT_MARKS, 1.0),
+            worst_lat_acc: lat_acc_g.as_deref().map(|r| largest(t, r, MISFIT_MARKS, 1.0)).unwrap_or_default(),
             worst_torque: torque_nm.as_deref().map(|r| largest(t, r, MISFIT_MARKS, 1.0)).unwrap_or_default(),
             lat_acc_g,
             torque_nm,
@@ -119,7 +131,8 @@ fn signatures(data: &FitData, d: &Diagnosis, base: &Simulation) -> Vec<Vec<Signa
                 .map(|(effect, s)| Signature {
                     effect,
                     lat_acc_g: diff(&s.lat_acc[k], &base.lat_acc[k], 1.0 / G),
-                    torque_nm: (data.runs[k].torque.is_some() && !s.torque[k].is_empty()).then(|| diff(&s.torque[k], &base.torque[k], 1.0)),
+                    torque_nm: (data.runs[k].torque.is_some() && data.runs[k].torque_unit_known && !s.torque[k].is_empty())
+                        .then(|| diff(&s.torque[k], &base.torque[k], 1.0)),
                 })
                 .collect()
         })

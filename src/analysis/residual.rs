@@ -154,8 +154,9 @@ pub struct GroupSummary {
     pub group: String,
     pub samples: usize,
     pub runs: usize,
-    pub lat_acc_rms_g: f64,
-    pub lat_acc_mean_g: f64,
+    /// None when no run of the group has a lateral-acceleration channel.
+    pub lat_acc_rms_g: Option<f64>,
+    pub lat_acc_mean_g: Option<f64>,
     pub torque_rms_nm: Option<f64>,
     pub torque_mean_nm: Option<f64>,
 }
@@ -166,8 +167,8 @@ pub struct RunResidual {
     pub source: String,
     pub speed_kmh: f64,
     pub t: Vec<f64>,
-    /// Recorded - simulated lateral acceleration, g.
-    pub lat_acc_g: Vec<f64>,
+    /// Recorded - simulated lateral acceleration, g (None: no accelerometer).
+    pub lat_acc_g: Option<Vec<f64>>,
     /// Recorded - simulated torque, Nm.
     pub torque_nm: Option<Vec<f64>>,
     pub phase: Vec<Phase>,
@@ -180,7 +181,8 @@ pub struct ResidualReport {
     pub runs: Vec<RunResidual>,
     pub by_phase: Vec<GroupSummary>,
     pub by_speed: Vec<GroupSummary>,
-    pub lat_acc: SignalChecks,
+    /// None when no run has a lateral-acceleration channel.
+    pub lat_acc: Option<SignalChecks>,
     pub torque: Option<SignalChecks>,
     /// True when either signal's residual is structured (not noise).
     pub structured: bool,
@@ -197,13 +199,15 @@ pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualRe
     let mut runs = Vec::with_capacity(data.runs.len());
     for (k, run) in data.runs.iter().enumerate() {
         let fs = 1.0 / ((run.input.t[run.input.t.len() - 1] - run.input.t[0]) / (run.input.t.len() - 1) as f64);
-        let ay_f = butterworth::lowpass_zero_phase(&run.lat_acc, fs, METRIC_FILTER_HZ)
-            .map_err(|e| FitError::Input(format!("{}: {e}", run.source)))?;
+        // Phases from the lateral response: measured, else v r (MODEL.md §15.7), else the model's.
+        let ay = run.lateral_response().map_or_else(|| sim.lat_acc[k].clone(), |a| a.into_owned());
+        let ay_f =
+            butterworth::lowpass_zero_phase(&ay, fs, METRIC_FILTER_HZ).map_err(|e| FitError::Input(format!("{}: {e}", run.source)))?;
         runs.push(RunResidual {
             source: run.source.clone(),
             speed_kmh: run.speed_kmh(),
             t: run.input.t_recorded.clone(),
-            lat_acc_g: run.lat_acc.iter().zip(&sim.lat_acc[k]).map(|(m, y)| (m - y) / G).collect(),
+            lat_acc_g: run.lat_acc.as_ref().map(|a| a.iter().zip(&sim.lat_acc[k]).map(|(m, y)| (m - y) / G).collect()),
             // A torque in raw counts is no residual in Nm: it is left out, never shown as one.
             torque_nm: run
                 .torque
@@ -234,8 +238,13 @@ pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualRe
         .collect();
     let angle: Vec<Vec<f64>> = inputs.iter().map(|i| i.0.clone()).collect();
     let rate: Vec<Vec<f64>> = inputs.iter().map(|i| i.1.clone()).collect();
-    let ay_res: Vec<Vec<f64>> = runs.iter().map(|r| r.lat_acc_g.clone()).collect();
-    let lat_acc = checks(&ay_res, &angle, &rate);
+    let with_ay: Vec<usize> = (0..runs.len()).filter(|&k| runs[k].lat_acc_g.is_some()).collect();
+    let lat_acc = (!with_ay.is_empty()).then(|| {
+        let ay: Vec<Vec<f64>> = with_ay.iter().filter_map(|&k| runs[k].lat_acc_g.clone()).collect();
+        let a: Vec<Vec<f64>> = with_ay.iter().map(|&k| angle[k].clone()).collect();
+        let r: Vec<Vec<f64>> = with_ay.iter().map(|&k| rate[k].clone()).collect();
+        checks(&ay, &a, &r)
+    });
     let with_td: Vec<usize> = (0..runs.len()).filter(|&k| runs[k].torque_nm.is_some()).collect();
     let torque = (!with_td.is_empty()).then(|| {
         let td: Vec<Vec<f64>> = with_td.iter().filter_map(|&k| runs[k].torque_nm.clone()).collect();
@@ -243,23 +252,26 @@ pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualRe
         let r: Vec<Vec<f64>> = with_td.iter().map(|&k| rate[k].clone()).collect();
         checks(&td, &a, &r)
     });
-    let structured = lat_acc.structured || torque.as_ref().is_some_and(|t| t.structured);
+    let structured = lat_acc.as_ref().is_some_and(|t| t.structured) || torque.as_ref().is_some_and(|t| t.structured);
     Ok(ResidualReport { rms: rms_of_simulation(data, sim), runs, by_phase, by_speed, lat_acc, torque, structured })
 }
 
 fn summarise(group: String, runs: &[RunResidual], pick: impl Fn(&RunResidual, Phase) -> bool) -> GroupSummary {
-    let (mut n, mut nruns, mut say, mut say2) = (0usize, 0usize, 0.0, 0.0);
+    let (mut n, mut nruns, mut nay, mut say, mut say2) = (0usize, 0usize, 0usize, 0.0, 0.0);
     let (mut ntd, mut std, mut std2) = (0usize, 0.0, 0.0);
     for r in runs {
         let mut used = false;
-        for i in 0..r.lat_acc_g.len() {
+        for i in 0..r.phase.len() {
             if !pick(r, r.phase[i]) {
                 continue;
             }
             used = true;
             n += 1;
-            say += r.lat_acc_g[i];
-            say2 += r.lat_acc_g[i].powi(2);
+            if let Some(ay) = &r.lat_acc_g {
+                nay += 1;
+                say += ay[i];
+                say2 += ay[i].powi(2);
+            }
             if let Some(td) = &r.torque_nm {
                 ntd += 1;
                 std += td[i];
@@ -268,14 +280,14 @@ fn summarise(group: String, runs: &[RunResidual], pick: impl Fn(&RunResidual, Ph
         }
         nruns += used as usize;
     }
-    let nf = n.max(1) as f64;
+    let nf = nay.max(1) as f64;
     let ntf = ntd.max(1) as f64;
     GroupSummary {
         group,
         samples: n,
         runs: nruns,
-        lat_acc_rms_g: (say2 / nf).sqrt(),
-        lat_acc_mean_g: say / nf,
+        lat_acc_rms_g: (nay > 0).then(|| (say2 / nf).sqrt()),
+        lat_acc_mean_g: (nay > 0).then(|| say / nf),
         torque_rms_nm: (ntd > 0).then(|| (std2 / ntf).sqrt()),
         torque_mean_nm: (ntd > 0).then(|| std / ntf),
     }
@@ -332,7 +344,7 @@ impl ResidualReport {
             let mut all: Vec<Misfit> = Vec::new();
             for (k, run) in self.runs.iter().enumerate() {
                 let Some(r) = (match channel {
-                    Channel::LatAcc => Some(&run.lat_acc_g),
+                    Channel::LatAcc => run.lat_acc_g.as_ref(),
                     Channel::Torque => run.torque_nm.as_ref(),
                 }) else {
                     continue;
@@ -375,7 +387,9 @@ fn floor_noise(data: &FitData, model: &Model) -> Result<crate::analysis::fit::No
     let diff = |m: &[f64], y: &[f64]| m.iter().zip(y).map(|(a, b)| a - b).collect::<Vec<f64>>();
     let mut per: [Vec<(Vec<f64>, f64)>; 3] = Default::default();
     for (run, sim) in data.runs.iter().zip(&sims) {
-        per[0].push((diff(&run.lat_acc, &sim.lat_acc), run.sample_rate_hz));
+        if let Some(a) = &run.lat_acc {
+            per[0].push((diff(a, &sim.lat_acc), run.sample_rate_hz));
+        }
         if let Some(t) = &run.torque {
             per[1].push((diff(t, &sim.torque), run.sample_rate_hz));
         }
@@ -424,7 +438,7 @@ pub fn measurement_floor(data: &FitData, params: &Params) -> Result<Rms, FitErro
             // A run as a perfect model's car would have recorded it.
             let mut with_noise = |x: &[f64], std: f64| x.iter().map(|v| v + std * rng.normal()).collect::<Vec<f64>>();
             let mut fake = run.clone();
-            fake.lat_acc = with_noise(&noisy.lat_acc, n.lat_acc_mps2);
+            fake.lat_acc = run.lat_acc.as_ref().map(|_| with_noise(&noisy.lat_acc, n.lat_acc_mps2));
             fake.torque = run.torque.as_ref().map(|_| with_noise(&noisy.torque, n.torque_nm));
             fake.yaw_rate = run.yaw_rate.as_ref().map(|_| with_noise(&noisy.yaw_rate, n.yaw_rate_radps));
             Ok((fake, [clean.lat_acc, clean.torque, clean.yaw_rate]))

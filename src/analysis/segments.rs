@@ -27,7 +27,7 @@ pub fn slice(rec: &Recording, a: usize, b: usize, source: String) -> Recording {
         time_s: cut(&rec.time_s),
         speed_mps: cut(&rec.speed_mps),
         steer_angle_rad: cut(&rec.steer_angle_rad),
-        lat_acc_mps2: cut(&rec.lat_acc_mps2),
+        lat_acc_mps2: rec.lat_acc_mps2.as_ref().map(cut),
         steer_torque_nm: rec.steer_torque_nm.as_ref().map(cut),
         yaw_rate_radps: rec.yaw_rate_radps.as_ref().map(cut),
         extra: rec.extra.iter().map(|(k, v)| (k.clone(), cut(v))).collect(),
@@ -84,6 +84,14 @@ pub struct EventRun {
     pub metrics_error: Option<String>,
 }
 
+impl EventRun {
+    /// A valid event whose metrics could be computed, or that has none to compute because the car
+    /// had no accelerometer (MODEL.md §15.7): either is a run to fit.
+    pub fn usable(&self) -> bool {
+        self.event.valid && (self.metrics.is_some() || self.recording.lat_acc_mps2.is_none())
+    }
+}
+
 /// The events of a drive with their runs and per-event metrics.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DriveAnalysis {
@@ -92,9 +100,10 @@ pub struct DriveAnalysis {
 }
 
 impl DriveAnalysis {
-    /// The runs of the valid events whose metrics could be computed.
+    /// The runs of the valid events whose metrics could be computed, or that have no metrics to
+    /// compute because the car had no accelerometer (MODEL.md §15.7): those are fitted all the same.
     pub fn valid_recordings(&self) -> Vec<Recording> {
-        self.runs.iter().filter(|r| r.event.valid && r.metrics.is_some()).map(|r| r.recording.clone()).collect()
+        self.runs.iter().filter(|r| r.usable()).map(|r| r.recording.clone()).collect()
     }
 }
 

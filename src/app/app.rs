@@ -208,6 +208,13 @@ impl App {
                 }
                 let signals =
                     mapping.map(|mapping| super::session::SignalChoice { dbc: Some(dbc), mapping, car: demo::MEASURED_CAR.into() });
+                // The example opens as a new user needs it: its own data sheet as the preset and
+                // its run selected (its group open), not the paper's car beside a closed group.
+                match PresetSource::bundled(demo::MEASURED_PRESET) {
+                    Ok((src, w)) => self.use_preset(src, w),
+                    Err(e) => self.problems.push(e),
+                }
+                self.pending_selection = Some(log.clone());
                 self.spawn_load(vec![LoadItem { state: RunState { path: log, signals, ..Default::default() } }]);
             }
             Err(e) => self.problems.push(e),

@@ -61,6 +61,8 @@ pub fn demo_presets() -> Vec<PathBuf> {
 
 /// Car name of the measured example (the recordings say "measured" in the runs panel).
 pub const MEASURED_CAR: &str = "Toyota RAV4 2017 (MEASURED, comma2k19)";
+/// The bundled preset of the measured example's car: its data sheet (`steertune car`).
+pub const MEASURED_PRESET: &str = "rav4-2017-datasheet";
 
 /// The bundled measured example: the RAV4 minute's log and DBC (`assets/measured/rav4-2017`),
 /// found like the demo data.

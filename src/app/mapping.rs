@@ -46,7 +46,7 @@ impl MappingDialog {
             time: ChannelMap::new(col(0), unit(0)),
             speed: ChannelMap::new(col(1), unit(1)),
             steer_angle: ChannelMap::new(col(2), unit(2)),
-            lat_acc: ChannelMap::new(col(3), unit(3)),
+            lat_acc: Some(ChannelMap::new(col(3), unit(3))),
             steer_torque: None,
             yaw_rate: None,
             delimiter: layout.delimiter,
@@ -114,7 +114,7 @@ pub fn show(ctx: &egui::Context, app: &mut App) {
             channel_row(ui, "time", Quantity::Time, &cols, &mut d.mapping.time);
             channel_row(ui, "speed", Quantity::Speed, &cols, &mut d.mapping.speed);
             channel_row(ui, "steering angle", Quantity::SteerAngle, &cols, &mut d.mapping.steer_angle);
-            channel_row(ui, "lateral acceleration", Quantity::LatAcc, &cols, &mut d.mapping.lat_acc);
+            optional_row(ui, "lateral acceleration", Quantity::LatAcc, &cols, &mut d.mapping.lat_acc);
             optional_row(ui, "steering torque", Quantity::SteerTorque, &cols, &mut d.mapping.steer_torque);
             optional_row(ui, "yaw rate", Quantity::YawRate, &cols, &mut d.mapping.yaw_rate);
         });

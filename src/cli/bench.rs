@@ -174,7 +174,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
     let mut rec = sim::simulate_course(&p, &course, 50.0 / 3.6, &cfg).map_err(|e| e.to_string())?.to_recording("bench");
     let n = 2001.min(rec.len());
     rec.time_s.truncate(n);
-    for v in [&mut rec.speed_mps, &mut rec.steer_angle_rad, &mut rec.lat_acc_mps2] {
+    for v in [&mut rec.speed_mps, &mut rec.steer_angle_rad].into_iter().chain(rec.lat_acc_mps2.as_mut()) {
         v.truncate(n);
     }
     rec.steer_torque_nm = rec.steer_torque_nm.map(|mut v| {

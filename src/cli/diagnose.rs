@@ -287,12 +287,12 @@ fn free_set(names: &[String]) -> Result<Vec<P>, String> {
 
 fn rms_json(r: &Rms) -> Value {
     let mut m = Map::new();
-    m.insert("lat_acc_g".into(), num(r.lat_acc_g));
+    m.insert("lat_acc_g".into(), r.lat_acc_g.map_or(Value::Null, num));
     m.insert("torque_nm".into(), r.torque_nm.map_or(Value::Null, num));
     if let Some(y) = r.yaw_rate_dps {
         m.insert("yaw_rate_dps".into(), num(y));
     }
-    m.insert("raw_lat_acc_g".into(), num(r.raw_lat_acc_g));
+    m.insert("raw_lat_acc_g".into(), r.raw_lat_acc_g.map_or(Value::Null, num));
     m.insert("raw_torque_nm".into(), r.raw_torque_nm.map_or(Value::Null, num));
     Value::Object(m)
 }
@@ -356,14 +356,7 @@ pub fn fit_json(res: &FitResult) -> Value {
 }
 
 fn fmt_rms(r: &Rms) -> String {
-    let mut s = format!("{:.4} g", r.lat_acc_g);
-    if let Some(t) = r.torque_nm {
-        s.push_str(&format!(", {t:.3} Nm"));
-    }
-    if let Some(y) = r.yaw_rate_dps {
-        s.push_str(&format!(", {y:.3} deg/s"));
-    }
-    s
+    r.short()
 }
 
 pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
@@ -579,8 +572,9 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
     println!("measurement floor: {}  (what a model identical to the car would leave)", fmt_rms(&d.floor));
     print_held(b);
     for g in &d.baseline_residual.by_phase {
-        let td = g.torque_rms_nm.map_or(String::new(), |t| format!(", {t:.3} Nm"));
-        println!("  residual during {:28} {:.4} g{td} (raw, {} samples)", g.group, g.lat_acc_rms_g, g.samples);
+        let parts: Vec<String> =
+            g.lat_acc_rms_g.map(|a| format!("{a:.4} g")).into_iter().chain(g.torque_rms_nm.map(|t| format!("{t:.3} Nm"))).collect();
+        println!("  residual during {:28} {} (raw, {} samples)", g.group, parts.join(", "), g.samples);
     }
     println!("largest misfits of the base model (2 Hz filtered residual, recorded - simulated):");
     for m in d.baseline_residual.largest_misfits(residual::MISFIT_MARKS) {

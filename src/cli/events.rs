@@ -189,8 +189,11 @@ pub fn cmd_events(a: EventsArgs) -> Result<(), String> {
                 th.min_speed_kmh,
                 d.standstill_s,
                 d.events.len(),
-                an.runs.iter().filter(|r| r.metrics.is_some()).count()
+                an.runs.iter().filter(|r| r.usable()).count()
             );
+            if d.lat_acc_estimated {
+                println!("  no lateral acceleration channel: the manoeuvres are found from v r (speed x yaw rate), and the steering sensitivity and torque gradient are unavailable");
+            }
             println!(
                 "  {:>3} {:19} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>9} {:>8}  validity",
                 "#", "kind", "start s", "end s", "v km/h", "dv %", "ay g", "deg", "SS g/100", "TG Nm/g"

@@ -62,7 +62,9 @@ pub struct ColumnMapping {
     pub time: ChannelMap,
     pub speed: ChannelMap,
     pub steer_angle: ChannelMap,
-    pub lat_acc: ChannelMap,
+    /// None for a log without a lateral accelerometer (MODEL.md §15.7).
+    #[serde(default)]
+    pub lat_acc: Option<ChannelMap>,
     #[serde(default)]
     pub steer_torque: Option<ChannelMap>,
     #[serde(default)]
@@ -94,7 +96,7 @@ impl ColumnMapping {
             (Quantity::Time, Some(&self.time)),
             (Quantity::Speed, Some(&self.speed)),
             (Quantity::SteerAngle, Some(&self.steer_angle)),
-            (Quantity::LatAcc, Some(&self.lat_acc)),
+            (Quantity::LatAcc, self.lat_acc.as_ref()),
             (Quantity::SteerTorque, self.steer_torque.as_ref()),
             (Quantity::YawRate, self.yaw_rate.as_ref()),
         ]
@@ -135,9 +137,12 @@ pub(super) fn guess_roles(channels: &[String], units: &[String]) -> Result<Colum
     let time = pick(Quantity::Time).ok_or(Quantity::Time)?;
     let speed = pick(Quantity::Speed).ok_or(Quantity::Speed)?;
     let steer_angle = pick(Quantity::SteerAngle).ok_or(Quantity::SteerAngle)?;
-    let lat_acc = pick(Quantity::LatAcc).ok_or(Quantity::LatAcc)?;
+    let lat_acc = pick(Quantity::LatAcc);
     let steer_torque = pick(Quantity::SteerTorque);
     let yaw_rate = pick(Quantity::YawRate);
+    if lat_acc.is_none() && steer_torque.is_none() && yaw_rate.is_none() {
+        return Err(Quantity::LatAcc);
+    }
     Ok(ColumnMapping {
         time,
         speed,

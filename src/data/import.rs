@@ -209,7 +209,11 @@ fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), Dat
         match role {
             Role::Speed => flip(&mut rec.speed_mps),
             Role::SteerAngle => flip(&mut rec.steer_angle_rad),
-            Role::LatAcc => flip(&mut rec.lat_acc_mps2),
+            Role::LatAcc => {
+                if let Some(v) = rec.lat_acc_mps2.as_mut() {
+                    flip(v)
+                }
+            }
             Role::YawRate => {
                 if let Some(v) = rec.yaw_rate_radps.as_mut() {
                     flip(v)
@@ -465,9 +469,15 @@ pub fn column_mapping_proposal(bytes: &[u8], source: &str) -> Option<(super::Col
     };
     let (speed, cs) = map(Role::Speed)?;
     let (steer_angle, ca) = map(Role::SteerAngle)?;
-    let (lat_acc, cl) = map(Role::LatAcc)?;
+    let lat = map(Role::LatAcc);
     let torque = map(Role::SteerTorque).filter(|(c, _)| !unit_is_raw(&c.unit)).map(|(c, _)| c);
     let yaw_rate = map(Role::YawRate).map(|(c, _)| c);
+    // A log without an accelerometer needs another response of the car (MODEL.md §15.7).
+    if lat.is_none() && torque.is_none() && yaw_rate.is_none() {
+        return None;
+    }
+    let cl = lat.as_ref().map_or(1.0, |l| l.1);
+    let lat_acc = lat.map(|l| l.0);
     let m = ColumnMapping {
         time: ChannelMap::new(layout.columns[ti].clone(), time_unit),
         speed,

@@ -58,7 +58,7 @@ fn reads_an_aim_export() {
     assert_eq!(rec.time_s, [0.0, 0.05, 0.1, 0.15]);
     assert_eq!(rec.speed_mps[0], 49.8 / 3.6);
     assert_eq!(rec.steer_angle_rad[1], 1.5 * DEG);
-    assert_eq!(rec.lat_acc_mps2[2], 0.031 * 9.81, "IMU LateralAcc preferred over GPS LatAcc");
+    assert_eq!(rec.lat_acc_mps2.as_ref().unwrap()[2], 0.031 * 9.81, "IMU LateralAcc preferred over GPS LatAcc");
     assert_eq!(rec.yaw_rate_radps.as_ref().unwrap()[3], 2.3 * DEG);
     assert_eq!(rec.steer_torque_nm, None);
     let extra: Vec<&str> = rec.extra.iter().map(|(n, _)| n.as_str()).collect();
@@ -116,7 +116,7 @@ pub(crate) fn generic_mapping() -> ColumnMapping {
         time: ChannelMap::new("t", "ms"),
         speed: ChannelMap::new("v", ""),
         steer_angle: ChannelMap::new("delta", "deg").inverted(),
-        lat_acc: ChannelMap::new("ay", "m/s^2"),
+        lat_acc: Some(ChannelMap::new("ay", "m/s^2")),
         steer_torque: None,
         yaw_rate: None,
         delimiter: b';',
@@ -133,7 +133,7 @@ fn mapped_log_with_inverted_angle_and_mph() {
     assert_eq!(rec.time_s, [0.0, 0.1, 0.2]);
     assert_eq!(rec.speed_mps, [31.07 * 0.44704, 31.10 * 0.44704, 31.2 * 0.44704]);
     assert_eq!(rec.steer_angle_rad, [2.0 * DEG, 2.5 * DEG, 3.0 * DEG]);
-    assert_eq!(rec.lat_acc_mps2, [0.5, 0.6, 0.7]);
+    assert_eq!(rec.lat_acc_mps2, Some(vec![0.5, 0.6, 0.7]));
     assert!(rec.extra.is_empty() && rec.metadata.is_empty());
     assert_eq!(r.warnings, ["ignored non-numeric column: column 5 (comment) at line 5: \"ok\" is not a number"]);
 }
@@ -153,7 +153,7 @@ fn sniffs_generic_layouts() {
     let m = guess_mapping(&l).unwrap();
     assert_eq!(m.steer_angle, ChannelMap::new("Steering angle [deg]", "deg"));
     let r = read_mapped(text.as_bytes(), "tab.txt", &m).unwrap();
-    assert_eq!(r.recording.lat_acc_mps2, [0.1 * 9.81, 0.2 * 9.81]);
+    assert_eq!(r.recording.lat_acc_mps2, Some(vec![0.1 * 9.81, 0.2 * 9.81]));
 
     // Leading `#` comments alone do not make a file canonical.
     let text = "# Logger v2.1\n# rate: 100 Hz\nTime,Speed,Steer Angle,LatAcc\n0,1,2,3\n1,1,2,3\n";
@@ -189,7 +189,7 @@ fn mapping_errors_name_column_unit_and_file() {
     assert!(msg.starts_with("log.csv: no unit for the speed column \"v\"; give one in the mapping"), "{msg}");
 
     let mut m = generic_mapping();
-    m.lat_acc = ChannelMap::new("V", "g");
+    m.lat_acc = Some(ChannelMap::new("V", "g"));
     let msg = read_mapped(GENERIC.as_bytes(), "log.csv", &m).unwrap_err().to_string();
     assert_eq!(msg, "log.csv: the mapping uses column 2 (v) for both speed and lateral acceleration");
 
@@ -284,7 +284,7 @@ fn default_mapping_names() {
     )
     .unwrap();
     assert_eq!(m.speed.column, "Vehicle Speed");
-    assert_eq!(m.lat_acc, ChannelMap::new("GPS LatAcc", "g"));
+    assert_eq!(m.lat_acc, Some(ChannelMap::new("GPS LatAcc", "g")));
     assert_eq!(m.steer_torque, Some(ChannelMap::new("Steering Torque", "Nm")));
     assert_eq!(m.header_line, 0);
     assert!(aim_default_mapping(&names(&["Time", "Speed"]), &[]).is_none());

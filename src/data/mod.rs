@@ -196,7 +196,7 @@ mod proptests {
                     rec.time_s = t;
                     rec.speed_mps = col(0);
                     rec.steer_angle_rad = col(1);
-                    rec.lat_acc_mps2 = col(2);
+                    rec.lat_acc_mps2 = Some(col(2));
                     rec.steer_torque_nm = torque.then(|| col(3));
                     rec.yaw_rate_radps = yaw.then(|| col(3).iter().map(|v| v * 1e-3).collect());
                     for (i, (key, value)) in meta.into_iter().enumerate() {

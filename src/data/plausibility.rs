@@ -150,11 +150,11 @@ fn percentile_range(x: &[f64]) -> f64 {
 
 /// The channels of `rec` with their role names and display scale (to the canonical unit).
 fn channels(rec: &Recording) -> Vec<(&'static str, &[f64], f64)> {
-    let mut out: Vec<(&'static str, &[f64], f64)> = vec![
-        ("speed_kmh", &rec.speed_mps, 3.6),
-        ("steer_angle_deg", &rec.steer_angle_rad, 180.0 / std::f64::consts::PI),
-        ("lat_acc_g", &rec.lat_acc_mps2, 1.0 / G),
-    ];
+    let mut out: Vec<(&'static str, &[f64], f64)> =
+        vec![("speed_kmh", &rec.speed_mps, 3.6), ("steer_angle_deg", &rec.steer_angle_rad, 180.0 / std::f64::consts::PI)];
+    if let Some(a) = &rec.lat_acc_mps2 {
+        out.push(("lat_acc_g", a, 1.0 / G));
+    }
     if let Some(t) = &rec.steer_torque_nm {
         out.push(("steer_torque_nm", t, 1.0));
     }
@@ -234,7 +234,9 @@ pub fn check(rec: &Recording) -> (Vec<Warning>, Vec<ChannelFacts>) {
             });
         }
     };
-    range_check("lat_acc_g", &rec.lat_acc_mps2, 1.5 * G, "g", 1.0 / G, &mut warnings);
+    if let Some(a) = &rec.lat_acc_mps2 {
+        range_check("lat_acc_g", a, 1.5 * G, "g", 1.0 / G, &mut warnings);
+    }
     range_check("steer_angle_deg", &rec.steer_angle_rad, 15.0, "deg", 180.0 / std::f64::consts::PI, &mut warnings);
     if let Some(r) = &rec.yaw_rate_radps {
         range_check("yaw_rate_dps", r, 2.5, "deg/s", 180.0 / std::f64::consts::PI, &mut warnings);
@@ -310,8 +312,18 @@ fn sign_and_scale(rec: &Recording, dt: f64, warnings: &mut Vec<Warning>) {
     }
     let half = ((0.25 / dt).round() as usize).max(1);
     let pick = |x: &[f64]| -> Vec<f64> { moving_mean(&keep.iter().map(|&i| x[i]).collect::<Vec<_>>(), half) };
-    let ay = pick(&rec.lat_acc_mps2);
     let angle = pick(&rec.steer_angle_rad);
+    let Some(ay_rec) = &rec.lat_acc_mps2 else {
+        // A gyro alone: its sign against the steering angle is all there is to check.
+        if let Some(r) = &rec.yaw_rate_radps {
+            let c = correlation(&angle, &pick(r));
+            if c < -MIN_CORRELATION {
+                warnings.push(sign_warning(Role::YawRate, format!("yaw rate correlates {c:.2} with the steering angle at speed")));
+            }
+        }
+        return;
+    };
+    let ay = pick(ay_rec);
     let Some(r) = &rec.yaw_rate_radps else {
         let c = correlation(&angle, &ay);
         if c < -MIN_CORRELATION {
@@ -376,7 +388,7 @@ pub fn sure_inversion(rec: &Recording) -> Option<(Role, String)> {
     }
     let half = ((0.25 / dt).round() as usize).max(1);
     let pick = |x: &[f64]| -> Vec<f64> { moving_mean(&keep.iter().map(|&i| x[i]).collect::<Vec<_>>(), half) };
-    let (ay, angle, yaw) = (pick(&rec.lat_acc_mps2), pick(&rec.steer_angle_rad), pick(r));
+    let (ay, angle, yaw) = (pick(rec.lat_acc_mps2.as_ref()?), pick(&rec.steer_angle_rad), pick(r));
     let vr: Vec<f64> = moving_mean(&keep.iter().map(|&i| rec.speed_mps[i] * r[i]).collect::<Vec<_>>(), half);
     let (a, b, c) = (correlation(&ay, &vr), correlation(&angle, &yaw), correlation(&angle, &ay));
     if ![a, b, c].iter().all(|v| v.abs() >= SURE_SIGN_CORRELATION) {
@@ -414,7 +426,7 @@ mod tests {
         rec.time_s = (0..n).map(|i| i as f64 * 0.01).collect();
         rec.speed_mps = vec![20.0; n];
         let r: Vec<f64> = rec.time_s.iter().map(|t| 0.1 * (t * 1.3).sin() + 0.03 * (t * 0.4).sin()).collect();
-        rec.lat_acc_mps2 = r.iter().map(|r| if invert_ay { -20.0 * r } else { 20.0 * r }).collect();
+        rec.lat_acc_mps2 = Some(r.iter().map(|r| if invert_ay { -20.0 * r } else { 20.0 * r }).collect());
         rec.steer_angle_rad = r.iter().map(|r| 1.2 * r + 0.01).collect();
         rec.yaw_rate_radps = Some(r);
         rec
@@ -442,7 +454,7 @@ mod tests {
     #[test]
     fn g_read_as_mps2_is_a_unit_warning() {
         let mut rec = weave(false);
-        rec.lat_acc_mps2.iter_mut().for_each(|a| *a /= G);
+        rec.lat_acc_mps2.iter_mut().flatten().for_each(|a| *a /= G);
         let (w, _) = check(&rec);
         assert!(w.iter().any(|w| w.kind == Kind::Unit && w.channel == "lat_acc_mps2"), "{w:?}");
     }

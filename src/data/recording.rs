@@ -109,12 +109,17 @@ pub struct Recording {
     pub speed_mps: Vec<f64>,
     /// Positive to the left (counter-clockwise seen by the driver).
     pub steer_angle_rad: Vec<f64>,
-    pub lat_acc_mps2: Vec<f64>,
+    /// None: the car had no lateral accelerometer (a yaw-rate-only or EPS log); the model's is
+    /// then simulated, not compared, and the metrics that need it are unavailable.
+    pub lat_acc_mps2: Option<Vec<f64>>,
     pub steer_torque_nm: Option<Vec<f64>>,
     pub yaw_rate_radps: Option<Vec<f64>>,
     /// Other numeric columns, named as in the source file.
     pub extra: Vec<(String, Vec<f64>)>,
 }
+
+/// Name of the extra channel holding a driver torque whose scale to Nm is unknown (raw counts).
+pub const RAW_TORQUE: &str = "steer_torque_raw";
 
 /// Metadata text may not hold line breaks (it lives on `# key: value` lines)
 /// and is trimmed on load, so it is normalised the same way when set.
@@ -211,7 +216,7 @@ impl Recording {
             Some(("speed_mps", self.speed_mps.as_slice())),
             Some(("steer_angle_rad", self.steer_angle_rad.as_slice())),
             self.steer_torque_nm.as_deref().map(|v| ("steer_torque_nm", v)),
-            Some(("lat_acc_mps2", self.lat_acc_mps2.as_slice())),
+            self.lat_acc_mps2.as_deref().map(|v| ("lat_acc_mps2", v)),
             self.yaw_rate_radps.as_deref().map(|v| ("yaw_rate_radps", v)),
         ];
         fixed.into_iter().flatten().chain(self.extra.iter().map(|(n, v)| (n.as_str(), v.as_slice())))
@@ -238,6 +243,12 @@ impl Recording {
         }
         if n < 2 {
             return fail(format!("{n} {}; a recording needs at least 2", plural(n, "sample", "samples")));
+        }
+        let raw_torque = self.extra.iter().any(|(k, _)| k == RAW_TORQUE);
+        if self.lat_acc_mps2.is_none() && self.yaw_rate_radps.is_none() && self.steer_torque_nm.is_none() && !raw_torque {
+            return fail(
+                "no lateral acceleration, yaw rate or steering torque: a recording needs at least one response of the car besides speed and steering angle".into(),
+            );
         }
         for (name, values) in self.channels() {
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
@@ -335,7 +346,7 @@ mod tests {
             time_s: vec![0.0, 0.1, 0.2],
             speed_mps: vec![10.0; 3],
             steer_angle_rad: vec![0.0; 3],
-            lat_acc_mps2: vec![0.0; 3],
+            lat_acc_mps2: Some(vec![0.0; 3]),
             ..Recording::default()
         }
     }
@@ -381,7 +392,7 @@ mod tests {
         r.time_s.truncate(1);
         r.speed_mps.truncate(1);
         r.steer_angle_rad.truncate(1);
-        r.lat_acc_mps2.truncate(1);
+        r.lat_acc_mps2.as_mut().unwrap().truncate(1);
         check(r, "1 sample; a recording needs at least 2");
         let mut r = sample();
         r.extra.push(("speed_kmh".into(), vec![0.0; 3]));

@@ -27,8 +27,7 @@ pub const CHANNELS: [&str; 9] = [
     "yaw_rate_dps",
 ];
 
-/// Name of the extra channel holding a driver torque whose scale to Nm is unknown (raw counts).
-pub const RAW_TORQUE: &str = "steer_torque_raw";
+pub use super::recording::RAW_TORQUE;
 
 /// What a channel is, independent of its unit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -407,6 +406,37 @@ pub fn sample_rate(t: &[f64]) -> f64 {
     }
 }
 
+/// What a recording without a lateral accelerometer or gyro is fitted on, or None when it has both
+/// (MODEL.md §15.7): the missing outputs are simulated, not compared.
+pub fn missing_response_note(rec: &Recording) -> Option<String> {
+    let torque = rec.steer_torque_nm.is_some() || rec.extra.iter().any(|(k, _)| k == RAW_TORQUE);
+    let mut fitted = Vec::new();
+    if rec.lat_acc_mps2.is_some() {
+        fitted.push("the lateral acceleration");
+    }
+    if rec.yaw_rate_radps.is_some() {
+        fitted.push("the yaw rate");
+    }
+    if torque {
+        fitted.push("the steering torque");
+    }
+    let missing = match (rec.lat_acc_mps2.is_some(), rec.yaw_rate_radps.is_some()) {
+        (true, true) => return None,
+        (true, false) => return None,
+        (false, true) => "no lateral acceleration channel",
+        (false, false) => "no lateral acceleration or yaw-rate channel",
+    };
+    let metrics = if rec.lat_acc_mps2.is_none() {
+        "; the steering sensitivity and torque gradient, which need a measured lateral acceleration, are unavailable"
+    } else {
+        ""
+    };
+    Some(format!(
+        "{missing}: the model is fitted on {} alone and the missing outputs are simulated, not compared{metrics}",
+        fitted.join(" and ")
+    ))
+}
+
 /// The recording the mapping makes of `set`: channels in SI on one time base (see the module
 /// header), speed/angle/lateral acceleration required, torque and yaw rate optional. A torque of
 /// unknown unit goes to the [`RAW_TORQUE`] extra channel, never into `steer_torque_nm`.
@@ -414,10 +444,16 @@ pub fn build_recording(set: &SignalSet, mapping: &SignalMapping) -> Result<LoadR
     let src = set.source.as_str();
     let fail = |m: String| DataError::in_file(src, m);
     mapping.validate().map_err(fail)?;
-    for role in [Role::Speed, Role::SteerAngle, Role::LatAcc] {
+    for role in [Role::Speed, Role::SteerAngle] {
         if mapping.get(role).is_none() {
             return Err(fail(format!("no {} channel is mapped; map one with --map {}=SIGNAL", role.label(), role.canonical_channel())));
         }
+    }
+    if [Role::LatAcc, Role::YawRate, Role::SteerTorque].iter().all(|&r| mapping.get(r).is_none()) {
+        return Err(fail(format!(
+            "no lateral acceleration, yaw rate or steering torque channel is mapped; the fit needs at least one response of the car (map one with --map {}=SIGNAL)",
+            Role::LatAcc.canonical_channel()
+        )));
     }
     let known: Vec<String> = set.signals.iter().flat_map(|s| [s.qualified_name(), s.name.clone()]).collect();
     // Resolve every channel: (role, terms as (signal index, coefficient × unit factor × sign), unknown-scale torque).
@@ -468,7 +504,7 @@ pub fn build_recording(set: &SignalSet, mapping: &SignalMapping) -> Result<LoadR
     let base = *required
         .iter()
         .max_by(|&&a, &&b| sample_rate(&set.signals[a].time_s).total_cmp(&sample_rate(&set.signals[b].time_s)))
-        .expect("three channels are required");
+        .expect("speed and angle are required");
     let lo = required.iter().map(|&i| set.signals[i].time_s[0]).fold(f64::NEG_INFINITY, f64::max);
     let hi = required.iter().map(|&i| *set.signals[i].time_s.last().expect("2+ samples")).fold(f64::INFINITY, f64::min);
     let time: Vec<f64> = set.signals[base].time_s.iter().copied().filter(|&t| t >= lo && t <= hi).collect();
@@ -501,7 +537,7 @@ pub fn build_recording(set: &SignalSet, mapping: &SignalMapping) -> Result<LoadR
         match (p.role, p.raw_torque) {
             (Role::Speed, _) => rec.speed_mps = values,
             (Role::SteerAngle, _) => rec.steer_angle_rad = values,
-            (Role::LatAcc, _) => rec.lat_acc_mps2 = values,
+            (Role::LatAcc, _) => rec.lat_acc_mps2 = Some(values),
             (Role::YawRate, _) => rec.yaw_rate_radps = Some(values),
             (Role::SteerTorque, false) => rec.steer_torque_nm = Some(values),
             (Role::SteerTorque, true) => {
@@ -512,6 +548,9 @@ pub fn build_recording(set: &SignalSet, mapping: &SignalMapping) -> Result<LoadR
                 rec.extra.push((RAW_TORQUE.to_string(), values));
             }
         }
+    }
+    if let Some(note) = missing_response_note(&rec) {
+        warnings.push(note);
     }
     // Times relative to the first sample keep six significant decimals readable in the CSV.
     let t0 = time[0];
@@ -568,7 +607,7 @@ mod tests {
         assert!((rec.time_s[3] - 0.3).abs() < 1e-12);
         assert!((rec.speed_mps[0] - (36.0 + 36.0 * (0.05 / 0.4)) / 3.6).abs() < 1e-12);
         assert!((rec.steer_angle_rad[1] - (6.0 + 0.1f64).to_radians()).abs() < 1e-12);
-        assert_eq!(rec.lat_acc_mps2[0], -1.0);
+        assert_eq!(rec.lat_acc_mps2.as_ref().unwrap()[0], -1.0);
         assert!(r.warnings.iter().any(|w| w.contains("no extrapolation")), "{:?}", r.warnings);
         // Raw torque stays raw.
         set.signals.push(sig("T", "TQ", "", &fast, &[5.0; 11]));

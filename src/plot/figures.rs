@@ -35,7 +35,8 @@ impl FilteredResidual {
         let t = &rec.time_s;
         let fs = 1.0 / crate::signal::median_step(t).unwrap_or(0.01);
         let filtered = |r: Vec<f64>| crate::signal::lowpass_zero_phase(&r, fs, metrics::METRIC_FILTER_HZ).unwrap_or(r);
-        let lat_acc_g = filtered(rec.lat_acc_mps2.iter().zip(&replay.lat_acc).map(|(r, s)| (r - s) / G).collect());
+        // Empty without an accelerometer: nothing was compared (MODEL.md §15.7).
+        let lat_acc_g = filtered(rec.lat_acc_mps2.iter().flatten().zip(&replay.lat_acc).map(|(r, s)| (r - s) / G).collect());
         let torque_nm = rec.steer_torque_nm.as_ref().map(|td| filtered(td.iter().zip(&replay.torque).map(|(r, s)| r - s).collect()));
         let worst = |r: &[f64]| crate::analysis::residual::largest(t, r, MISFIT_MARKS, 1.0);
         FilteredResidual {
@@ -84,9 +85,11 @@ pub fn time_series(r: &RunTrace) -> Figure {
     fig.caption = "Recorded (blue) and simulated (orange: the recorded angle and speed drive the model); residuals recorded − simulated, raw (pale) and 2 Hz filtered, crosses at the largest misfits; vertical lines: metric window.".into();
     fig.shared_x = true;
 
-    let ay_rec: Vec<f64> = rec.lat_acc_mps2.iter().map(|a| a / G).collect();
+    let ay_rec: Vec<f64> = rec.lat_acc_mps2.iter().flatten().map(|a| a / G).collect();
     let mut ay = Axes::new("lateral acceleration", time(), Quantity::new("ay", "g"));
-    ay.push(Series::line("recorded", t.clone(), ay_rec.clone(), colour::RECORDED));
+    if rec.lat_acc_mps2.is_some() {
+        ay.push(Series::line("recorded", t.clone(), ay_rec.clone(), colour::RECORDED));
+    }
     if let Some(s) = r.replay {
         ay.push(Series::line("simulated", s.t.clone(), s.lat_acc.iter().map(|a| a / G).collect(), colour::SIMULATED));
     }
@@ -142,8 +145,21 @@ pub fn time_series(r: &RunTrace) -> Figure {
     fig.panels.push(sp);
 
     if let Some(s) = r.replay {
-        let raw_ay: Vec<f64> = ay_rec.iter().zip(&s.lat_acc).map(|(a, b)| a - b / G).collect();
-        fig.panels.push(residual_axes("ay residual", "g", t, raw_ay, r.residual.map(|f| (&f.lat_acc_g, &f.worst_lat_acc[..])), (w0, w1)));
+        if rec.lat_acc_mps2.is_some() {
+            let raw_ay: Vec<f64> = ay_rec.iter().zip(&s.lat_acc).map(|(a, b)| a - b / G).collect();
+            fig.panels.push(residual_axes(
+                "ay residual",
+                "g",
+                t,
+                raw_ay,
+                r.residual.map(|f| (&f.lat_acc_g, &f.worst_lat_acc[..])),
+                (w0, w1),
+            ));
+        } else {
+            let mut a = Axes::new("ay residual", time(), Quantity::new("ay residual", "g"));
+            a.note = Some("no lateral acceleration channel: the model's is simulated, not compared".into());
+            fig.panels.push(a);
+        }
         match &rec.steer_torque_nm {
             Some(v) => {
                 let raw: Vec<f64> = v.iter().zip(&s.torque).map(|(a, b)| a - b).collect();

@@ -285,7 +285,7 @@ fn rms_section(h: &mut String, r: &Report) {
 }
 
 fn rms_cells(key: &str, r: &Rms) -> String {
-    format!("{}{}", num(&format!("{key}.ay"), r.lat_acc_g, 4), opt_num(&format!("{key}.td"), r.torque_nm, 3))
+    format!("{}{}", opt_num(&format!("{key}.ay"), r.lat_acc_g, 4), opt_num(&format!("{key}.td"), r.torque_nm, 3))
 }
 
 fn diagnosis_section(h: &mut String, d: &Result<diagnose::Diagnosis, String>) {

@@ -101,7 +101,7 @@ fn replay(model: &Model, rec: &Recording) -> Result<Replayed, String> {
 }
 
 fn residual_rms(rec: &Recording, r: &Replayed) -> ResidualRms {
-    let raw_ay: Vec<f64> = rec.lat_acc_mps2.iter().zip(&r.run.lat_acc).map(|(a, b)| (a - b) / crate::model::G).collect();
+    let raw_ay: Vec<f64> = rec.lat_acc_mps2.iter().flatten().zip(&r.run.lat_acc).map(|(a, b)| (a - b) / crate::model::G).collect();
     let raw_td: Option<Vec<f64>> = rec.steer_torque_nm.as_ref().map(|td| td.iter().zip(&r.run.torque).map(|(a, b)| a - b).collect());
     ResidualRms {
         lat_acc_g: rms(&raw_ay),

@@ -407,7 +407,7 @@ impl CourseRun {
             time_s: self.t.clone(),
             speed_mps: vec![self.speed_mps; n],
             steer_angle_rad: self.theta.clone(),
-            lat_acc_mps2: self.lat_acc.clone(),
+            lat_acc_mps2: Some(self.lat_acc.clone()),
             steer_torque_nm: Some(self.torque.clone()),
             yaw_rate_radps: Some(self.yaw_rate.clone()),
             extra: vec![

@@ -190,6 +190,7 @@ pub fn generate_drive(cfg: &DriveConfig) -> Result<Drive, String> {
     let model = Model::new(&cfg.params).map_err(|e| e.to_string())?;
     let straight = straight_outputs(&model)?;
     let mut drive = Recording::new(format!("{}-drive", cfg.car));
+    drive.lat_acc_mps2 = Some(Vec::new());
     drive.steer_torque_nm = Some(Vec::new());
     drive.yaw_rate_radps = Some(Vec::new());
     let mut truth = Vec::new();
@@ -292,7 +293,7 @@ fn straight_outputs(model: &Model) -> Result<[f64; 4], String> {
     r.time_s = (0..200).map(|k| k as f64 * LOGGER_DT).collect();
     r.speed_mps = vec![10.0; 200];
     r.steer_angle_rad = vec![model.angle_offset(); 200];
-    r.lat_acc_mps2 = vec![0.0; 200];
+    r.lat_acc_mps2 = Some(vec![0.0; 200]);
     let input = ReplayInput::from_recording(&r, 0.0).map_err(|e| e.to_string())?;
     let out = sim::replay(model, &input).map_err(|e| e.to_string())?;
     Ok([out.lat_acc[199], out.torque[199], out.yaw_rate[199], model.angle_offset()])
@@ -315,7 +316,7 @@ fn prescribed(
         r.time_s = (0..n).map(|k| k as f64 * LOGGER_DT).collect();
         r.steer_angle_rad = vec![straight[3]; n];
         r.speed_mps = v.clone();
-        r.lat_acc_mps2 = vec![straight[0]; n];
+        r.lat_acc_mps2 = Some(vec![straight[0]; n]);
         r.steer_torque_nm = Some(vec![straight[1]; n]);
         r.yaw_rate_radps = Some(vec![straight[2]; n]);
         measure(&mut r, noise, rng, &v);
@@ -345,10 +346,10 @@ fn replayed(
     r.time_s = (0..n).map(|k| k as f64 * LOGGER_DT).collect();
     r.steer_angle_rad = angle.iter().map(|a| a + straight[3]).collect();
     r.speed_mps = v.clone();
-    r.lat_acc_mps2 = vec![0.0; n];
+    r.lat_acc_mps2 = Some(vec![0.0; n]);
     let input = ReplayInput::from_recording(&r, 0.0).map_err(|e| e.to_string())?;
     let out = sim::replay(model, &input).map_err(|e| e.to_string())?;
-    r.lat_acc_mps2 = out.lat_acc;
+    r.lat_acc_mps2 = Some(out.lat_acc);
     r.steer_torque_nm = Some(out.torque);
     r.yaw_rate_radps = Some(out.yaw_rate);
     measure(&mut r, noise, rng, &v);
@@ -387,8 +388,10 @@ fn append(drive: &mut Recording, part: &Recording) {
     drive.time_s.extend_from_slice(&part.time_s);
     drive.speed_mps.extend_from_slice(&part.speed_mps);
     drive.steer_angle_rad.extend_from_slice(&part.steer_angle_rad);
-    drive.lat_acc_mps2.extend_from_slice(&part.lat_acc_mps2);
     let n = part.len();
+    if let Some(ay) = drive.lat_acc_mps2.as_mut() {
+        ay.extend(part.lat_acc_mps2.clone().unwrap_or_else(|| vec![0.0; n]));
+    }
     if let Some(td) = drive.steer_torque_nm.as_mut() {
         td.extend(part.steer_torque_nm.clone().unwrap_or_else(|| vec![0.0; n]));
     }
@@ -401,6 +404,7 @@ fn append(drive: &mut Recording, part: &Recording) {
 pub fn repeat_to(rec: &Recording, seconds: f64) -> Recording {
     let mut out = Recording::new(format!("{} (repeated)", rec.source));
     out.metadata = rec.metadata.clone();
+    out.lat_acc_mps2 = rec.lat_acc_mps2.as_ref().map(|_| Vec::new());
     out.steer_torque_nm = rec.steer_torque_nm.as_ref().map(|_| Vec::new());
     out.yaw_rate_radps = rec.yaw_rate_radps.as_ref().map(|_| Vec::new());
     let dt = crate::signal::median_step(&rec.time_s).unwrap_or(LOGGER_DT);

@@ -18,9 +18,9 @@ fn ay_vs_vr(rec: &steertune::data::Recording) -> f64 {
     let r = rec.yaw_rate_radps.as_ref().expect("the RAV4 has a gyro");
     let vr: Vec<f64> = rec.speed_mps.iter().zip(r).map(|(v, r)| v * r).collect();
     let n = vr.len() as f64;
-    let (ma, mb) = (rec.lat_acc_mps2.iter().sum::<f64>() / n, vr.iter().sum::<f64>() / n);
+    let (ma, mb) = (rec.lat_acc_mps2.iter().flatten().sum::<f64>() / n, vr.iter().sum::<f64>() / n);
     let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
-    for (a, b) in rec.lat_acc_mps2.iter().zip(&vr) {
+    for (a, b) in rec.lat_acc_mps2.iter().flatten().zip(&vr) {
         ab += (a - ma) * (b - mb);
         aa += (a - ma).powi(2);
         bb += (b - mb).powi(2);
@@ -44,6 +44,26 @@ fn the_measured_example_is_one_click_away_and_labelled_measured() {
     // The accelerometer's sign was fixed as the plausibility check said: ay now follows v r.
     assert!(ay_vs_vr(&run.rec) > 0.2, "{}", ay_vs_vr(&run.rec));
     assert!(run.warnings.iter().all(|w| !w.contains("probably inverted")), "{:?}", run.warnings);
+}
+
+#[test]
+fn the_measured_example_opens_with_its_own_data_sheet_and_its_run_selected() {
+    // After the demo (five synthetic cars, one of them selected), the example takes over: its
+    // preset is the RAV4's data sheet, not the paper's car, and its run is the one the views show.
+    let mut h = harness();
+    settle(&mut h);
+    h.state_mut().load_demo();
+    settle(&mut h);
+    assert!(h.state().selected_run().is_some_and(|r| r.rec.synthetic()));
+    h.get_by_label("Load measured example").click();
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.problems.is_empty(), "{:?}", app.problems);
+    assert_eq!(app.base.preset.name, "rav4-2017-datasheet");
+    // The data sheet's figures, not the paper's: 1,792 kg and a steering ratio of 16.88.
+    assert!((app.params[steertune::model::P::Mass] - 1792.0).abs() < 1.0, "{}", app.params[steertune::model::P::Mass]);
+    let run = app.selected_run().expect("a run is selected");
+    assert!(!run.rec.synthetic() && run.rec.car().unwrap().contains("MEASURED"), "{:?}", run.rec.car());
 }
 
 #[test]

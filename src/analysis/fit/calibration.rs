@@ -118,7 +118,7 @@ pub fn findings(res: &FitResult, data: &FitData) -> (Vec<String>, Vec<String>) {
     };
     let ang = resolution(data.runs.iter().map(|r| r.angle.as_slice()));
     offset(P::AngleOffset, deg, "deg", ang, MIN_FLAGGED_ANGLE_RAD, "steering-angle offset", &mut found, &mut flags);
-    let ay = resolution(data.runs.iter().map(|r| r.lat_acc.as_slice()));
+    let ay = resolution(data.runs.iter().filter_map(|r| r.lat_acc.as_deref()));
     offset(P::LatAccOffset, 1.0, "m/s^2", ay, MIN_FLAGGED_LAT_ACC_MPS2, "lateral-acceleration offset", &mut found, &mut flags);
     let yr = resolution(data.runs.iter().filter_map(|r| r.yaw_rate.as_deref()));
     offset(P::YawRateBias, deg, "deg/s", yr, MIN_FLAGGED_YAW_RATE_RADPS, "yaw-rate bias", &mut found, &mut flags);

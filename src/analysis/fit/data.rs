@@ -25,8 +25,9 @@ pub struct NoiseLevels {
 pub struct FitRun {
     pub source: String,
     pub input: ReplayInput,
-    /// Recorded lateral acceleration, m/s^2, at the recorded sample times.
-    pub lat_acc: Vec<f64>,
+    /// Recorded lateral acceleration, m/s^2, at the recorded sample times (None: no lateral
+    /// accelerometer; the model's is simulated, not compared).
+    pub lat_acc: Option<Vec<f64>>,
     /// Recorded torque, Nm, or raw counts when `torque_unit_known` is false (None: the run has no
     /// torque channel).
     pub torque: Option<Vec<f64>>,
@@ -51,11 +52,30 @@ pub struct FitRun {
 
 impl FitRun {
     pub fn len(&self) -> usize {
-        self.lat_acc.len()
+        self.angle.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.lat_acc.is_empty()
+        self.angle.is_empty()
     }
+    /// The lateral acceleration at the recorded samples as the evidence reads it: measured, else
+    /// v r from the gyro (MODEL.md §15.7), else None.
+    pub fn lateral_response(&self) -> Option<std::borrow::Cow<'_, [f64]>> {
+        if let Some(a) = &self.lat_acc {
+            return Some(std::borrow::Cow::Borrowed(a));
+        }
+        let r = self.yaw_rate.as_ref()?;
+        Some(std::borrow::Cow::Owned(self.speed_at_samples().iter().zip(r).map(|(v, r)| v * r).collect()))
+    }
+
+    /// The speed at the recorded sample times, m/s.
+    pub fn speed_at_samples(&self) -> Vec<f64> {
+        if self.input.resampled {
+            crate::signal::interp_linear_many(&self.input.t, &self.input.vx, &self.input.t_recorded)
+        } else {
+            self.input.vx.clone()
+        }
+    }
+
     /// The run's nominal speed for grouping: the test speed of the metadata, else the mean speed.
     pub fn speed_kmh(&self) -> f64 {
         self.test_speed_kmh.unwrap_or(self.mean_speed_mps * 3.6)
@@ -131,6 +151,10 @@ impl FitData {
         self.runs.iter().any(|r| r.measured)
     }
 
+    pub fn has_lat_acc(&self) -> bool {
+        self.runs.iter().any(|r| r.lat_acc.is_some())
+    }
+
     pub fn has_yaw_rate(&self) -> bool {
         self.runs.iter().any(|r| r.yaw_rate.is_some())
     }
@@ -144,7 +168,7 @@ impl FitData {
 /// MODEL.md §17.1), each floored so noise-free synthetic data does not get weights of 1e12.
 pub fn estimate_noise(runs: &[FitRun]) -> NoiseLevels {
     let level = |series: Vec<&[f64]>| white_noise_level(&series).unwrap_or(0.0);
-    let ay = level(runs.iter().map(|r| r.lat_acc.as_slice()).collect());
+    let ay = level(runs.iter().filter_map(|r| r.lat_acc.as_deref()).collect());
     let td = level(runs.iter().filter_map(|r| r.torque.as_deref()).collect());
     let yr = level(runs.iter().filter_map(|r| r.yaw_rate.as_deref()).collect());
     NoiseLevels {

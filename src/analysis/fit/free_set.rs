@@ -75,6 +75,17 @@ pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> 
         }
     }
     let torque = cfg.use_torque && data.has_torque();
+    // A recording without a response channel is fitted on the others (MODEL.md §15.7).
+    if !data.has_lat_acc() {
+        let on = match (data.has_yaw_rate() && cfg.use_yaw_rate, torque) {
+            (true, true) => "the yaw rate and the steering torque",
+            (true, false) => "the yaw rate",
+            (false, _) => "the steering torque",
+        };
+        notes.push(format!(
+            "no recording has a lateral acceleration channel: the model is fitted on {on}, its lateral acceleration is simulated, not compared, and the diagnosis reads the lateral evidence from v r"
+        ));
+    }
     let mut cands: Vec<P> = effective_free(start, DEFAULT_FREE);
     for p in zero_points::default_terms(data, cfg.use_yaw_rate) {
         if !cands.contains(&p) {

@@ -175,6 +175,7 @@ pub struct Iteration {
     pub iteration: usize,
     /// "joint", "A" (lateral, kinematic steering) or "B" (steering).
     pub step: &'static str,
+    /// NaN when no run has a lateral-acceleration channel.
     pub rms_lat_acc_g: f64,
     pub rms_torque_nm: Option<f64>,
     pub rms_yaw_rate_dps: Option<f64>,

@@ -41,7 +41,7 @@ pub(crate) enum Channel {
 impl Channel {
     pub(crate) fn recorded(self, run: &FitRun) -> Option<&[f64]> {
         match self {
-            Channel::LatAcc => Some(&run.lat_acc),
+            Channel::LatAcc => run.lat_acc.as_deref(),
             Channel::Torque => run.torque.as_deref(),
             Channel::YawRate => run.yaw_rate.as_deref(),
         }
@@ -58,7 +58,7 @@ impl Channel {
 /// The channels of one run that enter the cost, in the residual's layout order.
 pub(crate) fn channels(signals: Signals, run: &FitRun) -> Vec<Channel> {
     let mut c = Vec::with_capacity(3);
-    if signals.lat_acc {
+    if signals.lat_acc && run.lat_acc.is_some() {
         c.push(Channel::LatAcc);
     }
     if signals.torque && run.torque.is_some() {
@@ -79,25 +79,35 @@ pub(crate) fn channels(signals: Signals, run: &FitRun) -> Vec<Channel> {
 /// sensors' white noise, which no model explains, and are reported beside them.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Rms {
-    pub lat_acc_g: f64,
+    /// None when no run has a lateral-acceleration channel.
+    pub lat_acc_g: Option<f64>,
     /// None when no run has a torque channel.
     pub torque_nm: Option<f64>,
     /// None when no run has a yaw-rate channel.
     pub yaw_rate_dps: Option<f64>,
-    pub raw_lat_acc_g: f64,
+    pub raw_lat_acc_g: Option<f64>,
     pub raw_torque_nm: Option<f64>,
     pub raw_yaw_rate_dps: Option<f64>,
 }
 
 impl Rms {
-    pub const NONE: Rms = Rms {
-        lat_acc_g: f64::NAN,
-        torque_nm: None,
-        yaw_rate_dps: None,
-        raw_lat_acc_g: f64::NAN,
-        raw_torque_nm: None,
-        raw_yaw_rate_dps: None,
-    };
+    pub const NONE: Rms =
+        Rms { lat_acc_g: None, torque_nm: None, yaw_rate_dps: None, raw_lat_acc_g: None, raw_torque_nm: None, raw_yaw_rate_dps: None };
+
+    /// "0.0123 g, 0.456 Nm, 0.789 deg/s": the filtered errors of the compared signals only.
+    pub fn short(&self) -> String {
+        let mut s: Vec<String> = Vec::new();
+        if let Some(a) = self.lat_acc_g {
+            s.push(format!("{a:.4} g"));
+        }
+        if let Some(t) = self.torque_nm {
+            s.push(format!("{t:.3} Nm"));
+        }
+        if let Some(y) = self.yaw_rate_dps {
+            s.push(format!("{y:.3} deg/s"));
+        }
+        s.join(", ")
+    }
 }
 
 /// Accumulates squared residuals, raw and filtered, over runs.
@@ -126,10 +136,10 @@ impl RmsAcc {
         let get = |i: usize, k: usize, unit: f64| (self.counts[i] > 0).then(|| (self.sums[i][k] / self.counts[i] as f64).sqrt() / unit);
         let deg = std::f64::consts::PI / 180.0;
         Rms {
-            lat_acc_g: get(0, 1, G).unwrap_or(f64::NAN),
+            lat_acc_g: get(0, 1, G),
             torque_nm: get(1, 1, 1.0),
             yaw_rate_dps: get(2, 1, deg),
-            raw_lat_acc_g: get(0, 0, G).unwrap_or(f64::NAN),
+            raw_lat_acc_g: get(0, 0, G),
             raw_torque_nm: get(1, 0, 1.0),
             raw_yaw_rate_dps: get(2, 0, deg),
         }
@@ -444,7 +454,9 @@ pub fn rms_of_simulation_in_nm(data: &FitData, sim: &Simulation, torque_scale: O
     let mut acc = RmsAcc::default();
     for (k, run) in data.runs.iter().enumerate() {
         let diff = |m: &[f64], y: &[f64]| m.iter().zip(y).map(|(m, y)| m - y).collect::<Vec<_>>();
-        acc.add(Channel::LatAcc, &diff(&run.lat_acc, &sim.lat_acc[k]), run.sample_rate_hz);
+        if let Some(a) = &run.lat_acc {
+            acc.add(Channel::LatAcc, &diff(a, &sim.lat_acc[k]), run.sample_rate_hz);
+        }
         match (&run.torque, run.torque_unit_known, torque_scale) {
             (Some(td), true, _) => acc.add(Channel::Torque, &diff(td, &sim.torque[k]), run.sample_rate_hz),
             (Some(td), false, Some(g)) => {

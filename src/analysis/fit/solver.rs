@@ -62,7 +62,7 @@ pub(crate) fn run_lm(
         let rec = Iteration {
             iteration: it,
             step,
-            rms_lat_acc_g: rms.lat_acc_g,
+            rms_lat_acc_g: rms.lat_acc_g.unwrap_or(f64::NAN),
             rms_torque_nm: rms.torque_nm,
             rms_yaw_rate_dps: rms.yaw_rate_dps,
             cost: s,

@@ -20,7 +20,7 @@ pub fn slice(rec: &Recording, range: std::ops::Range<usize>, label: &str) -> Rec
     out.time_s = cut(&rec.time_s);
     out.speed_mps = cut(&rec.speed_mps);
     out.steer_angle_rad = cut(&rec.steer_angle_rad);
-    out.lat_acc_mps2 = cut(&rec.lat_acc_mps2);
+    out.lat_acc_mps2 = rec.lat_acc_mps2.as_ref().map(cut);
     out.steer_torque_nm = rec.steer_torque_nm.as_ref().map(cut);
     out.yaw_rate_radps = rec.yaw_rate_radps.as_ref().map(cut);
     out.extra = rec.extra.iter().map(|(n, v)| (n.clone(), cut(v))).collect();
@@ -77,7 +77,7 @@ mod tests {
         r.time_s = (0..n).map(|k| 5.0 + k as f64 * dt).collect();
         r.speed_mps = vec![20.0; n];
         r.steer_angle_rad = (0..n).map(|k| k as f64).collect();
-        r.lat_acc_mps2 = vec![0.0; n];
+        r.lat_acc_mps2 = Some(vec![0.0; n]);
         r.yaw_rate_radps = Some((0..n).map(|k| -(k as f64)).collect());
         r.extra = vec![("x".into(), (0..n).map(|k| 2.0 * k as f64).collect())];
         r

@@ -67,7 +67,10 @@ pub fn default_terms(data: &FitData, use_yaw_rate: bool) -> Vec<P> {
     if !data.measured() {
         return Vec::new();
     }
-    let mut t = vec![P::AngleOffset, P::LatAccOffset];
+    let mut t = vec![P::AngleOffset];
+    if data.has_lat_acc() {
+        t.push(P::LatAccOffset);
+    }
     if use_yaw_rate && data.has_yaw_rate() {
         t.push(P::YawRateBias);
     }

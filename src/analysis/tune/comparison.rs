@@ -46,7 +46,7 @@ pub fn lat_acc_noise_std(rec: &Recording) -> f64 {
     if fs < MIN_NOISE_RATE_HZ {
         return 0.0;
     }
-    white_noise_level(&[&rec.lat_acc_mps2]).unwrap_or(0.0)
+    rec.lat_acc_mps2.as_deref().and_then(|a| white_noise_level(&[a])).unwrap_or(0.0)
 }
 
 /// Metrics of the recorded runs usable for the comparison (mean speed >= 10 km/h, torque channel
@@ -287,7 +287,8 @@ mod tests {
             let mut rng = Rng::new(17);
             let mut rec = Recording::new("noise.csv");
             rec.time_s = (0..3000).map(|k| k as f64 / fs).collect();
-            rec.lat_acc_mps2 = rec.time_s.iter().map(|t| 4.0 * (2.0 * std::f64::consts::PI * 0.4 * t).sin() + 0.1 * rng.normal()).collect();
+            rec.lat_acc_mps2 =
+                Some(rec.time_s.iter().map(|t| 4.0 * (2.0 * std::f64::consts::PI * 0.4 * t).sin() + 0.1 * rng.normal()).collect());
             rec
         };
         let s = lat_acc_noise_std(&rec_at(100.0));

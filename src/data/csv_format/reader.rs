@@ -93,7 +93,9 @@ fn canonical_plan(file: &str, line: usize, header: Vec<String>) -> Result<Canoni
             })
             .collect();
         let found = if found.is_empty() { String::new() } else { format!(" (found {})", found.join("; ")) };
-        if matches!(quantity, Quantity::SteerTorque | Quantity::YawRate) {
+        // Without a lateral accelerometer the car is fitted on what it has (MODEL.md §15.7); a
+        // lat_acc column in a unit not understood is still an error, not a silent loss.
+        if matches!(quantity, Quantity::SteerTorque | Quantity::YawRate) || (quantity == Quantity::LatAcc && found.is_empty()) {
             if !found.is_empty() {
                 warnings.push(format!("no {} column: expected {expected}{found}; kept as an extra channel", quantity.label()));
             }

@@ -157,12 +157,13 @@ pub(in crate::data) fn read_rows(lines: &[&[u8]], first_index: usize, plan: &Tab
             Quantity::Time => rec.time_s = vals,
             Quantity::Speed => rec.speed_mps = vals,
             Quantity::SteerAngle => rec.steer_angle_rad = vals,
-            Quantity::LatAcc => rec.lat_acc_mps2 = vals,
+            Quantity::LatAcc => rec.lat_acc_mps2 = Some(vals),
             Quantity::SteerTorque => rec.steer_torque_nm = Some(vals),
             Quantity::YawRate => rec.yaw_rate_radps = Some(vals),
         }
     }
     rec.extra = extras.into_iter().filter(|e| e.bad.is_none()).map(|e| (e.name, e.values)).collect();
+    warnings.extend(crate::data::signal_map::missing_response_note(&rec));
     Ok(LoadReport { recording: rec, warnings, skipped_rows: blank_lines.len() })
 }
 

@@ -31,7 +31,7 @@ fn reads_the_spec_example_in_si() {
     assert!(!rec.synthetic());
     assert_eq!(rec.speed_mps[0], 49.8 / 3.6);
     assert_eq!(rec.steer_angle_rad[1], 0.5 * (std::f64::consts::PI / 180.0));
-    assert_eq!(rec.lat_acc_mps2[2], 0.004 * 9.81);
+    assert_eq!(rec.lat_acc_mps2.as_ref().unwrap()[2], 0.004 * 9.81);
     assert_eq!(rec.steer_torque_nm.as_deref(), Some(&[0.03, 0.04, 0.05][..]));
     assert_eq!(rec.yaw_rate_radps, None);
     assert_eq!(rec.meta(FORMAT_KEY), None, "the format line is not metadata");
@@ -64,7 +64,7 @@ fn round_trip_is_exact_up_to_unit_conversion() {
     rec.time_s = vec![0.0, 0.1, 0.30000000000000004, 1e-3 + 1.0];
     rec.speed_mps = vec![13.9, 14.0, -0.0, 1.0 / 3.0];
     rec.steer_angle_rad = vec![0.1, -0.2, 1e-9, std::f64::consts::PI];
-    rec.lat_acc_mps2 = vec![9.81, -4.2, 0.0, 1e-300];
+    rec.lat_acc_mps2 = Some(vec![9.81, -4.2, 0.0, 1e-300]);
     rec.steer_torque_nm = Some(vec![1.0, 2.0, 3.0, 4.0]);
     rec.yaw_rate_radps = Some(vec![0.01, 0.02, -0.03, 0.04]);
     rec.extra = vec![("brake, \"bar\"".into(), vec![1.0, 2.0, 3.0, 5.5])];

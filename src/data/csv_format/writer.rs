@@ -34,8 +34,10 @@ pub fn write_canonical<W: Write>(rec: &Recording, mut out: W) -> io::Result<()> 
         names.push("steer_torque_nm");
         columns.push((torque, |v| v));
     }
-    names.push("lat_acc_g");
-    columns.push((&rec.lat_acc_mps2, |v| v / G));
+    if let Some(ay) = &rec.lat_acc_mps2 {
+        names.push("lat_acc_g");
+        columns.push((ay, |v| v / G));
+    }
     if let Some(yaw) = &rec.yaw_rate_radps {
         names.push("yaw_rate_dps");
         columns.push((yaw, f64::to_degrees));

@@ -100,7 +100,7 @@ fn controls(ui: &mut egui::Ui, s: &State, car: &str, n: usize, valid: bool, out:
 }
 
 fn fmt_rms(r: &Rms) -> String {
-    format!("ay {:.4} g, Td {}", r.lat_acc_g, app_plots::fmt_opt(r.torque_nm, 3, "Nm"))
+    format!("ay {}, Td {}", app_plots::fmt_opt(r.lat_acc_g, 4, "g"), app_plots::fmt_opt(r.torque_nm, 3, "Nm"))
 }
 
 /// The conclusion in plain words.
@@ -164,8 +164,8 @@ fn run_picker(ui: &mut egui::Ui, s: &State, f: &Found, out: &mut Vec<Action>) {
             let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt();
             ui.label(
                 RichText::new(format!(
-                    "raw residual of this run: ay {:.4} g, Td {}",
-                    rms(&r.lat_acc_g),
+                    "raw residual of this run: ay {}, Td {}",
+                    app_plots::fmt_opt(r.lat_acc_g.as_deref().map(rms), 4, "g"),
                     app_plots::fmt_opt(r.torque_nm.as_deref().map(rms), 3, "Nm")
                 ))
                 .weak(),
@@ -261,25 +261,25 @@ fn add_it(ui: &mut egui::Ui, s: &State, f: &Found, current: bool, out: &mut Vec<
         }
         ui.end_row();
         ui.label("base model fitted");
-        ui.label(format!("{:.4}", b.lat_acc_g));
+        ui.label(app_plots::fmt_opt(b.lat_acc_g, 4, ""));
         ui.label(app_plots::fmt_opt(b.torque_nm, 3, ""));
         ui.label(app_plots::fmt_opt(b.yaw_rate_dps, 3, ""));
         ui.end_row();
         ui.label(RichText::new(format!("with {}", added.effect)).color(app_plots::SIMULATED));
-        ui.label(format!("{:.4}", a.lat_acc_g));
+        ui.label(app_plots::fmt_opt(a.lat_acc_g, 4, ""));
         ui.label(app_plots::fmt_opt(a.torque_nm, 3, ""));
         ui.label(app_plots::fmt_opt(a.yaw_rate_dps, 3, ""));
         ui.end_row();
         ui.label(RichText::new("measurement floor").weak()).on_hover_text(
             "what a model identical to the car would leave on these recordings: sensor noise and angle resolution replayed through the model with the effect",
         );
-        ui.label(RichText::new(format!("{:.4}", added.floor.lat_acc_g)).weak());
+        ui.label(RichText::new(app_plots::fmt_opt(added.floor.lat_acc_g, 4, "")).weak());
         ui.label(RichText::new(app_plots::fmt_opt(added.floor.torque_nm, 3, "")).weak());
         ui.label(RichText::new(app_plots::fmt_opt(added.floor.yaw_rate_dps, 3, "")).weak());
         ui.end_row();
         let cut = |x: f64, y: f64| if x > 0.0 { format!("{:+.0} %", 100.0 * (y - x) / x) } else { "—".into() };
         ui.label("change");
-        ui.label(cut(b.lat_acc_g, a.lat_acc_g));
+        ui.label(b.lat_acc_g.zip(a.lat_acc_g).map_or("—".into(), |(x, y)| cut(x, y)));
         ui.label(b.torque_nm.zip(a.torque_nm).map_or("—".into(), |(x, y)| cut(x, y)));
         ui.label(b.yaw_rate_dps.zip(a.yaw_rate_dps).map_or("—".into(), |(x, y)| cut(x, y)));
         ui.end_row();
@@ -291,14 +291,13 @@ fn add_it(ui: &mut egui::Ui, s: &State, f: &Found, current: bool, out: &mut Vec<
             RichText::new(format!("the error is at the measurement floor (within {AT_FLOOR}x): the gap is closed")).color(app_plots::GOOD),
         );
     } else {
-        let above: Vec<String> = [
-            ("ay", Some(a.lat_acc_g), Some(floor.lat_acc_g)),
-            ("Td", a.torque_nm, floor.torque_nm),
-            ("yaw rate", a.yaw_rate_dps, floor.yaw_rate_dps),
-        ]
-        .into_iter()
-        .filter_map(|(n, e, f)| Some((n, e?, f?)).filter(|(_, e, f)| *e > AT_FLOOR * f).map(|(n, e, f)| format!("{n} {:.1}x", e / f)))
-        .collect();
+        let above: Vec<String> =
+            [("ay", a.lat_acc_g, floor.lat_acc_g), ("Td", a.torque_nm, floor.torque_nm), ("yaw rate", a.yaw_rate_dps, floor.yaw_rate_dps)]
+                .into_iter()
+                .filter_map(|(n, e, f)| {
+                    Some((n, e?, f?)).filter(|(_, e, f)| *e > AT_FLOOR * f).map(|(n, e, f)| format!("{n} {:.1}x", e / f))
+                })
+                .collect();
         ui.label(
             RichText::new(format!(
                 "still above the measurement floor ({}): diagnose again from here to look for a second effect",

@@ -48,6 +48,10 @@ pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
     };
     let group = egui::Id::unique("diagnose_gap_x");
     let w = (ui.available_width() * 0.62).max(260.0);
+    // Without an accelerometer nothing recorded is drawn in ay: the models' lines still are.
+    let none: Vec<f64> = Vec::new();
+    let rec_ay = rec.lat_acc_g.as_ref().unwrap_or(&none);
+    let base_ay = base.lat_acc_g.as_ref().unwrap_or(&none);
     ui.horizontal_top(|ui| {
         ui.vertical(|ui| {
             ui.set_width(w);
@@ -59,12 +63,12 @@ pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
                 .y_axis_label("ay (g)")
                 .legend(plots::legend())
                 .show(ui, |p| {
-                    p.line(line("recorded", xy(t, &rec.lat_acc_g, 2000), plots::RECORDED));
-                    p.line(line("base model", xy(t, &base.lat_acc_g, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
-                    if let Some(wt) = &with {
-                        p.line(line(label.clone(), xy(t, &wt.lat_acc_g, 2000), plots::SIMULATED));
+                    p.line(line("recorded", xy(t, rec_ay, 2000), plots::RECORDED));
+                    p.line(line("base model", xy(t, base_ay, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+                    if let Some(wt) = with.as_ref().and_then(|w| w.lat_acc_g.as_ref()) {
+                        p.line(line(label.clone(), xy(t, wt, 2000), plots::SIMULATED));
                     }
-                    p.points(misfit_marks(at(ay_worst, &rec.lat_acc_g, None)));
+                    p.points(misfit_marks(at(ay_worst, rec_ay, None)));
                 });
             match (&rec.torque_nm, &base.torque_nm) {
                 (Some(rt), Some(bt)) => {
@@ -88,7 +92,7 @@ pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
             }
         });
         // The torque loop (Td against ay, paper Fig. 8): where the hysteresis differs.
-        if let (Some(rt), Some(bt)) = (&rec.torque_nm, &base.torque_nm) {
+        if let (Some(rt), Some(bt), false) = (&rec.torque_nm, &base.torque_nm, rec_ay.is_empty()) {
             plots::nice_x(plots::nice_y(Plot::new("diagnose_gap_loop")))
                 .allow_scroll(false)
                 .height(306.0)
@@ -96,14 +100,14 @@ pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
                 .x_axis_label("ay (g)")
                 .y_axis_label("Td (Nm)")
                 .show(ui, |p| {
-                    p.line(line("recorded", xy(&rec.lat_acc_g, rt, 2000), plots::RECORDED));
-                    p.line(line("base model", xy(&base.lat_acc_g, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
+                    p.line(line("recorded", xy(rec_ay, rt, 2000), plots::RECORDED));
+                    p.line(line("base model", xy(base_ay, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
                     if let Some(wt) = &with {
-                        if let Some(wtd) = &wt.torque_nm {
-                            p.line(line(label.clone(), xy(&wt.lat_acc_g, wtd, 2000), plots::SIMULATED));
+                        if let (Some(wa), Some(wtd)) = (&wt.lat_acc_g, &wt.torque_nm) {
+                            p.line(line(label.clone(), xy(wa, wtd, 2000), plots::SIMULATED));
                         }
                     }
-                    p.points(misfit_marks(at(td_worst, rt, Some(&rec.lat_acc_g))));
+                    p.points(misfit_marks(at(td_worst, rt, Some(rec_ay))));
                 });
         }
     });
@@ -129,7 +133,12 @@ pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
     let gap = f.gap.gaps.get(s.run);
     let group = egui::Id::unique("diagnose_residual_x");
     for (name, res, filt, sig) in [
-        ("ay residual (g)", Some(&run.lat_acc_g), gap.map(|g| (&g.lat_acc_g, &g.worst_lat_acc)), sig.map(|g| &g.lat_acc_g)),
+        (
+            "ay residual (g)",
+            run.lat_acc_g.as_ref(),
+            gap.and_then(|g| Some((g.lat_acc_g.as_ref()?, &g.worst_lat_acc))),
+            sig.map(|g| &g.lat_acc_g),
+        ),
         (
             "Td residual (Nm)",
             run.torque_nm.as_ref(),
@@ -138,7 +147,7 @@ pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
         ),
     ] {
         let Some(res) = res else {
-            plots::no_torque_note(ui, "no torque residual");
+            plots::no_torque_note(ui, if name.starts_with("ay") { "no lateral acceleration residual" } else { "no torque residual" });
             continue;
         };
         let mut plot = plots::nice_y(Plot::new(("diagnose_residual", name)))
@@ -186,7 +195,7 @@ fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualR
     );
     ui.vertical(|ui| {
         for (title, pick) in [
-            ("ay RMS (g)", (|g: &GroupSummary| Some(g.lat_acc_rms_g)) as fn(&GroupSummary) -> Option<f64>),
+            ("ay RMS (g)", (|g: &GroupSummary| g.lat_acc_rms_g) as fn(&GroupSummary) -> Option<f64>),
             ("Td RMS (Nm)", |g: &GroupSummary| g.torque_rms_nm),
         ] {
             let bars = |rep: Option<&ResidualReport>, shift: f64, colour: Color32, name: &str| {
@@ -242,8 +251,8 @@ fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualR
             for (kind, groups) in [("phase", &before.by_phase), ("speed", &before.by_speed)] {
                 for g in groups.iter() {
                     ui.label(format!("{kind}: {}", g.group));
-                    ui.label(format!("{:.4}", g.lat_acc_rms_g));
-                    ui.label(format!("{:+.4}", g.lat_acc_mean_g));
+                    ui.label(plots::fmt_opt(g.lat_acc_rms_g, 4, ""));
+                    ui.label(plots::fmt_opt(g.lat_acc_mean_g, 4, ""));
                     ui.label(plots::fmt_opt(g.torque_rms_nm, 3, ""));
                     ui.label(plots::fmt_opt(g.torque_mean_nm, 3, ""));
                     ui.end_row();
@@ -255,12 +264,12 @@ fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualR
 
 /// The filtered RMS of ay and Td per fit iteration, with the measurement floor when known.
 pub(super) fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>) {
-    let ay: Vec<[f64; 2]> = its.iter().map(|i| [i.iteration as f64, i.rms_lat_acc_g]).collect();
+    let ay: Vec<[f64; 2]> = its.iter().filter(|i| i.rms_lat_acc_g.is_finite()).map(|i| [i.iteration as f64, i.rms_lat_acc_g]).collect();
     let td: Vec<[f64; 2]> = its.iter().filter_map(|i| Some([i.iteration as f64, i.rms_torque_nm?])).collect();
     ui.horizontal(|ui| {
         let w = (ui.available_width() / 2.0 - 8.0).max(150.0);
         for (name, axis, pts, colour, floor) in [
-            ("ay RMS", "ay RMS (g)", ay, plots::RECORDED, floor.map(|f| f.lat_acc_g)),
+            ("ay RMS", "ay RMS (g)", ay, plots::RECORDED, floor.and_then(|f| f.lat_acc_g)),
             ("Td RMS", "Td RMS (Nm)", td, plots::SIMULATED, floor.and_then(|f| f.torque_nm)),
         ] {
             if pts.is_empty() {

@@ -64,7 +64,7 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
         }
     };
     let d = &an.drive;
-    let valid = an.runs.iter().filter(|r| r.metrics.is_some()).count();
+    let valid = an.runs.iter().filter(|r| r.usable()).count();
     ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new(path.display().to_string()).strong());
         ui.label(format!(
@@ -76,7 +76,7 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
             d.events.len()
         ));
         if ui.button("Use all valid events").on_hover_text("add every valid event as a run for the comparisons").clicked() {
-            for r in an.runs.iter().filter(|r| r.metrics.is_some()) {
+            for r in an.runs.iter().filter(|r| r.usable()) {
                 out.push(Action::UseEvent { index: r.event.index, select: false, visible: true });
             }
         }
@@ -96,7 +96,14 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
     let series: [(&str, Vec<f64>, Color32); 3] = [
         ("speed, km/h", rec.speed_mps.iter().map(|v| v * 3.6).collect(), plots::RECORDED),
         ("steering angle, deg", rec.steer_angle_rad.iter().map(|a| a.to_degrees()).collect(), plots::RECORDED),
-        ("lateral acceleration, g", rec.lat_acc_mps2.iter().map(|a| a / G).collect(), plots::RECORDED),
+        // A log without an accelerometer shows its gyro instead (MODEL.md §15.7).
+        match (&rec.lat_acc_mps2, &rec.yaw_rate_radps) {
+            (Some(a), _) => ("lateral acceleration, g", a.iter().map(|a| a / G).collect(), plots::RECORDED),
+            (None, Some(r)) => {
+                ("yaw rate, deg/s (no lateral acceleration channel)", r.iter().map(|r| r.to_degrees()).collect(), plots::RECORDED)
+            }
+            (None, None) => ("no lateral acceleration or yaw-rate channel", Vec::new(), plots::RECORDED),
+        },
     ];
     for (k, (name, y, colour)) in series.iter().enumerate() {
         ui.label(RichText::new(*name).small());
@@ -115,7 +122,7 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
                 for r in &an.runs {
                     let e = &r.event;
                     let c = kind_colour(e.kind);
-                    let fill = if r.metrics.is_some() { c.gamma_multiply(0.35) } else { c.gamma_multiply(0.10) };
+                    let fill = if r.usable() { c.gamma_multiply(0.35) } else { c.gamma_multiply(0.10) };
                     p.span(Span::new(format!("event {}", e.index), e.start_s..=e.end_s).fill(fill).border_width(0.0));
                 }
                 let b = p.plot_bounds();
@@ -131,7 +138,7 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
     }
     if let Some(x) = clicked_at {
         if let Some(r) = an.runs.iter().find(|r| x >= r.event.start_s && x <= r.event.end_s) {
-            out.push(Action::UseEvent { index: r.event.index, select: true, visible: r.metrics.is_some() });
+            out.push(Action::UseEvent { index: r.event.index, select: true, visible: r.usable() });
         }
     }
 
@@ -145,7 +152,7 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
             for r in &an.runs {
                 let e = &r.event;
                 let mut on = ticked(app, e.index);
-                let enabled = r.metrics.is_some();
+                let enabled = r.usable();
                 let tick = egui::Checkbox::new(&mut on, format!("use {}", e.index));
                 if ui.add_enabled(enabled, tick).on_hover_text(format!("use event {} in the comparisons", e.index)).changed() {
                     out.push(Action::UseEvent { index: e.index, select: false, visible: on });
