@@ -102,6 +102,8 @@ pub struct App {
     pub gsa: views::gsa::State,
     pub tuning: views::tuning::State,
     pub diagnose: views::diagnose::State,
+    /// "From log to simulator": the fit with validation of the car flow.
+    pub car_flow: views::car_flow::State,
     pub drive: views::drive::State,
     /// A plot export waiting for its file name, and a report being written (file, job).
     pub export: Option<super::export::ExportRequest>,
@@ -140,6 +142,7 @@ impl App {
             gsa: Default::default(),
             tuning: Default::default(),
             diagnose: Default::default(),
+            car_flow: Default::default(),
             drive: Default::default(),
             export: None,
             report_task: None,
@@ -260,6 +263,7 @@ impl App {
             || self.gsa.running()
             || self.tuning.running()
             || self.diagnose.running()
+            || self.car_flow.running()
             || self.signal_queue.iter().any(|p| p.busy())
             || self.drive.busy()
             || self.report_task.is_some()
@@ -422,6 +426,8 @@ impl App {
         self.gsa.poll();
         self.tuning.poll();
         self.drive.poll();
+        let threads = self.threads();
+        self.car_flow.poll(&self.params, threads);
         if let Some((effect, previous, fitted)) = self.diagnose.poll() {
             if self.params == previous {
                 // One undo step: Undo (or the view's "Remove it") takes the effect out again.

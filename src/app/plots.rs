@@ -61,6 +61,16 @@ pub fn placeholder(ui: &mut egui::Ui, text: &str, height: f32) {
 }
 
 /// `value` with its unit, or "—" when missing.
+/// A run's file name and its folder: the full path does not fit and says nothing more.
+pub fn short_source(src: &str) -> String {
+    let p = std::path::Path::new(src);
+    let file = p.file_name().map_or(src.to_string(), |f| f.to_string_lossy().into_owned());
+    match p.parent().and_then(|d| d.file_name()) {
+        Some(d) => format!("{}/{file}", d.to_string_lossy()),
+        None => file,
+    }
+}
+
 pub fn fmt_opt(v: Option<f64>, decimals: usize, unit: &str) -> String {
     match v {
         Some(x) if x.is_finite() => format!("{x:.decimals$} {unit}"),

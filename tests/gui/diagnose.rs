@@ -125,7 +125,8 @@ fn a_car_with_nothing_missing_gets_no_effect_promoted() {
     let d = &h.state().diagnose.found.as_ref().expect("a diagnosis").diagnosis;
     let refitted = d.candidates.iter().filter(|c| c.refitted).count();
     assert!(refitted < d.candidates.len(), "some candidates are only scored linearised ({refitted} of {})", d.candidates.len());
-    assert_eq!(refits_shown, Some(refitted), "the bar counts the refitted candidates only");
+    // With no refit the screened phase lasts no frame (drawing follows at once): nothing to count.
+    assert_eq!(refits_shown.unwrap_or(0), refitted, "the bar counts the refitted candidates only");
     assert_eq!(d.verdict, None, "{}", d.summary);
     assert!(d.candidates.iter().all(|c| !c.significant));
     assert!(h.query_all_by_label_contains("Nothing is missing").next().is_some(), "the view says so: {}", d.summary);

@@ -5,6 +5,8 @@
 
 mod common;
 
+mod car_flow;
+
 mod diagnose;
 mod drive;
 mod export;

@@ -68,6 +68,65 @@ pub fn validate(train: &FitData, valid: &FitData, params: &Params, dt: f64) -> R
     Ok(Validation { training: rms(train, params, dt)?, validation: rms(valid, params, dt)?, samples: valid.samples() })
 }
 
+/// A default fit validated on the unseen last `pct` % of each recording, as `steertune fit
+/// --holdout-pct` does: the window's car flow calls this.
+pub struct HoldoutFit {
+    pub result: super::FitResult,
+    /// The settings the default path chose (fitted, held and why).
+    pub config: super::FitConfig,
+    pub validation: Validation,
+    pub train: FitData,
+    pub valid: FitData,
+    /// How the recordings were split, in words.
+    pub split: String,
+}
+
+/// Whole recordings held out: the last `pct` % of them (at least one, and one left to fit), for
+/// runs too short to split each (a test track's lane changes).
+pub fn holdout_runs(recs: &[Recording], pct: f64) -> Result<(Vec<Recording>, Vec<Recording>), FitError> {
+    if recs.len() < 2 {
+        return Err(FitError::Input("holding out whole recordings needs at least two".into()));
+    }
+    let k = ((recs.len() as f64 * pct / 100.0).round() as usize).clamp(1, recs.len() - 1);
+    let (a, b) = recs.split_at(recs.len() - k);
+    Ok((a.to_vec(), b.to_vec()))
+}
+
+/// Split `recs` (the last `pct` % of each is held out), fit the training part on the default path
+/// (`free_set::fit_default`: `given` held, only what the data can see fitted, zero points found)
+/// and validate on the held-out part.
+pub fn fit_with_holdout(
+    recs: &[Recording],
+    start: &Params,
+    given: &[crate::model::P],
+    pct: f64,
+    observer: super::Observer,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<HoldoutFit, FitError> {
+    // Each recording split where each part is long enough, else whole recordings held out.
+    let ((train_recs, valid_recs), split) = match holdout(recs, pct) {
+        Ok(s) => (s, format!("the last {pct:.0} % of each recording held out")),
+        Err(e) if recs.len() < 2 => return Err(e),
+        Err(_) => {
+            let s = holdout_runs(recs, pct)?;
+            let names: Vec<&str> = s.1.iter().map(|r| r.source.as_str()).collect();
+            let split = format!(
+                "the runs are too short to split each, so {} of {} are held out whole: {}",
+                s.1.len(),
+                recs.len(),
+                names.join(", ")
+            );
+            (s, split)
+        }
+    };
+    let train = FitData::new(&train_recs)?;
+    let valid = FitData::new(&valid_recs)?;
+    let base = super::FitConfig { free: Vec::new(), ..super::FitConfig::default() };
+    let (result, config) = super::fit_default(&train, start, given, &base, observer, cancel)?;
+    let validation = validate(&train, &valid, &result.params, config.dt)?;
+    Ok(HoldoutFit { result, config, validation, train, valid, split })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

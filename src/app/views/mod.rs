@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::App;
 
 pub mod assist_map;
+pub mod car_flow;
 pub mod course;
 pub mod diagnose;
 pub mod drive;
@@ -43,10 +44,13 @@ pub enum View {
     GlobalSensitivity,
     /// An ordinary drive: its manoeuvres as bands over speed, angle and lateral acceleration.
     Drive,
+    /// A real car from log to simulator, one step after another.
+    CarFlow,
 }
 
 impl View {
-    pub const ALL: [View; 10] = [
+    pub const ALL: [View; 11] = [
+        View::CarFlow,
         View::TimeSeries,
         View::Loops,
         View::MetricsVsSpeed,
@@ -72,6 +76,7 @@ impl View {
             View::Diagnose => "What is missing?",
             View::GlobalSensitivity => "Global sensitivity",
             View::Drive => "Drive overview",
+            View::CarFlow => "From log to simulator",
         }
     }
 
@@ -87,6 +92,7 @@ impl View {
             View::Diagnose => "MODEL.md §12",
             View::GlobalSensitivity => "Sobol / Morris",
             View::Drive => "drives",
+            View::CarFlow => "a real car",
         }
     }
 
@@ -122,5 +128,6 @@ pub fn show(view: View, ui: &mut egui::Ui, app: &mut App) {
         View::Diagnose => diagnose::ui(ui, app),
         View::GlobalSensitivity => gsa::ui(ui, app),
         View::Drive => drive::ui(ui, app),
+        View::CarFlow => car_flow::ui(ui, app),
     }
 }

@@ -12,15 +12,7 @@ use crate::analysis::residual::{GroupSummary, ResidualReport};
 use super::super::super::plots::{self, line, misfit_marks, xy};
 use super::state::{Found, State};
 
-/// A run's file name and its folder: the full path does not fit and says nothing more.
-pub(super) fn short(src: &str) -> String {
-    let p = std::path::Path::new(src);
-    let file = p.file_name().map_or(src.to_string(), |f| f.to_string_lossy().into_owned());
-    match p.parent().and_then(|d| d.file_name()) {
-        Some(d) => format!("{}/{file}", d.to_string_lossy()),
-        None => file,
-    }
-}
+pub(super) use super::super::super::plots::short_source as short;
 
 /// Recorded against the base model and, once added, the model with the effect: ay and Td over
 /// time and the torque loop, with the largest misfits of the base model marked.

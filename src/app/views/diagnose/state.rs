@@ -163,6 +163,11 @@ impl State {
         self.task.is_some() || self.fit_task.is_some()
     }
 
+    /// An "add the effect" fit is running.
+    pub fn fitting(&self) -> bool {
+        self.fit_task.is_some()
+    }
+
     /// The running diagnosis's progress (a copy: the worker keeps writing).
     pub fn progress(&self) -> Option<DiagnoseProgress> {
         self.task.as_ref()?;

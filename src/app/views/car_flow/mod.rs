@@ -1,0 +1,383 @@
+//! "From log to simulator": one panel that walks a new user through a real car in order, each
+//! step with its result, what is wrong with it and the next step: the measured data, the car (data
+//! sheet or preset), the drive's manoeuvres, the fit with validation on an unseen part, what is
+//! missing, the report and the export.
+//!
+//! Every step is a library call (`analysis::events`, `fit::validate::fit_with_holdout`, the
+//! diagnosis); the other views hold the details.
+
+mod state;
+
+use eframe::egui::{self, Color32, RichText};
+use egui_plot::Plot;
+
+use crate::analysis::diagnose::Conclusion;
+use crate::analysis::events::{find_events, Thresholds};
+
+use super::super::dialogs::Purpose;
+use super::super::plots::{self, line, xy};
+use super::super::App;
+use super::diagnose;
+
+pub use state::{apply as apply_flow, change, Action as FlowAction, Errors, Fitted, State, UnseenPart, DEFAULT_HOLDOUT_PCT};
+
+/// What the panel asks for: its own actions, or a step carried out by another part of the window.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    Flow(FlowAction),
+    OpenRecordings,
+    LoadMeasuredExample,
+    NewCar,
+    Diagnose(diagnose::Action),
+    Export(Purpose, String),
+}
+
+pub fn ui(ui: &mut egui::Ui, app: &mut App) {
+    let actions = draw(ui, app);
+    super::apply_after_drawing(ui, app, actions, apply);
+}
+
+pub fn apply(app: &mut App, action: Action) {
+    match action {
+        Action::Flow(a) => state::apply(app, a),
+        Action::OpenRecordings => app.dialogs.request(Purpose::OpenRecordings, ""),
+        Action::LoadMeasuredExample => app.load_measured_example(),
+        Action::NewCar => app.new_car.open = true,
+        Action::Diagnose(a) => diagnose::apply(app, a),
+        Action::Export(p, name) => app.dialogs.request(p, &name),
+    }
+}
+
+fn step(ui: &mut egui::Ui, n: usize, title: &str, done: bool) {
+    ui.add_space(6.0);
+    let (mark, colour) = if done { ("done", plots::GOOD) } else { ("to do", plots::WARN) };
+    ui.horizontal(|ui| {
+        ui.label(RichText::new(mark).color(colour).strong());
+        ui.label(RichText::new(format!("{n}. {title}")).strong().size(15.0));
+    });
+}
+
+fn note(ui: &mut egui::Ui, text: impl Into<String>, colour: Color32) {
+    ui.label(RichText::new(text.into()).color(colour));
+}
+
+/// The panel from the window's state; what the user asked for comes back as actions.
+pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+    let mut out = Vec::new();
+    let width = ui.available_width();
+    egui::ScrollArea::vertical().id_salt("car_flow_scroll").show(ui, |ui| {
+        ui.set_max_width(width);
+        let car = app.active_car();
+        data_step(ui, app, car.as_deref(), &mut out);
+        let Some(car) = car else { return };
+        car_step(ui, app, &mut out);
+        manoeuvres_step(ui, app);
+        fit_step(ui, app, &car, &mut out);
+        missing_step(ui, app, &car, &mut out);
+        report_step(ui, &car, &mut out);
+        export_step(ui, app, &mut out);
+    });
+    out
+}
+
+fn data_step(ui: &mut egui::Ui, app: &App, car: Option<&str>, out: &mut Vec<Action>) {
+    step(ui, 1, "Measured data", car.is_some());
+    ui.horizontal_wrapped(|ui| {
+        if ui
+            .button("Open a log…")
+            .on_hover_text("CSV, AiM export, CAN log (.log/.asc with its DBC) or MDF4; or drop it on the window")
+            .clicked()
+        {
+            out.push(Action::OpenRecordings);
+        }
+        if ui.button("Try the measured example").on_hover_text("one minute of a real 2017 Toyota RAV4, raw CAN + DBC").clicked() {
+            out.push(Action::LoadMeasuredExample);
+        }
+    });
+    let Some(car) = car else {
+        note(
+            ui,
+            "Next: open a log of the car (a test-track run or an ordinary drive). The signal picker asks what it cannot tell.",
+            plots::WARN,
+        );
+        return;
+    };
+    let runs: Vec<_> = app.runs.visible_of(car).collect();
+    let secs: f64 = runs.iter().map(|r| r.rec.time_s.last().unwrap_or(&0.0) - r.rec.time_s.first().unwrap_or(&0.0)).sum();
+    let first = runs.first().map(|r| r.rec.clone());
+    let channels = first.as_ref().map_or(String::new(), |r| {
+        let raw = r.extra.iter().any(|(k, _)| k == crate::data::signal_map::RAW_TORQUE);
+        let mut c = vec!["speed", "steering angle"];
+        if r.lat_acc_mps2.is_some() {
+            c.push("lateral acceleration");
+        }
+        if r.yaw_rate_radps.is_some() {
+            c.push("yaw rate");
+        }
+        if r.steer_torque_nm.is_some() {
+            c.push("torque (Nm)");
+        } else if raw {
+            c.push("torque (raw counts, scale unknown)");
+        }
+        c.join(", ")
+    });
+    let measured = runs.iter().any(|r| !r.rec.synthetic());
+    ui.label(format!(
+        "{car}: {} run(s), {secs:.0} s, {}; channels: {channels}",
+        runs.len(),
+        if measured { "measured" } else { "synthetic" }
+    ));
+    if let Some(r) = app.selected_run().filter(|r| r.car() == car) {
+        for w in r.warnings.iter().take(4) {
+            note(ui, format!("warning: {w}"), plots::WARN);
+        }
+    }
+}
+
+fn car_step(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
+    let preset = &app.base.preset;
+    let given = preset.given();
+    let paper = preset.name.starts_with("paper-");
+    let measured = app.selected_run().is_some_and(|r| !r.rec.synthetic());
+    step(ui, 2, "The car", !(paper && measured));
+    let names: Vec<&str> = given.iter().map(|p| p.name()).collect();
+    ui.label(format!(
+        "preset {}{}; given by the data sheet (held unless freed): {}",
+        preset.name,
+        if app.modified() { " (modified)" } else { "" },
+        if names.is_empty() { "nothing".to_string() } else { names.join(", ") }
+    ));
+    ui.horizontal_wrapped(|ui| {
+        if ui.button("Enter the data sheet…").on_hover_text("mass, wheelbase, CG, steering ratio: the figures a data sheet gives").clicked()
+        {
+            out.push(Action::NewCar);
+        }
+    });
+    if paper && measured {
+        note(
+            ui,
+            "The paper's car is not this car: enter its data sheet or open its preset (Presets menu), so what the data sheet says is kept.",
+            plots::WARN,
+        );
+    }
+}
+
+fn manoeuvres_step(ui: &mut egui::Ui, app: &App) {
+    let Some(run) = app.selected_run() else { return };
+    match find_events(&run.rec, &Thresholds::default()) {
+        Ok(ev) => {
+            let valid = ev.valid().count();
+            step(ui, 3, "The drive's manoeuvres", valid > 0);
+            ui.label(format!(
+                "{}: {} manoeuvre(s) found, {valid} valid for the paper's metrics{}",
+                plots::short_source(&run.rec.source),
+                ev.events.len(),
+                if ev.lat_acc_estimated { " (found from v r: no lateral acceleration channel)" } else { "" }
+            ));
+            for e in ev.events.iter().filter(|e| !e.valid).take(5) {
+                note(
+                    ui,
+                    format!("event {} ({:.1}-{:.1} s): {}", e.index, e.start_s, e.end_s, e.invalid_reason().unwrap_or_default()),
+                    plots::FIT,
+                );
+            }
+            if valid == 0 {
+                note(ui, "No manoeuvre is valid for the paper's metrics; the fit below uses the whole recording all the same.", plots::FIT);
+            }
+        }
+        Err(e) => {
+            step(ui, 3, "The drive's manoeuvres", false);
+            note(ui, e, plots::WARN);
+        }
+    }
+}
+
+fn fit_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
+    let s = &app.car_flow;
+    let fitted = s.fitted.as_ref().filter(|f| f.car == car);
+    step(ui, 4, "Fit with validation", fitted.is_some());
+    ui.horizontal_wrapped(|ui| {
+        let mut pct = s.holdout_pct;
+        ui.label("hold out the last");
+        if ui.add(egui::Slider::new(&mut pct, 10.0..=70.0).suffix(" %").integer()).changed() {
+            out.push(Action::Flow(FlowAction::SetHoldout(pct)));
+        }
+        ui.label("of each run, unseen by the fit");
+        if ui.add_enabled(!s.fitting(), egui::Button::new("Fit and validate")).clicked() {
+            out.push(Action::Flow(FlowAction::Fit(car.to_string())));
+        }
+        if let Some((done, total)) = s.progress() {
+            ui.spinner();
+            if ui.button("Cancel").clicked() {
+                out.push(Action::Flow(FlowAction::Cancel));
+            }
+            ui.label(format!("iteration {done} of at most {total}"));
+        }
+    });
+    if let Some(e) = &s.error {
+        note(ui, e, plots::ERROR);
+    }
+    let Some(f) = fitted else {
+        note(
+            ui,
+            "Next: fit. What the data sheet gives stays; only what the data can see is fitted; the sensors' zero points are found.",
+            plots::FIT,
+        );
+        return;
+    };
+    let r = &f.fit.result;
+    let v = &f.fit.validation;
+    ui.label(RichText::new(format!("split: {}", f.fit.split)).weak());
+    let current = s.current.as_ref();
+    egui::Grid::new("car_flow_rms").striped(true).spacing([16.0, 2.0]).show(ui, |ui| {
+        ui.strong("RMS error (2 Hz filtered)");
+        ui.strong("training");
+        ui.strong(format!("validation ({:.0} % unseen)", f.pct));
+        if current.is_some() {
+            ui.strong("training now");
+            ui.strong("validation now");
+            ui.strong("change (validation)");
+        }
+        ui.end_row();
+        let now_t = current.map(|c| state::rows(&c.validation.training));
+        let now_v = current.map(|c| state::rows(&c.validation.validation));
+        for (i, ((name, t, d), (_, val, _))) in state::rows(&v.training).into_iter().zip(state::rows(&v.validation)).enumerate() {
+            if t.is_none() && val.is_none() {
+                continue;
+            }
+            ui.label(name);
+            ui.label(plots::fmt_opt(t, d, ""));
+            ui.label(plots::fmt_opt(val, d, ""));
+            if let (Some(nt), Some(nv)) = (&now_t, &now_v) {
+                ui.label(plots::fmt_opt(nt[i].1, d, ""));
+                ui.label(plots::fmt_opt(nv[i].1, d, ""));
+                ui.label(change(val, nv[i].1));
+            }
+            ui.end_row();
+        }
+    });
+    let free: Vec<String> = r.free.iter().map(|p| format!("{} = {:.4}", p.name, p.value)).collect();
+    ui.label(format!("fitted: {}", free.join(", ")));
+    egui::CollapsingHeader::new(format!("held: {} parameter(s), and why", r.held.len())).id_salt("car_flow_held").show(ui, |ui| {
+        for h in &r.held {
+            ui.label(format!("{} = {:.4}: {}", h.name, h.value, h.reason));
+        }
+    });
+    for w in r.warnings.iter().chain(&r.calibration).take(6) {
+        note(ui, w, plots::WARN);
+    }
+    unseen_plots(ui, &f.unseen);
+    let using = app.params == r.params;
+    ui.horizontal_wrapped(|ui| {
+        if ui
+            .add_enabled(!using, egui::Button::new("Use the fitted car"))
+            .on_hover_text("the fitted parameters become the window's (Undo goes back)")
+            .clicked()
+        {
+            out.push(Action::Flow(FlowAction::UseFitted));
+        }
+        if using {
+            note(ui, "the window shows the fitted car", plots::GOOD);
+        } else if current.is_none() {
+            note(ui, "Next: use the fitted car, then ask what is missing.", plots::FIT);
+        }
+    });
+}
+
+/// The first unseen part: recorded against the fitted car, the lateral response on two axes.
+fn unseen_plots(ui: &mut egui::Ui, parts: &[UnseenPart]) {
+    let Some(p) = parts.first() else { return };
+    ui.label(
+        RichText::new(format!(
+            "unseen part of {}: recorded (blue) against the fitted car (orange), 2 Hz filtered",
+            plots::short_source(&p.source)
+        ))
+        .weak(),
+    );
+    let group = egui::Id::unique("car_flow_unseen_x");
+    for (name, rec, model) in
+        [("ay (g)", &p.lat_acc_recorded, &p.lat_acc_model), ("yaw rate (deg/s)", &p.yaw_rate_recorded, &p.yaw_rate_model)]
+    {
+        let Some(rec) = rec else { continue };
+        plots::nice_y(Plot::new(("car_flow_unseen", name)))
+            .allow_scroll(false)
+            .height(130.0)
+            .link_axis(group, [true, false])
+            .y_axis_label(name)
+            .legend(plots::legend())
+            .show(ui, |pl| {
+                pl.line(line("recorded", xy(&p.t, rec, 2000), plots::RECORDED));
+                pl.line(line("fitted car", xy(&p.t, model, 2000), plots::SIMULATED));
+            });
+    }
+}
+
+fn missing_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
+    let d = &app.diagnose;
+    let found = d.found.as_ref().filter(|_| d.car.as_deref() == Some(car));
+    let added = d.added.as_ref().filter(|_| found.is_some());
+    step(ui, 5, "What is missing?", added.is_some() || found.is_some_and(|f| f.diagnosis.conclusion == Conclusion::Noise));
+    ui.horizontal_wrapped(|ui| {
+        if ui
+            .add_enabled(!d.running(), egui::Button::new("Diagnose this car"))
+            .on_hover_text("the default base fit, then every effect of the library tried")
+            .clicked()
+        {
+            out.push(Action::Diagnose(diagnose::Action::Diagnose(car.to_string())));
+        }
+        if let Some(p) = d.progress() {
+            ui.spinner();
+            ui.label(p.stage());
+        }
+    });
+    let Some(f) = found else { return };
+    let dg = &f.diagnosis;
+    match (dg.conclusion, dg.verdict) {
+        (Conclusion::Found, Some(v)) => {
+            note(ui, format!("missing: {v}"), plots::GOOD);
+            if let Some(c) = dg.candidate(v) {
+                ui.label(RichText::new(&c.evidence).weak());
+            }
+            if added.is_none() && !d.fitting() && ui.button(format!("Add {v}")).clicked() {
+                out.push(Action::Diagnose(diagnose::Action::AddEffect(v)));
+            }
+            if d.fitting() {
+                ui.spinner();
+            }
+        }
+        _ => {
+            ui.label(&dg.summary);
+        }
+    }
+    if let Some(a) = added {
+        note(
+            ui,
+            format!("{} added and fitted: the table of step 4 shows the errors with it, training and validation", a.effect),
+            plots::GOOD,
+        );
+    }
+}
+
+fn report_step(ui: &mut egui::Ui, car: &str, out: &mut Vec<Action>) {
+    step(ui, 6, "The report", false);
+    if ui.button("Write the report…").on_hover_text("one HTML file: the car against the model, every figure, the RMS tables").clicked() {
+        out.push(Action::Export(Purpose::ExportReport, format!("{car}-report.html")));
+    }
+}
+
+fn export_step(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
+    step(ui, 7, "Export for the simulator", false);
+    let name = &app.base.preset.name;
+    ui.horizontal_wrapped(|ui| {
+        if ui.button("Preset JSON…").clicked() {
+            out.push(Action::Export(Purpose::ExportPresetJson, format!("{name}-export.json")));
+        }
+        if ui.button("Flat parameter table…").clicked() {
+            out.push(Action::Export(Purpose::ExportFlatTable, format!("{name}-table.csv")));
+        }
+        if ui.button("FMU…").on_hover_text("FMI 2.0 co-simulation FMU of the model with these parameters").clicked() {
+            out.push(Action::Export(Purpose::ExportFmu, format!("{name}.fmu")));
+        }
+    });
+    ui.label(RichText::new("A Simulink script: steertune export --format simulink (the command line).").weak());
+}

@@ -1,0 +1,110 @@
+//! "From log to simulator" driven headless: the measured RAV4 ends as a fitted car whose
+//! validation error on the unseen part is shown; a car at the limit with hidden tyre saturation
+//! ends with the effect named and added, and both its training and validation errors lower.
+
+use std::time::Duration;
+
+use crate::common::{empty_app, harness, labels_containing, settle, settle_long, shows};
+use steertune::app::View;
+use steertune::data;
+use steertune::model::P;
+use steertune::synth::limit;
+
+fn open_flow(h: &mut egui_kittest::Harness<'_, steertune::app::App>) {
+    h.get_by_label(View::CarFlow.label()).click();
+    h.step();
+    h.step();
+}
+
+use egui_kittest::kittest::Queryable;
+
+#[test]
+fn the_measured_example_ends_as_a_fitted_rav4_with_its_validation_error_shown() {
+    let mut h = harness(empty_app());
+    settle(&mut h);
+    open_flow(&mut h);
+    h.get_by_label("Try the measured example").click();
+    settle(&mut h);
+    h.step();
+    // The example came with its data sheet: the steering ratio is given.
+    assert!(shows(&h, "preset rav4-2017-datasheet"), "{:?}", labels_containing(&h, "preset"));
+    assert!(shows(&h, "pinion_radius"));
+    // The README's split: the second half of the minute unseen.
+    h.state_mut().car_flow.holdout_pct = 50.0;
+    h.get_by_label("Fit and validate").click();
+    h.step();
+    settle_long(&mut h, Duration::from_secs(300));
+    h.step();
+    let app = h.state();
+    assert!(app.car_flow.error.is_none(), "{:?}", app.car_flow.error);
+    let f = app.car_flow.fitted.as_ref().expect("fitted");
+    let v = f.fit.validation.validation;
+    // docs/MODEL.md §11.9: the ratio held, the validation at most openpilot's stock model's.
+    assert_eq!(f.fit.result.params[P::PinionRadius], app.base.preset.params[P::PinionRadius]);
+    assert!(v.lat_acc_g.unwrap() <= 0.0059, "{v:?}");
+    assert!(v.yaw_rate_dps.unwrap() <= 0.1035, "{v:?}");
+    // Shown: the validation column and its figure in the table.
+    assert!(shows(&h, "validation (50 % unseen)"));
+    assert!(shows(&h, "the last 50 % of each recording held out"));
+    assert!(shows(&h, &format!("{:.4}", v.lat_acc_g.unwrap())), "{:?}", labels_containing(&h, "0.00"));
+    h.get_by_label("Use the fitted car").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().params, h.state().car_flow.fitted.as_ref().unwrap().fit.result.params);
+}
+
+#[test]
+fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lower() {
+    let dir = tempfile::tempdir().unwrap();
+    let car = limit::data_sheet();
+    let truth = limit::truth(&car.preset.params, 0.7);
+    let mut paths = Vec::new();
+    for (i, r) in limit::logged(&truth, &[25.0, 30.0, 35.0], 11).unwrap().iter().enumerate() {
+        let p = dir.path().join(format!("lap{i}.csv"));
+        data::write_recording(r, &p).unwrap();
+        paths.push(p);
+    }
+    let preset = dir.path().join("limit-car.json");
+    car.preset.save(&preset).unwrap();
+    let mut app = empty_app();
+    app.load_paths(&paths);
+    app.open_preset(&preset);
+    let mut h = harness(app);
+    settle(&mut h);
+    open_flow(&mut h);
+    h.get_by_label("Fit and validate").click();
+    h.step();
+    settle_long(&mut h, Duration::from_secs(300));
+    h.step();
+    let fitted = h
+        .state()
+        .car_flow
+        .fitted
+        .as_ref()
+        .unwrap_or_else(|| panic!("fitted: {:?} {:?}", h.state().car_flow.error, h.state().problems))
+        .fit
+        .validation;
+    h.get_by_label("Use the fitted car").click();
+    h.step();
+    settle(&mut h);
+    h.get_by_label("Diagnose this car").click();
+    h.step();
+    settle_long(&mut h, Duration::from_secs(600));
+    h.step();
+    assert_eq!(h.state().diagnose.found.as_ref().expect("diagnosed").diagnosis.verdict, Some("tyre_saturation"));
+    assert!(shows(&h, "missing: tyre_saturation"));
+    h.get_by_label("Add tyre_saturation").click();
+    h.step();
+    settle_long(&mut h, Duration::from_secs(600));
+    h.step();
+    settle(&mut h);
+    h.step();
+    let app = h.state();
+    let now = app.car_flow.current.as_ref().expect("the errors with the effect").validation;
+    let (t0, t1) = (fitted.training.lat_acc_g.unwrap(), now.training.lat_acc_g.unwrap());
+    let (v0, v1) = (fitted.validation.lat_acc_g.unwrap(), now.validation.lat_acc_g.unwrap());
+    eprintln!("training {t0:.4} -> {t1:.4} g, validation {v0:.4} -> {v1:.4} g");
+    assert!(t1 < 0.7 * t0 && v1 < 0.7 * v0, "training {t0} -> {t1}, validation {v0} -> {v1}");
+    assert_eq!(app.params[P::PinionRadius], car.preset.params[P::PinionRadius], "the given steering ratio is kept");
+    assert!(shows(&h, "validation now"));
+}
