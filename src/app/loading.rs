@@ -126,6 +126,10 @@ pub fn spawn(
 
 /// Load one file (also used synchronously after the mapping dialog).
 pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> LoadOutcome {
+    // A drive's event (`drive.csv#event3`, from the drive overview) is found again in its drive.
+    if let Some((drive, index)) = super::views::drive::event_of(&state.path).filter(|_| !state.path.exists()) {
+        return load_event(state, drive, index, mappings);
+    }
     let path = state.path.clone();
     let source = path.display().to_string();
     let bytes = match data::bounded::read_bounded(&path, data::bounded::MAX_RECORDING_BYTES, "a recording") {
@@ -222,6 +226,33 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
                 })),
             }
         }
+    }
+}
+
+/// Event `index` of the drive at `drive`, loaded with the event run's own signal choice.
+fn load_event(state: RunState, drive: PathBuf, index: usize, mappings: &BTreeMap<String, ColumnMapping>) -> LoadOutcome {
+    let inner = RunState { path: drive.clone(), hidden: false, trim: None, ..state.clone() };
+    match load_one(inner, mappings) {
+        LoadOutcome::Loaded(run) => {
+            let an = match crate::analysis::segments::analyse(&run.rec, &crate::analysis::events::Thresholds::default()) {
+                Ok(an) => an,
+                Err(e) => return LoadOutcome::Failed(e),
+            };
+            let Some(ev) = an.runs.into_iter().find(|r| r.event.index == index) else {
+                return LoadOutcome::Failed(format!("{}: the drive has no event {index} any more", drive.display()));
+            };
+            let rec = super::views::drive::event_recording(&drive, ev.recording);
+            let mut out = LoadedRun::new(state.path.clone(), rec, Vec::new(), run.mapped.clone(), state.trim);
+            out.hidden = state.hidden;
+            out.signals = run.signals.clone();
+            LoadOutcome::Loaded(Box::new(out))
+        }
+        LoadOutcome::Failed(e) => LoadOutcome::Failed(e),
+        _ => LoadOutcome::Failed(format!(
+            "{}: its drive needs its signals or columns chosen again; open {} and use the event from the drive overview",
+            state.path.display(),
+            drive.display()
+        )),
     }
 }
 

@@ -61,3 +61,52 @@ fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
     h.run_steps(2);
     assert_eq!(visible(&h), 7);
 }
+
+/// Event runs (`drive.csv#eventN`) survive a restart: the session names them by their drive and
+/// index, and the next start finds them again in the drive, with their visibility and samples.
+#[test]
+fn event_runs_are_restored_with_the_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = generate_drive(&DriveConfig::standard(Params::nominal(), "drive car")).unwrap();
+    let path = dir.path().join("drive.csv");
+    data::write_recording(&d.recording, &path).unwrap();
+    let session = dir.path().join("session.json");
+    let mut cfg = steertune::app::AppConfig::headless(Some(session.clone()));
+    cfg.demo_on_first_start = false;
+    let mut app = steertune::app::App::new(cfg);
+    app.load_paths(std::slice::from_ref(&path));
+    app.view = View::Drive;
+    let mut h = harness_sized(app, 1600.0, 1600.0);
+    settle(&mut h);
+    h.run_steps(3);
+    settle(&mut h);
+    h.get_by_label("Use all valid events").click();
+    h.run_steps(2);
+    settle(&mut h);
+    h.get_by_label("use 3").click();
+    h.run_steps(2);
+    let events = |app: &steertune::app::App| {
+        let mut v: Vec<(String, bool, usize)> = app
+            .runs
+            .runs
+            .iter()
+            .filter(|r| r.path.to_string_lossy().contains("#event"))
+            .map(|r| (r.path.display().to_string(), r.hidden, r.rec.len()))
+            .collect();
+        v.sort();
+        v
+    };
+    let before = events(h.state());
+    assert_eq!(before.len(), 8, "{before:?}");
+    h.state_mut().autosave(true);
+    drop(h);
+
+    let mut cfg = steertune::app::AppConfig::headless(Some(session));
+    cfg.demo_on_first_start = false;
+    let mut h = harness_sized(steertune::app::App::new(cfg), 1600.0, 1600.0);
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.problems.is_empty(), "{:?}", app.problems);
+    assert_eq!(events(app), before);
+    assert!(app.runs.runs.iter().filter(|r| r.path.to_string_lossy().contains("#event")).all(|r| r.car() == "drive car · drive"));
+}

@@ -19,7 +19,7 @@ use crate::signal::decimate;
 use super::super::plots;
 use super::super::App;
 
-pub use state::{apply, event_path, follow_selection, use_event, Action, Shown, State};
+pub use state::{apply, event_of, event_path, event_recording, follow_selection, use_event, Action, Shown, State};
 
 /// Band colour of an event kind (valid events opaque, invalid ones faint and grey-bordered).
 fn kind_colour(k: EventKind) -> Color32 {

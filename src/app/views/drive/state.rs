@@ -70,6 +70,21 @@ pub fn event_path(drive: &Path, index: usize) -> PathBuf {
     PathBuf::from(format!("{}#event{index}", drive.display()))
 }
 
+/// The drive and event index of an event's path (`drive.csv#event3`), None for any other path.
+pub fn event_of(path: &Path) -> Option<(PathBuf, usize)> {
+    let text = path.to_str()?;
+    let (drive, index) = text.rsplit_once("#event")?;
+    Some((PathBuf::from(drive), index.parse().ok()?))
+}
+
+/// An event's recording as a run of the window: grouped under the drive by its car name.
+pub fn event_recording(drive: &Path, mut rec: Recording) -> Recording {
+    let name = drive.file_stem().map_or("drive".to_string(), |s| s.to_string_lossy().into_owned());
+    let car = rec.car().unwrap_or("unknown car").to_string();
+    rec.set_meta("car", format!("{car} · {name}"));
+    rec
+}
+
 /// Before drawing: analyse the selected run unless it is on show (or is itself an event of it).
 pub fn follow_selection(app: &mut App) {
     let Some(run) = app.selected_run() else { return };
@@ -103,11 +118,11 @@ pub fn use_event(app: &mut App, index: usize, select: bool, visible: bool) {
     let id = match existing {
         Some(id) => id,
         None => {
-            let mut rec = recording;
-            let drive = path.file_stem().map_or("drive".to_string(), |s| s.to_string_lossy().into_owned());
-            let car = rec.car().unwrap_or("unknown car").to_string();
-            rec.set_meta("car", format!("{car} · {drive}"));
-            app.add_run(LoadedRun::new(ep.clone(), rec, Vec::new(), None, None));
+            // The drive's signal choice and mapping go with it, so a restart can load it again.
+            let (signals, mapped) = app.runs.by_path(&path).map_or((None, None), |d| (d.signals.clone(), d.mapped.clone()));
+            let mut run = LoadedRun::new(ep.clone(), event_recording(&path, recording), Vec::new(), mapped, None);
+            run.signals = signals;
+            app.add_run(run);
             match app.runs.by_path(&ep) {
                 Some(r) => r.id,
                 None => return,
@@ -153,5 +168,7 @@ mod tests {
     #[test]
     fn event_paths_name_the_drive_and_the_event() {
         assert_eq!(event_path(Path::new("/d/drive.csv"), 3), PathBuf::from("/d/drive.csv#event3"));
+        assert_eq!(event_of(&event_path(Path::new("/d/drive.csv"), 12)), Some((PathBuf::from("/d/drive.csv"), 12)));
+        assert_eq!(event_of(Path::new("/d/drive.csv")), None);
     }
 }
