@@ -128,8 +128,14 @@ fn data_step(ui: &mut egui::Ui, app: &App, car: Option<&str>, out: &mut Vec<Acti
         if measured { "measured" } else { "synthetic" }
     ));
     if let Some(r) = app.selected_run().filter(|r| r.car() == car) {
-        for w in r.warnings.iter().take(4) {
-            note(ui, format!("warning: {w}"), plots::WARN);
+        if !r.warnings.is_empty() {
+            egui::CollapsingHeader::new(RichText::new(format!("{} note(s) from reading the log", r.warnings.len())).color(plots::WARN))
+                .id_salt("car_flow_load_notes")
+                .show(ui, |ui| {
+                    for w in &r.warnings {
+                        note(ui, w, plots::WARN);
+                    }
+                });
         }
     }
 }
@@ -174,11 +180,16 @@ fn manoeuvres_step(ui: &mut egui::Ui, app: &App) {
                 ev.events.len(),
                 if ev.lat_acc_estimated { " (found from v r: no lateral acceleration channel)" } else { "" }
             ));
-            for e in ev.events.iter().filter(|e| !e.valid).take(5) {
-                note(
+            let invalid: Vec<_> = ev.events.iter().filter(|e| !e.valid).collect();
+            if !invalid.is_empty() {
+                egui::CollapsingHeader::new(format!("why {} of them are not valid", invalid.len())).id_salt("car_flow_invalid").show(
                     ui,
-                    format!("event {} ({:.1}-{:.1} s): {}", e.index, e.start_s, e.end_s, e.invalid_reason().unwrap_or_default()),
-                    plots::FIT,
+                    |ui| {
+                        for e in invalid {
+                            let why = e.invalid_reason().unwrap_or_default();
+                            note(ui, format!("event {} ({:.1}-{:.1} s): {why}", e.index, e.start_s, e.end_s), plots::FIT);
+                        }
+                    },
                 );
             }
             if valid == 0 {
@@ -199,7 +210,7 @@ fn fit_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
     ui.horizontal_wrapped(|ui| {
         let mut pct = s.holdout_pct;
         ui.label("hold out the last");
-        if ui.add(egui::Slider::new(&mut pct, 10.0..=70.0).suffix(" %").integer()).changed() {
+        if ui.add(egui::Slider::new(&mut pct, 10.0..=70.0).suffix(" %").integer().step_by(5.0)).changed() {
             out.push(Action::Flow(FlowAction::SetHoldout(pct)));
         }
         ui.label("of each run, unseen by the fit");
@@ -257,7 +268,7 @@ fn fit_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
         }
     });
     let free: Vec<String> = r.free.iter().map(|p| format!("{} = {:.4}", p.name, p.value)).collect();
-    ui.label(format!("fitted: {}", free.join(", ")));
+    ui.add(egui::Label::new(format!("fitted: {}", free.join(", "))).wrap());
     egui::CollapsingHeader::new(format!("held: {} parameter(s), and why", r.held.len())).id_salt("car_flow_held").show(ui, |ui| {
         for h in &r.held {
             ui.label(format!("{} = {:.4}: {}", h.name, h.value, h.reason));

@@ -109,7 +109,9 @@ impl State {
             }
         }
         let Some(f) = &self.fitted else { return };
+        // The start is what the fit improved on, not a change to compare.
         let stale = *params != f.fit.result.params
+            && *params != f.start
             && self.current.as_ref().is_none_or(|c| c.params != *params)
             && self.check.as_ref().is_none_or(|(p, _)| p != params);
         if stale && self.task.is_none() {
@@ -117,7 +119,7 @@ impl State {
             let task = Task::spawn("validation", threads, move |_| validate(&train, &valid, &p, FIT_MAX_DT).map_err(|e| e.to_string()));
             self.check = Some((p, task));
         }
-        if *params == f.fit.result.params {
+        if *params == f.fit.result.params || *params == f.start {
             self.current = None;
         }
     }
