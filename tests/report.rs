@@ -269,13 +269,11 @@ fn steertune_plot_writes_svg_csv_and_png_and_refuses_unknown_views() {
     assert!(err.contains("x.pdf: the file must end in .svg, .png or .csv"), "{err}");
 }
 
+/// Every figure of the report is rendered, in every environment: by resvg (the rasteriser the PNG
+/// export uses) always, each figure drawing something and not a blank or black square; and by
+/// Chromium as well where it is installed (its DOM and a PDF print).
 #[test]
-fn the_report_renders_in_a_headless_browser() {
-    let chromium = ["/usr/bin/chromium", "/usr/bin/chromium-browser"].into_iter().find(|p| Path::new(p).exists());
-    let Some(chromium) = chromium else {
-        println!("skipped: no Chromium at /usr/bin/chromium (apt-get install -y chromium) to render the report");
-        return;
-    };
+fn the_report_renders_every_figure() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("hatch.html");
     let car = demo().join("demo-hatch-1330").display().to_string();
@@ -283,6 +281,23 @@ fn the_report_renders_in_a_headless_browser() {
     let (code, stdout, err) = steertune_cli(&["report", "--preset", &preset, &car, "--out", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("8 recording(s) of demo-hatch-1330, 6 figure(s)"), "{stdout}");
+    #[cfg(feature = "png")]
+    {
+        let html = std::fs::read_to_string(&out).unwrap();
+        let svgs: Vec<&str> = html.match_indices("<svg").map(|(i, _)| &html[i..i + html[i..].find("</svg>").unwrap() + 6]).collect();
+        assert_eq!(svgs.len(), 6);
+        for (k, svg) in svgs.iter().enumerate() {
+            // The series draw in colour: a figure without its data has no coloured pixel.
+            eprintln!("figure {k}: {:.4}", steertune::plot::png::coloured_fraction(svg).unwrap());
+            let ink = steertune::plot::png::coloured_fraction(svg).unwrap();
+            assert!((0.002..0.5).contains(&ink), "figure {k}: {ink:.4} of its pixels in colour");
+        }
+    }
+    let chromium = ["/usr/bin/chromium", "/usr/bin/chromium-browser"].into_iter().find(|p| Path::new(p).exists());
+    let Some(chromium) = chromium else {
+        println!("no Chromium at /usr/bin/chromium: the figures were rendered by resvg only");
+        return;
+    };
     let url = format!("file://{}", out.display());
     let run = |extra: &[&str]| {
         let o = Command::new(chromium)

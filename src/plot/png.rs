@@ -18,6 +18,23 @@ fn fonts() -> &'static std::sync::Arc<usvg::fontdb::Database> {
 /// Largest PNG, pixels (64 megapixels, 256 MB of RGBA while it is drawn).
 pub const MAX_PIXELS: u64 = 64 << 20;
 
+/// The share of `svg`'s pixels drawn in colour once rasterised (chroma above 60 of 255): the
+/// series, since frames, grids, text and backgrounds are grey. A figure whose data did not draw
+/// has none (the report's rendering check without a browser).
+pub fn coloured_fraction(svg: &str) -> Result<f64, String> {
+    let png = render(svg, 1.0)?;
+    let pixmap = tiny_skia::Pixmap::decode_png(&png).map_err(|e| format!("the rendered PNG could not be read back: {e}"))?;
+    let coloured = pixmap
+        .pixels()
+        .iter()
+        .filter(|p| {
+            let (r, g, b) = (p.red(), p.green(), p.blue());
+            r.max(g).max(b) - r.min(g).min(b) > 60
+        })
+        .count();
+    Ok(coloured as f64 / pixmap.pixels().len().max(1) as f64)
+}
+
 /// PNG bytes of `svg` at `scale` (2 = twice the SVG's pixel size, the window's "2x" export).
 pub fn render(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
     if fonts().is_empty() {
