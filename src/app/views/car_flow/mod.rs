@@ -9,22 +9,23 @@
 mod state;
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::Plot;
 
 use crate::analysis::diagnose::Conclusion;
 use crate::analysis::events::{find_events, Thresholds};
 
 use super::super::dialogs::Purpose;
-use super::super::plots::{self, line, xy};
+use super::super::plots;
 use super::super::App;
 use super::diagnose;
 
 pub use state::{apply as apply_flow, change, Action as FlowAction, Errors, Fitted, State, UnseenPart, DEFAULT_HOLDOUT_PCT};
 
 /// What the panel asks for: its own actions, or a step carried out by another part of the window.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum Action {
     Flow(FlowAction),
+    /// A plot's export (SVG, PNG, CSV) from its context menu.
+    ExportPlot(Box<super::super::export::ExportRequest>),
     OpenRecordings,
     LoadMeasuredExample,
     NewCar,
@@ -45,6 +46,7 @@ pub fn apply(app: &mut App, action: Action) {
         Action::NewCar => app.new_car.open = true,
         Action::Diagnose(a) => diagnose::apply(app, a),
         Action::Export(p, name) => app.dialogs.request(p, &name),
+        Action::ExportPlot(req) => super::super::export::request(app, *req),
     }
 }
 
@@ -277,7 +279,9 @@ fn fit_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
     for w in r.warnings.iter().chain(&r.calibration).take(6) {
         note(ui, w, plots::WARN);
     }
-    unseen_plots(ui, &f.unseen);
+    if let Some(req) = unseen_plots(ui, &f.unseen) {
+        out.push(Action::ExportPlot(Box::new(req)));
+    }
     let using = app.params == r.params;
     ui.horizontal_wrapped(|ui| {
         if ui
@@ -295,9 +299,11 @@ fn fit_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
     });
 }
 
-/// The first unseen part: recorded against the fitted car, the lateral response on two axes.
-fn unseen_plots(ui: &mut egui::Ui, parts: &[UnseenPart]) {
-    let Some(p) = parts.first() else { return };
+/// The first unseen part: recorded against the fitted car, the lateral response on two axes,
+/// drawn from the library's plot description so it exports like every plot (right-click).
+fn unseen_plots(ui: &mut egui::Ui, parts: &[UnseenPart]) -> Option<super::super::export::ExportRequest> {
+    use crate::plot::{colour, Axes, Figure, Quantity, Series};
+    let p = parts.first()?;
     ui.label(
         RichText::new(format!(
             "unseen part of {}: recorded (blue) against the fitted car (orange), 2 Hz filtered",
@@ -305,22 +311,20 @@ fn unseen_plots(ui: &mut egui::Ui, parts: &[UnseenPart]) {
         ))
         .weak(),
     );
-    let group = egui::Id::unique("car_flow_unseen_x");
-    for (name, rec, model) in
-        [("ay (g)", &p.lat_acc_recorded, &p.lat_acc_model), ("yaw rate (deg/s)", &p.yaw_rate_recorded, &p.yaw_rate_model)]
-    {
+    let mut fig = Figure::new("", format!("the unseen part of {} against the fitted car", p.source));
+    fig.shared_x = true;
+    for (title, name, unit, rec, model) in [
+        ("lateral acceleration", "ay", "g", &p.lat_acc_recorded, &p.lat_acc_model),
+        ("yaw rate", "yaw rate", "deg/s", &p.yaw_rate_recorded, &p.yaw_rate_model),
+    ] {
         let Some(rec) = rec else { continue };
-        plots::nice_y(Plot::new(("car_flow_unseen", name)))
-            .allow_scroll(false)
-            .height(130.0)
-            .link_axis(group, [true, false])
-            .y_axis_label(name)
-            .legend(plots::legend())
-            .show(ui, |pl| {
-                pl.line(line("recorded", xy(&p.t, rec, 2000), plots::RECORDED));
-                pl.line(line("fitted car", xy(&p.t, model, 2000), plots::SIMULATED));
-            });
+        let mut a = Axes::new(title, Quantity::new("time", "s"), Quantity::new(name, unit));
+        a.push(Series::line("recorded", p.t.clone(), rec.clone(), colour::RECORDED));
+        a.push(Series::line("fitted car", p.t.clone(), model.clone(), colour::SIMULATED));
+        a.legend = Some(crate::plot::Corner::RightTop);
+        fig.panels.push(a);
     }
+    super::super::export::show_column(ui, "car_flow_unseen", &fig, 120.0)
 }
 
 fn missing_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
