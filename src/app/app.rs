@@ -427,7 +427,8 @@ impl App {
         self.tuning.poll();
         self.drive.poll();
         let threads = self.threads();
-        self.car_flow.poll(&self.params, threads);
+        let selected = self.selected_run().map(|r| r.rec.clone());
+        self.car_flow.poll(&self.params, selected.as_ref(), threads);
         if let Some((effect, previous, fitted)) = self.diagnose.poll() {
             if self.params == previous {
                 // One undo step: Undo (or the view's "Remove it") takes the effect out again.

@@ -11,7 +11,6 @@ mod state;
 use eframe::egui::{self, Color32, RichText};
 
 use crate::analysis::diagnose::Conclusion;
-use crate::analysis::events::{find_events, Thresholds};
 
 use super::super::dialogs::Purpose;
 use super::super::plots;
@@ -172,7 +171,15 @@ fn car_step(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
 
 fn manoeuvres_step(ui: &mut egui::Ui, app: &App) {
     let Some(run) = app.selected_run() else { return };
-    match find_events(&run.rec, &Thresholds::default()) {
+    let Some((_, found)) = app.car_flow.events.as_ref().filter(|(s, _)| *s == run.rec.source) else {
+        step(ui, 3, "The drive's manoeuvres", false);
+        ui.horizontal(|ui| {
+            ui.spinner();
+            ui.label("finding the manoeuvres");
+        });
+        return;
+    };
+    match found {
         Ok(ev) => {
             let valid = ev.valid().count();
             step(ui, 3, "The drive's manoeuvres", valid > 0);

@@ -4,6 +4,9 @@
 
 use std::sync::atomic::AtomicBool;
 
+use std::sync::Arc;
+
+use crate::analysis::events::{find_events, DriveEvents, Thresholds};
 use crate::analysis::fit::validate::{fit_with_holdout, validate, HoldoutFit, Validation};
 use crate::analysis::fit::{simulate, FitData, FitStatus, Rms, FIT_MAX_DT};
 use crate::data::Recording;
@@ -65,17 +68,30 @@ pub struct State {
     /// fitted ones (an effect added in "What is missing?", a hand edit).
     pub current: Option<Errors>,
     check: Option<(Params, Task<Validation>)>,
+    /// The manoeuvres of the selected run (source, result), found off the UI thread: a long drive
+    /// takes seconds.
+    pub events: Option<(String, Result<DriveEvents, String>)>,
+    events_task: Option<(String, Task<DriveEvents>)>,
 }
 
 impl Default for State {
     fn default() -> Self {
-        State { holdout_pct: DEFAULT_HOLDOUT_PCT, task: None, fitted: None, error: None, current: None, check: None }
+        State {
+            holdout_pct: DEFAULT_HOLDOUT_PCT,
+            task: None,
+            fitted: None,
+            error: None,
+            current: None,
+            check: None,
+            events: None,
+            events_task: None,
+        }
     }
 }
 
 impl State {
     pub fn running(&self) -> bool {
-        self.task.is_some() || self.check.is_some()
+        self.task.is_some() || self.check.is_some() || self.events_task.is_some()
     }
 
     pub fn fitting(&self) -> bool {
@@ -89,7 +105,20 @@ impl State {
 
     /// Collect finished work; with the window's parameters, start checking them on the split when
     /// they are neither the fitted ones nor the ones last checked.
-    pub fn poll(&mut self, params: &Params, threads: super::super::super::jobs::Threads) {
+    pub fn poll(&mut self, params: &Params, selected: Option<&Arc<Recording>>, threads: super::super::super::jobs::Threads) {
+        if let Some(out) = self.events_task.as_ref().and_then(|(_, t)| t.poll()) {
+            let (src, _) = self.events_task.take().expect("polled");
+            self.events = Some((src, out));
+        }
+        if let Some(rec) = selected {
+            let known = self.events.as_ref().is_some_and(|(s, _)| *s == rec.source)
+                || self.events_task.as_ref().is_some_and(|(s, _)| *s == rec.source);
+            if !known {
+                let work = rec.clone();
+                let task = Task::spawn("manoeuvres", threads.clone(), move |_| find_events(&work, &Thresholds::default()));
+                self.events_task = Some((rec.source.clone(), task));
+            }
+        }
         if let Some(out) = self.task.as_ref().and_then(Task::poll) {
             self.task = None;
             match out {
