@@ -238,20 +238,18 @@ pub fn analyse_simulation(data: &FitData, sim: &Simulation) -> Result<ResidualRe
         .collect();
     let angle: Vec<Vec<f64>> = inputs.iter().map(|i| i.0.clone()).collect();
     let rate: Vec<Vec<f64>> = inputs.iter().map(|i| i.1.clone()).collect();
-    let with_ay: Vec<usize> = (0..runs.len()).filter(|&k| runs[k].lat_acc_g.is_some()).collect();
-    let lat_acc = (!with_ay.is_empty()).then(|| {
-        let ay: Vec<Vec<f64>> = with_ay.iter().filter_map(|&k| runs[k].lat_acc_g.clone()).collect();
-        let a: Vec<Vec<f64>> = with_ay.iter().map(|&k| angle[k].clone()).collect();
-        let r: Vec<Vec<f64>> = with_ay.iter().map(|&k| rate[k].clone()).collect();
-        checks(&ay, &a, &r)
-    });
-    let with_td: Vec<usize> = (0..runs.len()).filter(|&k| runs[k].torque_nm.is_some()).collect();
-    let torque = (!with_td.is_empty()).then(|| {
-        let td: Vec<Vec<f64>> = with_td.iter().filter_map(|&k| runs[k].torque_nm.clone()).collect();
-        let a: Vec<Vec<f64>> = with_td.iter().map(|&k| angle[k].clone()).collect();
-        let r: Vec<Vec<f64>> = with_td.iter().map(|&k| rate[k].clone()).collect();
-        checks(&td, &a, &r)
-    });
+    // Each signal's checks over the runs that recorded it (None when none did).
+    let checks_of = |pick: fn(&RunResidual) -> Option<&Vec<f64>>| {
+        let with: Vec<usize> = (0..runs.len()).filter(|&k| pick(&runs[k]).is_some()).collect();
+        (!with.is_empty()).then(|| {
+            let res: Vec<Vec<f64>> = with.iter().filter_map(|&k| pick(&runs[k]).cloned()).collect();
+            let a: Vec<Vec<f64>> = with.iter().map(|&k| angle[k].clone()).collect();
+            let r: Vec<Vec<f64>> = with.iter().map(|&k| rate[k].clone()).collect();
+            checks(&res, &a, &r)
+        })
+    };
+    let lat_acc = checks_of(|r| r.lat_acc_g.as_ref());
+    let torque = checks_of(|r| r.torque_nm.as_ref());
     let structured = lat_acc.as_ref().is_some_and(|t| t.structured) || torque.as_ref().is_some_and(|t| t.structured);
     Ok(ResidualReport { rms: rms_of_simulation(data, sim), runs, by_phase, by_speed, lat_acc, torque, structured })
 }

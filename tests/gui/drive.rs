@@ -12,21 +12,26 @@ use steertune::data;
 use steertune::model::Params;
 use steertune::synth::drive::{generate_drive, DriveConfig};
 
-#[test]
-fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
-    let dir = tempfile::tempdir().unwrap();
+/// The standard stitched drive written to `dir`/drive.csv, opened in `app` on the drive overview
+/// and analysed.
+fn drive_window(dir: &std::path::Path, mut app: App) -> (steertune::synth::drive::Drive, Harness<'static, App>) {
     let d = generate_drive(&DriveConfig::standard(Params::nominal(), "drive car")).unwrap();
-    let path = dir.path().join("drive.csv");
+    let path = dir.join("drive.csv");
     data::write_recording(&d.recording, &path).unwrap();
-    let want = analyse(&d.recording, &Thresholds::default()).unwrap();
-
-    let mut app = empty_app();
     app.load_paths(std::slice::from_ref(&path));
     app.view = View::Drive;
     let mut h = harness_sized(app, 1600.0, 1600.0);
     settle(&mut h);
     h.run_steps(3);
     settle(&mut h);
+    (d, h)
+}
+
+#[test]
+fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (d, mut h) = drive_window(dir.path(), empty_app());
+    let want = analyse(&d.recording, &Thresholds::default()).unwrap();
 
     // Every event of the library's analysis has its row, valid or with its reason.
     let shown = h.state().drive.analysis().expect("the drive is analysed").drive.events.len();
@@ -67,19 +72,10 @@ fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
 #[test]
 fn event_runs_are_restored_with_the_session() {
     let dir = tempfile::tempdir().unwrap();
-    let d = generate_drive(&DriveConfig::standard(Params::nominal(), "drive car")).unwrap();
-    let path = dir.path().join("drive.csv");
-    data::write_recording(&d.recording, &path).unwrap();
     let session = dir.path().join("session.json");
     let mut cfg = steertune::app::AppConfig::headless(Some(session.clone()));
     cfg.demo_on_first_start = false;
-    let mut app = steertune::app::App::new(cfg);
-    app.load_paths(std::slice::from_ref(&path));
-    app.view = View::Drive;
-    let mut h = harness_sized(app, 1600.0, 1600.0);
-    settle(&mut h);
-    h.run_steps(3);
-    settle(&mut h);
+    let (_, mut h) = drive_window(dir.path(), steertune::app::App::new(cfg));
     h.get_by_label("Use all valid events").click();
     h.run_steps(2);
     settle(&mut h);
