@@ -25,7 +25,7 @@ pub enum Format {
 }
 
 /// A plot waiting for its file name.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ExportRequest {
     pub format: Format,
     /// What is saved: the plot as seen (its axes fixed to the visible range).

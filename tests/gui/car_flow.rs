@@ -47,6 +47,15 @@ fn the_measured_example_ends_as_a_fitted_rav4_with_its_validation_error_shown() 
     assert!(shows(&h, "validation (50 % unseen)"));
     assert!(shows(&h, "the last 50 % of each recording held out"));
     assert!(shows(&h, &format!("{:.4}", v.lat_acc_g.unwrap())), "{:?}", labels_containing(&h, "0.00"));
+    // The unseen part's plot exports its data like every plot (right-click, CSV).
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("unseen.csv");
+    crate::export::export_plot(&mut h, "lateral acceleration (g)", "Export visible data as CSV…", &csv, None);
+    settle(&mut h);
+    let text = std::fs::read_to_string(&csv).expect("the plot's data was written");
+    let header = text.lines().next().unwrap();
+    assert!(header.contains("recorded") && header.contains("fitted car"), "{header}");
+    assert!(text.lines().count() > 1000, "the unseen half at 100 Hz: {} lines", text.lines().count());
     h.get_by_label("Use the fitted car").click();
     h.step();
     h.step();
@@ -93,6 +102,17 @@ fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lo
     h.step();
     assert_eq!(h.state().diagnose.found.as_ref().expect("diagnosed").diagnosis.verdict, Some("tyre_saturation"));
     assert!(shows(&h, "missing: tyre_saturation"));
+    // The same diagnosis in "What is missing?": its plots export like every plot.
+    h.get_by_label(View::Diagnose.label()).click();
+    h.step();
+    h.step();
+    let csv = dir.path().join("gap.csv");
+    crate::export::export_plot(&mut h, "lateral acceleration (g)", "Export visible data as CSV…", &csv, None);
+    settle(&mut h);
+    let text = std::fs::read_to_string(&csv).expect("the diagnosis plot's data was written");
+    let header = text.lines().next().unwrap();
+    assert!(header.contains("recorded") && header.contains("base model"), "{header}");
+    open_flow(&mut h);
     h.get_by_label("Add tyre_saturation").click();
     h.step();
     settle_long(&mut h, Duration::from_secs(600));

@@ -13,7 +13,7 @@ use steertune::app::{App, AppConfig, View};
 
 /// Right-click inside the plot under the label `title`, pick `entry`, type `path` in the path bar
 /// (native dialogs are off headless).
-fn export_plot(h: &mut Harness<'_, App>, title: &str, entry: &str, path: &Path, zoom: Option<f32>) {
+pub(crate) fn export_plot(h: &mut Harness<'_, App>, title: &str, entry: &str, path: &Path, zoom: Option<f32>) {
     let r = h.get_by_label(title).rect();
     let pos = egui::pos2(r.left() + 300.0, r.bottom() + 40.0);
     h.event(egui::Event::PointerMoved(pos));

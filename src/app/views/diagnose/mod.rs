@@ -61,7 +61,9 @@ pub fn draw(ui: &mut egui::Ui, app: &App, car: &str) -> Vec<Action> {
         add_it(ui, s, found, app.params == s.added.as_ref().map_or(app.params, |a| a.result.params), &mut out);
         ui.separator();
         run_picker(ui, s, found, &mut out);
-        plots::closing_the_gap(ui, s, found);
+        if let Some(req) = plots::closing_the_gap(ui, s, found) {
+            out.push(Action::ExportPlot(Box::new(req)));
+        }
         ui.separator();
         candidates(ui, s, found, &mut out);
         ui.separator();

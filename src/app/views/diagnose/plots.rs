@@ -9,17 +9,20 @@ use crate::analysis::fit::{Iteration, Rms};
 use crate::analysis::gap::Traces;
 use crate::analysis::residual::{GroupSummary, ResidualReport};
 
+use super::super::super::export::{show, show_column, ExportRequest};
 use super::super::super::plots::{self, line, misfit_marks, xy};
 use super::state::{Found, State};
 
 pub(super) use super::super::super::plots::short_source as short;
 
 /// Recorded against the base model and, once added, the model with the effect: ay and Td over
-/// time and the torque loop, with the largest misfits of the base model marked.
-pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
+/// time and the torque loop, with the largest misfits of the base model marked. Drawn from the
+/// library's plot description, so each plot exports (SVG, PNG, CSV) from its context menu.
+pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) -> Option<ExportRequest> {
+    use crate::plot::{colour, Axes, Figure, Marker, Quantity, Series};
     let k = s.run;
     let (Some(rec), Some(base), Some(run)) = (f.gap.recorded.get(k), f.gap.base.get(k), f.diagnosis.baseline_residual.runs.get(k)) else {
-        return;
+        return None;
     };
     // The model with the effect: the finished fit, else the running fit's latest iteration.
     let live = s.live_traces(k);
@@ -30,79 +33,72 @@ pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) {
     };
     ui.label(RichText::new(if with.is_some() { "Closing the gap" } else { "Recorded against the fitted base model" }).strong());
     ui.label(
-        RichText::new("2 Hz filtered as the RMS errors are (MODEL.md §8); crosses: the base model's largest misfits, on the recording; the legend of the ay plot holds for all three").weak(),
+        RichText::new("2 Hz filtered as the RMS errors are (MODEL.md §8); crosses: the base model's largest misfits, on the recording; right-click a plot to export it").weak(),
     );
     let t = &run.t;
-    let Some(gap) = f.gap.gaps.get(k) else { return };
-    let (ay_worst, td_worst) = (&gap.worst_lat_acc, &gap.worst_torque);
-    let at = |idx: &[usize], y: &[f64], x: Option<&[f64]>| -> Vec<[f64; 2]> {
-        idx.iter().filter(|&&i| i < y.len()).map(|&i| [x.map_or(t[i], |x| x[i]), y[i]]).collect()
+    let gap = f.gap.gaps.get(k)?;
+    let marks = |idx: &[usize], x: Option<&[f64]>, y: &[f64]| -> Series {
+        let idx: Vec<usize> = idx.iter().copied().filter(|&i| i < y.len()).collect();
+        let xs = idx.iter().map(|&i| x.map_or(t[i], |x| x[i])).collect();
+        Series::points("largest misfit", xs, idx.iter().map(|&i| y[i]).collect(), colour::ERROR, Marker::Cross, false).radius(7.0)
     };
-    let group = egui::Id::unique("diagnose_gap_x");
-    let w = (ui.available_width() * 0.62).max(260.0);
+    let time = || Quantity::new("time", "s");
+    let mut fig = Figure::new("", format!("{}: recorded against the fitted base model", run.source));
+    fig.shared_x = true;
     // Without an accelerometer nothing recorded is drawn in ay: the models' lines still are.
-    let none: Vec<f64> = Vec::new();
-    let rec_ay = rec.lat_acc_g.as_ref().unwrap_or(&none);
-    let base_ay = base.lat_acc_g.as_ref().unwrap_or(&none);
+    let mut ay = Axes::new("lateral acceleration", time(), Quantity::new("ay", "g"));
+    if let Some(r) = &rec.lat_acc_g {
+        ay.push(Series::line("recorded", t.clone(), r.clone(), colour::RECORDED));
+        ay.push(marks(&gap.worst_lat_acc, None, r));
+    } else {
+        ay.note = Some("no lateral acceleration channel: the models' are simulated, not compared".into());
+    }
+    if let Some(b) = &base.lat_acc_g {
+        ay.push(Series::line("base model", t.clone(), b.clone(), colour::FIT).dashed());
+    }
+    if let Some(w) = with.as_ref().and_then(|w| w.lat_acc_g.as_ref()) {
+        ay.push(Series::line(label.clone(), t.clone(), w.clone(), colour::SIMULATED));
+    }
+    fig.panels.push(ay);
+    let torque = rec.torque_nm.as_ref().zip(base.torque_nm.as_ref());
+    let mut td = Axes::new("steering torque", time(), Quantity::new("Td", "Nm"));
+    match torque {
+        Some((rt, bt)) => {
+            td.push(Series::line("recorded", t.clone(), rt.clone(), colour::RECORDED));
+            td.push(Series::line("base model", t.clone(), bt.clone(), colour::FIT).dashed());
+            if let Some(w) = with.as_ref().and_then(|w| w.torque_nm.as_ref()) {
+                td.push(Series::line(label.clone(), t.clone(), w.clone(), colour::SIMULATED));
+            }
+            td.push(marks(&gap.worst_torque, None, rt));
+        }
+        None => td.note = Some(format!("{}: nothing to compare in Nm", plots::NO_TORQUE)),
+    }
+    td.legend = None;
+    fig.panels.push(td);
+    let w = (ui.available_width() * 0.62).max(260.0);
+    let mut req = None;
     ui.horizontal_top(|ui| {
         ui.vertical(|ui| {
             ui.set_width(w);
-            plots::nice_y(Plot::new("diagnose_gap_ay"))
-                .allow_scroll(false)
-                .height(150.0)
-                .width(w)
-                .link_axis(group, [true, false])
-                .y_axis_label("ay (g)")
-                .legend(plots::legend())
-                .show(ui, |p| {
-                    p.line(line("recorded", xy(t, rec_ay, 2000), plots::RECORDED));
-                    p.line(line("base model", xy(t, base_ay, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
-                    if let Some(wt) = with.as_ref().and_then(|w| w.lat_acc_g.as_ref()) {
-                        p.line(line(label.clone(), xy(t, wt, 2000), plots::SIMULATED));
-                    }
-                    p.points(misfit_marks(at(ay_worst, rec_ay, None)));
-                });
-            match (&rec.torque_nm, &base.torque_nm) {
-                (Some(rt), Some(bt)) => {
-                    plots::nice_y(Plot::new("diagnose_gap_td"))
-                        .allow_scroll(false)
-                        .height(150.0)
-                        .width(w)
-                        .link_axis(group, [true, false])
-                        .x_axis_label("time (s)")
-                        .y_axis_label("Td (Nm)")
-                        .show(ui, |p| {
-                            p.line(line("recorded", xy(t, rt, 2000), plots::RECORDED));
-                            p.line(line("base model", xy(t, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
-                            if let Some(wt) = with.as_ref().and_then(|w| w.torque_nm.as_ref()) {
-                                p.line(line(label.clone(), xy(t, wt, 2000), plots::SIMULATED));
-                            }
-                            p.points(misfit_marks(at(td_worst, rt, None)));
-                        });
-                }
-                _ => plots::no_torque_note(ui, "no torque to compare"),
-            }
+            req = show_column(ui, "diagnose_gap", &fig, 150.0);
         });
         // The torque loop (Td against ay, paper Fig. 8): where the hysteresis differs.
-        if let (Some(rt), Some(bt), false) = (&rec.torque_nm, &base.torque_nm, rec_ay.is_empty()) {
-            plots::nice_x(plots::nice_y(Plot::new("diagnose_gap_loop")))
-                .allow_scroll(false)
-                .height(306.0)
-                .width((ui.available_width() - 4.0).max(200.0))
-                .x_axis_label("ay (g)")
-                .y_axis_label("Td (Nm)")
-                .show(ui, |p| {
-                    p.line(line("recorded", xy(rec_ay, rt, 2000), plots::RECORDED));
-                    p.line(line("base model", xy(base_ay, bt, 2000), plots::FIT).style(egui_plot::LineStyle::dashed_loose()));
-                    if let Some(wt) = &with {
-                        if let (Some(wa), Some(wtd)) = (&wt.lat_acc_g, &wt.torque_nm) {
-                            p.line(line(label.clone(), xy(wa, wtd, 2000), plots::SIMULATED));
-                        }
-                    }
-                    p.points(misfit_marks(at(td_worst, rt, Some(rec_ay))));
-                });
+        if let (Some((rt, bt)), Some(ra), Some(ba)) = (torque, &rec.lat_acc_g, &base.lat_acc_g) {
+            let mut lp = Axes::new("torque loop", Quantity::new("ay", "g"), Quantity::new("Td", "Nm"));
+            lp.push(Series::line("recorded", ra.clone(), rt.clone(), colour::RECORDED));
+            lp.push(Series::line("base model", ba.clone(), bt.clone(), colour::FIT).dashed());
+            if let Some((wa, wt)) = with.as_ref().and_then(|w| w.lat_acc_g.as_ref().zip(w.torque_nm.as_ref())) {
+                lp.push(Series::line(label.clone(), wa.clone(), wt.clone(), colour::SIMULATED));
+            }
+            lp.push(marks(&gap.worst_torque, Some(ra), rt));
+            lp.legend = None;
+            let plot =
+                egui_plot::Plot::new("diagnose_gap_loop").allow_scroll(false).height(306.0).width((ui.available_width() - 4.0).max(200.0));
+            let (_, r) = show(ui, plot, &lp, true);
+            req = req.take().or(r);
         }
     });
+    req
 }
 
 /// Residual of ay and Td over time for the picked run with the shown candidate's signature drawn

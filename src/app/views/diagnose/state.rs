@@ -138,6 +138,8 @@ pub enum Action {
     PickRun(usize),
     UseFitted,
     RemoveEffect,
+    /// A plot's export (SVG, PNG, CSV) from its context menu.
+    ExportPlot(Box<crate::app::export::ExportRequest>),
 }
 
 #[derive(Default)]
@@ -247,6 +249,7 @@ pub fn apply(app: &mut App, action: Action) {
                 app.notify(format!("{name} added with the fitted parameters"), false);
             }
         }
+        Action::ExportPlot(req) => crate::app::export::request(app, *req),
         Action::RemoveEffect => {
             if let Some(a) = &app.diagnose.added {
                 let (previous, name) = (a.previous, a.effect);
