@@ -60,27 +60,28 @@ pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) -> Option
         ay.push(Series::line(label.clone(), t.clone(), w.clone(), colour::SIMULATED));
     }
     fig.panels.push(ay);
+    // No torque in Nm (none recorded, or raw counts): no empty axes, a sentence after the plots.
     let torque = rec.torque_nm.as_ref().zip(base.torque_nm.as_ref());
-    let mut td = Axes::new("steering torque", time(), Quantity::new("Td", "Nm"));
-    match torque {
-        Some((rt, bt)) => {
-            td.push(Series::line("recorded", t.clone(), rt.clone(), colour::RECORDED));
-            td.push(Series::line("base model", t.clone(), bt.clone(), colour::FIT).dashed());
-            if let Some(w) = with.as_ref().and_then(|w| w.torque_nm.as_ref()) {
-                td.push(Series::line(label.clone(), t.clone(), w.clone(), colour::SIMULATED));
-            }
-            td.push(marks(&gap.worst_torque, None, rt));
+    if let Some((rt, bt)) = torque {
+        let mut td = Axes::new("steering torque", time(), Quantity::new("Td", "Nm"));
+        td.push(Series::line("recorded", t.clone(), rt.clone(), colour::RECORDED));
+        td.push(Series::line("base model", t.clone(), bt.clone(), colour::FIT).dashed());
+        if let Some(w) = with.as_ref().and_then(|w| w.torque_nm.as_ref()) {
+            td.push(Series::line(label.clone(), t.clone(), w.clone(), colour::SIMULATED));
         }
-        None => td.note = Some(format!("{}: nothing to compare in Nm", plots::NO_TORQUE)),
+        td.push(marks(&gap.worst_torque, None, rt));
+        td.legend = None;
+        fig.panels.push(td);
     }
-    td.legend = None;
-    fig.panels.push(td);
     let w = (ui.available_width() * 0.62).max(260.0);
     let mut req = None;
     ui.horizontal_top(|ui| {
         ui.vertical(|ui| {
             ui.set_width(w);
             req = show_column(ui, "diagnose_gap", &fig, 150.0);
+            if torque.is_none() {
+                plots::no_torque_note(ui, "no torque to compare in Nm");
+            }
         });
         // The torque loop (Td against ay, paper Fig. 8): where the hysteresis differs.
         if let (Some((rt, bt)), Some(ra), Some(ba)) = (torque, &rec.lat_acc_g, &base.lat_acc_g) {
