@@ -169,7 +169,7 @@ pub fn show(ui: &mut egui::Ui, plot: Plot<'_>, a: &Axes, x_label: bool) -> (Plot
 }
 
 /// The three export entries for the plot of `resp` showing `a`.
-pub fn export_menu(ui: &mut egui::Ui, a: &Axes, resp: &PlotResponse<()>) -> Option<ExportRequest> {
+pub fn export_menu<R>(ui: &mut egui::Ui, a: &Axes, resp: &PlotResponse<R>) -> Option<ExportRequest> {
     let b = resp.transform.bounds();
     let ([x0, y0], [x1, y1]) = (b.min(), b.max());
     let ppp = ui.ctx().pixels_per_point();

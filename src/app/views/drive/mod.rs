@@ -135,6 +135,18 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
         if resp.response.clicked() {
             clicked_at = resp.inner.map(|c| c.x);
         }
+        // The export describes the plot in the library's terms only when its menu is open: the
+        // signal over the whole drive and the events' edges (the screen's decimation is not saved).
+        resp.response.context_menu(|ui| {
+            use crate::plot::{colour, Axes, Quantity, Series};
+            let (qname, unit) = name.split_once(", ").map_or((*name, ""), |(q, u)| (q, u.split(' ').next().unwrap_or("")));
+            let mut a = Axes::new(format!("{qname} over the drive"), Quantity::new("time", "s"), Quantity::new(qname, unit));
+            a.push(Series::line(qname, t.clone(), y.clone(), colour::RECORDED));
+            a.push(Series::vlines(an.runs.iter().flat_map(|r| [r.event.start_s, r.event.end_s]).collect(), colour::FIT));
+            if let Some(r) = crate::app::export::export_menu(ui, &a, &resp) {
+                out.push(Action::ExportPlot(Box::new(r)));
+            }
+        });
     }
     if let Some(x) = clicked_at {
         if let Some(r) = an.runs.iter().find(|r| x >= r.event.start_s && x <= r.event.end_s) {

@@ -28,6 +28,8 @@ pub enum Action {
     /// Make event `index` of the drive on show a run, select it if `select`; `visible` sets
     /// whether the comparisons use it.
     UseEvent { index: usize, select: bool, visible: bool },
+    /// A plot's export (SVG, PNG, CSV) from its context menu.
+    ExportPlot(Box<crate::app::export::ExportRequest>),
 }
 
 impl State {
@@ -100,6 +102,7 @@ pub fn follow_selection(app: &mut App) {
 pub fn apply(app: &mut App, action: Action) {
     match action {
         Action::UseEvent { index, select, visible } => use_event(app, index, select, visible),
+        Action::ExportPlot(req) => crate::app::export::request(app, *req),
     }
 }
 
