@@ -39,10 +39,6 @@ pub fn line(name: impl Into<String>, pts: PlotPoints<'static>, colour: Color32) 
     Line::new(name, pts).color(colour).width(1.5)
 }
 
-pub fn markers(name: impl Into<String>, pts: Vec<[f64; 2]>, colour: Color32, filled: bool) -> Points<'static> {
-    Points::new(name, pts).color(colour).filled(filled).radius(4.5).shape(egui_plot::MarkerShape::Circle)
-}
-
 pub fn legend() -> Legend {
     Legend::default().position(egui_plot::Corner::RightTop).background_alpha(0.6)
 }

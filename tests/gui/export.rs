@@ -14,7 +14,12 @@ use steertune::app::{App, AppConfig, View};
 /// Right-click inside the plot under the label `title`, pick `entry`, type `path` in the path bar
 /// (native dialogs are off headless).
 pub(crate) fn export_plot(h: &mut Harness<'_, App>, title: &str, entry: &str, path: &Path, zoom: Option<f32>) {
-    let r = h.get_by_label(title).rect();
+    // The plot's title, exactly or as part of a longer title.
+    let r = h
+        .query_by_label(title)
+        .or_else(|| h.query_all_by_label_contains(title).next())
+        .unwrap_or_else(|| panic!("no plot titled {title:?}"))
+        .rect();
     let pos = egui::pos2(r.left() + 300.0, r.bottom() + 40.0);
     h.event(egui::Event::PointerMoved(pos));
     h.step();

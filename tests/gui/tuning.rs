@@ -58,6 +58,15 @@ fn two_tuning_steps_lower_the_rms_error_against_the_car() {
     );
     assert!(h.query_all_by_label("Sim B").next().is_some(), "the history table shows the new step");
 
+    // The Fig. 11 overlay exports like every plot: the recorded runs and every step's curve.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("overlay.csv");
+    crate::export::export_plot(&mut h, "steering sensitivity (", "Export visible data as CSV…", &csv, None);
+    settle(&mut h);
+    let text = std::fs::read_to_string(&csv).expect("the overlay's data was written");
+    let header = text.lines().next().unwrap();
+    assert!(["recorded", "Sim nominal", "Sim A", "Sim B"].iter().all(|s| header.contains(s)), "{header}");
+
     // Use the last step: the App's parameters take it, and undo goes back.
     let before = h.state().params;
     let tuned = h.state().tuning.steps[2].params;

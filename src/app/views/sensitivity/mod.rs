@@ -12,13 +12,14 @@
 mod state;
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::{Plot, Points};
+use egui_plot::Plot;
 
 use crate::analysis::sensitivity::{levels, SensitivityRow, SensitivityTable, SweepConfig};
 use crate::metrics::Metrics;
 use crate::model::{P, TABLE5};
 
-use super::super::plots::{self, line};
+use super::super::export::ExportRequest;
+use super::super::plots;
 use super::super::App;
 
 pub use state::{apply, export_csv, Action, State};
@@ -97,7 +98,9 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
     egui::ScrollArea::vertical().id_salt("sensitivity_scroll").show(ui, |ui| {
         heatmap(ui, s, table, &mut out);
         ui.separator();
-        curves(ui, s, table);
+        if let Some(req) = curves(ui, s, table) {
+            out.push(Action::ExportPlot(Box::new(req)));
+        }
     });
     out
 }
@@ -294,48 +297,48 @@ fn heatmap(ui: &mut egui::Ui, s: &State, t: &SensitivityTable, out: &mut Vec<Act
     });
 }
 
-/// Fig. 10: the selected parameter's metric against speed for every level, and the nominal.
-fn curves(ui: &mut egui::Ui, s: &State, t: &SensitivityTable) {
+/// Fig. 10: the selected parameter's metric against speed for every level, and the nominal,
+/// drawn from the library's plot description (so it exports as SVG, PNG or CSV).
+fn curves(ui: &mut egui::Ui, s: &State, t: &SensitivityTable) -> Option<ExportRequest> {
+    use crate::plot::{Axes, Marker, Quantity, Series};
     let Some(p) = s.selected else {
         plots::placeholder(ui, "Click a parameter to see its curves over speed for every level.", 60.0);
-        return;
+        return None;
     };
     let (metric, b) = (s.metric, s.cone_distance_m);
     ui.label(RichText::new(format!("{}: {} ({}) against speed, b = {b} m, per level", p.name(), metric.label(), metric.unit())).strong());
-    let series = |rows: Vec<(f64, &Metrics)>| -> Vec<[f64; 2]> {
+    let series = |rows: Vec<(f64, &Metrics)>| -> (Vec<f64>, Vec<f64>) {
         let mut v: Vec<[f64; 2]> = rows.into_iter().filter_map(|(s, m)| Some([s, metric.of(m)?])).collect();
         v.sort_by(|a, b| a[0].total_cmp(&b[0]));
-        v
+        v.into_iter().map(|[x, y]| (x, y)).unzip()
     };
-    let nominal = series(t.nominal.iter().filter(|r| r.cone_distance_m == b).map(|r| (r.speed_kmh, &r.metrics)).collect());
+    let rgb = |c: Color32| [c.r(), c.g(), c.b()];
+    let curve = |name: String, (x, y): (Vec<f64>, Vec<f64>), c: Color32, width: f64| {
+        if x.len() > 1 {
+            Series::line(name, x, y, rgb(c)).width(width)
+        } else {
+            Series::points(name, x, y, rgb(c), Marker::Circle, true)
+        }
+    };
+    let mut a = Axes::new(
+        format!("{} against speed, {} per level", metric.label(), p.name()),
+        Quantity::new("speed", "km/h"),
+        Quantity::new(metric.label(), metric.unit()),
+    );
     let lv = levels(p);
+    let span = 35.0_f64.max(lv.iter().fold(0.0, |a, x| f64::max(a, x.abs())));
+    for &l in lv {
+        let rows = t.rows.iter().filter(|r| r.parameter == p.name() && r.change_pct == l && r.cone_distance_m == b);
+        a.push(curve(
+            format!("{l:+} %"),
+            series(rows.map(|r| (r.speed_kmh, &r.result.metrics)).collect()),
+            cell_colour(l, span).to_opaque(),
+            1.5,
+        ));
+    }
+    let nominal = series(t.nominal.iter().filter(|r| r.cone_distance_m == b).map(|r| (r.speed_kmh, &r.metrics)).collect());
+    a.push(curve("nominal".into(), nominal, Color32::GRAY, 2.5));
     let h = (ui.available_height() - 10.0).max(220.0);
-    Plot::new(("sensitivity_curves", p.name()))
-        .allow_scroll(false)
-        .height(h)
-        .legend(plots::legend())
-        .x_axis_label("speed (km/h)")
-        .y_axis_label(format!("{} ({})", metric.label(), metric.unit()))
-        .show(ui, |pl| {
-            for &l in lv {
-                let pts = series(
-                    t.rows
-                        .iter()
-                        .filter(|r| r.parameter == p.name() && r.change_pct == l && r.cone_distance_m == b)
-                        .map(|r| (r.speed_kmh, &r.result.metrics))
-                        .collect(),
-                );
-                let c = cell_colour(l, 35.0_f64.max(lv.iter().fold(0.0, |a, x| f64::max(a, x.abs())))).to_opaque();
-                if pts.len() > 1 {
-                    pl.line(line(format!("{l:+} %"), pts.into(), c));
-                } else {
-                    pl.points(Points::new(format!("{l:+} %"), pts).color(c).radius(4.0));
-                }
-            }
-            if nominal.len() > 1 {
-                pl.line(line("nominal", nominal.clone().into(), Color32::GRAY).width(2.5));
-            } else {
-                pl.points(Points::new("nominal", nominal.clone()).color(Color32::GRAY).radius(5.0));
-            }
-        });
+    let (_, req) = super::super::export::show(ui, Plot::new(("sensitivity_curves", p.name())).allow_scroll(false).height(h), &a, true);
+    req
 }

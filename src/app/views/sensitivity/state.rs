@@ -55,6 +55,8 @@ pub enum Action {
     SetConeDistance(f64),
     /// Parameter whose curves are drawn (None: none).
     Select(Option<P>),
+    /// A plot's export (SVG, PNG, CSV) from its context menu.
+    ExportPlot(Box<crate::app::export::ExportRequest>),
 }
 
 impl State {
@@ -112,7 +114,7 @@ impl State {
             }
             // The grid is locked while a sweep runs (its progress total comes from it).
             Action::SetConfig(c) if !self.running() => self.config = c,
-            Action::SetConfig(_) | Action::ExportCsv => {}
+            Action::SetConfig(_) | Action::ExportCsv | Action::ExportPlot(_) => {}
             Action::SetMetric(m) => self.metric = m,
             Action::SetSpeed(v) => self.speed_kmh = v,
             Action::SetConeDistance(b) => self.cone_distance_m = b,
@@ -126,6 +128,7 @@ pub fn apply(app: &mut App, action: Action) {
     match action {
         Action::RunSweep if app.sim.invalid.is_some() => {}
         Action::ExportCsv => app.dialogs.request(Purpose::ExportSensitivityCsv, "sensitivity.csv"),
+        Action::ExportPlot(req) => crate::app::export::request(app, *req),
         a => {
             let threads = app.threads();
             app.sensitivity.apply(a, &app.params, threads);

@@ -13,13 +13,14 @@
 mod state;
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::{LineStyle, Plot};
+use egui_plot::Plot;
 
 use crate::analysis::tune::{tunable, SpeedFits, TuningStep};
 use crate::model::P;
 use crate::signal::robust::poly_eval;
 
-use super::super::plots::{self, line, markers};
+use super::super::export::ExportRequest;
+use super::super::plots;
 use super::super::App;
 use super::sensitivity::Metric;
 
@@ -58,7 +59,9 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
         ui.separator();
         proposal(ui, s, &mut out);
         ui.separator();
-        overlay(ui, &s.steps);
+        if let Some(req) = overlay(ui, &s.steps) {
+            out.push(Action::ExportPlot(Box::new(req)));
+        }
     });
     out
 }
@@ -220,11 +223,13 @@ fn edit_controls(ui: &mut egui::Ui, s: &State, next: &str, out: &mut Vec<Action>
     });
 }
 
-/// Fig. 11: the recorded runs and their fit, and every step's fitted curve, per metric.
-fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) {
-    let Some(first) = steps.first() else { return };
-    let rec_pts = |metric: Metric| -> Vec<[f64; 2]> {
-        first.comparison.runs.iter().filter_map(|r| Some([r.run.metrics.mean_speed_kmh, metric.of(&r.run.metrics)?])).collect()
+/// Fig. 11: the recorded runs and their fit, and every step's fitted curve, per metric, drawn
+/// from the library's plot description (each exports as SVG, PNG or CSV).
+fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) -> Option<ExportRequest> {
+    use crate::plot::{colour, Axes, Marker, Quantity, Series};
+    let first = steps.first()?;
+    let rec_pts = |metric: Metric| -> (Vec<f64>, Vec<f64>) {
+        first.comparison.runs.iter().filter_map(|r| Some((r.run.metrics.mean_speed_kmh, metric.of(&r.run.metrics)?))).unzip()
     };
     // Each cone distance's fit is drawn over that distance's own recorded speeds (no extrapolation).
     let range_of = |b: u32| {
@@ -236,49 +241,53 @@ fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) {
             .map(|r| r.run.metrics.mean_speed_kmh)
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)))
     };
-    let curve = |b: u32, k: &[f64]| -> Vec<[f64; 2]> {
+    let curve = |b: u32, k: &[f64]| -> (Vec<f64>, Vec<f64>) {
         let (lo, hi) = range_of(b);
         if lo < hi {
-            (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).map(|v| [v, poly_eval(k, v)]).collect()
+            (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).map(|v| (v, poly_eval(k, v))).unzip()
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         }
     };
     let fits: Vec<(SpeedFits, SpeedFits)> = steps.iter().map(|s| s.comparison.fits()).collect();
     let h = ((ui.available_height() - 3.0 * 30.0) / 3.0).max(160.0);
     let group = egui::Id::unique("tuning_overlay_x");
+    let mut req = None;
     for metric in Metric::ALL {
         ui.label(RichText::new(format!("{} ({})", metric.label(), metric.unit())).strong());
-        let mut plot = Plot::new(("tuning_overlay", metric.label()))
-            .allow_scroll(false)
-            .height(h)
-            .link_axis(group, [true, false])
-            .x_axis_label("mean speed (km/h)");
-        if metric == Metric::Sensitivity {
-            plot = plot.legend(plots::legend().position(egui_plot::Corner::LeftTop));
-        }
-        plot.show(ui, |p| {
-            p.points(markers("recorded", rec_pts(metric), plots::RECORDED, true));
-            for (i, (rec, sim)) in fits.iter().enumerate() {
-                // (cone distance, coefficients) of each fitted distance.
-                let pick = |f: &SpeedFits| -> Vec<(u32, Vec<f64>)> {
-                    let m = match metric {
-                        Metric::Sensitivity => &f.steering_sensitivity,
-                        Metric::Range => &f.lat_acc_range,
-                        Metric::TorqueGradient => &f.torque_gradient,
-                    };
-                    m.iter().filter_map(|(&b, k)| Some((b, k.clone()?))).collect()
+        let mut a = Axes::new(
+            format!("{} against mean speed, per step", metric.label()),
+            Quantity::new("mean speed", "km/h"),
+            Quantity::new(metric.label(), metric.unit()),
+        );
+        a.legend = (metric == Metric::Sensitivity).then_some(crate::plot::Corner::LeftTop);
+        let (x, y) = rec_pts(metric);
+        a.push(Series::points("recorded", x, y, colour::RECORDED, Marker::Circle, true));
+        for (i, (rec, sim)) in fits.iter().enumerate() {
+            // (cone distance, coefficients) of each fitted distance.
+            let pick = |f: &SpeedFits| -> Vec<(u32, Vec<f64>)> {
+                let m = match metric {
+                    Metric::Sensitivity => &f.steering_sensitivity,
+                    Metric::Range => &f.lat_acc_range,
+                    Metric::TorqueGradient => &f.torque_gradient,
                 };
-                // One legend entry per step; the cone distances share its colour.
-                if i == 0 {
-                    for (b, k) in pick(rec) {
-                        p.line(line("fit of recorded", curve(b, &k).into(), plots::RECORDED).style(LineStyle::dashed_loose()));
-                    }
-                }
-                for (b, k) in pick(sim) {
-                    p.line(line(steps[i].name.clone(), curve(b, &k).into(), step_colour(i, steps.len())).width(2.0));
+                m.iter().filter_map(|(&b, k)| Some((b, k.clone()?))).collect()
+            };
+            if i == 0 {
+                for (b, k) in pick(rec) {
+                    let (x, y) = curve(b, &k);
+                    a.push(Series::line("fit of recorded", x, y, colour::RECORDED).dashed());
                 }
             }
-        });
+            let c = step_colour(i, steps.len());
+            for (b, k) in pick(sim) {
+                let (x, y) = curve(b, &k);
+                a.push(Series::line(steps[i].name.clone(), x, y, [c.r(), c.g(), c.b()]).width(2.0));
+            }
+        }
+        let plot = Plot::new(("tuning_overlay", metric.label())).allow_scroll(false).height(h).link_axis(group, [true, false]);
+        let (_, r) = super::super::export::show(ui, plot, &a, true);
+        req = req.or(r);
     }
+    req
 }

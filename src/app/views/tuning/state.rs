@@ -59,6 +59,8 @@ pub enum Action {
     RejectAll,
     /// A change of the user's own, at 0 %.
     AddChange(P),
+    /// A plot's export (SVG, PNG, CSV) from its context menu.
+    ExportPlot(Box<crate::app::export::ExportRequest>),
 }
 
 impl State {
@@ -168,7 +170,7 @@ impl State {
                     self.edits.push(Edit { accepted: true, change: Change { parameter: p.name(), id: p, pct: 0.0, reason } });
                 }
             }
-            Action::Start(_) | Action::UseChosen | Action::ExportChosen => {}
+            Action::Start(_) | Action::UseChosen | Action::ExportChosen | Action::ExportPlot(_) => {}
         }
     }
 }
@@ -198,6 +200,7 @@ pub fn apply(app: &mut App, action: Action) {
             app.tuning.exporting = Some(app.tuning.chosen);
             app.dialogs.request(Purpose::ExportStepPreset, &file);
         }
+        Action::ExportPlot(req) => crate::app::export::request(app, *req),
         a => {
             let threads = app.threads();
             app.tuning.apply(a, threads);
