@@ -4,7 +4,7 @@
 //! it as SVG or PNG or its visible data as CSV.
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::{Legend, Line, PlotPoints, Points};
+use egui_plot::{Legend, Line, PlotPoints};
 
 /// The measured car.
 pub const RECORDED: Color32 = Color32::from_rgb(70, 140, 230);
@@ -25,14 +25,6 @@ pub fn cone_colour(b: f64) -> Color32 {
         55 => Color32::from_rgb(60, 180, 120),
         _ => Color32::from_rgb(180, 120, 220),
     }
-}
-
-/// x/y pairs for a line, thinned to at most `max` points (a 100 Hz, 30 s run has 3000; plots
-/// several times that per frame would cost frame time for no visible gain).
-pub fn xy(x: &[f64], y: &[f64], max: usize) -> PlotPoints<'static> {
-    let n = x.len().min(y.len());
-    let step = n.div_ceil(max.max(1)).max(1);
-    (0..n).step_by(step).map(|i| [x[i], y[i]]).collect()
 }
 
 pub fn line(name: impl Into<String>, pts: PlotPoints<'static>, colour: Color32) -> Line<'static> {
@@ -72,11 +64,6 @@ pub fn fmt_opt(v: Option<f64>, decimals: usize, unit: &str) -> String {
         Some(x) if x.is_finite() => format!("{x:.decimals$} {unit}"),
         _ => "—".into(),
     }
-}
-
-/// The crosses that mark the largest misfits, in every view alike.
-pub fn misfit_marks(pts: Vec<[f64; 2]>) -> Points<'static> {
-    Points::new("largest misfit", pts).shape(egui_plot::MarkerShape::Cross).radius(7.0).color(ERROR)
 }
 
 /// A y axis with `nice_grid` lines and labels with as many decimals as their step needs (egui's

@@ -67,7 +67,9 @@ pub fn draw(ui: &mut egui::Ui, app: &App, car: &str) -> Vec<Action> {
         ui.separator();
         candidates(ui, s, found, &mut out);
         ui.separator();
-        plots::where_it_fails(ui, s, found);
+        if let Some(req) = plots::where_it_fails(ui, s, found) {
+            out.push(Action::ExportPlot(Box::new(req)));
+        }
     });
     out
 }

@@ -10,7 +10,7 @@ use crate::analysis::gap::Traces;
 use crate::analysis::residual::{GroupSummary, ResidualReport};
 
 use super::super::super::export::{show, show_column, ExportRequest};
-use super::super::super::plots::{self, line, misfit_marks, xy};
+use super::super::super::plots::{self, line};
 use super::state::{Found, State};
 
 pub(super) use super::super::super::plots::short_source as short;
@@ -104,12 +104,12 @@ pub(super) fn closing_the_gap(ui: &mut egui::Ui, s: &State, f: &Found) -> Option
 
 /// Residual of ay and Td over time for the picked run with the shown candidate's signature drawn
 /// over it, and the RMS by manoeuvre phase and by speed (before and, once added, after).
-pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
+pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) -> Option<ExportRequest> {
     let rep = &f.diagnosis.baseline_residual;
     ui.label(RichText::new("Where it fails").strong());
     let after = s.added.as_ref().map(|a| &a.residual);
     by_group(ui, rep, after);
-    let Some(run) = rep.runs.get(s.run) else { return };
+    let run = rep.runs.get(s.run)?;
     ui.label(
         RichText::new(format!(
             "residual (recorded − fitted base model) of {} at {:.0} km/h; thin: raw, bold: 2 Hz filtered; crosses: the largest misfits; dashed: the shown candidate's predicted signature",
@@ -120,48 +120,55 @@ pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) {
     );
     let sig = f.gap.signatures.get(s.run).and_then(|sigs| sigs.iter().find(|g| Some(g.effect) == s.shown));
     let gap = f.gap.gaps.get(s.run);
-    let group = egui::Id::unique("diagnose_residual_x");
-    for (name, res, filt, sig) in [
+    // Drawn from the library's plot description: each residual plot exports (SVG, PNG, CSV).
+    use crate::plot::{colour, Axes, Figure, Marker, Quantity, Series};
+    let mut fig = Figure::new("", format!("residual of {}: recorded - fitted base model", run.source));
+    fig.shared_x = true;
+    let mut missing = Vec::new();
+    for (title, name, unit, res, filt, sig) in [
         (
-            "ay residual (g)",
+            "ay residual",
+            "ay residual",
+            "g",
             run.lat_acc_g.as_ref(),
             gap.and_then(|g| Some((g.lat_acc_g.as_ref()?, &g.worst_lat_acc))),
             sig.map(|g| &g.lat_acc_g),
         ),
         (
-            "Td residual (Nm)",
+            "Td residual",
+            "Td residual",
+            "Nm",
             run.torque_nm.as_ref(),
             gap.and_then(|g| Some((g.torque_nm.as_ref()?, &g.worst_torque))),
             sig.and_then(|g| g.torque_nm.as_ref()),
         ),
     ] {
         let Some(res) = res else {
-            plots::no_torque_note(ui, if name.starts_with("ay") { "no lateral acceleration residual" } else { "no torque residual" });
+            missing.push(if unit == "g" { "no lateral acceleration residual" } else { "no torque residual" });
             continue;
         };
-        let mut plot = plots::nice_y(Plot::new(("diagnose_residual", name)))
-            .allow_scroll(false)
-            .height(140.0)
-            .link_axis(group, [true, false])
-            .y_axis_label(name);
-        // One legend for both (the Td plot's lines are the same kinds).
-        if name.starts_with("ay") {
-            plot = plot.legend(plots::legend());
+        let mut a = Axes::new(title, Quantity::new("time", "s"), Quantity::new(name, unit));
+        a.push(Series::line("residual", run.t.clone(), res.clone(), colour::faded(colour::RESIDUAL, 0.55)).width(1.0));
+        if let Some((fr, idx)) = filt {
+            a.push(Series::line("filtered", run.t.clone(), fr.clone(), colour::RESIDUAL).width(2.0));
+            let idx: Vec<usize> = idx.iter().copied().filter(|&i| i < fr.len()).collect();
+            let (x, y) = idx.iter().map(|&i| (run.t[i], fr[i])).unzip();
+            a.push(Series::points("largest misfit", x, y, colour::ERROR, Marker::Cross, false).radius(7.0));
         }
-        plot.show(ui, |p| {
-            p.line(line("residual", xy(&run.t, res, 2000), plots::RESIDUAL.gamma_multiply(0.45)).width(1.0));
-            if let Some((fr, idx)) = filt {
-                p.line(line("filtered", xy(&run.t, fr, 2000), plots::RESIDUAL).width(2.0));
-                p.points(misfit_marks(idx.iter().filter(|&&i| i < fr.len()).map(|&i| [run.t[i], fr[i]]).collect()));
-            }
-            if let Some(sig) = sig {
-                p.line(
-                    line(format!("{} signature", s.shown.unwrap_or("")), xy(&run.t, sig, 2000), plots::SIMULATED)
-                        .style(egui_plot::LineStyle::dashed_loose()),
-                );
-            }
-        });
+        if let Some(sig) = sig {
+            a.push(Series::line(format!("{} signature", s.shown.unwrap_or("")), run.t.clone(), sig.clone(), colour::SIMULATED).dashed());
+        }
+        // One legend for both (the Td plot's lines are the same kinds).
+        if !fig.panels.is_empty() {
+            a.legend = None;
+        }
+        fig.panels.push(a);
     }
+    let req = show_column(ui, "diagnose_residual", &fig, 140.0);
+    for m in missing {
+        plots::no_torque_note(ui, m);
+    }
+    req
 }
 
 /// RMS of the residual by manoeuvre phase and by speed as bars, base model against the model with
