@@ -260,12 +260,18 @@ pub fn poll_report(app: &mut App) {
 pub fn show_column(ui: &mut egui::Ui, id: &str, fig: &Figure, height: f32) -> Option<ExportRequest> {
     let group = egui::Id::unique(id).with("x");
     let mut req = None;
-    let n = fig.panels.len();
+    // A panel with a note and no data ("no torque channel: ...") is its sentence, not empty axes;
+    // the x axis goes on the last panel drawn.
+    let drawn = |a: &Axes| a.note.is_none() || a.series.iter().any(|s| s.has_data() && !s.x.is_empty());
+    let n = fig.panels.iter().rposition(drawn).map_or(0, |k| k + 1);
     for (i, a) in fig.panels.iter().enumerate() {
         let unit = if a.y.unit.is_empty() { String::new() } else { format!(" ({})", a.y.unit) };
         ui.label(egui::RichText::new(format!("{}{unit}", a.title)).strong());
         if let Some(note) = &a.note {
             super::plots::no_torque_note(ui, note.trim_start_matches(super::plots::NO_TORQUE).trim_start_matches(": "));
+        }
+        if !drawn(a) {
+            continue;
         }
         let last = i + 1 == n;
         let plot = Plot::new((id, i))

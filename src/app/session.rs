@@ -69,6 +69,13 @@ pub struct Session {
     pub selected: Option<PathBuf>,
     /// Remembered column mappings by layout key.
     pub mappings: BTreeMap<String, ColumnMapping>,
+    /// The car flow's held-out share of each run, %.
+    #[serde(default = "default_holdout")]
+    pub holdout_pct: f64,
+}
+
+fn default_holdout() -> f64 {
+    super::views::car_flow::DEFAULT_HOLDOUT_PCT
 }
 
 impl Default for Session {
@@ -81,6 +88,7 @@ impl Default for Session {
             view: View::default(),
             selected: None,
             mappings: BTreeMap::new(),
+            holdout_pct: default_holdout(),
         }
     }
 }
@@ -148,6 +156,7 @@ pub fn capture(app: &App) -> Session {
         view: app.view,
         selected: app.selected_run().map(|r| r.path.clone()),
         mappings: app.mappings.clone(),
+        holdout_pct: app.car_flow.holdout_pct,
     }
 }
 
@@ -198,6 +207,9 @@ pub fn restore(app: &mut App, s: &Session, with_runs: bool) {
     app.params = params;
     app.history = History::new(params);
     app.view = s.view;
+    if s.holdout_pct.is_finite() {
+        app.car_flow.holdout_pct = s.holdout_pct.clamp(5.0, 95.0);
+    }
     app.mappings = s.mappings.clone();
     if with_runs {
         app.load_runs(&s.runs, s.selected.clone());

@@ -75,7 +75,7 @@ fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
     assert_eq!(text.lines().count() - 1, d.recording.len(), "every sample of the drive");
 }
 
-/// Event runs (`drive.csv#eventN`) survive a restart: the session names them by their drive and
+/// Event runs (`drive.csv#eventN`) and the car flow's split survive a restart: the session names the runs by their drive and
 /// index, and the next start finds them again in the drive, with their visibility and samples.
 #[test]
 fn event_runs_are_restored_with_the_session() {
@@ -102,6 +102,8 @@ fn event_runs_are_restored_with_the_session() {
     };
     let before = events(h.state());
     assert_eq!(before.len(), 8, "{before:?}");
+    // The car flow's split goes with the session too.
+    h.state_mut().car_flow.holdout_pct = 45.0;
     h.state_mut().autosave(true);
     drop(h);
 
@@ -112,5 +114,6 @@ fn event_runs_are_restored_with_the_session() {
     let app = h.state();
     assert!(app.problems.is_empty(), "{:?}", app.problems);
     assert_eq!(events(app), before);
+    assert_eq!(app.car_flow.holdout_pct, 45.0);
     assert!(app.runs.runs.iter().filter(|r| r.path.to_string_lossy().contains("#event")).all(|r| r.car() == "drive car · drive"));
 }

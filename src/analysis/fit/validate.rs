@@ -14,17 +14,7 @@ pub const MIN_PART_S: f64 = 3.0;
 /// Samples `range` of a recording: every channel and extra column cut alike, metadata kept, time
 /// kept as recorded (the replay starts from the state at the part's first sample).
 pub fn slice(rec: &Recording, range: std::ops::Range<usize>, label: &str) -> Recording {
-    let cut = |v: &Vec<f64>| v[range.clone()].to_vec();
-    let mut out = rec.clone();
-    out.source = format!("{} ({label})", rec.source);
-    out.time_s = cut(&rec.time_s);
-    out.speed_mps = cut(&rec.speed_mps);
-    out.steer_angle_rad = cut(&rec.steer_angle_rad);
-    out.lat_acc_mps2 = rec.lat_acc_mps2.as_ref().map(cut);
-    out.steer_torque_nm = rec.steer_torque_nm.as_ref().map(cut);
-    out.yaw_rate_radps = rec.yaw_rate_radps.as_ref().map(cut);
-    out.extra = rec.extra.iter().map(|(n, v)| (n.clone(), cut(v))).collect();
-    out
+    crate::analysis::segments::slice(rec, range.start, range.end, format!("{} ({label})", rec.source))
 }
 
 /// Split each recording at (100 - pct) % of its duration: (training parts, validation parts).
