@@ -28,6 +28,52 @@ pub enum MetricsError {
     Signal { source_name: String, what: String },
 }
 
+/// The paper's three metrics, in the order of Fig. 4: one home for their names, units and values
+/// (the plots, the sensitivity table and the tuning views all iterate [`Metric::ALL`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub enum Metric {
+    #[default]
+    Sensitivity,
+    TorqueGradient,
+    Range,
+}
+
+impl Metric {
+    pub const ALL: [Metric; 3] = [Metric::Sensitivity, Metric::TorqueGradient, Metric::Range];
+
+    /// Short name, for tabs and table headers.
+    pub fn label(self) -> &'static str {
+        match self {
+            Metric::Sensitivity => "steering sensitivity",
+            Metric::TorqueGradient => "torque gradient",
+            Metric::Range => "lat. acc. range",
+        }
+    }
+    /// Full name, for plot titles.
+    pub fn title(self) -> &'static str {
+        match self {
+            Metric::Sensitivity => "steering sensitivity",
+            Metric::TorqueGradient => "steering torque gradient",
+            Metric::Range => "lateral acceleration range",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            Metric::Sensitivity => "g/100°",
+            Metric::TorqueGradient => "Nm/g",
+            Metric::Range => "g",
+        }
+    }
+    /// The metric of a run (None: no torque gradient without a torque in Nm).
+    pub fn of(self, m: &Metrics) -> Option<f64> {
+        match self {
+            Metric::Sensitivity => Some(m.steering_sensitivity_g_per_100deg),
+            Metric::TorqueGradient => m.torque_gradient_nm_per_g,
+            Metric::Range => Some(m.lat_acc_range_g),
+        }
+    }
+}
+
 /// Geometry of the torque vs lateral-acceleration loop.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Hysteresis {

@@ -278,46 +278,16 @@ fn range(x: &[f64]) -> (f64, f64) {
     x.iter().filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
 }
 
-/// The paper's three metrics, in the order of Fig. 4.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Metric {
-    Sensitivity,
-    TorqueGradient,
-    Range,
-}
+pub use crate::metrics::Metric;
 
-impl Metric {
-    pub const ALL: [Metric; 3] = [Metric::Sensitivity, Metric::TorqueGradient, Metric::Range];
-    pub fn title(self) -> &'static str {
-        match self {
-            Metric::Sensitivity => "steering sensitivity",
-            Metric::TorqueGradient => "steering torque gradient",
-            Metric::Range => "lateral acceleration range",
-        }
-    }
-    pub fn unit(self) -> &'static str {
-        match self {
-            Metric::Sensitivity => "g/100°",
-            Metric::TorqueGradient => "Nm/g",
-            Metric::Range => "g",
-        }
-    }
-    pub fn of(self, m: &Metrics) -> Option<f64> {
-        match self {
-            Metric::Sensitivity => Some(m.steering_sensitivity_g_per_100deg),
-            Metric::TorqueGradient => m.torque_gradient_nm_per_g,
-            Metric::Range => Some(m.lat_acc_range_g),
-        }
-    }
-    /// The fit over speed of this metric at cone distance `b` (m, rounded), coefficients in km/h.
-    pub fn fit(self, fits: &crate::analysis::tune::SpeedFits, b: u32) -> Option<Vec<f64>> {
-        let m = match self {
-            Metric::Sensitivity => &fits.steering_sensitivity,
-            Metric::TorqueGradient => &fits.torque_gradient,
-            Metric::Range => &fits.lat_acc_range,
-        };
-        m.get(&b).cloned().flatten()
-    }
+/// The fit over speed of `metric` at cone distance `b` (m, rounded), coefficients in km/h.
+pub fn metric_fit(metric: Metric, fits: &crate::analysis::tune::SpeedFits, b: u32) -> Option<Vec<f64>> {
+    let m = match metric {
+        Metric::Sensitivity => &fits.steering_sensitivity,
+        Metric::TorqueGradient => &fits.torque_gradient,
+        Metric::Range => &fits.lat_acc_range,
+    };
+    m.get(&b).cloned().flatten()
 }
 
 /// One car's runs in a metrics-vs-speed figure.
@@ -337,7 +307,7 @@ fn same_b(a: f64, b: f64) -> bool {
 /// Fit curve of `runs` at cone distance `b` over their speed range (41 points).
 fn fit_curve(metric: Metric, runs: &[CarRun], b: f64) -> Option<(Vec<f64>, Vec<f64>)> {
     let at_b: Vec<CarRun> = runs.iter().filter(|r| same_b(r.cone_distance_m, b)).cloned().collect();
-    let k = metric.fit(&speed_fits(&at_b), b.round() as u32)?;
+    let k = metric_fit(metric, &speed_fits(&at_b), b.round() as u32)?;
     let (lo, hi) = range(&at_b.iter().map(|r| r.metrics.mean_speed_kmh).collect::<Vec<_>>());
     (lo < hi).then(|| (0..=40).map(|i| lo + (hi - lo) * i as f64 / 40.0).map(|v| (v, poly_eval(&k, v))).unzip())
 }

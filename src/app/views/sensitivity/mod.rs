@@ -24,47 +24,14 @@ use super::super::App;
 
 pub use state::{apply, export_csv, Action, State};
 
-/// The three metrics of the paper, as the guided flows show them.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Metric {
-    #[default]
-    Sensitivity,
-    TorqueGradient,
-    Range,
-}
+pub use crate::metrics::Metric;
 
-impl Metric {
-    pub const ALL: [Metric; 3] = [Metric::Sensitivity, Metric::TorqueGradient, Metric::Range];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            Metric::Sensitivity => "steering sensitivity",
-            Metric::TorqueGradient => "torque gradient",
-            Metric::Range => "lat. acc. range",
-        }
-    }
-    pub fn unit(self) -> &'static str {
-        match self {
-            Metric::Sensitivity => "g/100°",
-            Metric::TorqueGradient => "Nm/g",
-            Metric::Range => "g",
-        }
-    }
-    /// The absolute metric of a run (None: no torque gradient).
-    pub fn of(self, m: &Metrics) -> Option<f64> {
-        match self {
-            Metric::Sensitivity => Some(m.steering_sensitivity_g_per_100deg),
-            Metric::TorqueGradient => m.torque_gradient_nm_per_g,
-            Metric::Range => Some(m.lat_acc_range_g),
-        }
-    }
-    /// The relative change of a sweep row (fraction).
-    fn relative(self, r: &SensitivityRow) -> f64 {
-        match self {
-            Metric::Sensitivity => r.steering_sensitivity,
-            Metric::TorqueGradient => r.torque_gradient,
-            Metric::Range => r.lat_acc_range,
-        }
+/// The relative change of `metric` in a sweep row (fraction).
+fn relative(metric: Metric, r: &SensitivityRow) -> f64 {
+    match metric {
+        Metric::Sensitivity => r.steering_sensitivity,
+        Metric::TorqueGradient => r.torque_gradient,
+        Metric::Range => r.lat_acc_range,
     }
 }
 
@@ -252,7 +219,7 @@ fn heatmap(ui: &mut egui::Ui, s: &State, t: &SensitivityTable, out: &mut Vec<Act
         .rows
         .iter()
         .filter(|r| r.speed_kmh == speed && r.cone_distance_m == b)
-        .map(|r| metric.relative(r).abs())
+        .map(|r| relative(metric, r).abs())
         .filter(|v| v.is_finite())
         .fold(0.0, f64::max);
     ui.label(
@@ -278,7 +245,7 @@ fn heatmap(ui: &mut egui::Ui, s: &State, t: &SensitivityTable, out: &mut Vec<Act
                 for &l in lv {
                     match t.row(p, l, speed, b) {
                         Some(r) => {
-                            let v = metric.relative(r);
+                            let v = relative(metric, r);
                             let btn = egui::Button::new(RichText::new(cell_text(v)).monospace().color(Color32::WHITE))
                                 .fill(cell_colour(v, max_abs))
                                 .min_size(egui::vec2(66.0, 0.0));
