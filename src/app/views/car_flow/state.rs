@@ -139,11 +139,10 @@ impl State {
         }
         let Some(f) = &self.fitted else { return };
         // The start is what the fit improved on, not a change to compare.
-        let stale = *params != f.fit.result.params
-            && *params != f.start
-            && self.current.as_ref().is_none_or(|c| c.params != *params)
-            && self.check.as_ref().is_none_or(|(p, _)| p != params);
-        if stale && self.task.is_none() {
+        // One check at a time: while a slider is dragged the next starts when the last is done,
+        // with the parameters of that moment.
+        let stale = *params != f.fit.result.params && *params != f.start && self.current.as_ref().is_none_or(|c| c.params != *params);
+        if stale && self.task.is_none() && self.check.is_none() {
             let (train, valid, p) = (f.fit.train.clone(), f.fit.valid.clone(), *params);
             let task = Task::spawn("validation", threads, move |_| validate(&train, &valid, &p, FIT_MAX_DT).map_err(|e| e.to_string()));
             self.check = Some((p, task));
