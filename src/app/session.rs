@@ -207,9 +207,7 @@ pub fn restore(app: &mut App, s: &Session, with_runs: bool) {
     app.params = params;
     app.history = History::new(params);
     app.view = s.view;
-    if s.holdout_pct.is_finite() {
-        app.car_flow.holdout_pct = s.holdout_pct.clamp(5.0, 95.0);
-    }
+    app.car_flow.set_holdout(s.holdout_pct);
     app.mappings = s.mappings.clone();
     if with_runs {
         app.load_runs(&s.runs, s.selected.clone());

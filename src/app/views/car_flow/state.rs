@@ -94,6 +94,14 @@ impl State {
         self.task.is_some() || self.check.is_some() || self.events_task.is_some()
     }
 
+    /// The held-out share, kept where each part of a split stays a part (5-95 %); a value that is
+    /// not a number leaves it as it was.
+    pub fn set_holdout(&mut self, pct: f64) {
+        if pct.is_finite() {
+            self.holdout_pct = pct.clamp(5.0, 95.0);
+        }
+    }
+
     pub fn fitting(&self) -> bool {
         self.task.is_some()
     }
@@ -156,7 +164,7 @@ impl State {
 /// Carry out what the view asked for.
 pub fn apply(app: &mut App, action: Action) {
     match action {
-        Action::SetHoldout(p) => app.car_flow.holdout_pct = p.clamp(5.0, 95.0),
+        Action::SetHoldout(p) => app.car_flow.set_holdout(p),
         Action::Fit(car) => start_fit(app, &car),
         Action::Cancel => {
             if let Some(t) = &app.car_flow.task {
@@ -227,4 +235,50 @@ pub fn change(a: Option<f64>, b: Option<f64>) -> String {
 /// The signals an `Rms` compares, for the flow's table: (label, value, decimals).
 pub fn rows(r: &Rms) -> [(&'static str, Option<f64>, usize); 3] {
     [("ay (g)", r.lat_acc_g, 4), ("Td (Nm)", r.torque_nm, 3), ("yaw rate (deg/s)", r.yaw_rate_dps, 3)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::super::super::jobs::test_threads;
+    use super::*;
+
+    fn rec(source: &str) -> Arc<Recording> {
+        Arc::new(Recording::new(source))
+    }
+
+    #[test]
+    fn the_manoeuvres_of_a_run_are_found_once_and_a_refusal_is_shown_as_its_error() {
+        let mut s = State::default();
+        let p = Params::nominal();
+        s.poll(&p, Some(&rec("a.csv")), test_threads::refusing());
+        assert!(s.running(), "the search starts with the selected run");
+        // The refused job finishes at once with the refusal as its result; the same run is not
+        // searched again.
+        s.poll(&p, Some(&rec("a.csv")), test_threads::idle());
+        assert!(!s.running());
+        let (src, res) = s.events.as_ref().expect("the refused search ended");
+        assert_eq!(src, "a.csv");
+        assert!(res.as_ref().is_err_and(|e| e.contains("refused")), "{res:?}");
+        // Another run is searched; nothing without a selection.
+        s.poll(&p, Some(&rec("b.csv")), test_threads::idle());
+        assert!(s.running());
+        let mut idle = State::default();
+        idle.poll(&p, None, test_threads::idle());
+        assert!(!idle.running());
+    }
+
+    #[test]
+    fn the_hold_out_stays_within_what_a_split_can_leave_and_no_fit_means_no_check() {
+        let mut s = State::default();
+        assert_eq!(s.holdout_pct, DEFAULT_HOLDOUT_PCT);
+        for (asked, kept) in [(0.0, 5.0), (50.0, 50.0), (f64::NAN, 50.0), (120.0, 95.0)] {
+            s.set_holdout(asked);
+            assert_eq!(s.holdout_pct, kept, "asked {asked}");
+        }
+        // Without a fit there is nothing to validate the window's parameters against.
+        s.poll(&Params::nominal().with(crate::model::P::Mass, 1500.0), None, test_threads::idle());
+        assert!(s.current.is_none() && !s.running());
+        assert_eq!(change(Some(0.02), Some(0.01)), "-50 %");
+        assert_eq!(change(None, Some(0.01)), "—");
+    }
 }
