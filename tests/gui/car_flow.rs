@@ -50,9 +50,7 @@ fn the_measured_example_ends_as_a_fitted_rav4_with_its_validation_error_shown() 
     // The unseen part's plot exports its data like every plot (right-click, CSV).
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("unseen.csv");
-    crate::export::export_plot(&mut h, "lateral acceleration (g)", "Export visible data as CSV…", &csv, None);
-    settle(&mut h);
-    let text = std::fs::read_to_string(&csv).expect("the plot's data was written");
+    let text = crate::export::exported_csv(&mut h, "lateral acceleration (g)", &csv);
     let header = text.lines().next().unwrap();
     assert!(header.contains("recorded") && header.contains("fitted car"), "{header}");
     assert!(text.lines().count() > 1000, "the unseen half at 100 Hz: {} lines", text.lines().count());
@@ -107,9 +105,7 @@ fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lo
     h.step();
     h.step();
     let csv = dir.path().join("gap.csv");
-    crate::export::export_plot(&mut h, "lateral acceleration (g)", "Export visible data as CSV…", &csv, None);
-    settle(&mut h);
-    let text = std::fs::read_to_string(&csv).expect("the diagnosis plot's data was written");
+    let text = crate::export::exported_csv(&mut h, "lateral acceleration (g)", &csv);
     let header = text.lines().next().unwrap();
     assert!(header.contains("recorded") && header.contains("base model"), "{header}");
     open_flow(&mut h);

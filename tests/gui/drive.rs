@@ -68,9 +68,7 @@ fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
 
     // The overview's plots export like every plot: the speed over the whole drive as CSV.
     let csv = dir.path().join("speed.csv");
-    crate::export::export_plot(&mut h, "speed, km/h", "Export visible data as CSV…", &csv, None);
-    settle(&mut h);
-    let text = std::fs::read_to_string(&csv).expect("the overview's data was written");
+    let text = crate::export::exported_csv(&mut h, "speed, km/h", &csv);
     assert!(text.lines().next().unwrap().contains("speed"), "{}", text.lines().next().unwrap());
     assert_eq!(text.lines().count() - 1, d.recording.len(), "every sample of the drive");
 }

@@ -46,6 +46,14 @@ pub(crate) fn export_plot(h: &mut Harness<'_, App>, title: &str, entry: &str, pa
     h.step();
 }
 
+/// The visible data of the plot titled `title` (exactly or in part), exported as CSV to `path`
+/// through its context menu and read back.
+pub(crate) fn exported_csv(h: &mut Harness<'_, App>, title: &str, path: &Path) -> String {
+    export_plot(h, title, "Export visible data as CSV…", path, None);
+    crate::common::settle(h);
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("the plot {title:?} was not exported to {}: {e}", path.display()))
+}
+
 #[test]
 fn a_plot_exports_its_visible_data_as_csv_and_itself_as_svg() {
     let mut h = harness_sized(App::new(AppConfig::headless(None)), 1500.0, 1400.0);

@@ -53,9 +53,7 @@ fn the_sensitivity_sweep_runs_in_the_background_and_fills_the_heatmap() {
     let dir = tempfile::tempdir().unwrap();
     // The Fig. 10 curves export like every plot: one column per level and the nominal.
     let curves = dir.path().join("curves.csv");
-    crate::export::export_plot(&mut h, "against speed, b = 35 m, per level", "Export visible data as CSV…", &curves, None);
-    settle(&mut h);
-    let text = std::fs::read_to_string(&curves).expect("the curves' data was written");
+    let text = crate::export::exported_csv(&mut h, "against speed, b = 35 m, per level", &curves);
     let header = text.lines().next().unwrap();
     assert!(header.contains("nominal") && header.contains("+35 %") && header.contains("-35 %"), "{header}");
 

@@ -61,9 +61,7 @@ fn two_tuning_steps_lower_the_rms_error_against_the_car() {
     // The Fig. 11 overlay exports like every plot: the recorded runs and every step's curve.
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("overlay.csv");
-    crate::export::export_plot(&mut h, "steering sensitivity (", "Export visible data as CSV…", &csv, None);
-    settle(&mut h);
-    let text = std::fs::read_to_string(&csv).expect("the overlay's data was written");
+    let text = crate::export::exported_csv(&mut h, "steering sensitivity (", &csv);
     let header = text.lines().next().unwrap();
     assert!(["recorded", "Sim nominal", "Sim A", "Sim B"].iter().all(|s| header.contains(s)), "{header}");
 
