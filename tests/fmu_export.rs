@@ -37,7 +37,7 @@ fn fake_library(dir: &Path, bytes: &[u8]) -> PathBuf {
 fn export(dir: &Path, preset: &Preset, params: &Params, lib: &[u8]) -> (FmuReport, PathBuf) {
     let out = dir.join(format!("{}.fmu", preset.name));
     let lib = fake_library(dir, lib);
-    let r = export_fmu(preset, params, &[(Platform::Linux64, lib)], &out).unwrap();
+    let r = export_fmu(preset, params, &[(Platform::Linux64, lib.into())], &out).unwrap();
     (r, out)
 }
 
@@ -199,7 +199,7 @@ fn the_exporter_refuses_bad_parameter_sets_in_one_sentence() {
     let (preset, _) = Preset::resolve("paper-nominal").unwrap();
     let lib = fake_library(dir.path(), b"x");
     let out = dir.path().join("bad.fmu");
-    let try_export = |p: Params| export_fmu(&preset, &p, &[(Platform::Linux64, lib.clone())], &out).unwrap_err();
+    let try_export = |p: Params| export_fmu(&preset, &p, &[(Platform::Linux64, lib.clone().into())], &out).unwrap_err();
     let e = try_export(preset.params.with(P::AssistTMin, 9.0));
     assert_eq!(e, "preset paper-nominal cannot be exported: assist_t_max (8 Nm) must be larger than assist_t_min (9 Nm)");
     let e = try_export(preset.params.with(P::Mass, -3.0));

@@ -1,21 +1,18 @@
-//! The egui renderer of the library's plot description (`crate::plot::Axes`) and the exports of
-//! every plot: *Save as SVG*, *Save as PNG* (2x the plot's size on screen) and *Export visible
-//! data as CSV* (the series within the current zoom), from the plot's context menu or the small
-//! ⤓ button beside its title. Files are written atomically.
+//! The exports of every plot: *Save as SVG*, *Save as PNG* (2x the plot's size on screen) and
+//! *Export visible data as CSV* (the series within the current zoom), from the plot's context
+//! menu or the small ⤓ button beside its title, and the report. Files are written atomically. The
+//! plots themselves are drawn by `render.rs`.
 
 use std::path::Path;
 
-use eframe::egui::{self, Color32};
-use egui_plot::{FilledArea, Line, LineStyle, MarkerShape, Plot, PlotPoints, PlotResponse, Points, VLine};
+use eframe::egui;
+use egui_plot::PlotResponse;
 
-use crate::plot::{self, Axes, Dash, Figure, Kind, Marker, Rgb};
+use crate::plot::{self, Axes, Figure};
 use crate::report::{self, ReportOptions};
 
 use super::dialogs::Purpose;
 use super::App;
-
-/// Points per line drawn on screen: about two per pixel of a wide plot.
-const MAX_POINTS: usize = 1500;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -75,97 +72,6 @@ impl ExportRequest {
             Format::Png => Err("this build has no PNG export (cargo feature `png`); save as SVG".into()),
         }
     }
-}
-
-fn colour(c: Rgb) -> Color32 {
-    Color32::from_rgb(c[0], c[1], c[2])
-}
-
-fn thinned(x: &[f64], y: &[f64]) -> Vec<[f64; 2]> {
-    let n = x.len().min(y.len());
-    let step = n.div_ceil(MAX_POINTS).max(1);
-    (0..n).step_by(step).map(|i| [x[i], y[i]]).collect()
-}
-
-/// Draw the series of `a` into a plot (a NaN splits a line; pieces share the legend entry).
-pub fn draw(p: &mut egui_plot::PlotUi, a: &Axes) {
-    for s in &a.series {
-        let c = colour(s.colour);
-        // Unnamed items stay out of egui's legend.
-        let name = if s.legend { s.name.as_str() } else { "" };
-        match &s.kind {
-            Kind::Line { width, dash } => {
-                let pts = thinned(&s.x, &s.y);
-                if pts.is_empty() && s.legend {
-                    // A key series (a legend entry only): egui lists no empty item, so it gets one
-                    // point (no visible segment) on a point of the series it names.
-                    let at = a
-                        .series
-                        .iter()
-                        .filter(|o| o.colour == s.colour)
-                        .flat_map(|o| o.x.iter().zip(&o.y))
-                        .find(|(x, y)| x.is_finite() && y.is_finite());
-                    if let Some((&x, &y)) = at {
-                        p.line(Line::new(name, PlotPoints::from(vec![[x, y]])).color(c).width(*width as f32));
-                    }
-                }
-                for piece in pts.split(|q| !(q[0].is_finite() && q[1].is_finite())).filter(|q| !q.is_empty()) {
-                    let mut l = Line::new(name, PlotPoints::from(piece.to_vec())).color(c).width(*width as f32);
-                    if *dash == Dash::Dashed {
-                        l = l.style(LineStyle::dashed_loose());
-                    }
-                    p.line(l);
-                }
-            }
-            Kind::Points { marker, filled, radius } => {
-                let shape = match marker {
-                    Marker::Circle => MarkerShape::Circle,
-                    Marker::Cross => MarkerShape::Cross,
-                    Marker::Triangle => MarkerShape::Up,
-                };
-                p.points(Points::new(name, thinned(&s.x, &s.y)).color(c).filled(*filled).radius(*radius as f32).shape(shape));
-            }
-            Kind::Band { lower } => {
-                let n = s.x.len().min(s.y.len()).min(lower.len());
-                p.add(FilledArea::new(name, &s.x[..n], &lower[..n], &s.y[..n]).fill_color(c.gamma_multiply(0.25)));
-            }
-            Kind::VLines { width } => {
-                for &x in &s.x {
-                    p.vline(VLine::new("", x).color(c).width(*width as f32));
-                }
-            }
-        }
-    }
-}
-
-/// Show one axes of the library description in `plot` (its id, size and links set by the view):
-/// axis labels with units, the 1-2-5 grid, the legend where the axes has one; right-click for the
-/// exports. Returns the plot's response and an export the user asked for.
-pub fn show(ui: &mut egui::Ui, plot: Plot<'_>, a: &Axes, x_label: bool) -> (PlotResponse<()>, Option<ExportRequest>) {
-    let mut plot = super::plots::nice_x(super::plots::nice_y(plot)).y_axis_label(a.y.label());
-    if x_label {
-        plot = plot.x_axis_label(a.x.label());
-    }
-    if let Some(corner) = a.legend {
-        let c = match corner {
-            plot::Corner::LeftTop => egui_plot::Corner::LeftTop,
-            plot::Corner::RightTop => egui_plot::Corner::RightTop,
-            plot::Corner::LeftBottom => egui_plot::Corner::LeftBottom,
-            plot::Corner::RightBottom => egui_plot::Corner::RightBottom,
-        };
-        plot = plot.legend(super::plots::legend().position(c));
-    }
-    for &y in &a.include_y {
-        plot = plot.include_y(y);
-    }
-    let resp = plot.show(ui, |p| draw(p, a));
-    let mut req = None;
-    resp.response.context_menu(|ui| {
-        if let Some(r) = export_menu(ui, a, &resp) {
-            req = Some(r);
-        }
-    });
-    (resp, req)
 }
 
 /// The three export entries for the plot of `resp` showing `a`.
@@ -253,35 +159,4 @@ pub fn poll_report(app: &mut App) {
         Ok(bytes) => app.notify(format!("report saved to {} ({:.0} kB)", path.display(), bytes as f64 / 1024.0), false),
         Err(e) => app.notify(format!("the report was not written: {e}"), true),
     }
-}
-
-/// A view's figure drawn panel by panel in a column with a shared, linked x axis (time series,
-/// metrics vs speed): each panel titled, the x label on the last one. Returns an export asked for.
-pub fn show_column(ui: &mut egui::Ui, id: &str, fig: &Figure, height: f32) -> Option<ExportRequest> {
-    let group = egui::Id::unique(id).with("x");
-    let mut req = None;
-    // A panel with a note and no data ("no torque channel: ...") is its sentence, not empty axes;
-    // the x axis goes on the last panel drawn.
-    let drawn = |a: &Axes| a.note.is_none() || a.series.iter().any(|s| s.has_data() && !s.x.is_empty());
-    let n = fig.panels.iter().rposition(drawn).map_or(0, |k| k + 1);
-    for (i, a) in fig.panels.iter().enumerate() {
-        let unit = if a.y.unit.is_empty() { String::new() } else { format!(" ({})", a.y.unit) };
-        ui.label(egui::RichText::new(format!("{}{unit}", a.title)).strong());
-        if let Some(note) = &a.note {
-            super::plots::no_torque_note(ui, note.trim_start_matches(super::plots::NO_TORQUE).trim_start_matches(": "));
-        }
-        if !drawn(a) {
-            continue;
-        }
-        let last = i + 1 == n;
-        let plot = Plot::new((id, i))
-            .height(if last { height + 28.0 } else { height })
-            .link_axis(group, [true, false])
-            .link_cursor(group, [true, false])
-            .show_axes([last || !fig.shared_x, true])
-            .y_axis_min_width(44.0);
-        let (_, r) = show(ui, plot, a, last);
-        req = req.or(r);
-    }
-    req
 }

@@ -34,6 +34,7 @@ mod param_picker;
 mod params_panel;
 mod plots;
 mod presets;
+mod render;
 mod runs;
 mod runs_panel;
 mod session;

@@ -4,7 +4,7 @@
 //! it as SVG or PNG or its visible data as CSV.
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::{Legend, Line, PlotPoints};
+use egui_plot::Legend;
 
 /// The measured car.
 pub const RECORDED: Color32 = Color32::from_rgb(70, 140, 230);
@@ -25,10 +25,6 @@ pub fn cone_colour(b: f64) -> Color32 {
         55 => Color32::from_rgb(60, 180, 120),
         _ => Color32::from_rgb(180, 120, 220),
     }
-}
-
-pub fn line(name: impl Into<String>, pts: PlotPoints<'static>, colour: Color32) -> Line<'static> {
-    Line::new(name, pts).color(colour).width(1.5)
 }
 
 pub fn legend() -> Legend {

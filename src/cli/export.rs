@@ -61,7 +61,7 @@ pub fn cmd_export_fmu(a: ExportFmuArgs) -> Result<(), String> {
         let (name, path) = spec.split_once('=').ok_or_else(|| format!("--binary {spec}: expected PLATFORM=PATH"))?;
         let platform = Platform::parse(name.trim())
             .ok_or_else(|| format!("--binary {spec}: unknown platform '{}' (linux64, win64 or darwin64)", name.trim()))?;
-        binaries.push((platform, PathBuf::from(path)));
+        binaries.push((platform, PathBuf::from(path).into()));
     }
     if binaries.is_empty() {
         let native =

@@ -76,14 +76,64 @@ impl Platform {
     }
 }
 
-/// The built model library of this platform: `$STEERTUNE_FMU_LIBRARY`, else next to the running
-/// executable, else in its parent folder (where cargo puts it for a test executable in `deps/`).
-pub fn find_model_library() -> Result<PathBuf, String> {
+/// This platform's model library as built with a release `steertune` (build.rs), empty in debug
+/// and test builds and in builds without the `embed-fmu` feature.
+static EMBEDDED_LIBRARY: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/fmu_model_library.bin"));
+
+/// Where a model library's bytes come from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ModelLibrary {
+    /// A built library on disk (`--binary`, `$STEERTUNE_FMU_LIBRARY`, beside the executable).
+    File(PathBuf),
+    /// The copy built into this executable.
+    Embedded(&'static [u8]),
+}
+
+impl From<PathBuf> for ModelLibrary {
+    fn from(p: PathBuf) -> Self {
+        ModelLibrary::File(p)
+    }
+}
+
+impl ModelLibrary {
+    /// For messages: the file, or "the library built into steertune".
+    pub fn describe(&self) -> String {
+        match self {
+            ModelLibrary::File(p) => p.display().to_string(),
+            ModelLibrary::Embedded(_) => "the model library built into steertune".to_string(),
+        }
+    }
+
+    fn bytes(&self) -> Result<std::borrow::Cow<'static, [u8]>, String> {
+        match self {
+            ModelLibrary::File(path) => {
+                crate::data::bounded::read_bounded(path, crate::data::bounded::MAX_LIBRARY_BYTES, "a model library")
+                    .map(std::borrow::Cow::Owned)
+                    .map_err(|e| format!("{}: cannot read the model library: {e}", path.display()))
+            }
+            ModelLibrary::Embedded(b) => Ok(std::borrow::Cow::Borrowed(b)),
+        }
+    }
+}
+
+/// The model library carried by this executable, if it was built with one (release builds).
+pub fn embedded_model_library() -> Option<&'static [u8]> {
+    (!EMBEDDED_LIBRARY.is_empty()).then_some(EMBEDDED_LIBRARY)
+}
+
+/// This platform's model library: `$STEERTUNE_FMU_LIBRARY`, else the one built into a release
+/// executable, else next to the running executable, else in its parent folder (where cargo puts it
+/// for a test executable in `deps/`).
+pub fn find_model_library() -> Result<ModelLibrary, String> {
     let native =
         Platform::native().ok_or("this platform has no FMI 2.0 binary folder; give the model library with --binary PLATFORM=PATH")?;
-    if let Some(p) = std::env::var_os("STEERTUNE_FMU_LIBRARY") {
+    // Set but empty is unset (`STEERTUNE_FMU_LIBRARY= steertune ...`).
+    if let Some(p) = std::env::var_os("STEERTUNE_FMU_LIBRARY").filter(|p| !p.is_empty()) {
         let p = PathBuf::from(p);
-        return if p.is_file() { Ok(p) } else { Err(format!("STEERTUNE_FMU_LIBRARY = {} is not a file", p.display())) };
+        return if p.is_file() { Ok(ModelLibrary::File(p)) } else { Err(format!("STEERTUNE_FMU_LIBRARY = {} is not a file", p.display())) };
+    }
+    if let Some(bytes) = embedded_model_library() {
+        return Ok(ModelLibrary::Embedded(bytes));
     }
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the running executable: {e}"))?;
     let dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -92,9 +142,9 @@ pub fn find_model_library() -> Result<PathBuf, String> {
         .flatten()
         .map(|d| d.join(native.built_library_name()))
         .collect();
-    candidates.iter().find(|p| p.is_file()).cloned().ok_or_else(|| {
+    candidates.iter().find(|p| p.is_file()).cloned().map(ModelLibrary::File).ok_or_else(|| {
         format!(
-            "the FMU model library {} is not next to {} nor in its parent folder; build it with `cargo build --release -p steertune-fmu` (or give it with --binary {}=PATH)",
+            "the FMU model library {} is not built into {} (a debug build) nor next to it; build with `cargo build --release` (or give it with --binary {}=PATH)",
             native.built_library_name(),
             exe.display(),
             native.folder()
@@ -210,19 +260,18 @@ pub struct FmuReport {
 
 /// Write the FMU of a preset with the parameter set `params` (the preset's, or with overrides) and
 /// the model library of each given platform.
-pub fn export_fmu(preset: &Preset, params: &Params, binaries: &[(Platform, PathBuf)], out: &Path) -> Result<FmuReport, String> {
+pub fn export_fmu(preset: &Preset, params: &Params, binaries: &[(Platform, ModelLibrary)], out: &Path) -> Result<FmuReport, String> {
     check_exportable(&preset.name, params)?;
     if binaries.is_empty() {
         return Err("an FMU needs the model library of at least one platform".into());
     }
     let mut libs = Vec::new();
-    for (platform, path) in binaries {
+    for (platform, library) in binaries {
         if libs.iter().any(|(p, _)| p == platform) {
             return Err(format!("two model libraries given for {}", platform.folder()));
         }
-        let bytes = crate::data::bounded::read_bounded(path, crate::data::bounded::MAX_LIBRARY_BYTES, "a model library")
-            .map_err(|e| format!("{}: cannot read the model library: {e}", path.display()))?;
-        check_model_library(*platform, &bytes).map_err(|e| format!("{}: not an FMI model library: {e}", path.display()))?;
+        let bytes = library.bytes()?;
+        check_model_library(*platform, &bytes).map_err(|e| format!("{}: not an FMI model library: {e}", library.describe()))?;
         libs.push((*platform, bytes));
     }
     libs.sort_by_key(|(p, _)| *p);
@@ -237,7 +286,7 @@ pub fn export_fmu(preset: &Preset, params: &Params, binaries: &[(Platform, PathB
     let draft_xml = model_description(&info(""), params);
     let draft_res = resource_json(preset, params, "", &id);
     let mut parts: Vec<&[u8]> = vec![draft_xml.as_bytes(), draft_res.as_bytes()];
-    parts.extend(libs.iter().map(|(_, b)| b.as_slice()));
+    parts.extend(libs.iter().map(|(_, b)| b.as_ref()));
     let guid = content_guid(&parts);
     let xml = model_description(&info(&guid), params);
     let res = resource_json(preset, params, &guid, &id);

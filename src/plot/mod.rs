@@ -7,6 +7,7 @@
 //! The builders for the paper's figures (time series, loops, metrics vs speed, assist map,
 //! course) are in [`figures`].
 
+pub mod charts;
 pub mod figures;
 #[cfg(feature = "png")]
 pub mod png;
@@ -85,6 +86,13 @@ pub enum Kind {
     VLines {
         width: f64,
     },
+    /// Bars from 0 to y, `width` wide, centred `offset` right of x (two series side by side at one
+    /// category), with whiskers over the interval of each bar where given.
+    Bars {
+        width: f64,
+        offset: f64,
+        interval: Option<Vec<[f64; 2]>>,
+    },
 }
 
 /// One named series of an axes. `x` and `y` have the same length (except for `VLines`).
@@ -118,6 +126,19 @@ impl Series {
     /// Unnamed vertical lines (metric window edges, assist thresholds).
     pub fn vlines(x: Vec<f64>, colour: Rgb) -> Self {
         Series { name: String::new(), x, y: Vec::new(), colour, kind: Kind::VLines { width: 0.8 }, legend: false }
+    }
+    /// Bars at the category positions `x` (see [`Axes::categories`]); NaN leaves a gap.
+    pub fn bars(name: impl Into<String>, x: Vec<f64>, y: Vec<f64>, colour: Rgb, width: f64, offset: f64) -> Self {
+        let name = name.into();
+        let legend = !name.is_empty();
+        Series { name, x, y, colour, kind: Kind::Bars { width, offset, interval: None }, legend }
+    }
+    /// Whiskers `[lo, hi]` per bar (a bootstrap interval).
+    pub fn with_interval(mut self, iv: Vec<[f64; 2]>) -> Self {
+        if let Kind::Bars { interval, .. } = &mut self.kind {
+            *interval = Some(iv);
+        }
+        self
     }
     pub fn dashed(mut self) -> Self {
         if let Kind::Line { dash, .. } = &mut self.kind {
@@ -187,6 +208,8 @@ pub struct Axes {
     pub note: Option<String>,
     /// Fixed `[x0, x1, y0, y1]` instead of the data bounds (a zoomed plot saved as it is seen).
     pub view: Option<[f64; 4]>,
+    /// Named positions on x (bar charts: phases, parameters) shown instead of a numeric grid.
+    pub categories: Vec<(f64, String)>,
 }
 
 impl Axes {
@@ -200,7 +223,13 @@ impl Axes {
             legend: Some(Corner::RightTop),
             note: None,
             view: None,
+            categories: Vec::new(),
         }
+    }
+
+    /// The name of the category at `x`, if this axes has categories.
+    pub fn category_at(&self, x: f64) -> Option<&str> {
+        self.categories.iter().find(|(c, _)| (c - x).abs() < 1e-9).map(|(_, n)| n.as_str())
     }
 
     pub fn push(&mut self, s: Series) {
@@ -226,6 +255,19 @@ impl Axes {
             for &y in s.y.iter().chain(lower).filter(|v| v.is_finite()) {
                 y0 = y0.min(y);
                 y1 = y1.max(y);
+            }
+            if let Kind::Bars { width, offset, interval } = &s.kind {
+                // Bars stand on 0 and are as wide as drawn; whiskers may reach past them.
+                y0 = y0.min(0.0);
+                y1 = y1.max(0.0);
+                for &x in s.x.iter().filter(|v| v.is_finite()) {
+                    x0 = x0.min(x + offset - 0.5 * width - 0.1);
+                    x1 = x1.max(x + offset + 0.5 * width + 0.1);
+                }
+                for &v in interval.iter().flatten().flatten().filter(|v| v.is_finite()) {
+                    y0 = y0.min(v);
+                    y1 = y1.max(v);
+                }
             }
         }
         for &y in &self.include_y {
@@ -260,12 +302,22 @@ impl Axes {
         // the shared grid); a value outside the y range is left empty.
         let mut cols: Vec<(String, Vec<Option<f64>>)> = Vec::new();
         let shared: Vec<&&Series> = data.iter().filter(|s| Some(&s.x) == shared_x && s.x.len() == s.y.len()).collect();
+        let mut names: Vec<String> = Vec::new();
         if let Some(x) = shared_x.filter(|_| !shared.is_empty()) {
             let keep: Vec<usize> = (0..x.len()).filter(|&i| x[i] >= x0 && x[i] <= x1).collect();
+            if !self.categories.is_empty() {
+                names = keep.iter().map(|&i| self.category_at(x[i]).unwrap_or("").to_string()).collect();
+            }
             cols.push((self.x.label(), keep.iter().map(|&i| Some(x[i])).collect()));
             for s in &shared {
                 let v = keep.iter().map(|&i| Some(s.y[i]).filter(|&y| inside(x[i], y))).collect();
                 cols.push((format!("{}: {}", s.name_or("series"), self.y.label()), v));
+                if let Kind::Bars { interval: Some(iv), .. } = &s.kind {
+                    for (end, k) in [("lower", 0), ("upper", 1)] {
+                        let v = keep.iter().map(|&i| iv.get(i).map(|c| c[k])).collect();
+                        cols.push((format!("{} {end}: {}", s.name_or("series"), self.y.label()), v));
+                    }
+                }
             }
         }
         for s in data.iter().filter(|s| Some(&s.x) != shared_x || s.x.len() != s.y.len()) {
@@ -275,12 +327,17 @@ impl Axes {
         }
         let rows = cols.iter().map(|c| c.1.len()).max().unwrap_or(0);
         let mut out = String::new();
-        out.push_str(&cols.iter().map(|c| csv_field(&c.0)).collect::<Vec<_>>().join(","));
+        // A bar chart's rows start with their category's name.
+        let category_header = (!names.is_empty()).then(|| "category".to_string());
+        out.push_str(&category_header.iter().chain(cols.iter().map(|c| &c.0)).map(|h| csv_field(h)).collect::<Vec<_>>().join(","));
         out.push('\n');
         for r in 0..rows {
-            let cells: Vec<String> = cols
-                .iter()
-                .map(|c| c.1.get(r).copied().flatten().filter(|v| v.is_finite()).map_or(String::new(), |v| format!("{v}")))
+            let name = (!names.is_empty()).then(|| csv_field(names.get(r).map_or("", String::as_str)));
+            let cells: Vec<String> = name
+                .into_iter()
+                .chain(
+                    cols.iter().map(|c| c.1.get(r).copied().flatten().filter(|v| v.is_finite()).map_or(String::new(), |v| format!("{v}"))),
+                )
                 .collect();
             out.push_str(&cells.join(","));
             out.push('\n');

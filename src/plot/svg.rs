@@ -76,6 +76,8 @@ fn panel(s: &mut String, a: &Axes, (ox, oy, w, h): (f64, f64, f64, f64), id: &st
     let (lx, ly) = (label_step((x1 - x0) / pw, 70.0), label_step((y1 - y0) / ph, 25.0));
     let mut thin = String::new();
     let mut bold = String::new();
+    // Categories replace the numeric x grid (bar charts).
+    let gx = if a.categories.is_empty() { gx } else { Vec::new() };
     for m in &gx {
         let xx = sx(m.value);
         let d = if m.step >= lx { &mut bold } else { &mut thin };
@@ -91,6 +93,9 @@ fn panel(s: &mut String, a: &Axes, (ox, oy, w, h): (f64, f64, f64, f64), id: &st
     for m in gx.iter().filter(|m| m.step >= lx) {
         let _ =
             write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, sx(m.value), py0 + ph + 13.0, grid_label(m.value, lx));
+    }
+    for (x, name) in a.categories.iter().filter(|(x, _)| x.is_finite() && *x >= x0 && *x <= x1) {
+        let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#, sx(*x), py0 + ph + 13.0, esc(name));
     }
     for m in gy.iter().filter(|m| m.step >= ly) {
         let _ =
@@ -220,6 +225,33 @@ fn series(s: &mut String, ser: &Series, sx: &dyn Fn(f64) -> f64, sy: &dyn Fn(f64
             }
             let _ = write!(s, r#"<path class="series" data-series="{name}" d="{d}" fill="none" stroke="{c}" stroke-width="{width}"/>"#);
         }
+        Kind::Bars { width, offset, interval } => {
+            let mut whiskers = String::new();
+            for i in (0..n).filter(|&i| ser.x[i].is_finite() && ser.y[i].is_finite()) {
+                let (l, r) = (sx(ser.x[i] + offset - 0.5 * width), sx(ser.x[i] + offset + 0.5 * width));
+                let (y0, y1) = (sy(0.0).min(sy(ser.y[i])), sy(0.0).max(sy(ser.y[i])));
+                let _ = write!(d, "M{l:.1} {y0:.1}H{r:.1}V{y1:.1}H{l:.1}Z");
+                if let Some([lo, hi]) = interval.as_ref().and_then(|iv| iv.get(i)).filter(|c| c[0].is_finite() && c[1].is_finite()) {
+                    let (xm, cap) = (0.5 * (l + r), 0.25 * (r - l));
+                    let _ = write!(
+                        whiskers,
+                        "M{xm:.1} {:.1}V{:.1}M{:.1} {:.1}H{:.1}M{:.1} {:.1}H{:.1}",
+                        sy(*lo),
+                        sy(*hi),
+                        xm - cap,
+                        sy(*lo),
+                        xm + cap,
+                        xm - cap,
+                        sy(*hi),
+                        xm + cap
+                    );
+                }
+            }
+            let _ = write!(s, r#"<path class="series" data-series="{name}" d="{d}" fill="{c}" stroke="{c}" stroke-width="0.6"/>"#);
+            if !whiskers.is_empty() {
+                let _ = write!(s, r##"<path class="whiskers" d="{whiskers}" fill="none" stroke="#333" stroke-width="1"/>"##);
+            }
+        }
     }
 }
 
@@ -261,6 +293,9 @@ fn legend(s: &mut String, a: &Axes, corner: Corner, (px0, py0, pw, ph): (f64, f6
                     Marker::Circle => format!("M{:.1} {yy:.1}a3.6 3.6 0 1 0 7.2 0a3.6 3.6 0 1 0 -7.2 0Z", xx - 3.6),
                 };
                 let _ = write!(s, r#"<path d="{d}" fill="{fill}" stroke="{c}" stroke-width="1.5"/>"#);
+            }
+            Kind::Bars { .. } => {
+                let _ = write!(s, r#"<rect x="{x0:.1}" y="{:.1}" width="20" height="7" fill="{c}"/>"#, y - 7.0);
             }
             Kind::Band { .. } | Kind::VLines { .. } => {
                 let _ = write!(s, r#"<rect x="{x0:.1}" y="{:.1}" width="20" height="7" fill="{c}" fill-opacity="0.3"/>"#, y - 7.0);

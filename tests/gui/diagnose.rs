@@ -100,6 +100,29 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     assert!((0.7..=1.4).contains(&(shown / floor)), "estimated floor {shown} against the true model's {floor}");
     assert!(h.query_all_by_label_contains("the gap is closed").next().is_some(), "the view says the error reached the floor");
 
+    // The fit's error per iteration: one row per iteration, falling to the fitted value (first: a
+    // notice of the export may then cover the top of the view).
+    let dir = tempfile::tempdir().unwrap();
+    let csv = crate::export::exported_csv(&mut h, "Td RMS per fit iteration", &dir.path().join("iterations.csv"));
+    let td: Vec<f64> = csv.lines().skip(1).filter_map(|l| l.split(',').nth(1)?.parse().ok()).collect();
+    assert!(td.len() >= 2 && td[0] > 2.0 * td[td.len() - 1], "{csv}");
+    assert!((td[td.len() - 1] - after).abs() < 0.05 * after, "last iteration {} against the fit's {after}", td[td.len() - 1]);
+    // The bars by phase and speed export what the library computed, base and with the effect.
+    let csv = crate::export::exported_csv(&mut h, "Td RMS by phase and speed", &dir.path().join("groups.csv"));
+    let found = h.state().diagnose.found.as_ref().unwrap();
+    let (base_rep, with_rep) = (&found.diagnosis.baseline_residual, &h.state().diagnose.added.as_ref().unwrap().residual);
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("category,group,base model: Td RMS (Nm),with the effect: Td RMS (Nm)"), "{csv}");
+    let rows: Vec<Vec<String>> = lines.map(|l| l.split(',').map(String::from).collect()).collect();
+    let groups: Vec<_> = base_rep.by_phase.iter().chain(&base_rep.by_speed).collect();
+    assert_eq!(rows.len(), groups.len(), "one row per phase and speed: {csv}");
+    for (row, g) in rows.iter().zip(&groups) {
+        let w = with_rep.by_phase.iter().chain(&with_rep.by_speed).find(|x| x.group == g.group).unwrap();
+        let (b, a): (f64, f64) = (row[2].parse().unwrap(), row[3].parse().unwrap());
+        assert!((b - g.torque_rms_nm.unwrap()).abs() < 1e-12 && (a - w.torque_rms_nm.unwrap()).abs() < 1e-12, "{row:?}");
+    }
+    assert!(rows.iter().all(|r| r[3].parse::<f64>().unwrap() < r[2].parse::<f64>().unwrap()), "friction lowers every group: {csv}");
+
     h.get_by_label("Remove it").click();
     settle(&mut h);
     assert_eq!(h.state().params, preset.params, "Remove it goes back to the parameters before");

@@ -14,25 +14,40 @@ use steertune::app::{App, AppConfig, View};
 /// Right-click inside the plot under the label `title`, pick `entry`, type `path` in the path bar
 /// (native dialogs are off headless).
 pub(crate) fn export_plot(h: &mut Harness<'_, App>, title: &str, entry: &str, path: &Path, zoom: Option<f32>) {
-    // The plot's title, exactly or as part of a longer title.
+    // The plot's title, exactly or as part of a longer title, scrolled into view with room for
+    // the plot below it.
+    let title_node =
+        |h: &Harness<'_, App>| h.query_by_label(title).or_else(|| h.query_all_by_label_contains(title).next()).map(|n| n.rect());
+    if title_node(h).is_some_and(|r| r.bottom() + 120.0 > h.ctx.content_rect().bottom()) {
+        h.query_by_label(title).or_else(|| h.query_all_by_label_contains(title).next()).unwrap().scroll_to_me();
+        h.step();
+        h.step();
+    }
     let r = h
         .query_by_label(title)
         .or_else(|| h.query_all_by_label_contains(title).next())
         .unwrap_or_else(|| panic!("no plot titled {title:?}"))
         .rect();
-    let pos = egui::pos2(r.left() + 300.0, r.bottom() + 40.0);
-    h.event(egui::Event::PointerMoved(pos));
-    h.step();
-    if let Some(z) = zoom {
-        h.event(egui::Event::Zoom(z));
+    // Past the y axis, well inside a wide plot; else nearer its left edge (a narrow plot, two
+    // side by side in a column), where a plot drawn right of its title starts.
+    for dx in [300.0, 100.0] {
+        let pos = egui::pos2(r.left() + dx, r.bottom() + 40.0);
+        h.event(egui::Event::PointerMoved(pos));
+        h.step();
+        if let Some(z) = zoom {
+            h.event(egui::Event::Zoom(z));
+            h.step();
+            h.step();
+        }
+        for pressed in [true, false] {
+            h.event(egui::Event::PointerButton { pos, button: egui::PointerButton::Secondary, pressed, modifiers: Default::default() });
+        }
         h.step();
         h.step();
+        if h.query_by_label(entry).is_some() {
+            break;
+        }
     }
-    for pressed in [true, false] {
-        h.event(egui::Event::PointerButton { pos, button: egui::PointerButton::Secondary, pressed, modifiers: Default::default() });
-    }
-    h.step();
-    h.step();
     h.get_by_label(entry).click();
     h.step();
     h.step();

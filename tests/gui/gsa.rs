@@ -34,9 +34,8 @@ fn a_sobol_study_runs_in_the_background_and_draws_sorted_indices() {
     assert!(h.query_by_label("Cancel").is_some(), "the job's progress bar and Cancel are shown while it runs");
     settle(&mut h);
     h.step();
-    let app = h.state();
-    assert!(app.gsa.error.is_none(), "{:?}", app.gsa.error);
-    let r = app.gsa.result.as_ref().expect("the study finished");
+    assert!(h.state().gsa.error.is_none(), "{:?}", h.state().gsa.error);
+    let r = h.state().gsa.result.clone().expect("the study finished");
     assert_eq!(r.runs, 160);
     let ss = r.case("steering_sensitivity", 50.0, 35.0).unwrap();
     let Indices::Sobol(x) = &ss.indices else { panic!("Sobol") };
@@ -45,6 +44,20 @@ fn a_sobol_study_runs_in_the_background_and_draws_sorted_indices() {
     let shown = interval_text(x.total[1], x.total_ci[1]);
     assert!(h.query_all_by_label(&shown).next().is_some(), "the steering arm's total index {shown} is shown");
     assert!(h.query_all_by_label_contains("first-order indices sum to").next().is_some());
+    // The chart exports its bars in the order shown (largest total index first) with intervals.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = crate::export::exported_csv(&mut h, "Global sensitivity of steering sensitivity", &dir.path().join("gsa.csv"));
+    let names: Vec<&str> = r.spec.factors.iter().map(|f| f.parameter.as_str()).collect();
+    let mut order: Vec<usize> = (0..names.len()).collect();
+    order.sort_by(|&i, &j| x.total[j].total_cmp(&x.total[i]));
+    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    for (row, &i) in rows.iter().zip(&order) {
+        assert_eq!(row[0], names[i], "{csv}");
+        let v: Vec<f64> = row[2..].iter().map(|c| c.parse().unwrap()).collect();
+        let want = [x.first_order[i], x.first_order_ci[i][0], x.first_order_ci[i][1], x.total[i], x.total_ci[i][0], x.total_ci[i][1]];
+        assert!(v.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{row:?} against {want:?}");
+    }
     // Switching the metric shows the torque gradient's indices.
     h.get_by_label("torque gradient").click();
     h.step();

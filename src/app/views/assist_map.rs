@@ -10,6 +10,7 @@ use crate::plot::figures;
 
 use super::super::export;
 use super::super::plots;
+use super::super::render;
 use super::super::App;
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
@@ -31,7 +32,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     }
     let fig = figures::assist_map(&cur, Some((&format!("preset {}", app.base.preset.name), &base)));
     let h = (ui.available_height() - 10.0).max(150.0);
-    let (_, req) = export::show(ui, Plot::new("assist_map").height(h), &fig.panels[0], true);
+    let (_, req) = render::show(ui, Plot::new("assist_map").height(h), &fig.panels[0], true);
     if let Some(req) = req {
         export::request(app, req);
     }

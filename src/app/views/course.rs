@@ -10,6 +10,7 @@ use crate::sim::Course;
 
 use super::super::export;
 use super::super::plots;
+use super::super::render;
 use super::super::App;
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
@@ -50,7 +51,7 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         _ => figures::course(&course, None),
     };
     let h = (ui.available_height() - 10.0).max(150.0);
-    let (_, req) = export::show(ui, Plot::new("course_plot").height(h), &fig.panels[0], true);
+    let (_, req) = render::show(ui, Plot::new("course_plot").height(h), &fig.panels[0], true);
     if let Some(req) = req {
         export::request(app, req);
     }

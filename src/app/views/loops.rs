@@ -11,6 +11,7 @@ use crate::plot::figures;
 
 use super::super::export::{self, ExportRequest};
 use super::super::plots;
+use super::super::render;
 use super::super::App;
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
@@ -70,7 +71,7 @@ fn draw(ui: &mut egui::Ui, app: &App) -> Option<ExportRequest> {
                         ui.label(format!("{} ({}) vs lateral acceleration ({})", a.y.name, a.y.unit, a.x.unit));
                     }
                 }
-                let (_, r) = export::show(ui, Plot::new(("loop", i)).height(h).width(w), a, true);
+                let (_, r) = render::show(ui, Plot::new(("loop", i)).height(h).width(w), a, true);
                 req = req.take().or(r);
             });
         }

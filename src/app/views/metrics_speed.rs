@@ -16,6 +16,7 @@ use crate::plot::figures::{self, CarMetrics, Metric};
 
 use super::super::export::{self, ExportRequest};
 use super::super::plots;
+use super::super::render;
 use super::super::App;
 
 /// The label of the side-by-side switch (also what tests click).
@@ -124,7 +125,7 @@ fn draw(ui: &mut egui::Ui, app: &App) -> Option<ExportRequest> {
             }
         }
         let plot = Plot::new(("metric_speed", metric.title())).height(h).link_axis(group, [true, false]);
-        let (_, r) = export::show(ui, plot, a, true);
+        let (_, r) = render::show(ui, plot, a, true);
         req = req.or(r);
     }
     if several {

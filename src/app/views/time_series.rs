@@ -11,6 +11,7 @@ use crate::plot::figures::{self, RunTrace};
 
 use super::super::export::{self, ExportRequest};
 use super::super::plots;
+use super::super::render;
 use super::super::App;
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
@@ -66,5 +67,5 @@ fn draw(ui: &mut egui::Ui, app: &App) -> Option<ExportRequest> {
     // Four signal plots and two residual plots, each with a one-line title.
     let n = fig.panels.len().max(1) as f32;
     let h = ((ui.available_height() - n * 24.0 - 40.0) / n).max(60.0);
-    export::show_column(ui, "time_series", &fig, h)
+    render::show_column(ui, "time_series", &fig, h)
 }

@@ -331,7 +331,7 @@ fn unseen_plots(ui: &mut egui::Ui, parts: &[UnseenPart]) -> Option<super::super:
         a.legend = Some(crate::plot::Corner::RightTop);
         fig.panels.push(a);
     }
-    super::super::export::show_column(ui, "car_flow_unseen", &fig, 120.0)
+    super::super::render::show_column(ui, "car_flow_unseen", &fig, 120.0)
 }
 
 fn missing_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {

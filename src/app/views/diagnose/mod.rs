@@ -99,7 +99,9 @@ fn controls(ui: &mut egui::Ui, s: &State, car: &str, n: usize, valid: bool, out:
     });
     // The baseline fit's error falling while it runs.
     if let Some(p) = s.progress().filter(|p| !p.baseline.is_empty()) {
-        plots::rms_plot(ui, "diagnose_baseline_live", &p.baseline, None);
+        if let Some(req) = plots::rms_plot(ui, "diagnose_baseline_live", &p.baseline, None) {
+            out.push(Action::ExportPlot(Box::new(req)));
+        }
     }
 }
 
@@ -254,7 +256,9 @@ fn add_it(ui: &mut egui::Ui, s: &State, f: &Found, current: bool, out: &mut Vec<
     });
     let its = s.fit_iterations();
     if !its.is_empty() {
-        plots::rms_plot(ui, "diagnose_fit_live", &its, s.added.as_ref().map(|a| &a.floor));
+        if let Some(req) = plots::rms_plot(ui, "diagnose_fit_live", &its, s.added.as_ref().map(|a| &a.floor)) {
+            out.push(Action::ExportPlot(Box::new(req)));
+        }
     }
     let Some(added) = &s.added else { return };
     let r = &added.result;

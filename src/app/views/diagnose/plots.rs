@@ -2,15 +2,16 @@
 //! the residual with the shown candidate's signature, the residual by phase and speed, and the
 //! fits' RMS per iteration. They draw from the state and change nothing.
 
-use eframe::egui::{self, Color32, RichText};
-use egui_plot::{Bar, BarChart, Plot};
+use eframe::egui::{self, RichText};
+use egui_plot::Plot;
 
 use crate::analysis::fit::{Iteration, Rms};
 use crate::analysis::gap::Traces;
-use crate::analysis::residual::{GroupSummary, ResidualReport};
+use crate::analysis::residual::ResidualReport;
 
-use super::super::super::export::{show, show_column, ExportRequest};
-use super::super::super::plots::{self, line};
+use super::super::super::export::ExportRequest;
+use super::super::super::plots;
+use super::super::super::render::{show, show_column};
 use super::state::{Found, State};
 
 pub(super) use super::super::super::plots::short_source as short;
@@ -108,8 +109,8 @@ pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) -> Option<
     let rep = &f.diagnosis.baseline_residual;
     ui.label(RichText::new("Where it fails").strong());
     let after = s.added.as_ref().map(|a| &a.residual);
-    by_group(ui, rep, after);
-    let run = rep.runs.get(s.run)?;
+    let req = by_group(ui, rep, after);
+    let Some(run) = rep.runs.get(s.run) else { return req };
     ui.label(
         RichText::new(format!(
             "residual (recorded − fitted base model) of {} at {:.0} km/h; thin: raw, bold: 2 Hz filtered; crosses: the largest misfits; dashed: the shown candidate's predicted signature",
@@ -164,7 +165,7 @@ pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) -> Option<
         }
         fig.panels.push(a);
     }
-    let req = show_column(ui, "diagnose_residual", &fig, 140.0);
+    let req = req.or(show_column(ui, "diagnose_residual", &fig, 140.0));
     for m in missing {
         plots::no_torque_note(ui, m);
     }
@@ -172,14 +173,10 @@ pub(super) fn where_it_fails(ui: &mut egui::Ui, s: &State, f: &Found) -> Option<
 }
 
 /// RMS of the residual by manoeuvre phase and by speed as bars, base model against the model with
-/// the added effect; the table below gives the numbers and the means (a mean off zero is a bias).
-fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualReport>) {
-    let groups: Vec<&GroupSummary> = before.by_phase.iter().chain(&before.by_speed).collect();
-    let labels: Vec<String> =
-        groups.iter().map(|g| g.group.replace("peak lateral acceleration", "peak ay").replace("steering ", "")).collect();
-    // Phases at 0.., speeds after a one-slot gap.
-    let xs: Vec<f64> = (0..groups.len()).map(|i| i as f64 + if i >= before.by_phase.len() { 1.0 } else { 0.0 }).collect();
-    let find = |rep: &ResidualReport, name: &str| rep.by_phase.iter().chain(&rep.by_speed).find(|g| g.group == name).cloned();
+/// the added effect (`plot::charts::residual_by_group`, so each exports from its context menu);
+/// the table below gives the numbers and the means (a mean off zero is a bias).
+fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualReport>) -> Option<ExportRequest> {
+    let fig = crate::plot::charts::residual_by_group(before, after);
     let w = ui.available_width().max(300.0);
     ui.label(
         RichText::new(if after.is_some() {
@@ -189,53 +186,17 @@ fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualR
         })
         .weak(),
     );
+    let mut req = None;
     ui.vertical(|ui| {
-        for (title, pick) in [
-            ("ay RMS (g)", (|g: &GroupSummary| g.lat_acc_rms_g) as fn(&GroupSummary) -> Option<f64>),
-            ("Td RMS (Nm)", |g: &GroupSummary| g.torque_rms_nm),
-        ] {
-            let bars = |rep: Option<&ResidualReport>, shift: f64, colour: Color32, name: &str| {
-                let b: Vec<Bar> = groups
-                    .iter()
-                    .zip(&xs)
-                    .filter_map(|(g, &x)| {
-                        let g = match rep {
-                            Some(r) => find(r, &g.group)?,
-                            None => (*g).clone(),
-                        };
-                        Some(Bar::new(x + shift, pick(&g)?).width(0.38).fill(colour).name(&g.group))
-                    })
-                    .collect();
-                BarChart::new(name.to_string(), b).color(colour)
-            };
-            let top = groups.iter().filter_map(|g| pick(g)).fold(0.0, f64::max);
-            let (labels, marks, at) = (labels.clone(), xs.clone(), xs.clone());
-            // Group names need less room than the default 60 points between x labels.
-            let x_axis = egui_plot::AxisHints::new_x()
-                .label_spacing(30.0..=40.0)
-                .formatter(move |m, _| at.iter().position(|&x| (x - m.value).abs() < 1e-6).map(|i| labels[i].clone()).unwrap_or_default());
-            Plot::new(("diagnose_groups", title))
-                .allow_scroll(false)
-                .height(115.0)
-                .width(w)
-                .custom_x_axes(vec![x_axis])
-                .y_axis_label(title)
-                .include_y(0.0)
-                .include_y(1.15 * top)
-                .include_x(-0.6)
-                .include_x(xs.last().copied().unwrap_or(0.0) + 0.6)
-                .allow_drag(false)
-                .allow_zoom(false)
-                .show_grid([false, true])
-                // One mark per group, labelled with its name.
-                .x_grid_spacer(move |_| marks.iter().map(|&x| egui_plot::GridMark { value: x, step_size: 1.0 }).collect())
-                .show(ui, |p| {
-                    let shift = if after.is_some() { -0.2 } else { 0.0 };
-                    p.bar_chart(bars(None, shift, plots::FIT, "base model"));
-                    if let Some(a) = after {
-                        p.bar_chart(bars(Some(a), 0.2, plots::SIMULATED, "with the effect"));
-                    }
-                });
+        for (i, a) in fig.panels.iter().enumerate() {
+            ui.label(RichText::new(&a.title).small());
+            if let Some(note) = &a.note {
+                plots::no_torque_note(ui, note);
+                continue;
+            }
+            let plot = Plot::new(("diagnose_groups", i)).allow_scroll(false).height(115.0).width(w);
+            let (_, r) = show(ui, plot, a, false);
+            req = req.take().or(r);
         }
     });
     egui::CollapsingHeader::new("residual by phase and speed (numbers)").id_salt("diagnose_groups_table").show(ui, |ui| {
@@ -256,37 +217,24 @@ fn by_group(ui: &mut egui::Ui, before: &ResidualReport, after: Option<&ResidualR
             }
         });
     });
+    req
 }
 
-/// The filtered RMS of ay and Td per fit iteration, with the measurement floor when known.
-pub(super) fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>) {
-    let ay: Vec<[f64; 2]> = its.iter().filter(|i| i.rms_lat_acc_g.is_finite()).map(|i| [i.iteration as f64, i.rms_lat_acc_g]).collect();
-    let td: Vec<[f64; 2]> = its.iter().filter_map(|i| Some([i.iteration as f64, i.rms_torque_nm?])).collect();
+/// The filtered RMS of ay and Td per fit iteration, with the measurement floor when known
+/// (`plot::charts::fit_iterations`), side by side; returns an export asked for.
+pub(super) fn rms_plot(ui: &mut egui::Ui, id: &str, its: &[Iteration], floor: Option<&Rms>) -> Option<ExportRequest> {
+    let fig = crate::plot::charts::fit_iterations(its, floor);
+    let mut req = None;
     ui.horizontal(|ui| {
         let w = (ui.available_width() / 2.0 - 8.0).max(150.0);
-        for (name, axis, pts, colour, floor) in [
-            ("ay RMS", "ay RMS (g)", ay, plots::RECORDED, floor.and_then(|f| f.lat_acc_g)),
-            ("Td RMS", "Td RMS (Nm)", td, plots::SIMULATED, floor.and_then(|f| f.torque_nm)),
-        ] {
-            if pts.is_empty() {
-                continue;
-            }
-            plots::nice_y(Plot::new((id, name)))
-                .allow_scroll(false)
-                .height(120.0)
-                .width(w)
-                .x_axis_label("iteration")
-                .y_axis_label(axis)
-                .include_y(0.0)
-                .legend(plots::legend())
-                .show(ui, |p| {
-                    p.line(line(name, pts.into(), colour));
-                    if let Some(v) = floor {
-                        p.hline(
-                            egui_plot::HLine::new("measurement floor", v).color(plots::FIT).style(egui_plot::LineStyle::dashed_loose()),
-                        );
-                    }
-                });
+        for a in &fig.panels {
+            ui.vertical(|ui| {
+                ui.label(RichText::new(format!("{} per fit iteration", a.title)).small());
+                let plot = Plot::new((id, a.title.as_str())).allow_scroll(false).height(120.0).width(w);
+                let (_, r) = show(ui, plot, a, true);
+                req = req.take().or(r);
+            });
         }
     });
+    req
 }

@@ -9,19 +9,19 @@
 
 mod state;
 
-use eframe::egui::{self, Color32, RichText, Sense};
+use eframe::egui::{self, RichText};
 
 use crate::analysis::gsa::study::{Indices, METRICS};
 
+use super::super::export::ExportRequest;
 use super::super::plots;
+use super::super::render;
 use super::super::App;
 
 pub use state::{apply, Action, State};
 
 const SPEEDS_KMH: [f64; 5] = [10.0, 20.0, 30.0, 40.0, 50.0];
 const CONES_M: [f64; 2] = [35.0, 55.0];
-const FIRST: Color32 = Color32::from_rgb(60, 110, 220);
-const TOTAL: Color32 = Color32::from_rgb(230, 140, 40);
 
 pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     let actions = draw(ui, app);
@@ -53,14 +53,17 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
             }
         }
     });
-    indices(ui, s, r);
+    if let Some(req) = indices(ui, s, r) {
+        out.push(Action::ExportPlot(Box::new(req)));
+    }
     out
 }
 
-/// The shown metric's indices, as bars and numbers.
-fn indices(ui: &mut egui::Ui, s: &State, r: &crate::analysis::gsa::study::StudyResult) {
+/// The shown metric's indices: a bar chart (`plot::charts::gsa_indices`, exported from its context
+/// menu) and the numbers. Returns an export asked for.
+fn indices(ui: &mut egui::Ui, s: &State, r: &crate::analysis::gsa::study::StudyResult) -> Option<ExportRequest> {
     let metric = METRICS[s.metric.min(METRICS.len() - 1)];
-    let Some(case) = r.results.iter().find(|c| c.metric == metric) else { return };
+    let case = r.results.iter().find(|c| c.metric == metric)?;
     ui.label(
         RichText::new(format!(
             "{} study of {} at {} km/h, b = {} m: {} closed-loop runs in {:.1} s{}",
@@ -75,25 +78,40 @@ fn indices(ui: &mut egui::Ui, s: &State, r: &crate::analysis::gsa::study::StudyR
         .weak(),
     );
     let names: Vec<&str> = r.spec.factors.iter().map(|f| f.parameter.as_str()).collect();
-    egui::ScrollArea::vertical().id_salt("gsa_scroll").show(ui, |ui| match &case.indices {
+    // Sorted by the total index (Sobol) or mu* (Morris), largest first.
+    let mut order: Vec<usize> = (0..names.len()).collect();
+    match &case.indices {
+        Indices::Sobol(x) => order.sort_by(|&i, &j| x.total[j].total_cmp(&x.total[i])),
+        Indices::Morris(x) => order.sort_by(|&i, &j| x.mu_star[j].total_cmp(&x.mu_star[i])),
+    }
+    let fig = crate::plot::charts::gsa_indices(metric, &names, &order, &case.indices);
+    let mut req = None;
+    egui::ScrollArea::vertical().id_salt("gsa_scroll").show(ui, |ui| {
+        if let Some(a) = fig.panels.first() {
+            ui.label(RichText::new(&fig.title).strong());
+            let plot = egui_plot::Plot::new("gsa_indices").allow_scroll(false).height(220.0).width(ui.available_width().max(300.0));
+            req = render::show(ui, plot, a, false).1;
+        }
+        table(ui, &names, &order, &case.indices);
+    });
+    req
+}
+
+/// The indices as numbers, in the chart's order.
+fn table(ui: &mut egui::Ui, names: &[&str], order: &[usize], indices: &Indices) {
+    match indices {
         Indices::Sobol(x) => {
             ui.horizontal(|ui| {
-                ui.label(RichText::new("blue: first order").color(FIRST));
-                ui.label(RichText::new("orange: total").color(TOTAL));
                 ui.label(RichText::new("whiskers: 95 % bootstrap intervals; sorted by total index").weak());
             });
-            let mut order: Vec<usize> = (0..names.len()).collect();
-            order.sort_by(|&i, &j| x.total[j].total_cmp(&x.total[i]));
             egui::Grid::new("gsa_sobol").spacing([10.0, 4.0]).show(ui, |ui| {
                 ui.strong("parameter");
-                ui.strong("index (0 … 1)");
                 ui.strong("first order");
                 ui.strong("total");
                 ui.strong("interaction");
                 ui.end_row();
-                for i in order {
+                for &i in order {
                     ui.label(names[i]);
-                    bars(ui, &[(x.first_order[i], x.first_order_ci[i], FIRST), (x.total[i], x.total_ci[i], TOTAL)], 1.0);
                     ui.label(RichText::new(interval_text(x.first_order[i], x.first_order_ci[i])).monospace());
                     ui.label(RichText::new(interval_text(x.total[i], x.total_ci[i])).monospace());
                     ui.label(RichText::new(format!("{:.3}", x.total[i] - x.first_order[i])).monospace());
@@ -112,18 +130,13 @@ fn indices(ui: &mut egui::Ui, s: &State, r: &crate::analysis::gsa::study::StudyR
                 )
                 .weak(),
             );
-            let mut order: Vec<usize> = (0..names.len()).collect();
-            order.sort_by(|&i, &j| x.mu_star[j].total_cmp(&x.mu_star[i]));
-            let top = x.mu_star_ci.iter().map(|c| c[1]).filter(|v| v.is_finite()).fold(0.0, f64::max).max(1e-300);
             egui::Grid::new("gsa_morris").spacing([10.0, 4.0]).show(ui, |ui| {
                 ui.strong("parameter");
-                ui.strong("mu*");
                 ui.strong("mu* [95 %]");
                 ui.strong("sigma");
                 ui.end_row();
-                for i in order {
+                for &i in order {
                     ui.label(names[i]);
-                    bars(ui, &[(x.mu_star[i], x.mu_star_ci[i], FIRST)], top);
                     ui.label(
                         RichText::new(format!("{:.3e} [{:.2e}, {:.2e}]", x.mu_star[i], x.mu_star_ci[i][0], x.mu_star_ci[i][1])).monospace(),
                     );
@@ -132,34 +145,12 @@ fn indices(ui: &mut egui::Ui, s: &State, r: &crate::analysis::gsa::study::StudyR
                 }
             });
         }
-    });
+    }
 }
 
 /// `0.493 [0.439, 0.552]` (also what tests look for).
 pub fn interval_text(v: f64, ci: [f64; 2]) -> String {
     format!("{v:.3} [{:.3}, {:.3}]", ci[0], ci[1])
-}
-
-/// Horizontal bars on a 0..`scale` axis, one per (value, interval, colour), with whiskers.
-fn bars(ui: &mut egui::Ui, items: &[(f64, [f64; 2], Color32)], scale: f64) {
-    let (rect, _) = ui.allocate_exact_size(egui::vec2(260.0, 8.0 * items.len() as f32 + 4.0), Sense::hover());
-    let p = ui.painter_at(rect);
-    p.rect_filled(rect, 2.0, ui.visuals().extreme_bg_color);
-    let x = |v: f64| rect.left() + rect.width() * ((v / scale).clamp(0.0, 1.0) as f32);
-    for (k, &(v, [lo, hi], c)) in items.iter().enumerate() {
-        let y0 = rect.top() + 2.0 + 8.0 * k as f32;
-        if v.is_finite() {
-            p.rect_filled(egui::Rect::from_min_max(egui::pos2(rect.left(), y0), egui::pos2(x(v), y0 + 6.0)), 1.0, c);
-        }
-        if lo.is_finite() && hi.is_finite() {
-            let y = y0 + 3.0;
-            let s = egui::Stroke::new(1.0, ui.visuals().text_color());
-            p.line_segment([egui::pos2(x(lo), y), egui::pos2(x(hi), y)], s);
-            for e in [lo, hi] {
-                p.line_segment([egui::pos2(x(e), y - 3.0), egui::pos2(x(e), y + 3.0)], s);
-            }
-        }
-    }
 }
 
 /// Run / Cancel and progress.

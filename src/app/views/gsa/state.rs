@@ -59,6 +59,8 @@ pub enum Action {
     SetParameters(Vec<P>),
     /// Index into [`METRICS`] of the metric shown.
     ShowMetric(usize),
+    /// Save the indices chart (its context menu).
+    ExportPlot(Box<crate::app::export::ExportRequest>),
 }
 
 impl State {
@@ -135,6 +137,9 @@ impl State {
 pub fn apply(app: &mut App, action: Action) {
     if action == Action::Run && app.sim.invalid.is_some() {
         return;
+    }
+    if let Action::ExportPlot(req) = action {
+        return crate::app::export::request(app, *req);
     }
     let threads = app.threads();
     app.gsa.apply(action, &app.params, threads);

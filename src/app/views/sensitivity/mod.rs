@@ -306,6 +306,6 @@ fn curves(ui: &mut egui::Ui, s: &State, t: &SensitivityTable) -> Option<ExportRe
     let nominal = series(t.nominal.iter().filter(|r| r.cone_distance_m == b).map(|r| (r.speed_kmh, &r.metrics)).collect());
     a.push(curve("nominal".into(), nominal, Color32::GRAY, 2.5));
     let h = (ui.available_height() - 10.0).max(220.0);
-    let (_, req) = super::super::export::show(ui, Plot::new(("sensitivity_curves", p.name())).allow_scroll(false).height(h), &a, true);
+    let (_, req) = super::super::render::show(ui, Plot::new(("sensitivity_curves", p.name())).allow_scroll(false).height(h), &a, true);
     req
 }

@@ -286,7 +286,7 @@ fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) -> Option<ExportRequest> {
             }
         }
         let plot = Plot::new(("tuning_overlay", metric.label())).allow_scroll(false).height(h).link_axis(group, [true, false]);
-        let (_, r) = super::super::export::show(ui, plot, &a, true);
+        let (_, r) = super::super::render::show(ui, plot, &a, true);
         req = req.or(r);
     }
     req
