@@ -3,7 +3,7 @@
 
 use std::sync::atomic::AtomicBool;
 
-use steertune::analysis::fit::{self, FitConfig, FitData, PHYSICAL_RANGES};
+use steertune::analysis::fit::{self, FitConfig, FitData};
 use steertune::model::{Params, P};
 use steertune::synth::{generate, SynthConfig};
 
@@ -49,7 +49,7 @@ fn a_start_far_from_the_truth_reaches_it() {
     // The search ranges are the physical ones and the intervals of positive quantities are positive.
     for f in &res.free {
         let p = P::from_name(f.name).unwrap();
-        if let Some(&(_, lo, hi)) = PHYSICAL_RANGES.iter().find(|(q, ..)| *q == p) {
+        if let Some((lo, hi)) = p.def().search {
             assert!((f.bounds[0] / lo - 1.0).abs() < 1e-9 && (f.bounds[1] / hi - 1.0).abs() < 1e-9, "{}: {:?}", f.name, f.bounds);
         }
         if f.log_scale {

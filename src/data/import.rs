@@ -95,9 +95,12 @@ pub fn dbc_next_to(path: &Path) -> Option<PathBuf> {
     }
 }
 
-/// What kind of input `bytes` are, without parsing them fully.
+/// What kind of input `bytes` are, without parsing them fully: the one place a format is
+/// recognised (the CLI's and the window's imports both dispatch on it). MDF4 first, finalised
+/// (`MDF     `) or not (`UnFinMF `): its binary magic cannot be mistaken; then a CAN log's line
+/// format; everything else is a CSV (canonical or a logger's, told apart by `sniff_layout`).
 pub fn sniff_kind(bytes: &[u8]) -> InputKind {
-    if bytes.starts_with(b"MDF     ") {
+    if super::mdf4::is_mdf4(bytes) {
         InputKind::Mdf4
     } else if can::detect_format(bytes).is_some() {
         InputKind::CanLog
@@ -120,17 +123,19 @@ pub fn import(path: &Path, opts: &ImportOptions) -> Result<Imported, DataError> 
 
 /// [`import`] on bytes already read (`source` names them in messages).
 pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<Imported, DataError> {
-    if can::detect_format(bytes).is_some() {
-        let dbc_path = opts
-            .dbc
-            .as_ref()
-            .ok_or_else(|| DataError::in_file(source, "this is a raw CAN log; give the car's DBC file with --dbc FILE.dbc to decode it"))?;
-        let db = can::Dbc::load(dbc_path)?;
-        return import_can(bytes, source, &db, opts);
-    }
-    if super::mdf4::is_mdf4(bytes) {
-        let set = super::mdf4::read_mdf4(bytes, source)?;
-        return finish(InputKind::Mdf4, set, opts, 0, None);
+    match sniff_kind(bytes) {
+        InputKind::CanLog => {
+            let dbc_path = opts.dbc.as_ref().ok_or_else(|| {
+                DataError::in_file(source, "this is a raw CAN log; give the car's DBC file with --dbc FILE.dbc to decode it")
+            })?;
+            let db = can::Dbc::load(dbc_path)?;
+            return import_can(bytes, source, &db, opts);
+        }
+        InputKind::Mdf4 => {
+            let set = super::mdf4::read_mdf4(bytes, source)?;
+            return finish(InputKind::Mdf4, set, opts, 0, None);
+        }
+        InputKind::Csv | InputKind::Canonical => {}
     }
     let layout = sniff_layout(bytes, source)?;
     // A CSV whose header merely contains `time_s` is canonical only if it parses as such or
@@ -496,4 +501,17 @@ pub fn column_mapping_proposal(bytes: &[u8], source: &str) -> Option<(super::Col
 
 fn unit_is_raw(unit: &str) -> bool {
     super::signal_map::unit_is_unknown(unit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_detection_for_every_format_an_unfinalised_mdf_included() {
+        assert_eq!(sniff_kind(b"MDF     4.10    amdf4.10"), InputKind::Mdf4);
+        assert_eq!(sniff_kind(b"UnFinMF 4.10    amdf4.10"), InputKind::Mdf4);
+        assert_eq!(sniff_kind(b"(1600000000.000000) can0 123#0011223344556677\n"), InputKind::CanLog);
+        assert_eq!(sniff_kind(b"time_s,speed_mps\n0,1\n"), InputKind::Csv);
+    }
 }

@@ -84,25 +84,10 @@ pub fn param_of_vr(vr: u32) -> Option<P> {
     PARAMS.get(i).map(|d| d.id)
 }
 
-/// Parameters a simulator may change while the FMU runs (`variability="tunable"`): what sets the
-/// feel of the steering at the wheel and leaves the meaning of the state alone. Geometry, masses,
-/// tyres and the accelerometer effects are `fixed` (changing them mid-run would make the state jump
-/// or describe another car).
+/// Parameters a simulator may change while the FMU runs (`variability="tunable"`), as each
+/// parameter declares (`ParamDef::tunable`); the rest are `fixed`.
 pub fn is_tunable(p: P) -> bool {
-    matches!(
-        p,
-        P::AssistTMin
-            | P::AssistTMax
-            | P::AssistGain
-            | P::TorsionBarDamping
-            | P::RackDamping
-            | P::SteerTrail
-            | P::LiftLever
-            | P::FrictionTorque
-            | P::AssistSpeedFactor
-            | P::SteeringWheelInertia
-            | P::TorqueOffset
-    )
+    p.def().tunable
 }
 
 /// A unit of the FMU: its name in the model description and its SI base-unit exponents

@@ -53,6 +53,15 @@ pub struct ParamDef {
     /// Effect parameters: the lower end of the fit's search box when it is not 0 (the parameter's
     /// smallest value the fit can simulate and tell from "off").
     pub fit_min: Option<f64>,
+    /// A simulator may change it while the FMU runs (`variability="tunable"`): it sets the feel of
+    /// the steering at the wheel and leaves the meaning of the state alone. Geometry, masses and
+    /// tyres are `fixed` (changing them mid-run would make the state jump or describe another car).
+    pub tunable: bool,
+    /// Where the fit searches it: the physical range for road cars (from a city car to a light
+    /// truck), narrower than the admissible `min..max` (`analysis::fit::bounds`); None: `min..max`.
+    pub search: Option<(f64, f64)>,
+    /// A second name on the command line (`fit --calibrate torque_scale`).
+    pub alias: Option<&'static str>,
 }
 
 /// Index of a parameter in [`Params`] (its row in [`PARAMS`]). The base parameters and every
@@ -74,10 +83,20 @@ pub struct ParamDecl {
     pub lateral: bool,
     /// See [`ParamDef::fit_min`].
     pub fit_min: Option<f64>,
+    /// See [`ParamDef::tunable`].
+    pub tunable: bool,
+    /// See [`ParamDef::search`].
+    pub search: Option<(f64, f64)>,
+    /// See [`ParamDef::alias`].
+    pub alias: Option<&'static str>,
 }
 
 macro_rules! base_params {
-    ($( $id:ident : $name:literal, $sym:literal, $unit:literal, $nom:expr, [$min:expr, $max:expr], $group:ident, $meaning:literal; )*) => {
+    (@search) => { None };
+    (@search $lo:expr, $hi:expr) => { Some(($lo, $hi)) };
+    (@tunable tunable) => { true };
+    (@tunable fixed) => { false };
+    ($( $id:ident : $name:literal, $sym:literal, $unit:literal, $nom:expr, [$min:expr, $max:expr] $(search [$slo:expr, $shi:expr])?, $tun:ident, $group:ident, $meaning:literal; )*) => {
         #[allow(non_camel_case_types, dead_code, clippy::upper_case_acronyms)]
         #[repr(u16)]
         enum BaseIndex { $($id),* }
@@ -91,36 +110,41 @@ macro_rules! base_params {
         pub(crate) const BASE: &[ParamDef] = &[
             $(ParamDef { id: P::$id, name: $name, symbol: $sym, unit: $unit, nominal: $nom,
                          min: $min, max: $max, group: Group::$group, meaning: $meaning,
-                         lateral: false, fit_min: None }),*
+                         lateral: false, fit_min: None, tunable: base_params!(@tunable $tun),
+                         search: base_params!(@search $($slo, $shi)?), alias: None }),*
         ];
     };
 }
 
 base_params! {
     // --- vehicle (Table 3/5) ---
-    Mass: "mass", "m", "kg", 1300.0, [50.0, 50_000.0], Vehicle, "Vehicle mass.";
-    YawInertia: "yaw_inertia", "Iz", "kg m^2", 1900.0, [10.0, 500_000.0], Vehicle, "Yaw moment of inertia about the centre of gravity.";
-    CgToFront: "cg_to_front", "lf", "m", 1.04, [0.05, 10.0], Vehicle, "Distance from the centre of gravity to the front axle.";
-    CgToRear: "cg_to_rear", "lr", "m", 1.56, [0.05, 10.0], Vehicle, "Distance from the centre of gravity to the rear axle.";
+    // Search: a city car to a light truck, with occupants.
+    Mass: "mass", "m", "kg", 1300.0, [50.0, 50_000.0] search [500.0, 5000.0], fixed, Vehicle, "Vehicle mass.";
+    // Search: Iz = m k^2 with k from 0.8 to 2.5 m (k/L 0.35-0.6 over wheelbases 2.2-4 m).
+    YawInertia: "yaw_inertia", "Iz", "kg m^2", 1900.0, [10.0, 500_000.0] search [300.0, 20_000.0], fixed, Vehicle, "Yaw moment of inertia about the centre of gravity.";
+    CgToFront: "cg_to_front", "lf", "m", 1.04, [0.05, 10.0] search [0.4, 3.0], fixed, Vehicle, "Distance from the centre of gravity to the front axle.";
+    CgToRear: "cg_to_rear", "lr", "m", 1.56, [0.05, 10.0] search [0.4, 3.0], fixed, Vehicle, "Distance from the centre of gravity to the rear axle.";
     // --- tyre (eqs. 4-8) ---
-    PacejkaB: "pacejka_b", "Bpac", "-", 6.9, [0.1, 100.0], Tyre, "Magic Formula stiffness factor B.";
-    PacejkaC: "pacejka_c", "Cpac", "-", 1.7, [0.05, 3.0], Tyre, "Magic Formula shape factor C.";
-    PacejkaD: "pacejka_d", "Dpac", "-", 0.9, [0.01, 3.0], Tyre, "Magic Formula peak factor D (peak friction coefficient).";
-    CorneringSlipRef: "cornering_slip_ref", "alpha_ref", "rad", 0.1, [1e-4, 0.5], Tyre, "Slip angle at which the linear cornering stiffness is taken from the Magic Formula.";
+    PacejkaB: "pacejka_b", "Bpac", "-", 6.9, [0.1, 100.0] search [2.0, 30.0], fixed, Tyre, "Magic Formula stiffness factor B.";
+    PacejkaC: "pacejka_c", "Cpac", "-", 1.7, [0.05, 3.0] search [1.0, 2.5], fixed, Tyre, "Magic Formula shape factor C.";
+    // Search: with the paper's B, C at 0.1 rad, 1.7 to 25 /rad per unit load (worn winter tyre to slick).
+    PacejkaD: "pacejka_d", "Dpac", "-", 0.9, [0.01, 3.0] search [0.2, 3.0], fixed, Tyre, "Magic Formula peak factor D (peak friction coefficient).";
+    CorneringSlipRef: "cornering_slip_ref", "alpha_ref", "rad", 0.1, [1e-4, 0.5], fixed, Tyre, "Slip angle at which the linear cornering stiffness is taken from the Magic Formula.";
     // --- power assist (eq. 18, Fig. 7) ---
-    AssistTMin: "assist_t_min", "Tmin", "Nm", 0.7, [0.0, 50.0], Assist, "Torsion-bar torque below which the assist is zero.";
-    AssistTMax: "assist_t_max", "Tmax", "Nm", 8.0, [0.01, 100.0], Assist, "Torsion-bar torque at which the assist reaches its maximum.";
-    AssistGain: "assist_gain", "Tgain", "-", 9.0, [0.0, 10_000.0], Assist, "Power-assist gain: assist torque = gain x map(torsion).";
+    AssistTMin: "assist_t_min", "Tmin", "Nm", 0.7, [0.0, 50.0] search [0.01, 6.0], tunable, Assist, "Torsion-bar torque below which the assist is zero.";
+    AssistTMax: "assist_t_max", "Tmax", "Nm", 8.0, [0.01, 100.0] search [1.0, 40.0], tunable, Assist, "Torsion-bar torque at which the assist reaches its maximum.";
+    AssistGain: "assist_gain", "Tgain", "-", 9.0, [0.0, 10_000.0] search [0.05, 60.0], tunable, Assist, "Power-assist gain: assist torque = gain x map(torsion).";
     // --- steering system (eqs. 16-23, Table 4) ---
-    PinionRadius: "pinion_radius", "Rs", "m", 0.011, [1e-4, 0.2], Steering, "Pinion gear radius; with the steering arm it sets the steering ratio Larm/Rs.";
-    TorsionBarStiffness: "torsion_bar_stiffness", "ks", "Nm/rad", 170.0, [0.1, 1e7], Steering, "Torsion bar stiffness between steering wheel and pinion.";
-    SteeringWheelInertia: "steering_wheel_inertia", "Js", "kg m^2", 0.0, [0.0, 2.0], Effect, "Steering wheel inertia felt by the driver (paper: 0).";
-    TorsionBarDamping: "torsion_bar_damping", "bs", "Nm s/rad", 0.07, [0.0, 1000.0], Steering, "Damping across the torsion bar (Table 4 column damping).";
-    RackDamping: "rack_damping", "br", "N s/m", 0.2, [0.0, 1e6], Steering, "Rack damping (Table 4, as printed).";
-    RackMass: "rack_mass", "mr", "kg", 50.0, [1e-4, 10_000.0], Steering, "Equivalent mass of rack, suspension and wheels.";
-    SteeringArm: "steering_arm", "Larm", "m", 0.1667, [0.01, 2.0], Steering, "Lever from tie-rod to upright: wheel angle = rack travel / Larm.";
-    SteerTrail: "steer_trail", "Ltrail", "m", 0.05, [-0.2, 0.5], Steering, "Total steer trail (mechanical + pneumatic): aligning torque per front lateral force.";
-    LiftLever: "lift_lever", "Llift", "m", 0.05, [-0.5, 0.5], Steering, "Lift-torque lever Ldist cos(caster) sin(kingpin): centring from raising the car.";
+    // Search: steering ratios 8-40 with the paper's 0.1667 m steering arm.
+    PinionRadius: "pinion_radius", "Rs", "m", 0.011, [1e-4, 0.2] search [0.004, 0.021], fixed, Steering, "Pinion gear radius; with the steering arm it sets the steering ratio Larm/Rs.";
+    TorsionBarStiffness: "torsion_bar_stiffness", "ks", "Nm/rad", 170.0, [0.1, 1e7] search [30.0, 10_000.0], fixed, Steering, "Torsion bar stiffness between steering wheel and pinion.";
+    SteeringWheelInertia: "steering_wheel_inertia", "Js", "kg m^2", 0.0, [0.0, 2.0], tunable, Effect, "Steering wheel inertia felt by the driver (paper: 0).";
+    TorsionBarDamping: "torsion_bar_damping", "bs", "Nm s/rad", 0.07, [0.0, 1000.0] search [1e-3, 5.0], tunable, Steering, "Damping across the torsion bar (Table 4 column damping).";
+    RackDamping: "rack_damping", "br", "N s/m", 0.2, [0.0, 1e6] search [1e-3, 1e5], tunable, Steering, "Rack damping (Table 4, as printed).";
+    RackMass: "rack_mass", "mr", "kg", 50.0, [1e-4, 10_000.0] search [2.0, 500.0], fixed, Steering, "Equivalent mass of rack, suspension and wheels.";
+    SteeringArm: "steering_arm", "Larm", "m", 0.1667, [0.01, 2.0] search [0.05, 0.5], fixed, Steering, "Lever from tie-rod to upright: wheel angle = rack travel / Larm.";
+    SteerTrail: "steer_trail", "Ltrail", "m", 0.05, [-0.2, 0.5] search [-0.05, 0.2], tunable, Steering, "Total steer trail (mechanical + pneumatic): aligning torque per front lateral force.";
+    LiftLever: "lift_lever", "Llift", "m", 0.05, [-0.5, 0.5] search [-0.2, 0.2], tunable, Steering, "Lift-torque lever Ldist cos(caster) sin(kingpin): centring from raising the car.";
 }
 
 /// Number of base-model parameters (the first rows of the table).

@@ -49,6 +49,9 @@ const fn build_table() -> [ParamDef; N_PARAMS] {
                 meaning: d.meaning,
                 lateral: d.lateral,
                 fit_min: d.fit_min,
+                tunable: d.tunable,
+                search: d.search,
+                alias: d.alias,
             };
             i += 1;
             k += 1;
@@ -151,14 +154,10 @@ pub enum ParamError {
     NotFinite { name: &'static str },
     #[error("assist_t_max ({tmax} Nm) must be larger than assist_t_min ({tmin} Nm)")]
     AssistMap { tmin: f64, tmax: f64 },
-    #[error("relaxation_length = {value} m is too short to simulate: use 0 (the effect off) or at least {MIN_RELAXATION_LENGTH_M} m (real tyres: 0.1-1 m)")]
-    RelaxationTooShort { value: f64 },
+    /// An effect's own check (`EffectDef::validate`), its sentence.
+    #[error("{0}")]
+    Effect(String),
 }
-
-/// Shortest non-zero tyre relaxation length, m. The relaxed slip decays at vx/sigma; below this the
-/// integration step it needs (`Model::max_step_at`) would fall under the smallest step the
-/// simulations take.
-pub const MIN_RELAXATION_LENGTH_M: f64 = 1e-3;
 
 impl Params {
     /// The paper's "Sim nominal" (Table 5 / 3 / 4), all effects off.
@@ -199,9 +198,8 @@ impl Params {
         if tmax <= tmin {
             return Err(ParamError::AssistMap { tmin, tmax });
         }
-        let sigma = self[P::RelaxationLength];
-        if sigma > 0.0 && sigma < MIN_RELAXATION_LENGTH_M {
-            return Err(ParamError::RelaxationTooShort { value: sigma });
+        for check in super::effects::REGISTRY.iter().filter_map(|e| e.validate) {
+            check(&self.values).map_err(ParamError::Effect)?;
         }
         Ok(())
     }
@@ -232,7 +230,10 @@ mod tests {
     #[test]
     fn a_relaxation_length_is_off_or_long_enough_to_simulate() {
         assert!(Params::nominal().with(P::RelaxationLength, 0.0).validate().is_ok());
-        assert!(Params::nominal().with(P::RelaxationLength, MIN_RELAXATION_LENGTH_M).validate().is_ok());
+        assert!(Params::nominal()
+            .with(P::RelaxationLength, crate::model::effects::tyre_relaxation::MIN_RELAXATION_LENGTH_M)
+            .validate()
+            .is_ok());
         let e = Params::nominal().with(P::RelaxationLength, 1e-4).validate().unwrap_err().to_string();
         assert!(e.contains("relaxation_length") && e.contains("too short"), "{e}");
     }

@@ -8,15 +8,11 @@ use crate::model::{Model, Params, SteeringMode, G, P};
 use crate::sim::replay::replay_with_step;
 use crate::stats::quantisation_step;
 
-/// The names `fit --calibrate` accepts and the parameter each fits.
-pub const CALIBRATION_TERMS: &[(&str, P)] = &[
-    ("torque_scale", P::TorqueGainLog),
-    ("torque_offset", P::TorqueOffset),
-    ("lat_acc_scale", P::LatAccGainLog),
-    ("lat_acc_offset", P::LatAccOffset),
-    ("yaw_rate_bias", P::YawRateBias),
-    ("angle_offset", P::AngleOffset),
-];
+/// The names `fit --calibrate` accepts and the parameter each fits: the command-line alias each
+/// calibration term's parameter declares (`ParamDef::alias`), in registry order.
+pub fn calibration_terms() -> Vec<(&'static str, P)> {
+    crate::model::effects::CALIBRATIONS.iter().flat_map(|e| e.params.iter()).filter_map(|&p| Some((p.def().alias?, p))).collect()
+}
 
 /// An offset larger than this many resolution steps of its sensor is flagged.
 pub const OFFSET_RESOLUTIONS: f64 = 5.0;
@@ -33,13 +29,14 @@ pub const MAX_TORQUE_GAIN_ERROR: f64 = 0.15;
 
 /// Parameters for a list of calibration term names.
 pub fn parse_terms(names: &[String]) -> Result<Vec<P>, String> {
+    let terms = calibration_terms();
     names
         .iter()
         .map(|n| {
-            CALIBRATION_TERMS.iter().find(|(m, _)| m == n).map(|&(_, p)| p).ok_or_else(|| {
+            terms.iter().find(|(m, _)| m == n).map(|&(_, p)| p).ok_or_else(|| {
                 format!(
                     "--calibrate {n}: unknown calibration term (known: {})",
-                    CALIBRATION_TERMS.iter().map(|(m, _)| *m).collect::<Vec<_>>().join(", ")
+                    terms.iter().map(|(m, _)| *m).collect::<Vec<_>>().join(", ")
                 )
             })
         })

@@ -49,7 +49,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use serde::Serialize;
 
 use crate::model::{Group, Params, SteeringMode, G, P};
-pub use bounds::{is_log_scale, physical_range, search_range, PHYSICAL_RANGES};
+pub use bounds::{is_log_scale, physical_range, search_range};
 pub(crate) use covariance::{normal_equations, pseudo_inverse, residual_kappa};
 pub use data::{estimate_noise, FitData, FitRun, NoiseLevels};
 pub use free_set::{fit_default, Held};
@@ -139,7 +139,7 @@ pub struct FitConfig {
     /// the driver did not steer, e.g. a driver-assistance system did).
     pub use_torque: bool,
     /// Search ranges the user tightened, (parameter, low, high) in SI units; the others search
-    /// their physical range (`bounds::PHYSICAL_RANGES`).
+    /// their physical range (`ParamDef::search`).
     pub bounds: Vec<(P, f64, f64)>,
     /// Parameters held at their start, with the reason (`free_set::choose`): never fitted, even
     /// when their effect is on, and reported in the result.

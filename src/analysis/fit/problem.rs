@@ -169,7 +169,10 @@ impl Scaled {
             Some(e) => {
                 let typ = e.typical_of(p).max(1e-9);
                 scale = typ;
-                if e.is_calibration() {
+                if let Some(range) = d.search {
+                    // The effect declares where its parameter is physical.
+                    (lo, hi) = range;
+                } else if e.is_calibration() {
                     (lo, hi) = (d.min, d.max);
                 } else {
                     lo = if d.min < 0.0 { -10.0 * typ } else { 0.0 };

@@ -16,6 +16,9 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Accelerometer position ahead of the centre of gravity.",
     lateral: true,
     fit_min: None,
+    tunable: false,
+    search: None,
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -32,7 +35,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc],
     calibration: false,
     measure: Some(measure),
-    signature,
+    signature,    validate: None,
 };
 
 fn measure(p: &Values, t: &Truth, m: &mut Measured) {

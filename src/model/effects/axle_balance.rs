@@ -15,6 +15,9 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Extra rear cornering stiffness per unit load (understeer): Cr' = Cr (1 + k).",
     lateral: true,
     fit_min: None,
+    tunable: false,
+    search: None,
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -31,7 +34,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: None,
-    signature,
+    signature,    validate: None,
 };
 
 /// The rear axle's cornering stiffness with the effect, N/rad, from the baseline's (eq. 8).

@@ -22,6 +22,9 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Body roll angle per lateral acceleration, seen by a body-fixed accelerometer.",
     lateral: true,
     fit_min: None,
+    tunable: false,
+    search: None,
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -38,7 +41,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc],
     calibration: false,
     measure: Some(measure),
-    signature,
+    signature,    validate: None,
 };
 
 /// Roll acceleration, rad/s^2: phi'' = w^2 (kphi ay - phi) - 2 zeta w phi'.

@@ -18,6 +18,9 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Coulomb friction above the torque sensor, felt directly by the driver.",
     lateral: false,
     fit_min: None,
+    tunable: true,
+    search: None,
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -34,7 +37,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Torque],
     calibration: false,
     measure: Some(measure),
-    signature,
+    signature,    validate: None,
 };
 
 /// The friction torque the driver overcomes, Nm.

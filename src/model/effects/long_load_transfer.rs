@@ -25,6 +25,9 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Height of the centre of gravity above the ground: longitudinal load transfer m ax h / L between the axles (0: none).",
     lateral: true,
     fit_min: None,
+    tunable: false,
+    search: None,
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -41,7 +44,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: None,
-    signature,
+    signature,    validate: None,
 };
 
 /// Load sensitivity n of an axle's cornering stiffness, C = C0 (Fz/Fz0)^n (choice, MODEL.md §12.1):

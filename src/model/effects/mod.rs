@@ -135,6 +135,9 @@ pub struct EffectDef {
     pub measure: Option<MeasureHook>,
     /// Its signature in the baseline residual, for the diagnosis.
     pub signature: fn(&Evidence) -> Signature,
+    /// A check of its parameters beyond their ranges (`Params::validate` calls it): one sentence
+    /// naming the parameter when the values cannot be simulated.
+    pub validate: Option<fn(&Values) -> Result<(), String>>,
 }
 
 const fn count(calibration: bool) -> usize {

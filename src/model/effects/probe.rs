@@ -16,6 +16,10 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Test-only: a torque the sensor reads in proportion to the steering angle.",
     lateral: false,
     fit_min: None,
+    // Declared here alone: the FMU makes it tunable and the fit searches 0-5 Nm/rad.
+    tunable: true,
+    search: Some((0.0, 5.0)),
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -32,7 +36,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Torque],
     calibration: false,
     measure: Some(measure),
-    signature,
+    signature,    validate: None,
 };
 
 fn measure(p: &Values, t: &Truth, m: &mut Measured) {
@@ -79,6 +83,34 @@ mod tests {
         let x = without.equilibrium(&u);
         let gap = with.outputs(&x, &u).torque_measured - without.outputs(&x, &u).torque_measured;
         assert!((gap - 2.0 * 0.1).abs() < 1e-12, "{gap}");
+    }
+
+    /// One file and one registry line are enough for the FMU and the fit too: the probe's own
+    /// declaration makes it a tunable FMU parameter and bounds its search.
+    #[test]
+    fn a_registered_effect_is_tunable_in_the_fmu_and_bounded_in_the_fit() {
+        use crate::analysis::fit::{fit, search_range, FitConfig};
+        use crate::export::interface::{is_tunable, param_of_vr, param_vr};
+        use crate::export::model_description::{model_description, DescriptionInfo};
+        let info = DescriptionInfo { model_name: "probe", description: "", model_identifier: "steertune_probe", guid: "{0}" };
+        let xml = model_description(&info, &Params::nominal().with(P::ProbeTorquePerAngle, 0.5));
+        let line = xml.lines().find(|l| l.contains(r#"name="probe_torque_per_angle""#)).expect("the probe is an FMU variable");
+        assert!(line.contains(r#"causality="parameter""#) && line.contains(r#"variability="tunable""#), "{line}");
+        assert!(line.contains(r#"start="0.5""#) && line.contains(r#"max="10.0""#), "{line}");
+        assert!(is_tunable(P::ProbeTorquePerAngle) && param_of_vr(param_vr(P::ProbeTorquePerAngle)) == Some(P::ProbeTorquePerAngle));
+        // The fit searches the declared 0-5 Nm/rad, not the admissible 0-10.
+        assert_eq!(search_range(P::ProbeTorquePerAngle, &[]), (0.0, 5.0));
+        let truth = Params::nominal().with(P::ProbeTorquePerAngle, 1.0);
+        let mut cfg = SynthConfig::new(truth, "probe car");
+        cfg.speeds_kmh = vec![40.0];
+        cfg.cone_distances_m = vec![35.0];
+        cfg.start_x_m = 20.0;
+        let data = FitData::new(&generate(&cfg).expect("recordings")).expect("prepared");
+        let fc = FitConfig { free: vec![P::ProbeTorquePerAngle], ..FitConfig::default() };
+        let r = fit(&data, &Params::nominal(), &fc, &mut |_| {}, &AtomicBool::new(false)).expect("fit");
+        let f = r.free.iter().find(|f| f.name == "probe_torque_per_angle").expect("fitted");
+        assert_eq!(f.bounds, [0.0, 5.0]);
+        assert!((f.value - 1.0).abs() < 0.1, "fitted {}", f.value);
     }
 
     #[test]

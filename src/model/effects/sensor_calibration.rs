@@ -17,6 +17,9 @@ pub const PARAMS: &[ParamDecl] = &[
         meaning: "Natural log of the torque sensor's gain: measured = exp(gT) (true + torque_offset); a channel in raw counts has a large gain.",
         lateral: false,
         fit_min: None,
+        tunable: false,
+        search: None,
+        alias: Some("torque_scale"),
     },
     ParamDecl {
         name: "lat_acc_gain_log",
@@ -27,6 +30,9 @@ pub const PARAMS: &[ParamDecl] = &[
         meaning: "Natural log of the lateral accelerometer's gain: measured = exp(ga) (true + lat_acc_offset).",
         lateral: true,
         fit_min: None,
+        tunable: false,
+        search: None,
+        alias: Some("lat_acc_scale"),
     },
     ParamDecl {
         name: "yaw_rate_bias",
@@ -37,6 +43,9 @@ pub const PARAMS: &[ParamDecl] = &[
         meaning: "Zero offset (bias) of the yaw-rate gyro: measured = true + r0.",
         lateral: true,
         fit_min: None,
+        tunable: false,
+        search: None,
+        alias: Some("yaw_rate_bias"),
     },
 ];
 
@@ -56,7 +65,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: true,
     measure: Some(measure),
-    signature,
+    signature,    validate: None,
 };
 
 /// Applied after every other term (the last slot of the registry but test-only ones).

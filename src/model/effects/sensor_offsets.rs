@@ -20,6 +20,9 @@ pub const PARAMS: &[ParamDecl] = &[
         meaning: "Zero offset of the steering angle sensor.",
         lateral: true,
         fit_min: None,
+        tunable: false,
+        search: None,
+        alias: Some("angle_offset"),
     },
     ParamDecl {
         name: "lat_acc_offset",
@@ -30,6 +33,9 @@ pub const PARAMS: &[ParamDecl] = &[
         meaning: "Zero offset of the lateral accelerometer.",
         lateral: true,
         fit_min: None,
+        tunable: false,
+        search: None,
+        alias: Some("lat_acc_offset"),
     },
     ParamDecl {
         name: "torque_offset",
@@ -40,6 +46,9 @@ pub const PARAMS: &[ParamDecl] = &[
         meaning: "Zero offset of the steering torque sensor.",
         lateral: false,
         fit_min: None,
+        tunable: true,
+        search: None,
+        alias: Some("torque_offset"),
     },
 ];
 
@@ -59,7 +68,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Angle, Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: Some(measure),
-    signature,
+    signature,    validate: None,
 };
 
 fn measure(p: &Values, _: &Truth, m: &mut Measured) {

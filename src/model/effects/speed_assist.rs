@@ -16,6 +16,9 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Speed-dependent assist: assist divided by (1 + kv vx).",
     lateral: false,
     fit_min: None,
+    tunable: true,
+    search: None,
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -32,7 +35,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Torque],
     calibration: false,
     measure: None,
-    signature,
+    signature,    validate: None,
 };
 
 /// What the assist of eq. 18 is divided by at speed vx (m/s).

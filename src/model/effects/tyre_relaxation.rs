@@ -4,13 +4,18 @@
 //! its step by the decay (`Model::max_step_at`).
 
 use super::{EffectDef, Evidence, Signal, Signature, Slot};
-use crate::model::param_def::{P, ParamDecl};
+use crate::model::param_def::{P, ParamDecl, Values};
 
 const SLOT: usize = Slot::tyre_relaxation as usize;
 
 /// Smallest relaxation length a fit searches, m: below it the effect is indistinguishable from off
 /// on 100 Hz data and the replay step it needs would be tiny.
 pub const MIN_FITTED_RELAXATION_M: f64 = 0.05;
+
+/// Shortest non-zero tyre relaxation length, m. The relaxed slip decays at vx/sigma; below this the
+/// integration step it needs (`Model::max_step_at`) would fall under the smallest step the
+/// simulations take.
+pub const MIN_RELAXATION_LENGTH_M: f64 = 1e-3;
 
 pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     name: "relaxation_length",
@@ -21,6 +26,9 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Tyre relaxation length (both axles): the lateral force lags the slip angle over this distance.",
     lateral: true,
     fit_min: Some(MIN_FITTED_RELAXATION_M),
+    tunable: false,
+    search: None,
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -37,8 +45,19 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: None,
-    signature,
+    signature,    validate: Some(validate),
 };
+
+/// A relaxation length is 0 (off) or long enough to simulate.
+fn validate(p: &Values) -> Result<(), String> {
+    let sigma = p[P::RelaxationLength];
+    if sigma > 0.0 && sigma < MIN_RELAXATION_LENGTH_M {
+        return Err(format!(
+            "relaxation_length = {sigma} m is too short to simulate: use 0 (the effect off) or at least {MIN_RELAXATION_LENGTH_M} m (real tyres: 0.1-1 m)"
+        ));
+    }
+    Ok(())
+}
 
 /// Rate at which the relaxed slip follows the geometric one, 1/s: dalpha_eff/dt = rate (alpha -
 /// alpha_eff), with the slip angles' max(vx, 1 m/s) (MODEL.md §4).

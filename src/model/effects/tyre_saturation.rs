@@ -17,6 +17,9 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     meaning: "Blend from the linear tyre (0) to the Magic Formula fall-off at large slip (1).",
     lateral: true,
     fit_min: None,
+    tunable: false,
+    search: None,
+    alias: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -33,7 +36,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: None,
-    signature,
+    signature,    validate: None,
 };
 
 /// The slip the cornering stiffness multiplies, rad: (1-kappa) alpha + kappa mu(alpha)/(B C D),

@@ -16,7 +16,7 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Torque],
     calibration: false,
     measure: None,
-    signature,
+    signature,    validate: None,
 };
 
 /// The torque residual regressed on the steering acceleration (its coefficient is an inertia).
