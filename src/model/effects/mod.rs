@@ -75,6 +75,9 @@ pub(crate) const fn declared_before(slot: usize) -> usize {
     n
 }
 
+/// An effect's own check of a parameter set (`EffectDef::validate`).
+pub type ValidateHook = fn(&Values) -> Result<(), String>;
+
 /// Which recorded signal an effect changes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Signal {
@@ -137,7 +140,7 @@ pub struct EffectDef {
     pub signature: fn(&Evidence) -> Signature,
     /// A check of its parameters beyond their ranges (`Params::validate` calls it): one sentence
     /// naming the parameter when the values cannot be simulated.
-    pub validate: Option<fn(&Values) -> Result<(), String>>,
+    pub validate: Option<ValidateHook>,
 }
 
 const fn count(calibration: bool) -> usize {
