@@ -167,3 +167,58 @@ fn a_mapping_saved_as_json_reproduces_the_import() {
     assert_eq!(again.recording.lat_acc_mps2, first.recording.lat_acc_mps2);
     assert_eq!(again.mapping.channels.keys().collect::<Vec<_>>(), first.mapping.channels.keys().collect::<Vec<_>>());
 }
+
+/// The window's way in (`data::open`) decides as the library's proposal does: a logger CSV it is
+/// sure of loads with a note saying how sure; the same file with an unhinted inverted ay is asked
+/// about, with the physics' reason; a remembered mapping for its layout loads it without asking;
+/// a raw CAN log without its signals chosen comes back as the signal question.
+#[test]
+fn opening_a_file_loads_what_the_library_is_sure_of_and_asks_about_the_rest() {
+    use steertune::data::open::{open, Opened};
+    let rec = lane_change();
+    let dir = tempfile::tempdir().unwrap();
+    let sure = dir.path().join("logger.csv");
+    let text = export(&rec, ',', 1.0, &HEADER);
+    let none = |_: &str| None;
+    match open(text.as_bytes(), &sure, None, &none).unwrap() {
+        Opened::Recording { report, mapped: Some(m) } => {
+            assert!(!m.remembered);
+            assert!(report.warnings.iter().any(|w| w.contains("columns chosen from their names and units")), "{:?}", report.warnings);
+            assert!(close(&report.recording.steer_angle_rad, &rec.steer_angle_rad, 1e-12));
+        }
+        other => panic!("a sure CSV loads: {other:?}"),
+    }
+    let mut header = HEADER;
+    header[8] = "lat_accel_mps2";
+    let inverted = export(&rec, ',', -1.0, &header);
+    let question = match open(inverted.as_bytes(), &dir.path().join("inverted.csv"), None, &none).unwrap() {
+        Opened::NeedsMapping(q) => q,
+        other => panic!("a disputed sign is asked about: {other:?}"),
+    };
+    assert!(question.reason.as_deref().is_some_and(|r| r.contains("lateral acceleration correlates -")), "{:?}", question.reason);
+    let (key, guess) = (question.layout.key(), question.guess.clone().expect("the proposal is offered"));
+    let remembered = |k: &str| (k == key).then(|| guess.clone());
+    match open(inverted.as_bytes(), &dir.path().join("inverted.csv"), None, &remembered).unwrap() {
+        Opened::Recording { mapped: Some(m), .. } => assert!(m.remembered && m.layout_key == key),
+        other => panic!("a remembered mapping loads: {other:?}"),
+    }
+    let can = b"(1600000000.000000) can0 123#0011223344556677\n(1600000000.010000) can0 123#0011223344556677\n";
+    match open(can, &dir.path().join("drive.log"), None, &none).unwrap() {
+        Opened::NeedsSignals(q) => {
+            assert!(q.dbc.is_none());
+            assert!(q.preview.as_ref().is_err_and(|e| e.contains("DBC")), "{:?}", q.preview.as_ref().err());
+        }
+        other => panic!("a CAN log asks for its signals: {other:?}"),
+    }
+}
+
+/// A file that says it is canonical and does not parse is an error naming its line and column,
+/// through both ways in, not a logger export with unmapped channels.
+#[test]
+fn a_broken_canonical_file_is_its_parse_error_in_the_cli_and_the_window() {
+    let text = "# steertune-recording: 1\n# car: test car\ntime_s,speed_kmh,steer_angle_deg,steer_torque_nm,lat_acc_g\n0,50,1,0.5,0.01\n0.01,50,abc,0.5,0.01\n";
+    let e = import_bytes(text.as_bytes(), "bad.csv", &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("bad.csv") && e.contains("line 5") && e.contains("\"abc\" is not a number"), "{e}");
+    let e = steertune::data::open::open(text.as_bytes(), std::path::Path::new("bad.csv"), None, &|_| None).unwrap_err().to_string();
+    assert!(e.contains("line 5") && e.contains("steer_angle_deg"), "{e}");
+}

@@ -1,15 +1,17 @@
 //! Loading recordings off the UI thread: files and folders in, one outcome per file out.
 //!
-//! Canonical files and AiM exports load directly (`data::read_recording`); other logger CSVs load
-//! through a remembered column mapping for their layout, or come back as `NeedsMapping` for the
-//! mapping dialog. Each file fails alone: an error is one sentence naming the file (and line),
+//! The library decides what a file is (`data::open`): canonical files, AiM exports and logger CSVs
+//! it is sure of load directly; others load through a remembered column mapping for their layout,
+//! or come back as `NeedsMapping` for the mapping dialog; CAN logs and MDF4 files come back as
+//! `NeedsSignals` for the signal picker until their signals are chosen. Each file fails alone: an error is one sentence naming the file (and line),
 //! and the other files still load.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, Receiver};
 
-use crate::data::{self, ColumnMapping, FileLayout, LayoutKind};
+use crate::data::open::Opened;
+use crate::data::{self, ColumnMapping, FileLayout};
 
 use super::jobs::Spawner;
 use super::runs::LoadedRun;
@@ -136,95 +138,40 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
         Ok(b) => b,
         Err(e) => return LoadOutcome::Failed(data::DataError::io(&source, "read", e).to_string()),
     };
-    use data::import::{import_bytes, sniff_kind, ImportOptions, InputKind};
-    if matches!(sniff_kind(&bytes), InputKind::CanLog | InputKind::Mdf4) {
-        return match &state.signals {
-            Some(choice) => {
-                let opts = ImportOptions {
-                    dbc: choice.dbc.clone(),
-                    mapping: Some(choice.mapping.clone()),
-                    car: Some(choice.car.clone()).filter(|c| !c.is_empty()),
-                    ..ImportOptions::default()
-                };
-                match import_bytes(&bytes, &source, &opts) {
-                    Ok(imp) => finish_import(path, imp, &state),
-                    Err(e) => LoadOutcome::Failed(e.to_string()),
-                }
-            }
-            None => {
-                let dbc = data::import::dbc_next_to(&path);
-                let opts = ImportOptions { dbc: dbc.clone(), ..ImportOptions::default() };
-                let preview = import_bytes(&bytes, &source, &opts).map_err(|e| e.to_string());
-                LoadOutcome::NeedsSignals(Box::new(NeedsSignals { path, dbc, preview, state }))
-            }
-        };
-    }
-    let layout = match data::sniff_layout(&bytes, &source) {
-        Ok(l) => l,
-        Err(e) => return LoadOutcome::Failed(e.to_string()),
-    };
-    let key = layout.key();
     // A file mapped before (session) or a layout mapped before (this file's siblings).
-    let remembered = state.mapped.as_ref().and_then(|m| mappings.get(&m.layout_key)).or_else(|| mappings.get(&key));
-    match (layout.kind, remembered) {
-        (LayoutKind::Canonical, _) => finish(path, data::parse_canonical(&bytes, &source), None, &state),
-        (_, Some(mapping)) => {
-            let info = state.mapped.clone().unwrap_or_else(|| MappedInfo {
-                layout_key: key.clone(),
-                car: default_car(&path),
-                cone_distance_m: None,
-                cone_offset_m: 3.0,
-            });
-            let report = data::read_mapped(&bytes, &source, mapping).map(|mut r| {
-                apply_info(&mut r.recording, &info);
-                r
-            });
-            finish(path, report, Some(info), &state)
+    let remembered = |key: &str| state.mapped.as_ref().and_then(|m| mappings.get(&m.layout_key)).or_else(|| mappings.get(key)).cloned();
+    let signals = state.signals.as_ref().map(|choice| data::import::ImportOptions {
+        dbc: choice.dbc.clone(),
+        mapping: Some(choice.mapping.clone()),
+        car: Some(choice.car.clone()).filter(|c| !c.is_empty()),
+        ..data::import::ImportOptions::default()
+    });
+    match data::open::open(&bytes, &path, signals.as_ref(), &remembered) {
+        Err(e) => LoadOutcome::Failed(e.to_string()),
+        Ok(Opened::Imported(imp)) => finish_import(path, *imp, &state),
+        Ok(Opened::NeedsSignals(q)) => {
+            let q = *q;
+            LoadOutcome::NeedsSignals(Box::new(NeedsSignals { path, dbc: q.dbc, preview: q.preview, state }))
         }
-        (LayoutKind::Aim, None) => match data::read_aim(&bytes, &source, None) {
-            Ok(r) => finish(path, Ok(r), None, &state),
-            Err(e) => LoadOutcome::NeedsMapping(Box::new(NeedsMapping {
-                guess: data::guess_mapping(&layout),
-                path,
-                bytes,
-                layout,
-                state,
-                reason: Some(e.to_string()),
-            })),
-        },
-        (LayoutKind::Generic, None) => {
-            // Names, units and values decide; only a file whose channels stay ambiguous asks.
-            match data::import::column_mapping_proposal(&bytes, &source) {
-                Some((m, confidence)) if confidence >= CONFIDENT => {
-                    let info = MappedInfo { layout_key: key.clone(), car: default_car(&path), cone_distance_m: None, cone_offset_m: 3.0 };
-                    match data::read_mapped(&bytes, &source, &m) {
-                        // A sign the physics disputes stays a question for the user.
-                        Ok(r) if sign_dispute(&r.recording).is_some() => {
-                            let reason = sign_dispute(&r.recording);
-                            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: Some(m), path, bytes, layout, state, reason }))
-                        }
-                        report => {
-                            let report = report.map(|mut r| {
-                                apply_info(&mut r.recording, &info);
-                                r.warnings.push(format!(
-                                    "{source}: columns chosen from their names and units ({:.0} % sure)",
-                                    confidence * 100.0
-                                ));
-                                r
-                            });
-                            finish(path, report, Some(info), &state)
-                        }
-                    }
+        Ok(Opened::NeedsMapping(q)) => {
+            let q = *q;
+            LoadOutcome::NeedsMapping(Box::new(NeedsMapping { guess: q.guess, path, bytes, layout: q.layout, state, reason: q.reason }))
+        }
+        Ok(Opened::Recording { mut report, mapped }) => {
+            // The test conditions typed in the mapping dialog before, else the defaults.
+            let info = mapped.map(|m| {
+                let fresh =
+                    || MappedInfo { layout_key: m.layout_key.clone(), car: default_car(&path), cone_distance_m: None, cone_offset_m: 3.0 };
+                if m.remembered {
+                    state.mapped.clone().unwrap_or_else(fresh)
+                } else {
+                    fresh()
                 }
-                proposal => LoadOutcome::NeedsMapping(Box::new(NeedsMapping {
-                    guess: proposal.map(|p| p.0).or_else(|| data::guess_mapping(&layout)),
-                    path,
-                    bytes,
-                    layout,
-                    state,
-                    reason: None,
-                })),
+            });
+            if let Some(info) = &info {
+                apply_info(&mut report.recording, info);
             }
+            finish(path, Ok(*report), info, &state)
         }
     }
 }
@@ -255,16 +202,6 @@ fn load_event(state: RunState, drive: PathBuf, index: usize, mappings: &BTreeMap
         )),
     }
 }
-
-/// The plausibility checks' sign warnings, joined, if the physics disputes a channel's sign.
-fn sign_dispute(rec: &data::Recording) -> Option<String> {
-    let w: Vec<String> =
-        data::plausibility::check(rec).0.into_iter().filter(|w| w.kind == data::plausibility::Kind::Sign).map(|w| w.message).collect();
-    (!w.is_empty()).then(|| w.join(" "))
-}
-
-/// The proposal's confidence above which a CSV loads without asking.
-const CONFIDENT: f64 = 0.6;
 
 /// A CAN/MDF import as a run: loader notes and plausibility warnings shown with it.
 pub fn finish_import(path: PathBuf, imp: data::import::Imported, state: &RunState) -> LoadOutcome {

@@ -14,7 +14,7 @@ use super::layout::{sniff_layout, LayoutKind};
 use super::plausibility::{self, ChannelFacts, Warning};
 use super::propose::propose;
 use super::recording::{DataError, LoadReport, Recording};
-use super::schema::{FORMAT_KEY, META_CAR};
+use super::schema::META_CAR;
 use super::signal_map::{build_recording, channel_role, role_by_name, MappedChannel, Role, SignalMapping, RAW_TORQUE};
 use super::signals::{Signal, SignalSet};
 
@@ -143,7 +143,7 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
     let canonical = match layout.kind {
         LayoutKind::Canonical => match parse_canonical(bytes, source) {
             Ok(r) => Some(r),
-            Err(e) if layout.metadata.iter().any(|(k, _)| k == FORMAT_KEY) => return Err(e),
+            Err(e) if layout.marked => return Err(e),
             Err(_) => None,
         },
         _ => None,

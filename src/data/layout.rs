@@ -32,6 +32,9 @@ pub struct FileLayout {
     pub units: Vec<String>,
     /// Canonical `# key: value` pairs or the raw AiM header block.
     pub metadata: Vec<(String, String)>,
+    /// The file carries the canonical format line (`# steertune-recording: 1`): a parse error is
+    /// then the file's, not a sign that it is a logger export.
+    pub marked: bool,
 }
 
 impl FileLayout {
@@ -94,6 +97,7 @@ fn sniff_canonical(lines: &[&[u8]], source: &str) -> Result<Option<FileLayout>, 
         columns,
         units,
         metadata: block.entries.into_iter().map(|(k, v, _)| (k, v)).collect(),
+        marked: block.has_marker,
     }))
 }
 
@@ -195,6 +199,7 @@ fn sniff_aim(lines: &[&[u8]], first: usize, delimiter: char, source: &str) -> Re
         columns,
         units,
         metadata,
+        marked: false,
     })
 }
 
@@ -273,6 +278,7 @@ fn sniff_generic(lines: &[&[u8]], source: &str) -> Result<FileLayout, DataError>
         columns,
         units,
         metadata: Vec::new(),
+        marked: false,
     })
 }
 

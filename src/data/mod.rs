@@ -21,6 +21,7 @@ pub mod layout;
 #[cfg(test)]
 pub(crate) mod logger_tests;
 pub mod mdf4;
+pub mod open;
 pub mod plausibility;
 pub mod propose;
 pub mod recording;
