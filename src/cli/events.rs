@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use serde_json::{json, Map, Value};
 
+use super::out::{num, opt, print_json};
+
 use crate::analysis::events::{Event, SensorReadings, Thresholds};
 use crate::analysis::segments::{self, Selection};
 use crate::data::{self, Recording};
@@ -112,18 +114,6 @@ pub struct EventsArgs {
     pub bench: bool,
 }
 
-fn num(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        Value::Null
-    }
-}
-
-fn opt(v: Option<f64>) -> Value {
-    v.map_or(Value::Null, num)
-}
-
 fn readings_json(r: &SensorReadings) -> Value {
     json!({"angle_deg": opt(r.angle_deg), "lat_acc_g": opt(r.lat_acc_g), "torque_nm": opt(r.torque_nm), "torque_raw": opt(r.torque_raw), "yaw_rate_dps": opt(r.yaw_rate_dps), "samples": r.samples})
 }
@@ -164,7 +154,7 @@ fn event_file_name(path: &Path, e: &Event) -> String {
 
 pub fn cmd_events(a: EventsArgs) -> Result<(), String> {
     if a.bench {
-        for (k, v) in bench_figures()? {
+        for (k, v) in super::bench::figures::drive_events()? {
             println!("{k:34} {v}");
         }
         return Ok(());
@@ -252,35 +242,9 @@ pub fn cmd_events(a: EventsArgs) -> Result<(), String> {
     }
     if a.json {
         let v = json!({"events": events, "offsets": offsets, "written": written, "thresholds": th});
-        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+        print_json(&v);
     } else if !written.is_empty() {
         println!("{} valid event(s) written to {}", written.len(), a.out.as_ref().map_or(String::new(), |d| d.display().to_string()));
     }
     Ok(())
-}
-
-/// `steertune bench` figures: one hour of driving (the standard stitched drive repeated) segmented
-/// into events with their validity, and each valid event's metrics.
-pub fn bench_figures() -> Result<Map<String, Value>, String> {
-    use std::time::Instant;
-    let d = crate::synth::drive::generate_drive(&crate::synth::drive::DriveConfig::standard(crate::model::Params::nominal(), "bench"))?;
-    let hour = crate::synth::drive::repeat_to(&d.recording, 3600.0);
-    let th = Thresholds::default();
-    let mut best = (f64::INFINITY, f64::INFINITY, 0, 0);
-    for _ in 0..3 {
-        let t0 = Instant::now();
-        let found = crate::analysis::events::find_events(&hour, &th)?;
-        let find = t0.elapsed().as_secs_f64();
-        let t0 = Instant::now();
-        let an = segments::analyse(&hour, &th)?;
-        let all = t0.elapsed().as_secs_f64();
-        best = (best.0.min(find), best.1.min(all), found.events.len(), an.valid_recordings().len());
-    }
-    let mut m = Map::new();
-    m.insert("events_hour_samples".into(), json!(hour.len()));
-    m.insert("events_hour_find_ms".into(), num(1e3 * best.0));
-    m.insert("events_hour_find_and_metrics_ms".into(), num(1e3 * best.1));
-    m.insert("events_hour_events".into(), json!(best.2));
-    m.insert("events_hour_valid".into(), json!(best.3));
-    Ok(m)
 }

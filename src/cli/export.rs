@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use super::{build_params, ModelArgs};
+use super::args::{build_params, ModelArgs};
 use crate::data::atomic::atomic_write;
 use crate::export::fmu::{export_fmu, find_model_library, Platform};
 use crate::export::simulink::simulink_script;
@@ -96,43 +96,4 @@ pub fn cmd_export(a: ExportArgs) -> Result<(), String> {
         Format::Table => preset.flat_table_csv(),
     };
     atomic_write(&a.out, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", a.out.display()))
-}
-
-/// `steertune bench`: one `doStep` of the FMU's slave at a 1 kHz and a 100 Hz communication step
-/// (the nominal car at 50 km/h on a 0.5 Hz steering sine), as the model library runs it minus the
-/// C call.
-pub fn bench_figures(reps: usize) -> Result<serde_json::Map<String, serde_json::Value>, String> {
-    use crate::export::interface::{VR_STEERING_WHEEL_ANGLE, VR_STEERING_WHEEL_TORQUE, VR_VEHICLE_SPEED};
-    use crate::export::slave::Slave;
-    use std::time::Instant;
-    let mut m = serde_json::Map::new();
-    for (h, key) in [(1e-3, "fmu_do_step_1khz_us"), (1e-2, "fmu_do_step_100hz_us")] {
-        let steps = (20.0 / h) as usize;
-        let mut per_step: Vec<f64> = (0..reps.clamp(1, 5))
-            .map(|_| -> Result<f64, String> {
-                let mut s = Slave::new(crate::model::Params::nominal()).map_err(|f| f.message)?;
-                let fail = |f: crate::export::slave::Fail| f.message;
-                s.enter_initialization().map_err(fail)?;
-                s.set_real(&[VR_VEHICLE_SPEED], &[50.0 / 3.6]).map_err(fail)?;
-                s.exit_initialization().map_err(fail)?;
-                let mut torque = [0.0];
-                let t0 = Instant::now();
-                for k in 0..steps {
-                    let t = k as f64 * h;
-                    s.set_real(&[VR_STEERING_WHEEL_ANGLE], &[0.5 * (std::f64::consts::PI * t).sin()]).map_err(fail)?;
-                    s.do_step(t, h).map_err(fail)?;
-                    s.get_real(&[VR_STEERING_WHEEL_TORQUE], &mut torque).map_err(fail)?;
-                }
-                std::hint::black_box(torque);
-                Ok(t0.elapsed().as_secs_f64() / steps as f64)
-            })
-            .collect::<Result<_, _>>()?;
-        per_step.sort_by(f64::total_cmp);
-        let med = per_step[per_step.len() / 2];
-        m.insert(key.into(), serde_json::json!(med * 1e6));
-        if h == 1e-3 {
-            m.insert("fmu_do_step_1khz_real_time_percent".into(), serde_json::json!(100.0 * med / h));
-        }
-    }
-    Ok(m)
 }

@@ -11,7 +11,9 @@ use std::time::Instant;
 use clap::Args;
 use serde_json::{json, Map, Value};
 
-use super::{build_params, print_json, values, ModelArgs};
+use super::args::{build_params, ModelArgs};
+use super::out::print_json;
+use super::values;
 use crate::analysis::gsa::study::{self, default_factors, Indices, Method, Shard, StudyResult, StudySpec};
 use crate::data;
 use crate::model::{P, TABLE5};
@@ -295,19 +297,6 @@ pub fn to_json(r: &StudyResult) -> Value {
         "ranges": ranges,
         "results": results,
     })
-}
-
-/// `steertune bench` figures: the Sobol study on the paper car (12 Table 5 parameters,
-/// N = 1024, 50 km/h, b = 35 m: 14,336 closed-loop runs) on all threads.
-pub fn bench_figures() -> Result<Map<String, Value>, String> {
-    let base = crate::model::Params::nominal();
-    let spec = StudySpec::new(&base, Method::Sobol { samples: 1024 }, vec![50.0], 1);
-    let t0 = Instant::now();
-    let r = study::run(&spec, &|_, _| {}, &AtomicBool::new(false)).map_err(|e| e.to_string())?;
-    let mut m = Map::new();
-    m.insert("gsa_sobol_paper_50kmh_runs".into(), json!(r.runs));
-    m.insert("gsa_sobol_paper_50kmh_s".into(), json!(t0.elapsed().as_secs_f64()));
-    Ok(m)
 }
 
 #[cfg(test)]

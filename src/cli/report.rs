@@ -10,7 +10,7 @@ use crate::data::{self, LoadReport, Recording};
 use crate::plot::svg::{self, SvgOptions};
 use crate::report::{self, PlotView, ReportOptions};
 
-use super::{build_params, ModelArgs};
+use super::args::{build_params, ModelArgs};
 
 #[derive(Args, Debug)]
 pub struct ReportArgs {
@@ -225,34 +225,4 @@ fn png(svg: &str, scale: f32) -> Result<Vec<u8>, String> {
 #[cfg(not(feature = "png"))]
 fn png(_: &str, _: f32) -> Result<Vec<u8>, String> {
     Err("this steertune was built without PNG export (cargo feature `png`); write .svg, or rebuild with default features".into())
-}
-
-/// Figures for `steertune bench`: the report of eight synthetic runs of the nominal car (replays,
-/// comparison, model curves, figures) and the SVG of its time-series figure.
-pub fn bench_figures() -> Result<serde_json::Map<String, serde_json::Value>, String> {
-    use serde_json::json;
-    use std::time::Instant;
-    let p = crate::model::Params::nominal();
-    let recs = crate::synth::generate(&crate::synth::SynthConfig::new(p, "bench"))?;
-    let loaded: Vec<LoadReport> = recs.into_iter().map(|r| LoadReport { recording: r, warnings: Vec::new(), skipped_rows: 0 }).collect();
-    let preset = crate::preset::Preset::new("nominal", "bench", p);
-    let t0 = Instant::now();
-    let r = report::build(&preset, &p, loaded, Vec::new(), &ReportOptions::default())?;
-    let build = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let html = report::html::render(&r);
-    let render = t1.elapsed().as_secs_f64();
-    let ts = &r.figures[0].1;
-    let reps = 20;
-    let t2 = Instant::now();
-    for _ in 0..reps {
-        std::hint::black_box(svg::render(ts, &SvgOptions::default()));
-    }
-    let svg_ms = t2.elapsed().as_secs_f64() / reps as f64 * 1e3;
-    let mut m = serde_json::Map::new();
-    m.insert("report_build_s".into(), json!(build));
-    m.insert("report_html_ms".into(), json!(render * 1e3));
-    m.insert("report_html_kb".into(), json!(html.len() as f64 / 1024.0));
-    m.insert("svg_time_series_ms".into(), json!(svg_ms));
-    Ok(m)
 }

@@ -2,12 +2,15 @@
 //! import, the Table 8 sweep, fit and diagnosis), printed, never asserted. The README's table
 //! comes from a release build of this command.
 
+pub mod figures;
+pub mod mdf4;
+
 use std::time::Instant;
 
 use clap::Args;
 use serde_json::{json, Value};
 
-use super::{diagnose, print_json};
+use super::out::print_json;
 use crate::data;
 use crate::metrics;
 use crate::model::{Model, Params};
@@ -128,7 +131,7 @@ fn closed_loop_figures(reps: usize) -> Result<Value, String> {
         runs = n;
         sweep_one = sweep_one.min(sweep_time(&p, 1)?.0);
     }
-    let m = super::gsa::bench_figures()?;
+    let m = figures::gsa()?;
     let (sobol, sobol_runs) = (m["gsa_sobol_paper_50kmh_s"].clone(), m["gsa_sobol_paper_50kmh_runs"].clone());
     Ok(json!({
         "closed_loop_50kmh_b35_min_ms": run50 * 1e3,
@@ -149,7 +152,7 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         return Ok(());
     }
     if a.diagnose_only {
-        print_figures(&Value::Object(diagnose::bench_figures()?), a.json);
+        print_figures(&Value::Object(figures::fit_and_diagnose()?), a.json);
         return Ok(());
     }
     let can = can_import_figures()?;
@@ -221,14 +224,14 @@ pub fn cmd_bench(a: BenchArgs) -> Result<(), String> {
         "read_1m_rows_ms": read * 1e3,
         "threads": rayon::current_num_threads(),
     });
-    // One fit iteration and a diagnosis on eight synthetic runs (cli/diagnose.rs).
+    // Fit and diagnosis, MDF4 reading, the Sobol study, the FMU, events, the report (figures.rs, mdf4.rs).
     if let Value::Object(m) = &mut fig {
-        m.extend(diagnose::bench_figures()?);
-        m.extend(super::bench_mdf4::bench_figures()?);
-        m.extend(super::gsa::bench_figures()?);
-        m.extend(super::export::bench_figures(a.reps)?);
-        m.extend(super::events::bench_figures()?);
-        m.extend(super::report::bench_figures()?);
+        m.extend(figures::fit_and_diagnose()?);
+        m.extend(mdf4::bench_figures()?);
+        m.extend(figures::gsa()?);
+        m.extend(figures::fmu(a.reps)?);
+        m.extend(figures::drive_events()?);
+        m.extend(figures::report()?);
         if let Value::Object(c) = can {
             m.extend(c);
         }
