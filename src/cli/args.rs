@@ -129,3 +129,20 @@ pub fn free_set(names: &[String]) -> Result<Vec<P>, String> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_effect_grammar() {
+        assert!(
+            matches!(parse_effect("column_friction:friction_torque=0.5", false), Ok(EffectSpec::Value(P::FrictionTorque, v)) if v == 0.5)
+        );
+        assert!(matches!(parse_effect("column_friction=0.5", false), Ok(EffectSpec::Value(P::FrictionTorque, _))));
+        assert_eq!(parse_effect("column_friction", false).unwrap_err(), "--effect column_friction: expected NAME:PARAM=VALUE");
+        assert!(matches!(parse_effect(" column_friction ", true), Ok(EffectSpec::Typical(e)) if e.name == "column_friction"));
+        assert!(parse_effect("warp_drive", true).unwrap_err().starts_with("--effect warp_drive: unknown effect (known: "));
+        assert!(parse_effect("column_friction:friction_torque=nan", true).unwrap_err().ends_with("'nan' is not a finite number"));
+    }
+}
