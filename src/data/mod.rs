@@ -1,13 +1,17 @@
-//! Recorded test runs: the [`Recording`] type, the canonical SteerTune CSV
-//! (MODEL.md §13), importers for AiM Race Studio and column-mapped logger CSVs,
-//! and atomic saving.
+//! Recorded test runs: the [`Recording`] type (SI units, MODEL.md §13) and every way a
+//! measured run comes in: the canonical SteerTune CSV, AiM Race Studio exports, other logger CSVs
+//! (names, units and values proposed into a mapping), raw CAN logs with their DBC, and ASAM MDF4
+//! files; plus the physics' plausibility checks and atomic saving.
 //!
-//! Every loader returns a [`LoadReport`] (recording, warnings, skipped rows)
-//! or one [`DataError`] sentence naming file, line and column; no input
-//! bytes make them panic (see the property tests below).
+//! The ways in: [`import::import`] reads any source into a recording with its mapping, notes and
+//! warnings (the CLI); [`open::open`] answers for one file in the window (a recording, or the
+//! question to ask: columns to map, signals to choose); [`read_recording`] reads only canonical
+//! files and AiM exports (benches and tests). Formats are recognised in one place,
+//! [`import::sniff_kind`].
 //!
-//! This module is self-contained: it depends only on `serde`, `csv`,
-//! `thiserror` and `flate2` (MDF4 DZ blocks), never on the rest of the crate.
+//! Every reader returns a [`LoadReport`] or an import, or one [`DataError`] sentence naming file,
+//! line and column; no input bytes make them panic (property and mutation tests here and in
+//! `tests/fuzz_readers.rs`). Nothing here depends on the rest of the crate.
 
 pub mod aim;
 pub mod atomic;
