@@ -243,6 +243,8 @@ fn csv_files() {
     let opts = ImportOptions::default();
     fuzz("csv", &seeds, false, "run.csv", |b| {
         let _ = parse_canonical(b, "run.csv").map_err(|e| e.to_string());
+        // The window's way in must not panic either; its questions are answers, not errors.
+        steertune::data::open::open(b, std::path::Path::new("run.csv"), None, &|_| None).map_err(|e| e.to_string())?;
         import_bytes(b, "run.csv", &opts).map(|_| ()).map_err(|e| e.to_string())
     });
 }
