@@ -14,8 +14,10 @@ pub struct ModelArgs {
     /// Preset name (see `steertune presets`) or path to a preset .json.
     #[arg(long, default_value = "paper-nominal")]
     pub preset: String,
-    /// Switch an effect on: NAME:PARAM=VALUE (or NAME=VALUE for a one-parameter effect). Repeatable.
-    #[arg(long = "effect", value_name = "NAME:PARAM=VALUE")]
+    /// Switch an effect on: NAME:PARAM=VALUE (or NAME=VALUE for a one-parameter effect; `fit` and
+    /// `diagnose` also take NAME alone, at its typical size, and `diagnose` counts it as part of
+    /// the baseline, not a candidate). Repeatable.
+    #[arg(long = "effect", value_name = "NAME[:PARAM=VALUE]")]
     pub effects: Vec<String>,
     /// Override any parameter: PARAM=VALUE (SI units). Repeatable.
     #[arg(long = "set", value_name = "PARAM=VALUE")]

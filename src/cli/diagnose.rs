@@ -15,9 +15,9 @@ use crate::analysis::residual;
 
 #[derive(Args, Debug)]
 pub struct DiagnoseArgs {
-    /// Starting preset (name or path).
-    #[arg(long, default_value = "paper-nominal")]
-    pub preset: String,
+    /// Preset, effects (`NAME` alone starts one at its typical size) and overrides.
+    #[command(flatten)]
+    pub model: ModelArgs,
     #[arg(required = true)]
     pub recordings: Vec<PathBuf>,
     #[command(flatten)]
@@ -25,12 +25,6 @@ pub struct DiagnoseArgs {
     /// Base parameters of the baseline fit, comma separated (default as for `fit`).
     #[arg(long, value_delimiter = ',')]
     pub free: Vec<String>,
-    /// An effect already known to be present: part of the baseline, not a candidate. NAME or
-    /// NAME:PARAM=VALUE. Repeatable.
-    #[arg(long = "effect", value_name = "NAME[:PARAM=VALUE]")]
-    pub effects: Vec<String>,
-    #[arg(long = "set", value_name = "PARAM=VALUE")]
-    pub sets: Vec<String>,
     /// Significance level of each candidate's test, in (0, 1).
     #[arg(long, default_value_t = 1e-3, value_parser = significance)]
     pub alpha: f64,
@@ -44,13 +38,6 @@ pub struct DiagnoseArgs {
     pub json: bool,
     #[command(flatten)]
     pub select: super::events::SelectionArgs,
-}
-
-impl DiagnoseArgs {
-    /// Preset, effects and sets as the shared group (declared here for diagnose's own help texts).
-    fn model(&self) -> ModelArgs {
-        ModelArgs { preset: self.preset.clone(), effects: self.effects.clone(), sets: self.sets.clone() }
-    }
 }
 
 /// A significance level strictly between 0 and 1.
@@ -92,7 +79,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
 }
 
 pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
-    let (preset, start) = start_params(&a.model())?;
+    let (preset, start) = start_params(&a.model)?;
     let (recs, data_notes) = a.select.apply(super::inputs::load_recordings(&a.recordings, &a.input)?)?;
     let data = FitData::new(&recs).map_err(|e| e.to_string())?;
     // No --free: the default base fit from what the preset gives and what the data can see.

@@ -15,9 +15,9 @@ use crate::preset::Preset;
 
 #[derive(Args, Debug)]
 pub struct FitArgs {
-    /// Starting preset (name or path).
-    #[arg(long, default_value = "paper-nominal")]
-    pub preset: String,
+    /// Preset, effects (`NAME` alone starts one at its typical size) and overrides.
+    #[command(flatten)]
+    pub model: ModelArgs,
     /// Recordings (canonical CSV or a supported logger export).
     #[arg(required = true)]
     pub recordings: Vec<PathBuf>,
@@ -27,12 +27,6 @@ pub struct FitArgs {
     /// assist_t_min, assist_gain, steer_trail, lift_lever).
     #[arg(long, value_delimiter = ',')]
     pub free: Vec<String>,
-    /// Add an effect to the fit: NAME (starts at its typical size) or NAME:PARAM=VALUE. Repeatable.
-    #[arg(long = "effect", value_name = "NAME[:PARAM=VALUE]")]
-    pub effects: Vec<String>,
-    /// Override a starting value: PARAM=VALUE (SI units). Repeatable.
-    #[arg(long = "set", value_name = "PARAM=VALUE")]
-    pub sets: Vec<String>,
     /// The paper's two steps: lateral parameters on ay with kinematic steering, then steering on Td.
     #[arg(long)]
     pub two_step: bool,
@@ -70,13 +64,6 @@ pub struct FitArgs {
     /// Ignore the torque (fit the lateral response alone: angle to lateral acceleration and yaw rate).
     #[arg(long)]
     pub no_torque: bool,
-}
-
-impl FitArgs {
-    /// Preset, effects and sets as the shared group (declared here for fit's own help texts).
-    fn model(&self) -> ModelArgs {
-        ModelArgs { preset: self.preset.clone(), effects: self.effects.clone(), sets: self.sets.clone() }
-    }
 }
 
 /// Fit iterations: at least one, at most 1000 (each replays every run once per free parameter).
@@ -152,7 +139,7 @@ pub fn fit_json(res: &FitResult) -> Value {
 }
 
 pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
-    let (preset, start) = start_params(&a.model())?;
+    let (preset, start) = start_params(&a.model)?;
     // Standstill and below-floor samples never enter the cost (the model is singular there).
     let (all, data_notes) = a.select.apply(super::inputs::load_recordings(&a.recordings, &a.input)?)?;
     let (recs, valid_recs) = match a.holdout_pct {
