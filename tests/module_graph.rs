@@ -1,7 +1,10 @@
-//! The library's modules depend on each other in one direction: no two files outside the window
-//! (`src/app/`) and the command line (`src/cli/`, whose files are subcommands of one parser) import
-//! each other, directly or round a longer loop. A file and its own parent or child modules do not
-//! count (a `mod.rs` declares and re-exports its children, and they use its shared items).
+//! The crate's modules depend on each other in one direction: no two files outside the command line
+//! (`src/cli/`, whose files are subcommands of one parser) import each other, directly or round a
+//! longer loop. The window (`src/app/`) is checked like the rest: its views take the `Workbench`
+//! and their own flow state, never the `App` that holds them. A file and its own parent or child
+//! modules do not count (a `mod.rs` declares its children, and they use its shared items), but a
+//! name a `mod.rs` re-exports (`pub use app::App`) counts as the file that defines it, so a
+//! re-export cannot hide a loop.
 //! No pair is exempt: the parameter types the effects read sit below the registry
 //! (`model::param_def`), and the full table is assembled above both (`model::params`).
 //!
@@ -109,13 +112,76 @@ fn paths_in(text: &str, module: &[String]) -> Vec<Vec<String>> {
     out
 }
 
+/// The names a module re-exports (`pub use child::{A, B as C};`), each with the absolute path it
+/// stands for. Paths relative to the module itself (`pub use app::App` in a mod.rs) are resolved
+/// against it.
+fn reexports_in(text: &str, module: &[String]) -> Vec<(String, Vec<String>)> {
+    let mut out = Vec::new();
+    for head in ["pub use ", "pub(crate) use ", "pub(super) use "] {
+        let mut rest = text;
+        while let Some(i) = rest.find(head) {
+            let after = &rest[i + head.len()..];
+            let end = after.find(';').unwrap_or(after.len());
+            for p in expand(&after[..end].replace(" as ", "@")) {
+                let (path, name) = match p.split_once('@') {
+                    Some((path, alias)) => (path.to_string(), alias.to_string()),
+                    None => (p.clone(), p.rsplit("::").next().unwrap_or("").to_string()),
+                };
+                if name == "self" || name == "*" || name.is_empty() {
+                    continue;
+                }
+                let segs: Vec<&str> = path.split("::").filter(|s| !s.is_empty()).collect();
+                let mut abs: Vec<String> = match segs.first() {
+                    Some(&"crate") => Vec::new(),
+                    Some(&"super") => {
+                        let mut m = module.to_vec();
+                        m.pop();
+                        m
+                    }
+                    _ => module.to_vec(),
+                };
+                let skip = usize::from(matches!(segs.first(), Some(&"crate") | Some(&"super")));
+                abs.extend(segs[skip..].iter().map(|s| s.to_string()));
+                out.push((name, abs));
+            }
+            rest = &after[end.min(after.len())..];
+        }
+    }
+    out
+}
+
+/// A path with every re-exported name replaced by what it stands for.
+fn resolve(mut p: Vec<String>, reexports: &BTreeMap<Vec<String>, Vec<String>>) -> Vec<String> {
+    for _ in 0..8 {
+        let Some(n) = (1..=p.len()).rev().find(|&n| reexports.contains_key(&p[..n])) else { break };
+        let mut r = reexports[&p[..n]].clone();
+        r.extend(p[n..].iter().cloned());
+        if r == p {
+            break;
+        }
+        p = r;
+    }
+    p
+}
+
 #[test]
-fn no_two_library_modules_import_each_other() {
+fn no_two_modules_import_each_other() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut files = Vec::new();
     rust_files(&src, &mut files);
     let modules: BTreeMap<Vec<String>, PathBuf> = files.iter().map(|f| (module_of(&src, f), f.clone())).collect();
-    let skip = |m: &[String]| m.is_empty() || m[0] == "app" || m[0] == "cli" || m[0] == "main";
+    let skip = |m: &[String]| m.is_empty() || m[0] == "cli" || m[0] == "main";
+    let mut reexports = BTreeMap::new();
+    for (m, f) in &modules {
+        let text = std::fs::read_to_string(f).unwrap();
+        for (name, target) in reexports_in(&text, m) {
+            let mut key = m.clone();
+            key.push(name);
+            if key != target {
+                reexports.insert(key, target);
+            }
+        }
+    }
     let mut edges: BTreeMap<Vec<String>, BTreeSet<Vec<String>>> = BTreeMap::new();
     for (m, f) in &modules {
         if skip(m) {
@@ -123,6 +189,7 @@ fn no_two_library_modules_import_each_other() {
         }
         let text = std::fs::read_to_string(f).unwrap();
         for p in paths_in(&text, m) {
+            let p = resolve(p, &reexports);
             // The deepest module file the path names.
             let Some(target) = (1..=p.len()).rev().map(|n| p[..n].to_vec()).find(|c| modules.contains_key(c)) else { continue };
             let related = target.starts_with(m) || m.starts_with(&target);
@@ -150,6 +217,7 @@ fn no_two_library_modules_import_each_other() {
     cycles.dedup();
     assert!(edges.len() > 30, "the scan found the modules ({} with imports)", edges.len());
     assert!(cycles.is_empty(), "import cycles:\n{}", cycles.join("\n"));
+    assert!(edges.keys().any(|m| m[0] == "app"), "the window's files are scanned");
 }
 
 #[test]
@@ -159,4 +227,12 @@ fn the_scanner_sees_a_cycle() {
     assert!(a.contains(&vec!["m".to_string(), "b".into(), "X".into()]));
     assert!(a.contains(&vec!["m".to_string(), "b".into(), "y".into(), "Z".into()]));
     assert!(a.contains(&vec!["m".to_string(), "c".into(), "g".into()]));
+    // A re-export is seen through: `super::App` in m/v.rs names m/app.rs when m/mod.rs says
+    // `pub use app::App`.
+    let m = vec!["m".to_string()];
+    let r: BTreeMap<_, _> =
+        reexports_in("pub use app::{App, Config as Cfg};", &m).into_iter().map(|(n, t)| ([m.clone(), vec![n]].concat(), t)).collect();
+    let seen = paths_in("use super::App;", &["m".into(), "v".into()]);
+    assert_eq!(resolve(seen[0].clone(), &r), vec!["m".to_string(), "app".into(), "App".into()]);
+    assert_eq!(r[&vec!["m".to_string(), "Cfg".into()]], vec!["m".to_string(), "app".into(), "Config".into()]);
 }

@@ -3,16 +3,12 @@
 //! menu or the small ⤓ button beside its title, and the report. Files are written atomically. The
 //! plots themselves are drawn by `render.rs`.
 
-use std::path::Path;
-
 use eframe::egui;
 use egui_plot::PlotResponse;
 
 use crate::plot::{self, Axes, Figure};
-use crate::report::{self, ReportOptions};
 
 use super::dialogs::Purpose;
-use super::App;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -35,14 +31,14 @@ pub struct ExportRequest {
 }
 
 impl ExportRequest {
-    fn purpose(&self) -> Purpose {
+    pub(super) fn purpose(&self) -> Purpose {
         match self.format {
             Format::Svg => Purpose::ExportPlotSvg,
             Format::Png => Purpose::ExportPlotPng,
             Format::Csv => Purpose::ExportPlotCsv,
         }
     }
-    fn suggested_name(&self) -> String {
+    pub(super) fn suggested_name(&self) -> String {
         let stem: String = self.figure.title.chars().map(|c| if c.is_alphanumeric() { c } else { '-' }).collect();
         let stem = stem.split('-').filter(|s| !s.is_empty()).collect::<Vec<_>>().join("-");
         let ext = match self.format {
@@ -104,59 +100,4 @@ pub fn export_menu<R>(ui: &mut egui::Ui, a: &Axes, resp: &PlotResponse<R>) -> Op
         ui.close();
     }
     out
-}
-
-/// Ask for the file of an export (the dialog, or the path field in headless sessions).
-pub fn request(app: &mut App, req: ExportRequest) {
-    let (purpose, name) = (req.purpose(), req.suggested_name());
-    app.export = Some(req);
-    app.dialogs.request(purpose, &name);
-}
-
-/// Write the pending export to `path`.
-pub fn export_to(app: &mut App, path: &Path) {
-    let Some(req) = app.export.take() else { return };
-    match req.bytes().and_then(|b| crate::data::atomic_write(path, &b).map_err(|e| format!("{}: cannot write: {e}", path.display()))) {
-        Ok(()) => app.notify(format!("saved {}", path.display()), false),
-        Err(e) => app.notify(e, true),
-    }
-}
-
-/// *Export → Report…*: the HTML report of the active car with the current parameters, built from
-/// its loaded runs (other loaded cars side by side), on a worker thread; [`poll_report`] says
-/// when it is written.
-pub fn report_to(app: &mut App, path: &Path) {
-    let Some(car) = app.active_car() else {
-        return app.notify("load a car's recordings before exporting a report", true);
-    };
-    let load = |c: &str| -> Vec<crate::data::LoadReport> {
-        app.runs
-            .visible_of(c)
-            .map(|r| crate::data::LoadReport { recording: (*r.rec).clone(), warnings: r.warnings.clone(), skipped_rows: 0 })
-            .collect()
-    };
-    let mine = load(&car);
-    let others: Vec<(String, Vec<crate::data::LoadReport>)> =
-        app.runs.cars().into_iter().filter(|c| *c != car).map(|c| (c.clone(), load(&c))).filter(|(_, v)| !v.is_empty()).collect();
-    let (preset, params, out) = (app.base.preset.clone(), app.params, path.to_path_buf());
-    let task = super::jobs::Task::spawn("report", app.threads(), move |_| {
-        let r = report::build(&preset, &params, mine, others, &ReportOptions::default())?;
-        let html = report::html::render(&r);
-        crate::data::atomic_write(&out, html.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", out.display()))?;
-        Ok(html.len())
-    });
-    app.notify(format!("writing the report of {car} to {}…", path.display()), false);
-    app.report_task = Some((path.to_path_buf(), task));
-}
-
-/// A finished report job: say so in the status bar.
-pub fn poll_report(app: &mut App) {
-    let Some((path, task)) = &app.report_task else { return };
-    let Some(result) = task.poll() else { return };
-    let path = path.clone();
-    app.report_task = None;
-    match result {
-        Ok(bytes) => app.notify(format!("report saved to {} ({:.0} kB)", path.display(), bytes as f64 / 1024.0), false),
-        Err(e) => app.notify(format!("the report was not written: {e}"), true),
-    }
 }

@@ -15,7 +15,7 @@ use crate::data::{self, ColumnMapping, FileLayout};
 
 use super::jobs::Spawner;
 use super::runs::LoadedRun;
-use super::session::{MappedInfo, RunState};
+use super::runs::{MappedInfo, RunState};
 
 /// Extensions treated as recordings when a folder is opened.
 const RECORDING_EXTENSIONS: [&str; 7] = ["csv", "txt", "tsv", "log", "asc", "mf4", "mdf"];
@@ -129,7 +129,7 @@ pub fn spawn(
 /// Load one file (also used synchronously after the mapping dialog).
 pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> LoadOutcome {
     // A drive's event (`drive.csv#event3`, from the drive overview) is found again in its drive.
-    if let Some((drive, index)) = super::views::drive::event_of(&state.path).filter(|_| !state.path.exists()) {
+    if let Some((drive, index)) = super::runs::event_of(&state.path).filter(|_| !state.path.exists()) {
         return load_event(state, drive, index, mappings);
     }
     let path = state.path.clone();
@@ -188,7 +188,7 @@ fn load_event(state: RunState, drive: PathBuf, index: usize, mappings: &BTreeMap
             let Some(ev) = an.runs.into_iter().find(|r| r.event.index == index) else {
                 return LoadOutcome::Failed(format!("{}: the drive has no event {index} any more", drive.display()));
             };
-            let rec = super::views::drive::event_recording(&drive, ev.recording);
+            let rec = super::runs::event_recording(&drive, ev.recording);
             let mut out = LoadedRun::new(state.path.clone(), rec, Vec::new(), run.mapped.clone(), state.trim);
             out.hidden = state.hidden;
             out.signals = run.signals.clone();
@@ -209,8 +209,7 @@ pub fn finish_import(path: PathBuf, imp: data::import::Imported, state: &RunStat
     warnings.extend(imp.warnings.iter().map(|w| format!("{}: {}", path.display(), w.message)));
     let mut run = LoadedRun::new(path, imp.recording, warnings, None, state.trim);
     run.hidden = state.hidden;
-    run.signals =
-        state.signals.clone().or_else(|| Some(super::session::SignalChoice { dbc: None, mapping: imp.mapping, car: String::new() }));
+    run.signals = state.signals.clone().or_else(|| Some(super::runs::SignalChoice { dbc: None, mapping: imp.mapping, car: String::new() }));
     LoadOutcome::Loaded(Box::new(run))
 }
 

@@ -3,7 +3,7 @@
 //! the test conditions the file does not carry. The choice is remembered per file layout
 //! (`data::layout_key`), so the next file from the same logger loads without asking.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 
 use eframe::egui::{self, RichText};
@@ -13,8 +13,7 @@ use crate::data::{self, ChannelMap, ColumnMapping, FileLayout, Quantity, Unit};
 use super::loading::{apply_info, default_car};
 use super::plots;
 use super::runs::LoadedRun;
-use super::session::{MappedInfo, RunState};
-use super::App;
+use super::runs::{MappedInfo, RunState};
 
 pub struct MappingDialog {
     pub path: PathBuf,
@@ -86,10 +85,15 @@ enum Outcome {
     Skip,
 }
 
-/// Show the first queued dialog.
-pub fn show(ctx: &egui::Context, app: &mut App) {
-    let waiting = app.mapping_queue.len().saturating_sub(1);
-    let Some(d) = app.mapping_queue.front_mut() else { return };
+/// Show the first queued dialog. A loaded file comes back as its run, a skipped one as the
+/// problem to list; a chosen mapping is remembered in `mappings` by its layout.
+pub fn show(
+    ctx: &egui::Context,
+    queue: &mut VecDeque<MappingDialog>,
+    mappings: &mut BTreeMap<String, ColumnMapping>,
+) -> Option<Result<LoadedRun, String>> {
+    let waiting = queue.len().saturating_sub(1);
+    let d = queue.front_mut()?;
     let mut outcome = None;
     egui::Window::new("Column mapping").collapsible(false).resizable(true).default_width(560.0).show(ctx, |ui| {
         ui.label(RichText::new(d.path.display().to_string()).strong());
@@ -153,34 +157,31 @@ pub fn show(ctx: &egui::Context, app: &mut App) {
     });
     match outcome {
         Some(Outcome::Load) => {
-            let result = app.mapping_queue.front().map(MappingDialog::try_load);
+            let result = queue.front().map(MappingDialog::try_load);
             match result {
                 Some(Ok(run)) => {
-                    if let Some(d) = app.mapping_queue.pop_front() {
-                        app.mappings.insert(d.layout.key(), d.mapping.clone());
+                    if let Some(d) = queue.pop_front() {
+                        mappings.insert(d.layout.key(), d.mapping.clone());
                         // Files of the same layout still waiting start from this choice.
-                        for other in app.mapping_queue.iter_mut().filter(|o| o.layout.key() == d.layout.key()) {
+                        for other in queue.iter_mut().filter(|o| o.layout.key() == d.layout.key()) {
                             other.mapping = d.mapping.clone();
                             other.info.car.clone_from(&d.info.car);
                             other.info.cone_offset_m = d.info.cone_offset_m;
                         }
                     }
-                    app.add_run(run);
+                    Some(Ok(run))
                 }
                 Some(Err(e)) => {
-                    if let Some(d) = app.mapping_queue.front_mut() {
+                    if let Some(d) = queue.front_mut() {
                         d.error = Some(e);
                     }
+                    None
                 }
-                None => {}
+                None => None,
             }
         }
-        Some(Outcome::Skip) => {
-            if let Some(d) = app.mapping_queue.pop_front() {
-                app.problems.push(format!("{}: skipped (no column mapping chosen)", d.path.display()));
-            }
-        }
-        None => {}
+        Some(Outcome::Skip) => queue.pop_front().map(|d| Err(format!("{}: skipped (no column mapping chosen)", d.path.display()))),
+        None => None,
     }
 }
 

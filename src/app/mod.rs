@@ -13,11 +13,17 @@
 //! └ status bar: messages, frame time ──────────────────────────────────────────────┘
 //! ```
 //!
-//! Views are a [`View`] enum with one file each in `views/`; the guided sensitivity, tuning and
-//! diagnosis views plug in as more variants. A guided flow keeps its state and jobs in its own
-//! `State` (a field of [`App`]); the diagnose view draws from it and returns actions that its
-//! `state::apply` carries out (`views/diagnose/`). Every background thread starts through one
-//! [`Spawner`], so a thread the system refuses becomes the job's error.
+//! The window is four layers, imported downwards only (`tests/module_graph.rs` checks it):
+//! - the pieces: runs, jobs, simulations, dialogs, presets, plot rendering and export, and the
+//!   dialogs' own state (mapping, signal picker, new car), none of which knows the window;
+//! - the [`Workbench`] (`workbench/`): what every view and panel shares;
+//! - the views and panels, each taking `&mut Workbench` (and a guided flow its own state, a
+//!   [`Flow`] in [`Flows`]); `views::VIEWS` is the one table of views;
+//! - at the top the [`App`] (`app.rs`, `toolbar.rs`): workbench + flows + the view shown + the
+//!   session file, which builds the frame.
+//!
+//! Every background thread starts through one [`Spawner`], so a thread the system refuses
+//! becomes the job's error.
 
 // `app::app` holds the `App` struct itself; the module is the window as a whole.
 #[allow(clippy::module_inception)]
@@ -26,6 +32,7 @@ mod demo;
 mod dialogs;
 mod export;
 mod frame_stats;
+mod history;
 mod jobs;
 mod loading;
 mod mapping;
@@ -42,6 +49,7 @@ mod signal_picker;
 mod sim_results;
 mod toolbar;
 pub mod views;
+mod workbench;
 
 use std::path::PathBuf;
 
@@ -49,11 +57,12 @@ pub use app::{App, AppConfig};
 pub use demo::demo_dir;
 pub use frame_stats::FrameStats;
 pub use jobs::Spawner;
-pub use runs::{LoadedRun, RunId};
-pub use session::{Session, SignalChoice};
+pub use runs::{LoadedRun, RunId, SignalChoice};
+pub use session::Session;
 pub use signal_picker::SignalPicker;
 pub use sim_results::SimResults;
-pub use views::View;
+pub use views::{Flow, Flows, View};
+pub use workbench::{Notice, Workbench};
 
 /// The egui version the window uses (for headless tests driving it).
 pub use eframe::egui;

@@ -5,7 +5,6 @@
 use eframe::egui::{self, RichText};
 
 use super::presets::PresetSource;
-use super::App;
 use crate::car::{Car, CarSpec, CgSpec, EpsClass, TyreClass, TyreSpec};
 use crate::model::derived::{derive, DEFAULT_SPEEDS_KMH};
 
@@ -81,14 +80,15 @@ fn num(ui: &mut egui::Ui, label: &str, v: &mut f64, speed: f64, unit: &str) {
     ui.end_row();
 }
 
-pub fn show(ctx: &egui::Context, app: &mut App) {
-    if !app.new_car.open {
-        return;
+/// Show the form when it is open; *Use this car* gives the built preset back.
+pub fn show(ctx: &egui::Context, form: &mut NewCarForm) -> Option<PresetSource> {
+    if !form.open {
+        return None;
     }
     let mut open = true;
     let mut built = None;
     egui::Window::new("New car from its data sheet").open(&mut open).resizable(true).default_width(520.0).show(ctx, |ui| {
-        let f = &mut app.new_car;
+        let f = &mut *form;
         egui::Grid::new("new_car_grid").num_columns(3).striped(true).show(ui, |ui| {
             ui.label("name");
             ui.text_edit_singleline(&mut f.name);
@@ -157,9 +157,8 @@ pub fn show(ctx: &egui::Context, app: &mut App) {
             }
         }
     });
-    app.new_car.open = open;
-    if let Some(car) = built {
-        app.new_car.open = false;
-        app.use_preset(PresetSource { preset: car.preset, path: None }, Vec::new());
-    }
+    form.open = open;
+    let car = built?;
+    form.open = false;
+    Some(PresetSource { preset: car.preset, path: None })
 }

@@ -4,84 +4,30 @@
 
 use eframe::egui::{self, RichText};
 
-use crate::model::{EffectDef, Group, ParamDef, Params, EFFECTS, PARAMS};
+use crate::model::{EffectDef, Group, ParamDef, EFFECTS, PARAMS};
 
 use super::plots;
-use super::App;
-
-/// Undo/redo over whole parameter sets. An edit is committed when the pointer is released, so
-/// one drag is one step while the views still update on every frame of it.
-pub struct History {
-    undo: Vec<Params>,
-    redo: Vec<Params>,
-    committed: Params,
-}
-
-const MAX_HISTORY: usize = 200;
-
-impl History {
-    pub fn new(p: Params) -> Self {
-        History { undo: Vec::new(), redo: Vec::new(), committed: p }
-    }
-
-    pub fn end_frame(&mut self, current: Params, pointer_down: bool) {
-        if !pointer_down && current != self.committed {
-            self.undo.push(self.committed);
-            if self.undo.len() > MAX_HISTORY {
-                self.undo.remove(0);
-            }
-            self.redo.clear();
-            self.committed = current;
-        }
-    }
-
-    pub fn can_undo(&self) -> bool {
-        !self.undo.is_empty()
-    }
-
-    pub fn can_redo(&self) -> bool {
-        !self.redo.is_empty()
-    }
-
-    /// The set to go back to (an uncommitted edit in progress is undone first).
-    pub fn undo(&mut self, current: Params) -> Option<Params> {
-        if current != self.committed {
-            self.redo.push(current);
-            return Some(self.committed);
-        }
-        let prev = self.undo.pop()?;
-        self.redo.push(current);
-        self.committed = prev;
-        Some(prev)
-    }
-
-    pub fn redo(&mut self, current: Params) -> Option<Params> {
-        let next = self.redo.pop()?;
-        self.undo.push(current);
-        self.committed = next;
-        Some(next)
-    }
-}
+use super::workbench::Workbench;
 
 /// The base-model groups in panel order; effects come last, one block per effect.
 const BASE_GROUPS: [Group; 4] = [Group::Vehicle, Group::Tyre, Group::Steering, Group::Assist];
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
+pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
     ui.horizontal(|ui| {
         ui.heading("Parameters");
-        if ui.add_enabled(app.modified(), egui::Button::new("Reset all")).on_hover_text("Back to the loaded preset").clicked() {
-            app.params = app.base.preset.params;
+        if ui.add_enabled(wb.modified(), egui::Button::new("Reset all")).on_hover_text("Back to the loaded preset").clicked() {
+            wb.params = wb.base.preset.params;
         }
     });
-    ui.label(RichText::new(format!("Δ % against preset {}; SI units; drag or type", app.base.preset.name)).weak().small());
-    if let Some(e) = &app.sim.invalid {
+    ui.label(RichText::new(format!("Δ % against preset {}; SI units; drag or type", wb.base.preset.name)).weak().small());
+    if let Some(e) = &wb.sim.invalid {
         ui.label(RichText::new(e).color(plots::ERROR));
     }
     egui::ScrollArea::vertical().id_salt("params_scroll").show(ui, |ui| {
         egui::CollapsingHeader::new(RichText::new("derived quantities").strong()).id_salt("group_derived").default_open(true).show(
             ui,
             |ui| {
-                let d = crate::model::derived::derive(&app.params, &crate::model::derived::DEFAULT_SPEEDS_KMH);
+                let d = crate::model::derived::derive(&wb.params, &crate::model::derived::DEFAULT_SPEEDS_KMH);
                 for l in d.lines() {
                     ui.label(RichText::new(l).small());
                 }
@@ -89,14 +35,14 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
         );
         for g in BASE_GROUPS {
             let defs: Vec<&ParamDef> = PARAMS.iter().filter(|d| d.group == g).collect();
-            group_block(ui, app, g.label(), &defs, true);
+            group_block(ui, wb, g.label(), &defs, true);
         }
         egui::CollapsingHeader::new(RichText::new("effects (MODEL.md §12)").strong()).id_salt("group_effects").default_open(true).show(
             ui,
             |ui| {
                 ui.label(RichText::new("Physical effects the paper's model lacks; each is off at 0.").weak().small());
                 for e in EFFECTS {
-                    effect_block(ui, app, e);
+                    effect_block(ui, wb, e);
                 }
             },
         );
@@ -104,21 +50,21 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
 }
 
 /// A collapsible group with its rows and a group reset.
-fn group_block(ui: &mut egui::Ui, app: &mut App, title: &str, defs: &[&ParamDef], open: bool) {
-    let changed = defs.iter().filter(|d| app.params[d.id] != app.base.preset.params[d.id]).count();
+fn group_block(ui: &mut egui::Ui, wb: &mut Workbench, title: &str, defs: &[&ParamDef], open: bool) {
+    let changed = defs.iter().filter(|d| wb.params[d.id] != wb.base.preset.params[d.id]).count();
     let head = if changed > 0 { format!("{title} ({changed} changed)") } else { title.to_string() };
     egui::CollapsingHeader::new(RichText::new(head).strong()).id_salt(("group", title)).default_open(open).show(ui, |ui| {
         if ui.add_enabled(changed > 0, egui::Button::new(format!("reset {title}")).small()).clicked() {
             for d in defs {
-                app.params[d.id] = app.base.preset.params[d.id];
+                wb.params[d.id] = wb.base.preset.params[d.id];
             }
         }
-        param_grid(ui, app, title, defs);
+        param_grid(ui, wb, title, defs);
     });
 }
 
-fn effect_block(ui: &mut egui::Ui, app: &mut App, e: &EffectDef) {
-    let on = e.is_on(&app.params);
+fn effect_block(ui: &mut egui::Ui, wb: &mut Workbench, e: &EffectDef) {
+    let on = e.is_on(&wb.params);
     ui.horizontal(|ui| {
         let mut want = on;
         let r = ui.checkbox(&mut want, RichText::new(e.name).strong()).on_hover_text(format!("{}\n\n{}", e.explanation, e.physics));
@@ -126,10 +72,10 @@ fn effect_block(ui: &mut egui::Ui, app: &mut App, e: &EffectDef) {
             if want {
                 // Switching on starts at the effect's typical size.
                 for (&p, &v) in e.params.iter().zip(e.typical) {
-                    app.params[p] = v;
+                    wb.params[p] = v;
                 }
             } else {
-                e.switch_off(&mut app.params);
+                e.switch_off(&mut wb.params);
             }
         }
         let touched: Vec<&str> = e
@@ -145,27 +91,27 @@ fn effect_block(ui: &mut egui::Ui, app: &mut App, e: &EffectDef) {
     });
     if on {
         let defs: Vec<&ParamDef> = e.params.iter().map(|p| p.def()).collect();
-        ui.indent(("effect", e.name), |ui| param_grid(ui, app, e.name, &defs));
+        ui.indent(("effect", e.name), |ui| param_grid(ui, wb, e.name, &defs));
     }
 }
 
-fn param_grid(ui: &mut egui::Ui, app: &mut App, id: &str, defs: &[&ParamDef]) {
+fn param_grid(ui: &mut egui::Ui, wb: &mut Workbench, id: &str, defs: &[&ParamDef]) {
     egui::Grid::new(("params", id)).num_columns(6).striped(true).spacing([6.0, 3.0]).show(ui, |ui| {
         for d in defs {
-            param_row(ui, app, d);
+            param_row(ui, wb, d);
             ui.end_row();
         }
     });
 }
 
 /// name | value (drag) | unit | Δ% or nominal | bounds | reset
-fn param_row(ui: &mut egui::Ui, app: &mut App, d: &ParamDef) {
-    let base = app.base.preset.params[d.id];
+fn param_row(ui: &mut egui::Ui, wb: &mut Workbench, d: &ParamDef) {
+    let base = wb.base.preset.params[d.id];
     let label = ui.label(d.name).on_hover_text(format!(
         "{} ({}): {}\nbounds [{}, {}] {}, nominal {}",
         d.name, d.symbol, d.meaning, d.min, d.max, d.unit, d.nominal
     ));
-    let v = &mut app.params[d.id];
+    let v = &mut wb.params[d.id];
     // Drag speed: 0.2 % of the value's magnitude per pixel, so every parameter moves at a
     // similar relative rate whatever its unit.
     let scale = if base != 0.0 { base.abs() } else { (d.max - d.min).abs() * 0.05 };
@@ -173,7 +119,7 @@ fn param_row(ui: &mut egui::Ui, app: &mut App, d: &ParamDef) {
     ui.add(egui::DragValue::new(v).range(d.min..=d.max).speed(speed).max_decimals(decimals(scale)).update_while_editing(false))
         .labelled_by(label.id);
     ui.label(RichText::new(d.unit).weak());
-    let cur = app.params[d.id];
+    let cur = wb.params[d.id];
     let delta = if cur == base {
         RichText::new(format!("nom {}", short(d.nominal))).weak().small()
     } else if base != 0.0 {
@@ -189,7 +135,7 @@ fn param_row(ui: &mut egui::Ui, app: &mut App, d: &ParamDef) {
         .on_hover_text(format!("reset {} to the preset's {base}", d.name))
         .clicked()
     {
-        app.params[d.id] = base;
+        wb.params[d.id] = base;
     }
 }
 

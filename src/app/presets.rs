@@ -108,24 +108,3 @@ pub fn with_extension(path: PathBuf, ext: &str) -> PathBuf {
         path.with_extension(ext)
     }
 }
-
-impl super::app::App {
-    /// Write an FMU of the model with the current parameters (`export::fmu`, this platform's model
-    /// library from next to the executable); well under a second in a release build.
-    pub fn export_fmu_to(&mut self, path: &Path) {
-        use crate::export::fmu::{export_fmu, find_model_library, Platform};
-        let path = with_extension(path.to_path_buf(), "fmu");
-        let preset = build(&name_for(&path), &self.params, &self.base, &self.source_runs());
-        let result = Platform::native()
-            .ok_or_else(|| "this platform has no FMI 2.0 binary folder; use `steertune export-fmu --binary`".to_string())
-            .and_then(|platform| Ok((platform, find_model_library()?)))
-            .and_then(|lib| export_fmu(&preset, &preset.params, &[lib], &path));
-        match result {
-            Ok(r) => {
-                let platforms: Vec<&str> = r.platforms.iter().map(|p| p.folder()).collect();
-                self.notify(format!("FMU exported to {} (binaries for {})", path.display(), platforms.join(", ")), false)
-            }
-            Err(e) => self.notify(e, true),
-        }
-    }
-}

@@ -4,13 +4,46 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
+
 use crate::analysis::tune::{car_runs, CarRun};
 use crate::data::schema::{META_WINDOW_END_S, META_WINDOW_START_S};
 use crate::data::Recording;
 use crate::metrics::{self, LoopSignals, Metrics};
 use crate::sim::{replay::ANGLE_SMOOTHING_HZ, ReplayInput};
 
-use super::session::{MappedInfo, RunState};
+/// Per-file state of a loaded run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunState {
+    pub path: PathBuf,
+    #[serde(default)]
+    pub hidden: bool,
+    /// Metric window [start, end] s chosen by the user.
+    #[serde(default)]
+    pub trim: Option<(f64, f64)>,
+    /// For files read through a column mapping: the mapping's layout key and the test conditions
+    /// the user typed (logger files do not carry them).
+    #[serde(default)]
+    pub mapped: Option<MappedInfo>,
+    /// For CAN logs and MDF4 files: the DBC and the signal mapping chosen in the signal picker.
+    #[serde(default)]
+    pub signals: Option<SignalChoice>,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SignalChoice {
+    pub dbc: Option<PathBuf>,
+    pub mapping: crate::data::signal_map::SignalMapping,
+    pub car: String,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MappedInfo {
+    pub layout_key: String,
+    pub car: String,
+    pub cone_distance_m: Option<f64>,
+    pub cone_offset_m: f64,
+}
 
 pub type RunId = u64;
 
@@ -35,7 +68,7 @@ pub struct LoadedRun {
     pub warnings: Vec<String>,
     pub mapped: Option<MappedInfo>,
     /// CAN log / MDF4: the DBC and signal mapping it was read with.
-    pub signals: Option<super::session::SignalChoice>,
+    pub signals: Option<SignalChoice>,
 }
 
 impl LoadedRun {
@@ -204,5 +237,39 @@ impl RunSet {
                 CarGroup { car, cones }
             })
             .collect()
+    }
+}
+
+// ----- runs that are events of a drive (the drive overview) ---------------------------------
+
+/// The path an event's run is known by (the drive's path with `#eventN`).
+pub fn event_path(drive: &Path, index: usize) -> PathBuf {
+    PathBuf::from(format!("{}#event{index}", drive.display()))
+}
+
+/// The drive and event index of an event's path (`drive.csv#event3`), None for any other path.
+pub fn event_of(path: &Path) -> Option<(PathBuf, usize)> {
+    let text = path.to_str()?;
+    let (drive, index) = text.rsplit_once("#event")?;
+    Some((PathBuf::from(drive), index.parse().ok()?))
+}
+
+/// An event's recording as a run of the window: grouped under the drive by its car name.
+pub fn event_recording(drive: &Path, mut rec: Recording) -> Recording {
+    let name = drive.file_stem().map_or("drive".to_string(), |s| s.to_string_lossy().into_owned());
+    let car = rec.car().unwrap_or("unknown car").to_string();
+    rec.set_meta("car", format!("{car} · {name}"));
+    rec
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn event_paths_name_the_drive_and_the_event() {
+        assert_eq!(event_path(Path::new("/d/drive.csv"), 3), PathBuf::from("/d/drive.csv#event3"));
+        assert_eq!(event_of(&event_path(Path::new("/d/drive.csv"), 12)), Some((PathBuf::from("/d/drive.csv"), 12)));
+        assert_eq!(event_of(Path::new("/d/drive.csv")), None);
     }
 }

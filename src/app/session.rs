@@ -2,7 +2,8 @@
 //! edits, view state, remembered column mappings). Stored as JSON in the user's config folder,
 //! written atomically (`data::atomic_write`), so a crash mid-save never leaves a broken file.
 //! The file format is [`Session`]; [`capture`], [`restore_saved`] and [`autosave`] move it in and
-//! out of the [`App`] through its public state and `App::load_runs`.
+//! out of the [`Workbench`] (with the window's view and the car flow's hold-out, which [`Window`]
+//! carries) and start loading its runs through `Workbench::load_runs`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -13,48 +14,15 @@ use serde::{Deserialize, Serialize};
 use crate::data::{atomic_write, ColumnMapping};
 use crate::model::PARAMS;
 
-use super::params_panel::History;
+use super::history::History;
 use super::presets::PresetSource;
-use super::runs::LoadedRun;
+use super::runs::{LoadedRun, RunState};
 use super::views::View;
-use super::App;
+use super::workbench::Workbench;
 
 pub const SESSION_FILE: &str = "session.json";
 /// Overrides the config folder (tests, portable installs).
 pub const CONFIG_ENV: &str = "STEERTUNE_CONFIG_DIR";
-
-/// Per-file state of a loaded run.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct RunState {
-    pub path: PathBuf,
-    #[serde(default)]
-    pub hidden: bool,
-    /// Metric window [start, end] s chosen by the user.
-    #[serde(default)]
-    pub trim: Option<(f64, f64)>,
-    /// For files read through a column mapping: the mapping's layout key and the test conditions
-    /// the user typed (logger files do not carry them).
-    #[serde(default)]
-    pub mapped: Option<MappedInfo>,
-    /// For CAN logs and MDF4 files: the DBC and the signal mapping chosen in the signal picker.
-    #[serde(default)]
-    pub signals: Option<SignalChoice>,
-}
-
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct SignalChoice {
-    pub dbc: Option<PathBuf>,
-    pub mapping: crate::data::signal_map::SignalMapping,
-    pub car: String,
-}
-
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct MappedInfo {
-    pub layout_key: String,
-    pub car: String,
-    pub cone_distance_m: Option<f64>,
-    pub cone_offset_m: f64,
-}
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Session {
@@ -145,48 +113,56 @@ impl Store {
     }
 }
 
+/// What a session holds beyond the workbench: the shown view and the car flow's hold-out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Window {
+    pub view: View,
+    pub holdout_pct: f64,
+}
+
 /// The window's state as a session.
-pub fn capture(app: &App) -> Session {
-    let params = PARAMS.iter().map(|d| (d.name.to_string(), app.params[d.id])).collect();
+pub fn capture(wb: &Workbench, w: Window) -> Session {
+    let params = PARAMS.iter().map(|d| (d.name.to_string(), wb.params[d.id])).collect();
     Session {
         version: 1,
-        runs: app.runs.runs.iter().map(LoadedRun::state).collect(),
-        preset: app.base.reference(),
+        runs: wb.runs.runs.iter().map(LoadedRun::state).collect(),
+        preset: wb.base.reference(),
         params,
-        view: app.view,
-        selected: app.selected_run().map(|r| r.path.clone()),
-        mappings: app.mappings.clone(),
-        holdout_pct: app.car_flow.holdout_pct,
+        view: w.view,
+        selected: wb.selected_run().map(|r| r.path.clone()),
+        mappings: wb.mappings.clone(),
+        holdout_pct: w.holdout_pct,
     }
 }
 
 /// Restore the saved session, if there is one (its runs only when `with_runs`: files on the
-/// command line replace them). False when there was none; an unreadable file is a problem listed
+/// command line replace them). None when there was none; an unreadable file is a problem listed
 /// in the runs panel and the window starts fresh.
-pub fn restore_saved(app: &mut App, with_runs: bool) -> bool {
-    let Some(path) = app.store.path.clone() else { return false };
+pub fn restore_saved(store: &mut Store, wb: &mut Workbench, with_runs: bool) -> Option<Window> {
+    let path = store.path.clone()?;
     match Session::load(&path) {
         Ok(Some(s)) => {
-            restore(app, &s, with_runs);
-            app.store.saved = Some(s);
-            true
+            let w = restore(store, wb, &s, with_runs);
+            store.saved = Some(s);
+            Some(w)
         }
-        Ok(None) => false,
+        Ok(None) => None,
         Err(e) => {
-            app.problems.push(e);
-            false
+            wb.problems.push(e);
+            None
         }
     }
 }
 
-/// Put a session's preset, parameters, view and mappings into the window and start loading its
-/// runs. Parameters this version does not know are named in a notice, never dropped silently.
-pub fn restore(app: &mut App, s: &Session, with_runs: bool) {
+/// Put a session's preset, parameters and mappings into the workbench and start loading its
+/// runs; the view and hold-out come back for the window. Parameters this version does not know
+/// are named in a notice, never dropped silently.
+pub fn restore(store: &Store, wb: &mut Workbench, s: &Session, with_runs: bool) -> Window {
     match PresetSource::resolve(&s.preset) {
-        Ok((p, _)) => app.base = p,
-        Err(e) => app.problems.push(format!("the session's preset could not be restored: {e}")),
+        Ok((p, _)) => wb.base = p,
+        Err(e) => wb.problems.push(format!("the session's preset could not be restored: {e}")),
     }
-    let mut params = app.base.preset.params;
+    let mut params = wb.base.preset.params;
     let mut unknown = Vec::new();
     for (name, v) in &s.params {
         match PARAMS.iter().find(|d| d.name == name) {
@@ -195,8 +171,8 @@ pub fn restore(app: &mut App, s: &Session, with_runs: bool) {
         }
     }
     if !unknown.is_empty() {
-        let file = app.store.name();
-        app.notify(
+        let file = store.name();
+        wb.notify(
             format!(
                 "{file}: unknown parameter(s) {} ignored (not parameters of this version); the other values were restored",
                 unknown.join(", ")
@@ -204,33 +180,32 @@ pub fn restore(app: &mut App, s: &Session, with_runs: bool) {
             true,
         );
     }
-    app.params = params;
-    app.history = History::new(params);
-    app.view = s.view;
-    app.car_flow.set_holdout(s.holdout_pct);
-    app.mappings = s.mappings.clone();
+    wb.params = params;
+    wb.history = History::new(params);
+    wb.mappings = s.mappings.clone();
     if with_runs {
-        app.load_runs(&s.runs, s.selected.clone());
+        wb.load_runs(&s.runs, s.selected.clone());
     }
+    Window { view: s.view, holdout_pct: s.holdout_pct }
 }
 
 /// Save the session if it changed (at most once a second; always when `force`).
-pub fn autosave(app: &mut App, force: bool) {
-    let Some(path) = app.store.path.clone() else { return };
+pub fn autosave(store: &mut Store, wb: &mut Workbench, w: Window, force: bool) {
+    let Some(path) = store.path.clone() else { return };
     // While files are still loading the run list is incomplete: do not overwrite the session.
-    if app.loading() && !force {
+    if wb.loading() && !force {
         return;
     }
-    if !force && app.store.last_save.elapsed() < Duration::from_secs(1) {
+    if !force && store.last_save.elapsed() < Duration::from_secs(1) {
         return;
     }
-    let s = capture(app);
-    if app.store.saved.as_ref() == Some(&s) {
+    let s = capture(wb, w);
+    if store.saved.as_ref() == Some(&s) {
         return;
     }
-    app.store.last_save = Instant::now();
+    store.last_save = Instant::now();
     match s.save(&path) {
-        Ok(()) => app.store.saved = Some(s),
-        Err(e) => app.notify(e, true),
+        Ok(()) => store.saved = Some(s),
+        Err(e) => wb.notify(e, true),
     }
 }

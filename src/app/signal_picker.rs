@@ -3,6 +3,7 @@
 //! its unit, rate and a sparkline, and the plausibility warnings with one-click fixes. *Check*
 //! and *Load* run the import on a worker thread (a log can hold millions of frames).
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::mpsc::{channel, Receiver};
 
@@ -13,10 +14,10 @@ use crate::data::plausibility::Fix;
 use crate::data::signal_map::{channel_role, role_by_name, MappedChannel, Role, SignalMapping};
 use crate::data::SignalSet;
 
+use super::jobs::Waker;
 use super::loading::{finish_import, LoadOutcome, NeedsSignals};
 use super::plots;
-use super::session::{RunState, SignalChoice};
-use super::App;
+use super::runs::{RunState, SignalChoice};
 
 pub struct SignalPicker {
     pub path: PathBuf,
@@ -164,10 +165,11 @@ fn assign(p: &mut SignalPicker, name: &str, unit: &str) {
     let _ = p.mapping.set(&channel, entry);
 }
 
-/// Show the first queued picker.
-pub fn show(ctx: &egui::Context, app: &mut App) {
-    let waker = app.jobs.waker.clone();
-    let Some(p) = app.signal_queue.front_mut() else { return };
+/// Show the first queued picker; a file whose import finished comes back as its outcome (loaded,
+/// or failed with its sentence). `waker` wakes the window when a background import ends.
+pub fn show(ctx: &egui::Context, queue: &mut VecDeque<SignalPicker>, waker: &Waker) -> Option<LoadOutcome> {
+    let waker = waker.clone();
+    let p = queue.front_mut()?;
     // A finished background import.
     let mut loaded: Option<LoadOutcome> = None;
     if let Some((load, rx)) = &p.job {
@@ -185,11 +187,8 @@ pub fn show(ctx: &egui::Context, app: &mut App) {
         }
     }
     if let Some(outcome) = loaded {
-        app.signal_queue.pop_front();
-        if let LoadOutcome::Loaded(run) = outcome {
-            app.add_run(*run);
-        }
-        return;
+        queue.pop_front();
+        return Some(outcome);
     }
     let mut skip = false;
     let mut start: Option<bool> = None;
@@ -292,6 +291,7 @@ pub fn show(ctx: &egui::Context, app: &mut App) {
         });
     }
     if skip {
-        app.signal_queue.pop_front();
+        queue.pop_front();
     }
+    None
 }

@@ -11,9 +11,10 @@ use crate::analysis::tune::{CarRun, Comparison};
 use crate::plot::figures::CURVE_SPEEDS_KMH;
 use crate::sim::CourseRun;
 
-use super::jobs::{CourseReply, CourseRequest, ReplayJob, ReplayReply, ReplayRequest, RunSim};
-use super::runs::RunId;
-use super::App;
+use crate::model::Params;
+
+use super::jobs::{CourseReply, CourseRequest, Jobs, ReplayJob, ReplayReply, ReplayRequest, RunSim};
+use super::runs::{RunId, RunSet};
 
 /// Latest simulation results and their generations.
 #[derive(Default)]
@@ -71,43 +72,50 @@ impl SimResults {
     }
 }
 
-impl App {
+impl SimResults {
     /// Post simulation requests when what they depend on changed (a hash over parameters and
-    /// the runs in play, compared frame to frame).
-    pub(super) fn submit_jobs(&mut self) {
-        if let Err(e) = self.params.validate() {
-            self.sim.invalid = Some(e.to_string());
+    /// the runs in play, compared frame to frame). `car` is the active car; closed-loop runs only
+    /// when `course_runs` (the views that draw them: they cost tens of ms each).
+    pub(super) fn submit(
+        &mut self,
+        params: &Params,
+        runs: &RunSet,
+        selected: Option<RunId>,
+        car: Option<&str>,
+        course_runs: bool,
+        workers: &Jobs,
+    ) {
+        if let Err(e) = params.validate() {
+            self.invalid = Some(e.to_string());
             return;
         }
-        self.sim.invalid = None;
-        let car = self.active_car();
+        self.invalid = None;
         let mut jobs: Vec<ReplayJob> = Vec::new();
         let mut h = DefaultHasher::new();
-        self.params.values.iter().for_each(|v| v.to_bits().hash(&mut h));
-        for r in &self.runs.runs {
-            let in_play = (!r.hidden && Some(r.car()) == car) || Some(r.id) == self.selected;
+        params.values.iter().for_each(|v| v.to_bits().hash(&mut h));
+        for r in &runs.runs {
+            let in_play = (!r.hidden && Some(r.car().as_str()) == car) || Some(r.id) == selected;
             if let (true, Ok(input)) = (in_play, &r.input) {
                 (r.id, r.trim.map(|(a, b)| (a.to_bits(), b.to_bits()))).hash(&mut h);
                 jobs.push(ReplayJob { id: r.id, rec: r.rec.clone(), input: input.clone() });
             }
         }
         // The selected run first: the worker replies with it alone before the others.
-        if let Some(i) = jobs.iter().position(|j| Some(j.id) == self.selected) {
+        if let Some(i) = jobs.iter().position(|j| Some(j.id) == selected) {
             jobs.swap(0, i);
         }
-        self.selected.hash(&mut h);
+        selected.hash(&mut h);
         let key = h.finish();
-        if self.sim.replay_key != Some(key) {
-            self.sim.replay_key = Some(key);
-            self.sim.replay_posted += 1;
-            self.jobs.post_replay(ReplayRequest { gen: self.sim.replay_posted, params: self.params, runs: jobs });
+        if self.replay_key != Some(key) {
+            self.replay_key = Some(key);
+            self.replay_posted += 1;
+            workers.post_replay(ReplayRequest { gen: self.replay_posted, params: *params, runs: jobs });
         }
-        // Closed-loop runs only for the views that draw them (they cost tens of ms each).
-        if !self.view.needs_course_runs() {
+        if !course_runs {
             return;
         }
-        let car_runs: Vec<CarRun> = match &car {
-            Some(c) => self.runs.visible_of(c).filter_map(|r| r.car_run.clone()).collect(),
+        let car_runs: Vec<CarRun> = match car {
+            Some(c) => runs.visible_of(c).filter_map(|r| r.car_run.clone()).collect(),
             None => Vec::new(),
         };
         let mut bs: Vec<f64> = car_runs.iter().map(|r| r.cone_distance_m).collect();
@@ -116,7 +124,7 @@ impl App {
         if bs.is_empty() {
             bs = vec![35.0, 55.0];
         }
-        let course = match self.selected_run() {
+        let course = match selected.and_then(|id| runs.get(id)) {
             Some(r) => Some((
                 r.rec.cone_offset_m().unwrap_or(3.0),
                 r.cone_distance().unwrap_or(35.0),
@@ -131,12 +139,12 @@ impl App {
         }
         course.map(|(a, b, v)| (a.to_bits(), b.to_bits(), v.to_bits())).hash(&mut h);
         let ckey = h.finish();
-        if self.sim.course_key != Some(ckey) {
-            self.sim.course_key = Some(ckey);
-            self.sim.course_posted += 1;
-            self.jobs.post_course(CourseRequest {
-                gen: self.sim.course_posted,
-                params: self.params,
+        if self.course_key != Some(ckey) {
+            self.course_key = Some(ckey);
+            self.course_posted += 1;
+            workers.post_course(CourseRequest {
+                gen: self.course_posted,
+                params: *params,
                 car_runs,
                 cone_distances: bs,
                 speeds_kmh: CURVE_SPEEDS_KMH.to_vec(),

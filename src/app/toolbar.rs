@@ -10,7 +10,7 @@ use eframe::egui::{self, Key, RichText};
 use super::dialogs::Purpose;
 use super::plots;
 use super::presets::{self, PresetSource};
-use super::views::View;
+use super::views::VIEWS;
 use super::{demo, App};
 
 impl App {
@@ -23,36 +23,36 @@ impl App {
                 .on_hover_text("Canonical CSV, AiM exports or any logger CSV (Ctrl+O); or drop files and folders on the window")
                 .clicked()
             {
-                self.dialogs.request(Purpose::OpenRecordings, "");
+                self.wb.dialogs.request(Purpose::OpenRecordings, "");
             }
             if ui.button("Open folder…").clicked() {
-                self.dialogs.request(Purpose::OpenFolder, "");
+                self.wb.dialogs.request(Purpose::OpenFolder, "");
             }
             if ui.button("Load demo").on_hover_text("The bundled synthetic demo: five cars modelled on the paper's Table 1").clicked() {
-                self.load_demo();
+                self.wb.load_demo();
             }
             if ui
                 .button("Load measured example")
                 .on_hover_text("MEASURED data: one minute of a real 2017 Toyota RAV4 on a highway (raw CAN log + DBC, comma2k19, MIT)")
                 .clicked()
             {
-                self.load_measured_example();
+                self.wb.load_measured_example();
             }
             ui.separator();
-            let name = &self.base.preset.name;
-            let label = if self.modified() { format!("Preset: {name} (modified)") } else { format!("Preset: {name}") };
-            ui.label(RichText::new(label).strong()).on_hover_text(if self.base.description().is_empty() {
+            let name = &self.wb.base.preset.name;
+            let label = if self.wb.modified() { format!("Preset: {name} (modified)") } else { format!("Preset: {name}") };
+            ui.label(RichText::new(label).strong()).on_hover_text(if self.wb.base.description().is_empty() {
                 "no description"
             } else {
-                self.base.description()
+                self.wb.base.description()
             });
             ui.menu_button("Presets", |ui| {
                 if ui.button("Open preset file…").clicked() {
-                    self.dialogs.request(Purpose::OpenPreset, "");
+                    self.wb.dialogs.request(Purpose::OpenPreset, "");
                     ui.close();
                 }
                 if ui.button("New car from its data sheet…").clicked() {
-                    self.new_car.open = true;
+                    self.wb.new_car.open = true;
                     ui.close();
                 }
                 ui.separator();
@@ -60,8 +60,8 @@ impl App {
                 for (name, _) in crate::preset::BUNDLED {
                     if ui.button(*name).clicked() {
                         match PresetSource::bundled(name) {
-                            Ok((src, w)) => self.use_preset(src, w),
-                            Err(e) => self.notify(e, true),
+                            Ok((src, w)) => self.wb.use_preset(src, w),
+                            Err(e) => self.wb.notify(e, true),
                         }
                         ui.close();
                     }
@@ -72,21 +72,21 @@ impl App {
                     ui.label(RichText::new("demo cars (base presets, no hidden effect)").weak());
                     for p in demo {
                         if ui.button(presets::name_for(&p)).clicked() {
-                            self.open_preset(&p);
+                            self.wb.open_preset(&p);
                             ui.close();
                         }
                     }
                 }
             });
             if ui.button("Save").on_hover_text("Save to the preset's file (Ctrl+S); a bundled preset asks for a new file").clicked() {
-                self.save_preset();
+                self.wb.save_preset();
             }
             if ui.button("Save as…").clicked() {
-                self.dialogs.request(Purpose::SavePresetAs, &format!("{}.json", self.base.preset.name));
+                self.wb.dialogs.request(Purpose::SavePresetAs, &format!("{}.json", self.wb.base.preset.name));
             }
             ui.menu_button("Export", |ui| {
                 if ui.button("Preset JSON (MODEL.md §14)…").clicked() {
-                    self.dialogs.request(Purpose::ExportPresetJson, &format!("{}-export.json", self.base.preset.name));
+                    self.wb.dialogs.request(Purpose::ExportPresetJson, &format!("{}-export.json", self.wb.base.preset.name));
                     ui.close();
                 }
                 if ui
@@ -94,7 +94,7 @@ impl App {
                     .on_hover_text("parameter, symbol, value, unit: for porting to another simulator (the paper's X-Car column)")
                     .clicked()
                 {
-                    self.dialogs.request(Purpose::ExportFlatTable, &format!("{}-table.csv", self.base.preset.name));
+                    self.wb.dialogs.request(Purpose::ExportFlatTable, &format!("{}-table.csv", self.wb.base.preset.name));
                     ui.close();
                 }
                 if ui
@@ -104,30 +104,30 @@ impl App {
                     )
                     .clicked()
                 {
-                    self.dialogs.request(Purpose::ExportFmu, &format!("{}.fmu", self.base.preset.name));
+                    self.wb.dialogs.request(Purpose::ExportFmu, &format!("{}.fmu", self.wb.base.preset.name));
                     ui.close();
                 }
                 if ui.button("Report…").on_hover_text("one self-contained HTML file: the active car against the model, every figure, the RMS tables, other loaded cars side by side").clicked() {
-                    let car = self.active_car().unwrap_or_else(|| "report".into());
-                    self.dialogs.request(Purpose::ExportReport, &format!("{car}-report.html"));
+                    let car = self.wb.active_car().unwrap_or_else(|| "report".into());
+                    self.wb.dialogs.request(Purpose::ExportReport, &format!("{car}-report.html"));
                     ui.close();
                 }
             });
             ui.separator();
-            if ui.add_enabled(self.history.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
-                if let Some(p) = self.history.undo(self.params) {
-                    self.params = p;
+            if ui.add_enabled(self.wb.history.can_undo(), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
+                if let Some(p) = self.wb.history.undo(self.wb.params) {
+                    self.wb.params = p;
                 }
             }
-            if ui.add_enabled(self.history.can_redo(), egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
-                if let Some(p) = self.history.redo(self.params) {
-                    self.params = p;
+            if ui.add_enabled(self.wb.history.can_redo(), egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
+                if let Some(p) = self.wb.history.redo(self.wb.params) {
+                    self.wb.params = p;
                 }
             }
-            if self.dialogs.availability.is_ok()
+            if self.wb.dialogs.availability.is_ok()
                 && ui.small_button("type a path").on_hover_text("Open or save by typing a path instead of using the file dialog").clicked()
             {
-                self.dialogs.show_field(Purpose::OpenRecordings, "", None);
+                self.wb.dialogs.show_field(Purpose::OpenRecordings, "", None);
             }
         });
         self.path_field(ui);
@@ -135,7 +135,7 @@ impl App {
 
     /// The typed-path bar (fallback for the file dialog).
     fn path_field(&mut self, ui: &mut egui::Ui) {
-        let Some(field) = self.dialogs.field.as_mut() else { return };
+        let Some(field) = self.wb.dialogs.field.as_mut() else { return };
         let mut chosen = None;
         let mut close = false;
         ui.horizontal_wrapped(|ui| {
@@ -159,24 +159,24 @@ impl App {
             }
         });
         if let Some((purpose, path)) = chosen {
-            self.dialogs.field = None;
+            self.wb.dialogs.field = None;
             self.path_chosen(purpose, vec![path]);
         } else if close {
-            self.dialogs.field = None;
+            self.wb.dialogs.field = None;
         }
     }
 
     pub(super) fn view_tabs(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
-            for v in View::ALL {
-                ui.selectable_value(&mut self.view, v, v.label()).on_hover_text(format!("paper {}", v.figure()));
+            for d in &VIEWS {
+                ui.selectable_value(&mut self.view, d.view, d.label).on_hover_text(format!("paper {}", d.figure));
             }
-            if self.sim.replay_updating() || (self.view.needs_course_runs() && self.sim.course_updating()) || self.loading() {
+            if self.wb.sim.replay_updating() || (self.view.needs_course_runs() && self.wb.sim.course_updating()) || self.wb.loading() {
                 ui.separator();
                 ui.spinner();
-                ui.label(RichText::new(if self.loading() { "loading…" } else { "updating…" }).color(plots::WARN));
+                ui.label(RichText::new(if self.wb.loading() { "loading…" } else { "updating…" }).color(plots::WARN));
             }
-            if let Some(e) = &self.sim.invalid {
+            if let Some(e) = &self.wb.sim.invalid {
                 ui.separator();
                 ui.label(RichText::new(format!("not simulated: {e}")).color(plots::ERROR));
             }
@@ -194,13 +194,13 @@ impl App {
                 );
             }
             ui.label(
-                RichText::new(format!("· replays {:.0} ms · closed loop {:.0} ms", self.sim.replay_ms, self.sim.course_ms))
+                RichText::new(format!("· replays {:.0} ms · closed loop {:.0} ms", self.wb.sim.replay_ms, self.wb.sim.course_ms))
                     .monospace()
                     .small(),
             );
             ui.separator();
-            self.notices.retain(|n| n.at.elapsed() < Duration::from_secs(if n.error { 30 } else { 8 }));
-            if let Some(n) = self.notices.last() {
+            self.wb.notices.retain(|n| n.at.elapsed() < Duration::from_secs(if n.error { 30 } else { 8 }));
+            if let Some(n) = self.wb.notices.last() {
                 let c = if n.error { plots::ERROR } else { ui.visuals().text_color() };
                 ui.label(RichText::new(&n.text).color(c));
             }

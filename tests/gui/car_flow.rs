@@ -30,14 +30,14 @@ fn the_measured_example_ends_as_a_fitted_rav4_with_its_validation_error_shown() 
     assert!(shows(&h, "preset rav4-2017-datasheet"), "{:?}", labels_containing(&h, "preset"));
     assert!(shows(&h, "pinion_radius"));
     // The README's split: the second half of the minute unseen.
-    h.state_mut().car_flow.holdout_pct = 50.0;
+    h.state_mut().flows.car_flow.holdout_pct = 50.0;
     h.get_by_label("Fit and validate").click();
     h.step();
     settle_long(&mut h, Duration::from_secs(300));
     h.step();
     let app = h.state();
-    assert!(app.car_flow.error.is_none(), "{:?}", app.car_flow.error);
-    let f = app.car_flow.fitted.as_ref().expect("fitted");
+    assert!(app.flows.car_flow.error.is_none(), "{:?}", app.flows.car_flow.error);
+    let f = app.flows.car_flow.fitted.as_ref().expect("fitted");
     let v = f.fit.validation.validation;
     // docs/MODEL.md §11.9: the ratio held, the validation at most openpilot's stock model's.
     assert_eq!(f.fit.result.params[P::PinionRadius], app.base.preset.params[P::PinionRadius]);
@@ -57,7 +57,7 @@ fn the_measured_example_ends_as_a_fitted_rav4_with_its_validation_error_shown() 
     h.get_by_label("Use the fitted car").click();
     h.step();
     h.step();
-    assert_eq!(h.state().params, h.state().car_flow.fitted.as_ref().unwrap().fit.result.params);
+    assert_eq!(h.state().params, h.state().flows.car_flow.fitted.as_ref().unwrap().fit.result.params);
 }
 
 #[test]
@@ -85,10 +85,11 @@ fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lo
     h.step();
     let fitted = h
         .state()
+        .flows
         .car_flow
         .fitted
         .as_ref()
-        .unwrap_or_else(|| panic!("fitted: {:?} {:?}", h.state().car_flow.error, h.state().problems))
+        .unwrap_or_else(|| panic!("fitted: {:?} {:?}", h.state().flows.car_flow.error, h.state().problems))
         .fit
         .validation;
     h.get_by_label("Use the fitted car").click();
@@ -98,7 +99,7 @@ fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lo
     h.step();
     settle_long(&mut h, Duration::from_secs(600));
     h.step();
-    assert_eq!(h.state().diagnose.found.as_ref().expect("diagnosed").diagnosis.verdict, Some("tyre_saturation"));
+    assert_eq!(h.state().flows.diagnose.found.as_ref().expect("diagnosed").diagnosis.verdict, Some("tyre_saturation"));
     assert!(shows(&h, "missing: tyre_saturation"));
     // The same diagnosis in "What is missing?": its plots export like every plot.
     h.get_by_label(View::Diagnose.label()).click();
@@ -116,7 +117,7 @@ fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lo
     settle(&mut h);
     h.step();
     let app = h.state();
-    let now = app.car_flow.current.as_ref().expect("the errors with the effect").validation;
+    let now = app.flows.car_flow.current.as_ref().expect("the errors with the effect").validation;
     let (t0, t1) = (fitted.training.lat_acc_g.unwrap(), now.training.lat_acc_g.unwrap());
     let (v0, v1) = (fitted.validation.lat_acc_g.unwrap(), now.validation.lat_acc_g.unwrap());
     eprintln!("training {t0:.4} -> {t1:.4} g, validation {v0:.4} -> {v1:.4} g");

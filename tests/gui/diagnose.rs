@@ -50,7 +50,7 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     let mut h = demo_app();
     let car = "demo-hatch-1330";
     let preset = start_diagnosis(&mut h, car);
-    assert!(h.state().diagnose.running(), "the diagnosis runs in the background");
+    assert!(h.state().flows.diagnose.running(), "the diagnosis runs in the background");
     // The rest of the window stays usable meanwhile: another view draws.
     h.get_by_label(View::TimeSeries.label()).click();
     h.step();
@@ -59,8 +59,8 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     let t0 = Instant::now();
     settle_long(&mut h, Duration::from_secs(900));
     eprintln!("diagnosis of {car}: {:.1} s", t0.elapsed().as_secs_f64());
-    assert!(h.state().diagnose.error.is_none(), "{:?}", h.state().diagnose.error);
-    let d = &h.state().diagnose.found.as_ref().expect("a diagnosis").diagnosis;
+    assert!(h.state().flows.diagnose.error.is_none(), "{:?}", h.state().flows.diagnose.error);
+    let d = &h.state().flows.diagnose.found.as_ref().expect("a diagnosis").diagnosis;
     assert_eq!(d.verdict, Some("column_friction"), "{}", d.summary);
     let before = d.baseline.rms_after;
     assert!(h.query_all_by_label_contains("Missing effect found: column_friction").next().is_some());
@@ -71,17 +71,17 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     h.step();
     h.get_by_label("Cancel fit").click();
     settle_long(&mut h, Duration::from_secs(600));
-    assert!(h.state().diagnose.added.is_none(), "a cancelled fit adds nothing");
+    assert!(h.state().flows.diagnose.added.is_none(), "a cancelled fit adds nothing");
     assert_eq!(h.state().params, preset.params, "a cancelled fit leaves the parameters as they were");
-    assert!(h.state().diagnose.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", h.state().diagnose.error);
+    assert!(h.state().flows.diagnose.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", h.state().flows.diagnose.error);
 
     h.get_by_label("Add column_friction and fit").click();
     h.step();
     let t0 = Instant::now();
     settle_long(&mut h, Duration::from_secs(600));
     eprintln!("fit with column friction: {:.1} s", t0.elapsed().as_secs_f64());
-    assert!(h.state().diagnose.error.is_none(), "{:?}", h.state().diagnose.error);
-    let added = h.state().diagnose.added.as_ref().expect("the effect was fitted");
+    assert!(h.state().flows.diagnose.error.is_none(), "{:?}", h.state().flows.diagnose.error);
+    let added = h.state().flows.diagnose.added.as_ref().expect("the effect was fitted");
     let fitted = added.result.params;
     let after = added.result.rms_after.torque_nm.expect("torque");
     assert_eq!(h.state().params, fitted, "the window takes the fitted parameters at once");
@@ -96,7 +96,7 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     assert!(b > 2.0 * floor, "the base model misses the friction by more than the floor ({b} vs {floor})");
     assert!(after < 1.25 * floor, "with friction the torque RMS falls to the floor: {b} -> {after}, floor {floor}");
     // The floor the window estimates without knowing the truth agrees, and it says the gap is closed.
-    let shown = h.state().diagnose.added.as_ref().unwrap().floor.torque_nm.unwrap();
+    let shown = h.state().flows.diagnose.added.as_ref().unwrap().floor.torque_nm.unwrap();
     assert!((0.7..=1.4).contains(&(shown / floor)), "estimated floor {shown} against the true model's {floor}");
     assert!(h.query_all_by_label_contains("the gap is closed").next().is_some(), "the view says the error reached the floor");
 
@@ -109,8 +109,8 @@ fn the_diagnosis_finds_the_hidden_effect_and_adding_it_closes_the_gap_to_the_noi
     assert!((td[td.len() - 1] - after).abs() < 0.05 * after, "last iteration {} against the fit's {after}", td[td.len() - 1]);
     // The bars by phase and speed export what the library computed, base and with the effect.
     let csv = crate::export::exported_csv(&mut h, "Td RMS by phase and speed", &dir.path().join("groups.csv"));
-    let found = h.state().diagnose.found.as_ref().unwrap();
-    let (base_rep, with_rep) = (&found.diagnosis.baseline_residual, &h.state().diagnose.added.as_ref().unwrap().residual);
+    let found = h.state().flows.diagnose.found.as_ref().unwrap();
+    let (base_rep, with_rep) = (&found.diagnosis.baseline_residual, &h.state().flows.diagnose.added.as_ref().unwrap().residual);
     let mut lines = csv.lines();
     assert_eq!(lines.next(), Some("category,group,base model: Td RMS (Nm),with the effect: Td RMS (Nm)"), "{csv}");
     let rows: Vec<Vec<String>> = lines.map(|l| l.split(',').map(String::from).collect()).collect();
@@ -145,7 +145,7 @@ fn a_car_with_nothing_missing_gets_no_effect_promoted() {
     assert!(shows(&h, "base fit"), "the bar names the base fit");
     assert!(!shows(&h, "0 / 0"));
     let refits_shown = follow_refits(&mut h);
-    let d = &h.state().diagnose.found.as_ref().expect("a diagnosis").diagnosis;
+    let d = &h.state().flows.diagnose.found.as_ref().expect("a diagnosis").diagnosis;
     let refitted = d.candidates.iter().filter(|c| c.refitted).count();
     assert!(refitted < d.candidates.len(), "some candidates are only scored linearised ({refitted} of {})", d.candidates.len());
     // With no refit the screened phase lasts no frame (drawing follows at once): nothing to count.

@@ -34,7 +34,7 @@ fn drive_overview_lists_the_events_and_makes_a_clicked_one_the_selected_run() {
     let want = analyse(&d.recording, &Thresholds::default()).unwrap();
 
     // Every event of the library's analysis has its row, valid or with its reason.
-    let shown = h.state().drive.analysis().expect("the drive is analysed").drive.events.len();
+    let shown = h.state().flows.drive.analysis().expect("the drive is analysed").drive.events.len();
     assert_eq!(shown, want.drive.events.len());
     for r in &want.runs {
         h.get_by_label(&format!("event {}", r.event.index));
@@ -101,7 +101,7 @@ fn event_runs_are_restored_with_the_session() {
     let before = events(h.state());
     assert_eq!(before.len(), 8, "{before:?}");
     // The car flow's split goes with the session too.
-    h.state_mut().car_flow.holdout_pct = 45.0;
+    h.state_mut().flows.car_flow.holdout_pct = 45.0;
     h.state_mut().autosave(true);
     drop(h);
 
@@ -112,6 +112,6 @@ fn event_runs_are_restored_with_the_session() {
     let app = h.state();
     assert!(app.problems.is_empty(), "{:?}", app.problems);
     assert_eq!(events(app), before);
-    assert_eq!(app.car_flow.holdout_pct, 45.0);
+    assert_eq!(app.flows.car_flow.holdout_pct, 45.0);
     assert!(app.runs.runs.iter().filter(|r| r.path.to_string_lossy().contains("#event")).all(|r| r.car() == "drive car · drive"));
 }

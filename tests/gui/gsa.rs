@@ -22,7 +22,7 @@ fn gsa_view() -> Harness<'static, App> {
 fn a_sobol_study_runs_in_the_background_and_draws_sorted_indices() {
     let mut h = gsa_view();
     {
-        let s = &mut h.state_mut().gsa;
+        let s = &mut h.state_mut().flows.gsa;
         s.parameters = vec![P::Mass, P::SteeringArm, P::PinionRadius];
         s.samples = 32;
     }
@@ -30,12 +30,12 @@ fn a_sobol_study_runs_in_the_background_and_draws_sorted_indices() {
     assert!(h.query_all_by_label_contains("160 runs").next().is_some(), "32 x (3 + 2) runs announced");
     h.get_by_label("Run study").click();
     h.step();
-    assert!(h.state().gsa.running(), "the study runs in the background");
+    assert!(h.state().flows.gsa.running(), "the study runs in the background");
     assert!(h.query_by_label("Cancel").is_some(), "the job's progress bar and Cancel are shown while it runs");
     settle(&mut h);
     h.step();
-    assert!(h.state().gsa.error.is_none(), "{:?}", h.state().gsa.error);
-    let r = h.state().gsa.result.clone().expect("the study finished");
+    assert!(h.state().flows.gsa.error.is_none(), "{:?}", h.state().flows.gsa.error);
+    let r = h.state().flows.gsa.result.clone().expect("the study finished");
     assert_eq!(r.runs, 160);
     let ss = r.case("steering_sensitivity", 50.0, 35.0).unwrap();
     let Indices::Sobol(x) = &ss.indices else { panic!("Sobol") };
@@ -62,7 +62,7 @@ fn a_sobol_study_runs_in_the_background_and_draws_sorted_indices() {
     h.get_by_label("torque gradient").click();
     h.step();
     h.step();
-    let tg = h.state().gsa.result.as_ref().unwrap().case("torque_gradient", 50.0, 35.0).unwrap().clone();
+    let tg = h.state().flows.gsa.result.as_ref().unwrap().case("torque_gradient", 50.0, 35.0).unwrap().clone();
     let Indices::Sobol(x) = &tg.indices else { panic!() };
     assert!(
         h.query_all_by_label(&interval_text(x.first_order[0], x.first_order_ci[0])).next().is_some(),
@@ -73,13 +73,13 @@ fn a_sobol_study_runs_in_the_background_and_draws_sorted_indices() {
 #[test]
 fn a_running_study_can_be_cancelled() {
     let mut h = gsa_view();
-    h.state_mut().gsa.samples = 4096;
+    h.state_mut().flows.gsa.samples = 4096;
     h.step();
     h.get_by_label("Run study").click();
     h.step();
     h.get_by_label("Cancel").click();
     settle(&mut h);
     let app = h.state();
-    assert!(app.gsa.result.is_none());
-    assert!(app.gsa.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", app.gsa.error);
+    assert!(app.flows.gsa.result.is_none());
+    assert!(app.flows.gsa.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", app.flows.gsa.error);
 }

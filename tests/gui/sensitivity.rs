@@ -17,7 +17,7 @@ fn the_sensitivity_sweep_runs_in_the_background_and_fills_the_heatmap() {
     let mut h = demo_app();
     h.get_by_label(View::Sensitivity.label()).click();
     h.step();
-    h.state_mut().sensitivity.config = SweepConfig {
+    h.state_mut().flows.sensitivity.config = SweepConfig {
         speeds_kmh: vec![20.0, 50.0],
         cone_distances_m: vec![35.0],
         parameters: vec![P::PinionRadius, P::AssistGain, P::Mass],
@@ -25,7 +25,7 @@ fn the_sensitivity_sweep_runs_in_the_background_and_fills_the_heatmap() {
     };
     h.get_by_label("Run sweep").click();
     h.step();
-    assert!(h.state().sensitivity.running(), "the sweep runs in the background");
+    assert!(h.state().flows.sensitivity.running(), "the sweep runs in the background");
     // The window keeps drawing while it runs: a progress bar with done / total, the total being
     // the grid's runs: (1 nominal + 3 parameters x 6 levels) x 2 speeds x 1 cone distance.
     let total = (1 + 3 * 6) * 2;
@@ -34,8 +34,8 @@ fn the_sensitivity_sweep_runs_in_the_background_and_fills_the_heatmap() {
     assert!(bar.ends_with(&format!(" / {total} runs")), "{bar}");
     settle(&mut h);
     let app = h.state();
-    assert!(app.sensitivity.error.is_none(), "{:?}", app.sensitivity.error);
-    let table = app.sensitivity.table.as_ref().expect("the sweep finished");
+    assert!(app.flows.sensitivity.error.is_none(), "{:?}", app.flows.sensitivity.error);
+    let table = app.flows.sensitivity.table.as_ref().expect("the sweep finished");
     assert_eq!(table.nominal.len(), 2);
     assert_eq!(table.rows.len(), 3 * 6 * 2);
     let row = table.row(P::PinionRadius, 35.0, 50.0, 35.0).expect("pinion radius +35 % at 50 km/h");
@@ -47,7 +47,7 @@ fn the_sensitivity_sweep_runs_in_the_background_and_fills_the_heatmap() {
     cell.click();
     h.step();
     h.step();
-    assert_eq!(h.state().sensitivity.selected, Some(P::PinionRadius), "clicking a cell picks its parameter");
+    assert_eq!(h.state().flows.sensitivity.selected, Some(P::PinionRadius), "clicking a cell picks its parameter");
     assert!(h.query_all_by_label_contains("against speed").next().is_some(), "the Fig. 10 curves are drawn");
 
     let dir = tempfile::tempdir().unwrap();
@@ -75,8 +75,8 @@ fn the_sensitivity_sweep_can_be_cancelled() {
     h.get_by_label("Cancel").click();
     settle(&mut h);
     let app = h.state();
-    assert!(app.sensitivity.table.is_none());
-    assert!(app.sensitivity.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", app.sensitivity.error);
+    assert!(app.flows.sensitivity.table.is_none());
+    assert!(app.flows.sensitivity.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", app.flows.sensitivity.error);
 }
 
 /// One parameter picker for both studies: the same heading with the count picked, and unticking
@@ -96,7 +96,7 @@ fn the_sensitivity_sweep_and_the_global_study_share_one_parameter_picker() {
     h.step();
     h.step();
     assert!(shows(&h, &one_less));
-    assert!(!h.state().sensitivity.config.parameters.contains(&P::PinionRadius));
+    assert!(!h.state().flows.sensitivity.config.parameters.contains(&P::PinionRadius));
 
     h.get_by_label(View::GlobalSensitivity.label()).click();
     h.step();
@@ -107,9 +107,9 @@ fn the_sensitivity_sweep_and_the_global_study_share_one_parameter_picker() {
     h.get_by_role_and_label(Role::CheckBox, P::Mass.name()).click();
     h.step();
     h.step();
-    let gsa = &h.state().gsa.parameters;
+    let gsa = &h.state().flows.gsa.parameters;
     assert_eq!(gsa.len(), TABLE5.len(), "ticked again");
     let order: Vec<usize> = gsa.iter().map(|p| TABLE5.iter().position(|q| q == p).unwrap()).collect();
     assert!(order.windows(2).all(|w| w[0] < w[1]), "kept in Table 5's order: {order:?}");
-    assert!(!h.state().sensitivity.config.parameters.contains(&P::PinionRadius), "the sweep's list is untouched");
+    assert!(!h.state().flows.sensitivity.config.parameters.contains(&P::PinionRadius), "the sweep's list is untouched");
 }

@@ -31,20 +31,20 @@ fn two_tuning_steps_lower_the_rms_error_against_the_car() {
     h.step();
     h.get_by_label("Start tuning session").click();
     settle(&mut h);
-    assert!(h.state().tuning.error.is_none(), "{:?}", h.state().tuning.error);
-    assert_eq!(h.state().tuning.steps.len(), 1);
+    assert!(h.state().flows.tuning.error.is_none(), "{:?}", h.state().flows.tuning.error);
+    assert_eq!(h.state().flows.tuning.steps.len(), 1);
     assert!(h.query_all_by_label("Sim nominal").next().is_some());
     for _ in 0..2 {
         let app = h.state();
-        let p = app.tuning.proposal.as_ref().expect("a proposal").as_ref().expect("the proposal worked");
+        let p = app.flows.tuning.proposal.as_ref().expect("a proposal").as_ref().expect("the proposal worked");
         assert!(!p.no_change_needed, "the mismatch needs a change: {}", p.summary);
         assert!(p.changes.iter().all(|c| !c.reason.is_empty()), "every change says why");
         h.get_by_label("Apply").click();
         settle(&mut h);
-        assert!(h.state().tuning.error.is_none(), "{:?}", h.state().tuning.error);
+        assert!(h.state().flows.tuning.error.is_none(), "{:?}", h.state().flows.tuning.error);
     }
     let app = h.state();
-    let steps = &app.tuning.steps;
+    let steps = &app.flows.tuning.steps;
     assert_eq!(steps.len(), 3);
     assert_eq!(steps[2].name, "Sim B");
     let reference = &steps[0].comparison;
@@ -67,7 +67,7 @@ fn two_tuning_steps_lower_the_rms_error_against_the_car() {
 
     // Use the last step: the App's parameters take it, and undo goes back.
     let before = h.state().params;
-    let tuned = h.state().tuning.steps[2].params;
+    let tuned = h.state().flows.tuning.steps[2].params;
     h.get_by_label("Use Sim B").click();
     settle(&mut h);
     assert_eq!(h.state().params, tuned);
@@ -101,10 +101,10 @@ fn a_tuning_step_can_be_cancelled_and_leaves_the_history_unchanged() {
     let t0 = Instant::now();
     settle(&mut h);
     let full = t0.elapsed().as_secs_f64();
-    assert_eq!(h.state().tuning.steps.len(), 1);
+    assert_eq!(h.state().flows.tuning.steps.len(), 1);
     h.get_by_label("Apply").click();
     h.step();
-    assert!(h.state().tuning.running(), "the step runs in the background");
+    assert!(h.state().flows.tuning.running(), "the step runs in the background");
     h.step();
     let t0 = Instant::now();
     h.get_by_label("Cancel").click();
@@ -112,11 +112,11 @@ fn a_tuning_step_can_be_cancelled_and_leaves_the_history_unchanged() {
     let cancelled = t0.elapsed().as_secs_f64();
     eprintln!("a session start took {full:.2} s; the cancelled step ended after {cancelled:.2} s");
     assert!(cancelled < 0.5 * full, "the step stops midway: {cancelled:.2} s against {full:.2} s for a whole one");
-    assert_eq!(h.state().tuning.steps.len(), 1, "no step was added");
-    assert!(h.state().tuning.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", h.state().tuning.error);
+    assert_eq!(h.state().flows.tuning.steps.len(), 1, "no step was added");
+    assert!(h.state().flows.tuning.error.as_deref().is_some_and(|e| e.contains("cancelled")), "{:?}", h.state().flows.tuning.error);
     // The proposal is still there to edit: rejecting it unticks every change.
-    assert!(h.state().tuning.edits.iter().any(|e| e.accepted));
+    assert!(h.state().flows.tuning.edits.iter().any(|e| e.accepted));
     h.get_by_label("Reject all").click();
     h.step();
-    assert!(h.state().tuning.edits.iter().all(|e| !e.accepted), "every change rejected");
+    assert!(h.state().flows.tuning.edits.iter().all(|e| !e.accepted), "every change rejected");
 }

@@ -8,6 +8,7 @@ use crate::common::{demo_app, harness, settle, shows, write_run};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 use steertune::app::egui;
+use steertune::app::views::VIEWS;
 use steertune::app::{App, AppConfig, Spawner, View};
 use steertune::model::P;
 
@@ -30,7 +31,7 @@ fn starts_with_the_demo_and_every_view_draws() {
         assert_eq!(app.base.preset.name, "paper-nominal");
     }
     assert!(h.query_all_by_label_contains("SYNTHETIC").next().is_some());
-    for v in View::ALL {
+    for v in VIEWS.iter().map(|d| d.view) {
         h.get_by_label(v.label()).click();
         settle(&mut h);
         assert_eq!(h.state().view, v);
@@ -110,7 +111,7 @@ fn a_run_without_torque_says_so_in_every_torque_plot() {
     settle(&mut h);
     assert_eq!(h.state().runs.runs.len(), 2);
     assert!(h.state().problems.is_empty(), "{:?}", h.state().problems);
-    for v in View::ALL {
+    for v in VIEWS.iter().map(|d| d.view) {
         h.get_by_label(v.label()).click();
         settle(&mut h);
         let torque_view = matches!(v, View::TimeSeries | View::Loops | View::MetricsVsSpeed);
@@ -170,7 +171,7 @@ fn a_run_too_short_to_replay_shows_why_in_every_view_without_panicking() {
     settle(&mut h);
     assert_eq!(h.state().runs.runs.len(), 1, "{:?}", h.state().problems);
     assert!(h.state().runs.runs[0].metrics.is_err());
-    for v in View::ALL {
+    for v in VIEWS.iter().map(|d| d.view) {
         h.get_by_label(v.label()).click();
         settle(&mut h);
     }
@@ -209,10 +210,10 @@ fn a_thread_the_system_refuses_is_an_error_not_a_job_waiting_for_ever() {
 
     h.get_by_label(View::Sensitivity.label()).click();
     h.step();
-    h.state_mut().sensitivity.config.parameters = vec![P::Mass];
+    h.state_mut().flows.sensitivity.config.parameters = vec![P::Mass];
     h.get_by_label("Run sweep").click();
     settle(&mut h);
-    let s = &h.state().sensitivity;
+    let s = &h.state().flows.sensitivity;
     assert!(!s.running(), "the refused sweep is not running");
     assert!(s.error.as_deref().is_some_and(|e| e.contains("cannot start the sensitivity sweep")), "{:?}", s.error);
     assert!(shows(&h, "cannot start the sensitivity sweep"), "the view shows the error");

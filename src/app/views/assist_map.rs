@@ -8,14 +8,13 @@ use egui_plot::Plot;
 use crate::model::P;
 use crate::plot::figures;
 
-use super::super::export;
 use super::super::plots;
 use super::super::render;
-use super::super::App;
+use super::super::workbench::Workbench;
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    let cur = app.params;
-    let base = app.base.preset.params;
+pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
+    let cur = wb.params;
+    let base = wb.base.preset.params;
     ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new("power-assist map").strong());
         ui.label(format!(
@@ -23,17 +22,17 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
             cur[P::AssistTMin],
             cur[P::AssistTMax],
             cur[P::AssistGain],
-            app.base.preset.name
+            wb.base.preset.name
         ));
     });
-    if let Some(e) = &app.sim.invalid {
+    if let Some(e) = &wb.sim.invalid {
         ui.label(RichText::new(e).color(plots::ERROR));
         return;
     }
-    let fig = figures::assist_map(&cur, Some((&format!("preset {}", app.base.preset.name), &base)));
+    let fig = figures::assist_map(&cur, Some((&format!("preset {}", wb.base.preset.name), &base)));
     let h = (ui.available_height() - 10.0).max(150.0);
     let (_, req) = render::show(ui, Plot::new("assist_map").height(h), &fig.panels[0], true);
     if let Some(req) = req {
-        export::request(app, req);
+        wb.request_export(req);
     }
 }

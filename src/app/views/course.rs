@@ -8,13 +8,12 @@ use egui_plot::Plot;
 use crate::plot::figures;
 use crate::sim::Course;
 
-use super::super::export;
 use super::super::plots;
 use super::super::render;
-use super::super::App;
+use super::super::workbench::Workbench;
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    let (a, b, v, from) = match app.selected_run() {
+pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
+    let (a, b, v, from) = match wb.selected_run() {
         Some(r) => (
             r.rec.cone_offset_m().unwrap_or(3.0),
             r.cone_distance().unwrap_or(35.0),
@@ -27,12 +26,12 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new(format!("double lane change, a = {a} m, b = {b} m, {v:.1} km/h")).strong());
         ui.label(RichText::new(format!("{from}; vertical lines: metric window")).weak());
-        if app.sim.course_updating() {
+        if wb.sim.course_updating() {
             ui.spinner();
             ui.label(RichText::new("updating…").color(plots::WARN));
         }
     });
-    let fig = match &app.sim.course {
+    let fig = match &wb.sim.course {
         Some(Ok((res, run))) if run.course.is_some_and(|c| c == course) => {
             ui.label(format!(
                 "max path error {:.2} m (MODEL.md §7: ≤ 0.6 m) · max steering rate {:.0} deg/s (< 800) · max driver torque {} · SS {:.3} g/100° · TG {}",
@@ -53,6 +52,6 @@ pub fn ui(ui: &mut egui::Ui, app: &mut App) {
     let h = (ui.available_height() - 10.0).max(150.0);
     let (_, req) = render::show(ui, Plot::new("course_plot").height(h), &fig.panels[0], true);
     if let Some(req) = req {
-        export::request(app, req);
+        wb.request_export(req);
     }
 }

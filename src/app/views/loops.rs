@@ -9,19 +9,19 @@ use egui_plot::Plot;
 
 use crate::plot::figures;
 
-use super::super::export::{self, ExportRequest};
+use super::super::export::ExportRequest;
 use super::super::plots;
 use super::super::render;
-use super::super::App;
+use super::super::workbench::Workbench;
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    if let Some(req) = draw(ui, app) {
-        export::request(app, req);
+pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
+    if let Some(req) = draw(ui, wb) {
+        wb.request_export(req);
     }
 }
 
-fn draw(ui: &mut egui::Ui, app: &App) -> Option<ExportRequest> {
-    let Some(run) = app.selected_run() else {
+fn draw(ui: &mut egui::Ui, wb: &Workbench) -> Option<ExportRequest> {
+    let Some(run) = wb.selected_run() else {
         plots::placeholder(ui, "Select a run in the runs panel to see its hysteresis loops.", 200.0);
         return None;
     };
@@ -36,7 +36,7 @@ fn draw(ui: &mut egui::Ui, app: &App) -> Option<ExportRequest> {
             None
         }
     };
-    let sim = match app.sim_of(run.id) {
+    let sim = match wb.sim_of(run.id) {
         Some(Ok(s)) => match &s.loops {
             Ok(l) => Some(l),
             Err(e) => {

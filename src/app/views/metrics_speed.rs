@@ -14,53 +14,53 @@ use crate::analysis::compare::{self, CarFits};
 use crate::analysis::evaluate::CourseResult;
 use crate::plot::figures::{self, CarMetrics, Metric};
 
-use super::super::export::{self, ExportRequest};
+use super::super::export::ExportRequest;
 use super::super::plots;
 use super::super::render;
-use super::super::App;
+use super::super::workbench::Workbench;
 
 /// The label of the side-by-side switch (also what tests click).
 pub const ALL_CARS: &str = "All loaded cars side by side";
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    if let Some(req) = draw(ui, app) {
-        export::request(app, req);
+pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
+    if let Some(req) = draw(ui, wb) {
+        wb.request_export(req);
     }
 }
 
-fn car_metrics(app: &App, car: &str) -> CarMetrics {
+fn car_metrics(wb: &Workbench, car: &str) -> CarMetrics {
     CarMetrics {
         car: car.to_string(),
         // Slow runs are drawn but not fitted, as in the paper (they have no `car_run`).
-        points: app
+        points: wb
             .runs
             .visible_of(car)
             .filter_map(|r| Some((r.cone_distance().unwrap_or(f64::NAN), r.metrics.as_ref().ok()?.clone())))
             .collect(),
-        runs: app.runs.visible_of(car).filter_map(|r| r.car_run.clone()).collect(),
+        runs: wb.runs.visible_of(car).filter_map(|r| r.car_run.clone()).collect(),
     }
 }
 
-fn draw(ui: &mut egui::Ui, app: &App) -> Option<ExportRequest> {
-    let Some(car) = app.active_car() else {
+fn draw(ui: &mut egui::Ui, wb: &Workbench) -> Option<ExportRequest> {
+    let Some(car) = wb.active_car() else {
         plots::placeholder(ui, "Load a car's recordings to compare its metrics with the model over speed.", 200.0);
         return None;
     };
     let switch = egui::Id::unique("metrics_speed_all_cars");
     let mut all = ui.data_mut(|d| *d.get_persisted_mut_or_default::<bool>(switch));
-    let names = app.runs.cars();
+    let names = wb.runs.cars();
     let cars: Vec<CarMetrics> = if all && names.len() > 1 {
         // The active car first, so it keeps the first colour.
-        std::iter::once(car.clone()).chain(names.into_iter().filter(|c| *c != car)).map(|c| car_metrics(app, &c)).collect()
+        std::iter::once(car.clone()).chain(names.into_iter().filter(|c| *c != car)).map(|c| car_metrics(wb, &c)).collect()
     } else {
-        vec![car_metrics(app, &car)]
+        vec![car_metrics(wb, &car)]
     };
     let several = cars.len() > 1;
-    let curves: &[CourseResult] = match &app.sim.curves {
+    let curves: &[CourseResult] = match &wb.sim.curves {
         Some(Ok(c)) => c,
         _ => &[],
     };
-    let comparison = match &app.sim.comparison {
+    let comparison = match &wb.sim.comparison {
         Some(Ok(c)) if !several => Some(c),
         _ => None,
     };
@@ -84,15 +84,15 @@ fn draw(ui: &mut egui::Ui, app: &App) -> Option<ExportRequest> {
                 .weak(),
             );
         }
-        if app.sim.course_updating() {
+        if wb.sim.course_updating() {
             ui.spinner();
             ui.label(RichText::new("updating…").color(plots::WARN));
         }
     });
-    if let Some(Err(e)) = &app.sim.curves {
+    if let Some(Err(e)) = &wb.sim.curves {
         ui.label(RichText::new(format!("model curves failed: {e}")).color(plots::ERROR));
     }
-    if let Some(Err(e)) = &app.sim.comparison {
+    if let Some(Err(e)) = &wb.sim.comparison {
         ui.label(RichText::new(format!("comparison failed: {e}")).color(plots::ERROR));
     }
     let panels = figures::metrics_vs_speed(&cars, curves, comparison);

@@ -1,13 +1,17 @@
 //! The views: each is one plot or table of the paper, for the user's data and the model side by
-//! side, in its own file with one `ui(ui, app)` function. Adding a view is a variant here, a file,
-//! and a line in [`show`]. A view with jobs (the guided flows) is a folder: `state.rs` with its
-//! `State`, `Action` and `apply`, and `mod.rs`, whose `draw(ui, &App)` returns the actions that
-//! [`apply_after_drawing`] carries out.
+//! side, in its own file with one `ui(ui, …, wb)` function. [`VIEWS`] is the one table of them
+//! (tab label, paper figure, what it needs simulated, how it is drawn): adding a view is a
+//! variant, a file and a row there.
+//!
+//! A view with jobs (the guided flows) is a folder: `state.rs` with its `State` (a [`Flow`]: the
+//! window polls it each frame and asks whether it runs), `Action` and `apply(state, wb, action)`,
+//! and `mod.rs`, whose `draw(ui, &state, &wb)` returns the actions that [`apply_after_drawing`]
+//! carries out. A flow sees its own state and the [`Workbench`], never the window (`App`).
 
 use eframe::egui;
 use serde::{Deserialize, Serialize};
 
-use super::App;
+use super::workbench::Workbench;
 
 pub mod assist_map;
 pub mod car_flow;
@@ -48,86 +52,165 @@ pub enum View {
     CarFlow,
 }
 
-impl View {
-    pub const ALL: [View; 11] = [
-        View::CarFlow,
-        View::TimeSeries,
-        View::Loops,
-        View::MetricsVsSpeed,
-        View::Course,
-        View::AssistMap,
-        View::Sensitivity,
-        View::GlobalSensitivity,
-        View::Tuning,
-        View::Diagnose,
-        View::Drive,
-    ];
-
+/// One row of the view table.
+pub struct ViewDef {
+    pub view: View,
     /// Tab label (also what tests click).
+    pub label: &'static str,
+    /// Where the paper shows it.
+    pub figure: &'static str,
+    /// The view draws closed-loop runs (the others only need replays).
+    pub course_runs: bool,
+    pub show: fn(&mut egui::Ui, &mut Flows, &mut Workbench),
+}
+
+/// Every view, in the order of the tabs.
+pub const VIEWS: [ViewDef; 11] = [
+    ViewDef {
+        view: View::CarFlow,
+        label: "From log to simulator",
+        figure: "a real car",
+        course_runs: false,
+        show: |ui, f, wb| car_flow::ui(ui, &mut f.car_flow, &mut f.diagnose, wb),
+    },
+    ViewDef {
+        view: View::TimeSeries,
+        label: "Time series",
+        figure: "Fig. 8",
+        course_runs: false,
+        show: |ui, _, wb| time_series::ui(ui, wb),
+    },
+    ViewDef { view: View::Loops, label: "Hysteresis loops", figure: "Fig. 3/9", course_runs: false, show: |ui, _, wb| loops::ui(ui, wb) },
+    ViewDef {
+        view: View::MetricsVsSpeed,
+        label: "Metrics vs speed",
+        figure: "Fig. 4/11",
+        course_runs: true,
+        show: |ui, _, wb| metrics_speed::ui(ui, wb),
+    },
+    ViewDef { view: View::Course, label: "Course", figure: "Fig. 1", course_runs: true, show: |ui, _, wb| course::ui(ui, wb) },
+    ViewDef { view: View::AssistMap, label: "Assist map", figure: "Fig. 7", course_runs: false, show: |ui, _, wb| assist_map::ui(ui, wb) },
+    ViewDef {
+        view: View::Sensitivity,
+        label: "Sensitivity",
+        figure: "Tables 6/8, Fig. 10",
+        course_runs: false,
+        show: |ui, f, wb| sensitivity::ui(ui, &mut f.sensitivity, wb),
+    },
+    ViewDef {
+        view: View::GlobalSensitivity,
+        label: "Global sensitivity",
+        figure: "Sobol / Morris",
+        course_runs: false,
+        show: |ui, f, wb| gsa::ui(ui, &mut f.gsa, wb),
+    },
+    ViewDef {
+        view: View::Tuning,
+        label: "Tuning",
+        figure: "Fig. 11",
+        course_runs: false,
+        show: |ui, f, wb| tuning::ui(ui, &mut f.tuning, wb),
+    },
+    ViewDef {
+        view: View::Diagnose,
+        label: "What is missing?",
+        figure: "MODEL.md §12",
+        course_runs: false,
+        show: |ui, f, wb| diagnose::ui(ui, &mut f.diagnose, wb),
+    },
+    ViewDef {
+        view: View::Drive,
+        label: "Drive overview",
+        figure: "drives",
+        course_runs: false,
+        show: |ui, f, wb| drive::ui(ui, &mut f.drive, wb),
+    },
+];
+
+impl View {
+    /// Its row of [`VIEWS`].
+    pub fn def(self) -> &'static ViewDef {
+        VIEWS.iter().find(|d| d.view == self).expect("every view has a row in VIEWS")
+    }
+
     pub fn label(self) -> &'static str {
-        match self {
-            View::TimeSeries => "Time series",
-            View::Loops => "Hysteresis loops",
-            View::MetricsVsSpeed => "Metrics vs speed",
-            View::Course => "Course",
-            View::AssistMap => "Assist map",
-            View::Sensitivity => "Sensitivity",
-            View::Tuning => "Tuning",
-            View::Diagnose => "What is missing?",
-            View::GlobalSensitivity => "Global sensitivity",
-            View::Drive => "Drive overview",
-            View::CarFlow => "From log to simulator",
-        }
+        self.def().label
     }
 
     pub fn figure(self) -> &'static str {
-        match self {
-            View::TimeSeries => "Fig. 8",
-            View::Loops => "Fig. 3/9",
-            View::MetricsVsSpeed => "Fig. 4/11",
-            View::Course => "Fig. 1",
-            View::AssistMap => "Fig. 7",
-            View::Sensitivity => "Tables 6/8, Fig. 10",
-            View::Tuning => "Fig. 11",
-            View::Diagnose => "MODEL.md §12",
-            View::GlobalSensitivity => "Sobol / Morris",
-            View::Drive => "drives",
-            View::CarFlow => "a real car",
-        }
+        self.def().figure
     }
 
-    /// Whether the view needs the closed-loop worker (the others only need replays).
     pub fn needs_course_runs(self) -> bool {
-        matches!(self, View::MetricsVsSpeed | View::Course)
+        self.def().course_runs
+    }
+}
+
+/// A guided view's state: its jobs run on their own threads, and the window takes what they
+/// finished each frame.
+pub trait Flow {
+    /// Take what the flow's jobs finished (a result may change the workbench: a fitted effect's
+    /// parameters, a notice).
+    fn poll(&mut self, wb: &mut Workbench);
+    /// A job of the flow is running: the window keeps repainting.
+    fn running(&self) -> bool;
+}
+
+/// The guided flows' states, one per guided view.
+#[derive(Default)]
+pub struct Flows {
+    pub sensitivity: sensitivity::State,
+    pub gsa: gsa::State,
+    pub tuning: tuning::State,
+    pub diagnose: diagnose::State,
+    /// "From log to simulator": the fit with validation of the car flow.
+    pub car_flow: car_flow::State,
+    pub drive: drive::State,
+}
+
+impl Flows {
+    pub fn all_mut(&mut self) -> [&mut dyn Flow; 6] {
+        [&mut self.sensitivity, &mut self.gsa, &mut self.tuning, &mut self.diagnose, &mut self.car_flow, &mut self.drive]
+    }
+
+    pub fn all(&self) -> [&dyn Flow; 6] {
+        [&self.sensitivity, &self.gsa, &self.tuning, &self.diagnose, &self.car_flow, &self.drive]
+    }
+
+    pub fn running(&self) -> bool {
+        self.all().iter().any(|f| f.running())
     }
 }
 
 /// Carry out a view's actions after its drawing. When there were any the pass is drawn again at
 /// once (its input is not replayed), so what a click did (a started job's Cancel button, a new
 /// selection) shows in the same frame rather than the next.
-pub(crate) fn apply_after_drawing<A>(ui: &egui::Ui, app: &mut App, actions: Vec<A>, apply: fn(&mut App, A)) {
+pub(crate) fn apply_after_drawing<A>(ui: &egui::Ui, actions: Vec<A>, mut apply: impl FnMut(A)) {
     if actions.is_empty() {
         return;
     }
     for a in actions {
-        apply(app, a);
+        apply(a);
     }
     ui.ctx().request_discard("a view's actions changed the state it draws");
     ui.ctx().request_repaint();
 }
 
-pub fn show(view: View, ui: &mut egui::Ui, app: &mut App) {
-    match view {
-        View::TimeSeries => time_series::ui(ui, app),
-        View::Loops => loops::ui(ui, app),
-        View::MetricsVsSpeed => metrics_speed::ui(ui, app),
-        View::Course => course::ui(ui, app),
-        View::AssistMap => assist_map::ui(ui, app),
-        View::Sensitivity => sensitivity::ui(ui, app),
-        View::Tuning => tuning::ui(ui, app),
-        View::Diagnose => diagnose::ui(ui, app),
-        View::GlobalSensitivity => gsa::ui(ui, app),
-        View::Drive => drive::ui(ui, app),
-        View::CarFlow => car_flow::ui(ui, app),
+/// Draw `view`.
+pub fn show(view: View, ui: &mut egui::Ui, flows: &mut Flows, wb: &mut Workbench) {
+    (view.def().show)(ui, flows, wb)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_view_has_one_row() {
+        for d in &VIEWS {
+            assert_eq!(VIEWS.iter().filter(|e| e.view == d.view).count(), 1, "{:?} has one row", d.view);
+        }
+        let labels: std::collections::BTreeSet<_> = VIEWS.iter().map(|d| d.label).collect();
+        assert_eq!(labels.len(), VIEWS.len(), "tab labels are distinct (tests click them)");
     }
 }

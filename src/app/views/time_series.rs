@@ -9,24 +9,24 @@ use eframe::egui::{self, RichText};
 
 use crate::plot::figures::{self, RunTrace};
 
-use super::super::export::{self, ExportRequest};
+use super::super::export::ExportRequest;
 use super::super::plots;
 use super::super::render;
-use super::super::App;
+use super::super::workbench::Workbench;
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    if let Some(req) = draw(ui, app) {
-        export::request(app, req);
+pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
+    if let Some(req) = draw(ui, wb) {
+        wb.request_export(req);
     }
 }
 
-fn draw(ui: &mut egui::Ui, app: &App) -> Option<ExportRequest> {
-    let Some(run) = app.selected_run() else {
+fn draw(ui: &mut egui::Ui, wb: &Workbench) -> Option<ExportRequest> {
+    let Some(run) = wb.selected_run() else {
         plots::placeholder(ui, "Select a run in the runs panel (or load recordings) to see it against the model.", 200.0);
         return None;
     };
     let (w0, w1) = run.window();
-    let sim = app.sim_of(run.id);
+    let sim = wb.sim_of(run.id);
     ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new(run.label()).strong());
         ui.label(format!(

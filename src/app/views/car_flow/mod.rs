@@ -14,7 +14,7 @@ use crate::analysis::diagnose::Conclusion;
 
 use super::super::dialogs::Purpose;
 use super::super::plots;
-use super::super::App;
+use super::super::workbench::Workbench;
 use super::diagnose;
 
 pub use state::{apply as apply_flow, change, Action as FlowAction, Errors, Fitted, State, UnseenPart, DEFAULT_HOLDOUT_PCT};
@@ -32,20 +32,21 @@ pub enum Action {
     Export(Purpose, String),
 }
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    let actions = draw(ui, app);
-    super::apply_after_drawing(ui, app, actions, apply);
+/// The car flow draws its own state and, in its "what is missing" step, the diagnosis's (`diag`).
+pub fn ui(ui: &mut egui::Ui, state: &mut State, diag: &mut diagnose::State, wb: &mut Workbench) {
+    let actions = draw(ui, state, diag, wb);
+    super::apply_after_drawing(ui, actions, |a| apply(state, diag, wb, a));
 }
 
-pub fn apply(app: &mut App, action: Action) {
+pub fn apply(state: &mut State, diag: &mut diagnose::State, wb: &mut Workbench, action: Action) {
     match action {
-        Action::Flow(a) => state::apply(app, a),
-        Action::OpenRecordings => app.dialogs.request(Purpose::OpenRecordings, ""),
-        Action::LoadMeasuredExample => app.load_measured_example(),
-        Action::NewCar => app.new_car.open = true,
-        Action::Diagnose(a) => diagnose::apply(app, a),
-        Action::Export(p, name) => app.dialogs.request(p, &name),
-        Action::ExportPlot(req) => super::super::export::request(app, *req),
+        Action::Flow(a) => state::apply(state, wb, a),
+        Action::OpenRecordings => wb.dialogs.request(Purpose::OpenRecordings, ""),
+        Action::LoadMeasuredExample => wb.load_measured_example(),
+        Action::NewCar => wb.new_car.open = true,
+        Action::Diagnose(a) => diagnose::apply(diag, wb, a),
+        Action::Export(p, name) => wb.dialogs.request(p, &name),
+        Action::ExportPlot(req) => wb.request_export(*req),
     }
 }
 
@@ -63,25 +64,25 @@ fn note(ui: &mut egui::Ui, text: impl Into<String>, colour: Color32) {
 }
 
 /// The panel from the window's state; what the user asked for comes back as actions.
-pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+pub fn draw(ui: &mut egui::Ui, state: &State, diag: &diagnose::State, wb: &Workbench) -> Vec<Action> {
     let mut out = Vec::new();
     let width = ui.available_width();
     egui::ScrollArea::vertical().id_salt("car_flow_scroll").show(ui, |ui| {
         ui.set_max_width(width);
-        let car = app.active_car();
-        data_step(ui, app, car.as_deref(), &mut out);
+        let car = wb.active_car();
+        data_step(ui, wb, car.as_deref(), &mut out);
         let Some(car) = car else { return };
-        car_step(ui, app, &mut out);
-        manoeuvres_step(ui, app);
-        fit_step(ui, app, &car, &mut out);
-        missing_step(ui, app, &car, &mut out);
+        car_step(ui, wb, &mut out);
+        manoeuvres_step(ui, state, wb);
+        fit_step(ui, state, wb, &car, &mut out);
+        missing_step(ui, diag, &car, &mut out);
         report_step(ui, &car, &mut out);
-        export_step(ui, app, &mut out);
+        export_step(ui, wb, &mut out);
     });
     out
 }
 
-fn data_step(ui: &mut egui::Ui, app: &App, car: Option<&str>, out: &mut Vec<Action>) {
+fn data_step(ui: &mut egui::Ui, wb: &Workbench, car: Option<&str>, out: &mut Vec<Action>) {
     step(ui, 1, "Measured data", car.is_some());
     ui.horizontal_wrapped(|ui| {
         if ui
@@ -103,7 +104,7 @@ fn data_step(ui: &mut egui::Ui, app: &App, car: Option<&str>, out: &mut Vec<Acti
         );
         return;
     };
-    let runs: Vec<_> = app.runs.visible_of(car).collect();
+    let runs: Vec<_> = wb.runs.visible_of(car).collect();
     let secs: f64 = runs.iter().map(|r| r.rec.time_s.last().unwrap_or(&0.0) - r.rec.time_s.first().unwrap_or(&0.0)).sum();
     let first = runs.first().map(|r| r.rec.clone());
     let channels = first.as_ref().map_or(String::new(), |r| {
@@ -128,7 +129,7 @@ fn data_step(ui: &mut egui::Ui, app: &App, car: Option<&str>, out: &mut Vec<Acti
         runs.len(),
         if measured { "measured" } else { "synthetic" }
     ));
-    if let Some(r) = app.selected_run().filter(|r| r.car() == car) {
+    if let Some(r) = wb.selected_run().filter(|r| r.car() == car) {
         if !r.warnings.is_empty() {
             egui::CollapsingHeader::new(RichText::new(format!("{} note(s) from reading the log", r.warnings.len())).color(plots::WARN))
                 .id_salt("car_flow_load_notes")
@@ -141,17 +142,17 @@ fn data_step(ui: &mut egui::Ui, app: &App, car: Option<&str>, out: &mut Vec<Acti
     }
 }
 
-fn car_step(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
-    let preset = &app.base.preset;
+fn car_step(ui: &mut egui::Ui, wb: &Workbench, out: &mut Vec<Action>) {
+    let preset = &wb.base.preset;
     let given = preset.given();
     let paper = preset.name.starts_with("paper-");
-    let measured = app.selected_run().is_some_and(|r| !r.rec.synthetic());
+    let measured = wb.selected_run().is_some_and(|r| !r.rec.synthetic());
     step(ui, 2, "The car", !(paper && measured));
     let names: Vec<&str> = given.iter().map(|p| p.name()).collect();
     ui.label(format!(
         "preset {}{}; given by the data sheet (held unless freed): {}",
         preset.name,
-        if app.modified() { " (modified)" } else { "" },
+        if wb.modified() { " (modified)" } else { "" },
         if names.is_empty() { "nothing".to_string() } else { names.join(", ") }
     ));
     ui.horizontal_wrapped(|ui| {
@@ -169,9 +170,9 @@ fn car_step(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
     }
 }
 
-fn manoeuvres_step(ui: &mut egui::Ui, app: &App) {
-    let Some(run) = app.selected_run() else { return };
-    let Some((_, found)) = app.car_flow.events.as_ref().filter(|(s, _)| *s == run.rec.source) else {
+fn manoeuvres_step(ui: &mut egui::Ui, state: &State, wb: &Workbench) {
+    let Some(run) = wb.selected_run() else { return };
+    let Some((_, found)) = state.events.as_ref().filter(|(s, _)| *s == run.rec.source) else {
         step(ui, 3, "The drive's manoeuvres", false);
         ui.horizontal(|ui| {
             ui.spinner();
@@ -212,8 +213,8 @@ fn manoeuvres_step(ui: &mut egui::Ui, app: &App) {
     }
 }
 
-fn fit_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
-    let s = &app.car_flow;
+fn fit_step(ui: &mut egui::Ui, state: &State, wb: &Workbench, car: &str, out: &mut Vec<Action>) {
+    let s = &state;
     let fitted = s.fitted.as_ref().filter(|f| f.car == car);
     step(ui, 4, "Fit with validation", fitted.is_some());
     ui.horizontal_wrapped(|ui| {
@@ -289,7 +290,7 @@ fn fit_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
     if let Some(req) = unseen_plots(ui, &f.unseen) {
         out.push(Action::ExportPlot(Box::new(req)));
     }
-    let using = app.params == r.params;
+    let using = wb.params == r.params;
     ui.horizontal_wrapped(|ui| {
         if ui
             .add_enabled(!using, egui::Button::new("Use the fitted car"))
@@ -334,8 +335,7 @@ fn unseen_plots(ui: &mut egui::Ui, parts: &[UnseenPart]) -> Option<super::super:
     super::super::render::show_column(ui, "car_flow_unseen", &fig, 120.0)
 }
 
-fn missing_step(ui: &mut egui::Ui, app: &App, car: &str, out: &mut Vec<Action>) {
-    let d = &app.diagnose;
+fn missing_step(ui: &mut egui::Ui, d: &diagnose::State, car: &str, out: &mut Vec<Action>) {
     let found = d.found.as_ref().filter(|_| d.car.as_deref() == Some(car));
     let added = d.added.as_ref().filter(|_| found.is_some());
     step(ui, 5, "What is missing?", added.is_some() || found.is_some_and(|f| f.diagnosis.conclusion == Conclusion::Noise));
@@ -387,9 +387,9 @@ fn report_step(ui: &mut egui::Ui, car: &str, out: &mut Vec<Action>) {
     }
 }
 
-fn export_step(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
+fn export_step(ui: &mut egui::Ui, wb: &Workbench, out: &mut Vec<Action>) {
     step(ui, 7, "Export for the simulator", false);
-    let name = &app.base.preset.name;
+    let name = &wb.base.preset.name;
     ui.horizontal_wrapped(|ui| {
         if ui.button("Preset JSON…").clicked() {
             out.push(Action::Export(Purpose::ExportPresetJson, format!("{name}-export.json")));

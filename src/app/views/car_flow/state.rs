@@ -13,7 +13,7 @@ use crate::data::Recording;
 use crate::model::{Params, SteeringMode};
 
 use super::super::super::jobs::Task;
-use super::super::super::App;
+use super::super::super::workbench::Workbench;
 
 /// The held-out share the flow starts with, % (the README's RAV4 figures hold out half).
 pub const DEFAULT_HOLDOUT_PCT: f64 = 30.0;
@@ -113,7 +113,7 @@ impl State {
 
     /// Collect finished work; with the window's parameters, start checking them on the split when
     /// they are neither the fitted ones nor the ones last checked.
-    pub fn poll(&mut self, params: &Params, selected: Option<&Arc<Recording>>, threads: super::super::super::jobs::Threads) {
+    pub fn refresh(&mut self, params: &Params, selected: Option<&Arc<Recording>>, threads: super::super::super::jobs::Threads) {
         if let Some(out) = self.events_task.as_ref().and_then(|(_, t)| t.poll()) {
             let (src, _) = self.events_task.take().expect("polled");
             self.events = Some((src, out));
@@ -162,31 +162,31 @@ impl State {
 }
 
 /// Carry out what the view asked for.
-pub fn apply(app: &mut App, action: Action) {
+pub fn apply(state: &mut State, wb: &mut Workbench, action: Action) {
     match action {
-        Action::SetHoldout(p) => app.car_flow.set_holdout(p),
-        Action::Fit(car) => start_fit(app, &car),
+        Action::SetHoldout(p) => state.set_holdout(p),
+        Action::Fit(car) => start_fit(state, wb, &car),
         Action::Cancel => {
-            if let Some(t) = &app.car_flow.task {
+            if let Some(t) = &state.task {
                 t.request_cancel();
             }
         }
         Action::UseFitted => {
-            if let Some(f) = &app.car_flow.fitted {
+            if let Some(f) = &state.fitted {
                 let p = f.fit.result.params;
                 // The window's history takes it as one step (Undo goes back).
-                app.params = p;
-                app.notify("the fitted car is now the window's parameters (Undo goes back)".to_string(), false);
+                wb.params = p;
+                wb.notify("the fitted car is now the window's parameters (Undo goes back)".to_string(), false);
             }
         }
     }
 }
 
-fn start_fit(app: &mut App, car: &str) {
-    let recs: Vec<Recording> = app.runs.visible_of(car).map(|r| (*r.rec).clone()).collect();
-    let (start, given, pct, car) = (app.params, app.base.preset.given(), app.car_flow.holdout_pct, car.to_string());
-    app.car_flow.error = None;
-    app.car_flow.task = Some(Task::spawn("fit with validation", app.threads(), move |ctx| {
+fn start_fit(state: &mut State, wb: &mut Workbench, car: &str) {
+    let recs: Vec<Recording> = wb.runs.visible_of(car).map(|r| (*r.rec).clone()).collect();
+    let (start, given, pct, car) = (wb.params, wb.base.preset.given(), state.holdout_pct, car.to_string());
+    state.error = None;
+    state.task = Some(Task::spawn("fit with validation", wb.threads(), move |ctx| {
         let mut obs =
             |it: &crate::analysis::fit::Iteration| ctx.progress(it.iteration, crate::analysis::fit::FitConfig::default().max_iterations);
         let fit = fit_with_holdout(&recs, &start, &given, pct, &mut obs, &ctx.cancel).map_err(|e| e.to_string())?;
@@ -237,6 +237,18 @@ pub fn rows(r: &Rms) -> [(&'static str, Option<f64>, usize); 3] {
     [("ay (g)", r.lat_acc_g, 4), ("Td (Nm)", r.torque_nm, 3), ("yaw rate (deg/s)", r.yaw_rate_dps, 3)]
 }
 
+impl super::super::Flow for State {
+    /// The finished fit, and the manoeuvres of the selected run found once per run.
+    fn poll(&mut self, wb: &mut Workbench) {
+        let selected = wb.selected_run().map(|r| r.rec.clone());
+        self.refresh(&wb.params, selected.as_ref(), wb.threads());
+    }
+
+    fn running(&self) -> bool {
+        State::running(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::super::super::jobs::test_threads;
@@ -250,20 +262,20 @@ mod tests {
     fn the_manoeuvres_of_a_run_are_found_once_and_a_refusal_is_shown_as_its_error() {
         let mut s = State::default();
         let p = Params::nominal();
-        s.poll(&p, Some(&rec("a.csv")), test_threads::refusing());
+        s.refresh(&p, Some(&rec("a.csv")), test_threads::refusing());
         assert!(s.running(), "the search starts with the selected run");
         // The refused job finishes at once with the refusal as its result; the same run is not
         // searched again.
-        s.poll(&p, Some(&rec("a.csv")), test_threads::idle());
+        s.refresh(&p, Some(&rec("a.csv")), test_threads::idle());
         assert!(!s.running());
         let (src, res) = s.events.as_ref().expect("the refused search ended");
         assert_eq!(src, "a.csv");
         assert!(res.as_ref().is_err_and(|e| e.contains("refused")), "{res:?}");
         // Another run is searched; nothing without a selection.
-        s.poll(&p, Some(&rec("b.csv")), test_threads::idle());
+        s.refresh(&p, Some(&rec("b.csv")), test_threads::idle());
         assert!(s.running());
         let mut idle = State::default();
-        idle.poll(&p, None, test_threads::idle());
+        idle.refresh(&p, None, test_threads::idle());
         assert!(!idle.running());
     }
 
@@ -276,7 +288,7 @@ mod tests {
             assert_eq!(s.holdout_pct, kept, "asked {asked}");
         }
         // Without a fit there is nothing to validate the window's parameters against.
-        s.poll(&Params::nominal().with(crate::model::P::Mass, 1500.0), None, test_threads::idle());
+        s.refresh(&Params::nominal().with(crate::model::P::Mass, 1500.0), None, test_threads::idle());
         assert!(s.current.is_none() && !s.running());
         assert_eq!(change(Some(0.02), Some(0.01)), "-50 %");
         assert_eq!(change(None, Some(0.01)), "—");

@@ -20,25 +20,25 @@ use crate::analysis::fit::Rms;
 use crate::model::EffectDef;
 
 use super::super::plots as app_plots;
-use super::super::App;
+use super::super::workbench::Workbench;
 
 pub use state::{apply, Action, Added, DiagnoseProgress, Found, Phase, State};
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    let Some(car) = app.active_car() else {
+pub fn ui(ui: &mut egui::Ui, state: &mut State, wb: &mut Workbench) {
+    let Some(car) = wb.active_car() else {
         app_plots::placeholder(ui, "Load a car's recordings to find what the model is missing.", 200.0);
         return;
     };
-    let actions = draw(ui, app, &car);
-    super::apply_after_drawing(ui, app, actions, apply);
+    let actions = draw(ui, state, wb, &car);
+    super::apply_after_drawing(ui, actions, |a| apply(state, wb, a));
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.
-pub fn draw(ui: &mut egui::Ui, app: &App, car: &str) -> Vec<Action> {
+pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench, car: &str) -> Vec<Action> {
     let mut out = Vec::new();
-    let s = &app.diagnose;
-    let n = app.runs.visible_of(car).count();
-    controls(ui, s, car, n, app.sim.invalid.is_none(), &mut out);
+    let s = &state;
+    let n = wb.runs.visible_of(car).count();
+    controls(ui, s, car, n, wb.sim.invalid.is_none(), &mut out);
     if let Some(e) = &s.error {
         ui.label(RichText::new(e).color(app_plots::ERROR));
     }
@@ -58,7 +58,7 @@ pub fn draw(ui: &mut egui::Ui, app: &App, car: &str) -> Vec<Action> {
         ui.set_max_width(width);
         // The verdict and its one-click action first: the flow's answer, then its evidence.
         verdict(ui, &found.diagnosis);
-        add_it(ui, s, found, app.params == s.added.as_ref().map_or(app.params, |a| a.result.params), &mut out);
+        add_it(ui, s, found, wb.params == s.added.as_ref().map_or(wb.params, |a| a.result.params), &mut out);
         ui.separator();
         run_picker(ui, s, found, &mut out);
         if let Some(req) = plots::closing_the_gap(ui, s, found) {

@@ -11,7 +11,7 @@ use crate::data::Recording;
 use crate::model::{EffectDef, Params};
 
 use super::super::super::jobs::Task;
-use super::super::super::App;
+use super::super::super::workbench::Workbench;
 
 /// A finished diagnosis with what the view draws beside it, per run.
 pub struct Found {
@@ -189,7 +189,7 @@ impl State {
     /// Collect finished work; returns a finished effect fit's name, the parameters it started from
     /// and its fitted parameters. The window applies them at once (one undo step) so every view
     /// shows the closed gap, unless the user changed the parameters while it ran.
-    pub fn poll(&mut self) -> Option<(&'static str, Params, Params)> {
+    pub fn take_finished(&mut self) -> Option<(&'static str, Params, Params)> {
         if let Some(out) = self.task.as_ref().and_then(Task::poll) {
             self.task = None;
             match out {
@@ -220,61 +220,61 @@ impl State {
 }
 
 /// Carry out what the view asked for.
-pub fn apply(app: &mut App, action: Action) {
+pub fn apply(state: &mut State, wb: &mut Workbench, action: Action) {
     match action {
-        Action::Diagnose(car) => start_diagnosis(app, &car),
+        Action::Diagnose(car) => start_diagnosis(state, wb, &car),
         Action::CancelDiagnosis => {
-            if let Some(t) = &app.diagnose.task {
+            if let Some(t) = &state.task {
                 t.request_cancel();
             }
         }
-        Action::AddEffect(name) => start_fit(app, name),
+        Action::AddEffect(name) => start_fit(state, wb, name),
         Action::CancelFit => {
-            if let Some((_, _, t)) = &app.diagnose.fit_task {
+            if let Some((_, _, t)) = &state.fit_task {
                 t.request_cancel();
             }
         }
-        Action::Show(name) => app.diagnose.shown = Some(name),
+        Action::Show(name) => state.shown = Some(name),
         Action::PickRun(k) => {
-            let n = app.diagnose.found.as_ref().map_or(0, |f| f.data.runs.len());
-            app.diagnose.run = k.min(n.saturating_sub(1));
-            if let Ok(mut g) = app.diagnose.fit_live.lock() {
-                g.run = app.diagnose.run;
+            let n = state.found.as_ref().map_or(0, |f| f.data.runs.len());
+            state.run = k.min(n.saturating_sub(1));
+            if let Ok(mut g) = state.fit_live.lock() {
+                g.run = state.run;
             }
         }
         Action::UseFitted => {
-            if let Some(a) = &app.diagnose.added {
+            if let Some(a) = &state.added {
                 let (params, name) = (a.result.params, a.effect);
-                app.params = params;
-                app.notify(format!("{name} added with the fitted parameters"), false);
+                wb.params = params;
+                wb.notify(format!("{name} added with the fitted parameters"), false);
             }
         }
-        Action::ExportPlot(req) => crate::app::export::request(app, *req),
+        Action::ExportPlot(req) => wb.request_export(*req),
         Action::RemoveEffect => {
-            if let Some(a) = &app.diagnose.added {
+            if let Some(a) = &state.added {
                 let (previous, name) = (a.previous, a.effect);
-                app.params = previous;
-                app.notify(format!("{name} removed: back to the parameters before"), false);
+                wb.params = previous;
+                wb.notify(format!("{name} removed: back to the parameters before"), false);
             }
         }
     }
 }
 
 /// Fit the current parameters to the car's visible runs, then try every candidate effect.
-fn start_diagnosis(app: &mut App, car: &str) {
+fn start_diagnosis(state: &mut State, wb: &mut Workbench, car: &str) {
     // Copied once, on the click: the worker owns them while the user may unload runs.
-    let recs: Vec<Recording> = app.runs.visible_of(car).map(|r| (*r.rec).clone()).collect();
-    let params = app.params;
+    let recs: Vec<Recording> = wb.runs.visible_of(car).map(|r| (*r.rec).clone()).collect();
+    let params = wb.params;
     // The default base fit, as on the command line: what the preset gives stays (its provenance).
     let cfg = DiagnoseConfig {
         fit: FitConfig { free: Vec::new(), ..FitConfig::default() },
-        given: Some(app.base.preset.given()),
+        given: Some(wb.base.preset.given()),
         ..DiagnoseConfig::default()
     };
     let live = Arc::new(Mutex::new(DiagnoseProgress::default()));
-    let start_on = app.selected_run().filter(|r| r.car() == car).map(|r| r.rec.source.clone());
-    app.diagnose = State { car: Some(car.to_string()), live: live.clone(), start_on, ..Default::default() };
-    app.diagnose.task = Some(Task::spawn("diagnosis", app.threads(), move |ctx| {
+    let start_on = wb.selected_run().filter(|r| r.car() == car).map(|r| r.rec.source.clone());
+    *state = State { car: Some(car.to_string()), live: live.clone(), start_on, ..Default::default() };
+    state.task = Some(Task::spawn("diagnosis", wb.threads(), move |ctx| {
         let data = Arc::new(FitData::new(&recs).map_err(|e| e.to_string())?);
         let mut on = |p: Progress| {
             if let Ok(mut g) = live.lock() {
@@ -293,20 +293,20 @@ fn start_diagnosis(app: &mut App, car: &str) {
 
 /// Switch the effect on at its typical size in the fitted base model and fit it; the observer
 /// replays the picked run with each iteration's parameters for the live redraw.
-fn start_fit(app: &mut App, name: &'static str) {
-    let (Some(effect), Some(f)) = (EffectDef::by_name(name), &app.diagnose.found) else { return };
+fn start_fit(state: &mut State, wb: &mut Workbench, name: &'static str) {
+    let (Some(effect), Some(f)) = (EffectDef::by_name(name), &state.found) else { return };
     let mut start: Params = f.diagnosis.baseline.params;
     for (&q, &v) in effect.params.iter().zip(effect.typical) {
         start[q] = v;
     }
     let data = f.data.clone();
     let cfg = f.diagnosis.config_with(effect);
-    let live = Arc::new(Mutex::new(LiveFit { run: app.diagnose.run, ..Default::default() }));
-    app.diagnose.fit_live = live.clone();
-    app.diagnose.added = None;
-    app.diagnose.error = None;
-    let previous = app.params;
-    let task = Task::spawn("effect fit", app.threads(), move |ctx| {
+    let live = Arc::new(Mutex::new(LiveFit { run: state.run, ..Default::default() }));
+    state.fit_live = live.clone();
+    state.added = None;
+    state.error = None;
+    let previous = wb.params;
+    let task = Task::spawn("effect fit", wb.threads(), move |ctx| {
         let mut obs = |it: &Iteration| {
             let run = live.lock().map(|mut g| {
                 g.iterations.push(it.clone());
@@ -328,5 +328,32 @@ fn start_fit(app: &mut App, name: &'static str) {
         let w = WithEffect::of(&data, &result)?;
         Ok(Added { effect: name, result, residual: w.residual, traces: w.traces, floor: w.floor, previous })
     });
-    app.diagnose.fit_task = Some((name, previous, task));
+    state.fit_task = Some((name, previous, task));
+}
+
+impl super::super::Flow for State {
+    /// A finished effect fit goes into the window's parameters as one undo step, unless the user
+    /// edited them while it ran (theirs stay; "Use the fitted parameters" takes the fit).
+    fn poll(&mut self, wb: &mut Workbench) {
+        let Some((effect, previous, fitted)) = self.take_finished() else { return };
+        if wb.params == previous {
+            // One undo step: Undo (or the view's "Remove it") takes the effect out again.
+            wb.params = fitted;
+            wb.notify(
+                format!("{effect} added with its fitted parameters: every view now shows the model with it (Undo removes it)"),
+                false,
+            );
+        } else {
+            wb.notify(
+                format!(
+                    "{effect} fitted; the parameters were edited meanwhile, so they are kept (\"Use the fitted parameters\" takes the fit)"
+                ),
+                false,
+            );
+        }
+    }
+
+    fn running(&self) -> bool {
+        State::running(self)
+    }
 }

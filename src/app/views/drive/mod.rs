@@ -4,7 +4,7 @@
 //! its run into the comparisons (metrics vs speed, tuning) and unticking hides it. Lines are
 //! decimated to min/max per pixel column (`signal::decimate`), so an hour of driving stays fluid.
 //!
-//! `state.rs` holds the drive on show and the job analysing the next; this file draws from `&App`
+//! `state.rs` holds the drive on show and the job analysing the next; this file draws from its `State` and the `Workbench`
 //! and returns [`Action`]s, which `state::apply` carries out after the frame's drawing.
 
 mod state;
@@ -17,9 +17,10 @@ use crate::model::G;
 use crate::signal::decimate;
 
 use super::super::plots;
-use super::super::App;
+use super::super::workbench::Workbench;
 
-pub use state::{apply, event_of, event_path, event_recording, follow_selection, use_event, Action, Shown, State};
+pub use super::super::runs::{event_of, event_path, event_recording};
+pub use state::{apply, follow_selection, use_event, Action, Shown, State};
 
 /// Band colour of an event kind (valid events opaque, invalid ones faint and grey-bordered).
 fn kind_colour(k: EventKind) -> Color32 {
@@ -33,26 +34,26 @@ fn kind_colour(k: EventKind) -> Color32 {
 }
 
 /// Whether event `index` of the drive on show is a visible run (ticked into the comparisons).
-fn ticked(app: &App, index: usize) -> bool {
-    let Some((_, path, _, _)) = &app.drive.shown else { return false };
-    app.runs.by_path(&event_path(path, index)).is_some_and(|r| !r.hidden)
+fn ticked(state: &State, wb: &Workbench, index: usize) -> bool {
+    let Some((_, path, _, _)) = &state.shown else { return false };
+    wb.runs.by_path(&event_path(path, index)).is_some_and(|r| !r.hidden)
 }
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
+pub fn ui(ui: &mut egui::Ui, state: &mut State, wb: &mut Workbench) {
     // Before drawing: the drive on show follows the selected run.
-    follow_selection(app);
-    let actions = draw(ui, app);
-    super::apply_after_drawing(ui, app, actions, apply);
+    follow_selection(state, wb);
+    let actions = draw(ui, state, wb);
+    super::apply_after_drawing(ui, actions, |a| apply(state, wb, a));
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.
-pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
     let mut out = Vec::new();
-    if app.selected_run().is_none() {
+    if wb.selected_run().is_none() {
         plots::placeholder(ui, "Select a recording of a drive in the runs panel to find its manoeuvres.", 200.0);
         return out;
     }
-    let Some((_, path, rec, res)) = &app.drive.shown else {
+    let Some((_, path, rec, res)) = &state.shown else {
         ui.label(RichText::new("finding the manoeuvres…").color(plots::WARN));
         return out;
     };
@@ -163,18 +164,18 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
             ui.end_row();
             for r in &an.runs {
                 let e = &r.event;
-                let mut on = ticked(app, e.index);
+                let mut on = ticked(state, wb, e.index);
                 let enabled = r.usable();
                 let tick = egui::Checkbox::new(&mut on, format!("use {}", e.index));
                 if ui.add_enabled(enabled, tick).on_hover_text(format!("use event {} in the comparisons", e.index)).changed() {
                     out.push(Action::UseEvent { index: e.index, select: false, visible: on });
                 }
-                let selected = app.selected_run().is_some_and(|s| s.path == event_path(path, e.index));
+                let selected = wb.selected_run().is_some_and(|s| s.path == event_path(path, e.index));
                 if ui.selectable_label(selected, format!("event {}", e.index)).clicked() {
                     out.push(Action::UseEvent {
                         index: e.index,
                         select: true,
-                        visible: enabled && (on || !ticked_exists(app, path, e.index)),
+                        visible: enabled && (on || !ticked_exists(wb, path, e.index)),
                     });
                 }
                 ui.label(RichText::new(e.kind.name()).color(kind_colour(e.kind)));
@@ -208,6 +209,6 @@ pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
 }
 
 /// Whether event `index` already has a run (ticked or not).
-fn ticked_exists(app: &App, drive: &std::path::Path, index: usize) -> bool {
-    app.runs.by_path(&event_path(drive, index)).is_some()
+fn ticked_exists(wb: &Workbench, drive: &std::path::Path, index: usize) -> bool {
+    wb.runs.by_path(&event_path(drive, index)).is_some()
 }

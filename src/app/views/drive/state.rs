@@ -1,7 +1,7 @@
 //! The drive overview's state and job: the drive on show with its analysis, the job analysing
 //! the next one, and the [`Action`]s of the view (events made runs, selected, ticked).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::analysis::events::Thresholds;
@@ -9,8 +9,8 @@ use crate::analysis::segments::{self, DriveAnalysis};
 use crate::data::Recording;
 
 use super::super::super::jobs::{Task, Threads};
-use super::super::super::runs::{LoadedRun, RunId};
-use super::super::super::App;
+use super::super::super::runs::{event_path, event_recording, LoadedRun, RunId};
+use super::super::super::workbench::Workbench;
 
 /// (run, its path, its recording, the analysis) of the drive on show.
 pub type Shown = (RunId, PathBuf, Arc<Recording>, Result<Arc<DriveAnalysis>, String>);
@@ -59,7 +59,7 @@ impl State {
     }
 
     /// Put a finished analysis on show (called every frame from the App's poll).
-    pub fn poll(&mut self) {
+    pub fn take_finished(&mut self) {
         let Some(res) = self.task.as_ref().and_then(|t| t.3.poll()) else { return };
         if let Some((id, path, rec, _)) = self.task.take() {
             self.shown = Some((id, path, rec, res.map(Arc::new)));
@@ -67,49 +67,29 @@ impl State {
     }
 }
 
-/// The path an event's run is known by (the drive's path with `#eventN`).
-pub fn event_path(drive: &Path, index: usize) -> PathBuf {
-    PathBuf::from(format!("{}#event{index}", drive.display()))
-}
-
-/// The drive and event index of an event's path (`drive.csv#event3`), None for any other path.
-pub fn event_of(path: &Path) -> Option<(PathBuf, usize)> {
-    let text = path.to_str()?;
-    let (drive, index) = text.rsplit_once("#event")?;
-    Some((PathBuf::from(drive), index.parse().ok()?))
-}
-
-/// An event's recording as a run of the window: grouped under the drive by its car name.
-pub fn event_recording(drive: &Path, mut rec: Recording) -> Recording {
-    let name = drive.file_stem().map_or("drive".to_string(), |s| s.to_string_lossy().into_owned());
-    let car = rec.car().unwrap_or("unknown car").to_string();
-    rec.set_meta("car", format!("{car} · {name}"));
-    rec
-}
-
 /// Before drawing: analyse the selected run unless it is on show (or is itself an event of it).
-pub fn follow_selection(app: &mut App) {
-    let Some(run) = app.selected_run() else { return };
+pub fn follow_selection(state: &mut State, wb: &mut Workbench) {
+    let Some(run) = wb.selected_run() else { return };
     if run.rec.meta("event_of").is_some() {
         return;
     }
     let (id, path, rec) = (run.id, run.path.clone(), run.original.clone());
-    let threads = app.threads();
-    app.drive.analyse(id, path, rec, threads);
+    let threads = wb.threads();
+    state.analyse(id, path, rec, threads);
 }
 
 /// Carry out what the view asked for.
-pub fn apply(app: &mut App, action: Action) {
+pub fn apply(state: &mut State, wb: &mut Workbench, action: Action) {
     match action {
-        Action::UseEvent { index, select, visible } => use_event(app, index, select, visible),
-        Action::ExportPlot(req) => crate::app::export::request(app, *req),
+        Action::UseEvent { index, select, visible } => use_event(state, wb, index, select, visible),
+        Action::ExportPlot(req) => wb.request_export(*req),
     }
 }
 
 /// Make event `index` of the drive on show a run (added once, grouped under the drive by its car
 /// name) and select it if `select`; `visible` sets whether the comparisons use it.
-pub fn use_event(app: &mut App, index: usize, select: bool, visible: bool) {
-    let (path, recording) = match &app.drive.shown {
+pub fn use_event(state: &mut State, wb: &mut Workbench, index: usize, select: bool, visible: bool) {
+    let (path, recording) = match &state.shown {
         Some((_, p, _, Ok(an))) => match an.runs.iter().find(|r| r.event.index == index) {
             Some(r) => (p.clone(), r.recording.clone()),
             None => return,
@@ -117,26 +97,36 @@ pub fn use_event(app: &mut App, index: usize, select: bool, visible: bool) {
         _ => return,
     };
     let ep = event_path(&path, index);
-    let existing = app.runs.by_path(&ep).map(|r| r.id);
+    let existing = wb.runs.by_path(&ep).map(|r| r.id);
     let id = match existing {
         Some(id) => id,
         None => {
             // The drive's signal choice and mapping go with it, so a restart can load it again.
-            let (signals, mapped) = app.runs.by_path(&path).map_or((None, None), |d| (d.signals.clone(), d.mapped.clone()));
+            let (signals, mapped) = wb.runs.by_path(&path).map_or((None, None), |d| (d.signals.clone(), d.mapped.clone()));
             let mut run = LoadedRun::new(ep.clone(), event_recording(&path, recording), Vec::new(), mapped, None);
             run.signals = signals;
-            app.add_run(run);
-            match app.runs.by_path(&ep) {
+            wb.add_run(run);
+            match wb.runs.by_path(&ep) {
                 Some(r) => r.id,
                 None => return,
             }
         }
     };
-    if let Some(r) = app.runs.get_mut(id) {
+    if let Some(r) = wb.runs.get_mut(id) {
         r.hidden = !visible;
     }
     if select {
-        app.selected = Some(id);
+        wb.selected = Some(id);
+    }
+}
+
+impl super::super::Flow for State {
+    fn poll(&mut self, _wb: &mut Workbench) {
+        self.take_finished();
+    }
+
+    fn running(&self) -> bool {
+        State::busy(self)
     }
 }
 
@@ -156,7 +146,7 @@ mod tests {
         assert!(s.busy());
         // The same run again starts nothing new while it is under way.
         s.analyse(1, "drive.csv".into(), rec(), test_threads::idle());
-        s.poll();
+        s.take_finished();
         assert!(!s.busy());
         let shown = s.shown.as_ref().expect("the refused job finished");
         assert_eq!(shown.0, 1);
@@ -166,12 +156,5 @@ mod tests {
         assert!(!s.busy());
         s.analyse(2, "other.csv".into(), rec(), test_threads::idle());
         assert!(s.busy(), "another run is analysed");
-    }
-
-    #[test]
-    fn event_paths_name_the_drive_and_the_event() {
-        assert_eq!(event_path(Path::new("/d/drive.csv"), 3), PathBuf::from("/d/drive.csv#event3"));
-        assert_eq!(event_of(&event_path(Path::new("/d/drive.csv"), 12)), Some((PathBuf::from("/d/drive.csv"), 12)));
-        assert_eq!(event_of(Path::new("/d/drive.csv")), None);
     }
 }

@@ -4,7 +4,7 @@
 //! `analysis::gsa::study`: the study runs as a `Task` with progress and Cancel, and the last
 //! finished result stays on screen meanwhile.
 //!
-//! `state.rs` holds the study's settings, job and result; this file draws from `&App` and
+//! `state.rs` holds the study's settings, job and result; this file draws from its `State` and the `Workbench` and
 //! returns [`Action`]s, which `state::apply` carries out after the frame's drawing.
 
 mod state;
@@ -16,23 +16,23 @@ use crate::analysis::gsa::study::{Indices, METRICS};
 use super::super::export::ExportRequest;
 use super::super::plots;
 use super::super::render;
-use super::super::App;
+use super::super::workbench::Workbench;
 
 pub use state::{apply, Action, State};
 
 const SPEEDS_KMH: [f64; 5] = [10.0, 20.0, 30.0, 40.0, 50.0];
 const CONES_M: [f64; 2] = [35.0, 55.0];
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    let actions = draw(ui, app);
-    super::apply_after_drawing(ui, app, actions, apply);
+pub fn ui(ui: &mut egui::Ui, state: &mut State, wb: &mut Workbench) {
+    let actions = draw(ui, state, wb);
+    super::apply_after_drawing(ui, actions, |a| apply(state, wb, a));
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.
-pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
     let mut out = Vec::new();
-    let s = &app.gsa;
-    controls(ui, app, &mut out);
+    let s = &state;
+    controls(ui, state, wb, &mut out);
     settings(ui, s, &mut out);
     if let Some(e) = &s.error {
         ui.label(RichText::new(e).color(plots::ERROR));
@@ -154,14 +154,14 @@ pub fn interval_text(v: f64, ci: [f64; 2]) -> String {
 }
 
 /// Run / Cancel and progress.
-fn controls(ui: &mut egui::Ui, app: &App, out: &mut Vec<Action>) {
-    let s = &app.gsa;
+fn controls(ui: &mut egui::Ui, state: &State, wb: &Workbench, out: &mut Vec<Action>) {
+    let s = &state;
     ui.horizontal_wrapped(|ui| {
-        let spec = s.spec(&app.params);
+        let spec = s.spec(&wb.params);
         let runs = spec.runs().unwrap_or(0);
         let valid = spec.validate();
         if ui
-            .add_enabled(!s.running() && app.sim.invalid.is_none() && valid.is_ok(), egui::Button::new("Run study"))
+            .add_enabled(!s.running() && wb.sim.invalid.is_none() && valid.is_ok(), egui::Button::new("Run study"))
             .on_hover_text(format!("{runs} closed-loop runs from the current parameters"))
             .clicked()
         {

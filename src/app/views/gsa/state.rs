@@ -5,7 +5,7 @@ use crate::analysis::gsa::study::{self, default_factors, GsaError, Method, Study
 use crate::model::{Params, P, TABLE5};
 
 use super::super::super::jobs::{Task, Threads};
-use super::super::super::App;
+use super::super::super::workbench::Workbench;
 
 /// The study's settings and last result (kept in the App so they survive switching views).
 pub struct State {
@@ -73,7 +73,7 @@ impl State {
         self.task.as_ref().is_some_and(Task::cancelling)
     }
 
-    pub fn poll(&mut self) {
+    pub fn take_finished(&mut self) {
         let Some(out) = self.task.as_ref().and_then(Task::poll) else { return };
         self.task = None;
         match out {
@@ -134,15 +134,25 @@ impl State {
 }
 
 /// Carry out what the view asked for.
-pub fn apply(app: &mut App, action: Action) {
-    if action == Action::Run && app.sim.invalid.is_some() {
+pub fn apply(state: &mut State, wb: &mut Workbench, action: Action) {
+    if action == Action::Run && wb.sim.invalid.is_some() {
         return;
     }
     if let Action::ExportPlot(req) = action {
-        return crate::app::export::request(app, *req);
+        return wb.request_export(*req);
     }
-    let threads = app.threads();
-    app.gsa.apply(action, &app.params, threads);
+    let threads = wb.threads();
+    state.apply(action, &wb.params, threads);
+}
+
+impl super::super::Flow for State {
+    fn poll(&mut self, _wb: &mut Workbench) {
+        self.take_finished();
+    }
+
+    fn running(&self) -> bool {
+        State::running(self)
+    }
 }
 
 #[cfg(test)]
@@ -181,7 +191,7 @@ mod tests {
         assert!(matches!(s.spec(&Params::nominal()).method, Method::Morris { trajectories: 6, .. }));
         assert_eq!((s.range_pct, s.parameters.len()), (Some(20.0), 2));
         s.apply(Action::Run, &Params::nominal(), test_threads::refusing());
-        s.poll();
+        s.take_finished();
         assert!(!s.running());
         assert!(s.error.as_deref().is_some_and(|e| e.contains("refused")), "{:?}", s.error);
     }

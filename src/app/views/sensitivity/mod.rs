@@ -6,7 +6,7 @@
 //! The sweep is ~900 closed-loop runs (tens of seconds), so it runs as a `Task` with a progress
 //! bar and Cancel; the table of the last finished sweep stays on screen meanwhile.
 //!
-//! `state.rs` holds the sweep's state and job; this file draws from `&App` and returns
+//! `state.rs` holds the sweep's state and job; this file draws from its `State` and the `Workbench` and returns
 //! [`Action`]s, which `state::apply` carries out after the frame's drawing.
 
 mod state;
@@ -20,7 +20,7 @@ use crate::model::{P, TABLE5};
 
 use super::super::export::ExportRequest;
 use super::super::plots;
-use super::super::App;
+use super::super::workbench::Workbench;
 
 pub use state::{apply, export_csv, Action, State};
 
@@ -35,16 +35,16 @@ fn relative(metric: Metric, r: &SensitivityRow) -> f64 {
     }
 }
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    let actions = draw(ui, app);
-    super::apply_after_drawing(ui, app, actions, apply);
+pub fn ui(ui: &mut egui::Ui, state: &mut State, wb: &mut Workbench) {
+    let actions = draw(ui, state, wb);
+    super::apply_after_drawing(ui, actions, |a| apply(state, wb, a));
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.
-pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
     let mut out = Vec::new();
-    let s = &app.sensitivity;
-    controls(ui, s, app.sim.invalid.is_none(), &mut out);
+    let s = &state;
+    controls(ui, s, wb.sim.invalid.is_none(), &mut out);
     let mut config = s.config.clone();
     grid(ui, &mut config, !s.running());
     if config != s.config {

@@ -8,7 +8,7 @@ use crate::model::{Params, P};
 
 use super::super::super::dialogs::Purpose;
 use super::super::super::jobs::{Task, Threads};
-use super::super::super::App;
+use super::super::super::workbench::Workbench;
 use super::Metric;
 
 /// The sweep's state (kept in the App so it survives switching views).
@@ -70,7 +70,7 @@ impl State {
     }
 
     /// Take the finished sweep's result (called every frame from the App's poll).
-    pub fn poll(&mut self) {
+    pub fn take_finished(&mut self) {
         let Some(out) = self.task.as_ref().and_then(Task::poll) else { return };
         self.task = None;
         match out {
@@ -124,27 +124,37 @@ impl State {
 }
 
 /// Carry out what the view asked for.
-pub fn apply(app: &mut App, action: Action) {
+pub fn apply(state: &mut State, wb: &mut Workbench, action: Action) {
     match action {
-        Action::RunSweep if app.sim.invalid.is_some() => {}
-        Action::ExportCsv => app.dialogs.request(Purpose::ExportSensitivityCsv, "sensitivity.csv"),
-        Action::ExportPlot(req) => crate::app::export::request(app, *req),
+        Action::RunSweep if wb.sim.invalid.is_some() => {}
+        Action::ExportCsv => wb.dialogs.request(Purpose::ExportSensitivityCsv, "sensitivity.csv"),
+        Action::ExportPlot(req) => wb.request_export(*req),
         a => {
-            let threads = app.threads();
-            app.sensitivity.apply(a, &app.params, threads);
+            let threads = wb.threads();
+            state.apply(a, &wb.params, threads);
         }
     }
 }
 
 /// Write the last sweep's table to `path` (chosen in a dialog or typed).
-pub fn export_csv(app: &mut App, path: &Path) {
-    let Some(t) = &app.sensitivity.table else {
-        app.notify("there is no sensitivity table to export: run the sweep first", true);
+pub fn export_csv(state: &mut State, wb: &mut Workbench, path: &Path) {
+    let Some(t) = &state.table else {
+        wb.notify("there is no sensitivity table to export: run the sweep first", true);
         return;
     };
     match crate::data::atomic_write(path, t.to_csv().as_bytes()) {
-        Ok(()) => app.notify(format!("sensitivity table written to {}", path.display()), false),
-        Err(e) => app.notify(format!("cannot write {}: {e}", path.display()), true),
+        Ok(()) => wb.notify(format!("sensitivity table written to {}", path.display()), false),
+        Err(e) => wb.notify(format!("cannot write {}: {e}", path.display()), true),
+    }
+}
+
+impl super::super::Flow for State {
+    fn poll(&mut self, _wb: &mut Workbench) {
+        self.take_finished();
+    }
+
+    fn running(&self) -> bool {
+        State::running(self)
     }
 }
 
@@ -184,7 +194,7 @@ mod tests {
     fn a_refused_thread_ends_the_sweep_with_its_sentence() {
         let mut s = small();
         s.apply(Action::RunSweep, &Params::nominal(), test_threads::refusing());
-        s.poll();
+        s.take_finished();
         assert!(!s.running());
         assert!(s.error.as_deref().is_some_and(|e| e.contains("refused")), "{:?}", s.error);
     }

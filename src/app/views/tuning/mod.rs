@@ -7,7 +7,7 @@
 //! Starting a session and taking a step are a few hundred closed-loop runs (the proposal's
 //! sensitivities), so they run as a `Task`; the window stays usable meanwhile.
 //!
-//! `state.rs` holds the session's state and jobs; this file draws from `&App` and returns
+//! `state.rs` holds the session's state and jobs; this file draws from its `State` and the `Workbench` and returns
 //! [`Action`]s, which `state::apply` carries out after the frame's drawing.
 
 mod state;
@@ -21,26 +21,26 @@ use crate::signal::robust::poly_eval;
 
 use super::super::export::ExportRequest;
 use super::super::plots;
-use super::super::App;
+use super::super::workbench::Workbench;
 use super::sensitivity::Metric;
 
 pub use state::{apply, export_step, Action, Edit, State};
 
-pub fn ui(ui: &mut egui::Ui, app: &mut App) {
-    let actions = draw(ui, app);
-    super::apply_after_drawing(ui, app, actions, apply);
+pub fn ui(ui: &mut egui::Ui, state: &mut State, wb: &mut Workbench) {
+    let actions = draw(ui, state, wb);
+    super::apply_after_drawing(ui, actions, |a| apply(state, wb, a));
 }
 
 /// The view from the window's state; what the user asked for comes back as actions.
-pub fn draw(ui: &mut egui::Ui, app: &App) -> Vec<Action> {
+pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
     let mut out = Vec::new();
-    let Some(car) = app.active_car() else {
+    let Some(car) = wb.active_car() else {
         plots::placeholder(ui, "Load a car's recordings to tune the model against them.", 200.0);
         return out;
     };
-    let s = &app.tuning;
-    let n_runs = app.runs.visible_of(&car).filter(|r| r.car_run.is_some()).count();
-    header(ui, s, &car, n_runs, app.sim.invalid.is_none(), &mut out);
+    let s = &state;
+    let n_runs = wb.runs.visible_of(&car).filter(|r| r.car_run.is_some()).count();
+    header(ui, s, &car, n_runs, wb.sim.invalid.is_none(), &mut out);
     if let Some(e) = &s.error {
         ui.label(RichText::new(e).color(plots::ERROR));
     }

@@ -11,7 +11,7 @@ use crate::sim::SimConfig;
 
 use super::super::super::dialogs::Purpose;
 use super::super::super::jobs::{Task, Threads};
-use super::super::super::App;
+use super::super::super::workbench::Workbench;
 
 /// A finished step and the proposal for the one after it.
 type Outcome = (TuningStep, Result<Proposal, String>);
@@ -73,7 +73,7 @@ impl State {
         self.task.as_ref().is_some_and(Task::cancelling)
     }
 
-    pub fn poll(&mut self) {
+    pub fn take_finished(&mut self) {
         let Some(out) = self.task.as_ref().and_then(Task::poll) else { return };
         self.task = None;
         match out {
@@ -148,7 +148,7 @@ impl State {
         }));
     }
 
-    /// The actions that concern this state alone (Start, UseChosen and ExportChosen need the App).
+    /// The actions that concern this state alone (Start, UseChosen and ExportChosen need the workbench).
     pub fn apply(&mut self, action: Action, threads: Threads) {
         match action {
             Action::Cancel => {
@@ -176,50 +176,60 @@ impl State {
 }
 
 /// Carry out what the view asked for.
-pub fn apply(app: &mut App, action: Action) {
+pub fn apply(state: &mut State, wb: &mut Workbench, action: Action) {
     match action {
         Action::Start(car) => {
-            if app.sim.invalid.is_some() {
+            if wb.sim.invalid.is_some() {
                 return;
             }
-            let car_runs: Vec<CarRun> = app.runs.visible_of(&car).filter_map(|r| r.car_run.clone()).collect();
-            let threads = app.threads();
-            app.tuning.start(&car, &app.params, car_runs, threads);
+            let car_runs: Vec<CarRun> = wb.runs.visible_of(&car).filter_map(|r| r.car_run.clone()).collect();
+            let threads = wb.threads();
+            state.start(&car, &wb.params, car_runs, threads);
         }
         Action::UseChosen => {
-            let Some(step) = app.tuning.steps.get(app.tuning.chosen) else { return };
+            let Some(step) = state.steps.get(state.chosen) else { return };
             let (name, params) = (step.name.clone(), step.params);
             // The history commits the change at the end of the frame: one undo step.
-            app.params = params;
-            app.notify(format!("parameters of {name} in use"), false);
+            wb.params = params;
+            wb.notify(format!("parameters of {name} in use"), false);
         }
         Action::ExportChosen => {
-            let Some(step) = app.tuning.steps.get(app.tuning.chosen) else { return };
-            let car = app.tuning.car.clone().unwrap_or_else(|| "car".into());
+            let Some(step) = state.steps.get(state.chosen) else { return };
+            let car = state.car.clone().unwrap_or_else(|| "car".into());
             let file = format!("{car}-{}.json", step.name.to_lowercase().replace(' ', "-"));
-            app.tuning.exporting = Some(app.tuning.chosen);
-            app.dialogs.request(Purpose::ExportStepPreset, &file);
+            state.exporting = Some(state.chosen);
+            wb.dialogs.request(Purpose::ExportStepPreset, &file);
         }
-        Action::ExportPlot(req) => crate::app::export::request(app, *req),
+        Action::ExportPlot(req) => wb.request_export(*req),
         a => {
-            let threads = app.threads();
-            app.tuning.apply(a, threads);
+            let threads = wb.threads();
+            state.apply(a, threads);
         }
     }
 }
 
 /// Write the step chosen when "Export step as preset" was clicked to `path`.
-pub fn export_step(app: &mut App, path: &Path) {
-    let Some(step) = app.tuning.exporting.take().and_then(|k| app.tuning.steps.get(k)) else {
-        app.notify("the tuning step to export is gone (a new session was started)", true);
+pub fn export_step(state: &mut State, wb: &mut Workbench, path: &Path) {
+    let Some(step) = state.exporting.take().and_then(|k| state.steps.get(k)) else {
+        wb.notify("the tuning step to export is gone (a new session was started)", true);
         return;
     };
-    let desc = format!("{} of a tuning session against {}", step.name, app.tuning.car.as_deref().unwrap_or("the loaded car"));
+    let desc = format!("{} of a tuning session against {}", step.name, state.car.as_deref().unwrap_or("the loaded car"));
     let preset_name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| step.name.clone());
     let (name, result) = (step.name.clone(), Preset::new(&preset_name, &desc, step.params).save(path));
     match result {
-        Ok(()) => app.notify(format!("{name} saved as {}", path.display()), false),
-        Err(e) => app.notify(format!("cannot save {}: {e}", path.display()), true),
+        Ok(()) => wb.notify(format!("{name} saved as {}", path.display()), false),
+        Err(e) => wb.notify(format!("cannot save {}: {e}", path.display()), true),
+    }
+}
+
+impl super::super::Flow for State {
+    fn poll(&mut self, _wb: &mut Workbench) {
+        self.take_finished();
+    }
+
+    fn running(&self) -> bool {
+        State::running(self)
     }
 }
 
