@@ -28,49 +28,151 @@ pub enum MetricsError {
     Signal { source_name: String, what: String },
 }
 
-/// The paper's three metrics, in the order of Fig. 4: one home for their names, units and values
-/// (the plots, the sensitivity table and the tuning views all iterate [`Metric::ALL`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+/// A quantity of a run's metrics. [`METRICS`] declares each once (its names, unit, JSON key and
+/// where its value is); every list of metrics iterates the table or one of the groups below:
+/// the plots, the sensitivity table and the tuning views [`Metric::PAPER`], the global study's
+/// outputs [`Metric::RESPONSES`], the JSON output (`Metrics`' serde form) the whole table.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
 pub enum Metric {
     #[default]
     Sensitivity,
     TorqueGradient,
     Range,
+    MaxDriverTorque,
+    MeanSpeed,
+    SensitivityCorrelation,
+    TorqueCorrelation,
+    HysteresisArea,
+    HysteresisWidth,
 }
 
-impl Metric {
-    pub const ALL: [Metric; 3] = [Metric::Sensitivity, Metric::TorqueGradient, Metric::Range];
-
+/// One row of the metric table.
+pub struct MetricDef {
+    pub metric: Metric,
+    /// Short snake_case name: the global study's outputs, a sensitivity table's columns.
+    pub name: &'static str,
+    /// The JSON field, with its unit (`steering_sensitivity_g_per_100deg`).
+    pub key: &'static str,
     /// Short name, for tabs and table headers.
-    pub fn label(self) -> &'static str {
-        match self {
-            Metric::Sensitivity => "steering sensitivity",
-            Metric::TorqueGradient => "torque gradient",
-            Metric::Range => "lat. acc. range",
-        }
-    }
+    pub label: &'static str,
     /// Full name, for plot titles.
+    pub title: &'static str,
+    pub unit: &'static str,
+    /// Its value for a run (None: no torque channel, or no loop to measure).
+    pub of: fn(&Metrics) -> Option<f64>,
+}
+
+/// Every metric, in the order the JSON output lists them.
+pub const METRICS: [MetricDef; 9] = [
+    MetricDef {
+        metric: Metric::Sensitivity,
+        name: "steering_sensitivity",
+        key: "steering_sensitivity_g_per_100deg",
+        label: "steering sensitivity",
+        title: "steering sensitivity",
+        unit: "g/100°",
+        of: |m| Some(m.steering_sensitivity_g_per_100deg),
+    },
+    MetricDef {
+        metric: Metric::TorqueGradient,
+        name: "torque_gradient",
+        key: "torque_gradient_nm_per_g",
+        label: "torque gradient",
+        title: "steering torque gradient",
+        unit: "Nm/g",
+        of: |m| m.torque_gradient_nm_per_g,
+    },
+    MetricDef {
+        metric: Metric::Range,
+        name: "lat_acc_range",
+        key: "lat_acc_range_g",
+        label: "lat. acc. range",
+        title: "lateral acceleration range",
+        unit: "g",
+        of: |m| Some(m.lat_acc_range_g),
+    },
+    MetricDef {
+        metric: Metric::MeanSpeed,
+        name: "mean_speed",
+        key: "mean_speed_kmh",
+        label: "mean speed",
+        title: "mean speed in the metric window",
+        unit: "km/h",
+        of: |m| Some(m.mean_speed_kmh),
+    },
+    MetricDef {
+        metric: Metric::MaxDriverTorque,
+        name: "max_driver_torque",
+        key: "max_driver_torque_nm",
+        label: "max driver torque",
+        title: "largest driver torque",
+        unit: "Nm",
+        of: |m| m.max_driver_torque_nm,
+    },
+    MetricDef {
+        metric: Metric::SensitivityCorrelation,
+        name: "sensitivity_correlation",
+        key: "sensitivity_correlation",
+        label: "sensitivity r",
+        title: "correlation of the sensitivity fit",
+        unit: "",
+        of: |m| Some(m.sensitivity_correlation),
+    },
+    MetricDef {
+        metric: Metric::TorqueCorrelation,
+        name: "torque_correlation",
+        key: "torque_correlation",
+        label: "torque gradient r",
+        title: "correlation of the torque gradient fit",
+        unit: "",
+        of: |m| m.torque_correlation,
+    },
+    MetricDef {
+        metric: Metric::HysteresisArea,
+        name: "hysteresis_area",
+        key: "hysteresis_area_nm_g",
+        label: "loop area",
+        title: "torque vs lateral acceleration loop area",
+        unit: "Nm g",
+        of: |m| m.hysteresis.map(|h| h.area_nm_g),
+    },
+    MetricDef {
+        metric: Metric::HysteresisWidth,
+        name: "hysteresis_width",
+        key: "hysteresis_width_nm",
+        label: "loop width",
+        title: "torque width of the loop at zero lateral acceleration",
+        unit: "Nm",
+        of: |m| m.hysteresis.map(|h| h.width_at_zero_ay_nm),
+    },
+];
+
+impl Metric {
+    /// The paper's three, in the order of Fig. 4.
+    pub const PAPER: [Metric; 3] = [Metric::Sensitivity, Metric::TorqueGradient, Metric::Range];
+    /// What a parameter study reads from each closed-loop run: the paper's three and the largest
+    /// driver torque.
+    pub const RESPONSES: [Metric; 4] = [Metric::Sensitivity, Metric::TorqueGradient, Metric::Range, Metric::MaxDriverTorque];
+
+    /// Its row of [`METRICS`].
+    pub fn def(self) -> &'static MetricDef {
+        METRICS.iter().find(|d| d.metric == self).expect("every metric has a row in METRICS")
+    }
+    pub fn label(self) -> &'static str {
+        self.def().label
+    }
     pub fn title(self) -> &'static str {
-        match self {
-            Metric::Sensitivity => "steering sensitivity",
-            Metric::TorqueGradient => "steering torque gradient",
-            Metric::Range => "lateral acceleration range",
-        }
+        self.def().title
     }
     pub fn unit(self) -> &'static str {
-        match self {
-            Metric::Sensitivity => "g/100°",
-            Metric::TorqueGradient => "Nm/g",
-            Metric::Range => "g",
-        }
+        self.def().unit
+    }
+    pub fn name(self) -> &'static str {
+        self.def().name
     }
     /// The metric of a run (None: no torque gradient without a torque in Nm).
     pub fn of(self, m: &Metrics) -> Option<f64> {
-        match self {
-            Metric::Sensitivity => Some(m.steering_sensitivity_g_per_100deg),
-            Metric::TorqueGradient => m.torque_gradient_nm_per_g,
-            Metric::Range => Some(m.lat_acc_range_g),
-        }
+        (self.def().of)(m)
     }
 }
 
@@ -86,8 +188,9 @@ pub struct Hysteresis {
     pub width_at_zero_ay_nm: f64,
 }
 
-/// The metrics of one run.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// The metrics of one run. Its JSON form is flat: every row of [`METRICS`] by its key (null when
+/// the run has none), then `samples` and `usable_for_fits`.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Metrics {
     pub steering_sensitivity_g_per_100deg: f64,
     pub sensitivity_correlation: f64,
@@ -103,6 +206,20 @@ pub struct Metrics {
     pub samples: usize,
     /// False for runs below 10 km/h mean speed (kept, but not used in fits over speed).
     pub usable_for_fits: bool,
+}
+
+impl Serialize for Metrics {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(METRICS.len() + 2))?;
+        for d in &METRICS {
+            // Non-finite values are null, as serde_json writes them.
+            map.serialize_entry(d.key, &(d.of)(self).filter(|v| v.is_finite()))?;
+        }
+        map.serialize_entry("samples", &self.samples)?;
+        map.serialize_entry("usable_for_fits", &self.usable_for_fits)?;
+        map.end()
+    }
 }
 
 /// Signals of one run on a uniform grid (SI units) and the window the metrics use.
@@ -385,5 +502,69 @@ mod replay_and_loop_tests {
         let mut short = rep.clone();
         short.lat_acc.pop();
         assert!(of_replay(&rec, &short).unwrap_err().to_string().contains("replay"));
+    }
+}
+
+#[cfg(test)]
+mod table_tests {
+    use super::*;
+
+    fn sample() -> Metrics {
+        Metrics {
+            steering_sensitivity_g_per_100deg: 1.5,
+            sensitivity_correlation: 0.99,
+            torque_gradient_nm_per_g: Some(12.0),
+            torque_correlation: Some(0.95),
+            lat_acc_range_g: 0.6,
+            mean_speed_kmh: 50.0,
+            max_driver_torque_nm: Some(4.5),
+            hysteresis: Some(Hysteresis { area_nm_g: 0.8, width_at_zero_ay_nm: 1.1 }),
+            samples: 1200,
+            usable_for_fits: true,
+        }
+    }
+
+    #[test]
+    fn every_metric_has_one_row_and_the_json_names_each_field_by_its_key() {
+        let keys: std::collections::BTreeSet<_> = METRICS.iter().map(|d| d.key).collect();
+        let names: std::collections::BTreeSet<_> = METRICS.iter().map(|d| d.name).collect();
+        assert_eq!((keys.len(), names.len()), (METRICS.len(), METRICS.len()), "keys and names are distinct");
+        for d in &METRICS {
+            assert_eq!(METRICS.iter().filter(|e| e.metric == d.metric).count(), 1, "{:?}", d.metric);
+        }
+        // The JSON form holds each field under the key its unit suffix says.
+        let v = serde_json::to_value(sample()).unwrap();
+        let expect = [
+            ("steering_sensitivity_g_per_100deg", 1.5),
+            ("sensitivity_correlation", 0.99),
+            ("torque_gradient_nm_per_g", 12.0),
+            ("torque_correlation", 0.95),
+            ("lat_acc_range_g", 0.6),
+            ("mean_speed_kmh", 50.0),
+            ("max_driver_torque_nm", 4.5),
+            ("hysteresis_area_nm_g", 0.8),
+            ("hysteresis_width_nm", 1.1),
+        ];
+        for (k, x) in expect {
+            assert_eq!(v[k].as_f64(), Some(x), "{k}");
+        }
+        assert_eq!(v["samples"], 1200);
+        assert_eq!(v["usable_for_fits"], true);
+        assert_eq!(v.as_object().unwrap().len(), METRICS.len() + 2);
+        // A run without torque or loop: null, never a number.
+        let none = Metrics { torque_gradient_nm_per_g: None, hysteresis: None, steering_sensitivity_g_per_100deg: f64::NAN, ..sample() };
+        let v = serde_json::to_value(none).unwrap();
+        assert!(
+            v["torque_gradient_nm_per_g"].is_null()
+                && v["hysteresis_width_nm"].is_null()
+                && v["steering_sensitivity_g_per_100deg"].is_null()
+        );
+    }
+
+    #[test]
+    fn the_global_study_keeps_its_output_names() {
+        // Shard files written before the table name their outputs so; they must still merge.
+        assert_eq!(Metric::RESPONSES.map(Metric::name), ["steering_sensitivity", "torque_gradient", "lat_acc_range", "max_driver_torque"]);
+        assert_eq!(Metric::PAPER.map(|m| m.unit()), ["g/100°", "Nm/g", "g"]);
     }
 }

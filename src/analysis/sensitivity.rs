@@ -11,6 +11,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::evaluate::{evaluate_some, pairwise, CourseResult};
+use crate::metrics::Metric;
 use crate::model::{Params, P, TABLE5};
 use crate::sim::{Course, SimConfig};
 
@@ -84,6 +85,18 @@ pub enum SweepError {
 /// Relative change, eq. 24.
 pub fn relative(modified: f64, base: f64) -> f64 {
     (modified - base) / base
+}
+
+impl SensitivityRow {
+    /// The relative change of `metric` (fraction; None: the sweep does not record it).
+    pub fn change(&self, metric: Metric) -> Option<f64> {
+        match metric {
+            Metric::Sensitivity => Some(self.steering_sensitivity),
+            Metric::TorqueGradient => Some(self.torque_gradient),
+            Metric::Range => Some(self.lat_acc_range),
+            _ => None,
+        }
+    }
 }
 
 impl SensitivityTable {

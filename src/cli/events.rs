@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use serde_json::{json, Map, Value};
 
-use super::out::{num, opt, print_json};
+use super::out::{metric_fields, num, opt, print_json};
 
 use crate::analysis::events::{Event, SensorReadings, Thresholds};
 use crate::analysis::segments::{self, Selection};
 use crate::data::{self, Recording};
+use crate::metrics::Metric;
 
 /// The event thresholds a user is most likely to change.
 #[derive(Args, Debug, Clone, Default)]
@@ -138,12 +139,9 @@ fn event_json(file: &str, e: &Event, m: Option<&crate::metrics::Metrics>, metric
         "cone_distance_estimate_m": opt(e.cone_distance_estimate_m),
         "valid": e.valid && m.is_some(),
         "invalid_reason": e.invalid_reason().or_else(|| metrics_error.map(|s| format!("metrics failed: {s}"))),
-        "metrics": m.map_or(Value::Null, |m| json!({
-            "steering_sensitivity_g_per_100deg": num(m.steering_sensitivity_g_per_100deg),
-            "torque_gradient_nm_per_g": opt(m.torque_gradient_nm_per_g),
-            "lat_acc_range_g": num(m.lat_acc_range_g),
-            "mean_speed_kmh": num(m.mean_speed_kmh),
-        })),
+        "metrics": m.map_or(Value::Null, |m| {
+            Value::Object(metric_fields(m, &[Metric::Sensitivity, Metric::TorqueGradient, Metric::Range, Metric::MeanSpeed]))
+        }),
     })
 }
 

@@ -4,7 +4,7 @@
 use serde_json::{json, Map, Value};
 
 use crate::analysis::fit::{FitResult, Rms};
-use crate::metrics::Metrics;
+use crate::metrics::{Metric, Metrics};
 use crate::model::P;
 
 /// Pretty JSON on stdout.
@@ -31,18 +31,19 @@ pub fn opt(v: Option<f64>) -> Value {
 
 /// The metrics of `simulate --json` and `metrics --json`: flat, the torque loop as two keys.
 /// Written out because `Metrics`'s serde form nests the loop and adds `samples`.
+/// `which` metrics of a run as JSON fields by their keys in `metrics::METRICS` (null when the run
+/// has none).
+pub fn metric_fields(m: &Metrics, which: &[Metric]) -> Map<String, Value> {
+    which.iter().map(|k| (k.def().key.to_string(), k.of(m).filter(|v| v.is_finite()).map_or(Value::Null, |v| json!(v)))).collect()
+}
+
+/// Every metric of a run (`Metrics`' serde form: the whole metric table, then the sample count and
+/// whether the run counts in fits over speed).
 pub fn metrics_json(m: &Metrics) -> Map<String, Value> {
-    let mut o = Map::new();
-    o.insert("steering_sensitivity_g_per_100deg".into(), json!(m.steering_sensitivity_g_per_100deg));
-    o.insert("torque_gradient_nm_per_g".into(), opt(m.torque_gradient_nm_per_g));
-    o.insert("lat_acc_range_g".into(), json!(m.lat_acc_range_g));
-    o.insert("mean_speed_kmh".into(), json!(m.mean_speed_kmh));
-    o.insert("max_driver_torque_nm".into(), opt(m.max_driver_torque_nm));
-    o.insert("sensitivity_correlation".into(), json!(m.sensitivity_correlation));
-    o.insert("torque_correlation".into(), opt(m.torque_correlation));
-    o.insert("hysteresis_area_nm_g".into(), opt(m.hysteresis.map(|h| h.area_nm_g)));
-    o.insert("hysteresis_width_nm".into(), opt(m.hysteresis.map(|h| h.width_at_zero_ay_nm)));
-    o
+    match serde_json::to_value(m) {
+        Ok(Value::Object(o)) => o,
+        _ => unreachable!("Metrics serialises as a map of numbers"),
+    }
 }
 
 /// RMS errors of a fit; `yaw_rate_dps` only when the runs have a yaw rate.

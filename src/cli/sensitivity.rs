@@ -7,9 +7,10 @@ use clap::Args;
 use serde_json::{json, Value};
 
 use super::args::{build_params, ModelArgs};
-use super::out::{opt, print_json};
+use super::out::{metric_fields, print_json};
 use super::values;
 use crate::data;
+use crate::metrics::Metric;
 
 #[derive(Args, Debug)]
 pub struct SensitivityArgs {
@@ -56,11 +57,10 @@ pub fn cmd_sensitivity(a: SensitivityArgs) -> Result<(), String> {
             .nominal
             .iter()
             .map(|r| {
-                json!({"speed_kmh": r.speed_kmh, "cone_distance_m": r.cone_distance_m,
-                "steering_sensitivity_g_per_100deg": r.metrics.steering_sensitivity_g_per_100deg,
-                "torque_gradient_nm_per_g": opt(r.metrics.torque_gradient_nm_per_g),
-                "lat_acc_range_g": r.metrics.lat_acc_range_g,
-                "max_driver_torque_nm": opt(r.metrics.max_driver_torque_nm)})
+                let mut o = metric_fields(&r.metrics, &Metric::RESPONSES);
+                o.insert("speed_kmh".into(), json!(r.speed_kmh));
+                o.insert("cone_distance_m".into(), json!(r.cone_distance_m));
+                Value::Object(o)
             })
             .collect();
         print_json(&json!({"preset": preset.name, "nominal": nominal, "rows": table.rows, "elapsed_s": table.elapsed_s}));

@@ -282,12 +282,7 @@ pub use crate::metrics::Metric;
 
 /// The fit over speed of `metric` at cone distance `b` (m, rounded), coefficients in km/h.
 pub fn metric_fit(metric: Metric, fits: &crate::analysis::tune::SpeedFits, b: u32) -> Option<Vec<f64>> {
-    let m = match metric {
-        Metric::Sensitivity => &fits.steering_sensitivity,
-        Metric::TorqueGradient => &fits.torque_gradient,
-        Metric::Range => &fits.lat_acc_range,
-    };
-    m.get(&b).cloned().flatten()
+    fits.of(metric)?.get(&b).cloned().flatten()
 }
 
 /// One car's runs in a metrics-vs-speed figure.
@@ -333,7 +328,7 @@ fn cone_distances(cars: &[CarMetrics], curves: &[CourseResult]) -> Vec<f64> {
 pub fn metrics_vs_speed(cars: &[CarMetrics], curves: &[CourseResult], comparison: Option<&Comparison>) -> Vec<Axes> {
     let bs = cone_distances(cars, curves);
     let several = cars.len() > 1;
-    Metric::ALL
+    Metric::PAPER
         .iter()
         .map(|&metric| {
             let mut a = Axes::new(metric.title(), Quantity::new("mean speed", "km/h"), Quantity::new(metric.title(), metric.unit()));

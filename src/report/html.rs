@@ -9,6 +9,7 @@ use std::fmt::Write;
 
 use crate::analysis::diagnose;
 use crate::analysis::fit::Rms;
+use crate::metrics::Metric;
 use crate::model::{tyre, EFFECTS, PARAMS};
 use crate::plot::svg::{self, esc, SvgOptions};
 
@@ -176,9 +177,9 @@ fn recordings_section(h: &mut String, r: &Report) {
                     "{}{}{}{}{}",
                     num(&k("mean_speed_kmh"), m.mean_speed_kmh, 1),
                     num(&k("samples"), m.samples as f64, 0),
-                    num(&k("steering_sensitivity"), m.steering_sensitivity_g_per_100deg, 4),
-                    opt_num(&k("torque_gradient"), m.torque_gradient_nm_per_g, 2),
-                    num(&k("lat_acc_range"), m.lat_acc_range_g, 4)
+                    num(&k(Metric::Sensitivity.name()), m.steering_sensitivity_g_per_100deg, 4),
+                    opt_num(&k(Metric::TorqueGradient.name()), m.torque_gradient_nm_per_g, 2),
+                    num(&k(Metric::Range.name()), m.lat_acc_range_g, 4)
                 );
             }
             Err(_) => h.push_str(&"<td class=\"n\">—</td>".repeat(5)),

@@ -12,6 +12,7 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
+use crate::metrics::Metric;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -25,8 +26,8 @@ use crate::sim::{Course, SimConfig};
 /// Most bootstrap resamples of a study (each output keeps its resampled indices).
 pub const MAX_BOOTSTRAP: usize = 100_000;
 
-/// The outputs of every run, in this order.
-pub const METRICS: [&str; 4] = ["steering_sensitivity", "torque_gradient", "lat_acc_range", "max_driver_torque"];
+/// The outputs of every run, in this order (named in results by `Metric::name`).
+pub const METRICS: [Metric; 4] = Metric::RESPONSES;
 
 /// Format tag of a shard file.
 pub const SHARD_FORMAT: &str = "steertune-gsa-shard";
@@ -303,16 +304,8 @@ pub fn run_shard(
                 .map(|(r, &&(p, c))| {
                     progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                     let (b, v) = cases[c];
-                    r.map(|r| {
-                        let m = r.metrics;
-                        [
-                            m.steering_sensitivity_g_per_100deg,
-                            m.torque_gradient_nm_per_g.unwrap_or(f64::NAN),
-                            m.lat_acc_range_g,
-                            m.max_driver_torque_nm.unwrap_or(f64::NAN),
-                        ]
-                    })
-                    .map_err(|e| format!("design point {p} at {v} km/h, b = {b} m: {e}"))
+                    r.map(|r| METRICS.map(|k| k.of(&r.metrics).unwrap_or(f64::NAN)))
+                        .map_err(|e| format!("design point {p} at {v} km/h, b = {b} m: {e}"))
                 })
                 .collect()
         },
@@ -454,7 +447,7 @@ pub fn merge(shards: &[Shard]) -> Result<StudyResult, GsaError> {
                 Design::Sobol(_) => Indices::Sobol(saltelli::estimate(&y, k, spec.bootstrap, spec.confidence, seed)),
                 Design::Morris(plan) => Indices::Morris(morris::estimate(plan, &y, spec.bootstrap, spec.confidence, seed)),
             };
-            CaseIndices { metric: METRICS[m], speed_kmh: cases[c].1, cone_distance_m: cases[c].0, indices }
+            CaseIndices { metric: METRICS[m].name(), speed_kmh: cases[c].1, cone_distance_m: cases[c].0, indices }
         })
         .collect();
     Ok(StudyResult {

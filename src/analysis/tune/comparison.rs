@@ -11,7 +11,7 @@ use serde::Serialize;
 use super::tunable;
 use crate::analysis::evaluate::{evaluate_course, CourseResult};
 use crate::data::Recording;
-use crate::metrics::{self, fit_over_speed, Metrics};
+use crate::metrics::{self, fit_over_speed, Metric, Metrics};
 use crate::model::Params;
 use crate::sim::{Course, SimConfig};
 use crate::stats::{white_noise_level, Rng};
@@ -93,11 +93,11 @@ impl RmsErrors {
     /// Keys as the CLI prints them: steering_sensitivity, torque_gradient_b35, ..., lat_acc_range.
     pub fn named(&self) -> BTreeMap<String, f64> {
         let mut m = BTreeMap::new();
-        m.insert("steering_sensitivity".to_string(), self.steering_sensitivity);
+        m.insert(Metric::Sensitivity.name().to_string(), self.steering_sensitivity);
         for (b, v) in &self.torque_gradient {
-            m.insert(format!("torque_gradient_b{b}"), *v);
+            m.insert(format!("{}_b{b}", Metric::TorqueGradient.name()), *v);
         }
-        m.insert("lat_acc_range".to_string(), self.lat_acc_range);
+        m.insert(Metric::Range.name().to_string(), self.lat_acc_range);
         m
     }
 }
@@ -237,6 +237,18 @@ pub struct SpeedFits {
     pub torque_gradient: BTreeMap<u32, Option<Vec<f64>>>,
     /// Per cone distance: robust quadratic over mean speed.
     pub lat_acc_range: BTreeMap<u32, Option<Vec<f64>>>,
+}
+
+impl SpeedFits {
+    /// The fits of `metric` per cone distance (None: the metric is not fitted over speed).
+    pub fn of(&self, metric: Metric) -> Option<&BTreeMap<u32, Option<Vec<f64>>>> {
+        match metric {
+            Metric::Sensitivity => Some(&self.steering_sensitivity),
+            Metric::TorqueGradient => Some(&self.torque_gradient),
+            Metric::Range => Some(&self.lat_acc_range),
+            _ => None,
+        }
+    }
 }
 
 pub fn speed_fits(runs: &[CarRun]) -> SpeedFits {

@@ -100,14 +100,15 @@ fn draw(ui: &mut egui::Ui, wb: &Workbench) -> Option<ExportRequest> {
     let h = ((ui.available_height() - table_h - 3.0 * 30.0) / 3.0).max(110.0);
     let group = egui::Id::unique("metrics_speed_x");
     let mut req = None;
-    for (metric, a) in Metric::ALL.into_iter().zip(&panels) {
-        let rms = comparison.map(|c| match metric {
-            Metric::Sensitivity => format!("RMS error {:.4} g/100°", c.rms.steering_sensitivity),
-            Metric::TorqueGradient if c.rms.torque_gradient.is_empty() => "RMS error —".to_string(),
+    for (metric, a) in Metric::PAPER.into_iter().zip(&panels) {
+        let rms = comparison.and_then(|c| match metric {
+            Metric::Sensitivity => Some(format!("RMS error {:.4} g/100°", c.rms.steering_sensitivity)),
+            Metric::TorqueGradient if c.rms.torque_gradient.is_empty() => Some("RMS error —".to_string()),
             Metric::TorqueGradient => {
-                c.rms.torque_gradient.iter().map(|(b, v)| format!("RMS error (b = {b} m) {v:.3} Nm/g")).collect::<Vec<_>>().join(", ")
+                Some(c.rms.torque_gradient.iter().map(|(b, v)| format!("RMS error (b = {b} m) {v:.3} Nm/g")).collect::<Vec<_>>().join(", "))
             }
-            Metric::Range => format!("RMS error {:.4} g", c.rms.lat_acc_range),
+            Metric::Range => Some(format!("RMS error {:.4} g", c.rms.lat_acc_range)),
+            _ => None,
         });
         ui.horizontal_wrapped(|ui| {
             ui.label(RichText::new(format!("{} ({})", metric.title(), metric.unit())).strong());

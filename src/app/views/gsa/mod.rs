@@ -48,7 +48,7 @@ pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
     ui.horizontal_wrapped(|ui| {
         ui.label("metric");
         for (i, m) in METRICS.iter().enumerate() {
-            if ui.selectable_label(s.metric == i, m.replace('_', " ")).clicked() {
+            if ui.selectable_label(s.metric == i, m.label()).clicked() {
                 out.push(Action::ShowMetric(i));
             }
         }
@@ -63,12 +63,12 @@ pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
 /// menu) and the numbers. Returns an export asked for.
 fn indices(ui: &mut egui::Ui, s: &State, r: &crate::analysis::gsa::study::StudyResult) -> Option<ExportRequest> {
     let metric = METRICS[s.metric.min(METRICS.len() - 1)];
-    let case = r.results.iter().find(|c| c.metric == metric)?;
+    let case = r.results.iter().find(|c| c.metric == metric.name())?;
     ui.label(
         RichText::new(format!(
             "{} study of {} at {} km/h, b = {} m: {} closed-loop runs in {:.1} s{}",
             r.spec.method.name(),
-            metric.replace('_', " "),
+            metric.label(),
             case.speed_kmh,
             case.cone_distance_m,
             r.runs,
@@ -84,7 +84,7 @@ fn indices(ui: &mut egui::Ui, s: &State, r: &crate::analysis::gsa::study::StudyR
         Indices::Sobol(x) => order.sort_by(|&i, &j| x.total[j].total_cmp(&x.total[i])),
         Indices::Morris(x) => order.sort_by(|&i, &j| x.mu_star[j].total_cmp(&x.mu_star[i])),
     }
-    let fig = crate::plot::charts::gsa_indices(metric, &names, &order, &case.indices);
+    let fig = crate::plot::charts::gsa_indices(metric.name(), &names, &order, &case.indices);
     let mut req = None;
     egui::ScrollArea::vertical().id_salt("gsa_scroll").show(ui, |ui| {
         if let Some(a) = fig.panels.first() {

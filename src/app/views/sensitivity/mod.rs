@@ -28,11 +28,7 @@ pub use crate::metrics::Metric;
 
 /// The relative change of `metric` in a sweep row (fraction).
 fn relative(metric: Metric, r: &SensitivityRow) -> f64 {
-    match metric {
-        Metric::Sensitivity => r.steering_sensitivity,
-        Metric::TorqueGradient => r.torque_gradient,
-        Metric::Range => r.lat_acc_range,
-    }
+    r.change(metric).unwrap_or(f64::NAN)
 }
 
 pub fn ui(ui: &mut egui::Ui, state: &mut State, wb: &mut Workbench) {
@@ -169,7 +165,7 @@ fn selectors(ui: &mut egui::Ui, s: &State, t: &SensitivityTable, out: &mut Vec<A
     }
     ui.horizontal_wrapped(|ui| {
         ui.label("metric");
-        for m in Metric::ALL {
+        for m in Metric::PAPER {
             if ui.selectable_label(s.metric == m, m.label()).clicked() {
                 out.push(Action::SetMetric(m));
             }

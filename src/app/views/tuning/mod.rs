@@ -253,7 +253,7 @@ fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) -> Option<ExportRequest> {
     let h = ((ui.available_height() - 3.0 * 30.0) / 3.0).max(160.0);
     let group = egui::Id::unique("tuning_overlay_x");
     let mut req = None;
-    for metric in Metric::ALL {
+    for metric in Metric::PAPER {
         ui.label(RichText::new(format!("{} ({})", metric.label(), metric.unit())).strong());
         let mut a = Axes::new(
             format!("{} against mean speed, per step", metric.label()),
@@ -266,12 +266,7 @@ fn overlay(ui: &mut egui::Ui, steps: &[TuningStep]) -> Option<ExportRequest> {
         for (i, (rec, sim)) in fits.iter().enumerate() {
             // (cone distance, coefficients) of each fitted distance.
             let pick = |f: &SpeedFits| -> Vec<(u32, Vec<f64>)> {
-                let m = match metric {
-                    Metric::Sensitivity => &f.steering_sensitivity,
-                    Metric::Range => &f.lat_acc_range,
-                    Metric::TorqueGradient => &f.torque_gradient,
-                };
-                m.iter().filter_map(|(&b, k)| Some((b, k.clone()?))).collect()
+                f.of(metric).into_iter().flatten().filter_map(|(&b, k)| Some((b, k.clone()?))).collect()
             };
             if i == 0 {
                 for (b, k) in pick(rec) {
