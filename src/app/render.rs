@@ -4,7 +4,7 @@
 //! labelled mark per category; every other axis the library's 1-2-5 grid.
 
 use eframe::egui::{self, Color32};
-use egui_plot::{Bar, BarChart, FilledArea, Line, LineStyle, MarkerShape, Plot, PlotPoints, PlotResponse, Points, VLine};
+use egui_plot::{Bar, BarChart, FilledArea, Line, LineStyle, MarkerShape, Plot, PlotPoints, PlotResponse, Points, Span, VLine};
 
 use crate::plot::{self, Axes, Dash, Figure, Kind, Marker, Rgb};
 
@@ -23,15 +23,42 @@ fn thinned(x: &[f64], y: &[f64]) -> Vec<[f64; 2]> {
     (0..n).step_by(step).map(|i| [x[i], y[i]]).collect()
 }
 
+/// The points of a line to draw: a long line over a rising x (a signal over time: an hour of a
+/// drive) as the min and max of each of `MAX_POINTS / 2` columns of the range on screen, so no
+/// peak is lost and zooming in shows every sample; any other line thinned evenly. The series' first
+/// and last samples are always kept (off screen when zoomed in, where their segments draw nothing),
+/// so a plot fitting its bounds to the data still sees all of it.
+fn line_points(x: &[f64], y: &[f64], shown: Option<(f64, f64)>) -> Vec<[f64; 2]> {
+    let n = x.len().min(y.len());
+    let rising = || x[..n].windows(2).all(|w| w[0] <= w[1]) && y[..n].iter().all(|v| v.is_finite());
+    match shown {
+        Some((x0, x1)) if n > MAX_POINTS && x1 > x0 && rising() => {
+            let mut out = Vec::with_capacity(MAX_POINTS + 4);
+            crate::signal::decimate::min_max_into(&x[..n], &y[..n], x0, x1, MAX_POINTS / 2, &mut out);
+            let (first, last) = ([x[0], y[0]], [x[n - 1], y[n - 1]]);
+            if out.first() != Some(&first) {
+                out.insert(0, first);
+            }
+            if out.last() != Some(&last) {
+                out.push(last);
+            }
+            out
+        }
+        _ => thinned(x, y),
+    }
+}
+
 /// Draw the series of `a` into a plot (a NaN splits a line; pieces share the legend entry).
 pub fn draw(p: &mut egui_plot::PlotUi, a: &Axes) {
+    let b = p.plot_bounds();
+    let shown = Some((b.min()[0], b.max()[0])).filter(|(x0, x1)| x0.is_finite() && x1.is_finite());
     for s in &a.series {
         let c = colour(s.colour);
         // Unnamed items stay out of egui's legend.
         let name = if s.legend { s.name.as_str() } else { "" };
         match &s.kind {
             Kind::Line { width, dash } => {
-                let pts = thinned(&s.x, &s.y);
+                let pts = line_points(&s.x, &s.y, shown);
                 if pts.is_empty() && s.legend {
                     // A key series (a legend entry only): egui lists no empty item, so it gets one
                     // point (no visible segment) on a point of the series it names.
@@ -64,6 +91,24 @@ pub fn draw(p: &mut egui_plot::PlotUi, a: &Axes) {
             Kind::Band { lower } => {
                 let n = s.x.len().min(s.y.len()).min(lower.len());
                 p.add(FilledArea::new(name, &s.x[..n], &lower[..n], &s.y[..n]).fill_color(c.gamma_multiply(0.25)));
+            }
+            Kind::Spans { ends, opacity } => {
+                // Unnamed: egui would write the name inside every span.
+                for (&x0, &x1) in s.x.iter().zip(ends).filter(|(a, b)| a.is_finite() && b.is_finite()) {
+                    p.span(Span::new("", x0.min(x1)..=x0.max(x1)).fill(c.gamma_multiply(*opacity as f32)).border_width(0.0));
+                }
+                // The legend entry: one invisible point on the data at the first span's start.
+                let data = a.series.iter().find(|o| o.has_data() && o.x.len() == o.y.len() && !o.x.is_empty());
+                if let (true, Some(d), Some(&x0)) = (s.legend, data, s.x.first()) {
+                    let i = d.x.partition_point(|&x| x < x0).min(d.x.len() - 1);
+                    if d.x[i].is_finite() && d.y[i].is_finite() {
+                        p.points(
+                            Points::new(name, PlotPoints::from(vec![[d.x[i], d.y[i]]]))
+                                .color(c.gamma_multiply(*opacity as f32))
+                                .radius(0.0),
+                        );
+                    }
+                }
             }
             Kind::VLines { width } => {
                 for &x in &s.x {
@@ -175,4 +220,30 @@ pub fn show_column(ui: &mut egui::Ui, id: &str, fig: &Figure, height: f32) -> Op
         req = req.or(r);
     }
     req
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_signal_keeps_its_peaks_its_ends_and_every_sample_when_zoomed() {
+        // An hour at 100 Hz with one 1-sample spike.
+        let n = 360_000;
+        let x: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+        let mut y: Vec<f64> = x.iter().map(|t| (0.1 * t).sin()).collect();
+        y[123_457] = 5.0;
+        let all = line_points(&x, &y, Some((0.0, x[n - 1])));
+        assert!(all.len() <= MAX_POINTS + 4, "{} points", all.len());
+        assert!(all.iter().any(|p| p[1] == 5.0), "the spike survives");
+        assert_eq!((all[0], all[all.len() - 1]), ([x[0], y[0]], [x[n - 1], y[n - 1]]));
+        // Zoomed to 5 s: every sample there, plus the two ends of the drive.
+        let z = line_points(&x, &y, Some((1234.0, 1239.0)));
+        let inside = z.iter().filter(|p| p[0] >= 1234.0 && p[0] <= 1239.0).count();
+        assert_eq!(inside, 501);
+        assert!(z.contains(&[x[0], y[0]]) && z.contains(&[x[n - 1], y[n - 1]]));
+        // A loop (x goes back and forth) is thinned evenly, never cut to a range.
+        let lx: Vec<f64> = (0..5000).map(|i| (i as f64 * 0.01).sin()).collect();
+        assert_eq!(line_points(&lx, &lx, Some((0.0, 0.1))).len(), thinned(&lx, &lx).len());
+    }
 }

@@ -1,12 +1,16 @@
 //! The analysis views' charts as [`Figure`]s, so the window draws and exports them like the
 //! paper's figures ([`super::figures`]): the residual by manoeuvre phase and speed (bars, base
 //! model against the model with an added effect), the fit's RMS per iteration with the
-//! measurement floor, and a global sensitivity study's indices per parameter with their
-//! bootstrap intervals.
+//! measurement floor, a global sensitivity study's indices per parameter with their bootstrap
+//! intervals, and a drive's signals with its manoeuvres.
 
+use crate::analysis::events::EventKind;
 use crate::analysis::fit::{Iteration, Rms};
 use crate::analysis::gsa::study::Indices;
 use crate::analysis::residual::{GroupSummary, ResidualReport};
+use crate::analysis::segments::DriveAnalysis;
+use crate::data::Recording;
+use crate::model::G;
 
 use super::{colour, Axes, Corner, Figure, Quantity, Series};
 
@@ -14,6 +18,70 @@ use super::{colour, Axes, Corner, Figure, Quantity, Series};
 pub const FIRST_ORDER: super::Rgb = [60, 110, 220];
 /// Total-index bars.
 pub const TOTAL: super::Rgb = [230, 140, 40];
+
+/// The manoeuvre kinds in the order the drive overview lists them, each with its colour.
+pub const MANOEUVRES: [(EventKind, super::Rgb); 5] = [
+    (EventKind::DoubleLaneChange, [60, 180, 120]),
+    (EventKind::LaneChange, [70, 140, 230]),
+    (EventKind::Weave, [180, 120, 220]),
+    (EventKind::SteadyTurn, [230, 170, 40]),
+    (EventKind::Correction, [150, 150, 150]),
+];
+
+/// Span opacity of a manoeuvre valid for the metrics, and of one that is not.
+const VALID_OPACITY: f64 = 0.35;
+const INVALID_OPACITY: f64 = 0.10;
+
+pub fn manoeuvre_colour(k: EventKind) -> super::Rgb {
+    MANOEUVRES.iter().find(|(e, _)| *e == k).map_or(colour::FIT, |(_, c)| *c)
+}
+
+/// A drive over time in three panels (speed in km/h, steering angle in degrees, lateral
+/// acceleration in g, or the yaw rate when the log has no accelerometer), each manoeuvre of `an`
+/// shaded in its kind's colour (faint when it is not valid for the metrics). Panels share x.
+pub fn drive_overview(rec: &Recording, an: &DriveAnalysis) -> Figure {
+    let mut fig = Figure::new("", "Drive overview");
+    fig.shared_x = true;
+    let time = || Quantity::new("time", "s");
+    let third: (Quantity, Option<Vec<f64>>, Option<&str>) = match (&rec.lat_acc_mps2, &rec.yaw_rate_radps) {
+        (Some(a), _) => (Quantity::new("lateral acceleration", "g"), Some(a.iter().map(|a| a / G).collect()), None),
+        // A log without an accelerometer shows its gyro instead (MODEL.md §15.7).
+        (None, Some(r)) => {
+            (Quantity::new("yaw rate", "deg/s"), Some(r.iter().map(|r| r.to_degrees()).collect()), Some("no lateral acceleration channel"))
+        }
+        (None, None) => (Quantity::new("lateral acceleration", "g"), None, Some("no lateral acceleration or yaw-rate channel")),
+    };
+    let panels = [
+        (Quantity::new("speed", "km/h"), Some(rec.speed_mps.iter().map(|v| v * 3.6).collect()), None),
+        (Quantity::new("steering angle", "deg"), Some(rec.steer_angle_rad.iter().map(|a| a.to_degrees()).collect()), None),
+        third,
+    ];
+    for (q, y, note) in panels {
+        let mut a = Axes::new(format!("{} over the drive", q.name), time(), q.clone());
+        a.note = note.map(str::to_string);
+        // The kinds' key on the first panel.
+        a.legend = fig.panels.is_empty().then_some(Corner::RightTop);
+        for (kind, c) in MANOEUVRES {
+            for valid in [true, false] {
+                let (starts, ends): (Vec<f64>, Vec<f64>) = an
+                    .runs
+                    .iter()
+                    .filter(|r| r.event.kind == kind && r.usable() == valid)
+                    .map(|r| (r.event.start_s, r.event.end_s))
+                    .unzip();
+                if !starts.is_empty() {
+                    let (name, opacity) = if valid { (kind.name(), VALID_OPACITY) } else { ("", INVALID_OPACITY) };
+                    a.push(Series::spans(name, starts, ends, c, opacity));
+                }
+            }
+        }
+        if let Some(y) = y {
+            a.push(Series::line(q.name.clone(), rec.time_s.clone(), y, colour::RECORDED));
+        }
+        fig.panels.push(a);
+    }
+    fig
+}
 
 /// Short name of a residual group on a category axis.
 fn short_group(g: &str) -> String {
@@ -209,5 +277,54 @@ mod tests {
         assert_eq!(fig.panels.len(), 1, "no torque: one panel");
         let floor_line = &fig.panels[0].series[1];
         assert_eq!((floor_line.x.clone(), floor_line.y.clone()), (vec![0.0, 1.0], vec![0.004, 0.004]));
+    }
+
+    #[test]
+    fn a_drive_overview_shades_each_manoeuvre_once_per_panel_and_keeps_every_sample() {
+        use crate::synth::drive::{generate_drive, DriveConfig};
+        let d = generate_drive(&DriveConfig::standard(crate::model::Params::nominal(), "c")).unwrap();
+        let an = crate::analysis::segments::analyse(&d.recording, &crate::analysis::events::Thresholds::default()).unwrap();
+        assert!(an.runs.len() >= 3, "the standard drive has manoeuvres");
+        let fig = drive_overview(&d.recording, &an);
+        assert_eq!(fig.panels.len(), 3);
+        for a in &fig.panels {
+            // Every event is one span of its kind's colour, valid ones named for the legend.
+            let spans: Vec<(f64, f64, super::super::Rgb, bool)> = a
+                .series
+                .iter()
+                .filter_map(|s| match &s.kind {
+                    Kind::Spans { ends, opacity } => Some(s.x.iter().zip(ends).map(move |(&x0, &x1)| (x0, x1, s.colour, *opacity > 0.2))),
+                    _ => None,
+                })
+                .flatten()
+                .collect();
+            assert_eq!(spans.len(), an.runs.len(), "{}", a.title);
+            for r in &an.runs {
+                let e = &r.event;
+                assert!(
+                    spans.iter().any(|&(x0, x1, c, strong)| x0 == e.start_s
+                        && x1 == e.end_s
+                        && c == manoeuvre_colour(e.kind)
+                        && strong == r.usable()),
+                    "event {} in {}",
+                    e.index,
+                    a.title
+                );
+            }
+            // The signal itself: the whole drive, and the CSV holds every sample (spans carry no data).
+            let csv = a.visible_csv(f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
+            assert_eq!(csv.lines().count() - 1, d.recording.len(), "{}", a.title);
+        }
+        let speed = fig.panels[0].series.iter().find(|s| s.has_data()).unwrap();
+        assert!((speed.y[100] - d.recording.speed_mps[100] * 3.6).abs() < 1e-12, "km/h");
+        // The SVG draws the spans as filled rectangles at their opacity.
+        let svg = crate::plot::svg::render(&fig, &crate::plot::svg::SvgOptions::default());
+        assert!(svg.contains("fill-opacity=\"0.35\""), "valid manoeuvres are drawn");
+        // No accelerometer: the yaw rate, said in the panel's note.
+        let mut gyro = d.recording.clone();
+        gyro.lat_acc_mps2 = None;
+        let fig = drive_overview(&gyro, &an);
+        assert_eq!(fig.panels[2].y.name, "yaw rate");
+        assert!(fig.panels[2].note.as_deref().unwrap().contains("no lateral acceleration"));
     }
 }

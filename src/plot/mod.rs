@@ -86,6 +86,13 @@ pub enum Kind {
     VLines {
         width: f64,
     },
+    /// Shaded x ranges over the whole height, from each x to its `ends` entry (a drive's
+    /// manoeuvres; the series' y is unused).
+    Spans {
+        ends: Vec<f64>,
+        /// Fill opacity, 0-1 (faint spans are the ones that count less).
+        opacity: f64,
+    },
     /// Bars from 0 to y, `width` wide, centred `offset` right of x (two series side by side at one
     /// category), with whiskers over the interval of each bar where given.
     Bars {
@@ -95,7 +102,7 @@ pub enum Kind {
     },
 }
 
-/// One named series of an axes. `x` and `y` have the same length (except for `VLines`).
+/// One named series of an axes. `x` and `y` have the same length (except for `VLines` and `Spans`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Series {
     pub name: String,
@@ -124,6 +131,13 @@ impl Series {
         Series { name, x, y: upper, colour, kind: Kind::Band { lower }, legend }
     }
     /// Unnamed vertical lines (metric window edges, assist thresholds).
+    /// Shaded ranges `starts[i]..ends[i]` at fill `opacity`; a named series is listed in the legend.
+    pub fn spans(name: impl Into<String>, starts: Vec<f64>, ends: Vec<f64>, colour: Rgb, opacity: f64) -> Self {
+        let name = name.into();
+        let legend = !name.is_empty();
+        Series { name, x: starts, y: Vec::new(), colour, kind: Kind::Spans { ends, opacity }, legend }
+    }
+
     pub fn vlines(x: Vec<f64>, colour: Rgb) -> Self {
         Series { name: String::new(), x, y: Vec::new(), colour, kind: Kind::VLines { width: 0.8 }, legend: false }
     }
@@ -160,7 +174,7 @@ impl Series {
     }
     /// The (x, y) points a data export holds (vertical lines hold none).
     pub fn has_data(&self) -> bool {
-        !matches!(self.kind, Kind::VLines { .. })
+        !matches!(self.kind, Kind::VLines { .. } | Kind::Spans { .. })
     }
 }
 
@@ -244,7 +258,11 @@ impl Axes {
         }
         let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
         for s in &self.series {
-            for &x in s.x.iter().filter(|v| v.is_finite()) {
+            let ends: &[f64] = match &s.kind {
+                Kind::Spans { ends, .. } => ends,
+                _ => &[],
+            };
+            for &x in s.x.iter().chain(ends).filter(|v| v.is_finite()) {
                 x0 = x0.min(x);
                 x1 = x1.max(x);
             }

@@ -219,6 +219,14 @@ fn series(s: &mut String, ser: &Series, sx: &dyn Fn(f64) -> f64, sy: &dyn Fn(f64
             }
             let _ = write!(s, r#"<path class="series" data-series="{name}" d="{d}" fill="{c}" fill-opacity="0.2" stroke="none"/>"#);
         }
+        Kind::Spans { ends, opacity } => {
+            for (&a, &b) in ser.x.iter().zip(ends).filter(|(a, b)| a.is_finite() && b.is_finite()) {
+                let (l, r) = (sx(a.min(b)), sx(a.max(b)));
+                let _ = write!(d, "M{l:.1} {top:.1}H{r:.1}V{bottom:.1}H{l:.1}Z");
+            }
+            let _ =
+                write!(s, r#"<path class="series" data-series="{name}" d="{d}" fill="{c}" fill-opacity="{opacity:.2}" stroke="none"/>"#);
+        }
         Kind::VLines { width } => {
             for &x in ser.x.iter().filter(|v| v.is_finite()) {
                 let _ = write!(d, "M{:.1} {top:.1}V{bottom:.1}", sx(x));
@@ -297,7 +305,7 @@ fn legend(s: &mut String, a: &Axes, corner: Corner, (px0, py0, pw, ph): (f64, f6
             Kind::Bars { .. } => {
                 let _ = write!(s, r#"<rect x="{x0:.1}" y="{:.1}" width="20" height="7" fill="{c}"/>"#, y - 7.0);
             }
-            Kind::Band { .. } | Kind::VLines { .. } => {
+            Kind::Band { .. } | Kind::VLines { .. } | Kind::Spans { .. } => {
                 let _ = write!(s, r#"<rect x="{x0:.1}" y="{:.1}" width="20" height="7" fill="{c}" fill-opacity="0.3"/>"#, y - 7.0);
             }
         }

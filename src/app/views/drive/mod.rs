@@ -1,8 +1,9 @@
 //! Drive overview: a long recording (an ordinary drive) with its manoeuvres from
 //! `analysis::segments::analyse` as coloured bands over speed, steering angle and lateral
 //! acceleration. Clicking a band or a row makes that event the selected run; ticking an event puts
-//! its run into the comparisons (metrics vs speed, tuning) and unticking hides it. Lines are
-//! decimated to min/max per pixel column (`signal::decimate`), so an hour of driving stays fluid.
+//! its run into the comparisons (metrics vs speed, tuning) and unticking hides it. The plots are
+//! `plot::charts::drive_overview`, drawn and exported like every figure; the renderer keeps the
+//! min and max of each column on screen (`signal::decimate`), so an hour of driving stays fluid.
 //!
 //! `state.rs` holds the drive on show and the job analysing the next; this file draws from its `State` and the `Workbench`
 //! and returns [`Action`]s, which `state::apply` carries out after the frame's drawing.
@@ -10,27 +11,22 @@
 mod state;
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::{Line, Plot, Span};
+use egui_plot::Plot;
 
 use crate::analysis::events::EventKind;
-use crate::model::G;
-use crate::signal::decimate;
+use crate::plot::charts::{manoeuvre_colour, MANOEUVRES};
 
 use super::super::plots;
+use super::super::render;
 use super::super::workbench::Workbench;
 
 pub use super::super::runs::{event_of, event_path, event_recording};
 pub use state::{apply, follow_selection, use_event, Action, Shown, State};
 
-/// Band colour of an event kind (valid events opaque, invalid ones faint and grey-bordered).
+/// Colour of an event kind, as the overview's spans draw it (`plot::charts::MANOEUVRES`).
 fn kind_colour(k: EventKind) -> Color32 {
-    match k {
-        EventKind::DoubleLaneChange => Color32::from_rgb(60, 180, 120),
-        EventKind::LaneChange => Color32::from_rgb(70, 140, 230),
-        EventKind::Weave => Color32::from_rgb(180, 120, 220),
-        EventKind::SteadyTurn => Color32::from_rgb(230, 170, 40),
-        EventKind::Correction => Color32::from_rgb(150, 150, 150),
-    }
+    let [r, g, b] = manoeuvre_colour(k);
+    Color32::from_rgb(r, g, b)
 }
 
 /// Whether event `index` of the drive on show is a visible run (ticked into the comparisons).
@@ -83,7 +79,7 @@ pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
         }
     });
     ui.horizontal_wrapped(|ui| {
-        for k in [EventKind::DoubleLaneChange, EventKind::LaneChange, EventKind::Weave, EventKind::SteadyTurn, EventKind::Correction] {
+        for (k, _) in MANOEUVRES {
             ui.label(RichText::new(k.name()).color(kind_colour(k)));
         }
         ui.label(RichText::new("(faint: not valid for the metrics)").weak());
@@ -92,62 +88,29 @@ pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
     let t = &rec.time_s;
     let group = egui::Id::unique("drive_x");
     let h = ((ui.available_height() - 260.0) / 3.0).clamp(70.0, 220.0);
-    let columns = ui.available_width().max(100.0) as usize;
     let mut clicked_at = None;
-    let series: [(&str, Vec<f64>, Color32); 3] = [
-        ("speed, km/h", rec.speed_mps.iter().map(|v| v * 3.6).collect(), plots::RECORDED),
-        ("steering angle, deg", rec.steer_angle_rad.iter().map(|a| a.to_degrees()).collect(), plots::RECORDED),
-        // A log without an accelerometer shows its gyro instead (MODEL.md §15.7).
-        match (&rec.lat_acc_mps2, &rec.yaw_rate_radps) {
-            (Some(a), _) => ("lateral acceleration, g", a.iter().map(|a| a / G).collect(), plots::RECORDED),
-            (None, Some(r)) => {
-                ("yaw rate, deg/s (no lateral acceleration channel)", r.iter().map(|r| r.to_degrees()).collect(), plots::RECORDED)
-            }
-            (None, None) => ("no lateral acceleration or yaw-rate channel", Vec::new(), plots::RECORDED),
-        },
-    ];
-    for (k, (name, y, colour)) in series.iter().enumerate() {
-        ui.label(RichText::new(*name).small());
-        let mut buf = Vec::with_capacity(2 * columns + 2);
-        let resp = plots::nice_y(Plot::new(("drive", k)))
-            // The whole drive until the user zooms (the lines only hold what is on screen).
+    let fig = crate::plot::charts::drive_overview(rec, an);
+    let last = fig.panels.len().saturating_sub(1);
+    for (k, a) in fig.panels.iter().enumerate() {
+        let what = format!("{}, {}", a.y.name, a.y.unit);
+        ui.label(RichText::new(a.note.as_ref().map_or(what.clone(), |n| format!("{what} ({n})"))).small());
+        let plot = Plot::new(("drive", k))
+            // The whole drive until the user zooms (the renderer keeps only what is on screen).
             .include_x(t[0])
             .include_x(t[t.len() - 1])
             .height(h)
             .link_axis(group, [true, false])
             .link_cursor(group, [true, false])
-            .show_axes([k == 2, true])
+            .show_axes([k == last, true])
             .y_axis_min_width(44.0)
-            .allow_double_click_reset(true)
-            .show(ui, |p| {
-                for r in &an.runs {
-                    let e = &r.event;
-                    let c = kind_colour(e.kind);
-                    let fill = if r.usable() { c.gamma_multiply(0.35) } else { c.gamma_multiply(0.10) };
-                    p.span(Span::new(format!("event {}", e.index), e.start_s..=e.end_s).fill(fill).border_width(0.0));
-                }
-                let b = p.plot_bounds();
-                let (x0, x1) = (b.min()[0], b.max()[0]);
-                let (x0, x1) = if x1 > x0 { (x0, x1) } else { (t[0], t[t.len() - 1]) };
-                decimate::min_max_into(t, y, x0, x1, columns, &mut buf);
-                p.line(Line::new(*name, std::mem::take(&mut buf)).color(*colour).width(1.2));
-                p.pointer_coordinate()
-            });
+            .allow_double_click_reset(true);
+        let (resp, req) = render::show(ui, plot, a, k == last);
         if resp.response.clicked() {
-            clicked_at = resp.inner.map(|c| c.x);
+            clicked_at = resp.response.interact_pointer_pos().map(|pos| resp.transform.value_from_position(pos).x);
         }
-        // The export describes the plot in the library's terms only when its menu is open: the
-        // signal over the whole drive and the events' edges (the screen's decimation is not saved).
-        resp.response.context_menu(|ui| {
-            use crate::plot::{colour, Axes, Quantity, Series};
-            let (qname, unit) = name.split_once(", ").map_or((*name, ""), |(q, u)| (q, u.split(' ').next().unwrap_or("")));
-            let mut a = Axes::new(format!("{qname} over the drive"), Quantity::new("time", "s"), Quantity::new(qname, unit));
-            a.push(Series::line(qname, t.clone(), y.clone(), colour::RECORDED));
-            a.push(Series::vlines(an.runs.iter().flat_map(|r| [r.event.start_s, r.event.end_s]).collect(), colour::FIT));
-            if let Some(r) = crate::app::export::export_menu(ui, &a, &resp) {
-                out.push(Action::ExportPlot(Box::new(r)));
-            }
-        });
+        if let Some(r) = req {
+            out.push(Action::ExportPlot(Box::new(r)));
+        }
     }
     if let Some(x) = clicked_at {
         if let Some(r) = an.runs.iter().find(|r| x >= r.event.start_s && x <= r.event.end_s) {
