@@ -1,7 +1,7 @@
-//! The crate's modules depend on each other in one direction: no two files outside the command line
-//! (`src/cli/`, whose files are subcommands of one parser) import each other, directly or round a
-//! longer loop. The window (`src/app/`) is checked like the rest: its views take the `Workbench`
-//! and their own flow state, never the `App` that holds them. A file and its own parent or child
+//! The crate's modules depend on each other in one direction: no two files of the library import
+//! each other, directly or round a longer loop: the window (`src/app/`: its views take the
+//! `Workbench` and their own flow state, never the `App` that holds them) and the command line
+//! (`src/cli/`) included. Only `lib.rs` and `main.rs` (the binary's own crate root) are left out. A file and its own parent or child
 //! modules do not count (a `mod.rs` declares its children, and they use its shared items), but a
 //! name a `mod.rs` re-exports (`pub use app::App`) counts as the file that defines it, so a
 //! re-export cannot hide a loop.
@@ -170,7 +170,7 @@ fn no_two_modules_import_each_other() {
     let mut files = Vec::new();
     rust_files(&src, &mut files);
     let modules: BTreeMap<Vec<String>, PathBuf> = files.iter().map(|f| (module_of(&src, f), f.clone())).collect();
-    let skip = |m: &[String]| m.is_empty() || m[0] == "cli" || m[0] == "main";
+    let skip = |m: &[String]| m.is_empty() || m[0] == "main";
     let mut reexports = BTreeMap::new();
     for (m, f) in &modules {
         let text = std::fs::read_to_string(f).unwrap();
