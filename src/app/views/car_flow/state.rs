@@ -34,7 +34,8 @@ pub struct UnseenPart {
 /// A finished fit with its validation.
 pub struct Fitted {
     pub car: String,
-    pub fit: HoldoutFit,
+    /// Shared with each re-validation's job (its split's prepared runs are not copied).
+    pub fit: Arc<HoldoutFit>,
     pub pct: f64,
     /// The window's parameters before the fit ("Use the fitted car" is one undo step).
     pub start: Params,
@@ -151,8 +152,9 @@ impl State {
         // with the parameters of that moment.
         let stale = *params != f.fit.result.params && *params != f.start && self.current.as_ref().is_none_or(|c| c.params != *params);
         if stale && self.task.is_none() && self.check.is_none() {
-            let (train, valid, p) = (f.fit.train.clone(), f.fit.valid.clone(), *params);
-            let task = Task::spawn("validation", threads, move |_| validate(&train, &valid, &p, FIT_MAX_DT).map_err(|e| e.to_string()));
+            let (fit, p) = (f.fit.clone(), *params);
+            let task =
+                Task::spawn("validation", threads, move |_| validate(&fit.train, &fit.valid, &p, FIT_MAX_DT).map_err(|e| e.to_string()));
             self.check = Some((p, task));
         }
         if *params == f.fit.result.params || *params == f.start {
@@ -194,7 +196,7 @@ fn start_fit(state: &mut State, wb: &mut Workbench, car: &str) {
             return Err("the fit was cancelled; the parameters are unchanged".into());
         }
         let unseen = unseen_parts(&fit.valid, &fit.result.params, &ctx.cancel)?;
-        Ok(Fitted { car, fit, pct, start, unseen })
+        Ok(Fitted { car, fit: Arc::new(fit), pct, start, unseen })
     }));
 }
 
