@@ -43,21 +43,25 @@ pub fn drive_overview(rec: &Recording, an: &DriveAnalysis) -> Figure {
     let mut fig = Figure::new("", "Drive overview");
     fig.shared_x = true;
     let time = || Quantity::new("time", "s");
-    let third: (Quantity, Option<Vec<f64>>, Option<&str>) = match (&rec.lat_acc_mps2, &rec.yaw_rate_radps) {
-        (Some(a), _) => (Quantity::new("lateral acceleration", "g"), Some(a.iter().map(|a| a / G).collect()), None),
+    // Short axis names as in the time series (the titles say what they are).
+    let third: (&str, Quantity, Option<Vec<f64>>, Option<&str>) = match (&rec.lat_acc_mps2, &rec.yaw_rate_radps) {
+        (Some(a), _) => ("lateral acceleration", Quantity::new("ay", "g"), Some(a.iter().map(|a| a / G).collect()), None),
         // A log without an accelerometer shows its gyro instead (MODEL.md §15.7).
-        (None, Some(r)) => {
-            (Quantity::new("yaw rate", "deg/s"), Some(r.iter().map(|r| r.to_degrees()).collect()), Some("no lateral acceleration channel"))
-        }
-        (None, None) => (Quantity::new("lateral acceleration", "g"), None, Some("no lateral acceleration or yaw-rate channel")),
+        (None, Some(r)) => (
+            "yaw rate",
+            Quantity::new("yaw rate", "deg/s"),
+            Some(r.iter().map(|r| r.to_degrees()).collect()),
+            Some("no lateral acceleration channel"),
+        ),
+        (None, None) => ("lateral acceleration", Quantity::new("ay", "g"), None, Some("no lateral acceleration or yaw-rate channel")),
     };
     let panels = [
-        (Quantity::new("speed", "km/h"), Some(rec.speed_mps.iter().map(|v| v * 3.6).collect()), None),
-        (Quantity::new("steering angle", "deg"), Some(rec.steer_angle_rad.iter().map(|a| a.to_degrees()).collect()), None),
+        ("speed", Quantity::new("speed", "km/h"), Some(rec.speed_mps.iter().map(|v| v * 3.6).collect()), None),
+        ("steering angle", Quantity::new("angle", "deg"), Some(rec.steer_angle_rad.iter().map(|a| a.to_degrees()).collect()), None),
         third,
     ];
-    for (q, y, note) in panels {
-        let mut a = Axes::new(format!("{} over the drive", q.name), time(), q.clone());
+    for (what, q, y, note) in panels {
+        let mut a = Axes::new(format!("{what} over the drive"), time(), q.clone());
         a.note = note.map(str::to_string);
         // The kinds' key on the first panel.
         a.legend = fig.panels.is_empty().then_some(Corner::RightTop);

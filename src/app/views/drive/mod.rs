@@ -92,7 +92,7 @@ pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
     let fig = crate::plot::charts::drive_overview(rec, an);
     let last = fig.panels.len().saturating_sub(1);
     for (k, a) in fig.panels.iter().enumerate() {
-        let what = format!("{}, {}", a.y.name, a.y.unit);
+        let what = format!("{}, {}", a.title.trim_end_matches(" over the drive"), a.y.unit);
         ui.label(RichText::new(a.note.as_ref().map_or(what.clone(), |n| format!("{what} ({n})"))).small());
         let plot = Plot::new(("drive", k))
             // The whole drive until the user zooms (the renderer keeps only what is on screen).
