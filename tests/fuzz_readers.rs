@@ -11,8 +11,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use steertune::data::can::{for_each_frame, Dbc};
 use steertune::data::import::{import_bytes, ImportOptions};
+use steertune::data::{for_each_frame, Dbc};
 use steertune::data::{parse_canonical, read_mdf4};
 
 const SEED: u64 = 0x5EED_2026_0021;

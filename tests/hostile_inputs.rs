@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use steertune::data::can::Dbc;
 use steertune::data::import::{import_bytes, ImportOptions};
+use steertune::data::Dbc;
 
 /// Address-space limit of the child processes, KiB (1 GiB).
 const MEMORY_LIMIT_KIB: u64 = 1 << 20;

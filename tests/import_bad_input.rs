@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use proptest::prelude::*;
-use steertune::data::can::{for_each_frame, Dbc};
 use steertune::data::import::{import, import_bytes, ImportOptions};
 use steertune::data::signal_map::Expr;
+use steertune::data::{for_each_frame, Dbc};
 
 fn rav4() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/measured/rav4-2017")

@@ -13,18 +13,18 @@
 //! line and column; no input bytes make them panic (property and mutation tests here and in
 //! `tests/fuzz_readers.rs`). Nothing here depends on the rest of the crate.
 
-pub mod aim;
+mod aim;
 pub mod atomic;
 pub mod bounded;
-pub mod can;
-pub mod column_mapping;
-pub mod csv_format;
+mod can;
+mod column_mapping;
+mod csv_format;
 pub mod csv_text;
 pub mod import;
-pub mod layout;
+mod layout;
 #[cfg(test)]
 pub(crate) mod logger_tests;
-pub mod mdf4;
+mod mdf4;
 pub mod open;
 pub mod plausibility;
 pub mod propose;
@@ -38,6 +38,7 @@ use std::path::Path;
 pub use aim::read_aim;
 pub use atomic::atomic_write;
 pub use bounded::read_bounded;
+pub use can::{for_each_frame, Dbc};
 pub use column_mapping::{aim_default_mapping, guess_mapping, read_mapped, read_mapped_file, ChannelMap, ColumnMapping};
 pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
 pub use layout::{layout_key, sniff_layout, FileLayout, LayoutKind};

@@ -12,8 +12,8 @@ pub mod logfile;
 
 use std::collections::HashMap;
 
-pub use dbc::{Dbc, MessageDef, RawKind, SignalDef, SignalRef};
-pub use logfile::{detect_format, for_each_frame, Frame, LogFormat, LogStats};
+pub use dbc::{Dbc, RawKind, SignalRef};
+pub use logfile::{detect_format, for_each_frame};
 
 use super::{DataError, Signal, SignalSet};
 
