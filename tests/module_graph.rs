@@ -1,10 +1,10 @@
 //! The crate's modules depend on each other in one direction: no two files of the library import
-//! each other, directly or round a longer loop: the window (`src/app/`: its views take the
+//! each other, directly or round a longer loop, the window (`src/app/`: its views take the
 //! `Workbench` and their own flow state, never the `App` that holds them) and the command line
-//! (`src/cli/`) included. Only `lib.rs` and `main.rs` (the binary's own crate root) are left out. A file and its own parent or child
-//! modules do not count (a `mod.rs` declares its children, and they use its shared items), but a
-//! name a `mod.rs` re-exports (`pub use app::App`) counts as the file that defines it, so a
-//! re-export cannot hide a loop.
+//! (`src/cli/`) included. Only `lib.rs` and `main.rs` (the binary's own crate root) are left out.
+//! A file and its own parent or child modules do not count (a `mod.rs` declares its children, and
+//! they use its shared items), but a name a `mod.rs` re-exports (`pub use app::App`) counts as the
+//! file that defines it, so a re-export cannot hide a loop.
 //! No pair is exempt: the parameter types the effects read sit below the registry
 //! (`model::param_def`), and the full table is assembled above both (`model::params`).
 //!
