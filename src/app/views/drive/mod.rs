@@ -85,7 +85,7 @@ pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
         ui.label(RichText::new("(faint: not valid for the metrics)").weak());
     });
 
-    let t = &rec.time_s;
+    let (t0, t1) = (rec.time_s.first().copied().unwrap_or(0.0), rec.time_s.last().copied().unwrap_or(1.0));
     let group = egui::Id::unique("drive_x");
     let h = ((ui.available_height() - 260.0) / 3.0).clamp(70.0, 220.0);
     let mut clicked_at = None;
@@ -96,8 +96,8 @@ pub fn draw(ui: &mut egui::Ui, state: &State, wb: &Workbench) -> Vec<Action> {
         ui.label(RichText::new(a.note.as_ref().map_or(what.clone(), |n| format!("{what} ({n})"))).small());
         let plot = Plot::new(("drive", k))
             // The whole drive until the user zooms (the renderer keeps only what is on screen).
-            .include_x(t[0])
-            .include_x(t[t.len() - 1])
+            .include_x(t0)
+            .include_x(t1)
             .height(h)
             .link_axis(group, [true, false])
             .link_cursor(group, [true, false])
