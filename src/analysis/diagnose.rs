@@ -24,7 +24,8 @@
 //!    flags structures far too small to matter (1 % of S0 is, when the residual is noise, an effect
 //!    whose RMS is a tenth of the noise's), such as the few-mNm mismatch between any replay and
 //!    a recording of the same model sampled at 100 Hz.
-//! 5. The verdict is the best significant candidate, or none. One sentence of physical evidence per
+//! 5. The verdict is the best significant candidate whose signature the data show, else the best
+//!    significant one, or none (MODEL.md §19 step 6). One sentence of physical evidence per
 //!    candidate comes from its signature (`EffectDef::signature`, in the effect's own module)
 //!    applied to the baseline residual and the recorded signals ([`Evidence`], built here), with
 //!    whether its statistic agrees (e.g. the torque residual regressed on the sign of the steering
@@ -366,11 +367,20 @@ pub fn diagnose(
         });
     }
     out.sort_by(|a, b| b.explained_fraction.total_cmp(&a.explained_fraction));
-    let verdict = out.iter().find(|c| c.significant).map(|c| c.effect);
+    let verdict = verdict_of(&out).map(|c| c.effect);
     let (conclusion, summary) = match verdict.and_then(|v| out.iter().find(|c| c.effect == v)) {
         Some(c) => {
             let e = EffectDef::by_name(c.effect).map_or("", |e| e.explanation);
-            (Conclusion::Found, format!("{} explains {:.0} % of what the baseline leaves ({}): {e}", c.effect, 100.0 * c.explained_fraction, fmt_p(c.p_value)))
+            let mut text =
+                format!("{} explains {:.0} % of what the baseline leaves ({}): {e}", c.effect, 100.0 * c.explained_fraction, fmt_p(c.p_value));
+            if let Some(first) = out.iter().find(|o| o.significant).filter(|o| o.effect != c.effect) {
+                text += &format!(
+                    " It is named before {}, which explains {:.0} % but whose signature the data do not show.",
+                    first.effect,
+                    100.0 * first.explained_fraction
+                );
+            }
+            (Conclusion::Found, text)
         }
         // Structure at the measurement floor is the replay's own (a measured, quantised angle
         // drives it): nothing a model could still explain.
@@ -458,6 +468,12 @@ fn evidence_of(data: &FitData, sim: &Simulation) -> Evidence {
     f
 }
 
+/// The effect a careful engineer adds first: the best significant candidate (`out` is sorted by
+/// explained fraction) whose physical signature is in the data, else the best significant one.
+fn verdict_of(out: &[Candidate]) -> Option<&Candidate> {
+    out.iter().find(|c| c.significant && c.agrees).or_else(|| out.iter().find(|c| c.significant))
+}
+
 fn fitted_note(e: &EffectDef, params: &Params) -> String {
     let parts: Vec<String> = e.params.iter().map(|&p| format!("{} = {:.4} {}", p.name(), params[p], p.def().unit)).collect();
     format!(" (fitted {})", parts.join(", "))
@@ -478,4 +494,45 @@ pub fn evidence(e: &EffectDef, f: &Evidence, fitted: &Params, found: bool) -> (S
         (false, _) => sig.absent,
     };
     (text + &fitted_note(e, fitted), sig.agrees)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn candidate(effect: &'static str, explained: f64, significant: bool, agrees: bool) -> Candidate {
+        Candidate {
+            effect,
+            explained_fraction: explained,
+            significant,
+            p_value: if significant { 1e-6 } else { 0.5 },
+            f_statistic: 0.0,
+            kappa: 1.0,
+            refitted: true,
+            rms_after: None,
+            parameters: BTreeMap::new(),
+            confidence: BTreeMap::new(),
+            evidence: String::new(),
+            agrees,
+            params: Params::nominal(),
+            fit: None,
+        }
+    }
+
+    #[test]
+    fn the_verdict_is_the_best_candidate_whose_signature_the_data_show() {
+        // Sorted by explained fraction, as `diagnose` leaves them.
+        let out = [
+            candidate("tyre_relaxation", 0.064, true, false),
+            candidate("long_load_transfer", 0.052, true, true),
+            candidate("body_roll", 0.30, false, true),
+        ];
+        assert_eq!(verdict_of(&out).map(|c| c.effect), Some("long_load_transfer"), "the signature decides between significant ones");
+        // No significant candidate agrees: the best significant one still is the verdict.
+        let out = [candidate("tyre_relaxation", 0.064, true, false), candidate("long_load_transfer", 0.052, true, false)];
+        assert_eq!(verdict_of(&out).map(|c| c.effect), Some("tyre_relaxation"));
+        // A candidate that agrees but is not significant is never the verdict.
+        let out = [candidate("body_roll", 0.30, false, true)];
+        assert_eq!(verdict_of(&out).map(|c| c.effect), None);
+    }
 }
