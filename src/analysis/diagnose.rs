@@ -373,6 +373,9 @@ pub fn diagnose(
             let e = EffectDef::by_name(c.effect).map_or("", |e| e.explanation);
             let mut text =
                 format!("{} explains {:.0} % of what the baseline leaves ({}): {e}", c.effect, 100.0 * c.explained_fraction, fmt_p(c.p_value));
+            if !c.agrees {
+                text += " The data do not show its signature (see its evidence): take it as a weak lead, not a finding.";
+            }
             if let Some(first) = out.iter().find(|o| o.significant).filter(|o| o.effect != c.effect) {
                 text += &format!(
                     " It is named before {}, which explains {:.0} % but whose signature the data do not show.",
