@@ -142,4 +142,7 @@ fn the_default_path_on_the_real_minute_keeps_the_data_sheet_and_predicts_the_uns
     assert!(base.get("pinion_radius").is_none(), "{base}");
     let angle = base["angle_offset"].as_f64().unwrap().to_degrees();
     assert!(angle.abs() <= 0.5, "diagnosis base angle offset {angle} deg");
+    // A highway minute at a tenth of a g shows no effect's physical signature: whatever the
+    // statistics rank first is at most a weak lead, never a finding.
+    assert!(d["verdict"].is_null() || d["weak_lead"] == true, "{} ({})", d["verdict"], d["summary"]);
 }

@@ -170,6 +170,12 @@ impl Diagnosis {
     pub fn candidate(&self, effect: &str) -> Option<&Candidate> {
         self.candidates.iter().find(|c| c.effect == effect)
     }
+
+    /// The verdict is a weak lead: no significant candidate's signature is in the data, so the
+    /// best significant one is named without physical support.
+    pub fn weak_lead(&self) -> bool {
+        self.verdict.and_then(|v| self.candidate(v)).is_some_and(|c| !c.agrees)
+    }
 }
 
 /// Progress of a diagnosis, for a progress bar and the live error plot.

@@ -72,6 +72,7 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
         "largest_misfits": d.baseline_residual.largest_misfits(residual::MISFIT_MARKS),
         "candidates": cands,
         "verdict": d.verdict,
+        "weak_lead": d.weak_lead(),
         "conclusion": match d.conclusion { Conclusion::Found => "found", Conclusion::Noise => "noise", Conclusion::Unexplained => "unexplained" },
         "summary": d.summary,
         "cancelled": d.cancelled,

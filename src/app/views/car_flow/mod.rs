@@ -356,7 +356,11 @@ fn missing_step(ui: &mut egui::Ui, d: &diagnose::State, car: &str, out: &mut Vec
     let dg = &f.diagnosis;
     match (dg.conclusion, dg.verdict) {
         (Conclusion::Found, Some(v)) => {
-            note(ui, format!("missing: {v}"), plots::GOOD);
+            if dg.weak_lead() {
+                note(ui, format!("a weak lead: {v} (its signature is not in the data)"), plots::WARN);
+            } else {
+                note(ui, format!("missing: {v}"), plots::GOOD);
+            }
             if let Some(c) = dg.candidate(v) {
                 ui.label(RichText::new(&c.evidence).weak());
             }

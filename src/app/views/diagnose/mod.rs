@@ -112,6 +112,7 @@ fn fmt_rms(r: &Rms) -> String {
 /// The conclusion in plain words.
 fn verdict(ui: &mut egui::Ui, d: &Diagnosis) {
     let (head, colour) = match (d.conclusion, d.verdict) {
+        (Conclusion::Found, Some(v)) if d.weak_lead() => (format!("A weak lead: {v} (its signature is not in the data)"), app_plots::WARN),
         (Conclusion::Found, Some(v)) => (format!("Missing effect found: {v}"), app_plots::GOOD),
         (Conclusion::Noise, _) => ("Nothing is missing: what is left is measurement noise".to_string(), app_plots::FIT),
         _ => ("Nothing in the library explains the residual".to_string(), app_plots::WARN),
