@@ -24,8 +24,8 @@
 //!    flags structures far too small to matter (1 % of S0 is, when the residual is noise, an effect
 //!    whose RMS is a tenth of the noise's), such as the few-mNm mismatch between any replay and
 //!    a recording of the same model sampled at 100 Hz.
-//! 5. The verdict is the best significant candidate whose signature the data show, else the best
-//!    significant one, or none (MODEL.md §19 step 6). One sentence of physical evidence per
+//! 5. The verdict is the best significant candidate, or a comparable one whose signature the data
+//!    show when the best one's is not, or none (MODEL.md §19 step 6). One sentence of physical evidence per
 //!    candidate comes from its signature (`EffectDef::signature`, in the effect's own module)
 //!    applied to the baseline residual and the recorded signals ([`Evidence`], built here), with
 //!    whether its statistic agrees (e.g. the torque residual regressed on the sign of the steering
@@ -171,10 +171,10 @@ impl Diagnosis {
         self.candidates.iter().find(|c| c.effect == effect)
     }
 
-    /// The verdict is a weak lead: no significant candidate's signature is in the data, so the
-    /// best significant one is named without physical support.
+    /// The verdict is a weak lead: its signature is not in the data and it explains little of what
+    /// the baseline leaves ([`WEAK_LEAD_EXPLAINED`]).
     pub fn weak_lead(&self) -> bool {
-        self.verdict.and_then(|v| self.candidate(v)).is_some_and(|c| !c.agrees)
+        self.verdict.and_then(|v| self.candidate(v)).is_some_and(|c| !c.agrees && c.explained_fraction < WEAK_LEAD_EXPLAINED)
     }
 }
 
@@ -379,7 +379,7 @@ pub fn diagnose(
             let e = EffectDef::by_name(c.effect).map_or("", |e| e.explanation);
             let mut text =
                 format!("{} explains {:.0} % of what the baseline leaves ({}): {e}", c.effect, 100.0 * c.explained_fraction, fmt_p(c.p_value));
-            if !c.agrees {
+            if !c.agrees && c.explained_fraction < WEAK_LEAD_EXPLAINED {
                 text += " The data do not show its signature (see its evidence): take it as a weak lead, not a finding.";
             }
             if let Some(first) = out.iter().find(|o| o.significant).filter(|o| o.effect != c.effect) {
@@ -477,10 +477,25 @@ fn evidence_of(data: &FitData, sim: &Simulation) -> Evidence {
     f
 }
 
+/// A significant candidate whose signature is in the data is named before a better one whose
+/// signature is not when it explains at least this share of what the better one explains: between
+/// candidates the statistics hardly separate, the physics decides; far apart, the statistics do
+/// (a signature is a coarse test, and the baseline can absorb part of an effect's mark).
+pub const COMPARABLE_SHARE: f64 = 0.5;
+/// A verdict whose signature is not in the data and that explains less than this share of what
+/// the baseline leaves is a weak lead, not a finding.
+pub const WEAK_LEAD_EXPLAINED: f64 = 0.10;
+
 /// The effect a careful engineer adds first: the best significant candidate (`out` is sorted by
-/// explained fraction) whose physical signature is in the data, else the best significant one.
+/// explained fraction), unless its signature is not in the data and a comparable significant
+/// candidate's is ([`COMPARABLE_SHARE`]).
 fn verdict_of(out: &[Candidate]) -> Option<&Candidate> {
-    out.iter().find(|c| c.significant && c.agrees).or_else(|| out.iter().find(|c| c.significant))
+    let best = out.iter().find(|c| c.significant)?;
+    if best.agrees {
+        return Some(best);
+    }
+    let comparable = out.iter().find(|c| c.significant && c.agrees && c.explained_fraction >= COMPARABLE_SHARE * best.explained_fraction);
+    Some(comparable.unwrap_or(best))
 }
 
 fn fitted_note(e: &EffectDef, params: &Params) -> String {
@@ -529,18 +544,22 @@ mod tests {
     }
 
     #[test]
-    fn the_verdict_is_the_best_candidate_whose_signature_the_data_show() {
+    fn between_comparable_candidates_the_signature_decides_and_far_apart_the_statistics_do() {
         // Sorted by explained fraction, as `diagnose` leaves them.
         let out = [
+            candidate("body_roll", 0.30, false, true),
             candidate("tyre_relaxation", 0.064, true, false),
             candidate("long_load_transfer", 0.052, true, true),
-            candidate("body_roll", 0.30, false, true),
         ];
-        assert_eq!(verdict_of(&out).map(|c| c.effect), Some("long_load_transfer"), "the signature decides between significant ones");
-        // No significant candidate agrees: the best significant one still is the verdict.
+        assert_eq!(verdict_of(&out).map(|c| c.effect), Some("long_load_transfer"), "0.052 is comparable to 0.064: its signature decides");
+        // Far apart: the one that explains ten times more stays the verdict without its signature
+        // (the baseline can absorb an effect's mark: the probe effect's test).
+        let out = [candidate("probe", 0.26, true, false), candidate("column_friction", 0.02, true, true)];
+        assert_eq!(verdict_of(&out).map(|c| c.effect), Some("probe"));
+        // No significant candidate agrees: the best significant one.
         let out = [candidate("tyre_relaxation", 0.064, true, false), candidate("long_load_transfer", 0.052, true, false)];
         assert_eq!(verdict_of(&out).map(|c| c.effect), Some("tyre_relaxation"));
-        // A candidate that agrees but is not significant is never the verdict.
+        // Agreeing but not significant is never the verdict.
         let out = [candidate("body_roll", 0.30, false, true)];
         assert_eq!(verdict_of(&out).map(|c| c.effect), None);
     }
