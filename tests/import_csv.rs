@@ -222,3 +222,69 @@ fn a_broken_canonical_file_is_its_parse_error_in_the_cli_and_the_window() {
     let e = steertune::data::open::open(text.as_bytes(), std::path::Path::new("bad.csv"), None, &|_| None).unwrap_err().to_string();
     assert!(e.contains("line 5") && e.contains("steer_angle_deg"), "{e}");
 }
+
+/// One reader for a logger CSV, whoever asks: a file whose time column is not named as one (a
+/// logger's `Stamp`, in ms by its units row) is refused by the proposal with the reason, the
+/// window's question says why, and the column the user then names, `--map time_s=Stamp` on the
+/// command line or the dialog's time row, reads the same recording: the lane change's own times,
+/// angle and lateral acceleration. A blank cell in the angle column is a gap the recording
+/// interpolates across, with a note, in both.
+#[test]
+fn the_command_line_and_the_window_read_a_csv_through_the_same_mapping() {
+    use steertune::data::open::{open, read_mapped_csv, Opened};
+    use steertune::data::signal_map::{MappedChannel, SignalMapping};
+    let rec = lane_change();
+    let mut header = HEADER;
+    header[0] = "Stamp";
+    let mut text = export(&rec, ',', 1.0, &header);
+    // A units row: the stamp is in ms. Times are rewritten in ms below.
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let units: Vec<&str> = header.iter().enumerate().map(|(i, _)| if i == 0 { "ms" } else { "" }).collect();
+    lines.insert(1, units.join(","));
+    for (k, line) in lines.iter_mut().skip(2).enumerate() {
+        let (_, rest) = line.split_once(',').unwrap();
+        *line = format!("{},{rest}", rec.time_s[k] * 1000.0);
+    }
+    // One blank angle cell (column 11) in the middle of the run.
+    let mid = 2 + rec.len() / 2;
+    let mut cells: Vec<&str> = lines[mid].split(',').collect();
+    cells[10] = "";
+    lines[mid] = cells.join(",");
+    text = lines.join("\n") + "\n";
+
+    let e = import_bytes(text.as_bytes(), "stamp.csv", &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("stamp.csv") && e.contains("no time column"), "{e}");
+    let question = match open(text.as_bytes(), std::path::Path::new("stamp.csv"), None, &|_| None).unwrap() {
+        Opened::NeedsMapping(q) => q,
+        other => panic!("a file without a time column is asked about: {other:?}"),
+    };
+    assert!(question.reason.as_deref().is_some_and(|r| r.contains("no time column")), "{:?}", question.reason);
+
+    let cli = import_bytes(
+        text.as_bytes(),
+        "stamp.csv",
+        &ImportOptions { maps: vec![ImportOptions::parse_map("time_s=Stamp").unwrap()], ..ImportOptions::default() },
+    )
+    .unwrap();
+    let mut chosen = SignalMapping::default();
+    let pick =
+        |s: &str, u: &str| MappedChannel { source: s.into(), unit: u.into(), inverted: false, confidence: 1.0, reason: String::new() };
+    chosen.channels.insert("time_s".into(), pick("Stamp", ""));
+    chosen.channels.insert("speed_kmh".into(), pick("Speed (MPH)", "mph"));
+    chosen.channels.insert("steer_angle_deg".into(), pick("steer_angle_deg", ""));
+    chosen.channels.insert("lat_acc_mps2".into(), pick("lat_accel_mps2_left_pos", ""));
+    chosen.channels.insert("yaw_rate_dps".into(), pick("yaw_rate_deg_s", ""));
+    chosen.channels.insert("steer_torque_nm".into(), pick("steer_torque_nm", ""));
+    let window = read_mapped_csv(text.as_bytes(), "stamp.csv", &chosen).unwrap();
+    for r in [&cli.recording, &window.recording] {
+        assert!(close(&r.time_s, &rec.time_s, 1e-9), "times in ms by the units row");
+        assert!(close(&r.steer_angle_rad, &rec.steer_angle_rad, 1e-3), "the angle, its gap interpolated");
+        assert!(close(r.lat_acc_mps2.as_ref().unwrap(), rec.lat_acc_mps2.as_ref().unwrap(), 1e-9));
+        assert!(close(&r.speed_mps, &rec.speed_mps, 1e-9));
+    }
+    for notes in [&cli.notes, &window.warnings] {
+        assert!(notes.iter().any(|n| n.contains("signal steer_angle_deg has 1 gap")), "{notes:?}");
+    }
+    // The unmapped columns that are complete stay with the recording, as extras.
+    assert!(window.recording.extra.iter().any(|(n, _)| n == "wheel_speed_fl_kph"), "{:?}", window.recording.extra.len());
+}

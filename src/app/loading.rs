@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::{channel, Receiver};
 
 use crate::data::open::Opened;
-use crate::data::{self, ColumnMapping, FileLayout};
+use crate::data::signal_map::SignalMapping;
+use crate::data::{self, FileLayout};
 
 use super::jobs::Spawner;
 use super::runs::LoadedRun;
@@ -31,7 +32,7 @@ pub struct NeedsMapping {
     pub path: PathBuf,
     pub bytes: Vec<u8>,
     pub layout: FileLayout,
-    pub guess: Option<ColumnMapping>,
+    pub guess: Option<SignalMapping>,
     pub state: RunState,
     /// Why the file did not load without the dialog (a reader's error, a disputed sign), shown in
     /// the dialog so the user sees what to change instead of a bare question.
@@ -92,7 +93,7 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>, errors: &mut Vec<String>) {
 /// When no thread can be started the receiver gets that sentence as a failure, then `Done`.
 pub fn spawn(
     items: Vec<LoadItem>,
-    mappings: BTreeMap<String, ColumnMapping>,
+    mappings: BTreeMap<String, SignalMapping>,
     spawner: &Spawner,
     wake: impl Fn() + Send + 'static,
 ) -> Receiver<LoadOutcome> {
@@ -127,7 +128,7 @@ pub fn spawn(
 }
 
 /// Load one file (also used synchronously after the mapping dialog).
-pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> LoadOutcome {
+pub fn load_one(state: RunState, mappings: &BTreeMap<String, SignalMapping>) -> LoadOutcome {
     // A drive's event (`drive.csv#event3`, from the drive overview) is found again in its drive.
     if let Some((drive, index)) = super::runs::event_of(&state.path).filter(|_| !state.path.exists()) {
         return load_event(state, drive, index, mappings);
@@ -177,7 +178,7 @@ pub fn load_one(state: RunState, mappings: &BTreeMap<String, ColumnMapping>) -> 
 }
 
 /// Event `index` of the drive at `drive`, loaded with the event run's own signal choice.
-fn load_event(state: RunState, drive: PathBuf, index: usize, mappings: &BTreeMap<String, ColumnMapping>) -> LoadOutcome {
+fn load_event(state: RunState, drive: PathBuf, index: usize, mappings: &BTreeMap<String, SignalMapping>) -> LoadOutcome {
     let inner = RunState { path: drive.clone(), hidden: false, trim: None, ..state.clone() };
     match load_one(inner, mappings) {
         LoadOutcome::Loaded(run) => {

@@ -1,25 +1,41 @@
 //! The column-mapping dialog for logger CSVs: which column is time, speed, steering angle,
 //! lateral acceleration (and optionally torque, yaw rate), in which unit, with which sign, plus
-//! the test conditions the file does not carry. The choice is remembered per file layout
-//! (`data::layout_key`), so the next file from the same logger loads without asking.
+//! the test conditions the file does not carry. It edits the one mapping model every format uses
+//! (`data::signal_map::SignalMapping`, one column per channel here), and the file is read as the
+//! command line reads it (`data::open::read_mapped_csv`). The choice is remembered per file
+//! layout (`data::layout_key`), so the next file from the same logger loads without asking.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 
 use eframe::egui::{self, RichText};
 
-use crate::data::{self, ChannelMap, ColumnMapping, FileLayout, Quantity, Unit};
+use crate::data::signal_map::{channel_role, MappedChannel, SignalMapping};
+use crate::data::{self, FileLayout, Quantity, Unit};
 
 use super::loading::{apply_info, default_car};
 use super::plots;
 use super::runs::LoadedRun;
 use super::runs::{MappedInfo, RunState};
 
+/// The dialog's rows: the quantity, its label, and whether "(none)" is a choice.
+const ROWS: [(Quantity, &str, bool); 6] = [
+    (Quantity::Time, "time", false),
+    (Quantity::Speed, "speed", false),
+    (Quantity::SteerAngle, "steering angle", false),
+    (Quantity::LatAcc, "lateral acceleration", true),
+    (Quantity::SteerTorque, "steering torque", true),
+    (Quantity::YawRate, "yaw rate", true),
+];
+
+/// The channel that keeps a torque of unknown scale (raw counts).
+const RAW_TORQUE_CHANNEL: &str = "steer_torque_raw";
+
 pub struct MappingDialog {
     pub path: PathBuf,
     bytes: Vec<u8>,
     pub layout: FileLayout,
-    pub mapping: ColumnMapping,
+    pub mapping: SignalMapping,
     pub info: MappedInfo,
     state: RunState,
     /// Why the last attempt failed (one sentence naming file and line).
@@ -28,31 +44,38 @@ pub struct MappingDialog {
     preview: Vec<String>,
 }
 
+fn chosen(column: &str) -> MappedChannel {
+    MappedChannel {
+        source: column.to_string(),
+        unit: String::new(),
+        inverted: false,
+        confidence: 1.0,
+        reason: "chosen in the column-mapping dialog".into(),
+    }
+}
+
 impl MappingDialog {
     pub fn new(
         path: PathBuf,
         bytes: Vec<u8>,
         layout: FileLayout,
-        guess: Option<ColumnMapping>,
+        guess: Option<SignalMapping>,
         state: RunState,
-        remembered: &BTreeMap<String, ColumnMapping>,
+        remembered: &BTreeMap<String, SignalMapping>,
     ) -> Self {
         let key = layout.key();
-        let col = |i: usize| layout.columns.get(i).cloned().unwrap_or_default();
-        let unit = |i: usize| layout.units.get(i).cloned().unwrap_or_default();
-        // Remembered for this layout, else the library's guess, else the first four columns.
-        let mapping = remembered.get(&key).cloned().or(guess).unwrap_or_else(|| ColumnMapping {
-            time: ChannelMap::new(col(0), unit(0)),
-            speed: ChannelMap::new(col(1), unit(1)),
-            steer_angle: ChannelMap::new(col(2), unit(2)),
-            lat_acc: Some(ChannelMap::new(col(3), unit(3))),
-            steer_torque: None,
-            yaw_rate: None,
-            delimiter: layout.delimiter,
-            header_line: layout.header_line,
-            units_line: layout.units_line,
-            first_data_line: layout.first_data_line,
-        });
+        // Remembered for this layout, else the library's guess; what neither names starts from
+        // the column order (time, speed, angle, lateral acceleration).
+        let mut mapping = remembered.get(&key).cloned().or(guess).unwrap_or_default();
+        let responses = [Quantity::LatAcc, Quantity::SteerTorque, Quantity::YawRate];
+        let has_response = responses.iter().any(|&q| mapping.get(q).is_some());
+        for (i, q) in [Quantity::Time, Quantity::Speed, Quantity::SteerAngle, Quantity::LatAcc].into_iter().enumerate() {
+            let Some(column) = layout.columns.get(i) else { continue };
+            let used = mapping.channels.values().any(|e| e.source == *column);
+            if mapping.get(q).is_none() && !used && (q != Quantity::LatAcc || !has_response) {
+                mapping.channels.insert(q.canonical_channel().to_string(), chosen(column));
+            }
+        }
         let text = String::from_utf8_lossy(&bytes);
         let preview = text.lines().skip(layout.first_data_line.saturating_sub(1)).take(3).map(|l| l.chars().take(120).collect()).collect();
         let info = state.mapped.clone().unwrap_or_else(|| MappedInfo {
@@ -65,7 +88,7 @@ impl MappingDialog {
     }
 
     /// The dialog for a file the loader could not read alone, showing why.
-    pub fn for_file(n: super::loading::NeedsMapping, remembered: &BTreeMap<String, ColumnMapping>) -> Self {
+    pub fn for_file(n: super::loading::NeedsMapping, remembered: &BTreeMap<String, SignalMapping>) -> Self {
         let mut d = Self::new(n.path, n.bytes, n.layout, n.guess, n.state, remembered);
         d.error = n.reason;
         d
@@ -74,7 +97,7 @@ impl MappingDialog {
     /// Read the file through the mapping.
     pub fn try_load(&self) -> Result<LoadedRun, String> {
         let source = self.path.display().to_string();
-        let mut report = data::read_mapped(&self.bytes, &source, &self.mapping).map_err(|e| e.to_string())?;
+        let mut report = data::open::read_mapped_csv(&self.bytes, &source, &self.mapping).map_err(|e| e.to_string())?;
         apply_info(&mut report.recording, &self.info);
         Ok(LoadedRun::new(self.path.clone(), report.recording, report.warnings, Some(self.info.clone()), self.state.trim))
     }
@@ -90,7 +113,7 @@ enum Outcome {
 pub fn show(
     ctx: &egui::Context,
     queue: &mut VecDeque<MappingDialog>,
-    mappings: &mut BTreeMap<String, ColumnMapping>,
+    mappings: &mut BTreeMap<String, SignalMapping>,
 ) -> Option<Result<LoadedRun, String>> {
     let waiting = queue.len().saturating_sub(1);
     let d = queue.front_mut()?;
@@ -108,19 +131,15 @@ pub fn show(
             ui.label(RichText::new(l).monospace().small().weak());
         }
         ui.separator();
-        let cols = d.layout.columns.clone();
         egui::Grid::new("mapping_grid").num_columns(4).striped(true).show(ui, |ui| {
             ui.strong("channel");
             ui.strong("column");
             ui.strong("unit");
             ui.strong("sign");
             ui.end_row();
-            channel_row(ui, "time", Quantity::Time, &cols, &mut d.mapping.time);
-            channel_row(ui, "speed", Quantity::Speed, &cols, &mut d.mapping.speed);
-            channel_row(ui, "steering angle", Quantity::SteerAngle, &cols, &mut d.mapping.steer_angle);
-            optional_row(ui, "lateral acceleration", Quantity::LatAcc, &cols, &mut d.mapping.lat_acc);
-            optional_row(ui, "steering torque", Quantity::SteerTorque, &cols, &mut d.mapping.steer_torque);
-            optional_row(ui, "yaw rate", Quantity::YawRate, &cols, &mut d.mapping.yaw_rate);
+            for (q, label, optional) in ROWS {
+                channel_row(ui, &d.layout, &mut d.mapping, q, label, optional);
+            }
         });
         ui.label(
             RichText::new("Invert a channel whose positive direction is to the right (SteerTune: left positive, ISO 8855).").weak().small(),
@@ -185,66 +204,80 @@ pub fn show(
     }
 }
 
-fn column_combo(ui: &mut egui::Ui, id: &str, cols: &[String], current: &mut String, label: egui::Id) {
-    egui::ComboBox::from_id_salt(("map_col", id))
-        .selected_text(current.clone())
-        .width(180.0)
-        .show_ui(ui, |ui| {
-            for c in cols {
-                ui.selectable_value(current, c.clone(), c);
-            }
-        })
-        .response
-        .labelled_by(label);
+/// The unit a column has by the file (its units row, or a unit in its name), if any.
+fn file_unit<'a>(layout: &'a FileLayout, column: &str) -> Option<&'a str> {
+    let i = layout.columns.iter().position(|c| c.trim() == column.trim())?;
+    layout.units.get(i).map(|u| u.trim()).filter(|u| !u.is_empty())
 }
 
-fn unit_combo(ui: &mut egui::Ui, id: &str, q: Quantity, unit: &mut String, label: egui::Id) {
-    let shown = if unit.is_empty() { "from file".to_string() } else { unit.clone() };
-    let bad = !unit.is_empty() && Unit::parse(q, unit).is_none();
-    egui::ComboBox::from_id_salt(("map_unit", id))
-        .selected_text(if bad { format!("{shown} ?") } else { shown })
-        .width(90.0)
-        .show_ui(ui, |ui| {
-            ui.selectable_value(unit, String::new(), "from file");
-            for u in q.units() {
-                ui.selectable_value(unit, u.symbol().to_string(), u.symbol());
-            }
-        })
-        .response
-        .labelled_by(label);
-}
-
-fn channel_row(ui: &mut egui::Ui, label: &str, q: Quantity, cols: &[String], m: &mut ChannelMap) {
+/// One row of the grid: column, unit and sign of `q`'s channel in `m`.
+fn channel_row(ui: &mut egui::Ui, layout: &FileLayout, m: &mut SignalMapping, q: Quantity, label: &str, optional: bool) {
     let l = ui.label(label).id;
-    column_combo(ui, label, cols, &mut m.column, l);
-    unit_combo(ui, label, q, &mut m.unit, l);
-    ui.checkbox(&mut m.invert, "invert");
-    ui.end_row();
-}
-
-fn optional_row(ui: &mut egui::Ui, label: &str, q: Quantity, cols: &[String], m: &mut Option<ChannelMap>) {
-    let l = ui.label(label).id;
-    let mut current = m.as_ref().map_or("(none)".to_string(), |c| c.column.clone());
+    let key = m.get(q).map(|(k, _)| k.to_string());
+    let none = "(none)".to_string();
+    let mut current = key.as_ref().map_or(none.clone(), |k| m.channels[k].source.clone());
     egui::ComboBox::from_id_salt(("map_col", label))
         .selected_text(current.clone())
         .width(180.0)
         .show_ui(ui, |ui| {
-            ui.selectable_value(&mut current, "(none)".to_string(), "(none)");
-            for c in cols {
+            if optional {
+                ui.selectable_value(&mut current, none.clone(), "(none)");
+            }
+            for c in &layout.columns {
                 ui.selectable_value(&mut current, c.clone(), c);
             }
         })
         .response
         .labelled_by(l);
-    if current == "(none)" {
-        *m = None;
+    let Some(key) = (current != none).then(|| key.unwrap_or_else(|| q.canonical_channel().to_string())) else {
+        m.channels.retain(|k, _| channel_role(k).is_none_or(|(r, _)| r != q));
         ui.label("");
+        ui.label("");
+        ui.end_row();
+        return;
+    };
+    let entry = m.channels.entry(key.clone()).or_insert_with(|| chosen(&current));
+    if entry.source != current {
+        *entry = chosen(&current);
+    }
+    let from_file = match file_unit(layout, &current) {
+        Some(u) => format!("from file ({u})"),
+        None => format!("from file (none: {})", channel_role(&key).map_or("", |(_, u)| u)),
+    };
+    let raw = key == RAW_TORQUE_CHANNEL;
+    let mut unit = if raw { "raw".to_string() } else { entry.unit.clone() };
+    let bad = !unit.is_empty() && !raw && Unit::parse(q, &unit).is_none();
+    let shown = if unit.is_empty() { from_file.clone() } else { unit.clone() };
+    egui::ComboBox::from_id_salt(("map_unit", label))
+        .selected_text(if bad { format!("{shown} ?") } else { shown })
+        .width(120.0)
+        .show_ui(ui, |ui| {
+            ui.selectable_value(&mut unit, String::new(), from_file);
+            for u in q.units() {
+                ui.selectable_value(&mut unit, u.symbol().to_string(), u.symbol());
+            }
+            if q == Quantity::SteerTorque {
+                ui.selectable_value(&mut unit, "raw".to_string(), "raw (scale unknown)");
+            }
+        })
+        .response
+        .labelled_by(l);
+    let mut inverted = entry.inverted;
+    // A time or a speed has no sign to choose.
+    if matches!(q, Quantity::Time | Quantity::Speed) {
         ui.label("");
     } else {
-        let c = m.get_or_insert_with(|| ChannelMap::new(current.clone(), ""));
-        c.column = current;
-        unit_combo(ui, label, q, &mut c.unit, l);
-        ui.checkbox(&mut c.invert, "invert");
+        ui.checkbox(&mut inverted, "invert");
     }
+    let want_raw = unit == "raw";
+    let new_key = match (q, want_raw) {
+        (Quantity::SteerTorque, true) => RAW_TORQUE_CHANNEL.to_string(),
+        (Quantity::SteerTorque, false) if raw => q.canonical_channel().to_string(),
+        _ => key.clone(),
+    };
+    let mut e = m.channels.remove(&key).unwrap_or_else(|| chosen(&current));
+    e.unit = if want_raw { String::new() } else { unit };
+    e.inverted = inverted;
+    m.channels.insert(new_key, e);
     ui.end_row();
 }

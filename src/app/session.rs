@@ -11,7 +11,8 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use crate::data::{atomic_write, ColumnMapping};
+use crate::data::atomic_write;
+use crate::data::signal_map::{from_column_mapping_json, SignalMapping};
 use crate::model::PARAMS;
 
 use super::history::History;
@@ -35,11 +36,26 @@ pub struct Session {
     pub view: View,
     /// Path of the selected run.
     pub selected: Option<PathBuf>,
-    /// Remembered column mappings by layout key.
-    pub mappings: BTreeMap<String, ColumnMapping>,
+    /// Remembered CSV mappings by layout key. A session of an older SteerTune holds column
+    /// mappings there, which read as the mappings they meant; an entry that is neither is dropped
+    /// (the file then asks for its columns again) rather than losing the whole session.
+    #[serde(default, deserialize_with = "remembered_mappings")]
+    pub mappings: BTreeMap<String, SignalMapping>,
     /// The car flow's held-out share of each run, %.
     #[serde(default = "default_holdout")]
     pub holdout_pct: f64,
+}
+
+fn remembered_mappings<'de, D: serde::Deserializer<'de>>(d: D) -> Result<BTreeMap<String, SignalMapping>, D::Error> {
+    let raw = BTreeMap::<String, serde_json::Value>::deserialize(d)?;
+    Ok(raw
+        .into_iter()
+        .filter_map(|(key, v)| {
+            let m = from_column_mapping_json(&v)
+                .or_else(|| serde_json::from_value::<SignalMapping>(v).ok().filter(|m| m.validate().is_ok()))?;
+            Some((key, m))
+        })
+        .collect())
 }
 
 fn default_holdout() -> f64 {

@@ -11,7 +11,8 @@ use eframe::egui::{self, Color32, RichText, Sense, Stroke};
 
 use crate::data::import::{import, ImportOptions, Imported};
 use crate::data::plausibility::Fix;
-use crate::data::signal_map::{channel_role, role_by_name, MappedChannel, Role, SignalMapping};
+use crate::data::signal_map::{channel_role, role_by_name, MappedChannel, SignalMapping};
+use crate::data::Quantity;
 use crate::data::SignalSet;
 
 use super::jobs::Waker;
@@ -30,7 +31,7 @@ pub struct SignalPicker {
     pub error: Option<String>,
     pub search: String,
     /// The channel a click in the list assigns.
-    pub target: Role,
+    pub target: Quantity,
     state: RunState,
     job: Option<(bool, Receiver<Result<Imported, String>>)>,
 }
@@ -46,7 +47,7 @@ impl SignalPicker {
             warnings: Vec::new(),
             error: None,
             search: String::new(),
-            target: Role::SteerAngle,
+            target: Quantity::SteerAngle,
             state: n.state,
             job: None,
         };
@@ -123,7 +124,7 @@ fn sparkline(ui: &mut egui::Ui, v: &[f64]) {
     ui.painter().add(egui::Shape::line(pts, Stroke::new(1.0, Color32::from_rgb(90, 140, 200))));
 }
 
-fn role_row(ui: &mut egui::Ui, p: &mut SignalPicker, role: Role) {
+fn role_row(ui: &mut egui::Ui, p: &mut SignalPicker, role: Quantity) {
     let key = p.mapping.get(role).map(|(k, _)| k.to_string());
     ui.radio_value(&mut p.target, role, role.label());
     match key {
@@ -154,7 +155,7 @@ fn role_row(ui: &mut egui::Ui, p: &mut SignalPicker, role: Role) {
 /// Assign signal `name` (unit `unit`) to the picker's target channel.
 fn assign(p: &mut SignalPicker, name: &str, unit: &str) {
     let role = p.target;
-    let channel = if role == Role::SteerTorque && crate::data::signal_map::unit_is_unknown(unit) {
+    let channel = if role == Quantity::SteerTorque && crate::data::signal_map::unit_is_unknown(unit) {
         crate::data::signal_map::RAW_TORQUE.to_string()
     } else {
         role.canonical_channel().to_string()
@@ -202,7 +203,7 @@ pub fn show(ctx: &egui::Context, queue: &mut VecDeque<SignalPicker>, waker: &Wak
         });
         ui.label(RichText::new("Proposed from signal names, units and values; edit an expression (sums such as A + B, -A, 0.5*A), or pick the channel on the left and click a signal in the list.").weak().small());
         egui::Grid::new("signal_roles").num_columns(7).striped(true).show(ui, |ui| {
-            for role in [Role::Speed, Role::SteerAngle, Role::LatAcc, Role::YawRate, Role::SteerTorque] {
+            for role in [Quantity::Speed, Quantity::SteerAngle, Quantity::LatAcc, Quantity::YawRate, Quantity::SteerTorque] {
                 role_row(ui, p, role);
             }
         });
@@ -270,7 +271,7 @@ pub fn show(ctx: &egui::Context, queue: &mut VecDeque<SignalPicker>, waker: &Wak
                             clicked = Some((q.clone(), s.unit.clone()));
                         }
                         ui.label(if s.unit.is_empty() { "-".to_string() } else { s.unit.clone() });
-                        ui.label(format!("{:.0} Hz", crate::data::signal_map::sample_rate(&s.time_s)));
+                        ui.label(format!("{:.0} Hz", crate::data::time_base::sample_rate(&s.time_s)));
                         sparkline(ui, &s.values);
                         ui.end_row();
                     }

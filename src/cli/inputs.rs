@@ -19,7 +19,8 @@ pub struct InputArgs {
     pub dbc: Option<PathBuf>,
     /// Map a channel: CHANNEL=EXPR, e.g. `steer_angle_deg=STEER_ANGLE+STEER_FRACTION`,
     /// `lat_acc_mps2=-KINEMATICS.ACCEL_Y`. CHANNEL: speed_kmh, speed_mps, steer_angle_deg,
-    /// steer_angle_rad, steer_torque_nm, steer_torque_raw, lat_acc_g, lat_acc_mps2, yaw_rate_dps.
+    /// steer_angle_rad, steer_torque_nm, steer_torque_raw, lat_acc_g, lat_acc_mps2, yaw_rate_dps,
+    /// and for a CSV time_s (its time column, in the unit its units row or name gives, else s).
     /// Unmapped channels are proposed from names, units and values. Repeatable.
     #[arg(long = "map", value_name = "CHANNEL=EXPR")]
     pub maps: Vec<String>,

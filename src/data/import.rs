@@ -9,14 +9,15 @@ use std::path::{Path, PathBuf};
 
 use super::can;
 use super::csv_format::parse_canonical;
-use super::csv_text::{is_blank, line_text, parse_number, split_fields, split_lines};
 use super::layout::{sniff_layout, LayoutKind};
+use super::logger_csv::csv_signals;
 use super::plausibility::{self, ChannelFacts, Warning};
 use super::propose::propose;
 use super::recording::{DataError, LoadReport, Recording};
-use super::schema::META_CAR;
-use super::signal_map::{build_recording, channel_role, role_by_name, MappedChannel, Role, SignalMapping, RAW_TORQUE};
-use super::signals::{Signal, SignalSet};
+use super::schema::{Quantity, META_CAR};
+use super::signal_map::{channel_role, role_by_name, MappedChannel, SignalMapping, RAW_TORQUE};
+use super::signals::SignalSet;
+use super::time_base::{build_recording, build_table_recording};
 
 /// How to read the inputs (the CLI's `--dbc/--map/--mapping/--invert/--car`).
 #[derive(Clone, Debug, Default)]
@@ -32,6 +33,9 @@ pub struct ImportOptions {
     /// (`plausibility::sure_inversion`), with a note saying so. The command line does by default
     /// (`--keep-sign` turns it off); the library's default keeps the file's sign and warns.
     pub fix_sign: bool,
+    /// Use `mapping` (and `maps`) as they are: channels they leave out stay out instead of being
+    /// proposed (the window's column-mapping dialog, where "(none)" is a choice).
+    pub exact: bool,
 }
 
 impl ImportOptions {
@@ -52,6 +56,7 @@ impl ImportOptions {
             && self.invert.is_empty()
             && self.car.is_none()
             && !self.fix_sign
+            && !self.exact
     }
 }
 
@@ -166,7 +171,21 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
             signals: None,
         });
     }
-    let set = csv_signals(bytes, source)?;
+    // The time column named with --map time_s=…, else by the mapping, else found by name.
+    let given = opts.maps.iter().find(|(c, _)| channel_role(c).is_some_and(|(q, _)| q == Quantity::Time)).map(|(_, expr)| MappedChannel {
+        source: expr.clone(),
+        unit: String::new(),
+        inverted: false,
+        confidence: 1.0,
+        reason: "given with --map".into(),
+    });
+    let time = given.as_ref().or_else(|| opts.mapping.as_ref().and_then(|m| m.get(Quantity::Time)).map(|(_, e)| e));
+    let set = csv_signals(bytes, source, time)?;
+    finish(InputKind::Csv, set, opts, 0, None)
+}
+
+/// [`import_bytes`] for the signals of a logger CSV already read (`logger_csv::csv_signals`).
+pub fn import_csv_set(set: SignalSet, opts: &ImportOptions) -> Result<Imported, DataError> {
     finish(InputKind::Csv, set, opts, 0, None)
 }
 
@@ -174,14 +193,21 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
 fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
     let mut m = opts.mapping.clone().unwrap_or_default();
     for (channel, expr) in &opts.maps {
-        let unit = channel_role(channel).map_or("", |(_, u)| u).to_string();
+        // The channel name is the unit (`speed_kmh`), but a CSV's time column keeps its file's.
+        let unit = match channel_role(channel) {
+            Some((Quantity::Time, _)) | None => String::new(),
+            Some((_, u)) => u.to_string(),
+        };
         let entry = MappedChannel { source: expr.clone(), unit, inverted: false, confidence: 1.0, reason: "given with --map".into() };
         m.set(channel, entry).expect("parse_map checked the channel");
+    }
+    if opts.exact {
+        return m;
     }
     // Roles the user left open are proposed, unless the proposal picks a signal the user
     // already mapped to another channel.
     let proposal = propose(set);
-    for role in Role::ALL {
+    for role in Quantity::CHANNELS {
         if m.get(role).is_none() {
             if let Some((k, v)) = proposal.get(role) {
                 if !m.channels.values().any(|e| e.source == v.source) {
@@ -193,12 +219,18 @@ fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
     m
 }
 
-/// The channel `--invert NAME` flips; the speed is refused, since a speed is never negative.
-fn invert_role(name: &str, source: &str) -> Result<Role, DataError> {
+/// The channel `--invert NAME` flips; time and speed are refused, since a speed is never negative.
+fn invert_role(name: &str, source: &str) -> Result<Quantity, DataError> {
     let role = role_by_name(name).ok_or_else(|| {
         DataError::in_file(source, format!("--invert {name:?}: not a channel (use steer_angle, steer_torque, lat_acc or yaw_rate)"))
     })?;
-    if role == Role::Speed {
+    if role == Quantity::Time {
+        return Err(DataError::in_file(
+            source,
+            format!("--invert {name}: time cannot be inverted (invert steer_angle, steer_torque, lat_acc or yaw_rate)"),
+        ));
+    }
+    if role == Quantity::Speed {
         return Err(DataError::in_file(
             source,
             format!("--invert {name}: a speed is never negative, so it cannot be inverted (invert steer_angle, steer_torque, lat_acc or yaw_rate)"),
@@ -212,19 +244,20 @@ fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), Dat
         let role = invert_role(name, &rec.source)?;
         let flip = |v: &mut Vec<f64>| v.iter_mut().for_each(|x| *x = -*x);
         match role {
-            Role::Speed => flip(&mut rec.speed_mps),
-            Role::SteerAngle => flip(&mut rec.steer_angle_rad),
-            Role::LatAcc => {
+            // Refused by `invert_role`.
+            Quantity::Time | Quantity::Speed => {}
+            Quantity::SteerAngle => flip(&mut rec.steer_angle_rad),
+            Quantity::LatAcc => {
                 if let Some(v) = rec.lat_acc_mps2.as_mut() {
                     flip(v)
                 }
             }
-            Role::YawRate => {
+            Quantity::YawRate => {
                 if let Some(v) = rec.yaw_rate_radps.as_mut() {
                     flip(v)
                 }
             }
-            Role::SteerTorque => {
+            Quantity::SteerTorque => {
                 if let Some(v) = rec.steer_torque_nm.as_mut() {
                     flip(v)
                 }
@@ -246,6 +279,15 @@ fn finish(
 ) -> Result<Imported, DataError> {
     set.validate().map_err(|e| DataError::in_file(&set.source, e))?;
     let mut mapping = resolve_mapping(&set, opts);
+    if kind != InputKind::Csv {
+        if let Some((k, _)) = mapping.get(Quantity::Time) {
+            return Err(DataError::in_file(
+                &set.source,
+                format!("the mapping names a time column ({k}), which only a CSV has; the signals of a CAN log or MDF4 file carry their own times"),
+            ));
+        }
+    }
+    let build = |m: &SignalMapping| if kind == InputKind::Csv { build_table_recording(&set, m) } else { build_recording(&set, m) };
     // Inversions are part of the mapping so a saved mapping reproduces the import.
     for name in &opts.invert {
         let role = invert_role(name, &set.source)?;
@@ -258,7 +300,7 @@ fn finish(
             None => return Err(DataError::in_file(&set.source, format!("--invert {name}: no {} channel is mapped", role.label()))),
         }
     }
-    let mut report: LoadReport = build_recording(&set, &mapping)?;
+    let mut report: LoadReport = build(&mapping)?;
     let mut fixed = None;
     if opts.fix_sign {
         if let Some((role, evidence)) = plausibility::sure_inversion(&report.recording) {
@@ -269,7 +311,7 @@ fn finish(
                 if let Some(e) = mapping.channels.get_mut(&k) {
                     e.inverted = !e.inverted;
                 }
-                report = build_recording(&set, &mapping)?;
+                report = build(&mapping)?;
                 fixed = Some(format!(
                     "{evidence}: the sign of the {} was inverted, so it was flipped to ISO 8855 (positive to the left); --keep-sign keeps the file's sign",
                     role.label()
@@ -335,172 +377,6 @@ fn import_can(bytes: &[u8], source: &str, db: &can::Dbc, opts: &ImportOptions) -
         stats.ignored_other_interface
     ));
     Ok(out)
-}
-
-/// The time column of a table: the first whose name's first word is time, t, timestamp (or the
-/// German/French word).
-fn time_column(layout: &super::FileLayout) -> Option<usize> {
-    layout.columns.iter().position(|c| {
-        let w = super::propose::words(c);
-        w.first().is_some_and(|f| matches!(f.as_str(), "time" | "t" | "timestamp" | "zeit" | "temps"))
-    })
-}
-
-/// The time column's unit as written: its units-row cell, else what its name says (`time_ms`),
-/// else empty.
-fn time_unit_text(layout: &super::FileLayout, col: usize) -> String {
-    match layout.units.get(col).map(|u| u.trim()).filter(|u| !u.is_empty()) {
-        Some(u) => u.to_string(),
-        None => unit_from_time_name(&layout.columns[col]),
-    }
-}
-
-/// Every numeric column of a CSV (AiM or any dialect) as a signal on the time column.
-pub fn csv_signals(bytes: &[u8], source: &str) -> Result<SignalSet, DataError> {
-    let layout = sniff_layout(bytes, source)?;
-    let lines = split_lines(bytes);
-    let delimiter = layout.delimiter as char;
-    let decimal_comma = delimiter != ',';
-    let cols = &layout.columns;
-    let time_col = time_column(&layout)
-        .ok_or_else(|| DataError::at_line(source, layout.header_line, "no time column (a column named time, t or timestamp)"))?;
-    let time_unit = {
-        match time_unit_text(&layout, time_col).to_ascii_lowercase().as_str() {
-            "" | "s" | "sec" | "secs" | "seconds" => 1.0,
-            "ms" | "msec" => 1e-3,
-            "us" | "µs" => 1e-6,
-            other => {
-                return Err(DataError::at_cell(
-                    source,
-                    layout.header_line,
-                    time_col + 1,
-                    &cols[time_col],
-                    format!("unknown time unit {other:?}; use s or ms"),
-                ))
-            }
-        }
-    };
-    let mut time = Vec::new();
-    let mut values: Vec<Vec<f64>> = vec![Vec::new(); cols.len()];
-    let mut bad: Vec<Option<usize>> = vec![None; cols.len()];
-    let mut blank = 0;
-    for (i, raw) in lines.iter().enumerate().skip(layout.first_data_line - 1) {
-        if is_blank(raw) {
-            blank += 1;
-            continue;
-        }
-        let text = line_text(source, i + 1, raw)?;
-        let fields = split_fields(text, delimiter).map_err(|m| DataError::at_line(source, i + 1, m))?;
-        let t = fields.get(time_col).map(|f| parse_number(f, decimal_comma));
-        let Some(Ok(t)) = t else {
-            return Err(DataError::at_cell(
-                source,
-                i + 1,
-                time_col + 1,
-                &cols[time_col],
-                format!("{:?} is not a time", fields.get(time_col).map_or("", |s| s.as_str())),
-            ));
-        };
-        time.push(t * time_unit);
-        for (c, col) in values.iter_mut().enumerate() {
-            match fields.get(c).map(|f| parse_number(f, decimal_comma)) {
-                Some(Ok(v)) => col.push(v),
-                _ => {
-                    col.push(f64::NAN);
-                    bad[c].get_or_insert(i + 1);
-                }
-            }
-        }
-    }
-    let mut set = SignalSet::new(source);
-    set.metadata = if layout.kind == LayoutKind::Aim { super::layout::aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
-    if blank > 0 {
-        set.warnings.push(format!("{source}: skipped {blank} blank lines among the data"));
-    }
-    let mut dropped = Vec::new();
-    for (c, name) in cols.iter().enumerate() {
-        if c == time_col {
-            continue;
-        }
-        if let Some(line) = bad[c] {
-            dropped.push(format!("column {} ({name}) at line {line}", c + 1));
-            continue;
-        }
-        let unit = layout.units.get(c).map_or("", |u| u.trim()).to_string();
-        set.signals.push(Signal {
-            name: name.clone(),
-            unit,
-            time_s: time.clone(),
-            values: std::mem::take(&mut values[c]),
-            ..Signal::default()
-        });
-    }
-    if !dropped.is_empty() {
-        set.warnings.push(format!("{source}: left out non-numeric or incomplete columns: {}", dropped.join("; ")));
-    }
-    Ok(set)
-}
-
-fn unit_from_time_name(name: &str) -> String {
-    let w = super::propose::words(name);
-    match w.last().map(String::as_str) {
-        Some("ms") => "ms".into(),
-        Some("s") | Some("sec") => "s".into(),
-        _ => String::new(),
-    }
-}
-
-/// The proposal for a CSV as the column mapping the window's dialog edits: the chosen columns,
-/// their units and signs, and the proposal's lowest confidence among the required channels
-/// (`None` when a required channel has no candidate).
-pub fn column_mapping_proposal(bytes: &[u8], source: &str) -> Option<(super::ColumnMapping, f64)> {
-    use super::column_mapping::{ChannelMap, ColumnMapping};
-    let layout = sniff_layout(bytes, source).ok()?;
-    let set = csv_signals(bytes, source).ok()?;
-    let proposal = propose(&set);
-    let ti = time_column(&layout)?;
-    let time_unit = match time_unit_text(&layout, ti).as_str() {
-        "" => "s".to_string(),
-        u => u.to_string(),
-    };
-    let map = |role: Role| -> Option<(ChannelMap, f64)> {
-        let (_, e) = proposal.get(role)?;
-        let expr = super::signal_map::Expr::parse(&e.source, &layout.columns).ok()?;
-        // The dialog maps one column per channel; sums and scales stay with `import`.
-        let [term] = expr.terms.as_slice() else { return None };
-        let mut c = ChannelMap::new(term.signal.clone(), e.unit.clone());
-        c.invert = e.inverted != (term.coefficient < 0.0);
-        Some((c, e.confidence))
-    };
-    let (speed, cs) = map(Role::Speed)?;
-    let (steer_angle, ca) = map(Role::SteerAngle)?;
-    let lat = map(Role::LatAcc);
-    let torque = map(Role::SteerTorque).filter(|(c, _)| !unit_is_raw(&c.unit)).map(|(c, _)| c);
-    let yaw_rate = map(Role::YawRate).map(|(c, _)| c);
-    // A log without an accelerometer needs another response of the car (MODEL.md §15.7).
-    if lat.is_none() && torque.is_none() && yaw_rate.is_none() {
-        return None;
-    }
-    let cl = lat.as_ref().map_or(1.0, |l| l.1);
-    let lat_acc = lat.map(|l| l.0);
-    let m = ColumnMapping {
-        time: ChannelMap::new(layout.columns[ti].clone(), time_unit),
-        speed,
-        steer_angle,
-        lat_acc,
-        steer_torque: torque,
-        yaw_rate,
-        delimiter: b',',
-        header_line: 0,
-        units_line: None,
-        first_data_line: 0,
-    }
-    .with_layout(&layout);
-    Some((m, cs.min(ca).min(cl)))
-}
-
-fn unit_is_raw(unit: &str) -> bool {
-    super::signal_map::unit_is_unknown(unit)
 }
 
 #[cfg(test)]

@@ -294,10 +294,3 @@ fn split_unit(name: &str) -> Option<(&str, &str)> {
 pub(super) fn unit_in_name(name: &str) -> Option<&str> {
     split_unit(name).map(|(_, unit)| unit)
 }
-
-/// Lower-case alphanumerics of a channel name without a trailing unit, so
-/// "GPS Speed", "GPS_Speed" and "gps speed [km/h]" compare equal.
-pub(super) fn normalize_name(name: &str) -> String {
-    let base = split_unit(name).map_or(name, |(base, _)| base);
-    base.chars().filter(|c| c.is_alphanumeric()).flat_map(char::to_lowercase).collect()
-}

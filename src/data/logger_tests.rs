@@ -1,12 +1,12 @@
-//! Tests of the logger readers (layout sniffing, column mapping, AiM), shared with the property
-//! tests in `data/mod.rs`.
+//! Tests of the logger CSV path (layout sniffing, the reader, mapping a CSV, AiM exports), shared
+//! with the property tests in `data/mod.rs`.
 
 use super::csv_format::parse_canonical;
-
-use super::aim::read_aim;
-use super::column_mapping::*;
+use super::import::{import_bytes, ImportOptions, Imported};
 use super::layout::*;
+use super::open::read_mapped_csv;
 use super::read_recording;
+use super::signal_map::{from_column_mapping_json, MappedChannel, SignalMapping};
 use std::f64::consts::PI;
 
 /// Shaped like a Race Studio 3 export: quoted cells, metadata block, blank
@@ -40,6 +40,14 @@ fn names(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| s.to_string()).collect()
 }
 
+fn import(text: &str, source: &str) -> Imported {
+    import_bytes(text.as_bytes(), source, &ImportOptions::default()).unwrap()
+}
+
+fn entry(source: &str, unit: &str) -> MappedChannel {
+    MappedChannel { source: source.into(), unit: unit.into(), inverted: false, confidence: 1.0, reason: String::new() }
+}
+
 #[test]
 fn sniffs_the_aim_layout() {
     let l = sniff_layout(AIM.as_bytes(), "aim.csv").unwrap();
@@ -53,13 +61,14 @@ fn sniffs_the_aim_layout() {
 
 #[test]
 fn reads_an_aim_export() {
-    let r = read_aim(AIM.as_bytes(), "aim.csv", None).unwrap();
-    let rec = &r.recording;
+    let imp = import(AIM, "aim.csv");
+    let rec = &imp.recording;
     assert_eq!(rec.time_s, [0.0, 0.05, 0.1, 0.15]);
-    assert_eq!(rec.speed_mps[0], 49.8 / 3.6);
-    assert_eq!(rec.steer_angle_rad[1], 1.5 * DEG);
-    assert_eq!(rec.lat_acc_mps2.as_ref().unwrap()[2], 0.031 * 9.81, "IMU LateralAcc preferred over GPS LatAcc");
-    assert_eq!(rec.yaw_rate_radps.as_ref().unwrap()[3], 2.3 * DEG);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+    assert!(close(rec.speed_mps[0], 49.8 / 3.6));
+    assert!(close(rec.steer_angle_rad[1], 1.5 * DEG));
+    assert!(close(rec.lat_acc_mps2.as_ref().unwrap()[2], 0.031 * 9.81), "IMU LateralAcc preferred over GPS LatAcc");
+    assert!(close(rec.yaw_rate_radps.as_ref().unwrap()[3], 2.3 * DEG));
     assert_eq!(rec.steer_torque_nm, None);
     let extra: Vec<&str> = rec.extra.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(extra, ["GPS Nsat", "GPS LatAcc"]);
@@ -68,11 +77,7 @@ fn reads_an_aim_export() {
     assert_eq!(rec.meta("aim_comment"), Some("ISO 3888-2, 50 km/h"));
     assert_eq!(rec.meta("aim_championship"), Some(""));
     assert_eq!(rec.meta("aim_time"), Some("1:48 PM"));
-    assert_eq!(
-        r.warnings,
-        ["ignored non-numeric column: column 8 (Lap Number) at line 18: the cell is empty; every sample needs a number"]
-    );
-    assert_eq!(r.skipped_rows, 0);
+    assert!(imp.notes.iter().any(|n| n.contains("Lap Number (column 8 has no numeric sample)")), "{:?}", imp.notes);
     // Survives a save and reload as a canonical file.
     let text = super::csv_format::recording_to_csv_string(rec);
     let back = parse_canonical(text.as_bytes(), "aim.csv").unwrap().recording;
@@ -86,24 +91,22 @@ fn reads_a_european_aim_export_without_blank_lines() {
 \"0,0\";\"10,5\";\"0,1\";\"1,0\";\"2,5\"\n\"0,5\";\"11\";\"0,2\";\"2,0\";\"3\"\n\n";
     let l = sniff_layout(text.as_bytes(), "eu.csv").unwrap();
     assert_eq!((l.kind, l.header_line, l.units_line, l.first_data_line, l.delimiter), (LayoutKind::Aim, 5, Some(6), 7, b';'));
-    let r = read_aim(text.as_bytes(), "eu.csv", None).unwrap();
-    let rec = &r.recording;
+    let imp = import(text, "eu.csv");
+    let rec = &imp.recording;
     assert_eq!(rec.time_s, [0.0, 0.5]);
     assert_eq!(rec.speed_mps, [10.5 * 0.44704, 11.0 * 0.44704]);
     assert_eq!(rec.steer_angle_rad, [0.1, 0.2]);
     assert_eq!(rec.steer_torque_nm.as_deref(), Some(&[2.5, 3.0][..]));
     assert_eq!(rec.car(), None, "an empty Vehicle sets no car");
     assert_eq!(rec.meta("aim_venue"), Some("Test"));
-    assert_eq!(r.skipped_rows, 1);
-    assert_eq!(r.warnings, ["skipped 1 blank row (line 9)"]);
+    assert!(imp.notes.iter().any(|n| n == "eu.csv: skipped 1 blank lines among the data"), "{:?}", imp.notes);
 }
 
 #[test]
-fn aim_without_a_steering_channel_asks_for_a_mapping() {
+fn aim_without_a_steering_channel_says_so() {
     let text = AIM.replace("Steering Angle", "Brake");
-    let msg = read_aim(text.as_bytes(), "aim.csv", None).unwrap_err().to_string();
-    assert!(msg.starts_with("aim.csv: the AiM export has no recognisable steering angle channel (channels: Time, GPS Speed,"), "{msg}");
-    assert!(msg.ends_with("choose the columns with a column mapping"));
+    let msg = import_bytes(text.as_bytes(), "aim.csv", &ImportOptions::default()).unwrap_err().to_string();
+    assert!(msg.starts_with("aim.csv: no steering angle channel is mapped"), "{msg}");
 }
 
 /// A generic logger file: preamble, header, units row; speed in mph and
@@ -111,31 +114,29 @@ fn aim_without_a_steering_channel_asks_for_a_mapping() {
 pub(crate) const GENERIC: &str = "Logger XYZ export\ndate;2024-05-01\nt;v;delta;ay;comment\nms;mph;deg;m/s2;\n\
 0;31,07;-2,0;0,5;ok\n100;31,10;-2,5;0,6;ok\n200;31,2;-3;0,7;late\n";
 
-pub(crate) fn generic_mapping() -> ColumnMapping {
-    ColumnMapping {
-        time: ChannelMap::new("t", "ms"),
-        speed: ChannelMap::new("v", ""),
-        steer_angle: ChannelMap::new("delta", "deg").inverted(),
-        lat_acc: Some(ChannelMap::new("ay", "m/s^2")),
-        steer_torque: None,
-        yaw_rate: None,
-        delimiter: b';',
-        header_line: 3,
-        units_line: Some(4),
-        first_data_line: 5,
-    }
+/// What a user chooses for [`GENERIC`] in the column-mapping dialog: time in ms, the speed in the
+/// units row's unit (mph), the angle inverted.
+pub(crate) fn generic_mapping() -> SignalMapping {
+    let mut m = SignalMapping::default();
+    m.channels.insert("time_s".into(), entry("t", "ms"));
+    m.channels.insert("speed_kmh".into(), entry("v", ""));
+    m.channels.insert("steer_angle_deg".into(), MappedChannel { inverted: true, ..entry("delta", "deg") });
+    m.channels.insert("lat_acc_mps2".into(), entry("ay", "m/s^2"));
+    m
 }
 
 #[test]
 fn mapped_log_with_inverted_angle_and_mph() {
-    let r = read_mapped(GENERIC.as_bytes(), "log.csv", &generic_mapping()).unwrap();
+    let r = read_mapped_csv(GENERIC.as_bytes(), "log.csv", &generic_mapping()).unwrap();
     let rec = &r.recording;
     assert_eq!(rec.time_s, [0.0, 0.1, 0.2]);
     assert_eq!(rec.speed_mps, [31.07 * 0.44704, 31.10 * 0.44704, 31.2 * 0.44704]);
     assert_eq!(rec.steer_angle_rad, [2.0 * DEG, 2.5 * DEG, 3.0 * DEG]);
     assert_eq!(rec.lat_acc_mps2, Some(vec![0.5, 0.6, 0.7]));
-    assert!(rec.extra.is_empty() && rec.metadata.is_empty());
-    assert_eq!(r.warnings, ["ignored non-numeric column: column 5 (comment) at line 5: \"ok\" is not a number"]);
+    assert!(rec.extra.is_empty());
+    assert!(r.warnings.iter().any(|w| w.contains("comment (line 5, column 5: \"ok\" is not a number)")), "{:?}", r.warnings);
+    // Exactly as chosen: no yaw rate or torque is proposed for what the user left out.
+    assert!(rec.yaw_rate_radps.is_none() && rec.steer_torque_nm.is_none());
 }
 
 #[test]
@@ -144,16 +145,14 @@ fn sniffs_generic_layouts() {
     assert_eq!(l.kind, LayoutKind::Generic);
     assert_eq!((l.header_line, l.units_line, l.first_data_line, l.delimiter), (3, Some(4), 5, b';'));
     assert_eq!(l.columns, names(&["t", "v", "delta", "ay", "comment"]));
-    assert_eq!(guess_mapping(&l), None, "names too terse to guess");
 
     let text = "Time [s]\tSpeed [km/h]\tSteering angle [deg]\tLat Acc (g)\n0\t50\t1\t0.1\n0.1\t50\t2\t0.2\n";
     let l = sniff_layout(text.as_bytes(), "tab.txt").unwrap();
     assert_eq!((l.header_line, l.units_line, l.first_data_line, l.delimiter), (1, None, 2, b'\t'));
     assert_eq!(l.units, names(&["s", "km/h", "deg", "g"]));
-    let m = guess_mapping(&l).unwrap();
-    assert_eq!(m.steer_angle, ChannelMap::new("Steering angle [deg]", "deg"));
-    let r = read_mapped(text.as_bytes(), "tab.txt", &m).unwrap();
-    assert_eq!(r.recording.lat_acc_mps2, Some(vec![0.1 * 9.81, 0.2 * 9.81]));
+    let imp = import(text, "tab.txt");
+    assert!(imp.mapping.channels["steer_angle_deg"].source.contains("Steering angle [deg]"));
+    assert_eq!(imp.recording.lat_acc_mps2, Some(vec![0.1 * 9.81, 0.2 * 9.81]));
 
     // Leading `#` comments alone do not make a file canonical.
     let text = "# Logger v2.1\n# rate: 100 Hz\nTime,Speed,Steer Angle,LatAcc\n0,1,2,3\n1,1,2,3\n";
@@ -166,76 +165,72 @@ fn sniffs_generic_layouts() {
 
 #[test]
 fn mapping_errors_name_column_unit_and_file() {
+    let read = |m: &SignalMapping, text: &str| read_mapped_csv(text.as_bytes(), "log.csv", m).unwrap_err().to_string();
     let mut m = generic_mapping();
-    m.speed.column = "speed".into();
-    let msg = read_mapped(GENERIC.as_bytes(), "log.csv", &m).unwrap_err().to_string();
-    assert_eq!(msg, "log.csv: line 3: column \"speed\" is not in the header (mapped as speed; columns: t, v, delta, ay, comment)");
+    m.channels.insert("speed_kmh".into(), entry("speed", ""));
+    let msg = read(&m, GENERIC);
+    assert!(msg.starts_with("log.csv: channel speed_kmh: signal \"speed\" is not in log.csv (signals: v, delta, ay"), "{msg}");
 
     let mut m = generic_mapping();
-    m.speed.unit = "furlong/fortnight".into();
-    let msg = read_mapped(GENERIC.as_bytes(), "log.csv", &m).unwrap_err().to_string();
+    m.channels.insert("speed_kmh".into(), entry("v", "furlong/fortnight"));
+    assert_eq!(read(&m, GENERIC), "log.csv: channel speed_kmh: \"furlong/fortnight\" is not a unit of speed");
+
+    let msg = read(&generic_mapping(), &GENERIC.replace("ms;mph", "ms;fps"));
     assert_eq!(
         msg,
-        "log.csv: unknown speed unit \"furlong/fortnight\" in the mapping for column \"v\"; accepted: km/h (kph, kmh), m/s (mps), mph (mi/h), kn (kt, kts, knots)"
+        "log.csv: channel speed_kmh: signal v is in \"fps\" by its source, which is not a unit of speed; give the unit in the mapping"
     );
 
-    let text = GENERIC.replace("ms;mph", "ms;fps");
-    let msg = read_mapped(text.as_bytes(), "log.csv", &generic_mapping()).unwrap_err().to_string();
-    assert!(msg.starts_with("log.csv: line 4, column 2 (v): unknown speed unit \"fps\"; accepted: km/h"), "{msg}");
+    let mut m = generic_mapping();
+    m.channels.insert("lat_acc_g".into(), entry("V", "g"));
+    m.channels.remove("lat_acc_mps2");
+    let msg = read(&m, GENERIC);
+    assert!(msg.contains("signal v feeds both the lateral acceleration (lat_acc_g) and the speed (speed_kmh)"), "{msg}");
 
     let mut m = generic_mapping();
-    m.units_line = None;
-    let msg = read_mapped(GENERIC.as_bytes(), "log.csv", &m).unwrap_err().to_string();
-    assert!(msg.starts_with("log.csv: no unit for the speed column \"v\"; give one in the mapping"), "{msg}");
-
-    let mut m = generic_mapping();
-    m.lat_acc = Some(ChannelMap::new("V", "g"));
-    let msg = read_mapped(GENERIC.as_bytes(), "log.csv", &m).unwrap_err().to_string();
-    assert_eq!(msg, "log.csv: the mapping uses column 2 (v) for both speed and lateral acceleration");
-
-    for (h, u, f, want) in [
-        (0, None, 5, "the mapping's header line must be 1 or more"),
-        (30, None, 40, "the mapping's header line 30 is past the end of the file (7 lines)"),
-        (3, None, 3, "the mapping's first data line 3 must come after its header line 3"),
-        (3, Some(9), 5, "the mapping's units line 9 must be in the file"),
-    ] {
-        let mut m = generic_mapping();
-        (m.header_line, m.units_line, m.first_data_line) = (h, u, f);
-        let msg = read_mapped(GENERIC.as_bytes(), "log.csv", &m).unwrap_err().to_string();
-        assert!(msg.starts_with(&format!("log.csv: {want}")), "{msg}");
-    }
-    let mut m = generic_mapping();
-    m.delimiter = b'"';
-    assert!(read_mapped(GENERIC.as_bytes(), "log.csv", &m).is_err());
+    m.channels.insert("time_s".into(), entry("delta", "h"));
+    let msg = read(&m, GENERIC);
+    assert!(msg.starts_with("log.csv: line 4, column 3 (delta): unknown time unit \"h\""), "{msg}");
 }
 
 #[test]
 fn mapped_rows_are_checked_like_canonical_ones() {
     let m = generic_mapping();
     let check = |text: String, want: &str| {
-        let msg = read_mapped(text.as_bytes(), "log.csv", &m).unwrap_err().to_string();
+        let msg = read_mapped_csv(text.as_bytes(), "log.csv", &m).unwrap_err().to_string();
         assert_eq!(msg, want);
     };
     check(
         GENERIC.replace("100;31,10", "0;31,10"),
         "log.csv: line 6: time 0 s is not after the previous sample (0 s); time must strictly increase",
     );
-    check(GENERIC.replace("-2,5", "x"), "log.csv: line 6, column 3 (delta): \"x\" is not a number");
-    check(GENERIC.replace("-2,5;", ""), "log.csv: line 6: 4 fields, header has 5");
-    check(GENERIC.replace("-2,5", "nan"), "log.csv: line 6, column 3 (delta): \"nan\" is not a finite number");
-    check("a;b\nb\nt;v;delta;ay;comment\nms;mph;deg;m/s2;\n".into(), "log.csv: header only, no data rows");
-    check(GENERIC.replace("200;", ""), "log.csv: line 7: 4 fields, header has 5");
+    check(
+        GENERIC.replace("-2,5", "x"),
+        "log.csv: channel steer_angle_deg: \"delta\" was left out of log.csv: line 6, column 3: \"x\" is not a number",
+    );
+    check(
+        "a;b\nb\nt;v;delta;ay;comment\nms;mph;deg;m/s2;\n".into(),
+        "log.csv: no table found; expected a row of column names followed by rows of numbers",
+    );
+    // A missing value is a gap in its column, which the recording interpolates across, and says so.
+    let mut long = String::from("t;v;delta;ay;comment\nms;mph;deg;m/s2;\n");
+    for i in 0..20 {
+        long.push_str(&format!("{};31;{};0,{};ok\n", i * 100, -(i as f64) / 2.0, i % 10).replace('.', ","));
+    }
+    for gap in [long.replace(";-2,5;", ";nan;"), long.replace(";-2,5;", ";;"), long.replace(";-2,5;0,5;ok", "")] {
+        let r = read_mapped_csv(gap.as_bytes(), "log.csv", &m).unwrap();
+        assert!((r.recording.steer_angle_rad[5] - 2.5 * DEG).abs() < 1e-12, "{:?}", r.recording.steer_angle_rad);
+        assert!(r.warnings.iter().any(|w| w.contains("signal delta has 1 gap")), "{:?}", r.warnings);
+    }
 }
 
 #[test]
 fn extras_get_unique_names() {
-    let text = "Time,Speed,Steer Angle,LatAcc,x,X,speed_kmh,\ns,km/h,deg,g,,,,\n0,1,2,3,4,5,6,7\n1,1,2,3,4,5,6,7\n";
-    let l = sniff_layout(text.as_bytes(), "d.csv").unwrap();
-    let m = guess_mapping(&l).unwrap();
-    let r = read_mapped(text.as_bytes(), "d.csv", &m).unwrap();
-    let extra: Vec<&str> = r.recording.extra.iter().map(|(n, _)| n.as_str()).collect();
+    let text = "Time,Speed,Steer Angle,LatAcc,x,X,speed_kmh,\ns,km/h,deg,g,,,,\n0,1,2,0.3,4,5,6,7\n1,1,2.5,0.4,4,5,6,7\n";
+    let imp = import(text, "d.csv");
+    let extra: Vec<&str> = imp.recording.extra.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(extra, ["x", "X (2)", "speed_kmh (2)", "column 8"]);
-    assert_eq!(r.warnings.len(), 3, "{:?}", r.warnings);
+    assert_eq!(imp.notes.iter().filter(|n| n.contains("is stored as")).count(), 2, "{:?}", imp.notes);
 }
 
 #[test]
@@ -255,40 +250,30 @@ fn read_recording_dispatches_on_layout() {
     let msg = read_recording(&generic).unwrap_err().to_string();
     assert!(msg.contains("not a SteerTune recording or an AiM export; map its time"), "{msg}");
     assert!(msg.ends_with("(columns on line 3: t, v, delta, ay, comment)"), "{msg}");
-    let r = read_mapped_file(&generic, &generic_mapping()).unwrap();
-    assert_eq!(r.recording.len(), 3);
 
     let missing = dir.path().join("nope.csv");
     let msg = read_recording(&missing).unwrap_err().to_string();
     assert!(msg.starts_with(&format!("{}: cannot read the file: ", missing.display())), "{msg}");
 }
 
+/// A column mapping saved by an older SteerTune (a session's remembered mapping) reads as the
+/// same choice: the same recording as the mapping a user would pick today.
 #[test]
-fn mapping_serialises_with_defaults() {
-    let m = generic_mapping();
-    let json = serde_json::to_string(&m).unwrap();
-    assert_eq!(serde_json::from_str::<ColumnMapping>(&json).unwrap(), m);
-    let minimal = r#"{"time":{"column":"t"},"speed":{"column":"v","unit":"mph"},
-        "steer_angle":{"column":"d","unit":"deg","invert":true},"lat_acc":{"column":"a","unit":"g"},
-        "header_line":1,"first_data_line":2}"#;
-    let m: ColumnMapping = serde_json::from_str(minimal).unwrap();
-    assert_eq!((m.delimiter, m.units_line, m.steer_torque), (b',', None, None));
-    assert!(m.steer_angle.invert && !m.speed.invert);
+fn an_old_column_mapping_reads_as_the_same_choice() {
+    let old = serde_json::json!({"time":{"column":"t","unit":"ms","invert":false},"speed":{"column":"v","unit":"","invert":false},
+        "steer_angle":{"column":"delta","unit":"deg","invert":true},"lat_acc":{"column":"ay","unit":"m/s^2","invert":false},
+        "steer_torque":null,"yaw_rate":null,"delimiter":59,"header_line":3,"units_line":4,"first_data_line":5});
+    let m = from_column_mapping_json(&old).expect("an old mapping");
+    let a = read_mapped_csv(GENERIC.as_bytes(), "log.csv", &m).unwrap().recording;
+    let b = read_mapped_csv(GENERIC.as_bytes(), "log.csv", &generic_mapping()).unwrap().recording;
+    assert_eq!((a.time_s, a.speed_mps, a.steer_angle_rad, a.lat_acc_mps2), (b.time_s, b.speed_mps, b.steer_angle_rad, b.lat_acc_mps2));
+    // A mapping of today, or anything else, is not an old one.
+    assert!(from_column_mapping_json(&serde_json::to_value(generic_mapping()).unwrap()).is_none());
+    assert!(from_column_mapping_json(&serde_json::json!({"header_line": 1})).is_none());
 }
 
 #[test]
-fn default_mapping_names() {
-    let m = aim_default_mapping(
-        &names(&["Time", "Vehicle Speed", "SteerAngle", "GPS LatAcc", "Steering Torque"]),
-        &names(&["s", "km/h", "deg", "g", "Nm"]),
-    )
-    .unwrap();
-    assert_eq!(m.speed.column, "Vehicle Speed");
-    assert_eq!(m.lat_acc, Some(ChannelMap::new("GPS LatAcc", "g")));
-    assert_eq!(m.steer_torque, Some(ChannelMap::new("Steering Torque", "Nm")));
-    assert_eq!(m.header_line, 0);
-    assert!(aim_default_mapping(&names(&["Time", "Speed"]), &[]).is_none());
-    assert_eq!(normalize_name(" GPS_Speed [km/h]"), "gpsspeed");
+fn layout_names() {
     assert_eq!(unit_in_name("Acc (m/s^2)"), Some("m/s^2"));
     assert_eq!(layout_key(&names(&[" Time", "GPS Speed "])), "time|gps speed");
 }

@@ -13,15 +13,14 @@
 //! line and column; no input bytes make them panic (property and mutation tests here and in
 //! `tests/fuzz_readers.rs`). Nothing here depends on the rest of the crate.
 
-mod aim;
 pub mod atomic;
 pub mod bounded;
 mod can;
-mod column_mapping;
 mod csv_format;
 pub mod csv_text;
 pub mod import;
 mod layout;
+mod logger_csv;
 #[cfg(test)]
 pub(crate) mod logger_tests;
 mod mdf4;
@@ -32,14 +31,13 @@ pub mod recording;
 pub mod schema;
 pub mod signal_map;
 pub mod signals;
+pub mod time_base;
 
 use std::path::Path;
 
-pub use aim::read_aim;
 pub use atomic::atomic_write;
 pub use bounded::read_bounded;
 pub use can::{for_each_frame, Dbc};
-pub use column_mapping::{aim_default_mapping, guess_mapping, read_mapped, read_mapped_file, ChannelMap, ColumnMapping};
 pub use csv_format::{parse_canonical, recording_to_csv_string, write_canonical, write_recording};
 pub use layout::{layout_key, sniff_layout, FileLayout, LayoutKind};
 pub use mdf4::{is_mdf4, read_mdf4};
@@ -47,21 +45,23 @@ pub use recording::{ColumnRef, DataError, LoadReport, Recording};
 pub use schema::{Quantity, Unit, G};
 pub use signals::{Signal, SignalSet};
 
-/// Loads a recording from disk: canonical files and AiM exports directly; anything else is refused
-/// with a request for a column mapping (`data::import` reads every other source).
+/// Loads a recording from disk: canonical files directly, AiM exports through the proposal;
+/// any other logger CSV is refused with a request for a mapping (`data::import` and
+/// `data::open` read every other source).
 pub fn read_recording(path: &Path) -> Result<LoadReport, DataError> {
     let source = path.display().to_string();
     let bytes = bounded::read_bounded(path, bounded::MAX_RECORDING_BYTES, "a recording").map_err(|e| DataError::io(&source, "read", e))?;
     let layout = sniff_layout(&bytes, &source)?;
     match layout.kind {
         LayoutKind::Canonical => parse_canonical(&bytes, &source),
-        LayoutKind::Aim => read_aim(&bytes, &source, None),
+        LayoutKind::Aim => import::import_bytes(&bytes, &source, &import::ImportOptions::default())
+            .map(|imp| LoadReport { recording: imp.recording, warnings: imp.notes, skipped_rows: 0 }),
         LayoutKind::Generic => Err(DataError::in_file(
             &source,
             format!(
-                "not a SteerTune recording or an AiM export; map its time, speed, steering angle and lateral acceleration columns with a column mapping (columns on line {}: {})",
+                "not a SteerTune recording or an AiM export; map its time, speed, steering angle and lateral acceleration columns (columns on line {}: {})",
                 layout.header_line,
-                column_mapping::column_list(&layout.columns)
+                logger_csv::column_list(&layout.columns)
             ),
         )),
     }
@@ -71,22 +71,28 @@ pub fn read_recording(path: &Path) -> Result<LoadReport, DataError> {
 mod proptests {
     use super::csv_format::tests::{assert_close, GOOD};
     use super::logger_tests::{generic_mapping, AIM, GENERIC};
+    use super::signal_map::SignalMapping;
     use super::*;
     use proptest::prelude::*;
 
     /// Runs every entry point on `bytes`; they may fail but must not panic,
     /// and whatever loads must satisfy the recording invariants.
-    fn exercise(bytes: &[u8], mapping: &ColumnMapping) {
-        let loaded = [parse_canonical(bytes, "p.csv"), read_mapped(bytes, "p.csv", mapping), read_aim(bytes, "p.csv", None)];
+    fn exercise(bytes: &[u8], mapping: &SignalMapping) {
+        let mapped = open::read_mapped_csv(bytes, "p.csv", mapping);
+        let imported = import::import_bytes(bytes, "p.csv", &import::ImportOptions::default()).map(|i| LoadReport {
+            recording: i.recording,
+            warnings: i.notes,
+            skipped_rows: 0,
+        });
+        let opened = match open::open(bytes, Path::new("p.csv"), None, &|_| Some(mapping.clone())) {
+            Ok(open::Opened::Recording { report, .. }) => Ok(*report),
+            Ok(_) => Err(DataError::in_file("p.csv", "asked")),
+            Err(e) => Err(e),
+        };
         if let Ok(layout) = sniff_layout(bytes, "p.csv") {
             let _ = layout.key();
-            if let Some(m) = guess_mapping(&layout) {
-                if let Ok(r) = read_mapped(bytes, "p.csv", &m) {
-                    r.recording.validate().unwrap();
-                }
-            }
         }
-        for r in loaded.into_iter().flatten() {
+        for r in [parse_canonical(bytes, "p.csv"), mapped, imported, opened].into_iter().flatten() {
             r.recording.validate().unwrap();
             // Whatever loads must also save and reload.
             let text = recording_to_csv_string(&r.recording);
@@ -166,15 +172,30 @@ mod proptests {
         b
     }
 
-    fn any_mapping() -> impl Strategy<Value = ColumnMapping> {
-        (0usize..12, proptest::option::of(0usize..12), 0usize..14, prop_oneof![Just(b','), Just(b';'), any::<u8>()], any::<bool>())
-            .prop_map(|(h, u, f, d, inv)| {
-                let mut m = generic_mapping();
-                (m.header_line, m.units_line, m.first_data_line, m.delimiter) = (h, u, f, d);
-                m.steer_angle.invert = inv;
-                m.steer_torque = Some(ChannelMap::new("comment", ""));
-                m
-            })
+    /// The logger mapping with its columns, units and signs varied (some absent, some wrong).
+    fn any_mapping() -> impl Strategy<Value = SignalMapping> {
+        let column = prop_oneof![Just("t"), Just("v"), Just("delta"), Just("ay"), Just("comment"), Just("nope"), Just("t + v")];
+        let unit = prop_oneof![Just(""), Just("ms"), Just("deg"), Just("g"), Just("m/s^2"), Just("mph"), Just("furlong")];
+        (proptest::collection::vec((column, unit, any::<bool>()), 6), any::<u8>()).prop_map(|(picks, drop)| {
+            let mut m = generic_mapping();
+            for (k, ((channel, entry), (c, u, inv))) in m.channels.clone().into_iter().zip(picks).enumerate() {
+                if drop & (1 << k) != 0 {
+                    let e = signal_map::MappedChannel { source: c.into(), unit: u.into(), inverted: inv, ..entry };
+                    m.channels.insert(channel, e);
+                }
+            }
+            if drop & 0x80 != 0 {
+                let e = signal_map::MappedChannel {
+                    source: "comment".into(),
+                    unit: String::new(),
+                    inverted: false,
+                    confidence: 1.0,
+                    reason: String::new(),
+                };
+                m.channels.insert("steer_torque_nm".into(), e);
+            }
+            m
+        })
     }
 
     fn finite() -> impl Strategy<Value = f64> {

@@ -6,11 +6,12 @@
 
 use std::path::{Path, PathBuf};
 
-use super::import::{column_mapping_proposal, dbc_next_to, import_bytes, sniff_kind, ImportOptions, Imported, InputKind};
-use super::{
-    guess_mapping, parse_canonical, plausibility, read_aim, read_mapped, sniff_layout, ColumnMapping, DataError, FileLayout, LayoutKind,
-    LoadReport, Recording,
-};
+use super::import::{dbc_next_to, import_bytes, import_csv_set, sniff_kind, ImportOptions, Imported, InputKind};
+use super::logger_csv::{csv_signals, time_column};
+use super::propose::propose;
+use super::schema::Quantity;
+use super::signal_map::{MappedChannel, SignalMapping};
+use super::{parse_canonical, plausibility, sniff_layout, DataError, FileLayout, LayoutKind, LoadReport};
 
 /// The proposal's confidence above which a logger CSV loads without asking.
 pub const CONFIDENT: f64 = 0.6;
@@ -28,7 +29,8 @@ pub struct Mapped {
 #[derive(Debug)]
 pub struct MappingQuestion {
     pub layout: FileLayout,
-    pub guess: Option<ColumnMapping>,
+    /// What the library proposes: the time column and the channels it found (some may be missing).
+    pub guess: Option<SignalMapping>,
     /// Why it did not load without asking (a reader's error, a disputed sign).
     pub reason: Option<String>,
 }
@@ -45,7 +47,8 @@ pub struct SignalsQuestion {
 /// What one file is.
 #[derive(Debug)]
 pub enum Opened {
-    /// A canonical file, an AiM export, or a logger CSV through a remembered or sure mapping.
+    /// A canonical file, or a logger CSV (an AiM export among them) through a remembered or sure
+    /// mapping: its warnings are the loader's notes and the plausibility checks'.
     Recording {
         report: Box<LoadReport>,
         mapped: Option<Mapped>,
@@ -57,13 +60,13 @@ pub enum Opened {
 }
 
 /// Open the bytes of the file at `path`. `signals`: the import options chosen before for a CAN
-/// log or MDF4 file (None: propose and ask). `remembered`: the column mapping the caller keeps for
-/// a CSV layout key, if any.
+/// log or MDF4 file (None: propose and ask). `remembered`: the mapping the caller keeps for a CSV
+/// layout key, if any.
 pub fn open(
     bytes: &[u8],
     path: &Path,
     signals: Option<&ImportOptions>,
-    remembered: &dyn Fn(&str) -> Option<ColumnMapping>,
+    remembered: &dyn Fn(&str) -> Option<SignalMapping>,
 ) -> Result<Opened, DataError> {
     let source = path.display().to_string();
     if matches!(sniff_kind(bytes), InputKind::CanLog | InputKind::Mdf4) {
@@ -78,57 +81,93 @@ pub fn open(
         });
     }
     let layout = sniff_layout(bytes, &source)?;
-    let key = layout.key();
-    let ask = |layout: FileLayout, guess: Option<ColumnMapping>, reason: Option<String>| {
-        Ok(Opened::NeedsMapping(Box::new(MappingQuestion { layout, guess, reason })))
-    };
     // A header that merely contains `time_s` is canonical only if the file parses as such or
     // carries the format line; otherwise it is a logger export like any other (as `import`).
-    let mut kind = layout.kind;
-    if kind == LayoutKind::Canonical {
+    if layout.kind == LayoutKind::Canonical {
         match parse_canonical(bytes, &source) {
             Ok(report) => return Ok(Opened::Recording { report: Box::new(report), mapped: None }),
             Err(e) if layout.marked => return Err(e),
-            Err(_) => kind = LayoutKind::Generic,
+            Err(_) => {}
         }
     }
-    match (kind, remembered(&key)) {
-        (_, Some(mapping)) => Ok(Opened::Recording {
-            report: Box::new(read_mapped(bytes, &source, &mapping)?),
-            mapped: Some(Mapped { layout_key: key, remembered: true }),
-        }),
-        (LayoutKind::Aim, None) => match read_aim(bytes, &source, None) {
-            Ok(report) => Ok(Opened::Recording { report: Box::new(report), mapped: None }),
-            Err(e) => {
-                let guess = guess_mapping(&layout);
-                ask(layout, guess, Some(e.to_string()))
-            }
-        },
-        // A logger export (a canonical-looking header that did not parse is one too).
-        (LayoutKind::Generic | LayoutKind::Canonical, None) => match column_mapping_proposal(bytes, &source) {
-            // Names, units and values decide; only a file whose channels stay ambiguous asks.
-            Some((m, confidence)) if confidence >= CONFIDENT => match read_mapped(bytes, &source, &m) {
+    Ok(open_logger_csv(bytes, &source, layout, remembered))
+}
+
+/// A logger CSV: through the mapping remembered for its layout, else through the proposal when
+/// it is sure enough and the physics does not dispute a sign, else the question, with why.
+fn open_logger_csv(bytes: &[u8], source: &str, layout: FileLayout, remembered: &dyn Fn(&str) -> Option<SignalMapping>) -> Opened {
+    let key = layout.key();
+    let ask = |layout: FileLayout, guess: Option<SignalMapping>, reason: Option<String>| {
+        Opened::NeedsMapping(Box::new(MappingQuestion { layout, guess, reason }))
+    };
+    if let Some(mapping) = remembered(&key) {
+        return match read_mapped_csv(bytes, source, &mapping) {
+            Ok(report) => Opened::Recording { report: Box::new(report), mapped: Some(Mapped { layout_key: key, remembered: true }) },
+            Err(e) => ask(layout, Some(mapping), Some(e.to_string())),
+        };
+    }
+    let set = match csv_signals(bytes, source, None) {
+        Ok(set) => set,
+        Err(e) => return ask(layout, None, Some(e.to_string())),
+    };
+    let mut guess = propose(&set);
+    if let Ok(tc) = time_column(&layout, None, source) {
+        let entry = MappedChannel { source: tc.name, unit: tc.unit, inverted: false, confidence: 1.0, reason: "its name says time".into() };
+        guess.channels.insert(Quantity::Time.canonical_channel().to_string(), entry);
+    }
+    // Columns the reader had to leave out are why a channel may be missing.
+    let left_out =
+        (!set.unusable.is_empty()).then(|| set.warnings.iter().filter(|w| w.contains("left out")).cloned().collect::<Vec<_>>().join(" "));
+    match sure_of(&guess) {
+        // Names, units and values decide; only a file whose channels stay ambiguous asks.
+        Some(confidence) if confidence >= CONFIDENT => {
+            let opts = ImportOptions { mapping: Some(guess.clone()), exact: true, ..ImportOptions::default() };
+            match import_csv_set(set, &opts) {
                 // A sign the physics disputes stays a question for the user.
-                Ok(r) if sign_dispute(&r.recording).is_some() => {
-                    let reason = sign_dispute(&r.recording);
-                    ask(layout, Some(m), reason)
+                Ok(imp) if sign_dispute(&imp).is_some() => {
+                    let reason = sign_dispute(&imp);
+                    ask(layout, Some(guess), reason)
                 }
-                Ok(mut report) => {
+                Ok(imp) => {
+                    let mut report = report_of(imp);
                     report.warnings.push(format!("{source}: columns chosen from their names and units ({:.0} % sure)", confidence * 100.0));
-                    Ok(Opened::Recording { report: Box::new(report), mapped: Some(Mapped { layout_key: key, remembered: false }) })
+                    Opened::Recording { report: Box::new(report), mapped: Some(Mapped { layout_key: key, remembered: false }) }
                 }
-                Err(e) => Err(e),
-            },
-            proposal => {
-                let guess = proposal.map(|p| p.0).or_else(|| guess_mapping(&layout));
-                ask(layout, guess, None)
+                Err(e) => ask(layout, Some(guess), Some(e.to_string())),
             }
-        },
+        }
+        _ => ask(layout, Some(guess), left_out),
     }
 }
 
+/// The proposal's lowest confidence among the channels a fit needs (speed, angle, the lateral
+/// acceleration when there is one), or None when speed, angle or every response is missing.
+fn sure_of(m: &SignalMapping) -> Option<f64> {
+    let c = |q: Quantity| m.get(q).map(|(_, e)| e.confidence);
+    let (speed, angle) = (c(Quantity::Speed)?, c(Quantity::SteerAngle)?);
+    if [Quantity::LatAcc, Quantity::YawRate, Quantity::SteerTorque].iter().all(|&q| m.get(q).is_none()) {
+        return None;
+    }
+    Some(speed.min(angle).min(c(Quantity::LatAcc).unwrap_or(1.0)))
+}
+
+/// A logger CSV read through `mapping` as it is (the column-mapping dialog's choice, a mapping
+/// remembered for the file's layout): channels it leaves out stay out.
+pub fn read_mapped_csv(bytes: &[u8], source: &str, mapping: &SignalMapping) -> Result<LoadReport, DataError> {
+    let opts = ImportOptions { mapping: Some(mapping.clone()), exact: true, ..ImportOptions::default() };
+    import_bytes(bytes, source, &opts).map(report_of)
+}
+
+/// An import as the window lists a run's sentences: the loader's notes, then the plausibility
+/// warnings naming the file.
+fn report_of(imp: Imported) -> LoadReport {
+    let mut warnings = imp.notes;
+    warnings.extend(imp.warnings.into_iter().map(|w| format!("{}: {}", imp.recording.source, w.message)));
+    LoadReport { recording: imp.recording, warnings, skipped_rows: 0 }
+}
+
 /// The plausibility checks' sign warnings, joined, if the physics disputes a channel's sign.
-fn sign_dispute(rec: &Recording) -> Option<String> {
-    let w: Vec<String> = plausibility::check(rec).0.into_iter().filter(|w| w.kind == plausibility::Kind::Sign).map(|w| w.message).collect();
+fn sign_dispute(imp: &Imported) -> Option<String> {
+    let w: Vec<&str> = imp.warnings.iter().filter(|w| w.kind == plausibility::Kind::Sign).map(|w| w.message.as_str()).collect();
     (!w.is_empty()).then(|| w.join(" "))
 }

@@ -17,8 +17,7 @@
 //! - **Range**: values a car cannot show.
 
 use super::recording::Recording;
-use super::schema::G;
-use super::signal_map::Role;
+use super::schema::{Quantity, G};
 
 /// What kind of problem a warning is about (the `kind` of `import --json`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -318,7 +317,7 @@ fn sign_and_scale(rec: &Recording, dt: f64, warnings: &mut Vec<Warning>) {
         if let Some(r) = &rec.yaw_rate_radps {
             let c = correlation(&angle, &pick(r));
             if c < -MIN_CORRELATION {
-                warnings.push(sign_warning(Role::YawRate, format!("yaw rate correlates {c:.2} with the steering angle at speed")));
+                warnings.push(sign_warning(Quantity::YawRate, format!("yaw rate correlates {c:.2} with the steering angle at speed")));
             }
         }
         return;
@@ -327,7 +326,8 @@ fn sign_and_scale(rec: &Recording, dt: f64, warnings: &mut Vec<Warning>) {
     let Some(r) = &rec.yaw_rate_radps else {
         let c = correlation(&angle, &ay);
         if c < -MIN_CORRELATION {
-            warnings.push(sign_warning(Role::LatAcc, format!("lateral acceleration correlates {c:.2} with the steering angle at speed")));
+            warnings
+                .push(sign_warning(Quantity::LatAcc, format!("lateral acceleration correlates {c:.2} with the steering angle at speed")));
         }
         return;
     };
@@ -342,11 +342,11 @@ fn sign_and_scale(rec: &Recording, dt: f64, warnings: &mut Vec<Warning>) {
     );
     // Which channel is the odd one out: negative correlations on both of its pairs.
     let odd = if c_ay_vr < 0.0 && c_angle_ay < 0.0 && c_angle_yaw > 0.0 && strong(c_ay_vr) {
-        Some(Role::LatAcc)
+        Some(Quantity::LatAcc)
     } else if c_ay_vr < 0.0 && c_angle_yaw < 0.0 && c_angle_ay > 0.0 && strong(c_ay_vr) {
-        Some(Role::YawRate)
+        Some(Quantity::YawRate)
     } else if c_angle_ay < 0.0 && c_angle_yaw < 0.0 && c_ay_vr > 0.0 && strong(c_angle_yaw) {
-        Some(Role::SteerAngle)
+        Some(Quantity::SteerAngle)
     } else {
         None
     };
@@ -379,7 +379,7 @@ pub const SURE_SIGN_CORRELATION: f64 = 0.6;
 /// The channel whose sign is inverted beyond doubt, with the evidence: the three-way vote of
 /// ay, v·r and the angle, each pair's |correlation| at least `SURE_SIGN_CORRELATION`, the odd one
 /// negative on both its pairs. None without a yaw rate (two channels cannot outvote each other).
-pub fn sure_inversion(rec: &Recording) -> Option<(Role, String)> {
+pub fn sure_inversion(rec: &Recording) -> Option<(Quantity, String)> {
     let dt = median_step(&rec.time_s);
     let keep: Vec<usize> = (0..rec.len()).filter(|&i| rec.speed_mps[i] > MIN_SPEED_FOR_SIGN_MPS).collect();
     let r = rec.yaw_rate_radps.as_ref()?;
@@ -398,15 +398,15 @@ pub fn sure_inversion(rec: &Recording) -> Option<(Role, String)> {
         "lateral acceleration correlates {a:.2} with speed × yaw rate, the steering angle {b:.2} with the yaw rate and {c:.2} with the lateral acceleration"
     );
     let role = match (a > 0.0, b > 0.0, c > 0.0) {
-        (false, true, false) => Role::LatAcc,
-        (false, false, true) => Role::YawRate,
-        (true, false, false) => Role::SteerAngle,
+        (false, true, false) => Quantity::LatAcc,
+        (false, false, true) => Quantity::YawRate,
+        (true, false, false) => Quantity::SteerAngle,
         _ => return None,
     };
     Some((role, evidence))
 }
 
-fn sign_warning(role: Role, evidence: String) -> Warning {
+fn sign_warning(role: Quantity, evidence: String) -> Warning {
     Warning {
         channel: role.stem().to_string(),
         kind: Kind::Sign,

@@ -17,7 +17,8 @@
 //! unit, the fine range within a step of the coarse one, "fraction"/"fine" in the name) is
 //! proposed as their sum. Confidence is the best score's margin over the runner-up.
 
-use super::signal_map::{si_factor, unit_is_unknown, Expr, MappedChannel, Role, SignalMapping, Term};
+use super::schema::Quantity;
+use super::signal_map::{si_factor, unit_is_unknown, Expr, MappedChannel, SignalMapping, Term};
 use super::signals::{Signal, SignalSet};
 
 /// Words of a name: split at non-alphanumerics and lower/upper-case boundaries, lower-cased.
@@ -46,29 +47,29 @@ pub fn words(name: &str) -> Vec<String> {
 
 /// Unit words a name may carry (`steer_angle_deg`, `lat_accel_mps2`, `Speed (MPH)`), with the role
 /// they belong to and the unit text [`si_factor`] understands.
-const NAME_UNITS: [(&str, Role, &str); 16] = [
-    ("deg", Role::SteerAngle, "deg"),
-    ("degrees", Role::SteerAngle, "deg"),
-    ("rad", Role::SteerAngle, "rad"),
-    ("mps2", Role::LatAcc, "m/s^2"),
-    ("ms2", Role::LatAcc, "m/s^2"),
-    ("g", Role::LatAcc, "g"),
-    ("gs", Role::LatAcc, "g"),
-    ("mps", Role::Speed, "m/s"),
-    ("ms", Role::Speed, "m/s"),
-    ("kph", Role::Speed, "km/h"),
-    ("kmh", Role::Speed, "km/h"),
-    ("mph", Role::Speed, "mph"),
-    ("nm", Role::SteerTorque, "Nm"),
-    ("dps", Role::YawRate, "deg/s"),
-    ("degps", Role::YawRate, "deg/s"),
-    ("radps", Role::YawRate, "rad/s"),
+const NAME_UNITS: [(&str, Quantity, &str); 16] = [
+    ("deg", Quantity::SteerAngle, "deg"),
+    ("degrees", Quantity::SteerAngle, "deg"),
+    ("rad", Quantity::SteerAngle, "rad"),
+    ("mps2", Quantity::LatAcc, "m/s^2"),
+    ("ms2", Quantity::LatAcc, "m/s^2"),
+    ("g", Quantity::LatAcc, "g"),
+    ("gs", Quantity::LatAcc, "g"),
+    ("mps", Quantity::Speed, "m/s"),
+    ("ms", Quantity::Speed, "m/s"),
+    ("kph", Quantity::Speed, "km/h"),
+    ("kmh", Quantity::Speed, "km/h"),
+    ("mph", Quantity::Speed, "mph"),
+    ("nm", Quantity::SteerTorque, "Nm"),
+    ("dps", Quantity::YawRate, "deg/s"),
+    ("degps", Quantity::YawRate, "deg/s"),
+    ("radps", Quantity::YawRate, "rad/s"),
 ];
 
 /// The unit a name spells for `role`, if any (`yaw_rate_deg_s` → deg/s).
-pub fn unit_from_name(name: &str, role: Role) -> Option<&'static str> {
+pub fn unit_from_name(name: &str, role: Quantity) -> Option<&'static str> {
     let w = words(name);
-    if role == Role::YawRate {
+    if role == Quantity::YawRate {
         for pair in w.windows(2) {
             match (pair[0].as_str(), pair[1].as_str()) {
                 ("deg", "s") | ("deg", "sec") => return Some("deg/s"),
@@ -77,7 +78,7 @@ pub fn unit_from_name(name: &str, role: Role) -> Option<&'static str> {
             }
         }
     }
-    if role == Role::Speed {
+    if role == Quantity::Speed {
         for pair in w.windows(2) {
             match (pair[0].as_str(), pair[1].as_str()) {
                 ("km", "h") => return Some("km/h"),
@@ -86,11 +87,11 @@ pub fn unit_from_name(name: &str, role: Role) -> Option<&'static str> {
             }
         }
     }
-    if role == Role::LatAcc && w.windows(3).any(|p| p[0] == "m" && p[1] == "s" && p[2] == "2") {
+    if role == Quantity::LatAcc && w.windows(3).any(|p| p[0] == "m" && p[1] == "s" && p[2] == "2") {
         return Some("m/s^2");
     }
     w.iter().rev().find_map(|word| {
-        NAME_UNITS.iter().find(|(u, r, _)| *u == word && (*r == role || (role == Role::YawRate && *u == "dps"))).map(|(_, _, t)| *t)
+        NAME_UNITS.iter().find(|(u, r, _)| *u == word && (*r == role || (role == Quantity::YawRate && *u == "dps"))).map(|(_, _, t)| *t)
     })
 }
 
@@ -129,9 +130,11 @@ struct RoleWords {
     excluding: &'static [&'static str],
 }
 
-fn role_words(role: Role) -> RoleWords {
+fn role_words(role: Quantity) -> RoleWords {
     match role {
-        Role::Speed => RoleWords {
+        // A CSV's time column is found by its first word (`data::import`), never proposed.
+        Quantity::Time => RoleWords { required: &["time", "t", "timestamp", "zeit", "temps"], confirming: &[], excluding: &[] },
+        Quantity::Speed => RoleWords {
             required: &["speed", "velocity", "vel", "vx", "spd", "kph", "mph", "kmh"],
             confirming: &["vehicle", "veh", "gps", "speed", "forward", "ground"],
             excluding: &[
@@ -139,7 +142,7 @@ fn role_words(role: Role) -> RoleWords {
                 "wind", "ui", "cmd", "lockout", "sound", "fan", "lat", "lateral", "y", "vy", "yaw",
             ],
         },
-        Role::SteerAngle => RoleWords {
+        Quantity::SteerAngle => RoleWords {
             required: &["steer", "steering", "swa", "handwheel", "sw", "steerangle", "steeringangle"],
             confirming: &["angle", "ang", "position", "pos", "wheel", "deg", "sensor"],
             excluding: &[
@@ -167,7 +170,7 @@ fn role_words(role: Role) -> RoleWords {
                 "state",
             ],
         },
-        Role::SteerTorque => RoleWords {
+        Quantity::SteerTorque => RoleWords {
             required: &["torque", "trq", "tq", "tqe"],
             confirming: &["steer", "steering", "driver", "column", "torsion", "sw", "hand", "sensor"],
             excluding: &[
@@ -175,12 +178,12 @@ fn role_words(role: Role) -> RoleWords {
                 "limit", "status", "state", "valid",
             ],
         },
-        Role::LatAcc => RoleWords {
+        Quantity::LatAcc => RoleWords {
             required: &["acc", "accel", "acceleration", "ay", "accy", "latacc", "lateralacc", "lateralacceleration", "accely"],
             confirming: &["lat", "lateral", "y", "imu", "sensor", "g"],
             excluding: &["x", "z", "lon", "long", "longitudinal", "cmd", "command", "req", "pedal", "net", "ax", "az", "vertical", "gps"],
         },
-        Role::YawRate => RoleWords {
+        Quantity::YawRate => RoleWords {
             required: &["yaw", "yawrate", "gyro", "gz", "wz", "rz"],
             confirming: &["rate", "velocity", "z", "imu", "sensor"],
             excluding: &["cmd", "command", "req", "angle", "acc", "accel", "x", "y"],
@@ -189,13 +192,14 @@ fn role_words(role: Role) -> RoleWords {
 }
 
 /// What a car can show in SI units, for the range test (generous on purpose).
-fn plausible_si(role: Role) -> (f64, f64) {
+fn plausible_si(role: Quantity) -> (f64, f64) {
     match role {
-        Role::Speed => (-5.0, 110.0),       // m/s
-        Role::SteerAngle => (-20.0, 20.0),  // rad (≈ 3 turns each way)
-        Role::SteerTorque => (-60.0, 60.0), // Nm
-        Role::LatAcc => (-25.0, 25.0),      // m/s^2
-        Role::YawRate => (-3.0, 3.0),       // rad/s
+        Quantity::Time => (f64::NEG_INFINITY, f64::INFINITY),
+        Quantity::Speed => (-5.0, 110.0),       // m/s
+        Quantity::SteerAngle => (-20.0, 20.0),  // rad (≈ 3 turns each way)
+        Quantity::SteerTorque => (-60.0, 60.0), // Nm
+        Quantity::LatAcc => (-25.0, 25.0),      // m/s^2
+        Quantity::YawRate => (-3.0, 3.0),       // rad/s
     }
 }
 
@@ -243,23 +247,23 @@ pub fn is_bookkeeping(name: &str) -> bool {
 /// with the reason: an angle, acceleration or yaw rate that takes only whole numbers 0-255 over a
 /// span of at least 16 is a raw byte (a checksum, a counter or a status), and a quantity without a
 /// unit is a guess. A column named exactly as the canonical channel is taken at its word.
-fn plausibility_cap(s: &Signal, role: Role, unit: &str) -> Option<(f64, &'static str)> {
+fn plausibility_cap(s: &Signal, role: Quantity, unit: &str) -> Option<(f64, &'static str)> {
     if s.name.eq_ignore_ascii_case(role.canonical_channel()) {
         return None;
     }
     let (lo, hi) = min_max(&s.values);
     let whole = s.values.iter().all(|v| v.fract() == 0.0);
-    if matches!(role, Role::SteerAngle | Role::LatAcc | Role::YawRate) && whole && lo >= 0.0 && hi <= 255.0 && hi - lo >= 16.0 {
+    if matches!(role, Quantity::SteerAngle | Quantity::LatAcc | Quantity::YawRate) && whole && lo >= 0.0 && hi <= 255.0 && hi - lo >= 16.0 {
         return Some((0.3, "its values are only whole numbers 0-255, like a raw byte or a counter, not a signed physical quantity"));
     }
-    if unit.is_empty() && role != Role::SteerTorque {
+    if unit.is_empty() && role != Quantity::SteerTorque {
         return Some((0.6, "it has no unit, so its scale is a guess"));
     }
     None
 }
 
 /// Scores `s` for `role`; `None` when it is excluded.
-fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
+fn score(s: &Signal, role: Quantity) -> Option<(f64, String, String)> {
     if is_bookkeeping(&s.name) {
         return None;
     }
@@ -292,7 +296,7 @@ fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
         (String::new(), "")
     };
     let factor = if unit.is_empty() {
-        if role != Role::SteerTorque {
+        if role != Quantity::SteerTorque {
             // A unitless speed/angle/acceleration could be anything: weak.
             score -= 1.5;
         }
@@ -303,13 +307,13 @@ fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
                 score += 2.0;
                 Some(f)
             }
-            None if role == Role::SteerTorque && unit_is_unknown(&unit) => None,
+            None if role == Quantity::SteerTorque && unit_is_unknown(&unit) => None,
             None => return None,
         }
     };
     let (lo, hi) = min_max(&s.values);
     // A constant channel carries no information, except a speed (constant-speed test runs).
-    if !(hi > lo || (role == Role::Speed && lo > 0.0)) {
+    if !(hi > lo || (role == Quantity::Speed && lo > 0.0)) {
         return None;
     }
     if let Some(f) = factor {
@@ -318,12 +322,12 @@ fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
             return None;
         }
     }
-    let rate = super::signal_map::sample_rate(&s.time_s);
+    let rate = super::time_base::sample_rate(&s.time_s);
     score += (rate.max(1.0)).log10() * 0.1;
     let mut reason = format!("{} by its name", s.qualified_name());
     if !unit.is_empty() {
         reason.push_str(&format!(", {unit} by {unit_from}"));
-    } else if role == Role::SteerTorque {
+    } else if role == Quantity::SteerTorque {
         reason.push_str(", no unit (raw counts, scale unknown)");
     }
     reason.push_str(&format!(", {rate:.0} Hz, {lo:.4}..{hi:.4}"));
@@ -331,7 +335,7 @@ fn score(s: &Signal, role: Role) -> Option<(f64, String, String)> {
 }
 
 /// The candidates for `role`, best first.
-pub fn candidates(set: &SignalSet, role: Role) -> Vec<Candidate> {
+pub fn candidates(set: &SignalSet, role: Quantity) -> Vec<Candidate> {
     let mut out: Vec<Candidate> = set
         .signals
         .iter()
@@ -368,7 +372,7 @@ fn fine_part(set: &SignalSet, coarse: usize) -> Option<usize> {
 pub fn propose(set: &SignalSet) -> SignalMapping {
     let mut m = SignalMapping::default();
     let mut used: Vec<usize> = Vec::new();
-    for role in [Role::SteerAngle, Role::LatAcc, Role::YawRate, Role::SteerTorque, Role::Speed] {
+    for role in [Quantity::SteerAngle, Quantity::LatAcc, Quantity::YawRate, Quantity::SteerTorque, Quantity::Speed] {
         let cands: Vec<Candidate> = candidates(set, role).into_iter().filter(|c| !used.contains(&c.signal)).collect();
         let Some(best) = cands.first() else { continue };
         used.push(best.signal);
@@ -383,7 +387,7 @@ pub fn propose(set: &SignalSet) -> SignalMapping {
                 reason.push_str(&format!("; not sure: {why}"));
             }
         }
-        if role == Role::SteerAngle {
+        if role == Quantity::SteerAngle {
             if let Some(f) = fine_part(set, best.signal) {
                 used.push(f);
                 terms.push(Term { coefficient: 1.0, signal: set.signals[f].qualified_name() });
@@ -401,7 +405,7 @@ pub fn propose(set: &SignalSet) -> SignalMapping {
                 "; the name says positive is right, so it is inverted"
             });
         }
-        let raw_torque = role == Role::SteerTorque && unit_is_unknown(&best.unit);
+        let raw_torque = role == Quantity::SteerTorque && unit_is_unknown(&best.unit);
         let channel = if raw_torque { super::signal_map::RAW_TORQUE } else { role.canonical_channel() };
         let entry = MappedChannel { source: Expr { terms }.to_text(), unit: best.unit.clone(), inverted: hint < 0, confidence, reason };
         m.set(channel, entry).expect("canonical channel names are valid");
@@ -417,10 +421,10 @@ mod tests {
     fn words_units_and_signs_from_names() {
         assert_eq!(words("lat_accel_mps2_left_pos"), ["lat", "accel", "mps2", "left", "pos"]);
         assert_eq!(words("SteerAngle (deg)"), ["steer", "angle", "deg"]);
-        assert_eq!(unit_from_name("Speed (MPH)", Role::Speed), Some("mph"));
-        assert_eq!(unit_from_name("steer_angle_deg", Role::SteerAngle), Some("deg"));
-        assert_eq!(unit_from_name("yaw_rate_deg_s", Role::YawRate), Some("deg/s"));
-        assert_eq!(unit_from_name("lat_accel_mps2_left_pos", Role::LatAcc), Some("m/s^2"));
+        assert_eq!(unit_from_name("Speed (MPH)", Quantity::Speed), Some("mph"));
+        assert_eq!(unit_from_name("steer_angle_deg", Quantity::SteerAngle), Some("deg"));
+        assert_eq!(unit_from_name("yaw_rate_deg_s", Quantity::YawRate), Some("deg/s"));
+        assert_eq!(unit_from_name("lat_accel_mps2_left_pos", Quantity::LatAcc), Some("m/s^2"));
         assert_eq!(sign_hint("lat_accel_mps2_left_pos"), 1);
         assert_eq!(sign_hint("Lateral acc (right +)"), -1);
         assert_eq!(sign_hint("yaw_rate"), 0);

@@ -335,6 +335,37 @@ pub struct LoadReport {
     pub skipped_rows: usize,
 }
 
+/// What a recording without a lateral accelerometer or gyro is fitted on, or None when it has both
+/// (MODEL.md §15.7): the missing outputs are simulated, not compared.
+pub fn missing_response_note(rec: &Recording) -> Option<String> {
+    let torque = rec.steer_torque_nm.is_some() || rec.extra.iter().any(|(k, _)| k == RAW_TORQUE);
+    let mut fitted = Vec::new();
+    if rec.lat_acc_mps2.is_some() {
+        fitted.push("the lateral acceleration");
+    }
+    if rec.yaw_rate_radps.is_some() {
+        fitted.push("the yaw rate");
+    }
+    if torque {
+        fitted.push("the steering torque");
+    }
+    let missing = match (rec.lat_acc_mps2.is_some(), rec.yaw_rate_radps.is_some()) {
+        (true, true) => return None,
+        (true, false) => return None,
+        (false, true) => "no lateral acceleration channel",
+        (false, false) => "no lateral acceleration or yaw-rate channel",
+    };
+    let metrics = if rec.lat_acc_mps2.is_none() {
+        "; the steering sensitivity and torque gradient, which need a measured lateral acceleration, are unavailable"
+    } else {
+        ""
+    };
+    Some(format!(
+        "{missing}: the model is fitted on {} alone and the missing outputs are simulated, not compared{metrics}",
+        fitted.join(" and ")
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -60,8 +60,10 @@ pub(crate) fn canonical_column(name: &str) -> Option<(Quantity, Unit)> {
     CANONICAL_COLUMNS.iter().find(|(n, _, _)| *n == lower).map(|&(_, q, u)| (q, u))
 }
 
-/// What a channel measures; decides which units are acceptable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// What a channel measures, independent of its unit: the one role enum of every reader and
+/// mapping (a CSV column, a CAN or MDF4 signal, a canonical column). Decides which units are
+/// acceptable and which recording channel a mapped signal fills.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Quantity {
     Time,
     Speed,
@@ -72,6 +74,27 @@ pub enum Quantity {
 }
 
 impl Quantity {
+    /// The recording's channels a mapping fills besides time (a CSV's time column is
+    /// `time_s`; the signals of a CAN log or MDF4 file carry their own times).
+    pub const CHANNELS: [Quantity; 5] = [Self::Speed, Self::SteerAngle, Self::SteerTorque, Self::LatAcc, Self::YawRate];
+
+    /// The channel name the canonical writer uses for this quantity.
+    pub fn canonical_channel(self) -> &'static str {
+        match self {
+            Self::Time => "time_s",
+            Self::Speed => "speed_kmh",
+            Self::SteerAngle => "steer_angle_deg",
+            Self::SteerTorque => "steer_torque_nm",
+            Self::LatAcc => "lat_acc_g",
+            Self::YawRate => "yaw_rate_dps",
+        }
+    }
+
+    /// Short names accepted for `--invert` (`lat_acc`, `steer_angle`, …) besides channel names.
+    pub fn stem(self) -> &'static str {
+        STEMS.iter().find(|(q, _, _)| *q == self).map_or("", |s| s.1)
+    }
+
     /// Human name used in messages.
     pub fn label(self) -> &'static str {
         match self {
@@ -88,7 +111,7 @@ impl Quantity {
     pub fn units(self) -> &'static [Unit] {
         use Unit::*;
         match self {
-            Self::Time => &[Second, Millisecond],
+            Self::Time => &[Second, Millisecond, Microsecond],
             Self::Speed => &[KilometrePerHour, MetrePerSecond, MilePerHour, Knot],
             Self::SteerAngle => &[Degree, Radian],
             Self::LatAcc => &[StandardGravity, MetrePerSecondSquared],
@@ -119,6 +142,7 @@ impl Quantity {
 pub enum Unit {
     Second,
     Millisecond,
+    Microsecond,
     KilometrePerHour,
     MetrePerSecond,
     MilePerHour,
@@ -144,8 +168,9 @@ impl Unit {
     /// Accepted spellings, lower-case with whitespace removed (see [`Unit::parse`]).
     fn spellings(self) -> &'static [&'static str] {
         match self {
-            Self::Second => &["s", "sec", "secs"],
+            Self::Second => &["s", "sec", "secs", "seconds"],
             Self::Millisecond => &["ms", "msec"],
+            Self::Microsecond => &["us", "µs", "μs", "usec"],
             Self::KilometrePerHour => &["km/h", "kph", "kmh"],
             Self::MetrePerSecond => &["m/s", "mps"],
             Self::MilePerHour => &["mph", "mi/h"],
@@ -177,6 +202,7 @@ impl Unit {
             | Self::RadianPerSecond => v,
             // Division keeps 1 ms -> 0.001 s exact where 0.001 * v would not be.
             Self::Millisecond => v / 1000.0,
+            Self::Microsecond => v / 1e6,
             Self::KilometrePerHour => v / 3.6,
             // International mile: exactly 1609.344 m.
             Self::MilePerHour => v * 0.44704,

@@ -1,21 +1,18 @@
-//! Which source signals feed which recording channel ([`SignalMapping`]), the expressions a
-//! channel may be (`STEER_ANGLE + STEER_FRACTION`, `-KINEMATICS.ACCEL_Y`, `0.5*X`), and
-//! [`build_recording`]: the mapped channels of a [`SignalSet`] on one time base.
-//!
-//! Time base: the samples of the required signal with the highest sample rate, inside the span
-//! every required signal covers; the others are interpolated linearly at those times and never
-//! extrapolated past their first or last sample (the recording is cut to the common span, and the
-//! cut is reported). Signals of one CAN message share frame times, so a sum such as the Toyota
-//! angle is exact.
+//! The one mapping model of every format (MODEL.md §15.2): which source signals feed which
+//! recording channel ([`SignalMapping`], JSON), the channel names and their units, the
+//! expressions a channel may be (`STEER_ANGLE + STEER_FRACTION`, `-KINEMATICS.ACCEL_Y`,
+//! `0.5*X`), finding a signal by name, and the reading of an older session's column mappings. The
+//! roles are `schema::Quantity`; `data::time_base` builds the recording a mapping makes.
 
 use std::collections::BTreeMap;
 
-use super::recording::{DataError, LoadReport, Recording};
+use super::recording::DataError;
 use super::schema::{Quantity, Unit, G};
 use super::signals::{Signal, SignalSet};
 
 /// Channel names of a canonical recording that a mapping can fill.
-pub const CHANNELS: [&str; 9] = [
+pub const CHANNELS: [&str; 10] = [
+    "time_s",
     "speed_kmh",
     "speed_mps",
     "steer_angle_deg",
@@ -29,102 +26,47 @@ pub const CHANNELS: [&str; 9] = [
 
 pub use super::recording::RAW_TORQUE;
 
-/// What a channel is, independent of its unit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Role {
-    Speed,
-    SteerAngle,
-    SteerTorque,
-    LatAcc,
-    YawRate,
-}
-
-impl Role {
-    pub const ALL: [Role; 5] = [Role::Speed, Role::SteerAngle, Role::SteerTorque, Role::LatAcc, Role::YawRate];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            Role::Speed => "speed",
-            Role::SteerAngle => "steering-wheel angle",
-            Role::SteerTorque => "driver torque",
-            Role::LatAcc => "lateral acceleration",
-            Role::YawRate => "yaw rate",
-        }
-    }
-
-    fn quantity(self) -> Quantity {
-        match self {
-            Role::Speed => Quantity::Speed,
-            Role::SteerAngle => Quantity::SteerAngle,
-            Role::SteerTorque => Quantity::SteerTorque,
-            Role::LatAcc => Quantity::LatAcc,
-            Role::YawRate => Quantity::YawRate,
-        }
-    }
-
-    /// The channel name the canonical writer uses for this role.
-    pub fn canonical_channel(self) -> &'static str {
-        match self {
-            Role::Speed => "speed_kmh",
-            Role::SteerAngle => "steer_angle_deg",
-            Role::SteerTorque => "steer_torque_nm",
-            Role::LatAcc => "lat_acc_g",
-            Role::YawRate => "yaw_rate_dps",
-        }
-    }
-
-    /// Short names accepted for `--invert` (`lat_acc`, `steer_angle`, …) besides channel names.
-    pub fn stem(self) -> &'static str {
-        match self {
-            Role::Speed => "speed",
-            Role::SteerAngle => "steer_angle",
-            Role::SteerTorque => "steer_torque",
-            Role::LatAcc => "lat_acc",
-            Role::YawRate => "yaw_rate",
-        }
-    }
-}
-
 /// The role and unit a channel name stands for (`lat_acc_mps2` → lateral acceleration in m/s²);
-/// `steer_torque_raw` is a torque with no unit.
-pub fn channel_role(channel: &str) -> Option<(Role, &'static str)> {
+/// `steer_torque_raw` is a torque with no unit; `time_s` is a CSV's time column.
+pub fn channel_role(channel: &str) -> Option<(Quantity, &'static str)> {
     Some(match channel.trim().to_ascii_lowercase().as_str() {
-        "speed_kmh" => (Role::Speed, "km/h"),
-        "speed_mps" => (Role::Speed, "m/s"),
-        "steer_angle_deg" => (Role::SteerAngle, "deg"),
-        "steer_angle_rad" => (Role::SteerAngle, "rad"),
-        "steer_torque_nm" => (Role::SteerTorque, "Nm"),
-        "steer_torque_raw" => (Role::SteerTorque, ""),
-        "lat_acc_g" => (Role::LatAcc, "g"),
-        "lat_acc_mps2" => (Role::LatAcc, "m/s^2"),
-        "yaw_rate_dps" => (Role::YawRate, "deg/s"),
-        "yaw_rate_radps" => (Role::YawRate, "rad/s"),
+        "time_s" => (Quantity::Time, "s"),
+        "speed_kmh" => (Quantity::Speed, "km/h"),
+        "speed_mps" => (Quantity::Speed, "m/s"),
+        "steer_angle_deg" => (Quantity::SteerAngle, "deg"),
+        "steer_angle_rad" => (Quantity::SteerAngle, "rad"),
+        "steer_torque_nm" => (Quantity::SteerTorque, "Nm"),
+        "steer_torque_raw" => (Quantity::SteerTorque, ""),
+        "lat_acc_g" => (Quantity::LatAcc, "g"),
+        "lat_acc_mps2" => (Quantity::LatAcc, "m/s^2"),
+        "yaw_rate_dps" => (Quantity::YawRate, "deg/s"),
+        "yaw_rate_radps" => (Quantity::YawRate, "rad/s"),
         _ => return None,
     })
 }
 
 /// The role named by `--invert NAME`: a channel name or a stem such as `lat_acc`.
-pub fn role_by_name(name: &str) -> Option<Role> {
+pub fn role_by_name(name: &str) -> Option<Quantity> {
     let n = name.trim().to_ascii_lowercase();
-    channel_role(&n).map(|(r, _)| r).or_else(|| Role::ALL.into_iter().find(|r| r.stem() == n))
+    channel_role(&n).map(|(r, _)| r).or_else(|| Quantity::CHANNELS.into_iter().find(|r| r.stem() == n))
 }
 
 /// Factor from `unit` to SI for `role`; `None` for a unit that is not one of the role's, and
 /// `Some(None)`-like semantics are expressed by [`unit_is_unknown`] for a torque without a unit.
-pub fn si_factor(role: Role, unit: &str) -> Option<f64> {
+pub fn si_factor(role: Quantity, unit: &str) -> Option<f64> {
     let norm: String = unit.chars().filter(|c| !c.is_whitespace()).collect::<String>().to_lowercase();
-    if let Some(u) = Unit::parse(role.quantity(), &norm) {
+    if let Some(u) = Unit::parse(role, &norm) {
         return Some(u.to_si(1.0));
     }
     let extra = match (role, norm.as_str()) {
-        (Role::Speed, "kmh" | "kph" | "km/hr" | "kmph") => 1.0 / 3.6,
-        (Role::LatAcc, "gs" | "gee") => G,
-        (Role::LatAcc, "m/sec^2" | "m/sec2" | "ms^-2" | "ms-2") => 1.0,
-        (Role::SteerTorque, "dnm") => 0.1,
-        (Role::SteerTorque, "cnm" | "ncm") => 0.01,
-        (Role::SteerTorque, "mnm") => 0.001,
-        (Role::YawRate, "deg/sec" | "degps" | "degrees/s") => std::f64::consts::PI / 180.0,
-        (Role::SteerAngle, "degree") => std::f64::consts::PI / 180.0,
+        (Quantity::Speed, "kmh" | "kph" | "km/hr" | "kmph") => 1.0 / 3.6,
+        (Quantity::LatAcc, "gs" | "gee") => G,
+        (Quantity::LatAcc, "m/sec^2" | "m/sec2" | "ms^-2" | "ms-2") => 1.0,
+        (Quantity::SteerTorque, "dnm") => 0.1,
+        (Quantity::SteerTorque, "cnm" | "ncm") => 0.01,
+        (Quantity::SteerTorque, "mnm") => 0.001,
+        (Quantity::YawRate, "deg/sec" | "degps" | "degrees/s") => std::f64::consts::PI / 180.0,
+        (Quantity::SteerAngle, "degree") => std::f64::consts::PI / 180.0,
         _ => return None,
     };
     Some(extra)
@@ -271,7 +213,9 @@ impl Expr {
 pub struct MappedChannel {
     /// The expression over source signals.
     pub source: String,
-    /// Unit of the expression's value; empty: the channel name's unit (or unknown for raw torque).
+    /// Unit of the expression's value; empty: the unit its source declares for the signals when
+    /// that is one of the channel's quantity (a CSV's units row, a DBC unit), else the channel
+    /// name's (`speed_kmh`: km/h; `steer_torque_raw`: unknown).
     #[serde(default)]
     pub unit: String,
     /// Flip the sign (a source positive to the right).
@@ -298,7 +242,7 @@ pub struct SignalMapping {
 
 impl SignalMapping {
     /// The entry for `role`, with its channel name.
-    pub fn get(&self, role: Role) -> Option<(&str, &MappedChannel)> {
+    pub fn get(&self, role: Quantity) -> Option<(&str, &MappedChannel)> {
         self.channels.iter().find(|(k, _)| channel_role(k).is_some_and(|(r, _)| r == role)).map(|(k, v)| (k.as_str(), v))
     }
 
@@ -342,6 +286,43 @@ impl SignalMapping {
     }
 }
 
+/// A column mapping saved by SteerTune before one mapping model served every format (a session's
+/// remembered mapping per CSV layout: `{"time": {"column", "unit", "invert"}, "speed": …,
+/// "steer_angle": …, "lat_acc"?, "steer_torque"?, "yaw_rate"?, "delimiter", "header_line", …}`)
+/// as the [`SignalMapping`] it meant; None when `value` is not one. Its line numbers and
+/// delimiter are dropped: the reader finds them in the file, as it did for the dialog. An empty
+/// unit meant "from the units row", which an empty unit still means for a CSV column.
+pub fn from_column_mapping_json(value: &serde_json::Value) -> Option<SignalMapping> {
+    let obj = value.as_object()?;
+    obj.get("header_line")?;
+    let mut m = SignalMapping::default();
+    for (field, q) in [
+        ("time", Quantity::Time),
+        ("speed", Quantity::Speed),
+        ("steer_angle", Quantity::SteerAngle),
+        ("lat_acc", Quantity::LatAcc),
+        ("steer_torque", Quantity::SteerTorque),
+        ("yaw_rate", Quantity::YawRate),
+    ] {
+        let Some(c) = obj.get(field).filter(|c| !c.is_null()) else {
+            if matches!(q, Quantity::Time | Quantity::Speed | Quantity::SteerAngle) {
+                return None;
+            }
+            continue;
+        };
+        let text = |k: &str| c.get(k).and_then(|v| v.as_str()).map(str::to_string);
+        let entry = MappedChannel {
+            source: text("column")?,
+            unit: text("unit").unwrap_or_default(),
+            inverted: c.get("invert").and_then(|v| v.as_bool()).unwrap_or(false),
+            confidence: 1.0,
+            reason: "chosen in the column-mapping dialog".into(),
+        };
+        m.channels.insert(q.canonical_channel().to_string(), entry);
+    }
+    Some(m)
+}
+
 /// Finds a signal of `set` by `NAME` or `GROUP.NAME`; ambiguity and absence are one sentence.
 pub fn find_signal(set: &SignalSet, name: &str) -> Result<usize, String> {
     let exact: Vec<usize> = (0..set.signals.len()).filter(|&i| set.signals[i].qualified_name() == name).collect();
@@ -355,6 +336,9 @@ pub fn find_signal(set: &SignalSet, name: &str) -> Result<usize, String> {
             let ci: Vec<usize> = (0..set.signals.len()).filter(|&i| set.signals[i].name.eq_ignore_ascii_case(name)).collect();
             if let [i] = ci.as_slice() {
                 return Ok(*i);
+            }
+            if let Some((n, why)) = set.unusable.iter().find(|(n, _)| n.trim().eq_ignore_ascii_case(name.trim())) {
+                return Err(format!("{n:?} was left out of {}: {why}", set.source));
             }
             let names: Vec<String> = set.signals.iter().take(12).map(Signal::qualified_name).collect();
             Err(format!(
@@ -372,201 +356,9 @@ pub fn find_signal(set: &SignalSet, name: &str) -> Result<usize, String> {
     }
 }
 
-/// Linear interpolation of `s` at `t`, which lies within its time span.
-fn interp(s: &Signal, t: &[f64], out: &mut Vec<f64>) {
-    out.clear();
-    let mut j = 0;
-    for &ti in t {
-        while j + 1 < s.time_s.len() && s.time_s[j + 1] < ti {
-            j += 1;
-        }
-        let v = if j + 1 >= s.time_s.len() || s.time_s[j] >= ti {
-            s.values[j]
-        } else {
-            let (t0, t1) = (s.time_s[j], s.time_s[j + 1]);
-            let w = (ti - t0) / (t1 - t0);
-            s.values[j] + w * (s.values[j + 1] - s.values[j])
-        };
-        out.push(v);
-    }
-}
-
-/// Samples per second from the median step.
-pub fn sample_rate(t: &[f64]) -> f64 {
-    if t.len() < 2 {
-        return 0.0;
-    }
-    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    let mid = d.len() / 2;
-    let (_, m, _) = d.select_nth_unstable_by(mid, f64::total_cmp);
-    if *m > 0.0 {
-        1.0 / *m
-    } else {
-        0.0
-    }
-}
-
-/// What a recording without a lateral accelerometer or gyro is fitted on, or None when it has both
-/// (MODEL.md §15.7): the missing outputs are simulated, not compared.
-pub fn missing_response_note(rec: &Recording) -> Option<String> {
-    let torque = rec.steer_torque_nm.is_some() || rec.extra.iter().any(|(k, _)| k == RAW_TORQUE);
-    let mut fitted = Vec::new();
-    if rec.lat_acc_mps2.is_some() {
-        fitted.push("the lateral acceleration");
-    }
-    if rec.yaw_rate_radps.is_some() {
-        fitted.push("the yaw rate");
-    }
-    if torque {
-        fitted.push("the steering torque");
-    }
-    let missing = match (rec.lat_acc_mps2.is_some(), rec.yaw_rate_radps.is_some()) {
-        (true, true) => return None,
-        (true, false) => return None,
-        (false, true) => "no lateral acceleration channel",
-        (false, false) => "no lateral acceleration or yaw-rate channel",
-    };
-    let metrics = if rec.lat_acc_mps2.is_none() {
-        "; the steering sensitivity and torque gradient, which need a measured lateral acceleration, are unavailable"
-    } else {
-        ""
-    };
-    Some(format!(
-        "{missing}: the model is fitted on {} alone and the missing outputs are simulated, not compared{metrics}",
-        fitted.join(" and ")
-    ))
-}
-
-/// The recording the mapping makes of `set`: channels in SI on one time base (see the module
-/// header), speed/angle/lateral acceleration required, torque and yaw rate optional. A torque of
-/// unknown unit goes to the [`RAW_TORQUE`] extra channel, never into `steer_torque_nm`.
-pub fn build_recording(set: &SignalSet, mapping: &SignalMapping) -> Result<LoadReport, DataError> {
-    let src = set.source.as_str();
-    let fail = |m: String| DataError::in_file(src, m);
-    mapping.validate().map_err(fail)?;
-    for role in [Role::Speed, Role::SteerAngle] {
-        if mapping.get(role).is_none() {
-            return Err(fail(format!("no {} channel is mapped; map one with --map {}=SIGNAL", role.label(), role.canonical_channel())));
-        }
-    }
-    if [Role::LatAcc, Role::YawRate, Role::SteerTorque].iter().all(|&r| mapping.get(r).is_none()) {
-        return Err(fail(format!(
-            "no lateral acceleration, yaw rate or steering torque channel is mapped; the fit needs at least one response of the car (map one with --map {}=SIGNAL)",
-            Role::LatAcc.canonical_channel()
-        )));
-    }
-    let known: Vec<String> = set.signals.iter().flat_map(|s| [s.qualified_name(), s.name.clone()]).collect();
-    // Resolve every channel: (role, terms as (signal index, coefficient × unit factor × sign), unknown-scale torque).
-    struct Plan {
-        role: Role,
-        channel: String,
-        terms: Vec<(usize, f64)>,
-        raw_torque: bool,
-    }
-    let mut plans = Vec::new();
-    let mut warnings = Vec::new();
-    for (channel, entry) in &mapping.channels {
-        let (role, channel_unit) = channel_role(channel).expect("validated");
-        let expr = Expr::parse(&entry.source, &known).map_err(|e| fail(format!("channel {channel}: {e}")))?;
-        let unit = if entry.unit.trim().is_empty() { channel_unit } else { entry.unit.trim() };
-        let raw_torque = role == Role::SteerTorque && unit_is_unknown(unit);
-        let factor = if raw_torque {
-            1.0
-        } else {
-            si_factor(role, unit).ok_or_else(|| fail(format!("channel {channel}: {unit:?} is not a unit of {}", role.label())))?
-        };
-        let sign = if entry.inverted { -1.0 } else { 1.0 };
-        let mut terms = Vec::new();
-        for term in &expr.terms {
-            let i = find_signal(set, &term.signal).map_err(|e| fail(format!("channel {channel}: {e}")))?;
-            let s = &set.signals[i];
-            if s.len() < 2 {
-                return Err(fail(format!("channel {channel}: signal {} has {} samples in this file", s.qualified_name(), s.len())));
-            }
-            // A declared unit that contradicts the channel's is worth a sentence.
-            if !s.unit.trim().is_empty() && !raw_torque {
-                if let Some(f) = si_factor(role, &s.unit) {
-                    if (f / factor - 1.0).abs() > 1e-6 {
-                        warnings.push(format!(
-                            "channel {channel}: signal {} is in {} by its source, but the mapping reads it as {unit}",
-                            s.qualified_name(),
-                            s.unit
-                        ));
-                    }
-                }
-            }
-            terms.push((i, term.coefficient * factor * sign));
-        }
-        plans.push(Plan { role, channel: channel.clone(), terms, raw_torque });
-    }
-    // Time base: the fastest required signal, cut to the span all of them cover.
-    let required: Vec<usize> = plans.iter().flat_map(|p| p.terms.iter().map(|t| t.0)).collect();
-    let base = *required
-        .iter()
-        .max_by(|&&a, &&b| sample_rate(&set.signals[a].time_s).total_cmp(&sample_rate(&set.signals[b].time_s)))
-        .expect("speed and angle are required");
-    let lo = required.iter().map(|&i| set.signals[i].time_s[0]).fold(f64::NEG_INFINITY, f64::max);
-    let hi = required.iter().map(|&i| *set.signals[i].time_s.last().expect("2+ samples")).fold(f64::INFINITY, f64::min);
-    let time: Vec<f64> = set.signals[base].time_s.iter().copied().filter(|&t| t >= lo && t <= hi).collect();
-    if time.len() < 2 {
-        return Err(fail(format!(
-            "the mapped signals do not overlap in time ({} covers {:.3}-{:.3} s; together they cover {lo:.3}-{hi:.3} s)",
-            set.signals[base].qualified_name(),
-            set.signals[base].time_s[0],
-            set.signals[base].time_s.last().copied().unwrap_or(f64::NAN)
-        )));
-    }
-    let cut = set.signals[base].len() - time.len();
-    if cut > 0 {
-        warnings.push(format!(
-            "{cut} samples of {} outside {lo:.3}-{hi:.3} s, where not every mapped signal has data, were left out (no extrapolation)",
-            set.signals[base].qualified_name()
-        ));
-    }
-    let mut rec = Recording::new(src);
-    rec.metadata = set.metadata.clone();
-    let mut buf = Vec::with_capacity(time.len());
-    for p in &plans {
-        let mut values = vec![0.0; time.len()];
-        for &(i, c) in &p.terms {
-            interp(&set.signals[i], &time, &mut buf);
-            for (v, b) in values.iter_mut().zip(&buf) {
-                *v += c * b;
-            }
-        }
-        match (p.role, p.raw_torque) {
-            (Role::Speed, _) => rec.speed_mps = values,
-            (Role::SteerAngle, _) => rec.steer_angle_rad = values,
-            (Role::LatAcc, _) => rec.lat_acc_mps2 = Some(values),
-            (Role::YawRate, _) => rec.yaw_rate_radps = Some(values),
-            (Role::SteerTorque, false) => rec.steer_torque_nm = Some(values),
-            (Role::SteerTorque, true) => {
-                warnings.push(format!(
-                    "channel {}: the driver torque has no unit, so it is kept as {RAW_TORQUE} (scale to Nm unknown) and the torque metrics are unavailable until a scale is fitted or given",
-                    p.channel
-                ));
-                rec.extra.push((RAW_TORQUE.to_string(), values));
-            }
-        }
-    }
-    if let Some(note) = missing_response_note(&rec) {
-        warnings.push(note);
-    }
-    // Times relative to the first sample keep six significant decimals readable in the CSV.
-    let t0 = time[0];
-    rec.set_meta("time_origin_s", t0);
-    rec.time_s = time.iter().map(|t| t - t0).collect();
-    rec.validate()?;
-    Ok(LoadReport { recording: rec, warnings, skipped_rows: 0 })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn sig(group: &str, name: &str, unit: &str, t: &[f64], v: &[f64]) -> Signal {
-        Signal { name: name.into(), group: group.into(), unit: unit.into(), time_s: t.to_vec(), values: v.to_vec(), ..Signal::default() }
-    }
 
     #[test]
     fn expressions_parse_and_print() {
@@ -584,36 +376,5 @@ mod tests {
         assert!(Expr::parse("A +", &[]).is_err());
         let e = Expr::parse("-A + 0.5*B", &[]).unwrap();
         assert_eq!(Expr::parse(&e.to_text(), &[]).unwrap(), e);
-    }
-
-    #[test]
-    fn builds_on_the_fastest_signal_without_extrapolating() {
-        let mut set = SignalSet::new("t.log");
-        let fast: Vec<f64> = (0..11).map(|i| i as f64 * 0.1).collect();
-        set.signals.push(sig("A", "COARSE", "deg", &fast, &fast.iter().map(|t| 1.5 * (t * 10.0).round()).collect::<Vec<_>>()));
-        set.signals.push(sig("A", "FINE", "deg", &fast, &[0.1; 11]));
-        set.signals.push(sig("V", "SPEED", "km/h", &[0.25, 0.65], &[36.0, 72.0]));
-        set.signals.push(sig("K", "ACC", "m/s^2", &fast, &[1.0; 11]));
-        let mut m = SignalMapping::default();
-        let entry =
-            |s: &str| MappedChannel { source: s.into(), unit: String::new(), inverted: false, confidence: 1.0, reason: String::new() };
-        m.set("steer_angle_deg", entry("COARSE + FINE")).unwrap();
-        m.set("speed_kmh", entry("SPEED")).unwrap();
-        m.set("lat_acc_mps2", MappedChannel { inverted: true, ..entry("ACC") }).unwrap();
-        let r = build_recording(&set, &m).unwrap();
-        let rec = &r.recording;
-        // Fast times inside [0.25, 0.65]: 0.3, 0.4, 0.5, 0.6.
-        assert_eq!(rec.len(), 4);
-        assert!((rec.time_s[3] - 0.3).abs() < 1e-12);
-        assert!((rec.speed_mps[0] - (36.0 + 36.0 * (0.05 / 0.4)) / 3.6).abs() < 1e-12);
-        assert!((rec.steer_angle_rad[1] - (6.0 + 0.1f64).to_radians()).abs() < 1e-12);
-        assert_eq!(rec.lat_acc_mps2.as_ref().unwrap()[0], -1.0);
-        assert!(r.warnings.iter().any(|w| w.contains("no extrapolation")), "{:?}", r.warnings);
-        // Raw torque stays raw.
-        set.signals.push(sig("T", "TQ", "", &fast, &[5.0; 11]));
-        m.set("steer_torque_raw", entry("TQ")).unwrap();
-        let r = build_recording(&set, &m).unwrap();
-        assert!(r.recording.steer_torque_nm.is_none());
-        assert_eq!(r.recording.extra[0].0, RAW_TORQUE);
     }
 }

@@ -1,7 +1,7 @@
 //! A source's raw signals before they become a [`Recording`](super::Recording): the columns of a
 //! CSV, the decoded signals of a CAN log, the channels of an MDF4 file. Each signal keeps its own
 //! time base and the unit its source wrote (empty when the source gives none), so the mapping
-//! step (`data::mapping`) can propose which signal is which channel and how to bring them onto one
+//! step (`data::signal_map`) can propose which signal is which channel and how to bring them onto one
 //! time base without inventing data.
 
 /// One named signal with its own sample times (seconds, strictly increasing after
@@ -54,6 +54,9 @@ pub struct SignalSet {
     pub metadata: Vec<(String, String)>,
     /// One sentence each (skipped lines, ignored frames, unsupported channels).
     pub warnings: Vec<String>,
+    /// Signals the reader had to leave out, with why (a CSV column holding text: its line and
+    /// column), so mapping one names the cause instead of "not found".
+    pub unusable: Vec<(String, String)>,
 }
 
 impl SignalSet {

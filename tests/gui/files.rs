@@ -106,8 +106,9 @@ fn a_logger_csv_goes_through_the_mapping_dialog_which_remembers_the_layout() {
     settle(&mut h);
     assert_eq!(h.state().mapping_queue.len(), 1, "asks for a mapping");
     assert!(h.query_by_label("Column mapping").is_some());
-    // Time, speed, angle and lateral acceleration are guessed in column order; invert the angle.
-    let invert = h.get_all_by_label("invert").nth(2).expect("angle row");
+    // Time, speed, angle and lateral acceleration are guessed in column order; invert the angle
+    // (the first sign in the grid: a time and a speed have none).
+    let invert = h.get_all_by_label("invert").next().expect("angle row");
     invert.click();
     h.step();
     h.get_by_label("Load").click();
@@ -257,4 +258,35 @@ fn the_session_is_saved_while_a_mapping_dialog_is_open() {
     assert_eq!(h.state().mapping_queue.len(), 1, "the dialog is still open");
     let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&session).expect("a session was written")).unwrap();
     assert_eq!(saved["params"]["mass"].as_f64(), Some(1555.0), "the edit is in the session file");
+}
+
+/// A session saved before one mapping model served every format remembers a CSV layout as an old
+/// column mapping: it still opens, and a file of that layout loads through it without asking,
+/// with the units and sign it chose; an entry that is no mapping at all is left out, and the rest
+/// of the session still restores.
+#[test]
+fn an_old_session_s_column_mappings_still_load_their_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("session.json");
+    let old = r#"{"time":{"column":"Zeit","unit":"s","invert":false},"speed":{"column":"Geschw","unit":"","invert":false},
+        "steer_angle":{"column":"Lenkwinkel","unit":"deg","invert":false},"lat_acc":{"column":"QuerBeschl","unit":"m/s^2","invert":false},
+        "steer_torque":null,"yaw_rate":null,"delimiter":59,"header_line":1,"units_line":2,"first_data_line":3}"#;
+    let text = format!(
+        r#"{{"version":1,"runs":[],"preset":"paper-nominal","params":{{"mass":1555.0}},"view":"Loops","selected":null,
+        "mappings":{{"zeit|geschw|lenkwinkel|querbeschl":{old},"broken|layout":{{"speed":3}}}}}}"#
+    );
+    std::fs::write(&session, text).unwrap();
+    let mut h = harness(App::new(AppConfig::headless(Some(session.clone()))));
+    settle(&mut h);
+    assert_eq!(h.state().params[P::Mass], 1555.0, "the rest of the session restores");
+    assert_eq!(h.state().mappings.len(), 1, "the old mapping is kept, the broken entry left out");
+    let file = write_logger_csv(dir.path(), "log1.csv");
+    h.state_mut().load_paths(&[file]);
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.mapping_queue.is_empty(), "the remembered layout loads without asking");
+    assert_eq!(app.runs.runs.len(), 1);
+    let m = app.runs.runs[0].metrics.as_ref().unwrap();
+    assert!((m.mean_speed_kmh - 40.0).abs() < 3.0, "the speed in the units row's km/h: {}", m.mean_speed_kmh);
+    assert!(m.steering_sensitivity_g_per_100deg > 0.5, "{}", m.steering_sensitivity_g_per_100deg);
 }

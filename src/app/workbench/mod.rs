@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::Instant;
 
-use crate::data::ColumnMapping;
+use crate::data::signal_map::SignalMapping;
 use crate::model::Params;
 
 use super::demo;
@@ -48,7 +48,7 @@ pub struct Workbench {
     pub notices: Vec<Notice>,
     pub sim: SimResults,
     /// Remembered column mappings by layout key (the session keeps them).
-    pub mappings: BTreeMap<String, ColumnMapping>,
+    pub mappings: BTreeMap<String, SignalMapping>,
     /// Logger CSVs waiting for the mapping dialog.
     pub mapping_queue: VecDeque<MappingDialog>,
     /// CAN logs and MDF4 files waiting for the signal picker.

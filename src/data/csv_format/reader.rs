@@ -103,10 +103,7 @@ fn canonical_plan(file: &str, line: usize, header: Vec<String>) -> Result<Canoni
             return Err(DataError::at_line(file, line, format!("no {} column: expected {expected}{found}", quantity.label())));
         }
     }
-    Ok(CanonicalPlan {
-        table: TablePlan { file, header, delimiter: ',', decimal_comma: false, channels, extras, strict_extras: true },
-        warnings,
-    })
+    Ok(CanonicalPlan { table: TablePlan { file, header, delimiter: ',', decimal_comma: false, channels, extras }, warnings })
 }
 
 /// For a column named `<stem>` or `<stem>_<unit>`, the unit text ("" if none).

@@ -1,4 +1,4 @@
-//! The row engine the canonical and the mapped readers share: a table's data rows into a
+//! The canonical reader's row engine: a table's data rows into a
 //! [`Recording`] by a [`TablePlan`], and the `# key: value` metadata block before a header.
 
 use crate::data::csv_text::{describe_number_problem, line_list, line_text, parse_number, split_fields};
@@ -21,11 +21,9 @@ pub(in crate::data) struct TablePlan<'a> {
     pub decimal_comma: bool,
     /// Exactly one each for time, speed, steering angle and lateral acceleration.
     pub channels: Vec<ChannelPlan>,
-    /// Other columns: header index and the name to store them under.
+    /// Other columns: header index and the name to store them under. A canonical file promises
+    /// numeric extras, so a bad cell there is an error like any other.
     pub extras: Vec<(usize, String)>,
-    /// Canonical files promise numeric extras, so a bad cell is an error there;
-    /// logger exports often carry text columns, which are dropped with a warning.
-    pub strict_extras: bool,
 }
 
 enum Slot {
@@ -37,8 +35,6 @@ enum Slot {
 struct ExtraColumn {
     name: String,
     values: Vec<f64>,
-    /// First unusable cell: line and description; the column is then dropped.
-    bad: Option<(usize, String)>,
 }
 
 /// Reads rows from `first_index` (0-based into `lines`) to the end of the file.
@@ -53,8 +49,7 @@ pub(in crate::data) fn read_rows(lines: &[&[u8]], first_index: usize, plan: &Tab
     }
     let time_slot = plan.channels.iter().position(|c| c.quantity == Quantity::Time);
     let mut values: Vec<Vec<f64>> = plan.channels.iter().map(|_| Vec::new()).collect();
-    let mut extras: Vec<ExtraColumn> =
-        plan.extras.iter().map(|(_, name)| ExtraColumn { name: name.clone(), values: Vec::new(), bad: None }).collect();
+    let mut extras: Vec<ExtraColumn> = plan.extras.iter().map(|(_, name)| ExtraColumn { name: name.clone(), values: Vec::new() }).collect();
     let mut blank_lines = Vec::new();
     let mut prev_time: Option<f64> = None;
 
@@ -91,18 +86,8 @@ pub(in crate::data) fn read_rows(lines: &[&[u8]], first_index: usize, plan: &Tab
                     values[k].push(if ch.invert { -si } else { si });
                 }
                 Slot::Extra(k) => {
-                    let extra = &mut extras[k];
-                    if extra.bad.is_some() {
-                        continue;
-                    }
-                    match parse_number(field, plan.decimal_comma) {
-                        Ok(v) => extra.values.push(v),
-                        Err(p) if plan.strict_extras => return Err(cell_error(describe_number_problem(field, p))),
-                        Err(p) => {
-                            extra.bad = Some((line, describe_number_problem(field, p)));
-                            extra.values = Vec::new();
-                        }
-                    }
+                    let v = parse_number(field, plan.decimal_comma).map_err(|p| cell_error(describe_number_problem(field, p)))?;
+                    extras[k].values.push(v);
                 }
             }
         }
@@ -138,19 +123,6 @@ pub(in crate::data) fn read_rows(lines: &[&[u8]], first_index: usize, plan: &Tab
             line_list(&blank_lines)
         ));
     }
-    let dropped: Vec<String> = plan
-        .extras
-        .iter()
-        .zip(&extras)
-        .filter_map(|((index, _), e)| {
-            let (line, why) = e.bad.as_ref()?;
-            Some(format!("column {} ({}) at line {line}: {why}", index + 1, e.name))
-        })
-        .collect();
-    if !dropped.is_empty() {
-        warnings.push(format!("ignored non-numeric {}: {}", plural(dropped.len(), "column", "columns"), dropped.join("; ")));
-    }
-
     let mut rec = Recording::new(file);
     for (ch, vals) in plan.channels.iter().zip(values) {
         match ch.quantity {
@@ -162,8 +134,8 @@ pub(in crate::data) fn read_rows(lines: &[&[u8]], first_index: usize, plan: &Tab
             Quantity::YawRate => rec.yaw_rate_radps = Some(vals),
         }
     }
-    rec.extra = extras.into_iter().filter(|e| e.bad.is_none()).map(|e| (e.name, e.values)).collect();
-    warnings.extend(crate::data::signal_map::missing_response_note(&rec));
+    rec.extra = extras.into_iter().map(|e| (e.name, e.values)).collect();
+    warnings.extend(crate::data::recording::missing_response_note(&rec));
     Ok(LoadReport { recording: rec, warnings, skipped_rows: blank_lines.len() })
 }
 

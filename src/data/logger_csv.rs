@@ -1,0 +1,300 @@
+//! The one reader of logger CSVs (AiM Race Studio exports and any other table): every numeric
+//! column becomes a [`Signal`] on the file's time column, and the mapping step
+//! (`time_base::build_recording`) picks and converts the channels, as for a CAN log or an MDF4
+//! file. The window's column-mapping dialog and the command line read a CSV the same way.
+//!
+//! - **Time**: the column a mapping's `time_s` entry names (its unit the entry's, else the units
+//!   row's, else the name's, `time_ms`, else seconds), or without one the first column whose
+//!   name's first word is time, t, timestamp (or the German or French word). A cell there that is
+//!   not a time is an error naming line and column.
+//! - **Gaps**: an empty cell, a missing trailing field, `NaN`, `inf` or a missing-value word
+//!   (`-`, `n/a`, `null`) is no sample: the column keeps its other samples on its own time base,
+//!   as a slower channel of a mixed-rate export is, and `build_recording` says where a mapped
+//!   signal is interpolated across a gap.
+//! - **Text**: a column with any other non-numeric cell is left out, with the first such cell
+//!   (line, column, text) in [`SignalSet::unusable`]; mapping it is then that sentence.
+
+use super::csv_text::{describe_number_problem, is_blank, line_text, parse_number, split_fields, split_lines, NumberProblem};
+use super::layout::{aim_metadata, sniff_layout, FileLayout, LayoutKind};
+use super::recording::DataError;
+use super::schema::{Quantity, Unit};
+use super::signal_map::{Expr, MappedChannel};
+use super::signals::{Signal, SignalSet};
+
+/// Words a logger writes into a cell that has no value.
+const MISSING_WORDS: [&str; 7] = ["-", "--", "n/a", "na", "null", "none", "nil"];
+
+/// The time column a CSV is read on: its header index, name and unit as written (may be empty).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TimeColumn {
+    pub index: usize,
+    pub name: String,
+    pub unit: String,
+}
+
+/// "Time, GPS Speed, …" for messages, capped so one sentence stays readable.
+pub(super) fn column_list(columns: &[String]) -> String {
+    const SHOWN: usize = 12;
+    let mut out = columns.iter().take(SHOWN).map(|c| if c.is_empty() { "(unnamed)" } else { c.as_str() }).collect::<Vec<_>>().join(", ");
+    if columns.len() > SHOWN {
+        out.push_str(&format!(" and {} more", columns.len() - SHOWN));
+    }
+    out
+}
+
+/// Header index of `wanted`: exact (trimmed) match first, then case-insensitive.
+fn find_column(header: &[String], wanted: &str) -> Result<usize, String> {
+    let wanted = wanted.trim();
+    let exact: Vec<usize> = (0..header.len()).filter(|&i| header[i].trim() == wanted).collect();
+    let found = if exact.is_empty() {
+        (0..header.len()).filter(|&i| header[i].trim().to_lowercase() == wanted.to_lowercase()).collect()
+    } else {
+        exact
+    };
+    match found.as_slice() {
+        [i] => Ok(*i),
+        [] => Err(format!("column {wanted:?} is not in the header (columns: {})", column_list(header))),
+        many => Err(format!(
+            "column {wanted:?} appears {} times in the header (columns {}), so the mapping is ambiguous",
+            many.len(),
+            many.iter().map(|i| (i + 1).to_string()).collect::<Vec<_>>().join(", ")
+        )),
+    }
+}
+
+/// The time column of `layout`: the one `mapped` names, else found by name (see the module
+/// header). The error names the header line.
+pub fn time_column(layout: &FileLayout, mapped: Option<&MappedChannel>, source: &str) -> Result<TimeColumn, DataError> {
+    let at_header = |m: String| DataError::at_line(source, layout.header_line, m);
+    let index = match mapped {
+        Some(entry) => {
+            // One column, unscaled: a time is not a sum of signals.
+            let expr = Expr::parse(&entry.source, &layout.columns).map_err(|e| at_header(format!("the time column: {e}")))?;
+            let [term] = expr.terms.as_slice() else {
+                return Err(at_header(format!("the time column must be one column, not {:?}", entry.source)));
+            };
+            if term.coefficient != 1.0 {
+                return Err(at_header(format!("the time column must be one column as it is, not {:?}", entry.source)));
+            }
+            find_column(&layout.columns, &term.signal).map_err(|e| at_header(format!("the mapping's time column: {e}")))?
+        }
+        None => layout
+            .columns
+            .iter()
+            .position(|c| {
+                let w = super::propose::words(c);
+                w.first().is_some_and(|f| matches!(f.as_str(), "time" | "t" | "timestamp" | "zeit" | "temps"))
+            })
+            .ok_or_else(|| {
+                at_header(format!(
+                    "no time column (a column named time, t or timestamp); choose one in the mapping (columns: {})",
+                    column_list(&layout.columns)
+                ))
+            })?,
+    };
+    let written = match layout.units.get(index).map(|u| u.trim()).filter(|u| !u.is_empty()) {
+        Some(u) => u.to_string(),
+        None => unit_from_time_name(&layout.columns[index]),
+    };
+    let unit = match mapped.map(|m| m.unit.trim()).filter(|u| !u.is_empty()) {
+        Some(u) => u.to_string(),
+        None => written,
+    };
+    Ok(TimeColumn { index, name: layout.columns[index].clone(), unit })
+}
+
+fn unit_from_time_name(name: &str) -> String {
+    let w = super::propose::words(name);
+    match w.last().map(String::as_str) {
+        Some("ms") => "ms".into(),
+        Some("us") => "us".into(),
+        Some("s") | Some("sec") => "s".into(),
+        _ => String::new(),
+    }
+}
+
+/// Every numeric column of a CSV as a signal on its time column (see the module header);
+/// `time`: the mapping's `time_s` entry, if it has one.
+pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> Result<SignalSet, DataError> {
+    let layout = sniff_layout(bytes, source)?;
+    let lines = split_lines(bytes);
+    let delimiter = layout.delimiter as char;
+    let decimal_comma = delimiter != ',';
+    let cols = &layout.columns;
+    let tc = time_column(&layout, time, source)?;
+    let time_unit = if tc.unit.is_empty() {
+        Unit::Second
+    } else {
+        Unit::parse(Quantity::Time, &tc.unit).ok_or_else(|| {
+            DataError::at_cell(
+                source,
+                layout.units_line.unwrap_or(layout.header_line),
+                tc.index + 1,
+                &tc.name,
+                format!("unknown time unit {:?}; accepted: {}", tc.unit, Quantity::Time.accepted_units()),
+            )
+        })?
+    };
+    struct Column {
+        time: Vec<f64>,
+        values: Vec<f64>,
+        gaps: usize,
+        /// First cell that is text: line and why.
+        text: Option<(usize, String)>,
+    }
+    let mut columns: Vec<Column> = (0..cols.len()).map(|_| Column { time: Vec::new(), values: Vec::new(), gaps: 0, text: None }).collect();
+    let (mut blank, mut rows) = (0usize, 0usize);
+    let mut prev: Option<f64> = None;
+    let mut short: Option<(usize, usize)> = None;
+    let mut long: Option<(usize, usize)> = None;
+    for (i, raw) in lines.iter().enumerate().skip(layout.first_data_line - 1) {
+        let line = i + 1;
+        if is_blank(raw) {
+            blank += 1;
+            continue;
+        }
+        let text = line_text(source, line, raw)?;
+        let fields = split_fields(text, delimiter).map_err(|m| DataError::at_line(source, line, m))?;
+        if fields.iter().all(|f| f.trim().is_empty()) {
+            blank += 1;
+            continue;
+        }
+        let count = |c: &mut Option<(usize, usize)>| *c = Some(c.map_or((line, 1), |(first, n)| (first, n + 1)));
+        if fields.len() < cols.len() {
+            count(&mut short);
+        } else if fields.len() > cols.len() {
+            count(&mut long);
+        }
+        let cell = fields.get(tc.index).map_or("", |f| f.as_str());
+        let t = match parse_number(cell, decimal_comma) {
+            Ok(t) => time_unit.to_si(t),
+            Err(p) => {
+                return Err(DataError::at_cell(
+                    source,
+                    line,
+                    tc.index + 1,
+                    &tc.name,
+                    format!("not a time: {}", describe_number_problem(cell, p)),
+                ))
+            }
+        };
+        if !t.is_finite() {
+            return Err(DataError::at_cell(
+                source,
+                line,
+                tc.index + 1,
+                &tc.name,
+                format!("{cell} {} is too large a time", time_unit.symbol()),
+            ));
+        }
+        if let Some(p) = prev {
+            if t <= p {
+                return Err(DataError::at_line(
+                    source,
+                    line,
+                    format!("time {t} s is not after the previous sample ({p} s); time must strictly increase"),
+                ));
+            }
+        }
+        prev = Some(t);
+        rows += 1;
+        for (c, col) in columns.iter_mut().enumerate() {
+            if c == tc.index || col.text.is_some() {
+                continue;
+            }
+            let cell = fields.get(c).map_or("", |f| f.as_str());
+            match parse_number(cell, decimal_comma) {
+                Ok(v) => {
+                    col.time.push(t);
+                    col.values.push(v);
+                }
+                Err(NumberProblem::Empty | NumberProblem::NotFinite) => col.gaps += 1,
+                Err(NumberProblem::NotANumber) if MISSING_WORDS.contains(&cell.trim().to_ascii_lowercase().as_str()) => col.gaps += 1,
+                Err(p) => {
+                    col.text = Some((line, describe_number_problem(cell, p)));
+                    (col.time, col.values) = (Vec::new(), Vec::new());
+                }
+            }
+        }
+    }
+    if rows == 0 {
+        return Err(DataError::in_file(source, "header only, no data rows"));
+    }
+    let mut set = SignalSet::new(source);
+    set.metadata = if layout.kind == LayoutKind::Aim { aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
+    if blank > 0 {
+        set.warnings.push(format!("{source}: skipped {blank} blank lines among the data"));
+    }
+    if let Some((first, n)) = short {
+        set.warnings.push(format!(
+            "{source}: {n} rows have fewer fields than the header's {} (the first on line {first}); their missing cells are gaps",
+            cols.len()
+        ));
+    }
+    if let Some((first, n)) = long {
+        set.warnings.push(format!(
+            "{source}: {n} rows have more fields than the header's {} (the first on line {first}); the extra fields were ignored",
+            cols.len()
+        ));
+    }
+    let mut left_out = Vec::new();
+    for (c, (name, col)) in cols.iter().zip(columns).enumerate() {
+        if c == tc.index {
+            continue;
+        }
+        let why = match (&col.text, col.values.len()) {
+            (Some((line, why)), _) => format!("line {line}, column {}: {why}", c + 1),
+            (None, 0) => format!("column {} has no numeric sample", c + 1),
+            (None, _) => {
+                let unit = layout.units.get(c).map_or("", |u| u.trim()).to_string();
+                // An unnamed column is named by its place, so a mapping can still pick it.
+                let name = if name.trim().is_empty() { format!("column {}", c + 1) } else { name.clone() };
+                set.signals.push(Signal { name, unit, time_s: col.time, values: col.values, ..Signal::default() });
+                continue;
+            }
+        };
+        left_out.push(format!("{} ({why})", if name.is_empty() { "(unnamed)" } else { name }));
+        set.unusable.push((name.clone(), why));
+    }
+    if !left_out.is_empty() {
+        set.warnings.push(format!("{source}: left out non-numeric columns: {}", left_out.join("; ")));
+    }
+    Ok(set)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(source: &str, unit: &str) -> MappedChannel {
+        MappedChannel { source: source.into(), unit: unit.into(), inverted: false, confidence: 1.0, reason: String::new() }
+    }
+
+    #[test]
+    fn gaps_are_missing_samples_and_text_leaves_a_column_out() {
+        let text = "time,a,b,c\n0,1,x,5\n0.1,,2,NaN\n0.2,3,4\n0.3,n/a,5,6\n";
+        let set = csv_signals(text.as_bytes(), "g.csv", None).unwrap();
+        let a = set.signals.iter().find(|s| s.name == "a").unwrap();
+        assert_eq!((a.time_s.as_slice(), a.values.as_slice()), (&[0.0, 0.2][..], &[1.0, 3.0][..]));
+        let c = set.signals.iter().find(|s| s.name == "c").unwrap();
+        assert_eq!(c.time_s, [0.0, 0.3]);
+        assert!(set.signals.iter().all(|s| s.name != "b"));
+        assert_eq!(set.unusable, [("b".to_string(), "line 2, column 3: \"x\" is not a number".to_string())]);
+        assert!(set.warnings.iter().any(|w| w.contains("1 rows have fewer fields") && w.contains("line 4")), "{:?}", set.warnings);
+    }
+
+    #[test]
+    fn the_mapping_names_the_time_column_and_its_unit() {
+        let text = "stamp,v\n0,1\n10,2\n20,3\n";
+        let e = csv_signals(text.as_bytes(), "m.csv", None).unwrap_err().to_string();
+        assert!(e.contains("m.csv") && e.contains("line 1") && e.contains("no time column"), "{e}");
+        let set = csv_signals(text.as_bytes(), "m.csv", Some(&entry("stamp", "ms"))).unwrap();
+        assert_eq!(set.signals[0].time_s, [0.0, 0.01, 0.02]);
+        let e = csv_signals(text.as_bytes(), "m.csv", Some(&entry("stamp", "h"))).unwrap_err().to_string();
+        assert!(e.contains("unknown time unit \"h\""), "{e}");
+        let e = csv_signals(text.as_bytes(), "m.csv", Some(&entry("stamp + v", ""))).unwrap_err().to_string();
+        assert!(e.contains("must be one column"), "{e}");
+        let e = csv_signals(b"time,v\n0,1\n0.1,2\nabc,3\n", "m.csv", None).unwrap_err().to_string();
+        assert!(e.contains("line 4") && e.contains("column 1") && e.contains("not a time"), "{e}");
+    }
+}
