@@ -171,16 +171,9 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
             signals: None,
         });
     }
-    // The time column named with --map time_s=…, else by the mapping, else found by name.
-    let given = opts.maps.iter().find(|(c, _)| channel_role(c).is_some_and(|(q, _)| q == Quantity::Time)).map(|(_, expr)| MappedChannel {
-        source: expr.clone(),
-        unit: String::new(),
-        inverted: false,
-        confidence: 1.0,
-        reason: "given with --map".into(),
-    });
-    let time = given.as_ref().or_else(|| opts.mapping.as_ref().and_then(|m| m.get(Quantity::Time)).map(|(_, e)| e));
-    let set = csv_signals(bytes, source, time)?;
+    // The time column the user named (`--map time_s=…`, the mapping), else the one named time.
+    let given = given_mapping(opts);
+    let set = csv_signals(bytes, source, given.get(Quantity::Time).map(|(_, e)| e))?;
     finish(InputKind::Csv, set, opts, 0, None)
 }
 
@@ -189,8 +182,8 @@ pub fn import_csv_set(set: SignalSet, opts: &ImportOptions) -> Result<Imported, 
     finish(InputKind::Csv, set, opts, 0, None)
 }
 
-/// The mapping from the file (`--mapping`), `--map` overrides, then the proposal for the rest.
-fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
+/// The mapping as the user gave it: the file's (`--mapping`) with the `--map` overrides.
+fn given_mapping(opts: &ImportOptions) -> SignalMapping {
     let mut m = opts.mapping.clone().unwrap_or_default();
     for (channel, expr) in &opts.maps {
         // The channel name is the unit (`speed_kmh`), but a CSV's time column keeps its file's.
@@ -201,6 +194,12 @@ fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
         let entry = MappedChannel { source: expr.clone(), unit, inverted: false, confidence: 1.0, reason: "given with --map".into() };
         m.set(channel, entry).expect("parse_map checked the channel");
     }
+    m
+}
+
+/// [`given_mapping`], then the proposal for the channels it leaves open (unless `exact`).
+fn resolve_mapping(set: &SignalSet, opts: &ImportOptions) -> SignalMapping {
+    let mut m = given_mapping(opts);
     if opts.exact {
         return m;
     }

@@ -290,3 +290,49 @@ fn an_old_session_s_column_mappings_still_load_their_files() {
     assert!((m.mean_speed_kmh - 40.0).abs() < 3.0, "the speed in the units row's km/h: {}", m.mean_speed_kmh);
     assert!(m.steering_sensitivity_g_per_100deg > 0.5, "{}", m.steering_sensitivity_g_per_100deg);
 }
+
+/// A logger export whose time column is not named as one (`Stamp`, in ms by its units row, and a
+/// yaw rate the proposal cannot name): the dialog says why it asks, starts from the column order
+/// with the units of the units row, and the user's choice, a yaw rate instead of "(none)" among
+/// them, loads the run on the file's own times, through the reader the command line uses.
+#[test]
+fn the_mapping_dialog_asks_for_a_time_column_and_reads_the_file_as_the_cli_does() {
+    use steertune::data::signal_map::MappedChannel;
+    let dir = tempfile::tempdir().unwrap();
+    let run = sim::simulate_course(&Params::nominal(), &Course::paper(35.0), 40.0 / 3.6, &SimConfig::default()).unwrap();
+    let mut s = String::from("Stamp;Geschw;Lenkwinkel;QuerBeschl;Gierrate\nms;km/h;deg;m/s2;deg/s\n");
+    for i in 0..run.t.len() {
+        let r = run.lat_acc[i] / run.speed_mps;
+        s.push_str(&format!(
+            "{:.0};{:.2};{:.3};{:.4};{:.4}\n",
+            run.t[i] * 1000.0,
+            run.speed_mps * 3.6,
+            run.theta[i].to_degrees(),
+            run.lat_acc[i],
+            r.to_degrees()
+        ));
+    }
+    let path = dir.path().join("stamp.csv");
+    std::fs::write(&path, s).unwrap();
+    let mut cfg = AppConfig::headless(None);
+    cfg.files = vec![path];
+    let mut h = harness(App::new(cfg));
+    settle(&mut h);
+    assert_eq!(h.state().mapping_queue.len(), 1, "asks for the columns");
+    assert!(shows(&h, "no time column"), "the dialog says why it asks");
+    let d = &h.state().mapping_queue[0];
+    assert_eq!(d.mapping.channels["time_s"].source, "Stamp", "column order: the first is the time");
+    assert_eq!(d.mapping.channels["time_s"].unit, "", "its unit from the file (the units row's ms)");
+    assert!(d.mapping.get(steertune::data::Quantity::YawRate).is_none(), "no name says yaw rate");
+    let yaw = MappedChannel { source: "Gierrate".into(), unit: String::new(), inverted: false, confidence: 1.0, reason: String::new() };
+    h.state_mut().mapping_queue[0].mapping.channels.insert("yaw_rate_dps".into(), yaw);
+    h.step();
+    h.get_by_label("Load").click();
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.mapping_queue.is_empty(), "{:?}", app.mapping_queue.front().and_then(|d| d.error.clone()));
+    let rec = &app.runs.runs[0].rec;
+    let duration = rec.time_s[rec.len() - 1] - rec.time_s[0];
+    assert!((duration - (run.t[run.t.len() - 1] - run.t[0])).abs() < 1e-3, "the file's own times: {duration} s");
+    assert!(rec.yaw_rate_radps.is_some(), "the yaw rate the user chose");
+}
