@@ -480,3 +480,31 @@ fn deep_and_long_formulas_neither_overflow_the_stack_nor_load() {
     // A sane formula in the same place still converts.
     assert!(steertune::data::read_mdf4(&mdf4_with_formula("X * 2 + 1"), "ok.mf4").is_ok());
 }
+
+/// The same width in a logger export (no canonical header): every column is a signal, the
+/// proposal scores each, and the complete ones are kept as extras with unique names, in linear
+/// time.
+#[test]
+fn a_logger_csv_of_250000_columns_imports_fast() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("wide_logger.csv");
+    let n = 250_000;
+    let mut text = String::from("Time,Vehicle Speed,Steering Angle,Lateral Acc");
+    for i in 0..n {
+        // Every tenth name repeats an earlier one in another case, so unique names must be made.
+        text.push_str(&if i % 10 == 0 { format!(",C{}", i / 10) } else { format!(",c{i}") });
+    }
+    text.push_str("\ns,km/h,deg,g");
+    text.push_str(&",".repeat(n));
+    text.push('\n');
+    for r in 0..3 {
+        text.push_str(&format!("{},50,{},0.0{}", r as f64 * 0.01, r as f64 * 0.7 - 0.4, r + 1));
+        text.push_str(&",0".repeat(n));
+        text.push('\n');
+    }
+    std::fs::write(&p, text).unwrap();
+    let out = dir.path().join("out.csv");
+    let r = steertune(&["import", s(&p), "--out", s(&out)]);
+    assert!(r.elapsed < Duration::from_secs(30), "{:.1} s", r.elapsed.as_secs_f64());
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+}

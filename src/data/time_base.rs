@@ -247,7 +247,7 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
     let mut rec = Recording::new(src);
     rec.metadata = set.metadata.clone();
     if table {
-        let mut taken: Vec<String> = Vec::new();
+        let mut taken: std::collections::HashSet<String> = std::collections::HashSet::new();
         let mut gappy = Vec::new();
         for (i, s) in set.signals.iter().enumerate() {
             if required.contains(&i) {
@@ -272,7 +272,7 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
             if name != raw {
                 warnings.push(format!("{raw:?} is stored as {name:?}"));
             }
-            taken.push(name.to_lowercase());
+            taken.insert(name.to_lowercase());
             rec.extra.push((name, values));
         }
         if !gappy.is_empty() {
