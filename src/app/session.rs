@@ -36,26 +36,46 @@ pub struct Session {
     pub view: View,
     /// Path of the selected run.
     pub selected: Option<PathBuf>,
-    /// Remembered CSV mappings by layout key. A session of an older SteerTune holds column
-    /// mappings there, which read as the mappings they meant; an entry that is neither is dropped
-    /// (the file then asks for its columns again) rather than losing the whole session.
-    #[serde(default, deserialize_with = "remembered_mappings")]
-    pub mappings: BTreeMap<String, SignalMapping>,
+    /// Remembered CSV mappings by layout key (see [`Remembered`]).
+    #[serde(default)]
+    pub mappings: Remembered,
     /// The car flow's held-out share of each run, %.
     #[serde(default = "default_holdout")]
     pub holdout_pct: f64,
 }
 
-fn remembered_mappings<'de, D: serde::Deserializer<'de>>(d: D) -> Result<BTreeMap<String, SignalMapping>, D::Error> {
-    let raw = BTreeMap::<String, serde_json::Value>::deserialize(d)?;
-    Ok(raw
-        .into_iter()
-        .filter_map(|(key, v)| {
-            let m = from_column_mapping_json(&v)
-                .or_else(|| serde_json::from_value::<SignalMapping>(v).ok().filter(|m| m.validate().is_ok()))?;
-            Some((key, m))
-        })
-        .collect())
+/// Remembered CSV mappings by layout key, as a session holds them. A session of an older
+/// SteerTune holds column mappings there, which read as the mappings they meant; an entry that is
+/// neither is left out and its layout named in `unreadable` (the window says so, and its files
+/// ask for their columns again) rather than losing the whole session.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Remembered {
+    pub mappings: BTreeMap<String, SignalMapping>,
+    /// Layout keys whose entry could not be read; not written back.
+    pub unreadable: Vec<String>,
+}
+
+impl Serialize for Remembered {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.mappings.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Remembered {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let mut out = Remembered::default();
+        for (key, v) in BTreeMap::<String, serde_json::Value>::deserialize(d)? {
+            let m =
+                from_column_mapping_json(&v).or_else(|| serde_json::from_value::<SignalMapping>(v).ok().filter(|m| m.validate().is_ok()));
+            match m {
+                Some(m) => {
+                    out.mappings.insert(key, m);
+                }
+                None => out.unreadable.push(key),
+            }
+        }
+        Ok(out)
+    }
 }
 
 fn default_holdout() -> f64 {
@@ -71,7 +91,7 @@ impl Default for Session {
             params: BTreeMap::new(),
             view: View::default(),
             selected: None,
-            mappings: BTreeMap::new(),
+            mappings: Remembered::default(),
             holdout_pct: default_holdout(),
         }
     }
@@ -146,7 +166,7 @@ pub fn capture(wb: &Workbench, w: Window) -> Session {
         params,
         view: w.view,
         selected: wb.selected_run().map(|r| r.path.clone()),
-        mappings: wb.mappings.clone(),
+        mappings: Remembered { mappings: wb.mappings.clone(), unreadable: Vec::new() },
         holdout_pct: w.holdout_pct,
     }
 }
@@ -198,7 +218,17 @@ pub fn restore(store: &Store, wb: &mut Workbench, s: &Session, with_runs: bool) 
     }
     wb.params = params;
     wb.history = History::new(params);
-    wb.mappings = s.mappings.clone();
+    wb.mappings = s.mappings.mappings.clone();
+    if !s.mappings.unreadable.is_empty() {
+        wb.notify(
+            format!(
+                "{}: the remembered column mapping(s) of layout {} could not be read and were left out; files of that layout ask for their columns again",
+                store.name(),
+                s.mappings.unreadable.iter().map(|k| format!("{k:?}")).collect::<Vec<_>>().join(", ")
+            ),
+            true,
+        );
+    }
     if with_runs {
         wb.load_runs(&s.runs, s.selected.clone());
     }

@@ -280,6 +280,8 @@ fn an_old_session_s_column_mappings_still_load_their_files() {
     settle(&mut h);
     assert_eq!(h.state().params[P::Mass], 1555.0, "the rest of the session restores");
     assert_eq!(h.state().mappings.len(), 1, "the old mapping is kept, the broken entry left out");
+    let said: Vec<&str> = h.state().notices.iter().map(|n| n.text.as_str()).collect();
+    assert!(said.iter().any(|t| t.contains("\"broken|layout\"") && t.contains("left out")), "the broken entry is named: {said:?}");
     let file = write_logger_csv(dir.path(), "log1.csv");
     h.state_mut().load_paths(&[file]);
     settle(&mut h);
