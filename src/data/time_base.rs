@@ -95,6 +95,16 @@ fn gap_note(s: &Signal, lo: f64, hi: f64, steps: f64) -> Option<String> {
     })
 }
 
+/// "a, b, c and 12 more": a list one sentence can carry.
+fn capped(items: &[String]) -> String {
+    const SHOWN: usize = 12;
+    let mut out = items.iter().take(SHOWN).cloned().collect::<Vec<_>>().join(", ");
+    if items.len() > SHOWN {
+        out.push_str(&format!(" and {} more", items.len() - SHOWN));
+    }
+    out
+}
+
 /// Values of `s` at each of `time` when it has a sample at exactly every one of them.
 fn on_time_base(s: &Signal, time: &[f64]) -> Option<Vec<f64>> {
     let mut out = Vec::with_capacity(time.len());
@@ -248,7 +258,7 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
     rec.metadata = set.metadata.clone();
     if table {
         let mut taken: std::collections::HashSet<String> = std::collections::HashSet::new();
-        let mut gappy = Vec::new();
+        let (mut gappy, mut renamed) = (Vec::new(), Vec::new());
         for (i, s) in set.signals.iter().enumerate() {
             if required.contains(&i) {
                 continue;
@@ -270,14 +280,20 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
                 name = format!("{base} ({n})");
             }
             if name != raw {
-                warnings.push(format!("{raw:?} is stored as {name:?}"));
+                renamed.push(format!("{raw:?} as {name:?}"));
             }
             taken.insert(name.to_lowercase());
             rec.extra.push((name, values));
         }
-        if !gappy.is_empty() {
+        if !renamed.is_empty() {
             warnings
-                .push(format!("not kept as extra channels, since they have gaps where the recording has samples: {}", gappy.join(", ")));
+                .push(format!("extra channels stored under other names (unique, and clear of the canonical ones): {}", capped(&renamed)));
+        }
+        if !gappy.is_empty() {
+            warnings.push(format!(
+                "not kept as extra channels, since they lack samples at times of the recording (a slower channel, or gaps): {}",
+                capped(&gappy)
+            ));
         }
     }
     let mut buf = Vec::with_capacity(time.len());
