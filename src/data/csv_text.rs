@@ -101,6 +101,78 @@ pub(super) fn parse_number(text: &str, decimal_comma: bool) -> Result<f64, Numbe
     }
 }
 
+/// A time cell of a logger's table: a number (in the time column's unit), or a clock time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum TimeCell {
+    Number(f64),
+    /// Seconds since midnight, or since 1970-01-01 when the cell carries its date.
+    Clock {
+        seconds: f64,
+        dated: bool,
+    },
+}
+
+/// Parses a time cell: a number, else `HH:MM:SS[.fff]`, optionally after an ISO date
+/// (`YYYY-MM-DD` and `T` or a space) and followed by `Z` or a UTC offset, which every row of a
+/// log shares and which is therefore dropped.
+pub(super) fn parse_time_cell(text: &str, decimal_comma: bool) -> Result<TimeCell, NumberProblem> {
+    match parse_number(text, decimal_comma) {
+        Ok(v) => return Ok(TimeCell::Number(v)),
+        Err(NumberProblem::NotANumber) => {}
+        Err(p) => return Err(p),
+    }
+    parse_clock(text.trim()).ok_or(NumberProblem::NotANumber)
+}
+
+fn parse_clock(text: &str) -> Option<TimeCell> {
+    let b = text.as_bytes();
+    let (days, rest) = if b.len() >= 11 && b[4] == b'-' && b[7] == b'-' && matches!(b[10], b'T' | b't' | b' ') {
+        let num = |r: std::ops::Range<usize>| text.get(r).filter(|t| t.bytes().all(|c| c.is_ascii_digit()))?.parse::<i64>().ok();
+        let (y, m, d) = (num(0..4)?, num(5..7)?, num(8..10)?);
+        if !(1..=12).contains(&m) || !(1..=31).contains(&d) {
+            return None;
+        }
+        (Some(days_from_civil(y, m, d)), &text[11..])
+    } else {
+        (None, text)
+    };
+    // A zone (`Z`, `+01:00`, `-0500`) after the seconds.
+    let rest = rest.strip_suffix(['Z', 'z']).unwrap_or(rest);
+    let rest = match rest.rfind(['+', '-']) {
+        Some(i) if i > 0 => &rest[..i],
+        _ => rest,
+    };
+    let mut parts = rest.split(':');
+    let (h, m, s) = (parts.next()?, parts.next()?, parts.next()?);
+    if parts.next().is_some() || h.is_empty() || h.len() > 2 || m.len() != 2 || s.len() < 2 {
+        return None;
+    }
+    let digits = |t: &str| t.bytes().all(|c| c.is_ascii_digit());
+    if !digits(h) || !digits(m) || !s.as_bytes()[..2].iter().all(u8::is_ascii_digit) {
+        return None;
+    }
+    let (h, m): (f64, f64) = (h.parse().ok()?, m.parse().ok()?);
+    let s: f64 = s.replacen(',', ".", 1).parse().ok()?;
+    if h >= 24.0 || m >= 60.0 || !(0.0..61.0).contains(&s) {
+        return None;
+    }
+    let seconds = h * 3600.0 + m * 60.0 + s;
+    Some(match days {
+        Some(d) => TimeCell::Clock { seconds: d as f64 * 86400.0 + seconds, dated: true },
+        None => TimeCell::Clock { seconds, dated: false },
+    })
+}
+
+/// Days from 1970-01-01 to a date of the proleptic Gregorian calendar (H. Hinnant's algorithm).
+fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
+    let y = if m <= 2 { y - 1 } else { y };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * (m + if m > 2 { -3 } else { 9 }) + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    era * 146_097 + doe - 719_468
+}
+
 /// A short quoted excerpt of a cell for messages.
 pub(super) fn excerpt(text: &str) -> String {
     const MAX: usize = 40;

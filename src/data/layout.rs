@@ -3,7 +3,7 @@
 //! layout ([`layout_key`]).
 
 use super::csv_format::rows::read_meta_block;
-use super::csv_text::{is_blank, line_text, parse_number, split_fields, split_lines};
+use super::csv_text::{is_blank, line_text, parse_number, parse_time_cell, split_fields, split_lines};
 use super::recording::{sanitize_meta, DataError};
 use super::schema::{canonical_column, META_CAR};
 
@@ -219,10 +219,10 @@ fn classify(line: &[u8], delimiter: char) -> LineKind {
     let Some(fields) = std::str::from_utf8(line).ok().and_then(|t| split_fields(t, delimiter).ok()) else {
         return LineKind::Unreadable;
     };
-    // Data rows start with a number (the time) and are mostly numbers; a
-    // text column such as a comment must not hide the table.
+    // Data rows start with a time (a number or a clock time) and are mostly numbers; a text
+    // column such as a comment must not hide the table.
     let numbers = fields.iter().filter(|f| parse_number(f, delimiter != ',').is_ok()).count();
-    let first_is_number = fields.first().is_some_and(|f| parse_number(f, delimiter != ',').is_ok());
+    let first_is_number = fields.first().is_some_and(|f| parse_time_cell(f, delimiter != ',').is_ok());
     if fields.len() >= 2 && first_is_number && numbers * 2 >= fields.len() {
         LineKind::Data(fields.len())
     } else {

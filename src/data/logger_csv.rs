@@ -5,8 +5,9 @@
 //!
 //! - **Time**: the column a mapping's `time_s` entry names (its unit the entry's, else the units
 //!   row's, else the name's, `time_ms`, else seconds), or without one the first column whose
-//!   name's first word is time, t, timestamp (or the German or French word). A cell there that is
-//!   not a time is an error naming line and column.
+//!   name's first word is time, t, timestamp (or the German or French word). A time is a number
+//!   or a clock time (`10:15:02.250`, ISO `2024-05-01T10:15:02.250Z`; past midnight the next
+//!   day); a cell there that is neither is an error naming line and column.
 //! - **Gaps**: an empty cell, a missing trailing field, `NaN`, `inf` or a missing-value word
 //!   (`-`, `n/a`, `null`) is no sample: the column keeps its other samples on its own time base,
 //!   as a slower channel of a mixed-rate export is, and `build_recording` says where a mapped
@@ -14,7 +15,9 @@
 //! - **Text**: a column with any other non-numeric cell is left out, with the first such cell
 //!   (line, column, text) in [`SignalSet::unusable`]; mapping it is then that sentence.
 
-use super::csv_text::{describe_number_problem, is_blank, line_text, parse_number, split_fields, split_lines, NumberProblem};
+use super::csv_text::{
+    describe_number_problem, is_blank, line_text, parse_number, parse_time_cell, split_fields, split_lines, NumberProblem, TimeCell,
+};
 use super::layout::{aim_metadata, sniff_layout, FileLayout, LayoutKind};
 use super::recording::DataError;
 use super::schema::{Quantity, Unit};
@@ -122,19 +125,19 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
     let decimal_comma = delimiter != ',';
     let cols = &layout.columns;
     let tc = time_column(&layout, time, source)?;
-    let time_unit = if tc.unit.is_empty() {
-        Unit::Second
-    } else {
-        Unit::parse(Quantity::Time, &tc.unit).ok_or_else(|| {
-            DataError::at_cell(
-                source,
-                layout.units_line.unwrap_or(layout.header_line),
-                tc.index + 1,
-                &tc.name,
-                format!("unknown time unit {:?}; accepted: {}", tc.unit, Quantity::Time.accepted_units()),
-            )
-        })?
+    // The unit of numeric times; clock times (`10:00:00.010`) carry their own.
+    let unit_error = || {
+        DataError::at_cell(
+            source,
+            layout.units_line.unwrap_or(layout.header_line),
+            tc.index + 1,
+            &tc.name,
+            format!("unknown time unit {:?}; accepted: {}", tc.unit, Quantity::Time.accepted_units()),
+        )
     };
+    let time_unit = if tc.unit.is_empty() { Some(Unit::Second) } else { Unit::parse(Quantity::Time, &tc.unit) };
+    // A clock time without a date that runs back past midnight has started the next day.
+    let mut day = 0.0;
     struct Column {
         time: Vec<f64>,
         values: Vec<f64>,
@@ -166,8 +169,14 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
             count(&mut long);
         }
         let cell = fields.get(tc.index).map_or("", |f| f.as_str());
-        let t = match parse_number(cell, decimal_comma) {
-            Ok(t) => time_unit.to_si(t),
+        let t = match parse_time_cell(cell, decimal_comma) {
+            Ok(TimeCell::Number(t)) => time_unit.ok_or_else(unit_error)?.to_si(t),
+            Ok(TimeCell::Clock { seconds, dated }) => {
+                if !dated && prev.is_some_and(|p| seconds + day < p - 43_200.0) {
+                    day += 86_400.0;
+                }
+                seconds + day
+            }
             Err(p) => {
                 return Err(DataError::at_cell(
                     source,
@@ -179,13 +188,7 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
             }
         };
         if !t.is_finite() {
-            return Err(DataError::at_cell(
-                source,
-                line,
-                tc.index + 1,
-                &tc.name,
-                format!("{cell} {} is too large a time", time_unit.symbol()),
-            ));
+            return Err(DataError::at_cell(source, line, tc.index + 1, &tc.name, format!("{cell} is too large a time")));
         }
         if let Some(p) = prev {
             if t <= p {
@@ -284,6 +287,26 @@ mod tests {
     }
 
     #[test]
+    fn clock_times_are_seconds_and_cross_midnight() {
+        let text = "Time,v\n23:59:59.990,1\n23:59:59.995,2\n00:00:00.000,3\n00:00:00.005,4\n";
+        let set = csv_signals(text.as_bytes(), "c.csv", None).unwrap();
+        let t = &set.signals[0].time_s;
+        let steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        assert!(steps.iter().all(|d| (d - 0.005).abs() < 1e-6), "{steps:?}");
+        // With the date (and a zone every row shares), the day comes from the date.
+        let text = "timestamp;v\n2024-02-29T23:59:59,990Z;1\n2024-03-01T00:00:00,010Z;2\n";
+        let set = csv_signals(text.as_bytes(), "c.csv", None).unwrap();
+        let t = &set.signals[0].time_s;
+        assert!((t[1] - t[0] - 0.02).abs() < 1e-6, "{t:?}");
+        assert!((t[0] - (19_782.0 * 86_400.0 + 86_399.99)).abs() < 1e-3, "2024-02-29 is day 19782 since 1970: {}", t[0]);
+        // A units row that says hh:mm:ss does not matter for clock times; a clock time that is
+        // not one is an error at its cell.
+        let text = "Time,v\nhh:mm:ss,km/h\n10:00:00.0,1\n10:00:00.5,2\n10:00:61.5,2\n";
+        let e = csv_signals(text.as_bytes(), "c.csv", None).unwrap_err().to_string();
+        assert!(e.contains("line 5") && e.contains("not a time"), "{e}");
+    }
+
+    #[test]
     fn the_mapping_names_the_time_column_and_its_unit() {
         let text = "stamp,v\n0,1\n10,2\n20,3\n";
         let e = csv_signals(text.as_bytes(), "m.csv", None).unwrap_err().to_string();
@@ -296,5 +319,20 @@ mod tests {
         assert!(e.contains("must be one column"), "{e}");
         let e = csv_signals(b"time,v\n0,1\n0.1,2\nabc,3\n", "m.csv", None).unwrap_err().to_string();
         assert!(e.contains("line 4") && e.contains("column 1") && e.contains("not a time"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod clock_proptests {
+    use super::super::csv_text::parse_time_cell;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Any text is a time, or not, without a panic (multi-byte characters where digits
+        /// belong among them).
+        #[test]
+        fn any_cell_parses_or_not(cell in "[0-9T:.,+Zé -]{0,30}", comma in any::<bool>()) {
+            let _ = parse_time_cell(&cell, comma);
+        }
     }
 }

@@ -231,10 +231,7 @@ fn extras_get_unique_names() {
     let extra: Vec<&str> = imp.recording.extra.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(extra, ["x", "X (2)", "speed_kmh (2)", "column 8"]);
     let renamed: Vec<&String> = imp.notes.iter().filter(|n| n.contains("stored under other names")).collect();
-    assert!(
-        renamed.len() == 1 && renamed[0].ends_with(": \"X\" as \"X (2)\", \"speed_kmh\" as \"speed_kmh (2)\""),
-        "{renamed:?}"
-    );
+    assert!(renamed.len() == 1 && renamed[0].ends_with(": \"X\" as \"X (2)\", \"speed_kmh\" as \"speed_kmh (2)\""), "{renamed:?}");
 }
 
 #[test]
