@@ -260,7 +260,10 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
         set.unusable.push((name.clone(), why));
     }
     if !left_out.is_empty() {
-        set.warnings.push(format!("{source}: left out non-numeric columns: {}", left_out.join("; ")));
+        const SHOWN: usize = 12;
+        let more = if left_out.len() > SHOWN { format!(" and {} more", left_out.len() - SHOWN) } else { String::new() };
+        left_out.truncate(SHOWN);
+        set.warnings.push(format!("{source}: left out non-numeric columns: {}{more}", left_out.join("; ")));
     }
     Ok(set)
 }

@@ -116,8 +116,11 @@ fn open_logger_csv(bytes: &[u8], source: &str, layout: FileLayout, remembered: &
         guess.channels.insert(Quantity::Time.canonical_channel().to_string(), entry);
     }
     // Columns the reader had to leave out are why a channel may be missing.
-    let left_out =
-        (!set.unusable.is_empty()).then(|| set.warnings.iter().filter(|w| w.contains("left out")).cloned().collect::<Vec<_>>().join(" "));
+    let left_out = (!set.unusable.is_empty()).then(|| {
+        let named: Vec<String> = set.unusable.iter().take(12).map(|(name, why)| format!("{name} ({why})")).collect();
+        let more = set.unusable.len().saturating_sub(named.len());
+        format!("{source}: columns left out: {}{}", named.join("; "), if more > 0 { format!(" and {more} more") } else { String::new() })
+    });
     match sure_of(&guess) {
         // Names, units and values decide; only a file whose channels stay ambiguous asks.
         Some(confidence) if confidence >= CONFIDENT => {
