@@ -229,9 +229,29 @@ fn extras_get_unique_names() {
     let text = "Time,Speed,Steer Angle,LatAcc,x,X,speed_kmh,\ns,km/h,deg,g,,,,\n0,1,2,0.3,4,5,6,7\n1,1,2.5,0.4,4,5,6,7\n";
     let imp = import(text, "d.csv");
     let extra: Vec<&str> = imp.recording.extra.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(extra, ["x", "X (2)", "speed_kmh (2)", "column 8"]);
+    assert_eq!(extra, ["x", "X (2)", "extra speed_kmh", "column 8"]);
     let renamed: Vec<&String> = imp.notes.iter().filter(|n| n.contains("stored under other names")).collect();
-    assert!(renamed.len() == 1 && renamed[0].ends_with(": \"X\" as \"X (2)\", \"speed_kmh\" as \"speed_kmh (2)\""), "{renamed:?}");
+    assert!(renamed.len() == 1 && renamed[0].ends_with(": \"X\" as \"X (2)\", \"speed_kmh\" as \"extra speed_kmh\""), "{renamed:?}");
+}
+
+/// A column named like a canonical channel that the mapping leaves out (a `lat_acc_g` beside a
+/// gyro-only mapping, a `yaw_rate_dps` in an unknown unit) stays an extra under a name the
+/// canonical reader does not take for a channel, so the saved recording reloads.
+#[test]
+fn extras_named_like_channels_save_and_reload() {
+    let text = "Time,Speed,Steer Angle,Yaw Rate,lat_acc_g,speed_mph,time_ms\ns,km/h,deg,deg/s,g,mph,ms\n0,50,2,1,0.3,31,0\n1,50,2.5,2,0.4,31,1000\n";
+    let mut m = SignalMapping::default();
+    m.channels.insert("time_s".into(), entry("Time", ""));
+    m.channels.insert("speed_kmh".into(), entry("Speed", ""));
+    m.channels.insert("steer_angle_deg".into(), entry("Steer Angle", ""));
+    m.channels.insert("yaw_rate_dps".into(), entry("Yaw Rate", ""));
+    let rec = read_mapped_csv(text.as_bytes(), "x.csv", &m).unwrap().recording;
+    assert!(rec.lat_acc_mps2.is_none(), "the mapping left the accelerometer out");
+    let names: Vec<&str> = rec.extra.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["extra lat_acc_g", "extra speed_mph", "extra time_ms"]);
+    let saved = super::csv_format::recording_to_csv_string(&rec);
+    let back = parse_canonical(saved.as_bytes(), "x.csv").unwrap().recording;
+    super::csv_format::tests::assert_close(&rec, &back);
 }
 
 #[test]

@@ -49,6 +49,14 @@ pub(crate) const STEMS: [(Quantity, &str, &str); 6] = [
     (Quantity::YawRate, "yaw_rate", "yaw_rate_dps or yaw_rate_radps"),
 ];
 
+/// True for a name the canonical reader reads as a channel or a channel in an unknown unit: a
+/// stem (`lat_acc`) alone or followed by `_` and anything (`lat_acc_g`, `speed_mph`,
+/// `steer_torque_raw`). An extra channel must not be called so, or its file would not reload.
+pub(crate) fn reads_as_channel(name: &str) -> bool {
+    let lower = name.trim().to_ascii_lowercase();
+    STEMS.iter().any(|(_, stem, _)| lower == *stem || lower.strip_prefix(stem).is_some_and(|rest| rest.starts_with('_')))
+}
+
 /// True for names the canonical reader interprets, which extras must avoid.
 pub(crate) fn is_reserved_column(lower: &str) -> bool {
     CANONICAL_COLUMNS.iter().any(|(n, _, _)| *n == lower)

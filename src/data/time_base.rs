@@ -8,7 +8,7 @@
 //! angle is exact. A mapped signal interpolated across a gap is named.
 
 use super::recording::{missing_response_note, sanitize_meta, DataError, LoadReport, Recording, RAW_TORQUE};
-use super::schema::{is_reserved_column, Quantity};
+use super::schema::{reads_as_channel, Quantity};
 use super::signal_map::{channel_role, find_signal, si_factor, unit_is_unknown, Expr, SignalMapping};
 use super::signals::{Signal, SignalSet};
 
@@ -270,12 +270,14 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
             let raw = s.qualified_name();
             let base = match sanitize_meta(&raw) {
                 b if b.is_empty() => format!("signal {}", i + 1),
+                // A name the canonical reader would take for a channel (`lat_acc_g`, `speed_mph`,
+                // `steer_torque_raw`) would not reload as an extra: it is marked as one.
+                b if reads_as_channel(&b) => format!("extra {b}"),
                 b => b,
             };
             let mut name = base.clone();
             let mut n = 1;
-            while taken.contains(&name.to_lowercase()) || is_reserved_column(&name.to_lowercase()) || name.eq_ignore_ascii_case(RAW_TORQUE)
-            {
+            while taken.contains(&name.to_lowercase()) {
                 n += 1;
                 name = format!("{base} ({n})");
             }
