@@ -191,6 +191,17 @@ pub(super) fn describe_number_problem(text: &str, problem: NumberProblem) -> Str
     }
 }
 
+/// Items listed in one sentence: the first twelve joined by `sep`, then "and N more".
+pub(super) fn capped_list<S: AsRef<str>>(items: impl ExactSizeIterator<Item = S>, sep: &str) -> String {
+    const SHOWN: usize = 12;
+    let n = items.len();
+    let mut out = items.take(SHOWN).map(|s| s.as_ref().to_string()).collect::<Vec<_>>().join(sep);
+    if n > SHOWN {
+        out.push_str(&format!(" and {} more", n - SHOWN));
+    }
+    out
+}
+
 /// "40, 41, 42" style list of line numbers, capped for long runs.
 pub(super) fn line_list(lines: &[usize]) -> String {
     const SHOWN: usize = 6;

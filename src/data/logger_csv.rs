@@ -16,7 +16,8 @@
 //!   (line, column, text) in [`SignalSet::unusable`]; mapping it is then that sentence.
 
 use super::csv_text::{
-    describe_number_problem, is_blank, line_text, parse_number, parse_time_cell, split_fields, split_lines, NumberProblem, TimeCell,
+    capped_list, describe_number_problem, is_blank, line_text, parse_number, parse_time_cell, split_fields, split_lines, NumberProblem,
+    TimeCell,
 };
 use super::layout::{aim_metadata, sniff_layout, FileLayout, LayoutKind};
 use super::recording::DataError;
@@ -37,12 +38,7 @@ pub struct TimeColumn {
 
 /// "Time, GPS Speed, …" for messages, capped so one sentence stays readable.
 pub(super) fn column_list(columns: &[String]) -> String {
-    const SHOWN: usize = 12;
-    let mut out = columns.iter().take(SHOWN).map(|c| if c.is_empty() { "(unnamed)" } else { c.as_str() }).collect::<Vec<_>>().join(", ");
-    if columns.len() > SHOWN {
-        out.push_str(&format!(" and {} more", columns.len() - SHOWN));
-    }
-    out
+    capped_list(columns.iter().map(|c| if c.is_empty() { "(unnamed)" } else { c.as_str() }), ", ")
 }
 
 /// Header index of `wanted`: exact (trimmed) match first, then case-insensitive.
@@ -240,7 +236,7 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
             cols.len()
         ));
     }
-    let mut left_out = Vec::new();
+    let mut left_out: Vec<String> = Vec::new();
     for (c, (name, col)) in cols.iter().zip(columns).enumerate() {
         if c == tc.index {
             continue;
@@ -260,10 +256,7 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
         set.unusable.push((name.clone(), why));
     }
     if !left_out.is_empty() {
-        const SHOWN: usize = 12;
-        let more = if left_out.len() > SHOWN { format!(" and {} more", left_out.len() - SHOWN) } else { String::new() };
-        left_out.truncate(SHOWN);
-        set.warnings.push(format!("{source}: left out non-numeric columns: {}{more}", left_out.join("; ")));
+        set.warnings.push(format!("{source}: left out non-numeric columns: {}", capped_list(left_out.iter(), "; ")));
     }
     Ok(set)
 }

@@ -6,6 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::csv_text::capped_list;
 use super::import::{dbc_next_to, import_bytes, import_csv_set, sniff_kind, ImportOptions, Imported, InputKind};
 use super::logger_csv::{csv_signals, time_column};
 use super::propose::propose;
@@ -117,9 +118,7 @@ fn open_logger_csv(bytes: &[u8], source: &str, layout: FileLayout, remembered: &
     }
     // Columns the reader had to leave out are why a channel may be missing.
     let left_out = (!set.unusable.is_empty()).then(|| {
-        let named: Vec<String> = set.unusable.iter().take(12).map(|(name, why)| format!("{name} ({why})")).collect();
-        let more = set.unusable.len().saturating_sub(named.len());
-        format!("{source}: columns left out: {}{}", named.join("; "), if more > 0 { format!(" and {more} more") } else { String::new() })
+        format!("{source}: columns left out: {}", capped_list(set.unusable.iter().map(|(name, why)| format!("{name} ({why})")), "; "))
     });
     match sure_of(&guess) {
         // Names, units and values decide; only a file whose channels stay ambiguous asks.

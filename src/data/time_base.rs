@@ -7,6 +7,7 @@
 //! cut is reported). Signals of one CAN message share frame times, so a sum such as the Toyota
 //! angle is exact. A mapped signal interpolated across a gap is named.
 
+use super::csv_text::capped_list;
 use super::recording::{missing_response_note, sanitize_meta, DataError, LoadReport, Recording, RAW_TORQUE};
 use super::schema::{reads_as_channel, Quantity};
 use super::signal_map::{channel_role, find_signal, si_factor, unit_is_unknown, Expr, SignalMapping};
@@ -93,16 +94,6 @@ fn gap_note(s: &Signal, lo: f64, hi: f64, steps: f64) -> Option<String> {
             if n == 1 { "it" } else { "them" }
         )
     })
-}
-
-/// "a, b, c and 12 more": a list one sentence can carry.
-fn capped(items: &[String]) -> String {
-    const SHOWN: usize = 12;
-    let mut out = items.iter().take(SHOWN).cloned().collect::<Vec<_>>().join(", ");
-    if items.len() > SHOWN {
-        out.push_str(&format!(" and {} more", items.len() - SHOWN));
-    }
-    out
 }
 
 /// Values of `s` at each of `time` when it has a sample at exactly every one of them.
@@ -288,13 +279,15 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
             rec.extra.push((name, values));
         }
         if !renamed.is_empty() {
-            warnings
-                .push(format!("extra channels stored under other names (unique, and clear of the canonical ones): {}", capped(&renamed)));
+            warnings.push(format!(
+                "extra channels stored under other names (unique, and clear of the canonical ones): {}",
+                capped_list(renamed.iter(), ", ")
+            ));
         }
         if !gappy.is_empty() {
             warnings.push(format!(
                 "not kept as extra channels, since they lack samples at times of the recording (a slower channel, or gaps): {}",
-                capped(&gappy)
+                capped_list(gappy.iter(), ", ")
             ));
         }
     }
