@@ -11,9 +11,13 @@
 //!   (passenger cars and SUVs: k/L about 0.45-0.50; openpilot scales Iz the same way, m L^2 times
 //!   2500/(1462 2.70^2) = 0.235 = 0.485^2).
 //! - Cornering stiffnesses: given per axle, or from a tyre class's cornering coefficient (axle
-//!   stiffness per unit of axle load, 1/rad, [`TyreClass`]). Either way they enter the model as
-//!   the Magic Formula's D (front: Cf = mu(alpha_ref) Ffz / alpha_ref with B, C, alpha_ref of the
-//!   paper, eq. 8) and the `axle_balance` ratio k (Cr = (1 + k) mu Frz / alpha_ref).
+//!   stiffness per unit of axle load, 1/rad, [`TyreClass`]); the peak friction from the class
+//!   (the default class's when the stiffnesses are given). They enter the model as the Magic
+//!   Formula's peak D (the class's friction: the grip `tyre_saturation` ends at, MODEL.md §3.1),
+//!   the reference slip alpha_ref at which that Magic Formula's secant is the front stiffness
+//!   (Cf = mu(alpha_ref) Ffz / alpha_ref with the paper's B and C, eq. 8) and the `axle_balance`
+//!   ratio k (Cr = (1 + k) mu Frz / alpha_ref). The paper's class gives back the paper's
+//!   D = 0.9 at alpha_ref = 0.1 rad.
 //! - EPS: the assist map, torsion bar and rack from a typical class ([`EpsClass`]); the paper's car
 //!   (a pinion-type EPS) is the reference.
 
@@ -71,6 +75,46 @@ impl TyreClass {
             TyreClass::Performance => (12.0, 14.0),
         }
     }
+
+    /// Peak friction coefficient (the Magic Formula's D): dry-road figures, the paper's 0.9 for its
+    /// own tyre (Milliken ch. 2: 0.9-1.1 for road tyres, above 1.1 for performance compounds).
+    pub fn peak_friction(self) -> f64 {
+        match self {
+            TyreClass::Paper => 0.9,
+            TyreClass::Touring => 1.0,
+            TyreClass::Suv => 0.9,
+            TyreClass::Performance => 1.15,
+        }
+    }
+}
+
+/// The Magic Formula's peak D and reference slip alpha_ref (rad) at which its secant
+/// D sin(C atan(B alpha_ref)) / alpha_ref is the cornering coefficient `c` (1/rad per N of load),
+/// with the paper's B and C, for the peak friction `peak`. The secant falls from B C D at no slip,
+/// so alpha_ref is found by bisection in the admissible range; a coefficient beyond B C D asks for
+/// more friction, and D is raised to give it at the smallest reference slip, said in the rule.
+pub fn tyre_for(c: f64, peak: f64, b: f64, cpac: f64) -> (f64, f64, Option<String>) {
+    let (lo_a, hi_a) = (1e-3, 0.5);
+    let secant = |d: f64, a: f64| mu(b, cpac, d, a) / a;
+    let (d, note) = if secant(peak, lo_a) < c {
+        let d = c / secant(1.0, lo_a);
+        (d, Some(format!("peak friction raised from {peak} to {d:.3}: that stiffness needs it")))
+    } else if secant(peak, hi_a) > c {
+        let d = c / secant(1.0, hi_a);
+        (d, Some(format!("peak friction lowered from {peak} to {d:.3}: that stiffness allows no more")))
+    } else {
+        (peak, None)
+    };
+    let (mut lo, mut hi) = (lo_a, hi_a);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if secant(d, mid) > c {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (d, 0.5 * (lo + hi), note)
 }
 
 /// Where the assist motor sits; sets the assist map and the rack's equivalent mass.
@@ -206,28 +250,45 @@ impl CarSpec {
             }
         }
         let (ffz, frz) = (self.mass_kg * G * (l - lf) / l, self.mass_kg * G * lf / l);
-        let (cf, cr, rule) = match self.tyre {
+        let (cf, cr, class, rule) = match self.tyre {
             Some(TyreSpec::Stiffness(cf, cr)) => {
                 for (n, c, load) in [("--cornering-stiffness-front", cf, ffz), ("--cornering-stiffness-rear", cr, frz)] {
                     check(n, c / load, 2.0, 40.0, "N/rad per N of axle load")?;
                 }
-                (cf, cr, "from the axle cornering stiffnesses (given)".to_string())
+                (cf, cr, DEFAULT_TYRE, "from the axle cornering stiffnesses (given)".to_string())
             }
             Some(TyreSpec::Class(t)) => {
                 let (a, b) = t.coefficients();
-                (a * ffz, b * frz, format!("tyre class {} ({a:.2} and {b:.2} 1/rad per N of axle load)", t.name()))
+                (a * ffz, b * frz, t, format!("tyre class {} ({a:.2} and {b:.2} 1/rad per N of axle load)", t.name()))
             }
             None => {
                 let (a, b) = DEFAULT_TYRE.coefficients();
-                (a * ffz, b * frz, format!("default tyre class {} ({a:.2} and {b:.2} 1/rad per N of axle load)", DEFAULT_TYRE.name()))
+                (
+                    a * ffz,
+                    b * frz,
+                    DEFAULT_TYRE,
+                    format!("default tyre class {} ({a:.2} and {b:.2} 1/rad per N of axle load)", DEFAULT_TYRE.name()),
+                )
             }
         };
-        // Cf = mu(alpha_ref) Ffz / alpha_ref with mu = D sin(C atan(B alpha_ref)): D from Cf.
-        let a = p[P::CorneringSlipRef];
-        let shape = mu(p[P::PacejkaB], p[P::PacejkaC], 1.0, a);
-        p[P::PacejkaD] = cf * a / (ffz * shape);
+        // D is the class's peak friction; alpha_ref the slip at which Cf = mu(alpha_ref) Ffz / alpha_ref.
+        let (d, a, note) = tyre_for(cf / ffz, class.peak_friction(), p[P::PacejkaB], p[P::PacejkaC]);
+        p[P::PacejkaD] = d;
+        p[P::CorneringSlipRef] = a;
         p[P::RearStiffnessRatio] = cr / (cf * frz / ffz) - 1.0;
-        prov.push((P::PacejkaD, format!("front cornering stiffness {cf:.0} N/rad {rule}")));
+        let peak_rule = match (&self.tyre, note) {
+            (Some(TyreSpec::Stiffness(..)), Some(n)) => format!("{n}, with the cornering stiffnesses (given)"),
+            (_, Some(n)) => n,
+            (Some(TyreSpec::Stiffness(..)), None) => {
+                format!("the default tyre class {}'s peak friction, with the cornering stiffnesses (given)", DEFAULT_TYRE.name())
+            }
+            (_, None) => format!("the peak friction of tyre class {}", class.name()),
+        };
+        prov.push((P::PacejkaD, peak_rule));
+        prov.push((
+            P::CorneringSlipRef,
+            format!("the slip at which that peak's Magic Formula gives the front cornering stiffness {cf:.0} N/rad {rule}"),
+        ));
         prov.push((P::RearStiffnessRatio, format!("rear cornering stiffness {cr:.0} N/rad {rule}")));
         let eps = self.eps.unwrap_or(DEFAULT_EPS);
         let (tmin, tmax, gain, mr) = eps.values();

@@ -45,7 +45,12 @@ fn every_rule_fills_its_parameter() {
     let prov = |q: P| car.provenance.iter().find(|(r, _)| *r == q).map(|(_, s)| s.clone()).unwrap_or_else(|| panic!("{}", q.name()));
     assert_eq!(prov(P::Mass), "given");
     assert!(prov(P::YawInertia).contains("radius of gyration 0.48"));
-    assert!(prov(P::PacejkaD).contains("default tyre class touring"));
+    assert!(prov(P::PacejkaD).contains("tyre class touring"), "{}", prov(P::PacejkaD));
+    assert!(prov(P::CorneringSlipRef).contains("default tyre class touring"), "{}", prov(P::CorneringSlipRef));
+    // The touring class's peak friction (1.0) and the slip at which its Magic Formula's secant is
+    // 9.5 /rad: 1.0 sin(1.7 atan(6.9 a)) / a = 9.5 at a = 0.07893 (tools/derived_check.py).
+    assert!((p[P::PacejkaD] - 1.0).abs() < 1e-12);
+    assert!((p[P::CorneringSlipRef] - 0.07893).abs() < 1e-5, "{}", p[P::CorneringSlipRef]);
     assert!(prov(P::AssistGain).contains("default EPS class pinion"));
     assert!(prov(P::CgToFront).contains("60 %"));
     for d in PARAMS.iter().filter(|d| d.id.is_base()) {
@@ -72,7 +77,8 @@ fn given_stiffnesses_inertia_and_classes_are_used_exactly() {
     // Given, or derived from given figures alone (the ratio, the wheelbase's split, the stiffnesses).
     let mut given = car.given();
     given.sort();
-    let mut want = vec![P::CgToFront, P::CgToRear, P::Mass, P::PinionRadius, P::YawInertia, P::PacejkaD, P::RearStiffnessRatio];
+    let mut want =
+        vec![P::CgToFront, P::CgToRear, P::Mass, P::PinionRadius, P::YawInertia, P::PacejkaD, P::CorneringSlipRef, P::RearStiffnessRatio];
     want.sort();
     assert_eq!(given, want);
     // The paper's tyre class is the paper's tyre: neutral steer, nominal D.
@@ -80,6 +86,7 @@ fn given_stiffnesses_inertia_and_classes_are_used_exactly() {
     s.tyre = Some(TyreSpec::Class(TyreClass::Paper));
     let p = s.build().unwrap().preset.params;
     assert!((p[P::PacejkaD] - 0.9).abs() < 1e-12 && p[P::RearStiffnessRatio].abs() < 1e-12);
+    assert!((p[P::CorneringSlipRef] - 0.1).abs() < 1e-9, "{}", p[P::CorneringSlipRef]);
 }
 
 #[test]

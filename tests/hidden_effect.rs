@@ -44,7 +44,9 @@ const HIDDEN: &[(&str, &[(P, f64)])] = &[
     ("sensor_offsets", &[(P::AngleOffset, 0.0175), (P::LatAccOffset, 0.1), (P::TorqueOffset, 0.2)]),
     ("axle_balance", &[(P::RearStiffnessRatio, 0.3)]),
     // A family car's centre of gravity: 0.55 m above the road.
-    ("long_load_transfer", &[(P::CgHeight, 0.55)]),
+    ("long_load_transfer", &[(P::EffectiveCgHeight, 0.55)]),
+    // 40 mm of the 55 mm total trail is the contact patch's (Pacejka ch. 3: 20-40 mm on a car tyre).
+    ("pneumatic_trail", &[(P::PneumaticTrail, 0.04)]),
 ];
 
 /// How the true car differs from the starting preset (paper-nominal): every parameter of the
@@ -102,13 +104,28 @@ fn dataset_with_corners_measured(truth: &Params, seed: u64, noise: NoiseModel) -
     FitData::new(&recs).expect("prepared recordings")
 }
 
+/// The lane changes and two wider ones (4.5 m at 50 and 60 km/h, about 0.8 g) that take the
+/// tyres towards their peak: a tyre with a real peak (MODEL.md §3.1) is nearly linear at the
+/// 0.55 g of the standard runs (about 5 % short of linear), as real tyres are.
+fn dataset_to_the_limit(truth: &Params, seed: u64) -> FitData {
+    let mut recs = lane_changes(truth, seed);
+    let mut cfg = SynthConfig::new(*truth, "hidden-effect test car");
+    cfg.speeds_kmh = vec![50.0, 60.0];
+    cfg.cone_distances_m = vec![35.0];
+    cfg.cone_offset_m = 4.5;
+    cfg.start_x_m = 20.0;
+    cfg.seed = seed + 1000;
+    recs.extend(generate(&cfg).expect("synthetic recordings"));
+    FitData::new(&recs).expect("prepared recordings")
+}
+
 /// The data of an effect's case: the lane changes, with the braked corners for an effect of the
-/// longitudinal acceleration.
+/// longitudinal acceleration and wider lane changes for the tyre's limit.
 fn dataset_for(name: &str, truth: &Params, seed: u64) -> FitData {
-    if name == "long_load_transfer" {
-        dataset_with_corners(truth, seed)
-    } else {
-        dataset(truth, seed)
+    match name {
+        "long_load_transfer" => dataset_with_corners(truth, seed),
+        "tyre_saturation" | "pneumatic_trail" => dataset_to_the_limit(truth, seed),
+        _ => dataset(truth, seed),
     }
 }
 
@@ -338,6 +355,11 @@ fn hidden_long_load_transfer() {
 }
 
 #[test]
+fn hidden_pneumatic_trail() {
+    check_hidden("pneumatic_trail", 111);
+}
+
+#[test]
 fn control_with_nothing_hidden_has_no_verdict() {
     let data = dataset(&truth_with(&[]), 20);
     let d = run_diagnose(&data, &start());
@@ -405,7 +427,7 @@ fn saturation_and_load_transfer_are_found_one_after_the_other() {
     // What a car at the limit leaves: saturating tyres, and braking into the
     // corners moving load between the axles. The first pass names one, the second (with it in the
     // model) the other, and the lateral-acceleration error falls after each.
-    let values = [(P::Saturation, 0.95), (P::CgHeight, 0.55)];
+    let values = [(P::Saturation, 0.95), (P::EffectiveCgHeight, 0.55)];
     let names = ["tyre_saturation", "long_load_transfer"];
     let seed = 25 + std::env::var("SEED_OFFSET").ok().and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
     let data = dataset_with_corners(&truth_with(&values), seed);
@@ -444,13 +466,13 @@ fn saturation_and_load_transfer_are_found_one_after_the_other() {
 /// far more.
 #[test]
 fn braked_corners_are_the_truth_s_replay() {
-    let truth = truth_with(&[(P::CgHeight, 0.55)]);
+    let truth = truth_with(&[(P::EffectiveCgHeight, 0.55)]);
     let mut cfg = DriveConfig::corners(truth, "corners");
     cfg.noise = NoiseModel::none();
     let rec = generate_drive(&cfg).expect("corners").recording;
     let data = FitData::new(std::slice::from_ref(&rec)).expect("prepared");
     let same = fit::rms(&data, &truth, 1e-3).expect("replay");
-    let without = fit::rms(&data, &truth.with(P::CgHeight, 0.0), 1e-3).expect("replay");
+    let without = fit::rms(&data, &truth.with(P::EffectiveCgHeight, 0.0), 1e-3).expect("replay");
     let peak_ay = rec.lat_acc_mps2.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs())) / 9.81;
     let dv: Vec<f64> = rec.speed_mps.windows(2).map(|w| (w[1] - w[0]) / 0.01).collect();
     let peak_brake = -dv.iter().copied().fold(0.0f64, f64::min) / 9.81;
@@ -583,7 +605,7 @@ fn the_measurement_floor_is_the_error_the_true_model_leaves() {
 /// a load transfer of the opposite sign does.
 #[test]
 fn cg_height_comes_from_the_speed_and_a_held_gps_speed_reads_as_less_transfer() {
-    let truth = truth_with(&[(P::CgHeight, 0.55)]);
+    let truth = truth_with(&[(P::EffectiveCgHeight, 0.55)]);
     let realistic = NoiseModel { speed_spread: 0.0, ..NoiseModel::realistic() };
     let mut got = Vec::new();
     for (label, noise) in [
@@ -595,16 +617,16 @@ fn cg_height_comes_from_the_speed_and_a_held_gps_speed_reads_as_less_transfer() 
         cfg.noise = noise;
         let rec = generate_drive(&cfg).expect("corners").recording;
         let data = FitData::new(std::slice::from_ref(&rec)).expect("prepared");
-        let fc = FitConfig { free: vec![P::CgHeight], ..FitConfig::default() };
-        let res = fit::fit(&data, &truth.with(P::CgHeight, 0.3), &fc, &mut |_| {}, &never()).expect("fit");
+        let fc = FitConfig { free: vec![P::EffectiveCgHeight], ..FitConfig::default() };
+        let res = fit::fit(&data, &truth.with(P::EffectiveCgHeight, 0.3), &fc, &mut |_| {}, &never()).expect("fit");
         let floor = fit::rms(&data, &truth, 1e-3).expect("replay");
         println!(
             "{label}: cg_height {:.4} m; ay RMS {:.5} g, the truth's {:.5} g",
-            res.value(P::CgHeight),
+            res.value(P::EffectiveCgHeight),
             res.rms_after.lat_acc_g.unwrap(),
             floor.lat_acc_g.unwrap()
         );
-        got.push(res.value(P::CgHeight));
+        got.push(res.value(P::EffectiveCgHeight));
     }
     assert!((got[0] / 0.55 - 1.0).abs() < 0.02 && (got[1] / 0.55 - 1.0).abs() < 0.02, "{got:?}");
     assert!(got[2] < 0.55 && got[2] > 0.8 * 0.55, "{got:?}");

@@ -49,10 +49,23 @@ fn a_gyro_without_an_accelerometer_still_names_tyre_saturation_at_the_limit_and_
     assert!(d.baseline.free.iter().all(|f| f.name != "lat_acc_offset"), "{:?}", d.baseline.free);
     assert!(d.baseline.free.iter().all(|f| f.determined), "{:?}", d.baseline.free);
     assert_eq!(d.baseline.params[P::PinionRadius], sheet[P::PinionRadius]);
-    assert!((d.baseline.params[P::YawRateBias].to_degrees() - limit::YAW_RATE_BIAS_DPS).abs() < 0.1);
     assert_eq!(d.verdict, Some("tyre_saturation"), "{}", d.summary);
 
     let found = d.candidate("tyre_saturation").unwrap();
+    // The gyro's zero point, on the model that fits (at the limit the linear baseline, many times
+    // the floor, leans on every free term).
+    assert!(
+        (found.params[P::YawRateBias].to_degrees() - limit::YAW_RATE_BIAS_DPS).abs() < 0.1,
+        "{}",
+        found.params[P::YawRateBias].to_degrees()
+    );
+    // The tyre's grip and stiffness come back apart (MODEL.md §3.1).
+    assert!(
+        (found.params[P::PacejkaD] / t[P::PacejkaD] - 1.0).abs() < 0.05,
+        "grip {} against {}",
+        found.params[P::PacejkaD],
+        t[P::PacejkaD]
+    );
     let before = validate::validate(&data, &vdata, &d.baseline.params, FIT_MAX_DT).unwrap().validation;
     let after = validate::validate(&data, &vdata, &found.params, FIT_MAX_DT).unwrap().validation;
     let (b, a) = (before.yaw_rate_dps.unwrap(), after.yaw_rate_dps.unwrap());

@@ -69,16 +69,25 @@ fn the_default_diagnosis_names_tyre_saturation_at_the_limit_without_a_torque_cha
         assert!(fit::is_lateral(p), "{} is free without a torque channel", f.name);
         assert!(f.determined, "{} left free but not determined", f.name);
     }
-    // The zero points found.
-    let deg = |p: P| d.baseline.params[p].to_degrees();
-    assert!((deg(P::YawRateBias) - limit::YAW_RATE_BIAS_DPS).abs() < 0.1, "yaw-rate bias {} deg/s", deg(P::YawRateBias));
-    assert!((deg(P::AngleOffset) - limit::ANGLE_OFFSET_DEG).abs() < 0.25, "angle offset {} deg", deg(P::AngleOffset));
     // No torque effect is a candidate.
     assert!(d.candidates.iter().all(|c| !["column_friction", "speed_assist", "wheel_inertia"].contains(&c.effect)));
     assert_eq!(d.verdict, Some("tyre_saturation"), "{}", d.summary);
 
     // Adding it: the unseen runs' error falls by at least 30 %.
     let found = d.candidate("tyre_saturation").unwrap();
+    // The zero points found, on the model that fits (at the limit the linear baseline, many times
+    // the floor, leans on every free term).
+    let deg = |p: P| found.params[p].to_degrees();
+    assert!((deg(P::YawRateBias) - limit::YAW_RATE_BIAS_DPS).abs() < 0.1, "yaw-rate bias {} deg/s", deg(P::YawRateBias));
+    assert!((deg(P::AngleOffset) - limit::ANGLE_OFFSET_DEG).abs() < 0.25, "angle offset {} deg", deg(P::AngleOffset));
+    // The tyre's grip and stiffness come back apart (MODEL.md §3.1): the grip within 5 %.
+    assert!(
+        (found.params[P::PacejkaD] / t[P::PacejkaD] - 1.0).abs() < 0.05,
+        "grip {} against {}",
+        found.params[P::PacejkaD],
+        t[P::PacejkaD]
+    );
+    assert!((found.params[P::Saturation] - 0.7).abs() < 0.1, "saturation {}", found.params[P::Saturation]);
     let before = validate::validate(&data, &vdata, &d.baseline.params, FIT_MAX_DT).unwrap().validation;
     let after = validate::validate(&data, &vdata, &found.params, FIT_MAX_DT).unwrap().validation;
     eprintln!(
@@ -115,7 +124,11 @@ fn below_the_limit_without_torque_the_default_fit_keeps_the_data_sheet_and_recov
     assert_eq!(res.params[P::PinionRadius], sheet[P::PinionRadius]);
     assert!(res.free.iter().all(|f| f.determined), "{:?}", res.free);
     let rel = |p: P| res.params[p] / t[p] - 1.0;
-    eprintln!("pacejka_d {:+.3}, yaw_inertia {:+.3}", rel(P::PacejkaD), rel(P::YawInertia));
-    assert!(rel(P::PacejkaD).abs() < 0.05, "pacejka_d off by {:.3}", rel(P::PacejkaD));
+    // The linear tyre sees B and D only through the cornering stiffness (eq. 8): that is what the
+    // fit of pacejka_d must recover.
+    let cf = |p: &Params| steertune::model::tyre::effective_cornering_stiffness(p).0;
+    let rel_cf = cf(&res.params) / cf(&t) - 1.0;
+    eprintln!("front cornering stiffness {rel_cf:+.3}, yaw_inertia {:+.3}", rel(P::YawInertia));
+    assert!(rel_cf.abs() < 0.05, "front cornering stiffness off by {rel_cf:.3}");
     assert!((res.params[P::YawRateBias].to_degrees() - limit::YAW_RATE_BIAS_DPS).abs() < 0.05);
 }

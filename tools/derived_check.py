@@ -33,3 +33,51 @@ delta = (L / u**2 + K) * ay
 fr = (ffy * 0.05 + 0.05 * ffz * math.sin(delta)) / 0.1667
 ts = 0.1667 / 16.88 * fr
 print(f"Ffy {ffy:.2f} delta {delta:.6f} Fr {fr:.2f} Ts {ts:.4f} gradient {ts/0.1:.3f} Nm/g overall ratio {ratio + ts/(170*delta):.3f}")
+
+# The compliant car as simulated (MODEL.md §5.7): the torsion bar twists by Ts/ks and the assist
+# (Tmin 0.7, Tmax 8, gain 9, smooth step) acts at its operating torque. Ts from
+# Ts + 9 map(Ts) = Rs Fr by scipy's brentq; the yaw mode from the quasi-static rack (the rack mode
+# is two orders faster): the front force twists the bar, so the car feels the front stiffness
+# Cf_eff = Cf / (1 + Cf c), c = Rs^2 Ltrail / (ks Larm^2 (1 + A)) with A the assist's tangent slope,
+# and the lift term scales the ratio: 1 + c_l, c_l = Rs^2 Llift Ffz / (ks Larm^2 (1 + A)).
+from scipy.optimize import brentq
+
+
+def tmap(t, tmin=0.7, tmax=8.0):
+    x = min(max((abs(t) - tmin) / (tmax - tmin), 0.0), 1.0)
+    return math.copysign(tmax * x * x * (3 - 2 * x), t)
+
+
+def tmap_slope(t, tmin=0.7, tmax=8.0):
+    x = (abs(t) - tmin) / (tmax - tmin)
+    return 0.0 if x <= 0 or x >= 1 else tmax * 6 * x * (1 - x) / (tmax - tmin)
+
+
+rs, larm, ks = 0.1667 / 16.88, 0.1667, 170.0
+print("compliant car at 0.1 g:")
+for kmh in [60.0, 120.0]:
+    u = kmh / 3.6
+    delta = (L / u**2 + K) * ay
+    fr = (ffy * 0.05 + 0.05 * ffz * math.sin(delta)) / larm
+    ts = brentq(lambda t: t + 9.0 * tmap(t) - rs * fr, 0.0, rs * fr)
+    theta = ratio * delta + ts / ks
+    r = ay / u
+    sw = (theta / ratio - L * ay / u**2) / ay * g * 180 / math.pi
+    A1 = 9.0 * tmap_slope(ts)
+    c = rs**2 * 0.05 / (ks * larm**2 * (1 + A1))
+    cl = rs**2 * 0.05 * ffz / (ks * larm**2 * (1 + A1))
+    cfe = cf / (1 + cf * c / (1 + cl))
+    Ae = np.array([[-(cfe + cr) / (m * u), -(lf * cfe - lr * cr) / (m * u) - u],
+                   [-(lf * cfe - lr * cr) / (iz * u), -(lf**2 * cfe + lr**2 * cr) / (iz * u)]])
+    ev = np.linalg.eigvals(Ae)
+    wn = math.sqrt(abs(ev[0] * ev[1]))
+    zeta = -(ev[0] + ev[1]).real / (2 * wn)
+    print(f"  {kmh:.0f} km/h: Ts {ts:.5f} Nm theta {theta:.6f} rad, r/theta {r/theta:.5f} 1/s, ay/theta {ay/theta/g*100*math.pi/180:.5f} g/100deg,"
+          f" steering-wheel understeer {sw:.4f} deg/g, torque gradient {ts/0.1:.4f} Nm/g,"
+          f" yaw mode (quasi-static rack) {wn/(2*math.pi):.4f} Hz zeta {zeta:.4f}")
+
+# The data-sheet tyre (src/car.rs `tyre_for`): the reference slip at which a class's peak friction D
+# gives its front cornering coefficient, D sin(1.7 atan(6.9 a)) / a = c (scipy's brentq).
+for name, c, d in [("paper", 0.9 * math.sin(1.7 * math.atan(0.69)) / 0.1, 0.9), ("touring", 9.5, 1.0), ("suv", 9.0, 0.9), ("performance", 12.0, 1.15)]:
+    a = brentq(lambda a: d * math.sin(1.7 * math.atan(6.9 * a)) / a - c, 1e-3, 0.5)
+    print(f"tyre class {name}: D {d}, alpha_ref {a:.5f} rad")

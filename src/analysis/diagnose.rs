@@ -152,6 +152,9 @@ pub struct Diagnosis {
     /// parameters and priors): a fit that adds an effect to the baseline starts from it.
     #[serde(skip)]
     pub fit_config: FitConfig,
+    /// The start values each effect's `start` hook read from these data (`EffectDef::start`).
+    #[serde(skip)]
+    pub starts: Vec<(&'static str, Vec<(P, f64)>)>,
 }
 
 impl Diagnosis {
@@ -159,12 +162,28 @@ impl Diagnosis {
     /// effect's parameters, with its held parameters and priors.
     pub fn config_with(&self, effect: &EffectDef) -> FitConfig {
         let mut free: Vec<P> = self.baseline.free.iter().filter_map(|f| P::from_name(f.name)).collect();
-        for &p in effect.params {
-            if !free.contains(&p) {
+        for &p in effect.params.iter().chain(effect.companions) {
+            if !free.contains(&p) && !held_by_user(&self.fit_config, p) {
                 free.push(p);
             }
         }
-        FitConfig { free, mode: FitMode::Joint, ..self.fit_config.clone() }
+        let held = self.fit_config.held.iter().filter(|h| !free.iter().any(|p| p.name() == h.name)).cloned().collect();
+        FitConfig { free, held, mode: FitMode::Joint, ..self.fit_config.clone() }
+    }
+
+    /// Where a fit that adds `effect` to the baseline starts: the baseline with the effect at its
+    /// typical size and the values its `start` hook read from the data.
+    pub fn start_with(&self, effect: &EffectDef) -> Params {
+        let mut p = self.baseline.params;
+        for (&q, &v) in effect.params.iter().zip(effect.typical) {
+            p[q] = v;
+        }
+        for (_, vals) in self.starts.iter().filter(|(n, _)| *n == effect.name) {
+            for &(q, v) in vals {
+                p[q] = v;
+            }
+        }
+        p
     }
 
     pub fn candidate(&self, effect: &str) -> Option<&Candidate> {
@@ -254,6 +273,8 @@ pub fn diagnose(
         .into_iter()
         .filter(|e| e.params.iter().any(|&q| !base_free.contains(&q) && (torque || super::fit::is_lateral(q))))
         .collect();
+    let starts: Vec<(&'static str, Vec<(P, f64)>)> =
+        candidates.iter().filter_map(|e| Some((e.name, (e.start?)(&features, &baseline.params)))).collect();
     let (s0, n, p) = (baseline.cost, baseline.residuals, base_free.len());
     let mut cancelled = baseline.status == FitStatus::Cancelled;
     let groups: Vec<Vec<P>> = candidates.iter().map(|e| e.params.to_vec()).collect();
@@ -289,7 +310,9 @@ pub fn diagnose(
     let mut out = Vec::new();
     for (index, &i) in order.iter().enumerate() {
         let e = candidates[i];
-        let q = e.params.len();
+        // The effect's own parameters and the companions it frees (`EffectDef::companions`).
+        let companions: Vec<P> = e.companions.iter().copied().filter(|&p| !base_free.contains(&p) && !held_by_user(&fit_cfg, p)).collect();
+        let q = e.params.len() + companions.len();
         let score = screening.as_ref().map(|s| &s.scores[i]);
         let mut parameters = BTreeMap::new();
         let mut confidence = BTreeMap::new();
@@ -324,12 +347,26 @@ pub fn diagnose(
         progress(Progress::CandidateStarted { effect: e.name, index, total: candidates.len() });
         let mut free = base_free.clone();
         free.extend(e.params.iter().copied());
-        // Warm start: the best checked point of the screening (the baseline at worst).
-        let start_c = score.map_or(baseline.params, |s| s.start);
+        free.extend(companions.iter().copied());
+        // Warm start: the best checked point of the screening (the baseline at worst), moved to
+        // where the effect's start hook says a fit can begin (the grip above the peak reached).
+        let mut start_c = score.map_or(baseline.params, |s| s.start);
+        if let Some((_, vals)) = starts.iter().find(|(n, _)| *n == e.name).filter(|(_, v)| !v.is_empty()) {
+            for (&q, &t) in e.params.iter().zip(e.typical) {
+                if start_c[q] == 0.0 {
+                    start_c[q] = t;
+                }
+            }
+            for &(q, v) in vals {
+                start_c[q] = v;
+            }
+        }
         // A candidate's cost need not be known closer than a unit of noise variance: the test
         // thresholds are tens to thousands of units.
+        let held = fit_cfg.held.iter().filter(|h| !companions.iter().any(|p| p.name() == h.name)).cloned().collect();
         let ccfg = FitConfig {
             free,
+            held,
             mode: FitMode::Joint,
             max_iterations: cfg.candidate_iterations,
             abs_tolerance: CANDIDATE_ABS_TOLERANCE,
@@ -407,7 +444,24 @@ pub fn diagnose(
         ),
         None => (Conclusion::Noise, "nothing in the library explains what is left; the residual looks like noise".to_string()),
     };
-    Ok(Diagnosis { baseline, baseline_residual, floor, candidates: out, verdict, conclusion, summary, cancelled, fit_config: fit_cfg })
+    Ok(Diagnosis {
+        baseline,
+        baseline_residual,
+        floor,
+        candidates: out,
+        verdict,
+        conclusion,
+        summary,
+        cancelled,
+        fit_config: fit_cfg,
+        starts,
+    })
+}
+
+/// A parameter the configuration holds for a reason other than the data: given by the user, or
+/// out of the data's reach (an effect's companion is freed only when the data left it undetermined).
+fn held_by_user(cfg: &FitConfig, p: P) -> bool {
+    cfg.held.iter().any(|h| h.name == p.name() && !h.undetermined)
 }
 
 /// How far above the measurement floor an error may be and still count as at it (the floor is an

@@ -57,15 +57,13 @@ pub fn simulink_script(preset: &Preset, params: &Params) -> Result<String, Strin
     );
     let k = crate::model::derived::understeer_gradient(params);
     let _ = writeln!(s, "% understeer gradient K = {:.6} rad/(m/s^2) = {:.4} deg/g", k, k.to_degrees() * G);
-    for kmh in [10.0, 50.0, 100.0] {
-        let vx: f64 = kmh / 3.6;
-        // ay / delta = vx^2 / (L + K vx^2) of the linear single-track model in steady state.
-        let ss = vx * vx / (params.wheelbase() + k * vx * vx) / params.steering_ratio();
+    // The simulated car's steady state, torsion bar and assist included (MODEL.md §5.7).
+    let d = crate::model::derived::derive(params, &[10.0, 50.0, 100.0]);
+    for a in &d.at_speeds {
         let _ = writeln!(
             s,
-            "% steady-state gain at {kmh} km/h: ay / steering wheel angle = {:.4} (m/s^2)/rad = {:.4} g/100deg",
-            ss,
-            ss / G * 100f64.to_radians()
+            "% steady-state gain at {} km/h and {:.2} g: ay / steering wheel angle = {:.4} g/100deg (torsion bar's twist included)",
+            a.speed_kmh, a.operating_point_g, a.lat_acc_gain_g_per_100deg
         );
     }
     let _ = writeln!(

@@ -7,6 +7,27 @@ pub fn mu(b: f64, c: f64, d: f64, alpha: f64) -> f64 {
     d * (c * (b * alpha).atan()).sin()
 }
 
+/// The stiffness factor B (within 0.1-100) at which the Magic Formula of peak `d` and shape `cpac`
+/// has the secant `c` (1/rad per N of load) at `alpha_ref`; None when no B gives it (the secant
+/// rises with B until C atan(B alpha_ref) = pi/2).
+pub fn stiffness_factor_for(c: f64, d: f64, cpac: f64, alpha_ref: f64) -> Option<f64> {
+    let secant = |b: f64| mu(b, cpac, d, alpha_ref) / alpha_ref;
+    let top = if cpac > 1.0 { ((std::f64::consts::FRAC_PI_2 / cpac).tan() / alpha_ref).min(100.0) } else { 100.0 };
+    let (mut lo, mut hi) = (0.1, top);
+    if !(secant(lo) <= c && secant(hi) >= c) {
+        return None;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if secant(mid) < c {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -97,6 +97,8 @@ pub struct Outputs {
     pub yaw_accel: f64,
     pub front_force: f64,
     pub rear_force: f64,
+    /// Aligning moment about the steer axes Talign (eqs. 22-23 with `pneumatic_trail`), N m.
+    pub aligning: f64,
 }
 
 /// A parameter set compiled for simulation.
@@ -112,6 +114,8 @@ pub struct Model {
     angle_offset: f64,
     relax: bool,
     roll: bool,
+    /// `pneumatic_trail` is on: the trail falls with the front tyres' sliding.
+    trail_falls: bool,
     /// `body_roll` gradient kphi, rad/(m/s^2).
     kphi: f64,
 }
@@ -128,6 +132,7 @@ impl Model {
             sensors,
             angle_offset: sensors.measure(params, &effects::Truth::default(), 0.0).theta,
             relax: params[P::RelaxationLength] > 0.0,
+            trail_falls: params[P::PneumaticTrail] != 0.0,
             roll: params[P::RollGradient] != 0.0,
             kphi: params[P::RollGradient],
         })
@@ -201,6 +206,16 @@ impl Model {
         }
     }
 
+    /// The share of the pneumatic trail left at the front slip `af` (1 without `pneumatic_trail`).
+    #[inline]
+    fn trail_share(&self, af: f64, ax: f64) -> f64 {
+        if self.trail_falls {
+            effects::pneumatic_trail::remaining(self.vehicle.front_sliding(af, ax))
+        } else {
+            1.0
+        }
+    }
+
     /// Slip angles the tyre forces use (relaxed when `tyre_relaxation` is on).
     #[inline]
     fn force_slips(&self, x: &State, delta: f64, vx: f64) -> ((f64, f64), (f64, f64)) {
@@ -235,7 +250,7 @@ impl Model {
             let ts = st.torsion(u.theta, u.theta_dot, xr, xr_dot);
             let ta = st.assist(ts, u.vx);
             d[ix::XR] = xr_dot;
-            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, ffy, ffz, delta);
+            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, ffy, ffz, delta, self.trail_share(af, u.ax));
         }
         if self.relax {
             let rate = decay_rate(u.vx, veh.sigma);
@@ -257,7 +272,8 @@ impl Model {
         let (_, (af, ar)) = self.force_slips(x, delta, u.vx);
         let (ffy, fry, ffz) = veh.forces(af, ar, u.ax);
         let (ay, r_dot) = veh.accelerations(ffy, fry);
-        let fr = st.rack_force(ffy, ffz, delta);
+        let aligning = st.aligning_moment(ffy, ffz, delta, self.trail_share(af, u.ax));
+        let fr = aligning / st.larm;
         let ts = match self.mode {
             SteeringMode::Compliant => st.torsion(u.theta, u.theta_dot, x[ix::XR], x[ix::XR_DOT]),
             SteeringMode::Kinematic => {
@@ -287,6 +303,7 @@ impl Model {
             yaw_accel: r_dot,
             front_force: ffy,
             rear_force: fry,
+            aligning,
         }
     }
 

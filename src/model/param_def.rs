@@ -129,6 +129,8 @@ base_params! {
     PacejkaC: "pacejka_c", "Cpac", "-", 1.7, [0.05, 3.0] search [1.0, 2.5], fixed, Tyre, "Magic Formula shape factor C.";
     // Search: with the paper's B, C at 0.1 rad, 1.7 to 25 /rad per unit load (worn winter tyre to slick).
     PacejkaD: "pacejka_d", "Dpac", "-", 0.9, [0.01, 3.0] search [0.2, 3.0], fixed, Tyre, "Magic Formula peak factor D (peak friction coefficient).";
+    // The load sensitivity of the cornering stiffness, C ~ Fz^n: only load transfer reads it.
+    TyreLoadSensitivity: "tyre_load_sensitivity", "n", "-", 0.7, [0.05, 1.5], fixed, Tyre, "Load sensitivity of the cornering stiffness, C = C0 (Fz/Fz0)^n: how the tyres follow a load transfer.";
     CorneringSlipRef: "cornering_slip_ref", "alpha_ref", "rad", 0.1, [1e-4, 0.5], fixed, Tyre, "Slip angle at which the linear cornering stiffness is taken from the Magic Formula.";
     // --- power assist (eq. 18, Fig. 7) ---
     AssistTMin: "assist_t_min", "Tmin", "Nm", 0.7, [0.0, 50.0] search [0.01, 6.0], tunable, Assist, "Torsion-bar torque below which the assist is zero.";

@@ -65,6 +65,8 @@ pub struct Steering {
     pub br: f64,
     pub larm: f64,
     pub ltrail: f64,
+    /// `pneumatic_trail` tp, m: the part of Ltrail that falls with the front tyres' sliding.
+    pub tp: f64,
     pub llift: f64,
     pub t_min: f64,
     pub t_max: f64,
@@ -83,6 +85,8 @@ pub struct Steering {
     acc_damp: f64,
     acc_trail: f64,
     acc_lift: f64,
+    /// tp/(Larm mr).
+    acc_pneumatic: f64,
 }
 
 impl Steering {
@@ -95,6 +99,7 @@ impl Steering {
             br: p[P::RackDamping],
             larm: p[P::SteeringArm],
             ltrail: p[P::SteerTrail],
+            tp: p[P::PneumaticTrail],
             llift: p[P::LiftLever],
             t_min: p[P::AssistTMin],
             t_max: p[P::AssistTMax],
@@ -109,6 +114,7 @@ impl Steering {
             acc_damp: p[P::RackDamping] / p[P::RackMass],
             acc_trail: p[P::SteerTrail] / (p[P::SteeringArm] * p[P::RackMass]),
             acc_lift: p[P::LiftLever] / (p[P::SteeringArm] * p[P::RackMass]),
+            acc_pneumatic: p[P::PneumaticTrail] / (p[P::SteeringArm] * p[P::RackMass]),
         }
     }
 
@@ -178,18 +184,28 @@ impl Steering {
         }
     }
 
-    /// Rack force from the aligning moment, eqs. 21-23: Fr = (Ffy Ltrail + Llift Ffz sin delta) / Larm.
+    /// The aligning moment about the steer axes, eqs. 22-23: Talign = Ffy Ltrail_eff + Llift Ffz sin delta,
+    /// with the trail Ltrail_eff = Ltrail - tp (1 - tau) of `pneumatic_trail` (`tau` the share of
+    /// the pneumatic trail left, 1 without the effect).
     #[inline]
-    pub fn rack_force(&self, ffy: f64, ffz: f64, delta: f64) -> f64 {
-        (ffy * self.ltrail + self.llift * ffz * small_sin(delta)) * self.inv_larm
+    pub fn aligning_moment(&self, ffy: f64, ffz: f64, delta: f64, tau: f64) -> f64 {
+        ffy * (self.ltrail - self.tp * (1.0 - tau)) + self.llift * ffz * small_sin(delta)
+    }
+
+    /// Rack force from the aligning moment, eq. 21: Fr = Talign / Larm.
+    #[inline]
+    pub fn rack_force(&self, ffy: f64, ffz: f64, delta: f64, tau: f64) -> f64 {
+        self.aligning_moment(ffy, ffz, delta, tau) * self.inv_larm
     }
 
     /// Rack acceleration, eq. 19 with the rack force of eqs. 21-23:
-    /// xr'' = ((Ts + Tassist)/Rs - br xr' - (Ffy Ltrail + Llift Ffz sin delta)/Larm) / mr,
+    /// xr'' = ((Ts + Tassist)/Rs - br xr' - (Ffy Ltrail_eff + Llift Ffz sin delta)/Larm) / mr,
     /// the constants multiplied out beforehand so the terms add side by side.
     #[inline]
-    pub fn rack_accel(&self, ts: f64, tassist: f64, xr_dot: f64, ffy: f64, ffz: f64, delta: f64) -> f64 {
-        (ts + tassist) * self.acc_drive - (self.acc_damp * xr_dot + (ffy * self.acc_trail + ffz * self.acc_lift * small_sin(delta)))
+    #[allow(clippy::too_many_arguments)]
+    pub fn rack_accel(&self, ts: f64, tassist: f64, xr_dot: f64, ffy: f64, ffz: f64, delta: f64, tau: f64) -> f64 {
+        let trail = self.acc_trail - self.acc_pneumatic * (1.0 - tau);
+        (ts + tassist) * self.acc_drive - (self.acc_damp * xr_dot + (ffy * trail + ffz * self.acc_lift * small_sin(delta)))
     }
 
     /// Driver torque, eq. 16: Td = Ts + Js theta'' (the sensor effects, column friction among them,

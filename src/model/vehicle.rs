@@ -32,17 +32,17 @@ pub struct Vehicle {
 impl Vehicle {
     pub fn new(p: &Params) -> Self {
         let (cf, cr) = effective_cornering_stiffness(p);
-        let (ffz, _) = axle_loads(p);
+        let (ffz, frz) = axle_loads(p);
         Vehicle {
             m: p[P::Mass],
             iz: p[P::YawInertia],
             lf: p[P::CgToFront],
             lr: p[P::CgToRear],
             ffz,
-            front: AxleTyre::new(cf, p),
-            rear: AxleTyre::new(cr, p),
+            front: AxleTyre::new(cf, ffz, p),
+            rear: AxleTyre::new(cr, frz, p),
             sigma: p[P::RelaxationLength],
-            load_transfer: LoadTransfer::new(p[P::CgHeight], p[P::CgToFront], p[P::CgToRear]),
+            load_transfer: LoadTransfer::new(p[P::EffectiveCgHeight], p[P::CgToFront], p[P::CgToRear], p[P::TyreLoadSensitivity]),
             inv_m: 1.0 / p[P::Mass],
             inv_iz: 1.0 / p[P::YawInertia],
         }
@@ -64,7 +64,21 @@ impl Vehicle {
             None => (self.front.force(af), self.rear.force(ar), self.ffz),
             Some(lt) => {
                 let (lf, lr) = lt.factors(ax);
-                (self.front.force_at_load(af, lf), self.rear.force_at_load(ar, lr), self.ffz * lf)
+                let (sf, sr) = (lt.stiffness_factor(lf), lt.stiffness_factor(lr));
+                (self.front.force_at_load(af, lf, sf), self.rear.force_at_load(ar, lr, sr), self.ffz * lf)
+            }
+        }
+    }
+
+    /// The front tyres' sliding fraction theta = Cf |alpha_f| / (3 Dpac Ffz) of the brush model at
+    /// the load of the instant (`pneumatic_trail`).
+    #[inline]
+    pub fn front_sliding(&self, af: f64, ax: f64) -> f64 {
+        match &self.load_transfer {
+            None => self.front.sliding(af, 1.0, 1.0),
+            Some(lt) => {
+                let lf = lt.factors(ax).0;
+                self.front.sliding(af, lf, lt.stiffness_factor(lf))
             }
         }
     }

@@ -35,11 +35,21 @@ pub fn data_sheet() -> Car {
     .expect("the data sheet lies inside every plausible range")
 }
 
-/// The true car: the data sheet's figures, tyres 35 % grippier (slicks), the rear's share 10 %
-/// higher, the yaw inertia 12 % lower, `saturation` of the tyres, and the logger's zero points.
+/// How much stiffer the true tyres are than the data sheet's class (semi-slicks), and how much
+/// grippier: stiffness and grip are two properties of a tyre (MODEL.md §3.1).
+pub const STIFFNESS_FACTOR: f64 = 1.35;
+pub const GRIP_FACTOR: f64 = 1.1;
+
+/// The true car: the data sheet's figures, tyres 35 % stiffer (the stiffness factor B for it) and
+/// 10 % grippier (D) than the class, the rear's share 10 % higher, the yaw inertia 12 % lower,
+/// `saturation` of the tyres, and the logger's zero points.
 pub fn truth(sheet: &Params, saturation: f64) -> Params {
     let mut t = *sheet;
-    t[P::PacejkaD] *= 1.35;
+    let a = sheet[P::CorneringSlipRef];
+    let coefficient = crate::model::tyre::mu(sheet[P::PacejkaB], sheet[P::PacejkaC], sheet[P::PacejkaD], a) / a;
+    t[P::PacejkaD] *= GRIP_FACTOR;
+    t[P::PacejkaB] = crate::model::magic_formula::stiffness_factor_for(STIFFNESS_FACTOR * coefficient, t[P::PacejkaD], t[P::PacejkaC], a)
+        .expect("a stiffer tyre of the same shape exists");
     t[P::YawInertia] *= 0.88;
     t[P::RearStiffnessRatio] = sheet[P::RearStiffnessRatio] * 1.1;
     t[P::Saturation] = saturation;

@@ -38,6 +38,10 @@ pub struct Held {
     pub name: &'static str,
     pub value: f64,
     pub reason: String,
+    /// Held because these data could not determine it (not given by the user): a fit that adds
+    /// an effect which makes it identifiable (`EffectDef::companions`) frees it again.
+    #[serde(skip)]
+    pub undetermined: bool,
 }
 
 /// Smallest share of a Jacobian column's length left after projecting out the chosen columns for it
@@ -57,9 +61,9 @@ const MAX_ROUNDS: usize = 3;
 pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> Result<FitConfig, FitError> {
     let mut cfg = base.clone();
     let mut held: Vec<Held> = Vec::new();
-    let hold = |held: &mut Vec<Held>, p: P, reason: String| {
+    let hold = |held: &mut Vec<Held>, p: P, reason: String, undetermined: bool| {
         if !held.iter().any(|h| h.name == p.name()) {
-            held.push(Held { name: p.name(), value: start[p], reason });
+            held.push(Held { name: p.name(), value: start[p], reason, undetermined });
         }
     };
     let mut notes = Vec::new();
@@ -104,10 +108,10 @@ pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> 
     for p in cands.into_iter().filter(|p| !named.contains(p)) {
         if given.contains(&p) {
             let what = if p == P::PinionRadius { "the steering ratio is given" } else { "given" };
-            hold(&mut held, p, format!("held at the data-sheet value: {what} (free it by name with --free to fit it)"));
+            hold(&mut held, p, format!("held at the data-sheet value: {what} (free it by name with --free to fit it)"), false);
         } else if !torque && !is_lateral(p) {
             let why = if data.has_torque() { "the fit leaves out" } else { "no recording has" };
-            hold(&mut held, p, format!("held: it reaches the lateral response only through the steering torque, which {why}"));
+            hold(&mut held, p, format!("held: it reaches the lateral response only through the steering torque, which {why}"), false);
         } else {
             keep.push(p);
         }
@@ -115,13 +119,13 @@ pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> 
     // Given parameters of effects that are on are held as well (effective_free would add them).
     for &p in given {
         if !p.is_base() && start[p] != 0.0 {
-            hold(&mut held, p, "held at the data-sheet value: given (free it by name with --free to fit it)".into());
+            hold(&mut held, p, "held at the data-sheet value: given (free it by name with --free to fit it)".into(), false);
         }
     }
     let signals = Signals { torque, ..Signals::ALL }.without_yaw_rate(!cfg.use_yaw_rate);
     let (free, unseen) = identifiable(data, start, &named, &keep, signals, &cfg)?;
     for (p, reason) in unseen {
-        hold(&mut held, p, reason);
+        hold(&mut held, p, reason, true);
     }
     cfg.free = free;
     cfg.priors = zero_points::priors(data, &cfg.free);
@@ -291,6 +295,7 @@ pub fn fit_default(
                 name,
                 value: start[p],
                 reason: "held at its start value: the fit left it not determined (its interval is wider than its range)".into(),
+                undetermined: true,
             });
         }
         cfg.priors.retain(|q| cfg.free.contains(&q.param));

@@ -271,8 +271,9 @@ pub fn is_lateral(p: P) -> bool {
 }
 
 /// The free set actually fitted: the requested parameters, plus the parameters of every effect that
-/// is on in the start set (an effect the user switched on is part of the model and is fitted with
-/// it), without duplicates, in the order given.
+/// is on in the start set and the base parameters it makes identifiable (`EffectDef::companions`:
+/// an effect the user switched on is part of the model and is fitted with it), without
+/// duplicates, in the order given.
 pub fn effective_free(start: &Params, requested: &[P]) -> Vec<P> {
     effective_free_holding(start, requested, &[])
 }
@@ -286,7 +287,7 @@ fn effective_free_holding(start: &Params, requested: &[P], held: &[Held]) -> Vec
         }
     }
     for e in crate::model::effects::all_effects().filter(|e| e.is_on(start)) {
-        for &p in e.params {
+        for &p in e.params.iter().chain(e.companions) {
             if !free.contains(&p) && !held.iter().any(|h| h.name == p.name()) {
                 free.push(p);
             }

@@ -34,7 +34,10 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: None,
-    signature,    validate: None,
+    signature,
+    companions: &[],
+    start: None,
+    validate: None,
 };
 
 /// The rear axle's cornering stiffness with the effect, N/rad, from the baseline's (eq. 8).

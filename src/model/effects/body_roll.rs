@@ -41,7 +41,10 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc],
     calibration: false,
     measure: Some(measure),
-    signature,    validate: None,
+    signature,
+    companions: &[],
+    start: None,
+    validate: None,
 };
 
 /// Roll acceleration, rad/s^2: phi'' = w^2 (kphi ay - phi) - 2 zeta w phi'.

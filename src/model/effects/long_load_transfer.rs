@@ -2,56 +2,64 @@
 //! axles, Ffz = m g lr/L - m ax h/L, Frz = m g lf/L + m ax h/L, and each axle's tyre follows its
 //! load: the cornering stiffness as (Fz/Fz0)^n (a declared load sensitivity, [`LOAD_EXPONENT`]) and,
 //! with `tyre_saturation`, the peak force in proportion to Fz. The vehicle (`vehicle::Vehicle::forces`)
-//! calls [`LoadTransfer::factors`] and the tyre law (`tyre::AxleTyre::force_at_load`) calls
-//! [`loaded_slip`]; the replay takes ax from the speed with [`longitudinal_accel`].
+//! calls [`LoadTransfer::factors`] and [`LoadTransfer::stiffness_factor`], and the tyre law
+//! (`tyre::AxleTyre::force_at_load`) scales the stiffness and the peak; the replay takes ax from
+//! the longitudinal accelerometer, else from the speed with [`longitudinal_accel`].
+//!
+//! The outputs see the transfer through n h (the stiffness change n dlambda), so the fitted
+//! height is an *effective* one: the true height when the tyre's load sensitivity n
+//! (`tyre_load_sensitivity`) is right, n_true h / n otherwise.
 //!
 //! ax is an input, not a state: the single-track model's forward speed is given (MODEL.md §4), so
 //! its derivative is too. The closed loop drives at a constant speed (ax = 0) and the FMU has no
 //! ax input (it uses 0), so there the effect is inert.
 
 use super::{EffectDef, Evidence, Signal, Signature, Slot};
-use crate::model::magic_formula::mu;
 use crate::model::param_def::{ParamDecl, G, P};
 use crate::signal::butterworth;
 
 const SLOT: usize = Slot::long_load_transfer as usize;
 
 pub const PARAMS: &[ParamDecl] = &[ParamDecl {
-    name: "cg_height",
-    symbol: "h",
+    name: "effective_cg_height",
+    symbol: "h_eff",
     unit: "m",
     min: 0.0,
     max: 1.5,
-    meaning: "Height of the centre of gravity above the ground: longitudinal load transfer m ax h / L between the axles (0: none).",
+    meaning: "Effective height of the centre of gravity for longitudinal load transfer m ax h / L between the axles (0: none): the outputs see n h, so with the tyre's load sensitivity n = tyre_load_sensitivity it is the true height when n is right, n_true h / n otherwise (slicks, downforce, a lagging speed lower it).",
     lateral: true,
     fit_min: None,
     tunable: false,
     search: None,
-    alias: None,
+    alias: Some("cg_height"),
 }];
 
 #[allow(non_upper_case_globals)]
 impl P {
-    pub const CgHeight: P = P::of_effect(SLOT, 0);
+    pub const EffectiveCgHeight: P = P::of_effect(SLOT, 0);
 }
 
 pub const EFFECT: EffectDef = EffectDef {
     name: "long_load_transfer",
-    params: &[P::CgHeight],
+    params: &[P::EffectiveCgHeight],
     typical: &[0.55],
-    physics: "Ffz = m g lr/L - m ax h/L, Frz = m g lf/L + m ax h/L, ax = dvx/dt; per axle C = C0 (Fz/Fz0)^0.7 and (with tyre_saturation) peak force in proportion to Fz",
+    physics: "Ffz = m g lr/L - m ax h/L, Frz = m g lf/L + m ax h/L, ax = the longitudinal accelerometer (else dvx/dt); per axle C = C0 (Fz/Fz0)^n and (with tyre_saturation) peak force in proportion to Fz",
     explanation: "Braking moves load onto the front axle and accelerating onto the rear: braking into a corner the front tyres grip more and the rear less, so the car turns in more sharply (more lateral acceleration and yaw for the same steering); accelerating out of it, less.",
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: None,
-    signature,    validate: None,
+    signature,
+    companions: &[],
+    start: None,
+    validate: None,
 };
 
-/// Load sensitivity n of an axle's cornering stiffness, C = C0 (Fz/Fz0)^n (choice, MODEL.md §12.1):
-/// the elasticity (1 - x^2)/(1 + x^2) of Pacejka's C = c1 sin(2 atan(Fz/c2)) at a static load
-/// x = 0.42 of the load of greatest stiffness. With n < 1 a transfer lowers the sum Cf + Cr (the
-/// axle that gains load gains less stiffness than the other loses), as on real tyres; n = 1 would
-/// only move stiffness between the axles.
+/// The load sensitivity n of the paper's nominal tyre and of the data-sheet cars,
+/// C = C0 (Fz/Fz0)^n (choice, MODEL.md §12.1): the elasticity (1 - x^2)/(1 + x^2) of Pacejka's
+/// C = c1 sin(2 atan(Fz/c2)) at a static load x = 0.42 of the load of greatest stiffness. With
+/// n < 1 a transfer lowers the sum Cf + Cr (the axle that gains load gains less stiffness than
+/// the other loses), as on real tyres; n = 1 would only move stiffness between the axles. The
+/// model reads it from `tyre_load_sensitivity`; the effective height is reported at this n.
 pub const LOAD_EXPONENT: f64 = 0.7;
 
 /// Smallest axle load, as a fraction of its static load: below it the axle is treated as at it
@@ -76,12 +84,21 @@ pub struct LoadTransfer {
     /// h / (g lr) and h / (g lf), s^2/m: lambda_f = 1 - ax h/(g lr), lambda_r = 1 + ax h/(g lf).
     front: f64,
     rear: f64,
+    /// The tyre's load sensitivity n (`tyre_load_sensitivity`).
+    n: f64,
 }
 
 impl LoadTransfer {
     /// `None` when the effect is off (h = 0).
-    pub fn new(h: f64, lf: f64, lr: f64) -> Option<Self> {
-        (h != 0.0).then(|| LoadTransfer { front: h / (G * lr), rear: h / (G * lf) })
+    pub fn new(h: f64, lf: f64, lr: f64, n: f64) -> Option<Self> {
+        (h != 0.0).then(|| LoadTransfer { front: h / (G * lr), rear: h / (G * lf), n })
+    }
+
+    /// The cornering stiffness over its static value at `lambda` times the static load,
+    /// lambda^n (the tyre's load sensitivity).
+    #[inline]
+    pub fn stiffness_factor(&self, lambda: f64) -> f64 {
+        lambda.powf(self.n)
     }
 
     /// (Ffz/Ffz0, Frz/Frz0) at a longitudinal acceleration ax (m/s^2), each at least
@@ -90,21 +107,6 @@ impl LoadTransfer {
     pub fn factors(&self, ax: f64) -> (f64, f64) {
         ((1.0 - ax * self.front).max(MIN_LOAD_FRACTION), (1.0 + ax * self.rear).max(MIN_LOAD_FRACTION))
     }
-}
-
-/// The slip the axle's static cornering stiffness C0 multiplies at load factor lambda = Fz/Fz0,
-/// rad: (1-kappa) lambda^n alpha + kappa lambda mu(B lambda^(n-1), alpha)/(B C D). The Magic
-/// Formula's stiffness factor scales as lambda^(n-1), so the on-centre slope is C0 lambda^n and the
-/// saturated force's peak C0 kappa lambda / (B C), in proportion to the load. At lambda = 1 it is
-/// `tyre_saturation::blended_slip`; with kappa = 0 the linear tyre C0 lambda^n alpha.
-#[inline]
-pub fn loaded_slip(kappa: f64, b: f64, c: f64, d: f64, alpha: f64, lambda: f64) -> f64 {
-    let s = lambda.powf(LOAD_EXPONENT);
-    if kappa == 0.0 {
-        return s * alpha;
-    }
-    let bl = b * s / lambda;
-    (1.0 - kappa) * s * alpha + kappa * lambda * mu(bl, c, d, alpha) / (b * c * d)
 }
 
 /// Longitudinal acceleration from a forward speed sampled at `fs` Hz, m/s^2: the speed through the
@@ -181,7 +183,6 @@ fn signature(f: &Evidence) -> Signature {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::effects::tyre_saturation::blended_slip;
 
     #[test]
     fn axle_loads_match_a_hand_calculation() {
@@ -195,10 +196,10 @@ mod tests {
         // The weight is carried in full.
         assert!((f + r - 1300.0 * G).abs() < 1e-9);
         // The load factors are the same loads over the static ones.
-        let lt = LoadTransfer::new(0.55, 1.04, 1.56).expect("on");
+        let lt = LoadTransfer::new(0.55, 1.04, 1.56, LOAD_EXPONENT).expect("on");
         let (lf, lr) = lt.factors(ax);
         assert!((lf - 9000.7 / 7651.8).abs() < 1e-4 && (lr - 3752.3 / 5101.2).abs() < 1e-4, "{lf} {lr}");
-        assert!(LoadTransfer::new(0.0, 1.04, 1.56).is_none());
+        assert!(LoadTransfer::new(0.0, 1.04, 1.56, LOAD_EXPONENT).is_none());
         // Accelerating the other way; a huge deceleration leaves the rear at its floor.
         let (lf, lr) = lt.factors(0.3 * G);
         assert!(lf < 1.0 && lr > 1.0);
@@ -206,29 +207,34 @@ mod tests {
     }
 
     #[test]
-    fn loaded_slip_is_the_static_tyre_at_static_load_and_scales_as_declared() {
-        let (b, c, d) = (6.9, 1.7, 0.9);
+    fn the_axle_follows_its_load_as_declared() {
+        use crate::model::params::Params;
+        use crate::model::tyre::AxleTyre;
+        let lt = LoadTransfer::new(0.55, 1.04, 1.56, LOAD_EXPONENT).expect("on");
+        // Linear tyre: C = C0 lambda^0.7; 1.2^0.7 = exp(0.7 ln 1.2) = exp(0.12763) = 1.13613.
+        let lin = AxleTyre::new(50_000.0, 7_000.0, &Params::nominal());
+        let s = lt.stiffness_factor(1.2);
+        assert!((lin.force_at_load(0.02, 1.2, s) / (50_000.0 * 0.02) - 1.13613).abs() < 1e-4);
+        // At the static load the loaded law is the static one.
         for kappa in [0.0, 0.5, 1.0] {
+            let t = AxleTyre::new(50_000.0, 7_000.0, &Params::nominal().with(P::Saturation, kappa));
             for alpha in [-0.2, -0.01, 0.003, 0.05, 0.3] {
-                let a = loaded_slip(kappa, b, c, d, alpha, 1.0);
-                let s = blended_slip(kappa, b, c, d, alpha);
-                assert!((a - s).abs() <= 1e-12 * s.abs().max(1e-12), "{kappa} {alpha}: {a} {s}");
+                assert!((t.force_at_load(alpha, 1.0, 1.0) - t.force(alpha)).abs() <= 1e-12 * t.force(alpha).abs(), "{kappa} {alpha}");
             }
         }
-        // Linear tyre: C = C0 lambda^0.7; 1.2^0.7 = exp(0.7 ln 1.2) = exp(0.12763) = 1.13613.
-        assert!((loaded_slip(0.0, b, c, d, 0.02, 1.2) / 0.02 - 1.13613).abs() < 1e-4);
-        // On centre the saturated tyre has the same slope; its peak (pure Magic Formula, kappa 1)
-        // is C0 lambda / (B C) = in proportion to the load: compare the largest force over alpha.
+        // With saturation the on-centre slope is C0 lambda^n and the peak D Fz lambda, in
+        // proportion to the load (0.9 x 7000 N x 1.3).
+        let t = AxleTyre::new(50_000.0, 7_000.0, &Params::nominal().with(P::Saturation, 1.0));
         let lam = 1.3;
+        let s = lt.stiffness_factor(lam);
         let a = 1e-6;
-        assert!((loaded_slip(1.0, b, c, d, a, lam) / a / lam.powf(0.7) - 1.0).abs() < 1e-6);
-        let peak = |l: f64| (1..2000).map(|i| loaded_slip(1.0, b, c, d, i as f64 * 1e-3, l)).fold(0.0f64, f64::max);
-        assert!((peak(lam) / peak(1.0) - lam).abs() < 1e-3, "{}", peak(lam) / peak(1.0));
-        assert!((peak(1.0) - 1.0 / (b * c)).abs() < 1e-5);
+        assert!((t.force_at_load(a, lam, s) / (50_000.0 * a) / lam.powf(0.7) - 1.0).abs() < 1e-6);
+        let peak = (1..20_000).map(|i| t.force_at_load(i as f64 * 5e-5, lam, s)).fold(0.0f64, f64::max);
+        assert!((peak / (0.9 * 7_000.0 * lam) - 1.0).abs() < 1e-6, "{peak}");
         // A transfer lowers the sum of the static stiffnesses Cf + Cr (n < 1): 7651.8 N and
         // 5101.2 N front and rear, 1348.9 N moved forward.
         let (f0, r0): (f64, f64) = (7651.8, 5101.2);
-        let sum = f0 * (1.0 + 1348.9 / f0).powf(0.7) + r0 * (1.0 - 1348.9 / r0).powf(0.7);
+        let sum = f0 * lt.stiffness_factor(1.0 + 1348.9 / f0) + r0 * lt.stiffness_factor(1.0 - 1348.9 / r0);
         assert!(sum < f0 + r0);
     }
 

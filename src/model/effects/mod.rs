@@ -47,6 +47,7 @@ effects! {
     axle_balance,
     sensor_calibration,
     long_load_transfer,
+    pneumatic_trail,
     #[cfg(test)]
     probe,
 }
@@ -77,6 +78,10 @@ pub(crate) const fn declared_before(slot: usize) -> usize {
 
 /// An effect's own check of a parameter set (`EffectDef::validate`).
 pub type ValidateHook = fn(&Values) -> Result<(), String>;
+
+/// Where a fit that adds an effect starts, read from the data (`EffectDef::start`): values for
+/// the effect's parameters or its companions.
+pub type StartHook = fn(&Evidence, &Values) -> Vec<(P, f64)>;
 
 /// Which recorded signal an effect changes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -138,6 +143,15 @@ pub struct EffectDef {
     pub measure: Option<MeasureHook>,
     /// Its signature in the baseline residual, for the diagnosis.
     pub signature: fn(&Evidence) -> Signature,
+    /// Base parameters the data can tell apart from the others only with this effect on: a fit
+    /// that adds the effect (a diagnosis candidate, *Add it*) frees them with it. With
+    /// `tyre_saturation` the peak D and the stiffness factor B become two things (grip and
+    /// cornering stiffness), where the linear tyre sees only mu(alpha_ref).
+    pub companions: &'static [P],
+    /// Values a fit that adds the effect starts from, read from the data when its typical size
+    /// alone would start it where the fit cannot move (a tyre whose grip is below what the car
+    /// already reached); None: the typical size.
+    pub start: Option<StartHook>,
     /// A check of its parameters beyond their ranges (`Params::validate` calls it): one sentence
     /// naming the parameter when the values cannot be simulated.
     pub validate: Option<ValidateHook>,

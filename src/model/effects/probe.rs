@@ -36,7 +36,10 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Torque],
     calibration: false,
     measure: Some(measure),
-    signature,    validate: None,
+    signature,
+    companions: &[],
+    start: None,
+    validate: None,
 };
 
 fn measure(p: &Values, t: &Truth, m: &mut Measured) {

@@ -65,7 +65,10 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: true,
     measure: Some(measure),
-    signature,    validate: None,
+    signature,
+    companions: &[],
+    start: None,
+    validate: None,
 };
 
 /// Applied after every other term (the last slot of the registry but test-only ones).

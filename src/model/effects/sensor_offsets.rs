@@ -68,7 +68,10 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Angle, Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: Some(measure),
-    signature,    validate: None,
+    signature,
+    companions: &[],
+    start: None,
+    validate: None,
 };
 
 fn measure(p: &Values, _: &Truth, m: &mut Measured) {

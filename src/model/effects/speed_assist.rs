@@ -35,7 +35,10 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Torque],
     calibration: false,
     measure: None,
-    signature,    validate: None,
+    signature,
+    companions: &[],
+    start: None,
+    validate: None,
 };
 
 /// What the assist of eq. 18 is divided by at speed vx (m/s).

@@ -45,7 +45,10 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: None,
-    signature,    validate: Some(validate),
+    signature,
+    companions: &[],
+    start: None,
+    validate: Some(validate),
 };
 
 /// A relaxation length is 0 (off) or long enough to simulate.

@@ -16,7 +16,10 @@ pub const EFFECT: EffectDef = EffectDef {
     touches: &[Signal::Torque],
     calibration: false,
     measure: None,
-    signature,    validate: None,
+    signature,
+    companions: &[],
+    start: None,
+    validate: None,
 };
 
 /// The torque residual regressed on the steering acceleration (its coefficient is an inertia).

@@ -295,10 +295,7 @@ fn start_diagnosis(state: &mut State, wb: &mut Workbench, car: &str) {
 /// replays the picked run with each iteration's parameters for the live redraw.
 fn start_fit(state: &mut State, wb: &mut Workbench, name: &'static str) {
     let (Some(effect), Some(f)) = (EffectDef::by_name(name), &state.found) else { return };
-    let mut start: Params = f.diagnosis.baseline.params;
-    for (&q, &v) in effect.params.iter().zip(effect.typical) {
-        start[q] = v;
-    }
+    let start: Params = f.diagnosis.start_with(effect);
     let data = f.data.clone();
     let cfg = f.diagnosis.config_with(effect);
     let live = Arc::new(Mutex::new(LiveFit { run: state.run, ..Default::default() }));
