@@ -24,11 +24,12 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::{json, Value};
 
-use crate::data::schema::{META_SYNTHETIC, META_TEST_SPEED_KMH, META_WINDOW_END_S, META_WINDOW_START_S};
+use crate::data::schema::{META_SYNTHETIC, META_TEST_SPEED_KMH, META_TORQUE_SENSOR, META_WINDOW_END_S, META_WINDOW_START_S};
 use crate::data::{self, Recording};
-use crate::model::{Params, EFFECTS};
+use crate::model::{Model, Params, TorqueSensor, EFFECTS};
 use crate::preset::Preset;
 use crate::signal::butterworth;
+use crate::sim::replay::{replay_with_step, ReplayInput};
 use crate::sim::{simulate_course_with_remnant, Course, SimConfig};
 use crate::stats::Rng;
 
@@ -157,6 +158,9 @@ pub struct SynthConfig {
     /// recordings make tests faster; the first 40 m are straight driving.
     pub start_x_m: f64,
     pub sim: SimConfig,
+    /// Where the recorded torque is measured: a measurement wheel (the paper's: the driver's
+    /// torque of the closed loop) or the EPS's torsion bar (Ts, as a car's bus carries it).
+    pub torque_sensor: TorqueSensor,
 }
 
 impl SynthConfig {
@@ -172,6 +176,7 @@ impl SynthConfig {
             noise: NoiseModel::realistic(),
             start_x_m: 0.0,
             sim: SimConfig::default(),
+            torque_sensor: TorqueSensor::Wheel,
         }
     }
 
@@ -291,6 +296,14 @@ fn generate_run(cfg: &SynthConfig, spec: &RunSpec) -> Result<Recording, String> 
     // second difference, what a logger's torque sensor reads.)
     let run = simulate_course_with_remnant(&cfg.params, &course, speed, &cfg.sim, &remnant).map_err(|e| ctx(e.to_string()))?;
     let mut rec = run.to_recording(&cfg.car);
+    if cfg.torque_sensor == TorqueSensor::TorsionBar {
+        // The bar's torque along the driven path: the true model replayed at the driver's angle
+        // (before the sensors' noise), read at the torsion bar.
+        rec.set_meta(META_TORQUE_SENSOR, TorqueSensor::TorsionBar.name());
+        let input = ReplayInput::from_recording(&rec, 0.0).map_err(|e| ctx(e.to_string()))?;
+        let model = Model::new(&cfg.params).map_err(|e| ctx(e.to_string()))?;
+        rec.steer_torque_nm = Some(replay_with_step(&model, &input, 5e-4).map_err(|e| ctx(e.to_string()))?.torque);
+    }
 
     // Crop the lead-in.
     if cfg.start_x_m > 0.0 {

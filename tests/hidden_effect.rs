@@ -47,6 +47,8 @@ const HIDDEN: &[(&str, &[(P, f64)])] = &[
     ("long_load_transfer", &[(P::EffectiveCgHeight, 0.55)]),
     // 40 mm of the 55 mm total trail is the contact patch's (Pacejka ch. 3: 20-40 mm on a car tyre).
     ("pneumatic_trail", &[(P::PneumaticTrail, 0.04)]),
+    // 150 N on the rack, 1.5 Nm at the pinion before the assist shares it.
+    ("rack_friction", &[(P::RackFriction, 150.0)]),
 ];
 
 /// How the true car differs from the starting preset (paper-nominal): every parameter of the
@@ -119,12 +121,25 @@ fn dataset_to_the_limit(truth: &Params, seed: u64) -> FitData {
     FitData::new(&recs).expect("prepared recordings")
 }
 
+/// The lane changes with the torque measured by the EPS's own torsion-bar sensor (a car's bus)
+/// instead of a measurement wheel: what is below the bar shows, what is above it does not.
+fn dataset_at_the_torsion_bar(truth: &Params, seed: u64) -> FitData {
+    let mut cfg = SynthConfig::new(*truth, "hidden-effect test car");
+    cfg.speeds_kmh = vec![20.0, 40.0, 60.0];
+    cfg.cone_distances_m = vec![35.0, 55.0];
+    cfg.start_x_m = 20.0;
+    cfg.seed = seed;
+    cfg.torque_sensor = steertune::model::TorqueSensor::TorsionBar;
+    FitData::new(&generate(&cfg).expect("synthetic recordings")).expect("prepared recordings")
+}
+
 /// The data of an effect's case: the lane changes, with the braked corners for an effect of the
 /// longitudinal acceleration and wider lane changes for the tyre's limit.
 fn dataset_for(name: &str, truth: &Params, seed: u64) -> FitData {
     match name {
         "long_load_transfer" => dataset_with_corners(truth, seed),
         "tyre_saturation" | "pneumatic_trail" => dataset_to_the_limit(truth, seed),
+        "rack_friction" => dataset_at_the_torsion_bar(truth, seed),
         _ => dataset(truth, seed),
     }
 }
@@ -179,6 +194,8 @@ fn check_hidden(name: &str, seed: u64) {
     // Its own signature, computed from the baseline residual independently of the refit, points
     // its way.
     assert!(best.agrees, "{name}: the signature does not agree: {}", best.evidence);
+    // Found and agreeing: its "present" sentence, which names the effect's own numbers.
+    assert!(!best.evidence.contains("although") && !best.evidence.starts_with("no "), "{name}: {}", best.evidence);
     println!("{name}: evidence: {}", best.evidence);
     for w in d.candidates.windows(2) {
         assert!(w[0].explained_fraction >= w[1].explained_fraction, "{name}: candidates not sorted: {}", ranking(&d));
@@ -360,6 +377,11 @@ fn hidden_pneumatic_trail() {
 }
 
 #[test]
+fn hidden_rack_friction() {
+    check_hidden("rack_friction", 112);
+}
+
+#[test]
 fn control_with_nothing_hidden_has_no_verdict() {
     let data = dataset(&truth_with(&[]), 20);
     let d = run_diagnose(&data, &start());
@@ -375,6 +397,21 @@ fn control_with_nothing_hidden_has_no_verdict() {
     for name in ["accel_offset", "sensor_offsets"] {
         let c = d.candidate(name).expect("candidate");
         assert!(!c.agrees, "{name} agrees on data without it: {}", c.evidence);
+    }
+    // Each sentence follows its own statistic (issue 35): not significant and agreeing is "too
+    // small", not "absent"; not agreeing is its absent sentence.
+    for c in &d.candidates {
+        let e = EffectDef::by_name(c.effect).expect("effect");
+        if c.agrees {
+            assert!(
+                c.evidence.starts_with("too small to be significant, although its signature points its way"),
+                "{}: {}",
+                c.effect,
+                c.evidence
+            );
+        } else if e.touches.iter().any(|&s| s != Signal::Torque) || data.has_torque() {
+            assert!(!c.evidence.contains("points its way"), "{}: {}", c.effect, c.evidence);
+        }
     }
 }
 

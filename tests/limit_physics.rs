@@ -14,7 +14,7 @@
 
 use steertune::data::Recording;
 use steertune::model::derived::{derive, steady_state};
-use steertune::model::{Input, Model, Params, G, P};
+use steertune::model::{Input, Model, Params, TorqueSensor, G, P};
 use steertune::preset::Preset;
 use steertune::sim::replay::{replay_with_step, ReplayInput};
 use steertune::sim::stepper::advance;
@@ -131,4 +131,108 @@ fn the_derived_gains_are_the_simulated_car_s() {
             }
         }
     }
+}
+
+#[test]
+fn friction_above_the_torsion_bar_is_felt_at_the_wheel_but_not_read_by_the_bar() {
+    // A steering sweep replayed twice, with and without column friction: at a measurement wheel
+    // the driver's torque carries the friction (it flips with the rate, Tc = 0.5 Nm); the EPS's own
+    // torsion-bar sensor reads the same Ts either way (the angle is the input, and the friction
+    // sits above the bar). Rack friction, below the bar, reaches both.
+    let mut rec = constant_steer(0.0, 60.0 / 3.6);
+    rec.steer_angle_rad = rec.time_s.iter().map(|&t| 0.1 * (2.0 * std::f64::consts::PI * 0.5 * t).sin()).collect();
+    let replay = |p: &Params, sensor: TorqueSensor| {
+        let mut r = rec.clone();
+        r.set_meta(steertune::data::schema::META_TORQUE_SENSOR, sensor.name());
+        let input = ReplayInput::from_recording(&r, 0.0).expect("input");
+        replay_with_step(&Model::new(p).expect("valid"), &input, 1e-3).expect("replay").torque
+    };
+    let base = Params::nominal();
+    let friction = base.with(P::FrictionTorque, 0.5);
+    let max_diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let at_wheel = max_diff(&replay(&base, TorqueSensor::Wheel), &replay(&friction, TorqueSensor::Wheel));
+    let at_bar = max_diff(&replay(&base, TorqueSensor::TorsionBar), &replay(&friction, TorqueSensor::TorsionBar));
+    assert!((at_wheel - 0.5).abs() < 0.01, "the wheel reads the friction: {at_wheel}");
+    assert!(at_bar < 1e-12, "the bar does not: {at_bar}");
+    let rack = base.with(P::RackFriction, 150.0);
+    let at_bar = max_diff(&replay(&base, TorqueSensor::TorsionBar), &replay(&rack, TorqueSensor::TorsionBar));
+    assert!(at_bar > 0.1, "rack friction below the bar reaches it: {at_bar}");
+}
+
+/// A minute of braked corners of a car whose tyres' load sensitivity is `n` and whose centre of
+/// gravity is 0.5 m up, measured without noise, the speed exact or held from a 10 Hz GPS (the
+/// usual logger), with or without a longitudinal accelerometer (the exact specific force).
+fn braked_corners(n: f64, accelerometer: bool, gps: bool) -> steertune::analysis::fit::FitData {
+    use steertune::synth::drive::{generate_drive, DriveConfig};
+    use steertune::synth::NoiseModel;
+    let truth = Params::nominal().with(P::TyreLoadSensitivity, n).with(P::EffectiveCgHeight, 0.5);
+    let mut cfg = DriveConfig::corners(truth, "corners");
+    cfg.noise = NoiseModel::none();
+    let mut rec = generate_drive(&cfg).expect("corners").recording;
+    let h = 0.01;
+    let v = rec.speed_mps.clone();
+    let ax: Vec<f64> = (0..v.len())
+        .map(|k| (v[(k + 1).min(v.len() - 1)] - v[k.saturating_sub(1)]) / (h * ((k + 1).min(v.len() - 1) - k.saturating_sub(1)) as f64))
+        .collect();
+    if gps {
+        rec.speed_mps = (0..v.len()).map(|k| v[k - k % 10]).collect();
+    }
+    if accelerometer {
+        rec.extra.push(("long_acc_mps2".into(), ax));
+    }
+    steertune::analysis::fit::FitData::new(&[rec]).expect("prepared")
+}
+
+#[test]
+fn the_fitted_height_is_the_effective_one_and_the_accelerometer_drives_the_transfer() {
+    use std::sync::atomic::AtomicBool;
+    use steertune::analysis::fit::{fit, FitConfig};
+    let fit_h = |data: &steertune::analysis::fit::FitData| {
+        let cfg = FitConfig { free: vec![P::EffectiveCgHeight], use_torque: false, ..FitConfig::default() };
+        let start = Params::nominal().with(P::EffectiveCgHeight, 0.3);
+        let res = fit(data, &start, &cfg, &mut |_| {}, &AtomicBool::new(false)).expect("fit");
+        (res.value(P::EffectiveCgHeight), res.warnings)
+    };
+    // Tyres of load sensitivity 0.9 and h = 0.5 m, fitted with the model's n = 0.7: the outputs see
+    // n h, so the height found is the effective n h / 0.7 = 0.643 m.
+    let (h, warnings) = fit_h(&braked_corners(0.9, true, false));
+    assert!((h / (0.9 * 0.5 / 0.7) - 1.0).abs() < 0.03, "effective height {h:.4} m, expected {:.4}", 0.9 * 0.5 / 0.7);
+    assert!(!warnings.iter().any(|w| w.contains("longitudinal accelerometer")), "{warnings:?}");
+    let (h, _) = fit_h(&braked_corners(0.7, true, false));
+    assert!((h / 0.5 - 1.0).abs() < 0.03, "with n right, the true height: {h:.4} m");
+    // A speed held from a 10 Hz GPS lags: its derivative drives the transfer late and reads as a
+    // lower height (MODEL.md §12.1); the accelerometer's specific force does not lag, so the
+    // height comes out nearer the truth, and without it the fit says what drove the transfer.
+    let (h_acc, _) = fit_h(&braked_corners(0.7, true, true));
+    let (h_gps, warnings) = fit_h(&braked_corners(0.7, false, true));
+    println!("held GPS speed: {h_acc:.4} m with the accelerometer, {h_gps:.4} m without");
+    assert!((h_acc - 0.5).abs() < (h_gps - 0.5).abs(), "the accelerometer helps: {h_acc:.4} against {h_gps:.4}");
+    assert!(warnings.iter().any(|w| w.contains("no longitudinal accelerometer")), "{warnings:?}");
+}
+
+#[test]
+fn a_fitted_value_no_car_has_is_flagged() {
+    use std::sync::atomic::AtomicBool;
+    use steertune::analysis::fit::{fit, FitConfig, FitData};
+    use steertune::synth::{generate, SynthConfig};
+    // Lane changes of a car whose accelerometer reads as if 4 m ahead of the centre of gravity (on a
+    // 2.6 m wheelbase: no car's sensor is there; some other effect would be speaking through it).
+    let truth = Params::nominal().with(P::AccelOffset, 4.0);
+    let mut cfg = SynthConfig::new(truth, "flag");
+    cfg.speeds_kmh = vec![40.0, 60.0];
+    cfg.cone_distances_m = vec![35.0];
+    let data = FitData::new(&generate(&cfg).expect("recordings")).expect("prepared");
+    let fc = FitConfig { free: vec![P::AccelOffset], ..FitConfig::default() };
+    let res = fit(&data, &Params::nominal().with(P::AccelOffset, 0.5), &fc, &mut |_| {}, &AtomicBool::new(false)).expect("fit");
+    assert!((res.value(P::AccelOffset) - 4.0).abs() < 0.3, "{}", res.value(P::AccelOffset));
+    let flag = res.warnings.iter().find(|w| w.starts_with("accel_offset")).unwrap_or_else(|| panic!("{:?}", res.warnings));
+    assert!(flag.contains("within its wheelbase") && flag.contains("-2.6 to 2.6 m"), "{flag}");
+    // A plausible one is not flagged.
+    let truth = Params::nominal().with(P::AccelOffset, 0.8);
+    let mut cfg = SynthConfig::new(truth, "no flag");
+    cfg.speeds_kmh = vec![40.0, 60.0];
+    cfg.cone_distances_m = vec![35.0];
+    let data = FitData::new(&generate(&cfg).expect("recordings")).expect("prepared");
+    let res = fit(&data, &Params::nominal().with(P::AccelOffset, 0.5), &fc, &mut |_| {}, &AtomicBool::new(false)).expect("fit");
+    assert!(!res.warnings.iter().any(|w| w.starts_with("accel_offset")), "{:?}", res.warnings);
 }

@@ -566,10 +566,13 @@ pub fn evidence(e: &EffectDef, f: &Evidence, fitted: &Params, found: bool) -> (S
         return (format!("no recording has a torque channel, so {} (a torque effect) cannot be seen", e.name), false);
     }
     let sig = (e.signature)(f);
+    // The sentence follows the statistic's own numbers: a candidate the test does not confirm is
+    // not called absent when its signature points its way.
     let text = match (found, sig.agrees) {
         (true, true) => sig.present,
         (true, false) => format!("the fit finds it, although {}", sig.absent),
-        (false, _) => sig.absent,
+        (false, true) => format!("too small to be significant, although its signature points its way: {}", sig.present),
+        (false, false) => sig.absent,
     };
     (text + &fitted_note(e, fitted), sig.agrees)
 }

@@ -255,8 +255,7 @@ const STANDSTILL_MPS: f64 = 0.5 / 3.6;
 /// Cut-off for the longitudinal acceleration from the speed, Hz: a 10 Hz GPS speed differentiated
 /// unfiltered is mostly noise.
 const LONG_ACC_FILTER_HZ: f64 = 1.0;
-/// Extra channels read as measured longitudinal acceleration (m/s^2), first found wins.
-pub const LONG_ACC_CHANNELS: [&str; 3] = ["long_acc_mps2", "accel_x_mps2", "ax_mps2"];
+pub use crate::data::schema::LONG_ACC_CHANNELS;
 
 /// The extra channel of a torque sensor whose scale to Nm is unknown.
 pub const TORQUE_RAW_CHANNEL: &str = "steer_torque_raw";
@@ -282,7 +281,7 @@ impl Grid {
         if rec.len() < 16 {
             return Err(err(format!("{} samples; finding manoeuvres needs at least 16", rec.len())));
         }
-        let ax_raw = LONG_ACC_CHANNELS.iter().find_map(|n| rec.extra.iter().find(|(k, _)| k == n).map(|(_, v)| v.as_slice()));
+        let ax_raw = rec.long_acc();
         let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
         let uniform = resample::is_uniform(&rec.time_s, 1e-3);
         let t = if uniform {

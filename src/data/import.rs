@@ -14,7 +14,7 @@ use super::logger_csv::csv_signals;
 use super::plausibility::{self, ChannelFacts, Warning};
 use super::propose::propose;
 use super::recording::{DataError, LoadReport, Recording};
-use super::schema::{Quantity, META_CAR};
+use super::schema::{Quantity, META_CAR, META_TORQUE_SENSOR};
 use super::signal_map::{channel_role, role_by_name, MappedChannel, SignalMapping, RAW_TORQUE};
 use super::signals::SignalSet;
 use super::time_base::{build_recording, build_table_recording};
@@ -321,6 +321,10 @@ fn finish(
     let mut rec = report.recording;
     if let Some(car) = &opts.car {
         rec.set_meta(META_CAR, car);
+    }
+    // A car's bus carries its EPS's own torsion-bar torque, not a measurement wheel's (MODEL.md §5.1).
+    if matches!(kind, InputKind::CanLog | InputKind::Mdf4) && rec.meta(META_TORQUE_SENSOR).is_none() {
+        rec.set_meta(META_TORQUE_SENSOR, "torsion_bar");
     }
     let mut notes = set.warnings.clone();
     notes.extend(report.warnings);

@@ -198,6 +198,11 @@ impl Recording {
     }
 
     /// True when the run came from the simulator rather than a real car.
+    /// The measured longitudinal acceleration (an extra channel of `schema::LONG_ACC_CHANNELS`).
+    pub fn long_acc(&self) -> Option<&[f64]> {
+        super::schema::LONG_ACC_CHANNELS.iter().find_map(|n| self.extra.iter().find(|(k, _)| k == n).map(|(_, v)| v.as_slice()))
+    }
+
     pub fn synthetic(&self) -> bool {
         self.meta(META_SYNTHETIC).is_some_and(|v| matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "yes" | "1"))
     }

@@ -15,10 +15,19 @@ pub const META_TEST_SPEED_KMH: &str = "test_speed_kmh";
 pub const META_SYNTHETIC: &str = "synthetic";
 pub const META_WINDOW_START_S: &str = "metric_window_start_s";
 pub const META_WINDOW_END_S: &str = "metric_window_end_s";
+/// Where the torque channel is measured (MODEL.md §5.1, §13): `wheel` (a measurement steering
+/// wheel: the driver's torque Td, the paper's) or `torsion_bar` (the EPS's own sensor, Ts; a car's
+/// bus). A recording without the key is read as `wheel`, except one imported from a CAN log or an
+/// MDF4 file, which the import marks `torsion_bar`.
+pub const META_TORQUE_SENSOR: &str = "torque_sensor";
 
 /// Metadata keys whose value must be a finite number.
 pub const NUMERIC_META_KEYS: [&str; 5] =
     [META_CONE_OFFSET_M, META_CONE_DISTANCE_M, META_TEST_SPEED_KMH, META_WINDOW_START_S, META_WINDOW_END_S];
+
+/// Extra channels read as a measured longitudinal acceleration (specific force, m/s^2, positive
+/// forward), first found wins: the load transfer's input (MODEL.md §12.1) and the events' check.
+pub const LONG_ACC_CHANNELS: [&str; 3] = ["long_acc_mps2", "accel_x_mps2", "ax_mps2"];
 
 /// First metadata key of every canonical file; its value is the format version.
 pub const FORMAT_KEY: &str = "steertune-recording";

@@ -106,8 +106,9 @@ const fn u(name: &'static str, kg: i8, m: i8, s: i8, rad: i8) -> UnitDef {
 }
 
 /// Every unit the FMU declares.
-pub const UNITS: [UnitDef; 14] = [
+pub const UNITS: [UnitDef; 15] = [
     u("kg", 1, 0, 0, 0),
+    u("N", 1, 1, -2, 0),
     u("kg.m2", 1, 2, 0, 0),
     u("m", 0, 1, 0, 0),
     u("rad", 0, 0, 0, 1),
@@ -132,6 +133,7 @@ pub fn param_unit(d: &ParamDef) -> Option<&'static str> {
         "m" => "m",
         "rad" => "rad",
         "Nm" => "N.m",
+        "N" => "N",
         "Nm/rad" => "N.m/rad",
         "Nm s/rad" => "N.m.s/rad",
         "N s/m" => "N.s/m",

@@ -62,6 +62,37 @@ pub enum SteeringMode {
     Kinematic,
 }
 
+/// Where the recorded steering torque is measured (MODEL.md §5.1): the model's torque output is
+/// what that sensor reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TorqueSensor {
+    /// A measurement steering wheel (the paper's): the driver's torque Td = Ts + Js theta'' plus the
+    /// friction above the torsion bar.
+    #[default]
+    Wheel,
+    /// The EPS's torsion-bar sensor (a car's own torque on its bus): Ts, which sees neither the
+    /// wheel's inertia nor the column's friction above the bar.
+    TorsionBar,
+}
+
+impl TorqueSensor {
+    /// The metadata value (`torque_sensor: wheel|torsion_bar`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TorqueSensor::Wheel => "wheel",
+            TorqueSensor::TorsionBar => "torsion_bar",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s.trim() {
+            "wheel" => Some(TorqueSensor::Wheel),
+            "torsion_bar" => Some(TorqueSensor::TorsionBar),
+            _ => None,
+        }
+    }
+}
+
 /// Inputs at one instant: the *true* steering wheel angle and its derivatives, forward speed and
 /// its derivative (the longitudinal acceleration, used only by `long_load_transfer`; 0 at a
 /// constant speed).
@@ -86,7 +117,8 @@ pub struct Outputs {
     pub torsion: f64,
     /// Assist torque, Nm (eq. 18).
     pub assist: f64,
-    /// Driver torque as the sensor reads it (eq. 16 + friction + sensor offset, times the sensor gain).
+    /// Steering torque as the sensor reads it: at a measurement wheel the driver torque (eq. 16 +
+    /// friction above the bar), on the torsion bar Ts; plus the sensor's offset, times its gain.
     pub torque_measured: f64,
     /// Road-wheel angle delta, rad (eq. 20).
     pub delta: f64,
@@ -118,6 +150,8 @@ pub struct Model {
     trail_falls: bool,
     /// `body_roll` gradient kphi, rad/(m/s^2).
     kphi: f64,
+    /// Where the torque output is measured.
+    pub torque_sensor: TorqueSensor,
 }
 
 impl Model {
@@ -130,11 +164,12 @@ impl Model {
             steering: Steering::new(params),
             mode: SteeringMode::Compliant,
             sensors,
-            angle_offset: sensors.measure(params, &effects::Truth::default(), 0.0).theta,
+            angle_offset: sensors.measure(params, &effects::Truth { torque_at_wheel: true, ..effects::Truth::default() }, 0.0).theta,
             relax: params[P::RelaxationLength] > 0.0,
             trail_falls: params[P::PneumaticTrail] != 0.0,
             roll: params[P::RollGradient] != 0.0,
             kphi: params[P::RollGradient],
+            torque_sensor: TorqueSensor::Wheel,
         })
     }
 
@@ -189,6 +224,12 @@ impl Model {
 
     pub fn with_mode(mut self, mode: SteeringMode) -> Self {
         self.mode = mode;
+        self
+    }
+
+    /// The same model with its torque output read where `sensor` sits.
+    pub fn with_torque_sensor(mut self, sensor: TorqueSensor) -> Self {
+        self.torque_sensor = sensor;
         self
     }
 
@@ -250,7 +291,7 @@ impl Model {
             let ts = st.torsion(u.theta, u.theta_dot, xr, xr_dot);
             let ta = st.assist(ts, u.vx);
             d[ix::XR] = xr_dot;
-            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, ffy, ffz, delta, self.trail_share(af, u.ax));
+            d[ix::XR_DOT] = st.rack_accel(ts, ta, xr_dot, ffy, ffz, delta, self.trail_share(af, u.ax), u.theta_dot);
         }
         if self.relax {
             let rate = decay_rate(u.vx, veh.sigma);
@@ -278,19 +319,25 @@ impl Model {
             SteeringMode::Compliant => st.torsion(u.theta, u.theta_dot, x[ix::XR], x[ix::XR_DOT]),
             SteeringMode::Kinematic => {
                 // xr = Rs theta, so xr' = Rs theta' and xr'' = Rs theta''.
-                let required = st.rs * (st.mr * st.rs * u.theta_ddot + st.br * st.rs * u.theta_dot + fr);
+                let required =
+                    st.rs * (st.mr * st.rs * u.theta_ddot + st.br * st.rs * u.theta_dot + fr + st.rack_friction_force(u.theta_dot));
                 st.rigid_torsion(required, u.vx)
             }
         };
+        let at_wheel = self.torque_sensor == TorqueSensor::Wheel;
         let truth = effects::Truth {
             ay,
             yaw_accel: r_dot,
             roll: if self.roll { x[ix::PHI] } else { 0.0 },
+            roll_accel: if self.roll { roll_accel(self.kphi, ay, x[ix::PHI], x[ix::PHI_DOT]) } else { 0.0 },
             theta: u.theta,
             theta_dot: u.theta_dot,
             yaw_rate: x[ix::R],
+            torque_at_wheel: at_wheel,
         };
-        let m = self.sensors.measure(&self.params, &truth, st.driver_torque(ts, u.theta_ddot));
+        // The sensor's torque: the driver's at a measurement wheel (eq. 16), the bar's on an EPS.
+        let torque = if at_wheel { st.driver_torque(ts, u.theta_ddot) } else { ts };
+        let m = self.sensors.measure(&self.params, &truth, torque);
         Outputs {
             ay,
             ay_measured: m.lat_acc,

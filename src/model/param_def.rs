@@ -62,7 +62,14 @@ pub struct ParamDef {
     pub search: Option<(f64, f64)>,
     /// A second name on the command line (`fit --calibrate torque_scale`).
     pub alias: Option<&'static str>,
+    /// What a car has (`Plausible`): a fitted value outside it is flagged as absorbing
+    /// something else, not as a measurement of the car.
+    pub plausible: Option<Plausible>,
 }
+
+/// The band a car's value lies in, given the rest of the parameter set (an accelerometer's
+/// position within the wheelbase): (low, high, the sentence that says where cars are).
+pub type Plausible = fn(&Values) -> (f64, f64, &'static str);
 
 /// Index of a parameter in [`Params`] (its row in [`PARAMS`]). The base parameters and every
 /// effect's parameters are associated constants (`P::Mass`, `P::FrictionTorque`, ...).
@@ -89,6 +96,8 @@ pub struct ParamDecl {
     pub search: Option<(f64, f64)>,
     /// See [`ParamDef::alias`].
     pub alias: Option<&'static str>,
+    /// See [`ParamDef::plausible`].
+    pub plausible: Option<Plausible>,
 }
 
 macro_rules! base_params {
@@ -111,7 +120,7 @@ macro_rules! base_params {
             $(ParamDef { id: P::$id, name: $name, symbol: $sym, unit: $unit, nominal: $nom,
                          min: $min, max: $max, group: Group::$group, meaning: $meaning,
                          lateral: false, fit_min: None, tunable: base_params!(@tunable $tun),
-                         search: base_params!(@search $($slo, $shi)?), alias: None }),*
+                         search: base_params!(@search $($slo, $shi)?), alias: None, plausible: None }),*
         ];
     };
 }

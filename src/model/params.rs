@@ -52,6 +52,7 @@ const fn build_table() -> [ParamDef; N_PARAMS] {
                 tunable: d.tunable,
                 search: d.search,
                 alias: d.alias,
+                plausible: d.plausible,
             };
             i += 1;
             k += 1;

@@ -5,6 +5,7 @@
 //! of stiffness ks and damping bs connects it to the pinion; the rack (mass mr, damping br) is pushed
 //! by the pinion torque plus assist and held back by the aligning moment of the front tyres.
 
+use super::effects::rack_friction;
 use super::effects::speed_assist::assist_divisor;
 use super::params::{Params, P};
 
@@ -87,6 +88,8 @@ pub struct Steering {
     acc_lift: f64,
     /// tp/(Larm mr).
     acc_pneumatic: f64,
+    /// `rack_friction` Fc, N (0: none).
+    pub rack_friction: f64,
 }
 
 impl Steering {
@@ -115,6 +118,7 @@ impl Steering {
             acc_trail: p[P::SteerTrail] / (p[P::SteeringArm] * p[P::RackMass]),
             acc_lift: p[P::LiftLever] / (p[P::SteeringArm] * p[P::RackMass]),
             acc_pneumatic: p[P::PneumaticTrail] / (p[P::SteeringArm] * p[P::RackMass]),
+            rack_friction: p[P::RackFriction],
         }
     }
 
@@ -203,9 +207,25 @@ impl Steering {
     /// the constants multiplied out beforehand so the terms add side by side.
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    pub fn rack_accel(&self, ts: f64, tassist: f64, xr_dot: f64, ffy: f64, ffz: f64, delta: f64, tau: f64) -> f64 {
+    pub fn rack_accel(&self, ts: f64, tassist: f64, xr_dot: f64, ffy: f64, ffz: f64, delta: f64, tau: f64, theta_dot: f64) -> f64 {
         let trail = self.acc_trail - self.acc_pneumatic * (1.0 - tau);
-        (ts + tassist) * self.acc_drive - (self.acc_damp * xr_dot + (ffy * trail + ffz * self.acc_lift * small_sin(delta)))
+        let acc = (ts + tassist) * self.acc_drive - (self.acc_damp * xr_dot + (ffy * trail + ffz * self.acc_lift * small_sin(delta)));
+        if self.rack_friction == 0.0 {
+            acc
+        } else {
+            acc - rack_friction::friction_force(self.rack_friction, theta_dot) * self.inv_mr
+        }
+    }
+
+    /// The rack's friction force at the steering-wheel rate `theta_dot`, N (`rack_friction`; 0
+    /// without it).
+    #[inline]
+    pub fn rack_friction_force(&self, theta_dot: f64) -> f64 {
+        if self.rack_friction == 0.0 {
+            0.0
+        } else {
+            rack_friction::friction_force(self.rack_friction, theta_dot)
+        }
     }
 
     /// Driver torque, eq. 16: Td = Ts + Js theta'' (the sensor effects, column friction among them,

@@ -12,9 +12,10 @@
 use super::integrator::DEFAULT_DT;
 use super::stepper;
 use super::{check_state, SimError};
+use crate::data::schema::META_TORQUE_SENSOR;
 use crate::data::Recording;
-use crate::model::effects::long_load_transfer::longitudinal_accel;
-use crate::model::{Input, Model};
+use crate::model::effects::long_load_transfer::{longitudinal_accel, ACCEL_SMOOTHING_HZ};
+use crate::model::{Input, Model, TorqueSensor};
 use crate::signal::{butterworth, resample};
 
 /// Default smoothing cut-off for the recorded angle, Hz.
@@ -31,10 +32,16 @@ pub struct ReplayInput {
     pub theta_dot: Vec<f64>,
     pub theta_ddot: Vec<f64>,
     pub vx: Vec<f64>,
-    /// Longitudinal acceleration from the speed, m/s^2 (`longitudinal_accel`).
+    /// Longitudinal acceleration, m/s^2: the logged accelerometer's, else from the speed (`longitudinal_accel`).
     pub ax: Vec<f64>,
     /// Sample times of the original recording (outputs are returned there).
     pub t_recorded: Vec<f64>,
+    /// True when `ax` is a logged longitudinal accelerometer's (specific force), false when it is
+    /// the speed's derivative.
+    pub ax_measured: bool,
+    /// Where the recording's torque is measured (`torque_sensor` metadata): the replay's torque
+    /// output is read there.
+    pub torque_sensor: TorqueSensor,
     /// True when the recording was resampled to a uniform grid.
     pub resampled: bool,
 }
@@ -70,8 +77,34 @@ impl ReplayInput {
         };
         let theta_dot = central_difference(&theta, h);
         let theta_ddot = central_difference(&theta_dot, h);
-        let ax = longitudinal_accel(&speed, fs).map_err(err)?;
-        Ok(ReplayInput { t, theta, theta_dot, theta_ddot, vx: speed, ax, t_recorded: rec.time_s.clone(), resampled: !uniform })
+        // The load transfer follows the longitudinal specific force: the accelerometer's when one is
+        // logged (a grade is in it, as in the tyres' forces), else the speed's derivative (MODEL.md §12.1).
+        let ax_measured = rec.long_acc().is_some();
+        let ax = match rec.long_acc() {
+            Some(a) => {
+                let a = if uniform { a.to_vec() } else { resample::interp_linear_many(&rec.time_s, a, &t) };
+                if fs > 2.0 * ACCEL_SMOOTHING_HZ {
+                    butterworth::lowpass_zero_phase(&a, fs, ACCEL_SMOOTHING_HZ)
+                        .map_err(|e| err(format!("cannot smooth the longitudinal acceleration at {ACCEL_SMOOTHING_HZ} Hz: {e}")))?
+                } else {
+                    a
+                }
+            }
+            None => longitudinal_accel(&speed, fs).map_err(err)?,
+        };
+        let torque_sensor = torque_sensor_of(rec);
+        Ok(ReplayInput {
+            t,
+            theta,
+            theta_dot,
+            theta_ddot,
+            vx: speed,
+            ax,
+            ax_measured,
+            t_recorded: rec.time_s.clone(),
+            resampled: !uniform,
+            torque_sensor,
+        })
     }
 
     /// The same input with an angle error `e` (rad, on the uniform grid `t`) added before the
@@ -110,6 +143,12 @@ impl ReplayInput {
     }
 }
 
+/// Where a recording's torque channel is measured (`torque_sensor` metadata; a measurement wheel
+/// when the key is absent or not understood).
+pub fn torque_sensor_of(rec: &Recording) -> TorqueSensor {
+    rec.meta(META_TORQUE_SENSOR).and_then(TorqueSensor::from_name).unwrap_or_default()
+}
+
 /// Central differences (one-sided at the ends).
 pub fn central_difference(x: &[f64], h: f64) -> Vec<f64> {
     let n = x.len();
@@ -142,6 +181,7 @@ pub fn replay(model: &Model, input: &ReplayInput) -> Result<ReplayRun, SimError>
 
 /// Replay with at most `dt_max` per integration step (each sample interval is split evenly).
 pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Result<ReplayRun, SimError> {
+    let model = &model.with_torque_sensor(input.torque_sensor);
     let n = input.t.len();
     let off = model.angle_offset();
     let h = (input.t[n - 1] - input.t[0]) / (n - 1) as f64;

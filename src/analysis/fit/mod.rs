@@ -332,6 +332,15 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
     let rms_before = rms(data, start, rms_dt)?;
     let mut warnings = cfg.notes.clone();
     warnings.extend(structural_warnings(&free, start));
+    if free.contains(&P::EffectiveCgHeight) {
+        let without = data.runs.iter().filter(|r| !r.input.ax_measured).count();
+        if without > 0 {
+            warnings.push(format!(
+                "{without} of {} recording(s) log no longitudinal accelerometer: the load transfer follows the speed's derivative there, so a road's grade reads as acceleration and effective_cg_height absorbs it",
+                data.runs.len()
+            ));
+        }
+    }
     let mut history = Vec::new();
     let mut observer = observer;
     let result = match cfg.mode {
@@ -411,7 +420,33 @@ pub fn fit(data: &FitData, start: &Params, cfg: &FitConfig, observer: Observer, 
     let (found, flags) = calibration::findings(&out, data);
     out.calibration = found;
     out.warnings.extend(flags);
+    out.warnings.extend(implausible(&out));
     Ok(out)
+}
+
+/// A sentence for each fitted parameter outside the band a car has (`ParamDef::plausible`): the
+/// value absorbs something the model lacks, as a zero point far from zero does.
+fn implausible(res: &FitResult) -> Vec<String> {
+    res.free
+        .iter()
+        .filter_map(|f| {
+            let p = P::from_name(f.name)?;
+            let (lo, hi, what) = (p.def().plausible?)(&res.params);
+            let v = res.params[p];
+            (v < lo || v > hi).then(|| {
+                format!(
+                    "{} = {} {} is outside what a car has ({}: {} to {} {}): it stands in for something the model lacks, not for a measurement of the car",
+                    f.name,
+                    sig(v),
+                    p.def().unit,
+                    what,
+                    sig(lo),
+                    sig(hi),
+                    p.def().unit
+                )
+            })
+        })
+        .collect()
 }
 
 fn names(ps: &[P]) -> String {

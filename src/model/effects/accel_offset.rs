@@ -19,6 +19,10 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     tunable: false,
     search: None,
     alias: None,
+    plausible: Some(|p| {
+        let l = p[P::CgToFront] + p[P::CgToRear];
+        (-l, l, "a car's accelerometer sits within its wheelbase")
+    }),
 }];
 
 #[allow(non_upper_case_globals)]
@@ -51,7 +55,10 @@ fn signature(f: &Evidence) -> Signature {
     let (xa, r) = f.regress_ay(&f.yaw_acc);
     let side = if xa >= 0.0 { "ahead of" } else { "behind" };
     Signature {
-        present: format!("the lateral-acceleration residual follows the yaw acceleration (correlation {r:.2}), as an accelerometer {:.2} m {side} the centre of gravity reads", xa.abs()),
+        present: format!(
+            "the lateral-acceleration residual follows the yaw acceleration (correlation {r:.2}, {:.2} m per rad/s^2), as an accelerometer {side} the centre of gravity reads",
+            xa.abs()
+        ),
         absent: format!("the lateral-acceleration residual hardly follows the yaw acceleration (correlation {r:.2})"),
         agrees: r.abs() >= MIN_CORRELATION,
     }

@@ -18,6 +18,7 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     tunable: false,
     search: None,
     alias: None,
+    plausible: None,
 }];
 
 #[allow(non_upper_case_globals)]
@@ -30,7 +31,7 @@ pub const EFFECT: EffectDef = EffectDef {
     params: &[P::RearStiffnessRatio],
     typical: &[0.3],
     physics: "Cr' = Cr (1 + k), front unchanged",
-    explanation: "Real cars understeer: the rear axle is stiffer per unit load than the front, so the car needs more steering for the same lateral acceleration and the yaw response is better damped, more so at speed.",
+    explanation: "Real cars understeer: the rear axle is stiffer per unit load than the front, so the car needs more steering for the same lateral acceleration, more so at speed, and its yaw rate per steering angle levels off at the characteristic speed.",
     touches: &[Signal::LatAcc, Signal::Torque],
     calibration: false,
     measure: None,

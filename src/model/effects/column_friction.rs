@@ -15,12 +15,13 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     unit: "Nm",
     min: 0.0,
     max: 20.0,
-    meaning: "Coulomb friction above the torque sensor, felt directly by the driver.",
+    meaning: "Coulomb friction in the column above the torsion bar, felt directly by the driver (a measurement wheel reads it, the EPS's own bar sensor does not).",
     lateral: false,
     fit_min: None,
     tunable: true,
     search: None,
     alias: None,
+    plausible: Some(|_| (0.0, 2.0, "a car's column friction is 0.1-1 Nm")),
 }];
 
 #[allow(non_upper_case_globals)]
@@ -49,8 +50,11 @@ pub fn friction_torque(tc: f64, theta_dot: f64) -> f64 {
     tc * (theta_dot / FRICTION_RATE_SCALE).tanh()
 }
 
+/// Above the torsion bar: a measurement wheel reads it, the EPS's own bar sensor does not.
 fn measure(p: &Values, t: &Truth, m: &mut Measured) {
-    m.torque += friction_torque(p[P::FrictionTorque], t.theta_dot);
+    if t.torque_at_wheel {
+        m.torque += friction_torque(p[P::FrictionTorque], t.theta_dot);
+    }
 }
 
 /// The torque residual regressed on the friction's shape of the steering rate.

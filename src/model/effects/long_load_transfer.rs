@@ -32,6 +32,7 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     tunable: false,
     search: None,
     alias: Some("cg_height"),
+    plausible: Some(|_| (0.2, 0.8, "a car's centre of gravity is 0.25-0.35 m up on a race car, 0.45-0.7 m on a road car or SUV")),
 }];
 
 #[allow(non_upper_case_globals)]

@@ -48,6 +48,7 @@ effects! {
     sensor_calibration,
     long_load_transfer,
     pneumatic_trail,
+    rack_friction,
     #[cfg(test)]
     probe,
 }
@@ -98,13 +99,18 @@ pub struct Truth {
     pub ay: f64,
     /// Yaw acceleration (eq. 13), rad/s^2.
     pub yaw_accel: f64,
-    /// Body roll angle (the `body_roll` state; 0 when that effect is off), rad.
+    /// Body roll angle (the `body_roll` state; 0 when that effect is off), rad, and its
+    /// acceleration, rad/s^2.
     pub roll: f64,
+    pub roll_accel: f64,
     /// True steering-wheel angle and rate, rad and rad/s.
     pub theta: f64,
     pub theta_dot: f64,
     /// Yaw rate, rad/s.
     pub yaw_rate: f64,
+    /// The torque sensor is a measurement steering wheel (above the torsion bar): the terms above
+    /// the bar (column friction) reach it. False for the EPS's own torsion-bar sensor.
+    pub torque_at_wheel: bool,
 }
 
 /// What the sensors read; each on effect's hook changes it in registry order, starting from the

@@ -31,6 +31,7 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     tunable: true,
     search: Some((0.0, 0.1)),
     alias: None,
+    plausible: Some(|_| (0.0, 0.06, "a car tyre's pneumatic trail is 20-50 mm")),
 }];
 
 #[allow(non_upper_case_globals)]

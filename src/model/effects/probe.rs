@@ -20,6 +20,7 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     tunable: true,
     search: Some((0.0, 5.0)),
     alias: None,
+    plausible: None,
 }];
 
 #[allow(non_upper_case_globals)]

@@ -20,6 +20,7 @@ pub const PARAMS: &[ParamDecl] = &[
         tunable: false,
         search: None,
         alias: Some("torque_scale"),
+        plausible: None,
     },
     ParamDecl {
         name: "lat_acc_gain_log",
@@ -33,6 +34,7 @@ pub const PARAMS: &[ParamDecl] = &[
         tunable: false,
         search: None,
         alias: Some("lat_acc_scale"),
+        plausible: None,
     },
     ParamDecl {
         name: "yaw_rate_bias",
@@ -46,6 +48,7 @@ pub const PARAMS: &[ParamDecl] = &[
         tunable: false,
         search: None,
         alias: Some("yaw_rate_bias"),
+        plausible: None,
     },
 ];
 

@@ -23,6 +23,7 @@ pub const PARAMS: &[ParamDecl] = &[
         tunable: false,
         search: None,
         alias: Some("angle_offset"),
+        plausible: None,
     },
     ParamDecl {
         name: "lat_acc_offset",
@@ -36,6 +37,7 @@ pub const PARAMS: &[ParamDecl] = &[
         tunable: false,
         search: None,
         alias: Some("lat_acc_offset"),
+        plausible: None,
     },
     ParamDecl {
         name: "torque_offset",
@@ -49,6 +51,7 @@ pub const PARAMS: &[ParamDecl] = &[
         tunable: true,
         search: None,
         alias: Some("torque_offset"),
+        plausible: None,
     },
 ];
 

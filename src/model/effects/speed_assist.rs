@@ -19,6 +19,7 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     tunable: true,
     search: None,
     alias: None,
+    plausible: None,
 }];
 
 #[allow(non_upper_case_globals)]

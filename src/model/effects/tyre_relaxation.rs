@@ -29,6 +29,7 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     tunable: false,
     search: None,
     alias: None,
+    plausible: Some(|_| (0.1, 1.5, "a car tyre's relaxation length is 0.2-1 m")),
 }];
 
 #[allow(non_upper_case_globals)]

@@ -30,6 +30,7 @@ pub const PARAMS: &[ParamDecl] = &[ParamDecl {
     tunable: false,
     search: None,
     alias: None,
+    plausible: None,
 }];
 
 #[allow(non_upper_case_globals)]
