@@ -33,8 +33,10 @@ use crate::sim::replay::{replay_with_step, ReplayInput};
 use crate::sim::{simulate_course_with_remnant, Course, SimConfig};
 use crate::stats::Rng;
 
+pub mod assisted;
 pub mod drive;
 pub mod limit;
+pub mod road;
 
 /// Sample period of the closed-loop runs and of the synthetic logger, s (MODEL.md §7: 10 ms decisions).
 const LOGGER_DT: f64 = 0.01;

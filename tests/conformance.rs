@@ -45,7 +45,7 @@ fn presets_carry_the_values_of_model_md_section_2() {
 fn steady_gain(params: &Params, vx: f64, mode: SteeringMode) -> f64 {
     let model = Model::new(params).unwrap().with_mode(mode);
     let theta = 0.5f64.to_radians() * params.steering_ratio(); // a small angle: the linear range
-    let u = Input { theta, theta_dot: 0.0, theta_ddot: 0.0, vx, ax: 0.0 };
+    let u = Input { theta, vx, ..Input::default() };
     let mut x = [0.0; steertune::model::NX];
     for _ in 0..(20.0 / 0.5e-3) as usize {
         x = rk4_step(&x, 0.5e-3, |_, s| model.derivatives(s, &u));
@@ -176,7 +176,7 @@ fn a_straight_start_is_at_rest_and_stays_symmetric() {
     // Mirror symmetry: the equations are odd in (theta, vy, r, Y), so a mirrored input gives a
     // mirrored response. Check with the equilibrium solver on +/- angles.
     let m = Model::new(&Params::nominal()).unwrap();
-    let u = Input { theta: 0.2, theta_dot: 0.0, theta_ddot: 0.0, vx: 15.0, ax: 0.0 };
+    let u = Input { theta: 0.2, vx: 15.0, ..Input::default() };
     let a = m.equilibrium(&u);
     let b = m.equilibrium(&Input { theta: -0.2, ..u });
     for i in 0..a.len() {

@@ -51,6 +51,10 @@ const HIDDEN: &[(&str, &[(P, f64)])] = &[
     ("rack_friction", &[(P::RackFriction, 150.0)]),
 ];
 
+/// Effects whose hidden case needs other data than a car's manoeuvres, tested in their own file:
+/// a road's bank needs a road (a banked curve, a lap with bank and grade).
+const ELSEWHERE: &[(&str, &str)] = &[("road_bank", "tests/road_bank.rs")];
+
 /// How the true car differs from the starting preset (paper-nominal): every parameter of the
 /// default free set, by 3 to 15 %, both ways.
 const MOVED: &[(P, f64)] = &[
@@ -241,6 +245,11 @@ fn check_hidden(name: &str, seed: u64) {
 #[test]
 fn every_effect_of_the_library_has_a_hidden_effect_case() {
     for e in EFFECTS {
+        if let Some((_, file)) = ELSEWHERE.iter().find(|(n, _)| *n == e.name) {
+            let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file)).expect("its test file");
+            assert!(text.contains(&format!("\"{}\"", e.name)), "{file} does not diagnose {}", e.name);
+            continue;
+        }
         let case = HIDDEN.iter().find(|(n, _)| *n == e.name);
         assert!(case.is_some(), "{} has no hidden-effect test", e.name);
         let (_, values) = case.expect("checked");

@@ -35,7 +35,7 @@ fn ramp_steer(p: &Params, speed: f64, theta_end: f64, duration: f64) -> Vec<Samp
     let n = (duration / h).round() as usize;
     for k in 0..=n {
         let t = k as f64 * h;
-        let input = |f: f64| Input { theta: rate * (t + f * h), theta_dot: rate, theta_ddot: 0.0, vx: speed, ax: 0.0 };
+        let input = |f: f64| Input { theta: rate * (t + f * h), theta_dot: rate, vx: speed, ..Input::default() };
         let o = model.outputs(&x, &input(0.0));
         let lift = p[P::LiftLever] * (p[P::Mass] * G * p[P::CgToRear] / p.wheelbase()) * o.delta.sin();
         out.push((t, o.ay, o.front_force, o.aligning - lift));

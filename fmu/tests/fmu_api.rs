@@ -270,11 +270,12 @@ fn bad_calls_return_fmi2_error_with_a_logged_message() {
         assert_eq!((api.fmi2DoStep)(junk.as_mut_ptr() as *mut c_void, 0.0, 1e-3, 0), ERROR, "a foreign pointer is refused, not used");
     }
     refused(&inst, inst.set(&[9999], &[1.0]), "no Real variable has the value reference 9999");
-    refused(&inst, inst.get(&[VR_YAW_RATE, 4]).unwrap_err(), "no Real variable has the value reference 4");
+    refused(&inst, inst.get(&[VR_YAW_RATE, 5]).unwrap_err(), "no Real variable has the value reference 5");
     refused(&inst, inst.set(&[VR_YAW_RATE], &[1.0]), "yaw_rate is an output; it cannot be set");
     refused(&inst, inst.set(&[VR_STEERING_WHEEL_ANGLE], &[f64::NAN]), "steering_wheel_angle = NaN is not a finite number");
     // An input out of range is named as an input, not blamed on the parameters.
     refused(&inst, inst.set(&[VR_VEHICLE_SPEED], &[1000.0]), "input vehicle_speed = 1000 m/s is outside its range [-100, 100] m/s");
+    refused(&inst, inst.set(&[4], &[0.9]), "input road_bank_angle = 0.9 rad is outside its range [-0.5, 0.5] rad");
 
     // Parameters: fixed ones only before the run; tunable ones within their range; a refused
     // call changes nothing.

@@ -36,6 +36,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
+pub mod either_or;
 mod screen;
 
 use super::fit::{fit, fit_default, simulate, FitConfig, FitData, FitError, FitMode, FitResult, FitStatus, Iteration, Rms, Simulation};
@@ -132,6 +133,9 @@ pub enum Conclusion {
     Noise,
     /// No candidate is significant but the residual has structure.
     Unexplained,
+    /// The base fit reaches the floor by moving parameters far, and an effect reaches it with them
+    /// kept (`either_or`): the data cannot tell which.
+    Ambiguous,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -155,6 +159,12 @@ pub struct Diagnosis {
     /// The start values each effect's `start` hook read from these data (`EffectDef::start`).
     #[serde(skip)]
     pub starts: Vec<(&'static str, Vec<(P, f64)>)>,
+    /// The road each recording was driven on, estimated from the baseline (`analysis::road`):
+    /// the `road_bank` effect replays on it (None without an accelerometer and a gyro).
+    pub road: Vec<Option<super::road::Road>>,
+    /// Either the moved base parameters or an effect with them kept (`either_or`), when both fit
+    /// alike and no candidate is a finding.
+    pub ambiguous: Option<either_or::Ambiguous>,
 }
 
 impl Diagnosis {
@@ -190,10 +200,12 @@ impl Diagnosis {
         self.candidates.iter().find(|c| c.effect == effect)
     }
 
-    /// The verdict is a weak lead: its signature is not in the data and it explains little of what
-    /// the baseline leaves ([`WEAK_LEAD_EXPLAINED`]).
+    /// The verdict is a weak lead: it explains little of what the baseline leaves
+    /// ([`WEAK_LEAD_EXPLAINED`]) and either its signature is not in the data or, added, it leaves
+    /// the signals it touches above their measurement floor (or their floor is unknown, as a raw
+    /// torque's is).
     pub fn weak_lead(&self) -> bool {
-        self.verdict.and_then(|v| self.candidate(v)).is_some_and(|c| !c.agrees && c.explained_fraction < WEAK_LEAD_EXPLAINED)
+        self.verdict.and_then(|v| self.candidate(v)).is_some_and(|c| weak(c, &self.floor))
     }
 }
 
@@ -263,10 +275,18 @@ pub fn diagnose(
         .filter(|e| !e.is_on(start))
         .filter(|e| torque || e.params.iter().any(|&p| super::fit::is_lateral(p)))
         .collect();
+    // The road under the car, from the baseline's residual (`analysis::road`): every fit after
+    // the baseline replays on it, scaled by the `road_bank` parameter (0 for every candidate but
+    // road_bank itself, so the others see a level road as the baseline did).
+    let level = data;
+    let mut road = super::road::estimate(level, &baseline.params)?;
+    let road_dof = super::road::degrees_of_freedom(&road);
+    let banked = super::road::with_bank(level, &road);
+    let data = &banked;
     let base_sim = simulate(data, &baseline.params, SteeringMode::Compliant, DEFAULT_DT)?;
     let baseline_residual = residual::analyse_simulation(data, &base_sim)?;
     let floor = residual::measurement_floor(data, &baseline.params)?;
-    let features = evidence_of(data, &base_sim);
+    let features = evidence_of(data, &base_sim, baseline.params[P::TorqueGainLog].exp());
     let base_free: Vec<P> = baseline.free.iter().filter_map(|f| P::from_name(f.name)).collect();
     // A candidate adds something only through a parameter the baseline does not fit already.
     let candidates: Vec<&'static EffectDef> = candidates
@@ -312,7 +332,10 @@ pub fn diagnose(
         let e = candidates[i];
         // The effect's own parameters and the companions it frees (`EffectDef::companions`).
         let companions: Vec<P> = e.companions.iter().copied().filter(|&p| !base_free.contains(&p) && !held_by_user(&fit_cfg, p)).collect();
-        let q = e.params.len() + companions.len();
+        // An effect whose input the diagnosis estimated from the data counts the estimate's
+        // degrees of freedom too (the road's bank profile).
+        let estimated = if e.params.contains(&P::RoadBank) { road_dof } else { 0 };
+        let q = e.params.len() + companions.len() + estimated;
         let score = screening.as_ref().map(|s| &s.scores[i]);
         let mut parameters = BTreeMap::new();
         let mut confidence = BTreeMap::new();
@@ -373,8 +396,21 @@ pub fn diagnose(
             ..fit_cfg.clone()
         };
         let name = e.name;
-        let res =
+        let mut res =
             fit(data, &start_c, &ccfg, &mut |it| progress(Progress::CandidateIteration { effect: name, iteration: it.clone() }), cancel)?;
+        if e.params.contains(&P::RoadBank) && res.status != FitStatus::Cancelled && road.iter().any(Option::is_some) {
+            // The bank was read at the baseline's car; read again at the refitted car's and refitted
+            // once more, the road stops holding the car's own mismatch (and the car the road's).
+            road = super::road::estimate(level, &res.params.with(P::RoadBank, 0.0))?;
+            let rebanked = super::road::with_bank(level, &road);
+            res = fit(
+                &rebanked,
+                &res.params,
+                &ccfg,
+                &mut |it| progress(Progress::CandidateIteration { effect: name, iteration: it.clone() }),
+                cancel,
+            )?;
+        }
         if res.status == FitStatus::Cancelled {
             cancelled = true;
         }
@@ -416,8 +452,12 @@ pub fn diagnose(
             let e = EffectDef::by_name(c.effect).map_or("", |e| e.explanation);
             let mut text =
                 format!("{} explains {:.0} % of what the baseline leaves ({}): {e}", c.effect, 100.0 * c.explained_fraction, fmt_p(c.p_value));
-            if !c.agrees && c.explained_fraction < WEAK_LEAD_EXPLAINED {
-                text += " The data do not show its signature (see its evidence): take it as a weak lead, not a finding.";
+            if weak(c, &floor) {
+                text += if c.agrees {
+                    " Added, it leaves the error above the measurement floor (or the floor is unknown): take it as a weak lead, not a finding."
+                } else {
+                    " The data do not show its signature (see its evidence): take it as a weak lead, not a finding."
+                };
             }
             if let Some(first) = out.iter().find(|o| o.significant).filter(|o| o.effect != c.effect) {
                 text += &format!(
@@ -444,7 +484,19 @@ pub fn diagnose(
         ),
         None => (Conclusion::Noise, "nothing in the library explains what is left; the residual looks like noise".to_string()),
     };
+    // No finding (or a weak lead): an effect may fit as well as the base parameters' far moves.
+    let lead_is_weak = verdict.and_then(|v| out.iter().find(|c| c.effect == v)).is_none_or(|c| weak(c, &floor));
+    let ambiguous = if lead_is_weak && !cancelled {
+        either_or::check(data, &baseline, &fit_cfg, &candidates, &starts, 2 * cfg.candidate_iterations, cancel)?
+    } else {
+        None
+    };
+    let (conclusion, summary) = match &ambiguous {
+        Some(a) => (Conclusion::Ambiguous, either_or::sentence(a)),
+        None => (conclusion, summary),
+    };
     Ok(Diagnosis {
+        ambiguous,
         baseline,
         baseline_residual,
         floor,
@@ -455,6 +507,7 @@ pub fn diagnose(
         cancelled,
         fit_config: fit_cfg,
         starts,
+        road,
     })
 }
 
@@ -496,8 +549,9 @@ pub fn fmt_p(p: f64) -> String {
 // Evidence: the baseline's signals each effect's signature reads (`model::effects::Evidence`).
 
 /// The evidence of a baseline simulation: residuals, simulated signals and inputs on every
-/// recording's samples.
-fn evidence_of(data: &FitData, sim: &Simulation) -> Evidence {
+/// recording's samples; a raw torque's in Nm through the baseline's scale (`counts_per_nm`), so
+/// the signatures' sentences speak Nm.
+fn evidence_of(data: &FitData, sim: &Simulation, counts_per_nm: f64) -> Evidence {
     let mut f = Evidence::default();
     for (k, run) in data.runs.iter().enumerate() {
         let n = run.len();
@@ -512,10 +566,12 @@ fn evidence_of(data: &FitData, sim: &Simulation) -> Evidence {
             (None, None) => vec![0.0; n],
         };
         f.ay_res.push(ay_res);
-        f.td_res.push(run.torque.as_ref().map(|td| td.iter().zip(&sim.torque[k]).map(|(m, y)| m - y).collect()));
+        let per = if run.torque_unit_known { 1.0 } else { 1.0 / counts_per_nm };
+        f.td_res.push(run.torque.as_ref().map(|td| td.iter().zip(&sim.torque[k]).map(|(m, y)| (m - y) * per).collect()));
+        f.yr_res.push(run.yaw_rate.as_ref().map(|r| r.iter().zip(&sim.yaw_rate[k]).map(|(m, y)| m - y).collect()));
         f.ay_sim.push(sim.lat_acc[k].clone());
         f.ay_sim_rate.push(central_difference(&sim.lat_acc[k], h));
-        f.td_sim.push(sim.torque[k].clone());
+        f.td_sim.push(sim.torque[k].iter().map(|y| y * if run.torque_unit_known { 1.0 } else { 1.0 / counts_per_nm }).collect());
         f.yaw_acc.push(central_difference(&sim.yaw_rate[k], h));
         f.angle.push(on_grid(&run.input.theta));
         f.rate.push(on_grid(&run.input.theta_dot));
@@ -539,6 +595,25 @@ pub const COMPARABLE_SHARE: f64 = 0.5;
 /// A verdict whose signature is not in the data and that explains less than this share of what
 /// the baseline leaves is a weak lead, not a finding.
 pub const WEAK_LEAD_EXPLAINED: f64 = 0.10;
+
+/// A verdict that explains under [`WEAK_LEAD_EXPLAINED`] and either lacks its signature or does not
+/// bring what it touches to the floor (`AT_FLOOR`; a touched signal without a known floor, such as
+/// a raw torque, does not count as reached).
+fn weak(c: &Candidate, floor: &Rms) -> bool {
+    if c.explained_fraction >= WEAK_LEAD_EXPLAINED {
+        return false;
+    }
+    if !c.agrees {
+        return true;
+    }
+    let Some(after) = &c.rms_after else { return true };
+    let e = EffectDef::by_name(c.effect);
+    let touches = |s: Signal| e.is_some_and(|e| e.touches.contains(&s) || e.touches.contains(&Signal::Angle));
+    let reached = |a: Option<f64>, f: Option<f64>| matches!((a, f), (Some(a), Some(f)) if a <= AT_FLOOR * f);
+    let lateral = !touches(Signal::LatAcc) || reached(after.lat_acc_g, floor.lat_acc_g) || after.lat_acc_g.is_none();
+    let torque = !touches(Signal::Torque) || reached(after.torque_nm, floor.torque_nm);
+    !(lateral && torque)
+}
 
 /// The effect a careful engineer adds first: the best significant candidate (`out` is sorted by
 /// explained fraction), unless its signature is not in the data and a comparable significant

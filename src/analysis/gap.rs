@@ -57,7 +57,7 @@ impl Traces {
 
     /// Replay run `k` alone with `params` (a fit's live redraw, one replay per iteration).
     pub fn replay(data: &FitData, k: usize, params: &Params) -> Option<Traces> {
-        let sub = FitData { runs: vec![data.runs.get(k)?.clone()], noise: data.noise };
+        let sub = FitData { runs: vec![data.runs.get(k)?.clone()], noise: data.noise, torque_excluded: Vec::new(), notes: Vec::new() };
         let sim = simulate(&sub, params, SteeringMode::Compliant, DEFAULT_DT).ok()?;
         Some(Traces::simulated(&sub, &sim, 0))
     }

@@ -9,8 +9,10 @@ pub mod fit;
 pub mod gap;
 pub mod gsa;
 pub mod residual;
+pub mod road;
 pub mod segments;
 pub mod sensitivity;
 pub mod tune;
+pub mod who_steers;
 
 pub use evaluate::{evaluate_course, CourseResult};

@@ -449,7 +449,7 @@ pub fn measurement_floor(data: &FitData, params: &Params) -> Result<Rms, FitErro
         sim.torque.push(t);
         sim.yaw_rate.push(y);
     }
-    Ok(rms_of_simulation(&FitData { runs, noise: n }, &sim))
+    Ok(rms_of_simulation(&FitData { runs, noise: n, torque_excluded: Vec::new(), notes: Vec::new() }, &sim))
 }
 
 #[cfg(test)]

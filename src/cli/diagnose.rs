@@ -73,7 +73,9 @@ pub fn diagnosis_json(d: &Diagnosis) -> Value {
         "candidates": cands,
         "verdict": d.verdict,
         "weak_lead": d.weak_lead(),
-        "conclusion": match d.conclusion { Conclusion::Found => "found", Conclusion::Noise => "noise", Conclusion::Unexplained => "unexplained" },
+        "conclusion": match d.conclusion { Conclusion::Found => "found", Conclusion::Noise => "noise", Conclusion::Unexplained => "unexplained", Conclusion::Ambiguous => "ambiguous" },
+        "ambiguous": d.ambiguous,
+        "road": d.road,
         "summary": d.summary,
         "cancelled": d.cancelled,
     })
@@ -114,9 +116,13 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
         &AtomicBool::new(false),
     )
     .map_err(|e| e.to_string())?;
+    let data_notes: Vec<String> = data_notes.into_iter().chain(data.notes.iter().cloned()).collect();
+    let feel = crate::analysis::fit::feel::steering_feel(&data, &d.baseline);
     if a.json {
         let mut v = diagnosis_json(&d);
         v["data_notes"] = json!(data_notes);
+        v["torque_excluded"] = json!(data.torque_excluded);
+        v["steering_feel"] = json!(feel);
         print_json(&v);
         return Ok(());
     }
@@ -160,12 +166,16 @@ pub fn cmd_diagnose(a: DiagnoseArgs) -> Result<(), String> {
         println!("  {}. {:16} explains {:5.1} %  {sig}{after}  [{}]", i + 1, c.effect, 100.0 * c.explained_fraction, params.join(", "));
         println!("     {}", c.evidence);
     }
-    match d.verdict {
-        Some(v) => println!("verdict: {v}: {}", d.summary),
-        None => println!("verdict: none: {}", d.summary),
+    match (&d.ambiguous, d.verdict) {
+        (Some(a), _) => println!("verdict: either {} or {}: {}", a.parameters.join(", "), a.effects.join(" or "), d.summary),
+        (None, Some(v)) => println!("verdict: {v}: {}", d.summary),
+        (None, None) => println!("verdict: none: {}", d.summary),
     }
     for w in &b.warnings {
         println!("warning: {w}");
+    }
+    if let Some(f) = &feel {
+        println!("steering feel: {}", f.sentence);
     }
     for n in &data_notes {
         println!("data: {n}");

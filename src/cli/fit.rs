@@ -190,10 +190,14 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
         let vdata = FitData::new(&valid_recs).map_err(|e| e.to_string())?;
         Some(fit::validate::validate(&data, &vdata, &res.params, cfg.dt.min(fit::FIT_MAX_DT)).map_err(|e| e.to_string())?)
     };
+    let data_notes: Vec<String> = data_notes.into_iter().chain(data.notes.iter().cloned()).collect();
+    let feel = fit::feel::steering_feel(&data, &res);
     if a.json {
         let mut v = fit_json(&res);
         v["measurement_floor"] = rms_json(&floor);
         v["data_notes"] = json!(data_notes);
+        v["torque_excluded"] = json!(data.torque_excluded);
+        v["steering_feel"] = json!(feel);
         v["derived"] = json!(derived);
         v["calibration"] = json!(res.calibration);
         v["held"] = json!(res.held);
@@ -234,6 +238,9 @@ pub fn cmd_fit(a: FitArgs) -> Result<(), String> {
     println!("  derived quantities of the fitted car:");
     for l in derived.lines() {
         println!("    {l}");
+    }
+    if let Some(f) = &feel {
+        println!("steering feel: {}", f.sentence);
     }
     for w in &res.warnings {
         println!("warning: {w}");

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde_json::{json, Value};
 
-use super::inputs::{import_one, InputArgs};
+use super::inputs::{import_drive, InputArgs};
 use crate::data;
 
 #[derive(Args, Debug)]
@@ -24,7 +24,8 @@ pub struct ImportArgs {
 }
 
 pub fn cmd_import(a: ImportArgs) -> Result<(), String> {
-    let to_dir = a.inputs.len() > 1 || a.out.is_dir() || a.out.extension().is_none_or(|e| !e.eq_ignore_ascii_case("csv"));
+    let groups = crate::data::import::drives(&a.inputs);
+    let to_dir = groups.len() > 1 || a.out.is_dir() || a.out.extension().is_none_or(|e| !e.eq_ignore_ascii_case("csv"));
     if to_dir {
         std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: cannot create the folder: {e}", a.out.display()))?;
     }
@@ -32,8 +33,9 @@ pub fn cmd_import(a: ImportArgs) -> Result<(), String> {
     let mut mapping = Value::Null;
     let (mut rows, mut ignored) = (0usize, 0usize);
     let mut warnings = Vec::new();
-    for path in &a.inputs {
-        let imp = import_one(path, &a.input)?;
+    for group in groups {
+        let path = &group[0];
+        let imp = import_drive(&group, &a.input)?;
         let out = if to_dir {
             let stem = path.file_stem().map_or("recording".into(), |s| s.to_string_lossy().into_owned());
             a.out.join(format!("{stem}.csv"))
@@ -51,7 +53,7 @@ pub fn cmd_import(a: ImportArgs) -> Result<(), String> {
             );
         }
         if !a.json {
-            println!("{} ({:?}) -> {}: {} samples", path.display(), imp.kind, out.display(), imp.recording.len());
+            println!("{} ({:?}) -> {}: {} samples", imp.recording.source, imp.kind, out.display(), imp.recording.len());
             for (ch, m) in &imp.mapping.channels {
                 println!(
                     "  {ch:16} <- {}{}  [{}{:.0} % sure] {}",
@@ -64,7 +66,7 @@ pub fn cmd_import(a: ImportArgs) -> Result<(), String> {
             }
         }
         inputs.push(json!({
-            "file": path.display().to_string(),
+            "file": group.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" + "),
             "kind": imp.kind,
             "out": out.display().to_string(),
             "rows": imp.recording.len(),

@@ -13,10 +13,11 @@ use crate::data::Recording;
 
 #[derive(Args, Debug, Clone, Default)]
 pub struct InputArgs {
-    /// DBC file decoding raw CAN logs (candump -l `.log`, Vector `.asc`). Without it, a single
-    /// `.dbc` next to the log is used.
+    /// DBC file decoding raw CAN logs (candump -l `.log`, Vector `.asc`); repeatable, the
+    /// messages of each added (a car's own and an assistance system's). Without it, the `.dbc`
+    /// files next to the log are used.
     #[arg(long, value_name = "FILE.dbc")]
-    pub dbc: Option<PathBuf>,
+    pub dbc: Vec<PathBuf>,
     /// Map a channel: CHANNEL=EXPR, e.g. `steer_angle_deg=STEER_ANGLE+STEER_FRACTION`,
     /// `lat_acc_mps2=-KINEMATICS.ACCEL_Y`. CHANNEL: speed_kmh, speed_mps, steer_angle_deg,
     /// steer_angle_rad, steer_torque_nm, steer_torque_raw, lat_acc_g, lat_acc_mps2, yaw_rate_dps,
@@ -51,7 +52,9 @@ impl InputArgs {
         if let Some(f) = &self.mapping {
             o.mapping = Some(SignalMapping::load(f).map_err(|e| e.to_string())?);
         }
-        o.dbc = self.dbc.clone().or_else(|| crate::data::import::dbc_next_to(path));
+        let dbcs = if self.dbc.is_empty() { crate::data::import::dbcs_next_to(path) } else { self.dbc.clone() };
+        o.dbc = dbcs.first().cloned();
+        o.more_dbc = dbcs.into_iter().skip(1).collect();
         Ok(o)
     }
 }
@@ -69,9 +72,25 @@ pub fn import_one(path: &Path, inputs: &InputArgs) -> Result<Imported, String> {
     Ok(imp)
 }
 
-/// Loads the recordings of `paths` (see [`import_one`]).
+/// Imports one drive (one input, or the CAN logs of one drive read together,
+/// `data::import::drives`); notes and warnings go to stderr.
+pub fn import_drive(paths: &[PathBuf], inputs: &InputArgs) -> Result<Imported, String> {
+    let Some(first) = paths.first() else { return Err("no input given".into()) };
+    let opts = inputs.options_for(first)?;
+    let imp = crate::data::import::import_drive(paths, &opts).map_err(|e| e.to_string())?;
+    for n in &imp.notes {
+        eprintln!("note: {n}");
+    }
+    for w in &imp.warnings {
+        eprintln!("warning: {}: {}", imp.recording.source, w.message);
+    }
+    Ok(imp)
+}
+
+/// Loads the recordings of `paths`: one per drive (`data::import::drives`: a car's CAN log and the
+/// log of what an assistance computer sent beside it are one recording).
 pub fn load_recordings(paths: &[PathBuf], inputs: &InputArgs) -> Result<Vec<Recording>, String> {
-    paths.iter().map(|p| import_one(p, inputs).map(|i| i.recording)).collect()
+    crate::data::import::drives(paths).iter().map(|g| import_drive(g, inputs).map(|i| i.recording)).collect()
 }
 
 /// One recording.

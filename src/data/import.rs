@@ -23,6 +23,9 @@ use super::time_base::{build_recording, build_table_recording};
 #[derive(Clone, Debug, Default)]
 pub struct ImportOptions {
     pub dbc: Option<PathBuf>,
+    /// Further DBC files whose messages are added to `dbc`'s (the definitions of an assistance
+    /// system's messages beside the car's own).
+    pub more_dbc: Vec<PathBuf>,
     /// `CHANNEL=EXPR` pairs, applied over `mapping` and the proposal.
     pub maps: Vec<(String, String)>,
     pub mapping: Option<SignalMapping>,
@@ -51,6 +54,7 @@ impl ImportOptions {
     /// True when nothing beyond plain loading was asked.
     pub fn is_plain(&self) -> bool {
         self.dbc.is_none()
+            && self.more_dbc.is_empty()
             && self.maps.is_empty()
             && self.mapping.is_none()
             && self.invert.is_empty()
@@ -86,18 +90,18 @@ pub struct Imported {
     pub signals: Option<SignalSet>,
 }
 
-/// The one `.dbc` in the folder of `path`, if there is exactly one.
-pub fn dbc_next_to(path: &Path) -> Option<PathBuf> {
+/// The `.dbc` files in the folder of `path`, in name order (a car's own and, beside it, the
+/// definitions of an assistance system's messages); empty when there is none.
+pub fn dbcs_next_to(path: &Path) -> Vec<PathBuf> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let found: Vec<PathBuf> = std::fs::read_dir(dir)
-        .ok()?
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    let mut found: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("dbc")))
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("dbc")) && p.is_file())
+        .take(16)
         .collect();
-    match found.as_slice() {
-        [one] => Some(one.clone()),
-        _ => None,
-    }
+    found.sort();
+    found
 }
 
 /// What kind of input `bytes` are, without parsing them fully: the one place a format is
@@ -120,6 +124,82 @@ fn read(path: &Path) -> Result<Vec<u8>, DataError> {
         .map_err(|e| DataError::io(path.display().to_string(), "read", e))
 }
 
+/// The inputs grouped into drives, in the order given: CAN logs whose frames span overlapping
+/// times (at least half of the shorter one) are one drive on one clock, such as a car's bus log
+/// and the log of the frames a driver-assistance computer sent beside it; every other input is a
+/// drive of its own. A file that cannot be read stays alone (its import names the problem).
+pub fn drives(paths: &[PathBuf]) -> Vec<Vec<PathBuf>> {
+    let span = |p: &Path| -> Option<(f64, f64)> {
+        let bytes = read(p).ok()?;
+        if sniff_kind(&bytes) != InputKind::CanLog {
+            return None;
+        }
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        can::for_each_frame(&bytes, "", |f| {
+            lo = lo.min(f.time_s);
+            hi = hi.max(f.time_s);
+            true
+        })
+        .ok()?;
+        (hi > lo).then_some((lo, hi))
+    };
+    // Each drive: its files and the span its CAN logs cover.
+    type Drive = (Vec<PathBuf>, Option<(f64, f64)>);
+    let mut groups: Vec<Drive> = Vec::new();
+    for p in paths {
+        let s = span(p);
+        let joins = s.and_then(|(a, b)| {
+            groups.iter().position(|(_, g)| {
+                g.is_some_and(|(c, d)| {
+                    let overlap = b.min(d) - a.max(c);
+                    overlap > 0.5 * (b - a).min(d - c)
+                })
+            })
+        });
+        match joins {
+            Some(i) => {
+                let g = &mut groups[i];
+                g.0.push(p.clone());
+                if let (Some((a, b)), Some((c, d))) = (s, g.1) {
+                    g.1 = Some((a.min(c), b.max(d)));
+                }
+            }
+            None => groups.push((vec![p.clone()], s)),
+        }
+    }
+    groups.into_iter().map(|(g, _)| g).collect()
+}
+
+/// Imports one drive: one input, or several CAN logs of one drive on one clock ([`drives`]),
+/// decoded together into one recording (their frames read as one log), with a note naming them.
+pub fn import_drive(paths: &[PathBuf], opts: &ImportOptions) -> Result<Imported, DataError> {
+    match paths {
+        [] => Err(DataError::in_file("", "no input given")),
+        [one] => import(one, opts),
+        many => {
+            let mut bytes = Vec::new();
+            for p in many {
+                let b = read(p)?;
+                if sniff_kind(&b) != InputKind::CanLog {
+                    return Err(DataError::in_file(
+                        p.display().to_string(),
+                        "only CAN logs of one drive can be read together as one recording",
+                    ));
+                }
+                bytes.extend_from_slice(&b);
+                if !bytes.ends_with(b"\n") {
+                    bytes.push(b'\n');
+                }
+            }
+            let names: Vec<String> = many.iter().map(|p| p.display().to_string()).collect();
+            let source = names.join(" + ");
+            let mut imp = import_bytes(&bytes, &source, opts)?;
+            imp.notes.insert(0, format!("one drive from {} CAN logs on one clock: {}", many.len(), names.join(", ")));
+            Ok(imp)
+        }
+    }
+}
+
 /// Imports one input file.
 pub fn import(path: &Path, opts: &ImportOptions) -> Result<Imported, DataError> {
     let bytes = read(path)?;
@@ -133,7 +213,10 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
             let dbc_path = opts.dbc.as_ref().ok_or_else(|| {
                 DataError::in_file(source, "this is a raw CAN log; give the car's DBC file with --dbc FILE.dbc to decode it")
             })?;
-            let db = can::Dbc::load(dbc_path)?;
+            let mut db = can::Dbc::load(dbc_path)?;
+            for more in &opts.more_dbc {
+                db.merge(can::Dbc::load(more)?)?;
+            }
             return import_can(bytes, source, &db, opts);
         }
         InputKind::Mdf4 => {
@@ -235,6 +318,12 @@ fn invert_role(name: &str, source: &str) -> Result<Quantity, DataError> {
             format!("--invert {name}: a speed is never negative, so it cannot be inverted (invert steer_angle, steer_torque, lat_acc or yaw_rate)"),
         ));
     }
+    if role == Quantity::SystemSteering {
+        return Err(DataError::in_file(
+            source,
+            format!("--invert {name}: a steering request is on or off, not signed (invert steer_angle, steer_torque, lat_acc or yaw_rate)"),
+        ));
+    }
     Ok(role)
 }
 
@@ -244,7 +333,12 @@ fn apply_inversions(rec: &mut Recording, opts: &ImportOptions) -> Result<(), Dat
         let flip = |v: &mut Vec<f64>| v.iter_mut().for_each(|x| *x = -*x);
         match role {
             // Refused by `invert_role`.
-            Quantity::Time | Quantity::Speed => {}
+            Quantity::Time | Quantity::Speed | Quantity::SystemSteering => {}
+            Quantity::SystemTorque => {
+                if let Some((_, v)) = rec.extra.iter_mut().find(|(n, _)| n == super::schema::SYSTEM_TORQUE) {
+                    flip(v)
+                }
+            }
             Quantity::SteerAngle => flip(&mut rec.steer_angle_rad),
             Quantity::LatAcc => {
                 if let Some(v) = rec.lat_acc_mps2.as_mut() {

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use super::csv_text::capped_list;
-use super::import::{dbc_next_to, import_bytes, import_csv_set, sniff_kind, ImportOptions, Imported, InputKind};
+use super::import::{dbcs_next_to, import_bytes, import_csv_set, sniff_kind, ImportOptions, Imported, InputKind};
 use super::logger_csv::{csv_signals, time_column};
 use super::propose::propose;
 use super::schema::Quantity;
@@ -74,8 +74,9 @@ pub fn open(
         return Ok(match signals {
             Some(opts) => Opened::Imported(Box::new(import_bytes(bytes, &source, opts)?)),
             None => {
-                let dbc = dbc_next_to(path);
-                let opts = ImportOptions { dbc: dbc.clone(), ..ImportOptions::default() };
+                let dbcs = dbcs_next_to(path);
+                let dbc = dbcs.first().cloned();
+                let opts = ImportOptions { dbc: dbc.clone(), more_dbc: dbcs.into_iter().skip(1).collect(), ..ImportOptions::default() };
                 let preview = import_bytes(bytes, &source, &opts).map_err(|e| e.to_string());
                 Opened::NeedsSignals(Box::new(SignalsQuestion { dbc, preview }))
             }

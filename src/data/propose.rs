@@ -168,6 +168,9 @@ fn role_words(role: Quantity) -> RoleWords {
                 "target",
                 "status",
                 "state",
+                "active",
+                "latactive",
+                "hca",
             ],
         },
         Quantity::SteerTorque => RoleWords {
@@ -175,7 +178,7 @@ fn role_words(role: Quantity) -> RoleWords {
             confirming: &["steer", "steering", "driver", "column", "torsion", "sw", "hand", "sensor"],
             excluding: &[
                 "eps", "motor", "assist", "cmd", "command", "req", "request", "lka", "lkas", "engine", "wheel", "brake", "override", "max",
-                "limit", "status", "state", "valid",
+                "limit", "status", "state", "valid", "active", "hca",
             ],
         },
         Quantity::LatAcc => RoleWords {
@@ -187,6 +190,46 @@ fn role_words(role: Quantity) -> RoleWords {
             required: &["yaw", "yawrate", "gyro", "gz", "wz", "rz"],
             confirming: &["rate", "velocity", "z", "imu", "sensor"],
             excluding: &["cmd", "command", "req", "angle", "acc", "accel", "x", "y"],
+        },
+        // STEER_REQUEST (Toyota, openpilot), LKA_STATE / LKAS_Active, LatActive, HCA_Status (VW's
+        // heading control), ...: a request or a state of a lateral assistance system.
+        Quantity::SystemSteering => RoleWords {
+            required: &["request", "req", "lka", "lkas", "latactive", "hca", "lat", "lcc", "alc", "ipas", "apa"],
+            confirming: &["steer", "steering", "active", "state", "status", "engaged", "enabled", "on"],
+            excluding: &[
+                "torque",
+                "trq",
+                "cmd",
+                "command",
+                "angle",
+                "rate",
+                "acc",
+                "accel",
+                "speed",
+                "hud",
+                "ui",
+                "warning",
+                "alert",
+                "fault",
+                "error",
+                "checksum",
+                "counter",
+                "avail",
+                "available",
+                "toggle",
+                "button",
+                "btn",
+                "switch",
+                "setting",
+                "sound",
+                "lamp",
+                "light",
+            ],
+        },
+        Quantity::SystemTorque => RoleWords {
+            required: &["cmd", "command", "request", "req", "output", "apply"],
+            confirming: &["torque", "trq", "steer", "steering", "lka", "lkas", "hca"],
+            excluding: &["angle", "speed", "acc", "accel", "brake", "gas", "throttle", "engine", "checksum", "counter", "state", "status"],
         },
     }
 }
@@ -200,6 +243,8 @@ fn plausible_si(role: Quantity) -> (f64, f64) {
         Quantity::SteerTorque => (-60.0, 60.0), // Nm
         Quantity::LatAcc => (-25.0, 25.0),      // m/s^2
         Quantity::YawRate => (-3.0, 3.0),       // rad/s
+        Quantity::SystemSteering => (f64::NEG_INFINITY, f64::INFINITY),
+        Quantity::SystemTorque => (-60.0, 60.0), // Nm
     }
 }
 
@@ -262,16 +307,28 @@ fn plausibility_cap(s: &Signal, role: Quantity, unit: &str) -> Option<(f64, &'st
     None
 }
 
+/// A signal's words (name and group) and whether it is bookkeeping, read once for every role.
+struct Named {
+    own: Vec<String>,
+    group: Vec<String>,
+    bookkeeping: bool,
+}
+
+impl Named {
+    fn of(s: &Signal) -> Self {
+        Named { own: words(&s.name), group: words(&s.group), bookkeeping: is_bookkeeping(&s.name) }
+    }
+}
+
 /// Scores `s` for `role`; `None` when it is excluded.
-fn score(s: &Signal, role: Quantity) -> Option<(f64, String, String)> {
-    if is_bookkeeping(&s.name) {
+fn score(s: &Signal, role: Quantity, named: &Named) -> Option<(f64, String, String)> {
+    if named.bookkeeping {
         return None;
     }
     let rw = role_words(role);
-    let mut w = words(&s.name);
-    let own = w.clone();
+    let own = &named.own;
     // The group's words help (message SPEED, KINEMATICS) but weigh less than the name's.
-    let gw = words(&s.group);
+    let gw = &named.group;
     if own.iter().any(|x| rw.excluding.contains(&x.as_str())) {
         return None;
     }
@@ -282,7 +339,6 @@ fn score(s: &Signal, role: Quantity) -> Option<(f64, String, String)> {
     if !(required_in_name || (required_in_group && own.len() <= 2)) {
         return None;
     }
-    w.extend(gw.iter().cloned());
     let mut score = if required_in_name { 3.0 } else { 1.5 };
     let confirming = own.iter().filter(|x| rw.confirming.contains(&x.as_str())).count() as f64
         + 0.5 * gw.iter().filter(|x| rw.confirming.contains(&x.as_str())).count() as f64;
@@ -295,8 +351,10 @@ fn score(s: &Signal, role: Quantity) -> Option<(f64, String, String)> {
     } else {
         (String::new(), "")
     };
+    // A torque may be raw counts, a request a bare state.
+    let unitless_ok = role.may_be_unitless();
     let factor = if unit.is_empty() {
-        if role != Quantity::SteerTorque {
+        if !unitless_ok {
             // A unitless speed/angle/acceleration could be anything: weak.
             score -= 1.5;
         }
@@ -307,13 +365,23 @@ fn score(s: &Signal, role: Quantity) -> Option<(f64, String, String)> {
                 score += 2.0;
                 Some(f)
             }
-            None if role == Quantity::SteerTorque && unit_is_unknown(&unit) => None,
+            None if unitless_ok && unit_is_unknown(&unit) => None,
             None => return None,
         }
     };
     let (lo, hi) = min_max(&s.values);
-    // A constant channel carries no information, except a speed (constant-speed test runs).
-    if !(hi > lo || (role == Quantity::Speed && lo > 0.0)) {
+    if role == Quantity::SystemSteering {
+        // A request or state: a few whole, non-negative values (constant when the system steered
+        // throughout, or never, which says less). A display's status (LKAS_HUD) is no request.
+        let whole = s.values.iter().all(|v| v.fract() == 0.0 && *v >= 0.0 && *v <= 16.0);
+        if !whole || gw.iter().any(|x| matches!(x.as_str(), "hud" | "ui" | "display" | "dash" | "cluster")) {
+            return None;
+        }
+        if hi == lo {
+            score -= 2.0;
+        }
+    } else if !(hi > lo || (role == Quantity::Speed && lo > 0.0)) {
+        // A constant channel carries no information, except a speed (constant-speed test runs).
         return None;
     }
     if let Some(f) = factor {
@@ -327,7 +395,7 @@ fn score(s: &Signal, role: Quantity) -> Option<(f64, String, String)> {
     let mut reason = format!("{} by its name", s.qualified_name());
     if !unit.is_empty() {
         reason.push_str(&format!(", {unit} by {unit_from}"));
-    } else if role == Quantity::SteerTorque {
+    } else if matches!(role, Quantity::SteerTorque | Quantity::SystemTorque) {
         reason.push_str(", no unit (raw counts, scale unknown)");
     }
     reason.push_str(&format!(", {rate:.0} Hz, {lo:.4}..{hi:.4}"));
@@ -336,12 +404,18 @@ fn score(s: &Signal, role: Quantity) -> Option<(f64, String, String)> {
 
 /// The candidates for `role`, best first.
 pub fn candidates(set: &SignalSet, role: Quantity) -> Vec<Candidate> {
+    let named: Vec<Named> = set.signals.iter().map(Named::of).collect();
+    candidates_named(set, role, &named)
+}
+
+fn candidates_named(set: &SignalSet, role: Quantity, named: &[Named]) -> Vec<Candidate> {
     let mut out: Vec<Candidate> = set
         .signals
         .iter()
+        .zip(named)
         .enumerate()
-        .filter(|(_, s)| s.len() >= 2)
-        .filter_map(|(i, s)| score(s, role).map(|(score, unit, reason)| Candidate { signal: i, score, unit, reason }))
+        .filter(|(_, (s, _))| s.len() >= 2)
+        .filter_map(|(i, (s, n))| score(s, role, n).map(|(score, unit, reason)| Candidate { signal: i, score, unit, reason }))
         .collect();
     out.sort_by(|a, b| b.score.total_cmp(&a.score));
     out
@@ -372,8 +446,17 @@ fn fine_part(set: &SignalSet, coarse: usize) -> Option<usize> {
 pub fn propose(set: &SignalSet) -> SignalMapping {
     let mut m = SignalMapping::default();
     let mut used: Vec<usize> = Vec::new();
-    for role in [Quantity::SteerAngle, Quantity::LatAcc, Quantity::YawRate, Quantity::SteerTorque, Quantity::Speed] {
-        let cands: Vec<Candidate> = candidates(set, role).into_iter().filter(|c| !used.contains(&c.signal)).collect();
+    let named: Vec<Named> = set.signals.iter().map(Named::of).collect();
+    for role in [
+        Quantity::SteerAngle,
+        Quantity::LatAcc,
+        Quantity::YawRate,
+        Quantity::SteerTorque,
+        Quantity::Speed,
+        Quantity::SystemSteering,
+        Quantity::SystemTorque,
+    ] {
+        let cands: Vec<Candidate> = candidates_named(set, role, &named).into_iter().filter(|c| !used.contains(&c.signal)).collect();
         let Some(best) = cands.first() else { continue };
         used.push(best.signal);
         let s = &set.signals[best.signal];
@@ -416,6 +499,35 @@ pub fn propose(set: &SignalSet) -> SignalMapping {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn signal(name: &str, unit: &str, values: Vec<f64>) -> Signal {
+        let time_s = (0..values.len()).map(|k| k as f64 * 0.02).collect();
+        Signal { name: name.into(), group: "STEERING_LKA".into(), unit: unit.into(), time_s, values, ..Signal::default() }
+    }
+
+    #[test]
+    fn an_assistance_system_s_request_and_command_are_proposed_by_their_names() {
+        let n = 200;
+        let flag: Vec<f64> = (0..n).map(|k| (k > 60) as u8 as f64).collect();
+        let cmd: Vec<f64> = (0..n).map(|k| ((k as f64) * 0.1).sin() * 300.0).collect();
+        for (req, ok) in [("STEER_REQUEST", true), ("LKA_STATE", true), ("LatActive", true), ("HCA_Status", true), ("LKAS_HUD", false)] {
+            let set = SignalSet {
+                source: "x".into(),
+                signals: vec![signal(req, "", flag.clone()), signal("STEER_TORQUE_CMD", "", cmd.clone())],
+                ..SignalSet::default()
+            };
+            let c = candidates(&set, Quantity::SystemSteering);
+            assert_eq!(c.first().map(|c| c.signal) == Some(0), ok, "{req}: {c:?}");
+            let t = candidates(&set, Quantity::SystemTorque);
+            assert_eq!(t.first().map(|c| c.signal), Some(1), "{req}: {t:?}");
+            // Neither is taken for the driver's torque or the angle.
+            assert!(candidates(&set, Quantity::SteerTorque).is_empty());
+            assert!(candidates(&set, Quantity::SteerAngle).is_empty());
+        }
+        // A signal with fractional values is no request.
+        let set = SignalSet { source: "x".into(), signals: vec![signal("STEER_REQUEST", "", cmd)], ..SignalSet::default() };
+        assert!(candidates(&set, Quantity::SystemSteering).is_empty());
+    }
 
     #[test]
     fn words_units_and_signs_from_names() {

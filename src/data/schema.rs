@@ -29,6 +29,12 @@ pub const NUMERIC_META_KEYS: [&str; 5] =
 /// forward), first found wins: the load transfer's input (MODEL.md §12.1) and the events' check.
 pub const LONG_ACC_CHANNELS: [&str; 3] = ["long_acc_mps2", "accel_x_mps2", "ax_mps2"];
 
+/// Extra channel of an assistance system's steering request or state (not zero while it steers:
+/// `STEER_REQUEST`, `LKA_STATE`, `LatActive`, `HCA_Status`, ...), and of its torque command, in the
+/// units its source gives (MODEL.md §15.8). Mapped like the channels, stored as extras.
+pub const SYSTEM_STEERING: &str = "system_steering";
+pub const SYSTEM_TORQUE: &str = "system_torque_cmd";
+
 /// First metadata key of every canonical file; its value is the format version.
 pub const FORMAT_KEY: &str = "steertune-recording";
 pub const FORMAT_VERSION: &str = "1";
@@ -88,12 +94,27 @@ pub enum Quantity {
     LatAcc,
     SteerTorque,
     YawRate,
+    /// An assistance system's steering request or state: not zero while it steers.
+    SystemSteering,
+    /// An assistance system's torque command (Nm, or raw counts).
+    SystemTorque,
 }
 
 impl Quantity {
     /// The recording's channels a mapping fills besides time (a CSV's time column is
     /// `time_s`; the signals of a CAN log or MDF4 file carry their own times).
-    pub const CHANNELS: [Quantity; 5] = [Self::Speed, Self::SteerAngle, Self::SteerTorque, Self::LatAcc, Self::YawRate];
+    pub const CHANNELS: [Quantity; 7] =
+        [Self::Speed, Self::SteerAngle, Self::SteerTorque, Self::LatAcc, Self::YawRate, Self::SystemSteering, Self::SystemTorque];
+
+    /// A channel that may come without a unit: a torque in raw counts, a system's state or command.
+    pub fn may_be_unitless(self) -> bool {
+        matches!(self, Self::SteerTorque | Self::SystemTorque | Self::SystemSteering)
+    }
+
+    /// Channels a recording may have beside the model's own: who steers (MODEL.md §15.8).
+    pub fn is_auxiliary(self) -> bool {
+        matches!(self, Self::SystemSteering | Self::SystemTorque)
+    }
 
     /// The channel name the canonical writer uses for this quantity.
     pub fn canonical_channel(self) -> &'static str {
@@ -104,6 +125,8 @@ impl Quantity {
             Self::SteerTorque => "steer_torque_nm",
             Self::LatAcc => "lat_acc_g",
             Self::YawRate => "yaw_rate_dps",
+            Self::SystemSteering => SYSTEM_STEERING,
+            Self::SystemTorque => SYSTEM_TORQUE,
         }
     }
 
@@ -121,6 +144,8 @@ impl Quantity {
             Self::LatAcc => "lateral acceleration",
             Self::SteerTorque => "steering torque",
             Self::YawRate => "yaw rate",
+            Self::SystemSteering => "assistance system's steering request",
+            Self::SystemTorque => "assistance system's torque command",
         }
     }
 
@@ -132,8 +157,9 @@ impl Quantity {
             Self::Speed => &[KilometrePerHour, MetrePerSecond, MilePerHour, Knot],
             Self::SteerAngle => &[Degree, Radian],
             Self::LatAcc => &[StandardGravity, MetrePerSecondSquared],
-            Self::SteerTorque => &[NewtonMetre],
+            Self::SteerTorque | Self::SystemTorque => &[NewtonMetre],
             Self::YawRate => &[DegreePerSecond, RadianPerSecond],
+            Self::SystemSteering => &[One],
         }
     }
 
@@ -171,6 +197,8 @@ pub enum Unit {
     NewtonMetre,
     DegreePerSecond,
     RadianPerSecond,
+    /// A state or flag (no unit).
+    One,
 }
 
 impl Unit {
@@ -199,6 +227,7 @@ impl Unit {
             Self::NewtonMetre => &["nm", "n·m", "n.m", "n*m", "n⋅m"],
             Self::DegreePerSecond => &["deg/s", "°/s", "dps"],
             Self::RadianPerSecond => &["rad/s", "radps"],
+            Self::One => &["1", "-", "bool", "flag", "state", "on/off", "enum"],
         }
     }
 
@@ -216,7 +245,8 @@ impl Unit {
             | Self::Radian
             | Self::MetrePerSecondSquared
             | Self::NewtonMetre
-            | Self::RadianPerSecond => v,
+            | Self::RadianPerSecond
+            | Self::One => v,
             // Division keeps 1 ms -> 0.001 s exact where 0.001 * v would not be.
             Self::Millisecond => v / 1000.0,
             Self::Microsecond => v / 1e6,

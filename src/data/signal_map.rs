@@ -11,7 +11,7 @@ use super::schema::{Quantity, Unit, G};
 use super::signals::{Signal, SignalSet};
 
 /// Channel names of a canonical recording that a mapping can fill.
-pub const CHANNELS: [&str; 10] = [
+pub const CHANNELS: [&str; 12] = [
     "time_s",
     "speed_kmh",
     "speed_mps",
@@ -22,6 +22,8 @@ pub const CHANNELS: [&str; 10] = [
     "lat_acc_g",
     "lat_acc_mps2",
     "yaw_rate_dps",
+    "system_steering",
+    "system_torque_cmd",
 ];
 
 pub use super::recording::RAW_TORQUE;
@@ -41,6 +43,8 @@ pub fn channel_role(channel: &str) -> Option<(Quantity, &'static str)> {
         "lat_acc_mps2" => (Quantity::LatAcc, "m/s^2"),
         "yaw_rate_dps" => (Quantity::YawRate, "deg/s"),
         "yaw_rate_radps" => (Quantity::YawRate, "rad/s"),
+        "system_steering" => (Quantity::SystemSteering, "1"),
+        "system_torque_cmd" => (Quantity::SystemTorque, ""),
         _ => return None,
     })
 }

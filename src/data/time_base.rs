@@ -156,7 +156,7 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
             if channel_unit.is_empty() || first.is_empty() || units.iter().any(|u| *u != first) {
                 return Ok(None);
             }
-            if si_factor(role, first).is_none() && !(role == Quantity::SteerTorque && unit_is_unknown(first)) {
+            if si_factor(role, first).is_none() && !(role.may_be_unitless() && unit_is_unknown(first)) {
                 return Err(fail(format!(
                     "channel {channel}: signal {} is in {first:?} by its source, which is not a unit of {}; give the unit in the mapping",
                     set.signals[found[0]].qualified_name(),
@@ -169,8 +169,9 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
             "" => declared()?.unwrap_or(channel_unit),
             u => u,
         };
-        let raw_torque = role == Quantity::SteerTorque && unit_is_unknown(unit);
-        let factor = if raw_torque {
+        let unitless = role.may_be_unitless() && unit_is_unknown(unit);
+        let raw_torque = role == Quantity::SteerTorque && unitless;
+        let factor = if unitless {
             1.0
         } else {
             si_factor(role, unit).ok_or_else(|| fail(format!("channel {channel}: {unit:?} is not a unit of {}", role.label())))?
@@ -183,7 +184,7 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
                 return Err(fail(format!("channel {channel}: signal {} has {} samples in this file", s.qualified_name(), s.len())));
             }
             // A declared unit that contradicts the channel's is worth a sentence.
-            if !s.unit.trim().is_empty() && !raw_torque {
+            if !s.unit.trim().is_empty() && !unitless {
                 if let Some(f) = si_factor(role, &s.unit) {
                     if (f / factor - 1.0).abs() > 1e-6 {
                         warnings.push(format!(
@@ -213,8 +214,9 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
             }
         }
     }
-    // Time base: the fastest required signal, cut to the span all of them cover.
-    let required: Vec<usize> = plans.iter().flat_map(|p| p.terms.iter().map(|t| t.0)).collect();
+    // Time base: the fastest required signal, cut to the span all of them cover (an assistance
+    // system's request or command is read where the car's signals are, never sets the base).
+    let required: Vec<usize> = plans.iter().filter(|p| !p.role.is_auxiliary()).flat_map(|p| p.terms.iter().map(|t| t.0)).collect();
     let base = *required
         .iter()
         .max_by(|&&a, &&b| sample_rate(&set.signals[a].time_s).total_cmp(&sample_rate(&set.signals[b].time_s)))
@@ -307,6 +309,7 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
             (Quantity::LatAcc, _) => rec.lat_acc_mps2 = Some(values),
             (Quantity::YawRate, _) => rec.yaw_rate_radps = Some(values),
             (Quantity::SteerTorque, false) => rec.steer_torque_nm = Some(values),
+            (Quantity::SystemSteering | Quantity::SystemTorque, _) => rec.extra.push((p.role.canonical_channel().to_string(), values)),
             (Quantity::SteerTorque, true) => {
                 warnings.push(format!(
                     "channel {}: the driver torque has no unit, so it is kept as {RAW_TORQUE} (scale to Nm unknown) and the torque metrics are unavailable until a scale is fitted or given",

@@ -21,6 +21,7 @@ pub struct Signal {
 pub const VR_STEERING_WHEEL_ANGLE: u32 = 1;
 pub const VR_VEHICLE_SPEED: u32 = 2;
 pub const VR_STEERING_WHEEL_RATE: u32 = 3;
+pub const VR_ROAD_BANK_ANGLE: u32 = 4;
 pub const VR_STEERING_WHEEL_TORQUE: u32 = 10;
 pub const VR_ROAD_WHEEL_ANGLE: u32 = 11;
 pub const VR_RACK_POSITION: u32 = 12;
@@ -30,7 +31,7 @@ pub const VR_YAW_RATE: u32 = 14;
 pub const PARAM_VR_BASE: u32 = 100;
 
 /// Inputs, in declaration order. Their start values are [`INPUT_START`].
-pub const INPUTS: [Signal; 3] = [
+pub const INPUTS: [Signal; 4] = [
     Signal {
         vr: VR_STEERING_WHEEL_ANGLE,
         name: "steering_wheel_angle",
@@ -49,10 +50,19 @@ pub const INPUTS: [Signal; 3] = [
         unit: "rad/s",
         description: "Optional steering wheel rate; until it is first set, the rate is the second-order backward difference of the angle at the last three communication points.",
     },
+    Signal {
+        vr: VR_ROAD_BANK_ANGLE,
+        name: "road_bank_angle",
+        unit: "rad",
+        description: "Bank (crossfall) of the road under the car, positive where it falls to the left (road_bank, MODEL.md §12.2): gravity's component g sin(angle) pushes the car sideways; the lateral_acceleration output, a body-fixed accelerometer's, does not read it. Within +-0.5 rad.",
+    },
 ];
 
-/// Start values of [`INPUTS`]: straight ahead at 50 km/h, rate 0.
-pub const INPUT_START: [f64; 3] = [0.0, 50.0 / 3.6, 0.0];
+/// Start values of [`INPUTS`]: straight ahead at 50 km/h, rate 0, a level road.
+pub const INPUT_START: [f64; 4] = [0.0, 50.0 / 3.6, 0.0, 0.0];
+
+/// Largest road bank the FMU accepts, rad (28.6 deg: steeper than any road or banked track).
+pub const MAX_ROAD_BANK_RAD: f64 = 0.5;
 
 /// Outputs, in declaration order.
 pub const OUTPUTS: [Signal; 5] = [

@@ -61,7 +61,7 @@ pub struct Dynamic {
     /// `f64::INFINITY` when no stop time was given.
     pub stop_time: f64,
     /// Input values as last set, in the order of [`INPUTS`].
-    pub inputs: [f64; 3],
+    pub inputs: [f64; 4],
     /// True once `steering_wheel_rate` has been set: from then on it is the rate.
     pub rate_given: bool,
     /// The angle now: the last value set, or the first-order hold's value at this point.
@@ -238,6 +238,12 @@ impl Slave {
                             "fmi2SetReal: input vehicle_speed = {v} m/s is outside its range [-{MAX_VEHICLE_SPEED_MPS}, {MAX_VEHICLE_SPEED_MPS}] m/s"
                         ));
                     }
+                    if INPUTS[i].vr == iface::VR_ROAD_BANK_ANGLE && v.abs() > iface::MAX_ROAD_BANK_RAD {
+                        return err(format!(
+                            "fmi2SetReal: input road_bank_angle = {v} rad is outside its range [-{0}, {0}] rad",
+                            iface::MAX_ROAD_BANK_RAD
+                        ));
+                    }
                     self.d.inputs[i] = v;
                     match INPUTS[i].vr {
                         iface::VR_STEERING_WHEEL_ANGLE => self.d.angle = v,
@@ -333,10 +339,22 @@ impl Slave {
         }
     }
 
+    /// Gravity's lateral component on the banked road, m/s^2 (`Input::bank_accel`).
+    fn bank_accel(&self) -> f64 {
+        crate::model::G * self.d.inputs[3].sin()
+    }
+
     fn input_now_for(&self, model: &Model) -> Input {
         let w = self.rate_now();
         // The FMU has no longitudinal-acceleration input: ax = 0 (`long_load_transfer` is inert).
-        Input { theta: self.d.angle - model.angle_offset(), theta_dot: w, theta_ddot: self.accel_now(w), vx: self.d.inputs[1], ax: 0.0 }
+        Input {
+            theta: self.d.angle - model.angle_offset(),
+            theta_dot: w,
+            theta_ddot: self.accel_now(w),
+            vx: self.d.inputs[1],
+            ax: 0.0,
+            bank_accel: self.bank_accel(),
+        }
     }
 
     fn input_now(&self) -> Input {
@@ -364,11 +382,18 @@ impl Slave {
         let w = self.rate_now();
         let a = self.accel_now(w);
         let vx = self.d.inputs[1];
+        let bank_accel = self.bank_accel();
         let theta0 = self.d.angle - self.model.angle_offset();
         let model = &self.model;
         let sub = stepper::substeps(model, h, DEFAULT_DT, vx.abs());
-        let x =
-            stepper::advance(model, &self.d.x, h, sub, |f| Input { theta: theta0 + w * (f * h), theta_dot: w, theta_ddot: a, vx, ax: 0.0 });
+        let x = stepper::advance(model, &self.d.x, h, sub, |f| Input {
+            theta: theta0 + w * (f * h),
+            theta_dot: w,
+            theta_ddot: a,
+            vx,
+            ax: 0.0,
+            bank_accel,
+        });
         if let Err(e) = check_state(&x, t + h) {
             self.d.phase = Phase::Error;
             return err(format!("fmi2DoStep: {e}"));
@@ -416,7 +441,8 @@ pub fn serialize(d: &Dynamic, tag: u64) -> Vec<u8> {
     let mut b = Vec::with_capacity(SERIALIZED_SIZE);
     b.extend_from_slice(MAGIC);
     let flags = d.rate_given as u64 | (d.has_prev as u64) << 1 | (d.prev_rate_valid as u64) << 2 | (d.has_prev2 as u64) << 3;
-    for w in [tag, sizes_word(), d.phase as u64, flags, 0, 0] {
+    // Word 4 holds the road bank input (added after the layout was fixed; 0 = a level road).
+    for w in [tag, sizes_word(), d.phase as u64, flags, d.inputs[3].to_bits(), 0] {
         b.extend_from_slice(&w.to_le_bytes());
     }
     let reals = [
@@ -469,7 +495,11 @@ pub fn deserialize(b: &[u8], tag: u64) -> Result<Dynamic, String> {
     d.t = real(0);
     d.start_time = real(1);
     d.stop_time = real(2);
-    d.inputs = [real(3), real(4), real(5)];
+    let bank = f64::from_bits(word(4));
+    if !(bank.is_finite() && bank.abs() <= iface::MAX_ROAD_BANK_RAD) {
+        return Err("fmi2DeSerializeFMUstate: the road bank in the state is outside its range".into());
+    }
+    d.inputs = [real(3), real(4), real(5), bank];
     d.angle = real(6);
     d.prev_t = real(7);
     d.prev_angle = real(8);

@@ -102,8 +102,12 @@ pub struct Input {
     pub theta_dot: f64,
     pub theta_ddot: f64,
     pub vx: f64,
-    /// dvx/dt, m/s^2.
+    /// The longitudinal specific force (a logged accelerometer's, else dvx/dt), m/s^2.
     pub ax: f64,
+    /// Gravity's component along the road's lateral axis, g sin(bank), m/s^2, positive where the
+    /// road falls to the left (MODEL.md §4.2, `road_bank`): it accelerates the car sideways, and a
+    /// body-fixed accelerometer, which reads the tyres' forces, does not see it.
+    pub bank_accel: f64,
 }
 
 /// Everything observable at one instant.
@@ -279,7 +283,7 @@ impl Model {
         let (c, s) = (1.0 + x[ix::COS_PSI_M1], x[ix::SIN_PSI]);
 
         let mut d = [0.0; NX];
-        d[ix::VY] = ay - u.vx * r;
+        d[ix::VY] = ay + u.bank_accel - u.vx * r;
         d[ix::R] = r_dot;
         d[ix::PSI] = r;
         d[ix::X] = u.vx * c - vy * s;
@@ -359,7 +363,7 @@ impl Model {
     /// (theta = 0) is exactly the zero state.
     pub fn equilibrium(&self, u: &Input) -> State {
         let mut x = [0.0; NX];
-        if u.theta == 0.0 {
+        if u.theta == 0.0 && u.bank_accel == 0.0 {
             return x;
         }
         let u = Input { theta_dot: 0.0, theta_ddot: 0.0, ..*u };

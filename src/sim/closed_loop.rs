@@ -267,7 +267,7 @@ impl<'a> Runner<'a> {
         // A product, not a division: this is on every RK4 stage's chain of dependent operations.
         let theta_dot = (theta_c - theta) * (1.0 / LAG);
         // Constant speed: ax = 0 (`long_load_transfer` is inert in the closed loop).
-        Input { theta, theta_dot, theta_ddot: -theta_dot * (1.0 / LAG), vx: self.vx, ax: 0.0 }
+        Input { theta, theta_dot, theta_ddot: -theta_dot * (1.0 / LAG), vx: self.vx, ax: 0.0, bank_accel: 0.0 }
     }
 
     /// d/dt of the augmented state.

@@ -71,6 +71,7 @@ pub fn advance(model: &Model, x: &State, u0: &Input, u1: &Input, h: f64) -> Stat
         theta_ddot: lerp(u0.theta_ddot, u1.theta_ddot, f),
         vx: lerp(u0.vx, u1.vx, f),
         ax: lerp(u0.ax, u1.ax, f),
+        bank_accel: lerp(u0.bank_accel, u1.bank_accel, f),
     };
     let mut s = *x;
     for j in 0..n {
@@ -90,7 +91,7 @@ mod tests {
         // A constant 30 deg steering wheel angle at 50 km/h: two seconds of 10 ms doSteps end on
         // the Newton equilibrium of the model, and one 20 ms call equals two 10 ms calls closely.
         let model = Model::new(&Params::nominal()).unwrap();
-        let u = Input { theta: 30f64.to_radians(), theta_dot: 0.0, theta_ddot: 0.0, vx: 50.0 / 3.6, ax: 0.0 };
+        let u = Input { theta: 30f64.to_radians(), vx: 50.0 / 3.6, ..Input::default() };
         let eq = model.equilibrium(&u);
         let mut x = [0.0; NX];
         for _ in 0..400 {

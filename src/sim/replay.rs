@@ -39,6 +39,10 @@ pub struct ReplayInput {
     /// True when `ax` is a logged longitudinal accelerometer's (specific force), false when it is
     /// the speed's derivative.
     pub ax_measured: bool,
+    /// The road's bank angle along the recording, rad on the grid `t` (empty: a level road):
+    /// the `road_bank` profile a diagnosis estimated (`analysis::road`), applied scaled by the
+    /// effect's parameter.
+    pub bank: Vec<f64>,
     /// Where the recording's torque is measured (`torque_sensor` metadata): the replay's torque
     /// output is read there.
     pub torque_sensor: TorqueSensor,
@@ -103,6 +107,7 @@ impl ReplayInput {
             ax_measured,
             t_recorded: rec.time_s.clone(),
             resampled: !uniform,
+            bank: Vec::new(),
             torque_sensor,
         })
     }
@@ -127,18 +132,23 @@ impl ReplayInput {
         Ok(ReplayInput { theta, theta_dot, theta_ddot, ..self.clone() })
     }
 
-    fn input_at(&self, k: usize, frac: f64, angle_offset: f64) -> Input {
+    /// The input at the fraction `frac` of sample interval `k`; the road bank scaled by
+    /// `bank_gain` (the `road_bank` parameter; 0 leaves the road level).
+    fn input_at(&self, k: usize, frac: f64, angle_offset: f64, bank_gain: f64) -> Input {
         let lerp = |v: &[f64]| {
             let a = v[k];
             let b = v[(k + 1).min(v.len() - 1)];
             a + frac * (b - a)
         };
+        let bank_accel =
+            if bank_gain != 0.0 && !self.bank.is_empty() { crate::model::G * (bank_gain * lerp(&self.bank)).sin() } else { 0.0 };
         Input {
             theta: lerp(&self.theta) - angle_offset,
             theta_dot: lerp(&self.theta_dot),
             theta_ddot: lerp(&self.theta_ddot),
             vx: lerp(&self.vx),
             ax: lerp(&self.ax),
+            bank_accel,
         }
     }
 }
@@ -187,7 +197,8 @@ pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Resu
     let h = (input.t[n - 1] - input.t[0]) / (n - 1) as f64;
     let vx_max = input.vx.iter().copied().fold(0.0, f64::max);
     let sub = stepper::substeps(model, h, dt_max, vx_max);
-    let mut x = model.equilibrium(&input.input_at(0, 0.0, off));
+    let wb = model.params[crate::model::P::RoadBank];
+    let mut x = model.equilibrium(&input.input_at(0, 0.0, off, wb));
     let mut out = ReplayRun { t: input.t.clone(), ..Default::default() };
     for v in [&mut out.lat_acc, &mut out.torque, &mut out.wheel_angle, &mut out.yaw_rate] {
         v.reserve(n);
@@ -195,7 +206,7 @@ pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Resu
     for k in 0..n {
         let t = input.t[k];
         check_state(&x, t)?;
-        let o = model.outputs(&x, &input.input_at(k, 0.0, off));
+        let o = model.outputs(&x, &input.input_at(k, 0.0, off, wb));
         out.lat_acc.push(o.ay_measured);
         out.torque.push(o.torque_measured);
         out.wheel_angle.push(o.delta);
@@ -203,7 +214,7 @@ pub fn replay_with_step(model: &Model, input: &ReplayInput, dt_max: f64) -> Resu
         if k + 1 == n {
             break;
         }
-        x = stepper::advance(model, &x, h, sub, |f| input.input_at(k, f, off));
+        x = stepper::advance(model, &x, h, sub, |f| input.input_at(k, f, off, wb));
     }
     if input.resampled {
         let back = |v: &[f64]| resample::interp_linear_many(&input.t, v, &input.t_recorded);

@@ -79,6 +79,7 @@ pub fn screen(
         dt,
         wheelbase: None,
         priors: cfg.priors.iter().filter(|q| base_free.contains(&q.param)).copied().collect(),
+        noise: cfg.weights.unwrap_or(data.noise),
     };
     let z = vec![0.0; base_free.len()];
     let r = pb.residual(&z)?;

@@ -87,6 +87,108 @@ impl FitRun {
 pub struct FitData {
     pub runs: Vec<FitRun>,
     pub noise: NoiseLevels,
+    /// Stretches left out of every torque comparison, and why (an assistance system steered).
+    pub torque_excluded: Vec<Excluded>,
+    /// One sentence per recording that lost torque stretches: what is left of the driver's.
+    pub notes: Vec<String>,
+}
+
+/// A stretch of a recording whose torque is not compared.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Excluded {
+    pub source: String,
+    pub start_s: f64,
+    pub end_s: f64,
+    pub reason: String,
+    pub inferred: bool,
+}
+
+/// Shortest piece of driver steering whose torque is compared, s: a shorter one between two
+/// system stretches is a hand-over, not steering.
+pub const MIN_DRIVER_PIECE_S: f64 = 2.0;
+/// Fewest samples of a piece (a replay needs seven).
+const MIN_PIECE_SAMPLES: usize = 8;
+
+/// A recording cut where an assistance system takes over or hands back the steering
+/// (`who_steers::system_stretches`): the pieces (those the system steered without their torque),
+/// the stretches left out, and a note. A recording without a torque channel, or without such a
+/// stretch, is one piece, itself.
+fn split_at_system_steering(rec: &Recording) -> (Vec<Recording>, Vec<Excluded>, Option<String>) {
+    let has_torque = rec.steer_torque_nm.is_some() || rec.extra.iter().any(|(n, _)| n == crate::data::signal_map::RAW_TORQUE);
+    if !has_torque || rec.len() < 2 {
+        return (vec![rec.clone()], Vec::new(), None);
+    }
+    let stretches = crate::analysis::who_steers::system_stretches(rec);
+    if stretches.is_empty() {
+        return (vec![rec.clone()], Vec::new(), None);
+    }
+    let t = &rec.time_s;
+    let n = t.len();
+    // Per sample: is its torque the driver's?
+    let mut driver: Vec<bool> = t.iter().map(|&x| !stretches.iter().any(|s| x >= s.start_s && x <= s.end_s)).collect();
+    // Driver pieces too short to count are left out too.
+    let mut k = 0;
+    while k < n {
+        if !driver[k] {
+            k += 1;
+            continue;
+        }
+        let a = k;
+        while k < n && driver[k] {
+            k += 1;
+        }
+        if t[k - 1] - t[a] < MIN_DRIVER_PIECE_S {
+            driver[a..k].iter_mut().for_each(|d| *d = false);
+        }
+    }
+    // Maximal runs of one side; a run too short to replay joins its predecessor without torque.
+    let mut runs: Vec<(usize, usize, bool)> = Vec::new();
+    let mut k = 0;
+    while k < n {
+        let a = k;
+        while k < n && driver[k] == driver[a] {
+            k += 1;
+        }
+        match runs.last_mut() {
+            Some(last) if k - a < MIN_PIECE_SAMPLES => {
+                last.1 = k;
+                last.2 = false;
+            }
+            _ => runs.push((a, k, driver[a])),
+        }
+    }
+    let mut pieces = Vec::new();
+    for &(a, b, with_torque) in &runs {
+        let name = format!("{} [{:.1}-{:.1} s]", rec.source, t[a], t[b - 1]);
+        let mut p = crate::analysis::segments::slice(rec, a, b, name);
+        if !with_torque {
+            p.steer_torque_nm = None;
+            p.extra.retain(|(n, _)| n != crate::data::signal_map::RAW_TORQUE);
+        }
+        pieces.push(p);
+    }
+    let excluded: Vec<Excluded> = stretches
+        .iter()
+        .map(|s| Excluded {
+            source: rec.source.clone(),
+            start_s: s.start_s,
+            end_s: s.end_s,
+            reason: s.reason.clone(),
+            inferred: s.inferred,
+        })
+        .collect();
+    let total = t[n - 1] - t[0];
+    let kept: f64 = runs.iter().filter(|r| r.2).map(|&(a, b, _)| t[b - 1] - t[a]).sum();
+    let how = if stretches.iter().all(|s| s.inferred) { "inferred from the torque (no request channel)" } else { "logged" };
+    let note = format!(
+        "{}: {:.1} s of {:.1} s left out of the torque comparison, where an assistance system steered ({how}; {} stretch(es)); the lateral response counts throughout; {:.1} s of the driver's own steering remain",
+        rec.source,
+        total - kept,
+        total,
+        stretches.len(),
+        kept
+    );
+    (pieces, excluded, Some(note))
 }
 
 impl FitData {
@@ -99,6 +201,18 @@ impl FitData {
         if recordings.is_empty() {
             return Err(FitError::Input("no recordings to fit".into()));
         }
+        // Where an assistance system steered, the torque is not the driver's: those stretches
+        // become pieces without their torque (the lateral response still counts), MODEL.md §15.8.
+        let mut torque_excluded = Vec::new();
+        let mut notes = Vec::new();
+        let mut pieces: Vec<Recording> = Vec::new();
+        for rec in recordings {
+            let (parts, excluded, note) = split_at_system_steering(rec);
+            torque_excluded.extend(excluded);
+            notes.extend(note);
+            pieces.extend(parts);
+        }
+        let recordings = pieces.as_slice();
         let runs = recordings
             .par_iter()
             .map(|rec| {
@@ -135,7 +249,7 @@ impl FitData {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let noise = estimate_noise(&runs);
-        Ok(FitData { runs, noise })
+        Ok(FitData { runs, noise, torque_excluded, notes })
     }
 
     pub fn has_torque(&self) -> bool {

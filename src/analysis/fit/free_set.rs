@@ -27,7 +27,9 @@ use serde::Serialize;
 
 use super::problem::{integration_step, Problem, Scaled};
 use super::residual_kappa;
-use super::{calibration, effective_free, fit, is_lateral, zero_points, FitConfig, FitData, FitError, FitResult, Observer, Signals};
+use super::{
+    calibration, effective_free, fit, is_lateral, zero_points, FitConfig, FitData, FitError, FitResult, NoiseLevels, Observer, Signals,
+};
 use super::{DEFAULT_FREE, FIT_MAX_DT};
 use crate::model::{Model, Params, SteeringMode, P};
 use crate::sim::replay::replay_with_step;
@@ -96,14 +98,18 @@ pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> 
             cands.push(p);
         }
     }
+    let named = base.free.clone();
+    // A torque in raw counts is compared only through its scale: the scale is chosen first, and
+    // the steering-side parameters are then judged by what the data see beside it (the assist's
+    // curve, in Nm, tells the scale from the trail).
+    let mut forced = named.clone();
     if torque {
         for p in calibration::required_terms(data) {
-            if !cands.contains(&p) {
-                cands.push(p);
+            if !forced.contains(&p) {
+                forced.push(p);
             }
         }
     }
-    let named = base.free.clone();
     let mut keep = Vec::new();
     for p in cands.into_iter().filter(|p| !named.contains(p)) {
         if given.contains(&p) {
@@ -123,7 +129,8 @@ pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> 
         }
     }
     let signals = Signals { torque, ..Signals::ALL }.without_yaw_rate(!cfg.use_yaw_rate);
-    let (free, unseen) = identifiable(data, start, &named, &keep, signals, &cfg)?;
+    keep.retain(|p| !forced.contains(p));
+    let (free, unseen) = identifiable(data, start, &forced, &keep, signals, &cfg)?;
     for (p, reason) in unseen {
         hold(&mut held, p, reason, true);
     }
@@ -176,7 +183,17 @@ fn identifiable(
     let dt = integration_step(start, &vars, cfg.dt, data.max_speed_mps())?;
     // The straights' priors take part: a zero point they pin down is not confused with another.
     let priors = zero_points::priors(data, &cands);
-    let pb = Problem { data, base: *start, vars, mode: SteeringMode::Compliant, signals, dt, wheelbase: None, priors };
+    let pb = Problem {
+        data,
+        base: *start,
+        vars,
+        mode: SteeringMode::Compliant,
+        signals,
+        dt,
+        wheelbase: None,
+        priors,
+        noise: cfg.weights.unwrap_or(data.noise),
+    };
     let z = vec![0.0; cands.len()];
     let r = pb.residual(&z)?;
     let cols = pb.jacobian(&z, &r);
@@ -304,5 +321,34 @@ pub fn fit_default(
         }
         res = fit(data, start, &cfg, &mut *observer, cancel)?;
     }
+    // A torque the model cannot follow (its misfit far above its noise: a sensor or an EPS the
+    // model does not describe) would bend the lateral parameters to chase it; weighed by its
+    // misfit it sets its scale and the steering side without outweighing the lateral response.
+    if let Some(w) = misfit_weights(data, &res, &cfg).filter(|_| res.status != super::FitStatus::Cancelled) {
+        let ratio = w.torque_nm / cfg.weights.unwrap_or(data.noise).torque_nm;
+        cfg.weights = Some(w);
+        cfg.notes.push(format!(
+            "the torque's misfit is {ratio:.1} times its noise level, more than the model can follow, so it is weighed by its misfit: it sets the steering side and its scale without outweighing the lateral response"
+        ));
+        res = fit(data, start, &cfg, &mut *observer, cancel)?;
+    }
     Ok((res, cfg))
+}
+
+/// A torque misfit this many times its noise level is more than noise: the model's own error.
+pub const TORQUE_MISFIT_FACTOR: f64 = 3.0;
+
+/// The weights a torque the fit could not follow is refitted with: its residual's RMS per sample
+/// (in the channel's own unit, counts for a raw torque) in place of its noise level; None when the
+/// torque is not in the cost or is within [`TORQUE_MISFIT_FACTOR`] of its noise.
+fn misfit_weights(data: &FitData, res: &FitResult, cfg: &FitConfig) -> Option<NoiseLevels> {
+    if !(cfg.use_torque && data.has_torque()) {
+        return None;
+    }
+    let noise = cfg.weights.unwrap_or(data.noise);
+    let misfit_nm = res.rms_after.raw_torque_nm?;
+    // A raw torque's residual is in counts: exp(gT) counts per Nm.
+    let raw = data.runs.iter().any(|r| r.torque.is_some() && !r.torque_unit_known);
+    let misfit = if raw { misfit_nm * res.params[P::TorqueGainLog].exp() } else { misfit_nm };
+    (misfit > TORQUE_MISFIT_FACTOR * noise.torque_nm).then_some(NoiseLevels { torque_nm: misfit, estimated: false, ..noise })
 }

@@ -38,6 +38,7 @@ mod bounds;
 pub mod calibration;
 mod covariance;
 mod data;
+pub mod feel;
 pub mod free_set;
 mod problem;
 mod solver;
@@ -51,7 +52,7 @@ use serde::Serialize;
 use crate::model::{Group, Params, SteeringMode, G, P};
 pub use bounds::{is_log_scale, physical_range, search_range};
 pub(crate) use covariance::{normal_equations, pseudo_inverse, residual_kappa};
-pub use data::{estimate_noise, FitData, FitRun, NoiseLevels};
+pub use data::{estimate_noise, Excluded, FitData, FitRun, NoiseLevels};
 pub use free_set::{fit_default, Held};
 pub(crate) use problem::integration_step;
 pub(crate) use problem::{cost, Problem, Scaled};
@@ -148,6 +149,9 @@ pub struct FitConfig {
     pub priors: Vec<Prior>,
     /// Sentences on how the free set was chosen, reported with the warnings.
     pub notes: Vec<String>,
+    /// What each signal's residual is divided by, when not the data's noise levels: a default fit
+    /// weighs a signal the model cannot follow down to its misfit (`free_set::fit_default`).
+    pub weights: Option<NoiseLevels>,
 }
 
 impl Default for FitConfig {
@@ -165,6 +169,7 @@ impl Default for FitConfig {
             held: Vec::new(),
             priors: Vec::new(),
             notes: Vec::new(),
+            weights: None,
         }
     }
 }

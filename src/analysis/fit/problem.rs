@@ -301,6 +301,9 @@ pub(crate) struct Problem<'a> {
     pub(crate) wheelbase: Option<(P, P, f64)>,
     /// Prior rows appended after the samples (`zero_points`): not part of any RMS or segment.
     pub(crate) priors: Vec<super::zero_points::Prior>,
+    /// What each signal's residual is divided by: the data's noise levels, or the levels a
+    /// default fit weighs a signal the model cannot follow by (`FitConfig::weights`).
+    pub(crate) noise: NoiseLevels,
 }
 
 impl Problem<'_> {
@@ -322,7 +325,7 @@ impl Problem<'_> {
         let chans = channels(self.signals, run);
         let mut r = Vec::with_capacity(chans.len() * run.len());
         for ch in chans {
-            let s = 1.0 / ch.noise(&self.data.noise);
+            let s = 1.0 / ch.noise(&self.noise);
             let sim = match ch {
                 Channel::LatAcc => &out.lat_acc,
                 Channel::Torque => &out.torque,
@@ -431,7 +434,7 @@ pub(crate) fn cost(r: &[f64]) -> f64 {
 pub(crate) fn rms_of(pb: &Problem, r: &[f64]) -> Rms {
     let mut acc = RmsAcc::default();
     for (k, ch, range) in pb.segments() {
-        let s = ch.noise(&pb.data.noise);
+        let s = ch.noise(&pb.noise);
         acc.add(ch, &r[range].iter().map(|v| v * s).collect::<Vec<_>>(), pb.data.runs[k].sample_rate_hz);
     }
     acc.finish()

@@ -34,7 +34,7 @@ pub(crate) fn run_lm(
         _ => None,
     };
     let priors = cfg.priors.iter().filter(|q| free.contains(&q.param)).copied().collect();
-    let mut pb = Problem { data, base: *start, vars, mode, signals, dt, wheelbase, priors };
+    let mut pb = Problem { data, base: *start, vars, mode, signals, dt, wheelbase, priors, noise: cfg.weights.unwrap_or(data.noise) };
     let n = free.len();
     let mut z: Vec<f64> = vec![0.0; n];
     // A start outside the box was clamped into it by `Scaled::new` (reference = clamped start).
@@ -224,7 +224,7 @@ pub(crate) fn run_lm(
         cost: s,
         residuals: m,
         kappa,
-        noise: data.noise,
+        noise: pb.noise,
         mode: if step == "joint" { FitMode::Joint } else { FitMode::TwoStep },
         calibration: Vec::new(),
         held: Vec::new(),

@@ -178,6 +178,30 @@ impl Dbc {
         Self::parse(&text, &source)
     }
 
+    /// Adds the messages of `other` (a second definition file, such as the one of an assistance
+    /// system's messages): an id both define is an error unless both give it the same name, when
+    /// the first definition stands.
+    pub fn merge(&mut self, other: Dbc) -> Result<(), DataError> {
+        for m in other.messages {
+            if let Some(&i) = self.by_id.get(&(m.id, m.extended)) {
+                if self.messages[i].name != m.name {
+                    return Err(DataError::in_file(
+                        &other.source,
+                        format!("message id 0x{:X} is {} here but {} in {}", m.id, m.name, self.messages[i].name, self.source),
+                    ));
+                }
+                continue;
+            }
+            self.by_id.insert((m.id, m.extended), self.messages.len());
+            if !m.extended && m.id < 2048 {
+                self.standard[m.id as usize] = self.messages.len() as u32;
+            }
+            self.messages.push(m);
+        }
+        self.source = format!("{} + {}", self.source, other.source);
+        Ok(())
+    }
+
     /// The message with this id.
     #[inline]
     pub fn message_by_id(&self, id: u32, extended: bool) -> Option<usize> {

@@ -132,6 +132,8 @@ pub(in crate::data) fn read_rows(lines: &[&[u8]], first_index: usize, plan: &Tab
             Quantity::LatAcc => rec.lat_acc_mps2 = Some(vals),
             Quantity::SteerTorque => rec.steer_torque_nm = Some(vals),
             Quantity::YawRate => rec.yaw_rate_radps = Some(vals),
+            // Not canonical columns (`CANONICAL_COLUMNS`): kept as the extras they are.
+            Quantity::SystemSteering | Quantity::SystemTorque => {}
         }
     }
     rec.extra = extras.into_iter().map(|e| (e.name, e.values)).collect();

@@ -1,6 +1,7 @@
 //! `column_friction` (MODEL.md §12): Coulomb friction in the column bearings and seals above the
 //! torque sensor, Td = Ts + Js theta'' + Tc tanh(theta' / 0.05 rad/s).
 
+use super::evidence::MIN_CORRELATION;
 use super::{EffectDef, Evidence, Measured, Signal, Signature, Slot, Truth};
 use crate::model::param_def::{P, ParamDecl, Values};
 
@@ -59,11 +60,13 @@ fn measure(p: &Values, t: &Truth, m: &mut Measured) {
 
 /// The torque residual regressed on the friction's shape of the steering rate.
 fn signature(f: &Evidence) -> Signature {
+    // The rate's smooth sign and the rate itself: friction follows the first beyond what a damping
+    // (which the second describes) would.
     let sign: Vec<Vec<f64>> = f.rate.iter().map(|r| r.iter().map(|&v| friction_torque(1.0, v)).collect()).collect();
-    let (c, r) = f.regress_td(&sign);
+    let (c, _, r) = f.regress_td2(&sign, &f.rate);
     Signature {
-        present: format!("torque leads the lateral acceleration by a constant offset of {c:.2} Nm that flips sign with the steering rate (correlation {r:.2}): friction above the torque sensor"),
-        absent: format!("no torque offset that flips sign with the steering rate ({c:.2} Nm, correlation {r:.2})"),
-        agrees: c > 0.0,
+        present: format!("torque leads the lateral acceleration by a constant offset of {c:.2} Nm that flips sign with the steering rate, beyond what damping explains (partial correlation {r:.2}): friction above the torque sensor"),
+        absent: format!("no torque offset that flips sign with the steering rate beyond damping ({c:.2} Nm, partial correlation {r:.2})"),
+        agrees: c > 0.0 && r >= MIN_CORRELATION,
     }
 }

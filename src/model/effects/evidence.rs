@@ -8,6 +8,8 @@ pub struct Evidence {
     /// Recorded - simulated, per run: ay (m/s^2) and Td (Nm, None without a torque channel).
     pub ay_res: Vec<Vec<f64>>,
     pub td_res: Vec<Option<Vec<f64>>>,
+    /// Recorded - simulated yaw rate, rad/s (None without a gyro).
+    pub yr_res: Vec<Option<Vec<f64>>>,
     /// Simulated ay (m/s^2) and Td (Nm).
     pub ay_sim: Vec<Vec<f64>>,
     pub td_sim: Vec<Vec<f64>>,
@@ -75,6 +77,35 @@ impl Evidence {
     /// correlation), over the runs with a torque channel.
     pub fn regress_td(&self, x: &[Vec<f64>]) -> (f64, f64) {
         regress(x.iter().zip(&self.td_res).filter_map(|(a, r)| r.as_ref().map(|r| (a.as_slice(), r.as_slice()))))
+    }
+
+    /// The torque residual on two regressors at once (least squares through the origin, pooled):
+    /// (coefficient of `x1`, coefficient of `x2`, partial correlation of the residual with `x1`
+    /// once `x2` is accounted for). Tells a Coulomb friction (the rate's sign) from damping (the
+    /// rate itself), which the sign alone would also follow.
+    pub fn regress_td2(&self, x1: &[Vec<f64>], x2: &[Vec<f64>]) -> (f64, f64, f64) {
+        let (mut s11, mut s22, mut s12, mut s1y, mut s2y, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for ((a, b), r) in x1.iter().zip(x2).zip(&self.td_res) {
+            let Some(r) = r else { continue };
+            for ((&u, &v), &y) in a.iter().zip(b).zip(r) {
+                s11 += u * u;
+                s22 += v * v;
+                s12 += u * v;
+                s1y += u * y;
+                s2y += v * y;
+                syy += y * y;
+            }
+        }
+        let det = s11 * s22 - s12 * s12;
+        if !(det > 0.0 && s22 > 0.0 && syy > 0.0) {
+            return (0.0, 0.0, 0.0);
+        }
+        let c1 = (s22 * s1y - s12 * s2y) / det;
+        let c2 = (s11 * s2y - s12 * s1y) / det;
+        // Partial correlation: x1 and y each with their projection on x2 removed.
+        let (e11, e1y, eyy) = (s11 - s12 * s12 / s22, s1y - s12 * s2y / s22, syy - s2y * s2y / s22);
+        let partial = if e11 > 0.0 && eyy > 0.0 { e1y / (e11 * eyy).sqrt() } else { 0.0 };
+        (c1, c2, partial)
     }
 
     /// Pooled least squares through the origin of the ay residual on `x`: (coefficient, correlation).

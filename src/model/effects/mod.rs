@@ -49,6 +49,7 @@ effects! {
     long_load_transfer,
     pneumatic_trail,
     rack_friction,
+    road_bank,
     #[cfg(test)]
     probe,
 }

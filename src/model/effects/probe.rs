@@ -81,7 +81,7 @@ mod tests {
         assert_eq!(effects::active_effects(&p), ["probe"]);
         // Its sensor term reaches the model's outputs without any edit of the model: at a steady
         // angle the measured torque is the model's plus kp theta.
-        let u = Input { theta: 0.1, theta_dot: 0.0, theta_ddot: 0.0, vx: 15.0, ax: 0.0 };
+        let u = Input { theta: 0.1, vx: 15.0, ..Input::default() };
         let with = Model::new(&p).unwrap();
         let without = Model::new(&Params::nominal()).unwrap();
         let x = without.equilibrium(&u);

@@ -12,6 +12,7 @@
 //! rest an effective damping Fc / (Rs 0.05 rad/s), thirty times the assist's), and the step of
 //! every replay a tenth of what it is.
 
+use super::evidence::MIN_CORRELATION;
 use super::{EffectDef, Evidence, Signal, Signature, Slot};
 use crate::model::param_def::{ParamDecl, P};
 
@@ -65,11 +66,13 @@ pub fn friction_force(fc: f64, theta_dot: f64) -> f64 {
 /// The torque residual regressed on the sign of the steering rate (the rack follows the wheel),
 /// in Nm at the sensor.
 fn signature(f: &Evidence) -> Signature {
+    // The rate's smooth sign and the rate itself: friction follows the first beyond what a damping
+    // (which the second describes) would.
     let sign: Vec<Vec<f64>> = f.rate.iter().map(|r| r.iter().map(|&v| (v / FRICTION_RATE_SCALE).tanh()).collect()).collect();
-    let (c, r) = f.regress_td(&sign);
+    let (c, _, r) = f.regress_td2(&sign, &f.rate);
     Signature {
-        present: format!("the torque carries an offset of {c:.2} Nm that flips sign with the steering rate (correlation {r:.2}): friction in the steering"),
-        absent: format!("no torque offset that flips sign with the steering rate ({c:.2} Nm, correlation {r:.2})"),
-        agrees: c > 0.0,
+        present: format!("the torque carries an offset of {c:.2} Nm that flips sign with the steering rate, beyond what damping explains (partial correlation {r:.2}): friction in the steering"),
+        absent: format!("no torque offset that flips sign with the steering rate beyond damping ({c:.2} Nm, partial correlation {r:.2})"),
+        agrees: c > 0.0 && r >= MIN_CORRELATION,
     }
 }

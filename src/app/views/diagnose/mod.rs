@@ -112,9 +112,13 @@ fn fmt_rms(r: &Rms) -> String {
 /// The conclusion in plain words.
 fn verdict(ui: &mut egui::Ui, d: &Diagnosis) {
     let (head, colour) = match (d.conclusion, d.verdict) {
-        (Conclusion::Found, Some(v)) if d.weak_lead() => (format!("A weak lead: {v} (its signature is not in the data)"), app_plots::WARN),
+        (Conclusion::Found, Some(v)) if d.weak_lead() => (format!("A weak lead: {v} (see the summary for why)"), app_plots::WARN),
         (Conclusion::Found, Some(v)) => (format!("Missing effect found: {v}"), app_plots::GOOD),
         (Conclusion::Noise, _) => ("Nothing is missing: what is left is measurement noise".to_string(), app_plots::FIT),
+        (Conclusion::Ambiguous, _) => match &d.ambiguous {
+            Some(a) => (format!("Either {} moved, or {} is missing", a.parameters.join(", "), a.effects.join(" or ")), app_plots::WARN),
+            None => ("Two explanations fit alike".to_string(), app_plots::WARN),
+        },
         _ => ("Nothing in the library explains the residual".to_string(), app_plots::WARN),
     };
     ui.label(RichText::new(head).strong().size(16.0).color(colour));

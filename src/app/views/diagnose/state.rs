@@ -286,6 +286,8 @@ fn start_diagnosis(state: &mut State, wb: &mut Workbench, car: &str) {
         if let Ok(mut g) = live.lock() {
             g.drawing();
         }
+        // The road the diagnosis estimated is part of the data every later fit replays on.
+        let data = Arc::new(crate::analysis::road::with_bank(&data, &d.road));
         let gap = DiagnosisGap::of(&data, &d)?;
         Ok(Found { data, diagnosis: d, gap })
     }));
