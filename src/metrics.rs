@@ -366,7 +366,22 @@ fn on_uniform_grid<R>(rec: &Recording, f: impl FnOnce(&MetricInput) -> Result<R,
         None => (0, t.len()),
     };
     let fs = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
+    // Who steers (MODEL.md §15.8): the torque of a run in which an assistance system steered is
+    // not the driver's, so it has no torque metrics (its lateral ones stand).
+    let td = if system_steered(rec, t[window.0.min(t.len() - 1)], t[window.1.saturating_sub(1).max(window.0).min(t.len() - 1)]) {
+        None
+    } else {
+        td
+    };
     f(&MetricInput { sample_rate_hz: fs, theta_rad: theta, lat_acc_mps2: ay, torque_nm: td, speed_mps: v, window })
+}
+
+/// Whether the recording's logged system-steering request (`system_steering`) is on anywhere in
+/// [t0, t1], or within the hand-over margin (`schema::SYSTEM_MARGIN_S`) of it.
+pub fn system_steered(rec: &Recording, t0: f64, t1: f64) -> bool {
+    use crate::data::schema::SYSTEM_MARGIN_S as MARGIN_S;
+    let Some((_, flag)) = rec.extra.iter().find(|(n, _)| n == crate::data::schema::SYSTEM_STEERING) else { return false };
+    rec.time_s.iter().zip(flag).any(|(&t, &f)| f != 0.0 && f.is_finite() && t >= t0 - MARGIN_S && t <= t1 + MARGIN_S)
 }
 
 /// The recording with the model's replayed lateral acceleration and torque in place of the
@@ -499,6 +514,17 @@ mod replay_and_loop_tests {
         let mut no_torque = rec.clone();
         no_torque.steer_torque_nm = None;
         assert!(loops_of_recording(&no_torque).unwrap().torque_fit.is_none());
+        // A system's steering request on anywhere in the run takes its torque metrics away
+        // (MODEL.md §15.8); off everywhere, they stand.
+        let n = rec.len();
+        let mut assisted = rec.clone();
+        let mut flag = vec![0.0; n];
+        flag[n / 2] = 1.0;
+        assisted.extra.push((crate::data::schema::SYSTEM_STEERING.into(), flag));
+        let ma = of_recording(&assisted).unwrap();
+        assert!(ma.torque_gradient_nm_per_g.is_none() && ma.steering_sensitivity_g_per_100deg == m.steering_sensitivity_g_per_100deg);
+        assisted.extra.last_mut().expect("the flag").1 = vec![0.0; n];
+        assert_eq!(of_recording(&assisted).unwrap().torque_gradient_nm_per_g, m.torque_gradient_nm_per_g);
         let mut short = rep.clone();
         short.lat_acc.pop();
         assert!(of_replay(&rec, &short).unwrap_err().to_string().contains("replay"));

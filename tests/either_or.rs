@@ -1,4 +1,4 @@
-//! Two explanations that fit alike (MODEL.md §19.3, issue 29): a car with a body roll of
+//! Two explanations that fit alike (MODEL.md §19.1, issue 29): a car with a body roll of
 //! 0.01 rad/(m/s^2) (5.6 deg/g, a family car's), logged without a gyro, diagnosed from the
 //! paper-nominal preset. The tilted accelerometer reads about a tenth more lateral acceleration
 //! (g x 0.01 per m/s^2); a steering ratio a tenth quicker with a trail a fifth shorter gives the

@@ -54,6 +54,12 @@ pub use screen::{screen, Score, Screening};
 /// explained fraction a finding needs (`DiagnoseConfig::min_explained`).
 pub const REFIT_MIN_SHARE: f64 = 0.2;
 
+/// A candidate whose screened gain is below this share of what a refitted candidate already
+/// explained is not refitted (its linearised figures stand): it cannot overtake the leader, and
+/// on an hour of driving each refit costs seconds. The screening's probe sees an effect that starts
+/// at a bound, so the linearised gain is not far below the refitted one (MODEL.md §19).
+pub const OVERTAKE_SHARE: f64 = 0.25;
+
 /// Convergence tolerance of the candidate refits on the weighted cost (units of noise variance).
 pub const CANDIDATE_ABS_TOLERANCE: f64 = 1.0;
 
@@ -339,7 +345,9 @@ pub fn diagnose(
         let score = screening.as_ref().map(|s| &s.scores[i]);
         let mut parameters = BTreeMap::new();
         let mut confidence = BTreeMap::new();
-        if !refit[i] || cancelled || cancel.load(Ordering::Relaxed) {
+        let best_so_far = out.iter().filter(|c: &&Candidate| c.refitted).map(|c| c.explained_fraction * s0).fold(0.0, f64::max);
+        let behind = score.is_some_and(|s| s.delta_cost < OVERTAKE_SHARE * best_so_far);
+        if !refit[i] || behind || cancelled || cancel.load(Ordering::Relaxed) {
             cancelled |= cancel.load(Ordering::Relaxed);
             let ds = score.map_or(0.0, |s| s.delta_cost);
             let (f_stat, p_value) = test(ds, s0 - ds, q, screening.as_ref().map_or(1.0, |s| s.kappa));

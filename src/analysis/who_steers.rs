@@ -27,9 +27,8 @@ use crate::data::signal_map::RAW_TORQUE;
 use crate::data::Recording;
 use crate::metrics::METRIC_FILTER_HZ;
 
-/// Each logged stretch is widened by this much each side, s: the driver's hands take over (or let
-/// go) around the system's switching, and the torque settles within it.
-pub const MARGIN_S: f64 = 0.5;
+/// Each logged stretch is widened by this much each side, s (`schema::SYSTEM_MARGIN_S`).
+pub const MARGIN_S: f64 = crate::data::schema::SYSTEM_MARGIN_S;
 /// The inference's window, s: long enough to hold a steering correction, short enough to follow
 /// a hand-over.
 pub const WINDOW_S: f64 = 4.0;

@@ -34,6 +34,9 @@ pub const LONG_ACC_CHANNELS: [&str; 3] = ["long_acc_mps2", "accel_x_mps2", "ax_m
 /// units its source gives (MODEL.md §15.8). Mapped like the channels, stored as extras.
 pub const SYSTEM_STEERING: &str = "system_steering";
 pub const SYSTEM_TORQUE: &str = "system_torque_cmd";
+/// Each logged system stretch is widened by this much each side, s: the driver's hands take over
+/// (or let go) around the system's switching, and the torque settles within it.
+pub const SYSTEM_MARGIN_S: f64 = 0.5;
 
 /// First metadata key of every canonical file; its value is the format version.
 pub const FORMAT_KEY: &str = "steertune-recording";

@@ -96,6 +96,35 @@ pub fn lap() -> Course {
     }
 }
 
+/// A highway loop of about 7.2 km: straights of 0.6-1.5 km and sweeping curves of radius 600-1500 m
+/// both ways (0.07-0.2 g at 110-130 km/h), each curve banked into itself by a highway's
+/// superelevation (1.5-3 deg, run off over 80 m), a long gentle grade of up to 2 %.
+pub fn highway() -> Course {
+    Course {
+        segments: vec![
+            (1200.0, 0.0),
+            (500.0, 1.0 / 800.0),
+            (900.0, 0.0),
+            (400.0, -1.0 / 600.0),
+            (1500.0, 0.0),
+            (700.0, 1.0 / 1500.0),
+            (600.0, 0.0),
+            (450.0, -1.0 / 1000.0),
+            (950.0, 0.0),
+        ],
+        bank: |s| {
+            let curve = |a: f64, b: f64, deg: f64| {
+                let up = ((s - a + 40.0) / 80.0).clamp(0.0, 1.0);
+                let down = ((b + 40.0 - s) / 80.0).clamp(0.0, 1.0);
+                deg * up.min(down)
+            };
+            (curve(1200.0, 1700.0, 2.5) + curve(2600.0, 3000.0, -3.0) + curve(4500.0, 5200.0, 1.5) + curve(5800.0, 6250.0, -2.0))
+                .to_radians()
+        },
+        grade: |s| (1.1 * (2.0 * std::f64::consts::PI * s / 7200.0).sin()).to_radians(),
+    }
+}
+
 /// The drive: `laps` laps of `course` at the speeds given (km/h, one per lap; the speed changes
 /// at the start line over 3 s), from the true car `truth` (its `road_bank` set to 1: the bank
 /// acts in full), with realistic noise. Returns the recording and the true bank at each sample.

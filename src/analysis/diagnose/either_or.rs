@@ -1,4 +1,4 @@
-//! Two explanations that fit alike (MODEL.md §19.3). The base fit can reach the measurement floor
+//! Two explanations that fit alike (MODEL.md §19.1). The base fit can reach the measurement floor
 //! by moving parameters far from where they started (the data sheet, the preset), where an effect
 //! reaches the same floor with them kept: on a car logged without a gyro, a body's roll raises the
 //! accelerometer's reading by a tenth, and so does a steering ratio a tenth quicker with a trail a

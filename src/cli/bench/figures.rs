@@ -47,7 +47,7 @@ pub fn fit_and_diagnose() -> Result<Map<String, Value>, String> {
     let diag = t0.elapsed().as_secs_f64();
     let (real_2, real_2_s, real_2_verdict) = real_car_diagnosis(2.0)?;
     let (real_10, real_10_s, _) = real_car_diagnosis(10.0)?;
-    let mut m = Map::new();
+    let mut m = highway_hour()?;
     m.insert("diagnose_limit_no_torque_data_s".into(), num(real_2));
     m.insert("diagnose_limit_no_torque_s".into(), num(real_2_s));
     m.insert("diagnose_limit_no_torque_verdict".into(), json!(real_2_verdict));
@@ -128,6 +128,38 @@ pub fn drive_events() -> Result<Map<String, Value>, String> {
     m.insert("events_hour_find_and_metrics_ms".into(), num(1e3 * best.1));
     m.insert("events_hour_events".into(), json!(best.2));
     m.insert("events_hour_valid".into(), json!(best.3));
+    Ok(m)
+}
+
+/// One hour of highway driving as its owner logs it (`synth::road::highway`: a 7.2 km loop of
+/// sweeping banked curves driven at 105-130 km/h, 100 Hz, gyro and accelerometers): its events
+/// found, the default fit and the default diagnosis, each timed from the recording in memory.
+pub fn highway_hour() -> Result<Map<String, Value>, String> {
+    let truth = Params::nominal();
+    let course = synth::road::highway();
+    let speeds: Vec<f64> = (0..19).map(|i| [110.0, 120.0, 115.0, 105.0, 130.0, 125.0][i % 6]).collect();
+    let (rec, _, _) = synth::road::drive(&truth, &course, &speeds, 7)?;
+    let seconds = rec.time_s[rec.len() - 1] - rec.time_s[0];
+    let never = AtomicBool::new(false);
+    let t0 = Instant::now();
+    let found = events::find_events(&rec, &Thresholds::default())?;
+    let t_events = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let data = FitData::new(std::slice::from_ref(&rec)).map_err(|e| e.to_string())?;
+    let res = fit::fit(&data, &Params::nominal(), &FitConfig::default(), &mut |_| {}, &never).map_err(|e| e.to_string())?;
+    let t_fit = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    let d = diagnose::diagnose(&data, &Params::nominal(), &DiagnoseConfig::default(), &mut |_| {}, &never).map_err(|e| e.to_string())?;
+    let t_diag = t0.elapsed().as_secs_f64();
+    let mut m = Map::new();
+    m.insert("highway_hour_data_s".into(), num(seconds));
+    m.insert("highway_hour_events".into(), json!(found.events.len()));
+    m.insert("highway_hour_events_s".into(), num(t_events));
+    m.insert("highway_hour_fit_s".into(), num(t_fit));
+    m.insert("highway_hour_fit_iterations".into(), json!(res.history.len().saturating_sub(1)));
+    m.insert("highway_hour_diagnose_s".into(), num(t_diag));
+    m.insert("highway_hour_verdict".into(), json!(d.verdict));
+    m.insert("highway_hour_total_s".into(), num(t_events + t_fit + t_diag));
     Ok(m)
 }
 
