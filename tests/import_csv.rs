@@ -169,8 +169,8 @@ fn a_mapping_saved_as_json_reproduces_the_import() {
 }
 
 /// The window's way in (`data::open`) decides as the library's proposal does: a logger CSV it is
-/// sure of loads with a note saying how sure; the same file with an unhinted inverted ay is asked
-/// about, with the physics' reason; a remembered mapping for its layout loads it without asking;
+/// sure of loads with a note saying how sure; the same file with an unhinted inverted ay loads with
+/// the sign flipped by physics and a note saying why; a remembered mapping for its layout loads it without asking;
 /// a raw CAN log without its signals chosen comes back as the signal question.
 #[test]
 fn opening_a_file_loads_what_the_library_is_sure_of_and_asks_about_the_rest() {
@@ -191,12 +191,20 @@ fn opening_a_file_loads_what_the_library_is_sure_of_and_asks_about_the_rest() {
     let mut header = HEADER;
     header[8] = "lat_accel_mps2";
     let inverted = export(&rec, ',', -1.0, &header);
-    let question = match open(inverted.as_bytes(), &dir.path().join("inverted.csv"), None, &none).unwrap() {
-        Opened::NeedsMapping(q) => q,
-        other => panic!("a disputed sign is asked about: {other:?}"),
+    // A sign the physics is sure of is flipped with a note, as on the command line (issue 30).
+    let key = match open(inverted.as_bytes(), &dir.path().join("inverted.csv"), None, &none).unwrap() {
+        Opened::Recording { report, mapped: Some(m) } => {
+            assert!(
+                report.warnings.iter().any(|w| w.contains("lateral acceleration correlates -") && w.contains("flipped")),
+                "{:?}",
+                report.warnings
+            );
+            assert!(close(report.recording.lat_acc_mps2.as_ref().unwrap(), rec.lat_acc_mps2.as_ref().unwrap(), 1e-9));
+            m.layout_key
+        }
+        other => panic!("a sure inversion is flipped: {other:?}"),
     };
-    assert!(question.reason.as_deref().is_some_and(|r| r.contains("lateral acceleration correlates -")), "{:?}", question.reason);
-    let (key, guess) = (question.layout.key(), question.guess.clone().expect("the proposal is offered"));
+    let guess = import_bytes(inverted.as_bytes(), "inverted.csv", &ImportOptions::default()).unwrap().mapping;
     let remembered = |k: &str| (k == key).then(|| guess.clone());
     match open(inverted.as_bytes(), &dir.path().join("inverted.csv"), None, &remembered).unwrap() {
         Opened::Recording { mapped: Some(m), .. } => assert!(m.remembered && m.layout_key == key),

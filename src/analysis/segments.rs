@@ -19,6 +19,28 @@ pub const MIN_EXCLUDED_S: f64 = 1.0;
 pub const MIN_SEGMENT_S: f64 = 2.0;
 
 /// Samples `[a, b)` of a recording as a new recording (metadata kept, `source` renamed).
+/// `rec` cut at every step of its clock longer than `max_gap_s` (a logger that stopped, or the
+/// stretches a repaired clock keeps apart, MODEL.md §13.1), each piece named by its span. Pieces
+/// of fewer than `min_samples` samples are left out; returns the pieces and how many were.
+pub fn split_at_gaps(rec: &Recording, max_gap_s: f64, min_samples: usize) -> (Vec<Recording>, usize) {
+    let t = &rec.time_s;
+    let cuts: Vec<usize> = (1..t.len()).filter(|&k| t[k] - t[k - 1] > max_gap_s).collect();
+    if cuts.is_empty() {
+        return (vec![rec.clone()], 0);
+    }
+    let bounds: Vec<usize> = std::iter::once(0).chain(cuts).chain(std::iter::once(t.len())).collect();
+    let (mut pieces, mut dropped) = (Vec::new(), 0);
+    for w in bounds.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if b - a < min_samples {
+            dropped += 1;
+            continue;
+        }
+        pieces.push(slice(rec, a, b, format!("{} [{:.1}-{:.1} s]", rec.source, t[a], t[b - 1])));
+    }
+    (pieces, dropped)
+}
+
 pub fn slice(rec: &Recording, a: usize, b: usize, source: String) -> Recording {
     let cut = |v: &Vec<f64>| v[a..b].to_vec();
     Recording {

@@ -127,9 +127,11 @@ impl Dialogs {
                 d = d.set_directory(dir);
             }
             let picked: Vec<PathBuf> = match purpose {
-                Purpose::OpenRecordings => {
-                    d.add_filter("recordings", &["csv", "txt", "tsv"]).add_filter("all files", &["*"]).pick_files().unwrap_or_default()
-                }
+                Purpose::OpenRecordings => d
+                    .add_filter("recordings", &crate::data::files::RECORDING_EXTENSIONS)
+                    .add_filter("all files", &["*"])
+                    .pick_files()
+                    .unwrap_or_default(),
                 Purpose::OpenFolder => d.pick_folders().unwrap_or_default(),
                 Purpose::OpenPreset => d.add_filter("SteerTune preset", &["json"]).pick_file().into_iter().collect(),
                 Purpose::SavePresetAs | Purpose::ExportPresetJson | Purpose::ExportStepPreset => {

@@ -18,9 +18,6 @@ use super::jobs::Spawner;
 use super::runs::LoadedRun;
 use super::runs::{MappedInfo, RunState};
 
-/// Extensions treated as recordings when a folder is opened.
-const RECORDING_EXTENSIONS: [&str; 7] = ["csv", "txt", "tsv", "log", "asc", "mf4", "mdf"];
-
 /// One file to load, with what the session knew about it.
 #[derive(Clone, Debug)]
 pub struct LoadItem {
@@ -59,34 +56,9 @@ pub enum LoadOutcome {
     Done,
 }
 
-/// Files of `paths`, folders expanded recursively (sorted, recordings only).
+/// Files of `paths`, folders expanded recursively (sorted, recordings only: `data::files`).
 pub fn expand(paths: &[PathBuf]) -> (Vec<PathBuf>, Vec<String>) {
-    let mut files = Vec::new();
-    let mut errors = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            walk(p, &mut files, &mut errors);
-        } else {
-            files.push(p.clone());
-        }
-    }
-    (files, errors)
-}
-
-fn walk(dir: &Path, files: &mut Vec<PathBuf>, errors: &mut Vec<String>) {
-    let entries = match std::fs::read_dir(dir) {
-        Ok(e) => e,
-        Err(e) => return errors.push(format!("{}: cannot read the folder: {e}", dir.display())),
-    };
-    let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
-    paths.sort();
-    for p in paths {
-        if p.is_dir() {
-            walk(&p, files, errors);
-        } else if p.extension().and_then(|e| e.to_str()).is_some_and(|e| RECORDING_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str())) {
-            files.push(p);
-        }
-    }
+    data::files::expand(paths)
 }
 
 /// Start loading on a background thread; outcomes arrive on the receiver, then `Done`.

@@ -89,8 +89,13 @@ pub fn import_drive(paths: &[PathBuf], inputs: &InputArgs) -> Result<Imported, S
 
 /// Loads the recordings of `paths`: one per drive (`data::import::drives`: a car's CAN log and the
 /// log of what an assistance computer sent beside it are one recording).
+/// A folder among `paths` stands for the recordings in it (`data::files`).
 pub fn load_recordings(paths: &[PathBuf], inputs: &InputArgs) -> Result<Vec<Recording>, String> {
-    crate::data::import::drives(paths).iter().map(|g| import_drive(g, inputs).map(|i| i.recording)).collect()
+    let (paths, problems) = crate::data::files::expand(paths);
+    if let Some(p) = problems.into_iter().next() {
+        return Err(p);
+    }
+    crate::data::import::drives(&paths).iter().map(|g| import_drive(g, inputs).map(|i| i.recording)).collect()
 }
 
 /// One recording.

@@ -73,42 +73,13 @@ pub struct PlotArgs {
     pub width: f64,
 }
 
-const RECORDING_EXTENSIONS: [&str; 3] = ["csv", "txt", "tsv"];
-
-/// Files of `paths`, folders searched recursively (sorted).
+/// Files of `paths`, folders walked (`data::files`: the window's list of recordings).
 fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), String> {
-        let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
-            .map_err(|e| format!("{}: cannot read the folder: {e}", dir.display()))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .collect();
-        entries.sort();
-        for p in entries {
-            if p.is_dir() {
-                walk(&p, out)?;
-            } else if p
-                .extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| RECORDING_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
-            {
-                out.push(p);
-            }
-        }
-        Ok(())
+    let (files, problems) = crate::data::files::expand(paths);
+    match problems.into_iter().next() {
+        Some(p) => Err(p),
+        None => Ok(files),
     }
-    let mut out = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let before = out.len();
-            walk(p, &mut out)?;
-            if out.len() == before {
-                return Err(format!("{}: the folder holds no recording (.csv, .txt or .tsv)", p.display()));
-            }
-        } else {
-            out.push(p.clone());
-        }
-    }
-    Ok(out)
 }
 
 /// Every recording of `paths` through the shared importer (`--dbc/--map/--mapping/--invert`),

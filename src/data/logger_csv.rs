@@ -77,19 +77,12 @@ pub fn time_column(layout: &FileLayout, mapped: Option<&MappedChannel>, source: 
             }
             find_column(&layout.columns, &term.signal).map_err(|e| at_header(format!("the mapping's time column: {e}")))?
         }
-        None => layout
-            .columns
-            .iter()
-            .position(|c| {
-                let w = super::propose::words(c);
-                w.first().is_some_and(|f| matches!(f.as_str(), "time" | "t" | "timestamp" | "zeit" | "temps"))
-            })
-            .ok_or_else(|| {
-                at_header(format!(
-                    "no time column (a column named time, t or timestamp); choose one in the mapping (columns: {})",
-                    column_list(&layout.columns)
-                ))
-            })?,
+        None => find_time_column(&layout.columns).ok_or_else(|| {
+            at_header(format!(
+                "no time column (a column named time, t, timestamp, elapsed time, Zeit or temps); choose one in the mapping (columns: {})",
+                column_list(&layout.columns)
+            ))
+        })?,
     };
     let written = match layout.units.get(index).map(|u| u.trim()).filter(|u| !u.is_empty()) {
         Some(u) => u.to_string(),
@@ -100,6 +93,23 @@ pub fn time_column(layout: &FileLayout, mapped: Option<&MappedChannel>, source: 
         None => written,
     };
     Ok(TimeColumn { index, name: layout.columns[index].clone(), unit })
+}
+
+/// Words that name a time.
+const TIME_WORDS: [&str; 6] = ["time", "t", "timestamp", "zeit", "temps", "tiempo"];
+/// Words that may stand before a time word in a logger's clock column (`Elapsed Time (ms)`,
+/// `Session Time`, `Log Time [s]`); a lap's, a split's or a best time is no clock.
+const CLOCK_WORDS: [&str; 10] = ["elapsed", "session", "log", "logger", "record", "recording", "run", "relative", "absolute", "sample"];
+
+/// The clock column of a header: the first whose first word is a time word (`Time [s]`, `Zeit`,
+/// `t`), else the first of a clock word and a time word (`Elapsed Time (ms)`).
+pub fn find_time_column(columns: &[String]) -> Option<usize> {
+    let words: Vec<Vec<String>> = columns.iter().map(|c| super::propose::words(c)).collect();
+    let is_time = |w: &str| TIME_WORDS.contains(&w);
+    words
+        .iter()
+        .position(|w| w.first().is_some_and(|f| is_time(f)))
+        .or_else(|| words.iter().position(|w| w.len() >= 2 && CLOCK_WORDS.contains(&w[0].as_str()) && is_time(&w[1])))
 }
 
 fn unit_from_time_name(name: &str) -> String {
@@ -135,14 +145,18 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
     // A clock time without a date that runs back past midnight has started the next day.
     let mut day = 0.0;
     struct Column {
-        time: Vec<f64>,
+        /// The row (index into `row_time`) of each value.
+        rows: Vec<usize>,
         values: Vec<f64>,
         gaps: usize,
         /// First cell that is text: line and why.
         text: Option<(usize, String)>,
     }
-    let mut columns: Vec<Column> = (0..cols.len()).map(|_| Column { time: Vec::new(), values: Vec::new(), gaps: 0, text: None }).collect();
+    let mut columns: Vec<Column> = (0..cols.len()).map(|_| Column { rows: Vec::new(), values: Vec::new(), gaps: 0, text: None }).collect();
     let (mut blank, mut rows) = (0usize, 0usize);
+    // Each row's time as written (SI) and line; the clock is repaired after the last row.
+    let (mut row_time, mut row_line): (Vec<f64>, Vec<usize>) = (Vec::new(), Vec::new());
+    let lap_index = lap_column(cols, tc.index);
     let mut prev: Option<f64> = None;
     let mut short: Option<(usize, usize)> = None;
     let mut long: Option<(usize, usize)> = None;
@@ -186,16 +200,9 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
         if !t.is_finite() {
             return Err(DataError::at_cell(source, line, tc.index + 1, &tc.name, format!("{cell} is too large a time")));
         }
-        if let Some(p) = prev {
-            if t <= p {
-                return Err(DataError::at_line(
-                    source,
-                    line,
-                    format!("time {t} s is not after the previous sample ({p} s); time must strictly increase"),
-                ));
-            }
-        }
         prev = Some(t);
+        row_time.push(t);
+        row_line.push(line);
         rows += 1;
         for (c, col) in columns.iter_mut().enumerate() {
             if c == tc.index || col.text.is_some() {
@@ -204,14 +211,14 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
             let cell = fields.get(c).map_or("", |f| f.as_str());
             match parse_number(cell, decimal_comma) {
                 Ok(v) => {
-                    col.time.push(t);
+                    col.rows.push(rows - 1);
                     col.values.push(v);
                 }
                 Err(NumberProblem::Empty | NumberProblem::NotFinite) => col.gaps += 1,
                 Err(NumberProblem::NotANumber) if MISSING_WORDS.contains(&cell.trim().to_ascii_lowercase().as_str()) => col.gaps += 1,
                 Err(p) => {
                     col.text = Some((line, describe_number_problem(cell, p)));
-                    (col.time, col.values) = (Vec::new(), Vec::new());
+                    (col.rows, col.values) = (Vec::new(), Vec::new());
                 }
             }
         }
@@ -219,7 +226,24 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
     if rows == 0 {
         return Err(DataError::in_file(source, "header only, no data rows"));
     }
+    // A lap column counts laps only where it holds a whole number in every row.
+    let laps: Option<Vec<f64>> = lap_index.and_then(|c| {
+        let col = &columns[c];
+        (col.text.is_none() && col.values.len() == rows && col.values.iter().all(|v| v.fract() == 0.0)).then(|| col.values.clone())
+    });
+    let clock = super::clock::repair(&row_time, laps.as_deref(), &|r| row_line[r]).ok_or_else(|| {
+        DataError::at_cell(
+            source,
+            row_line[0],
+            tc.index + 1,
+            &tc.name,
+            format!("the time never moves forward from one row to the next (the first row is stamped {} s)", row_time[0]),
+        )
+    })?;
     let mut set = SignalSet::new(source);
+    for n in &clock.notes {
+        set.warnings.push(format!("{source}: column {} ({}): {n}", tc.index + 1, tc.name));
+    }
     set.metadata = if layout.kind == LayoutKind::Aim { aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
     if blank > 0 {
         set.warnings.push(format!("{source}: skipped {blank} blank lines among the data"));
@@ -248,7 +272,8 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
                 let unit = layout.units.get(c).map_or("", |u| u.trim()).to_string();
                 // An unnamed column is named by its place, so a mapping can still pick it.
                 let name = if name.trim().is_empty() { format!("column {}", c + 1) } else { name.clone() };
-                set.signals.push(Signal { name, unit, time_s: col.time, values: col.values, ..Signal::default() });
+                let (time_s, values) = on_samples(&clock, &col.rows, &col.values);
+                set.signals.push(Signal { name, unit, time_s, values, ..Signal::default() });
                 continue;
             }
         };
@@ -259,6 +284,39 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
         set.warnings.push(format!("{source}: left out non-numeric columns: {}", capped_list(left_out.iter(), "; ")));
     }
     Ok(set)
+}
+
+/// A column counting laps or segments (`Lap`, `Lap Number`, `Segment`, `Runde`, `Tour`): where
+/// its value changes a logger's clock may restart.
+fn lap_column(columns: &[String], time: usize) -> Option<usize> {
+    columns.iter().enumerate().position(|(i, c)| {
+        let w = super::propose::words(c);
+        i != time
+            && matches!(w.first().map(String::as_str), Some("lap" | "segment" | "runde" | "tour" | "session"))
+            && w.iter().skip(1).all(|x| matches!(x.as_str(), "number" | "no" | "nr" | "index" | "count" | "id"))
+    })
+}
+
+/// A column's values on the repaired clock: in time order, the rows of one stamp merged into their
+/// mean.
+fn on_samples(clock: &super::clock::Repaired, rows: &[usize], values: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut pairs: Vec<(usize, f64)> = rows.iter().map(|&r| clock.sample_of_row[r]).zip(values.iter().copied()).collect();
+    if !pairs.windows(2).all(|w| w[0].0 <= w[1].0) {
+        pairs.sort_by_key(|p| p.0);
+    }
+    let (mut t, mut v) = (Vec::with_capacity(pairs.len()), Vec::with_capacity(pairs.len()));
+    let mut k = 0;
+    while k < pairs.len() {
+        let (sample, mut sum, mut count) = (pairs[k].0, 0.0, 0.0);
+        while k < pairs.len() && pairs[k].0 == sample {
+            sum += pairs[k].1;
+            count += 1.0;
+            k += 1;
+        }
+        t.push(clock.time_s[sample]);
+        v.push(sum / count);
+    }
+    (t, v)
 }
 
 #[cfg(test)]

@@ -200,9 +200,13 @@ fn mapped_rows_are_checked_like_canonical_ones() {
         let msg = read_mapped_csv(text.as_bytes(), "log.csv", &m).unwrap_err().to_string();
         assert_eq!(msg, want);
     };
+    // A repeated stamp is merged (MODEL.md §13.1), a clock that never moves is refused.
+    let rep = read_mapped_csv(GENERIC.replace("100;31,10", "0;31,10").as_bytes(), "log.csv", &m).expect("repaired");
+    assert_eq!(rep.recording.len(), 2);
+    assert!(rep.warnings.iter().any(|w| w.contains("1 row(s) repeated a time stamp")), "{:?}", rep.warnings);
     check(
-        GENERIC.replace("100;31,10", "0;31,10"),
-        "log.csv: line 6: time 0 s is not after the previous sample (0 s); time must strictly increase",
+        GENERIC.replace("100;31,10", "0;31,10").replace("200;31,2", "0;31,2"),
+        "log.csv: line 5, column 1 (t): the time never moves forward from one row to the next (the first row is stamped 0 s)",
     );
     check(
         GENERIC.replace("-2,5", "x"),

@@ -16,8 +16,10 @@
 pub mod atomic;
 pub mod bounded;
 mod can;
+pub mod clock;
 mod csv_format;
 pub mod csv_text;
+pub mod files;
 pub mod import;
 mod layout;
 mod logger_csv;

@@ -124,9 +124,10 @@ fn open_logger_csv(bytes: &[u8], source: &str, layout: FileLayout, remembered: &
     match sure_of(&guess) {
         // Names, units and values decide; only a file whose channels stay ambiguous asks.
         Some(confidence) if confidence >= CONFIDENT => {
-            let opts = ImportOptions { mapping: Some(guess.clone()), exact: true, ..ImportOptions::default() };
+            // A sign the physics is sure of is flipped with a note, as on the command line.
+            let opts = ImportOptions { mapping: Some(guess.clone()), exact: true, fix_sign: true, ..ImportOptions::default() };
             match import_csv_set(set, &opts) {
-                // A sign the physics disputes stays a question for the user.
+                // A sign the physics disputes but is not sure of stays a question for the user.
                 Ok(imp) if sign_dispute(&imp).is_some() => {
                     let reason = sign_dispute(&imp);
                     ask(layout, Some(guess), reason)

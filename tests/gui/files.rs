@@ -106,8 +106,9 @@ fn a_logger_csv_goes_through_the_mapping_dialog_which_remembers_the_layout() {
     settle(&mut h);
     assert_eq!(h.state().mapping_queue.len(), 1, "asks for a mapping");
     assert!(h.query_by_label("Column mapping").is_some());
-    // Time, speed, angle and lateral acceleration are guessed in column order; invert the angle
-    // (the first sign in the grid: a time and a speed have none).
+    // The columns are proposed by their German names; the sign the physics disputes (without a
+    // gyro it cannot be sure) is the user's: invert the angle (the first sign in the grid: a time
+    // and a speed have none).
     let invert = h.get_all_by_label("invert").next().expect("angle row");
     invert.click();
     h.step();
@@ -206,10 +207,19 @@ fn the_shipped_logger_example_maps_itself_without_torque() {
     assert!(h.query_all_by_label_contains("no torque channel").next().is_some());
 }
 
-/// A logger CSV in a layout no mapping is remembered for (the mapping dialog asks for it).
+/// A logger CSV with German names (the layout an old session remembers below).
 fn write_logger_csv(dir: &Path, name: &str) -> PathBuf {
+    write_csv_with_header(dir, name, "Zeit;Geschw;Lenkwinkel;QuerBeschl")
+}
+
+/// A logger CSV whose channels no name says (the mapping dialog asks for them).
+fn write_unnamed_logger_csv(dir: &Path, name: &str) -> PathBuf {
+    write_csv_with_header(dir, name, "Zeit;K1;K2;K3")
+}
+
+fn write_csv_with_header(dir: &Path, name: &str, header: &str) -> PathBuf {
     let run = sim::simulate_course(&Params::nominal(), &Course::paper(35.0), 40.0 / 3.6, &SimConfig::default()).unwrap();
-    let mut s = String::from("Zeit;Geschw;Lenkwinkel;QuerBeschl\ns;km/h;deg;m/s2\n");
+    let mut s = format!("{header}\ns;km/h;deg;m/s2\n");
     for i in 0..run.t.len() {
         s.push_str(&format!("{:.3};{:.2};{:.3};{:.4}\n", run.t[i], run.speed_mps * 3.6, run.theta[i].to_degrees(), run.lat_acc[i]));
     }
@@ -244,7 +254,7 @@ fn the_session_is_saved_while_a_mapping_dialog_is_open() {
     let dir = tempfile::tempdir().unwrap();
     let session = dir.path().join("session.json");
     let mut cfg = AppConfig::headless(Some(session.clone()));
-    cfg.files = vec![write_logger_csv(dir.path(), "log1.csv")];
+    cfg.files = vec![write_unnamed_logger_csv(dir.path(), "log1.csv")];
     let mut h = harness(App::new(cfg));
     settle(&mut h);
     assert_eq!(h.state().mapping_queue.len(), 1, "the dialog is open");
@@ -337,4 +347,48 @@ fn the_mapping_dialog_asks_for_a_time_column_and_reads_the_file_as_the_cli_does(
     let duration = rec.time_s[rec.len() - 1] - rec.time_s[0];
     assert!((duration - (run.t[run.t.len() - 1] - run.t[0])).abs() < 1e-3, "the file's own times: {duration} s");
     assert!(rec.yaw_rate_radps.is_some(), "the yaw rate the user chose");
+}
+
+/// A Tesla Track Mode style export (issue 30): its own names and units, a clock restarting at each
+/// lap, repeated stamps, irregular rows, whole mph and an angle positive to the right. The window
+/// opens it with no dialog, on one time line, the angle flipped by physics, and lists each repair.
+#[test]
+fn a_tesla_style_export_opens_without_a_dialog_and_says_what_was_repaired() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = sim::simulate_course(&Params::nominal(), &Course::paper(35.0), 50.0 / 3.6, &SimConfig::default()).unwrap();
+    let mut s = String::from("Lap,Elapsed Time (ms),Speed (MPH),Lateral Acceleration (m/s^2),Steering Angle (deg),Yaw Rate (rad/s)\n");
+    let lap_at = run.t[run.t.len() / 2];
+    let (mut k, mut row) = (0, 0usize);
+    while k < run.t.len() {
+        let lap = usize::from(run.t[k] >= lap_at);
+        let ms = ((run.t[k] - if lap == 1 { lap_at } else { 0.0 }) * 1e3).round();
+        let r = run.lat_acc[k] / run.speed_mps;
+        let line =
+            format!("{lap},{ms},{},{:.3},{:.1},{:.4}\n", (run.speed_mps / 0.44704).round(), run.lat_acc[k], -run.theta[k].to_degrees(), r);
+        s.push_str(&line);
+        if row % 50 == 7 {
+            s.push_str(&line);
+        }
+        row += 1;
+        // About every 24 ms, irregularly.
+        k += if row % 3 == 0 { 3 } else { 2 };
+    }
+    let path = dir.path().join("tesla.csv");
+    std::fs::write(&path, s).unwrap();
+    let mut cfg = AppConfig::headless(None);
+    cfg.files = vec![path];
+    let mut h = harness(App::new(cfg));
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.mapping_queue.is_empty(), "{:?}", app.mapping_queue.front().and_then(|d| d.error.clone()));
+    assert_eq!(app.runs.runs.len(), 1, "{:?}", app.problems);
+    let r = &app.runs.runs[0];
+    let said = r.warnings.join("\n");
+    assert!(said.contains("restarted 1 time(s) at the lap column's changes"), "{said}");
+    assert!(said.contains("repeated a time stamp"), "{said}");
+    assert!(said.contains("flipped"), "{said}");
+    let span = r.rec.time_s[r.rec.len() - 1] - r.rec.time_s[0];
+    assert!((span - (run.t[run.t.len() - 1] - run.t[0])).abs() < 0.1, "one time line: {span} s");
+    let m = r.metrics.as_ref().unwrap();
+    assert!(m.steering_sensitivity_g_per_100deg > 0.5, "the right-positive angle flipped: {}", m.steering_sensitivity_g_per_100deg);
 }

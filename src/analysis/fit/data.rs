@@ -106,6 +106,9 @@ pub struct Excluded {
 /// Shortest piece of driver steering whose torque is compared, s: a shorter one between two
 /// system stretches is a hand-over, not steering.
 pub const MIN_DRIVER_PIECE_S: f64 = 2.0;
+/// A step of the clock longer than this splits a recording into stretches replayed apart, s
+/// (choice: a replay interpolates its input over at most a second; MODEL.md §11.1).
+pub const MAX_GAP_S: f64 = 1.0;
 /// Fewest samples of a piece (a replay needs seven).
 const MIN_PIECE_SAMPLES: usize = 8;
 
@@ -206,11 +209,27 @@ impl FitData {
         let mut torque_excluded = Vec::new();
         let mut notes = Vec::new();
         let mut pieces: Vec<Recording> = Vec::new();
-        for rec in recordings {
-            let (parts, excluded, note) = split_at_system_steering(rec);
-            torque_excluded.extend(excluded);
-            notes.extend(note);
-            pieces.extend(parts);
+        for whole in recordings {
+            // A replay across a gap in the clock would invent the input there: each stretch is
+            // replayed on its own (MODEL.md §11.1).
+            let (stretches, dropped) = crate::analysis::segments::split_at_gaps(whole, MAX_GAP_S, MIN_PIECE_SAMPLES);
+            if stretches.len() > 1 || dropped > 0 {
+                notes.push(format!(
+                    "{}: its clock has gaps longer than {MAX_GAP_S} s: fitted as {} stretch(es) replayed apart{}",
+                    whole.source,
+                    stretches.len(),
+                    if dropped > 0 { format!(", {dropped} too short to replay left out") } else { String::new() }
+                ));
+            }
+            for rec in &stretches {
+                let (parts, excluded, note) = split_at_system_steering(rec);
+                torque_excluded.extend(excluded);
+                notes.extend(note);
+                pieces.extend(parts);
+            }
+        }
+        if pieces.is_empty() {
+            return Err(FitError::Input("every stretch of the recordings is too short to replay".into()));
         }
         let recordings = pieces.as_slice();
         let runs = recordings
