@@ -152,7 +152,7 @@ proptest! {
     }
 
     #[test]
-    fn mutated_logs_dbcs_and_csvs_never_panic(edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..12), which in 0usize..3) {
+    fn mutated_logs_dbcs_and_csvs_never_panic(edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..12), which in 0usize..5) {
         match which {
             0 => {
                 let log = mutate(head(400).as_bytes(), &edits);
@@ -161,6 +161,16 @@ proptest! {
             1 => {
                 let dbc = std::fs::read(rav4().join("toyota_2017.dbc")).unwrap();
                 let _ = Dbc::parse(&String::from_utf8_lossy(&mutate(&dbc, &edits)), "m.dbc");
+            }
+            // A VBOX file (its sections, a clock past midnight).
+            2 => {
+                let vbo = "File created on 24/12/2026 at 23:59:59\n\n[header]\nsatellites\ntime\nvelocity kmh\n\n[channel units]\n- s km/h deg g\n[column names]\nsats time velocity Steering_Angle Lat_Acc\n[data]\n008 235959.90 050.00 +001.5 0.10\n008 000000.00 050.10 +001.6 0.11\n008 000000.00 050.20 +002.0 0.12\n008 000000.10 050.20 +002.0 0.12\n";
+                let _ = import_bytes(&mutate(vbo.as_bytes(), &edits), "m.vbo", &ImportOptions { fix_sign: true, ..ImportOptions::default() });
+            }
+            // A logger's clock: laps that restart it, a repeated and a backward stamp.
+            3 => {
+                let csv = "Lap,Elapsed Time (ms),Speed (MPH),Steering Angle (deg),Lateral Acceleration (m/s^2),Yaw Rate (rad/s)\n0,0,30,1,0.1,0.01\n0,24,30,1.1,0.2,0.012\n0,24,30,1.1,0.2,0.012\n0,23,30,1.2,0.25,0.013\n1,0,30,1.3,0.3,0.014\n1,25,31,1.4,0.3,0.015\n";
+                let _ = import_bytes(&mutate(csv.as_bytes(), &edits), "m.csv", &ImportOptions { fix_sign: true, ..ImportOptions::default() });
             }
             _ => {
                 let csv = "time_s,steer_angle_deg,lat_accel_mps2_left_pos,Speed (MPH),yaw_rate_deg_s\n0,1,0.1,30,1\n0.01,1.1,0.2,30,1.2\n0.02,1.2,0.25,30,1.3\n";

@@ -8,8 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
-/// Extensions read as recordings (case-insensitive): tables, CAN logs, MDF4.
-pub const RECORDING_EXTENSIONS: [&str; 7] = ["csv", "txt", "tsv", "log", "asc", "mf4", "mdf"];
+/// Extensions read as recordings (case-insensitive): tables, CAN logs, MDF4, VBOX.
+pub const RECORDING_EXTENSIONS: [&str; 8] = ["csv", "txt", "tsv", "log", "asc", "mf4", "mdf", "vbo"];
 /// Deepest folder the walk enters below the one given.
 pub const MAX_DEPTH: usize = 32;
 /// Most files one walk lists.

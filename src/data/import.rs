@@ -72,6 +72,8 @@ pub enum InputKind {
     Csv,
     Mdf4,
     CanLog,
+    /// A Racelogic VBOX file (`data::vbo`).
+    Vbo,
 }
 
 /// One imported input.
@@ -113,6 +115,8 @@ pub fn sniff_kind(bytes: &[u8]) -> InputKind {
         InputKind::Mdf4
     } else if can::detect_format(bytes).is_some() {
         InputKind::CanLog
+    } else if super::vbo::is_vbo(bytes) {
+        InputKind::Vbo
     } else {
         InputKind::Csv
     }
@@ -222,6 +226,10 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
         InputKind::Mdf4 => {
             let set = super::mdf4::read_mdf4(bytes, source)?;
             return finish(InputKind::Mdf4, set, opts, 0, None);
+        }
+        InputKind::Vbo => {
+            let set = super::vbo::vbo_signals(bytes, source)?;
+            return finish(InputKind::Vbo, set, opts, 0, None);
         }
         InputKind::Csv | InputKind::Canonical => {}
     }
@@ -380,7 +388,9 @@ fn finish(
             ));
         }
     }
-    let build = |m: &SignalMapping| if kind == InputKind::Csv { build_table_recording(&set, m) } else { build_recording(&set, m) };
+    // A table (a CSV's or a VBOX file's rows) has one time base for all its columns.
+    let table = matches!(kind, InputKind::Csv | InputKind::Vbo);
+    let build = |m: &SignalMapping| if table { build_table_recording(&set, m) } else { build_recording(&set, m) };
     // Inversions are part of the mapping so a saved mapping reproduces the import.
     for name in &opts.invert {
         let role = invert_role(name, &set.source)?;

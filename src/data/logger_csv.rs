@@ -299,7 +299,7 @@ fn lap_column(columns: &[String], time: usize) -> Option<usize> {
 
 /// A column's values on the repaired clock: in time order, the rows of one stamp merged into their
 /// mean.
-fn on_samples(clock: &super::clock::Repaired, rows: &[usize], values: &[f64]) -> (Vec<f64>, Vec<f64>) {
+pub(super) fn on_samples(clock: &super::clock::Repaired, rows: &[usize], values: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let mut pairs: Vec<(usize, f64)> = rows.iter().map(|&r| clock.sample_of_row[r]).zip(values.iter().copied()).collect();
     if !pairs.windows(2).all(|w| w[0].0 <= w[1].0) {
         pairs.sort_by_key(|p| p.0);

@@ -34,6 +34,7 @@ pub mod schema;
 pub mod signal_map;
 pub mod signals;
 pub mod time_base;
+mod vbo;
 
 use std::path::Path;
 

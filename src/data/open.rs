@@ -70,7 +70,7 @@ pub fn open(
     remembered: &dyn Fn(&str) -> Option<SignalMapping>,
 ) -> Result<Opened, DataError> {
     let source = path.display().to_string();
-    if matches!(sniff_kind(bytes), InputKind::CanLog | InputKind::Mdf4) {
+    if matches!(sniff_kind(bytes), InputKind::CanLog | InputKind::Mdf4 | InputKind::Vbo) {
         return Ok(match signals {
             Some(opts) => Opened::Imported(Box::new(import_bytes(bytes, &source, opts)?)),
             None => {
