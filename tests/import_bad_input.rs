@@ -152,7 +152,7 @@ proptest! {
     }
 
     #[test]
-    fn mutated_logs_dbcs_and_csvs_never_panic(edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..12), which in 0usize..5) {
+    fn mutated_logs_dbcs_and_csvs_never_panic(edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..12), which in 0usize..6) {
         match which {
             0 => {
                 let log = mutate(head(400).as_bytes(), &edits);
@@ -161,6 +161,11 @@ proptest! {
             1 => {
                 let dbc = std::fs::read(rav4().join("toyota_2017.dbc")).unwrap();
                 let _ = Dbc::parse(&String::from_utf8_lossy(&mutate(&dbc, &edits)), "m.dbc");
+            }
+            // A PCAN trace 2.1 with its columns line.
+            4 => {
+                let trc = ";$FILEVERSION=2.1\n;$STARTTIME=43314.5\n;$COLUMNS=N,O,T,B,I,d,R,L,D\n      1       0.100 DT 1 0260 Rx - 8    08 FF FB 00 00 00 18 84\n      2       0.200 FD 1 0260 Rx - 9    08 FF FB 00 00 00 18 84 00 00 00 00\n      3       0.300 ER 1 - Rx - 5    00 00 08 00 00\n";
+                let _ = import_bytes(&mutate(trc.as_bytes(), &edits), "m.trc", &dbc_opts());
             }
             // A VBOX file (its sections, a clock past midnight).
             2 => {

@@ -30,6 +30,8 @@ pub struct Frame<'a> {
 pub enum LogFormat {
     Candump,
     Asc,
+    /// PEAK PCAN-View trace, version 1.x or 2.x (`;$FILEVERSION=`).
+    Trc,
 }
 
 /// What a pass over a log saw besides frames.
@@ -53,6 +55,9 @@ pub fn detect_format(bytes: &[u8]) -> Option<LogFormat> {
             return Some(LogFormat::Candump);
         }
         let lower = line.to_ascii_lowercase();
+        if lower.starts_with(";$fileversion=") {
+            return Some(LogFormat::Trc);
+        }
         if lower.starts_with("date ") || lower.starts_with("base ") || lower.starts_with("begin triggerblock") {
             return Some(LogFormat::Asc);
         }
@@ -64,10 +69,14 @@ pub fn detect_format(bytes: &[u8]) -> Option<LogFormat> {
 /// not a CAN log at all.
 pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame) -> bool) -> Result<LogStats, DataError> {
     let format = detect_format(bytes).ok_or_else(|| {
-        DataError::in_file(source, "not a CAN log: expected candump -l lines \"(TIME) IFACE ID#DATA\" or a Vector ASC header")
+        DataError::in_file(
+            source,
+            "not a CAN log: expected candump -l lines \"(TIME) IFACE ID#DATA\", a Vector ASC header or a PCAN trace's ;$FILEVERSION line",
+        )
     })?;
     let mut stats = LogStats::default();
     let mut asc = AscState { hex: true, relative_base: None };
+    let mut trc = TrcState::default();
     let mut data = [0u8; 64];
     for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
         let line = trim_ascii(raw);
@@ -78,6 +87,7 @@ pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame) -> b
         let outcome = match format {
             LogFormat::Candump => parse_candump(line, &mut data),
             LogFormat::Asc => parse_asc(line, &mut data, &mut asc),
+            LogFormat::Trc => parse_trc(line, &mut data, &mut trc),
         };
         match outcome {
             Parsed::Frame { time_s, iface, id, extended, len } => {
@@ -253,6 +263,135 @@ fn parse_asc<'a>(line: &'a [u8], data: &mut [u8; 64], st: &mut AscState) -> Pars
     Parsed::Frame { time_s, iface: channel, id, extended, len }
 }
 
+/// A PCAN trace's header as read so far: its version and, from 2.0 on, its column letters.
+#[derive(Default)]
+struct TrcState {
+    /// Major version (1 or 2; 0 before the `$FILEVERSION` line).
+    major: u32,
+    /// `$COLUMNS=N,O,T,B,I,d,R,L,D` (2.x; 2.0 without the line: N,O,T,I,d,l,D).
+    columns: Vec<u8>,
+}
+
+/// Two hex digits, one byte.
+fn hex_byte(b: &[u8]) -> Option<u8> {
+    match b {
+        [h, l] => Some((hex_digit(*h)? << 4) | hex_digit(*l)?),
+        _ => None,
+    }
+}
+
+/// Data bytes into `data`: `len` two-digit fields.
+fn trc_bytes<'a>(fields: &mut impl Iterator<Item = &'a [u8]>, len: usize, data: &mut [u8; 64]) -> Option<()> {
+    if len > data.len() {
+        return None;
+    }
+    for slot in data.iter_mut().take(len) {
+        *slot = hex_byte(fields.next()?)?;
+    }
+    Some(())
+}
+
+/// The byte count of a CAN FD length code.
+fn fd_len(code: usize) -> usize {
+    match code {
+        0..=8 => code,
+        9 => 12,
+        10 => 16,
+        11 => 20,
+        12 => 24,
+        13 => 32,
+        14 => 48,
+        _ => 64,
+    }
+}
+
+/// A PCAN-View trace line. 1.x: `N) OFFSET_MS [BUS] [Rx|Tx] ID [-] DLC BYTES…` (1.0 without the
+/// direction; `Warng`/`Error` lines and `RTR` frames carry no data); 2.x: the fields its
+/// `$COLUMNS` line names (N number, O offset ms, T type, B bus, I id, d direction, R reserved,
+/// L length code, l length, D bytes), type `DT`/`FD`/`FB`/`FE`/`BI` a data frame, `RR` remote,
+/// `ST`/`EC`/`ER`/`EV` no data. Times are offsets from the trace's start.
+fn parse_trc<'a>(line: &'a [u8], data: &mut [u8; 64], st: &mut TrcState) -> Parsed<'a> {
+    if let Some(comment) = line.strip_prefix(b";") {
+        let text = String::from_utf8_lossy(comment).trim().to_ascii_uppercase();
+        if let Some(v) = text.strip_prefix("$FILEVERSION=") {
+            st.major = v.split('.').next().and_then(|m| m.trim().parse().ok()).unwrap_or(1);
+            if st.major >= 2 && st.columns.is_empty() {
+                st.columns = b"NOTIdlD".to_vec();
+            }
+        } else if text.starts_with("$COLUMNS=") {
+            // Column letters keep their case: `L` the length code, `l` the byte count.
+            let raw = String::from_utf8_lossy(comment);
+            let at = raw.find('=').map_or(0, |i| i + 1);
+            st.columns = raw[at..].split(',').filter_map(|f| f.trim().bytes().next()).collect();
+        }
+        return Parsed::NonData;
+    }
+    let mut fields = line.split(|c| c.is_ascii_whitespace()).filter(|f| !f.is_empty());
+    if st.major >= 2 {
+        let (mut time_ms, mut len): (Option<f64>, Option<usize>) = (None, None);
+        let mut id: Option<(u32, bool)> = None;
+        let (mut kind, mut iface): (&[u8], &[u8]) = (b"DT", b"1");
+        for &c in &st.columns {
+            if c == b'D' {
+                break;
+            }
+            let Some(f) = fields.next() else { return Parsed::Bad };
+            match c {
+                b'O' => time_ms = parse_f64(f),
+                b'T' => kind = f,
+                b'B' => iface = f,
+                b'I' => id = parse_hex_u32(f).map(|v| (v, f.len() > 4)),
+                b'L' if len.is_none() => len = parse_dec_u32(f).map(|v| fd_len(v as usize)),
+                b'l' => len = parse_dec_u32(f).map(|v| v as usize),
+                _ => {}
+            }
+        }
+        match kind {
+            b"DT" | b"FD" | b"FB" | b"FE" | b"BI" => {}
+            b"RR" | b"ST" | b"EC" | b"ER" | b"EV" => return Parsed::NonData,
+            _ => return Parsed::Bad,
+        }
+        let (Some(t), Some((id, extended)), Some(len)) = (time_ms, id, len) else { return Parsed::Bad };
+        if trc_bytes(&mut fields, len, data).is_none() {
+            return Parsed::Bad;
+        }
+        return Parsed::Frame { time_s: t / 1e3, iface, id, extended, len };
+    }
+    // 1.x: "N)" first.
+    let Some(n) = fields.next() else { return Parsed::Bad };
+    if !n.ends_with(b")") {
+        return Parsed::Bad;
+    }
+    let Some(t) = fields.next().and_then(parse_f64) else { return Parsed::Bad };
+    let mut next = fields.next();
+    let mut iface: &[u8] = b"1";
+    // 1.2+: a bus number before the direction.
+    if let Some(b) = next.filter(|b| b.iter().all(u8::is_ascii_digit) && b.len() <= 2) {
+        iface = b;
+        next = fields.next();
+    }
+    match next {
+        Some(b"Rx") | Some(b"Tx") => next = fields.next(),
+        Some(b"Warng") | Some(b"Error") => return Parsed::NonData,
+        _ => {}
+    }
+    let Some(id_text) = next else { return Parsed::Bad };
+    let Some(id) = parse_hex_u32(id_text) else { return Parsed::Bad };
+    let mut dlc_field = fields.next();
+    if dlc_field == Some(b"-") {
+        dlc_field = fields.next();
+    }
+    let Some(len) = dlc_field.and_then(parse_dec_u32).map(|v| v as usize) else { return Parsed::Bad };
+    let mut rest = fields.peekable();
+    if rest.peek().is_some_and(|f| f.eq_ignore_ascii_case(b"RTR")) {
+        return Parsed::NonData;
+    }
+    if len > 8 || trc_bytes(&mut rest, len, data).is_none() {
+        return Parsed::Bad;
+    }
+    Parsed::Frame { time_s: t / 1e3, iface, id, extended: id_text.len() > 4, len }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -299,6 +438,28 @@ mod tests {
         let dec = text.replace("base hex", "base dec").replace("7E8 ", "2024");
         let (f, _) = frames(&dec);
         assert_eq!(f[0].3, 2024);
+    }
+
+    #[test]
+    fn pcan_traces_1_1_and_2_1() {
+        let v11 = ";$FILEVERSION=1.1\n;$STARTTIME=44123.5\n;   Message Number\n;---+--   ----+----  --+--  ----+---  +  -+ -- --\n\
+                   \x20    1)      1841.0  Rx         0260  8  08 FF FB 00 00 00 18 84\n     2)      1842.5  Rx     18FEF100  2  01 02\n\
+                   \x20    3)      1843.0  Warng  FFFFFFFF  4  00 00 00 08  BUSHEAVY\n     4)      1844.0  Rx         0123  8  RTR\n";
+        let (f, s) = frames(v11);
+        assert_eq!(f.len(), 2, "{s:?}");
+        assert_eq!(f[0], (5, 1.841, "1".into(), 0x260, false, vec![0x08, 0xFF, 0xFB, 0, 0, 0, 0x18, 0x84]));
+        assert_eq!((f[1].3, f[1].4, f[1].5.clone()), (0x18FE_F100, true, vec![1, 2]));
+        // Four header comments, the warning and the remote frame.
+        assert_eq!((s.non_data, s.skipped_lines), (6, 0));
+        let v21 = ";$FILEVERSION=2.1\n;$STARTTIME=44123.5\n;$COLUMNS=N,O,T,B,I,d,R,L,D\n;\n\
+                   \x20     1      1841.000 DT 1 0260 Rx - 8    08 FF FB 00 00 00 18 84\n      2      1842.500 FD 2 18FEF100 Rx - 9    01 02 03 04 05 06 07 08 09 0A 0B 0C\n\
+                   \x20     3      1843.000 ER 1 - Rx - 5    00 00 08 00 00\n";
+        let (f, s) = frames(v21);
+        assert_eq!(f.len(), 2, "{s:?}");
+        assert_eq!(f[0], (5, 1.841, "1".into(), 0x260, false, vec![0x08, 0xFF, 0xFB, 0, 0, 0, 0x18, 0x84]));
+        assert_eq!((f[1].2.as_str(), f[1].3, f[1].4, f[1].5.len()), ("2", 0x18FE_F100, true, 12), "an FD length code 9 is 12 bytes");
+        // Four header comments and the error frame.
+        assert_eq!((s.non_data, s.skipped_lines), (5, 0));
     }
 
     #[test]
