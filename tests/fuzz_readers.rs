@@ -1,5 +1,5 @@
-//! A deterministic mutation fuzzer over the fixtures of every reader (candump, Vector ASC, DBC,
-//! MDF4, CSV), run by `cargo test` on stable Rust: a fixed seed, a fixed number of cases per
+//! A deterministic mutation fuzzer over the fixtures of every reader (candump, Vector ASC, Vector
+//! BLF, DBC, MDF4, MATLAB MAT-files, CSV), run by `cargo test` on stable Rust: a fixed seed, a fixed number of cases per
 //! reader and a time budget, so it is the same every run and stays well under 2 minutes. The
 //! mutations are byte flips, random bytes, truncation, repeated and deleted chunks, 8-byte words
 //! overwritten with huge lengths or links (MDF4), numbers replaced by huge ones (text formats),
@@ -205,6 +205,32 @@ fn asc_logs() {
         for_each_frame(b, "drive.asc", |_| true).map_err(|e| e.to_string())?;
         import_bytes(b, "drive.asc", &opts).map(|_| ()).map_err(|e| e.to_string())
     });
+}
+
+#[test]
+fn blf_logs() {
+    let dir = root().join("tests/fixtures/blf");
+    let seeds: Vec<Vec<u8>> =
+        ["mixed.blf", "rav4_4s_zlib.blf", "rav4_4s_plain.blf"].iter().map(|n| std::fs::read(dir.join(n)).unwrap()).collect();
+    let opts = dbc_opts();
+    fuzz("blf", &seeds, true, "drive.blf", |b| {
+        for_each_frame(b, "drive.blf", |_| true).map_err(|e| e.to_string())?;
+        // The mixed file's frames are not the RAV4's: its import may refuse, naming the file.
+        if let Err(e) = import_bytes(b, "drive.blf", &opts) {
+            let e = e.to_string();
+            assert!(!e.contains('\n') && e.starts_with("drive.blf"), "import: {e}");
+        }
+        Ok(())
+    });
+}
+
+#[test]
+fn mat_files() {
+    let dir = root().join("tests/fixtures/mat");
+    let seeds: Vec<Vec<u8>> =
+        ["drive_vectors.mat", "drive_struct.mat", "drive_signals.mat"].iter().map(|n| std::fs::read(dir.join(n)).unwrap()).collect();
+    let opts = ImportOptions { fix_sign: true, ..ImportOptions::default() };
+    fuzz("mat", &seeds, true, "run.mat", |b| import_bytes(b, "run.mat", &opts).map(|_| ()).map_err(|e| e.to_string()));
 }
 
 #[test]

@@ -16,7 +16,8 @@ use super::args::{build_params, ModelArgs};
 pub struct ReportArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Recordings of the car (files or folders, searched recursively for .csv/.txt/.tsv).
+    /// Recordings of the car: files, or folders searched for every recording format (CSV, CAN
+    /// logs with their DBC beside, BLF, PCAN trace, MDF4, VBOX, MAT).
     #[arg(required = true)]
     pub recordings: Vec<PathBuf>,
     /// Other cars' recordings (files or folders) to compare side by side (paper Fig. 4); cars are

@@ -8,8 +8,9 @@
 
 use std::path::{Path, PathBuf};
 
-/// Extensions read as recordings (case-insensitive): tables, CAN logs (candump, ASC, PCAN trace), MDF4, VBOX.
-pub const RECORDING_EXTENSIONS: [&str; 9] = ["csv", "txt", "tsv", "log", "asc", "trc", "mf4", "mdf", "vbo"];
+/// Extensions read as recordings (case-insensitive): tables, CAN logs (candump, ASC, PCAN trace,
+/// BLF), MDF4, VBOX, MATLAB.
+pub const RECORDING_EXTENSIONS: [&str; 11] = ["csv", "txt", "tsv", "log", "asc", "trc", "blf", "mf4", "mdf", "vbo", "mat"];
 /// Deepest folder the walk enters below the one given.
 pub const MAX_DEPTH: usize = 32;
 /// Most files one walk lists.

@@ -74,6 +74,19 @@ pub enum InputKind {
     CanLog,
     /// A Racelogic VBOX file (`data::vbo`).
     Vbo,
+    /// A MATLAB MAT-file, level 5 (`data::mat`).
+    Mat,
+}
+
+impl InputKind {
+    /// Whether the file's signals are chosen in the signal picker (named signals, each on its own
+    /// clock) rather than a table's column-mapping dialog.
+    pub fn has_signals(self) -> bool {
+        match self {
+            InputKind::CanLog | InputKind::Mdf4 | InputKind::Vbo | InputKind::Mat => true,
+            InputKind::Canonical | InputKind::Csv => false,
+        }
+    }
 }
 
 /// One imported input.
@@ -113,6 +126,8 @@ pub fn dbcs_next_to(path: &Path) -> Vec<PathBuf> {
 pub fn sniff_kind(bytes: &[u8]) -> InputKind {
     if super::mdf4::is_mdf4(bytes) {
         InputKind::Mdf4
+    } else if super::mat::is_mat(bytes) {
+        InputKind::Mat
     } else if can::detect_format(bytes).is_some() {
         InputKind::CanLog
     } else if super::vbo::is_vbo(bytes) {
@@ -133,11 +148,12 @@ fn read(path: &Path) -> Result<Vec<u8>, DataError> {
 /// and the log of the frames a driver-assistance computer sent beside it; every other input is a
 /// drive of its own. A file that cannot be read stays alone (its import names the problem).
 pub fn drives(paths: &[PathBuf]) -> Vec<Vec<PathBuf>> {
-    let span = |p: &Path| -> Option<(f64, f64)> {
+    let span = |p: &Path| -> Option<(f64, f64, can::logfile::LogFormat)> {
         let bytes = read(p).ok()?;
         if sniff_kind(&bytes) != InputKind::CanLog {
             return None;
         }
+        let format = can::detect_format(&bytes)?;
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         can::for_each_frame(&bytes, "", |f| {
             lo = lo.min(f.time_s);
@@ -145,18 +161,19 @@ pub fn drives(paths: &[PathBuf]) -> Vec<Vec<PathBuf>> {
             true
         })
         .ok()?;
-        (hi > lo).then_some((lo, hi))
+        (hi > lo).then_some((lo, hi, format))
     };
-    // Each drive: its files and the span its CAN logs cover.
-    type Drive = (Vec<PathBuf>, Option<(f64, f64)>);
+    // Each drive: its files and the span its CAN logs cover, and their format (logs of one drive
+    // are read as one log, so they share a format).
+    type Drive = (Vec<PathBuf>, Option<(f64, f64, can::logfile::LogFormat)>);
     let mut groups: Vec<Drive> = Vec::new();
     for p in paths {
         let s = span(p);
-        let joins = s.and_then(|(a, b)| {
+        let joins = s.and_then(|(a, b, f)| {
             groups.iter().position(|(_, g)| {
-                g.is_some_and(|(c, d)| {
+                g.is_some_and(|(c, d, gf)| {
                     let overlap = b.min(d) - a.max(c);
-                    overlap > 0.5 * (b - a).min(d - c)
+                    gf == f && overlap > 0.5 * (b - a).min(d - c)
                 })
             })
         });
@@ -164,8 +181,8 @@ pub fn drives(paths: &[PathBuf]) -> Vec<Vec<PathBuf>> {
             Some(i) => {
                 let g = &mut groups[i];
                 g.0.push(p.clone());
-                if let (Some((a, b)), Some((c, d))) = (s, g.1) {
-                    g.1 = Some((a.min(c), b.max(d)));
+                if let (Some((a, b, f)), Some((c, d, _))) = (s, g.1) {
+                    g.1 = Some((a.min(c), b.max(d), f));
                 }
             }
             None => groups.push((vec![p.clone()], s)),
@@ -182,16 +199,22 @@ pub fn import_drive(paths: &[PathBuf], opts: &ImportOptions) -> Result<Imported,
         [one] => import(one, opts),
         many => {
             let mut bytes = Vec::new();
+            let mut format = None;
             for p in many {
                 let b = read(p)?;
-                if sniff_kind(&b) != InputKind::CanLog {
+                let this = can::detect_format(&b).ok_or_else(|| {
+                    DataError::in_file(p.display().to_string(), "only CAN logs of one drive can be read together as one recording")
+                })?;
+                if let Some(first) = format.filter(|&f| f != this) {
                     return Err(DataError::in_file(
                         p.display().to_string(),
-                        "only CAN logs of one drive can be read together as one recording",
+                        format!("the CAN logs of one drive read together must be of one format; this one is {this:?}, the first {first:?}"),
                     ));
                 }
+                format = Some(this);
                 bytes.extend_from_slice(&b);
-                if !bytes.ends_with(b"\n") {
+                // Text logs are read line by line; BLF files one after another (each its header).
+                if this != can::logfile::LogFormat::Blf && !bytes.ends_with(b"\n") {
                     bytes.push(b'\n');
                 }
             }
@@ -230,6 +253,10 @@ pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<
         InputKind::Vbo => {
             let set = super::vbo::vbo_signals(bytes, source)?;
             return finish(InputKind::Vbo, set, opts, 0, None);
+        }
+        InputKind::Mat => {
+            let set = super::mat::mat_signals(bytes, source)?;
+            return finish(InputKind::Mat, set, opts, 0, None);
         }
         InputKind::Csv | InputKind::Canonical => {}
     }

@@ -112,7 +112,7 @@ pub fn find_time_column(columns: &[String]) -> Option<usize> {
         .or_else(|| words.iter().position(|w| w.len() >= 2 && CLOCK_WORDS.contains(&w[0].as_str()) && is_time(&w[1])))
 }
 
-fn unit_from_time_name(name: &str) -> String {
+pub(super) fn unit_from_time_name(name: &str) -> String {
     let w = super::propose::words(name);
     match w.last().map(String::as_str) {
         Some("ms") => "ms".into(),

@@ -25,6 +25,7 @@ mod layout;
 mod logger_csv;
 #[cfg(test)]
 pub(crate) mod logger_tests;
+mod mat;
 mod mdf4;
 pub mod open;
 pub mod plausibility;

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use super::csv_text::capped_list;
-use super::import::{dbcs_next_to, import_bytes, import_csv_set, sniff_kind, ImportOptions, Imported, InputKind};
+use super::import::{dbcs_next_to, import_bytes, import_csv_set, sniff_kind, ImportOptions, Imported};
 use super::logger_csv::{csv_signals, time_column};
 use super::propose::propose;
 use super::schema::Quantity;
@@ -70,7 +70,7 @@ pub fn open(
     remembered: &dyn Fn(&str) -> Option<SignalMapping>,
 ) -> Result<Opened, DataError> {
     let source = path.display().to_string();
-    if matches!(sniff_kind(bytes), InputKind::CanLog | InputKind::Mdf4 | InputKind::Vbo) {
+    if sniff_kind(bytes).has_signals() {
         return Ok(match signals {
             Some(opts) => Opened::Imported(Box::new(import_bytes(bytes, &source, opts)?)),
             None => {

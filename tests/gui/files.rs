@@ -392,3 +392,40 @@ fn a_tesla_style_export_opens_without_a_dialog_and_says_what_was_repaired() {
     let m = r.metrics.as_ref().unwrap();
     assert!(m.steering_sensitivity_g_per_100deg > 0.5, "the right-positive angle flipped: {}", m.steering_sensitivity_g_per_100deg);
 }
+
+/// The window reads the folder of every format that `report DIR` reads (`tests/log_formats.rs`):
+/// the CSV loads at once, each file with named signals waits for its signals to be confirmed, and
+/// after *Load* on each the runs are the same seven recordings.
+#[test]
+fn a_folder_of_every_format_reads_as_report_dir_reads_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = crate::format_folder::write(dir.path());
+    let mut h = harness(empty_app());
+    settle(&mut h);
+    h.state_mut().load_paths(&[dir.path().to_path_buf()]);
+    settle(&mut h);
+    let mut confirmed = 0;
+    while !h.state().signal_queue.is_empty() && confirmed < 10 {
+        h.get_by_label("Load").click();
+        settle(&mut h);
+        h.step();
+        settle(&mut h);
+        confirmed += 1;
+    }
+    let app = h.state();
+    assert!(app.problems.is_empty(), "{:?}", app.problems);
+    assert_eq!(confirmed, 6, "every file but the CSV asks for its signals");
+    let mut got: Vec<PathBuf> = app.runs.runs.iter().map(|r| r.path.clone()).collect();
+    got.sort();
+    let mut want = files.clone();
+    want.sort();
+    assert_eq!(got, want);
+    for r in &app.runs.runs {
+        let cli = steertune::data::import::import(
+            &r.path,
+            &steertune::data::import::ImportOptions { dbc: Some(dir.path().join("toyota_2017.dbc")), fix_sign: true, ..Default::default() },
+        )
+        .unwrap();
+        assert_eq!(r.rec.len(), cli.recording.len(), "{}: the window's recording is the command line's", r.path.display());
+    }
+}

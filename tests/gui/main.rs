@@ -4,6 +4,8 @@
 #![cfg(feature = "gui")]
 
 mod common;
+#[path = "../shared/format_folder.rs"]
+mod format_folder;
 
 mod car_flow;
 

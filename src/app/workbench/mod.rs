@@ -156,8 +156,9 @@ impl Workbench {
         self.problems.extend(errors);
         if files.is_empty() && !paths.is_empty() {
             self.problems.push(format!(
-                "{}: no recordings (.csv, .txt, .tsv, .log, .asc, .mf4) found",
-                paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+                "{}: no recordings ({}) found",
+                paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+                crate::data::files::extension_list()
             ));
         }
         let items = files.into_iter().map(|path| LoadItem { state: RunState { path, ..Default::default() } }).collect();

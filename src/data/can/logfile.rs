@@ -32,6 +32,8 @@ pub enum LogFormat {
     Asc,
     /// PEAK PCAN-View trace, version 1.x or 2.x (`;$FILEVERSION=`).
     Trc,
+    /// Vector binary logging format (`can::blf`).
+    Blf,
 }
 
 /// What a pass over a log saw besides frames.
@@ -44,10 +46,28 @@ pub struct LogStats {
     /// Lines that are not frames; the first one is kept for the message.
     pub skipped_lines: usize,
     pub first_skipped: Option<(usize, String)>,
+    /// A binary log: `lines` count objects and a frame's `line` is its object's number.
+    pub binary: bool,
+    /// Sentences on what could not be read (a file cut inside an object).
+    pub notes: Vec<String>,
+}
+
+impl LogStats {
+    /// What a frame's `line` counts: "line" or, in a binary log, "object".
+    pub fn place(&self) -> &'static str {
+        if self.binary {
+            "object"
+        } else {
+            "line"
+        }
+    }
 }
 
 /// The format of a log from its first non-blank lines, or `None` if it is neither.
 pub fn detect_format(bytes: &[u8]) -> Option<LogFormat> {
+    if super::blf::is_blf(bytes) {
+        return Some(LogFormat::Blf);
+    }
     let head = &bytes[..bytes.len().min(4096)];
     let text = String::from_utf8_lossy(head);
     for line in text.lines().map(str::trim).filter(|l| !l.is_empty()).take(20) {
@@ -71,9 +91,12 @@ pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame) -> b
     let format = detect_format(bytes).ok_or_else(|| {
         DataError::in_file(
             source,
-            "not a CAN log: expected candump -l lines \"(TIME) IFACE ID#DATA\", a Vector ASC header or a PCAN trace's ;$FILEVERSION line",
+            "not a CAN log: expected candump -l lines \"(TIME) IFACE ID#DATA\", a Vector ASC header, a PCAN trace's ;$FILEVERSION line or a BLF file",
         )
     })?;
+    if format == LogFormat::Blf {
+        return super::blf::for_each_frame(bytes, source, f);
+    }
     let mut stats = LogStats::default();
     let mut asc = AscState { hex: true, relative_base: None };
     let mut trc = TrcState::default();
@@ -88,6 +111,8 @@ pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame) -> b
             LogFormat::Candump => parse_candump(line, &mut data),
             LogFormat::Asc => parse_asc(line, &mut data, &mut asc),
             LogFormat::Trc => parse_trc(line, &mut data, &mut trc),
+            // Read by `can::blf` above; no line of it is text.
+            LogFormat::Blf => Parsed::Bad,
         };
         match outcome {
             Parsed::Frame { time_s, iface, id, extended, len } => {

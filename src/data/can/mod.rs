@@ -7,6 +7,7 @@
 //! them (a car with several buses may reuse ids), frames too short for a signal, frames whose time
 //! does not advance for their message, and log lines that are not frames.
 
+pub mod blf;
 pub mod dbc;
 pub mod logfile;
 
@@ -155,13 +156,15 @@ pub fn decode(
     stats.skipped_lines = log_stats.skipped_lines;
 
     let mut set = SignalSet::new(source);
+    let place = log_stats.place();
     if let Some((line, text)) = &log_stats.first_skipped {
         set.warnings.push(format!(
-            "{source}: skipped {} {} that are not CAN frames (first: line {line}, {text:?}); the rest loaded",
+            "{source}: skipped {} {place}{} that are not CAN frames (first: {place} {line}, {text:?}); the rest loaded",
             log_stats.skipped_lines,
-            if log_stats.skipped_lines == 1 { "line" } else { "lines" }
+            if log_stats.skipped_lines == 1 { "" } else { "s" }
         ));
     }
+    set.warnings.extend(log_stats.notes.iter().map(|n| format!("{source}: {n}")));
     // Each message comes from the interface that carried most of its frames.
     let mut chosen: Vec<Option<usize>> = vec![None; db.messages.len()];
     for (m, slot) in chosen.iter_mut().enumerate() {
@@ -188,7 +191,7 @@ pub fn decode(
     for (m, (n, line)) in &short {
         let msg = &db.messages[*m];
         set.warnings.push(format!(
-            "{source}: {n} frames of {} (0x{:X}) are too short for some of its signals and were not decoded for them (first: line {line})",
+            "{source}: {n} frames of {} (0x{:X}) are too short for some of its signals and were not decoded for them (first: {place} {line})",
             msg.name, msg.id
         ));
     }
@@ -210,7 +213,7 @@ pub fn decode(
         return Err(DataError::in_file(
             source,
             format!(
-                "the time stamps never increase: the {frames} frames of {name} repeat or go back in time from line {line} on, so the log's time stamps are reversed, constant or zero"
+                "the time stamps never increase: the {frames} frames of {name} repeat or go back in time from {place} {line} on, so the log's time stamps are reversed, constant or zero"
             ),
         ));
     }
@@ -220,13 +223,13 @@ pub fn decode(
         let s = chosen[r.message].and_then(|i| series[k].get_mut(i).map(std::mem::take)).unwrap_or_default();
         if s.ahead > 0 {
             set.warnings.push(format!(
-                "{source}: {} frames of {}.{} are stamped more than {STRAY_AHEAD_S} s ahead of the frames after them and were dropped (first: line {})",
+                "{source}: {} frames of {}.{} are stamped more than {STRAY_AHEAD_S} s ahead of the frames after them and were dropped (first: {place} {})",
                 s.ahead, msg.name, def.name, s.first_ahead_line
             ));
         }
         if s.backwards > 0 {
             set.warnings.push(format!(
-                "{source}: {} frames of {}.{} do not advance in time and were dropped (first: line {})",
+                "{source}: {} frames of {}.{} do not advance in time and were dropped (first: {place} {})",
                 s.backwards, msg.name, def.name, s.first_backwards_line
             ));
         }
