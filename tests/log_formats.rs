@@ -149,8 +149,9 @@ mod format_folder;
 fn report_reads_a_folder_of_every_format() {
     let dir = tempfile::tempdir().unwrap();
     let files = format_folder::write(dir.path());
-    let (paths, problems) = steertune::data::files::expand(&[dir.path().to_path_buf()]);
-    assert!(problems.is_empty(), "{problems:?}");
+    let listing = steertune::data::files::expand(&[dir.path().to_path_buf()]);
+    assert!(listing.problems.is_empty(), "{listing:?}");
+    let paths = listing.files;
     let mut names: Vec<String> = paths.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
     names.sort();
     let mut want: Vec<String> = format_folder::FILES.iter().map(|s| s.to_string()).collect();

@@ -56,9 +56,11 @@ pub enum LoadOutcome {
     Done,
 }
 
-/// Files of `paths`, folders expanded recursively (sorted, recordings only: `data::files`).
+/// Files of `paths`, folders expanded recursively (sorted, recordings only, each once:
+/// `data::files`), and the sentences on what was not listed.
 pub fn expand(paths: &[PathBuf]) -> (Vec<PathBuf>, Vec<String>) {
-    data::files::expand(paths)
+    let l = data::files::expand(paths);
+    (l.files, l.problems.into_iter().chain(l.notes).collect())
 }
 
 /// Start loading on a background thread; outcomes arrive on the receiver, then `Done`.

@@ -38,7 +38,9 @@ pub struct MappingDialog {
     pub mapping: SignalMapping,
     pub info: MappedInfo,
     state: RunState,
-    /// Why the last attempt failed (one sentence naming file and line).
+    /// Why the loader asked (a reader's error, a disputed sign), as it was when the file opened.
+    pub reason: Option<String>,
+    /// Why the last *Load* failed (one sentence naming file and line).
     pub error: Option<String>,
     /// The first data lines, for orientation.
     preview: Vec<String>,
@@ -64,16 +66,15 @@ impl MappingDialog {
         remembered: &BTreeMap<String, SignalMapping>,
     ) -> Self {
         let key = layout.key();
-        // Remembered for this layout, else the library's guess; what neither names starts from
-        // the column order (time, speed, angle, lateral acceleration).
+        // Remembered for this layout, else the library's proposal (by names, units and values);
+        // what neither names stays "(none)" for the user to choose, never a column by position.
+        // Only the time, when no column says so, starts from the first column: a table's clock
+        // comes first, and the dialog says it was not named.
         let mut mapping = remembered.get(&key).cloned().or(guess).unwrap_or_default();
-        let responses = [Quantity::LatAcc, Quantity::SteerTorque, Quantity::YawRate];
-        let has_response = responses.iter().any(|&q| mapping.get(q).is_some());
-        for (i, q) in [Quantity::Time, Quantity::Speed, Quantity::SteerAngle, Quantity::LatAcc].into_iter().enumerate() {
-            let Some(column) = layout.columns.get(i) else { continue };
-            let used = mapping.channels.values().any(|e| e.source == *column);
-            if mapping.get(q).is_none() && !used && (q != Quantity::LatAcc || !has_response) {
-                mapping.channels.insert(q.canonical_channel().to_string(), chosen(column));
+        if mapping.get(Quantity::Time).is_none() {
+            if let Some(first) = layout.columns.first().filter(|c| !mapping.channels.values().any(|e| e.source == **c)) {
+                let entry = MappedChannel { confidence: 0.3, reason: "the first column; no name says time".into(), ..chosen(first) };
+                mapping.channels.insert(Quantity::Time.canonical_channel().to_string(), entry);
             }
         }
         let text = String::from_utf8_lossy(&bytes);
@@ -84,13 +85,13 @@ impl MappingDialog {
             cone_distance_m: None,
             cone_offset_m: 3.0,
         });
-        MappingDialog { path, bytes, layout, mapping, info, state, error: None, preview }
+        MappingDialog { path, bytes, layout, mapping, info, state, reason: None, error: None, preview }
     }
 
     /// The dialog for a file the loader could not read alone, showing why.
     pub fn for_file(n: super::loading::NeedsMapping, remembered: &BTreeMap<String, SignalMapping>) -> Self {
         let mut d = Self::new(n.path, n.bytes, n.layout, n.guess, n.state, remembered);
-        d.error = n.reason;
+        d.reason = n.reason;
         d
     }
 
@@ -131,11 +132,12 @@ pub fn show(
             ui.label(RichText::new(l).monospace().small().weak());
         }
         ui.separator();
-        egui::Grid::new("mapping_grid").num_columns(4).striped(true).show(ui, |ui| {
+        egui::Grid::new("mapping_grid").num_columns(5).striped(true).show(ui, |ui| {
             ui.strong("channel");
             ui.strong("column");
             ui.strong("unit");
             ui.strong("sign");
+            ui.strong("why");
             ui.end_row();
             for (q, label, optional) in ROWS {
                 channel_row(ui, &d.layout, &mut d.mapping, q, label, optional);
@@ -159,6 +161,10 @@ pub fn show(
             ui.label("cone offset a");
             ui.add(egui::DragValue::new(&mut d.info.cone_offset_m).range(0.5..=20.0).speed(0.1).suffix(" m"));
         });
+        // Why it asked stays as it was said when the file opened; only a failed Load is red.
+        if let Some(r) = &d.reason {
+            ui.add(egui::Label::new(RichText::new(format!("Asked because: {r}")).weak()).wrap());
+        }
         if let Some(e) = &d.error {
             ui.add(egui::Label::new(RichText::new(e).color(plots::ERROR)).wrap());
         }
@@ -199,7 +205,9 @@ pub fn show(
                 None => None,
             }
         }
-        Some(Outcome::Skip) => queue.pop_front().map(|d| Err(format!("{}: skipped (no column mapping chosen)", d.path.display()))),
+        Some(Outcome::Skip) => {
+            queue.pop_front().map(|d| Err(format!("{}: skipped in the column-mapping dialog, so not loaded", d.path.display())))
+        }
         None => None,
     }
 }
@@ -233,6 +241,7 @@ fn channel_row(ui: &mut egui::Ui, layout: &FileLayout, m: &mut SignalMapping, q:
         m.channels.retain(|k, _| channel_role(k).is_none_or(|(r, _)| r != q));
         ui.label("");
         ui.label("");
+        ui.label(RichText::new("no column's name, unit or values say so").weak().small());
         ui.end_row();
         return;
     };
@@ -278,6 +287,8 @@ fn channel_row(ui: &mut egui::Ui, layout: &FileLayout, m: &mut SignalMapping, q:
     let mut e = m.channels.remove(&key).unwrap_or_else(|| chosen(&current));
     e.unit = if want_raw { String::new() } else { unit };
     e.inverted = inverted;
+    // What the proposal saw, with its confidence; a choice made here says so.
+    ui.label(RichText::new(format!("{:.0} % sure: {}", e.confidence * 100.0, e.reason)).weak().small());
     m.channels.insert(new_key, e);
     ui.end_row();
 }

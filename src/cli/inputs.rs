@@ -91,11 +91,21 @@ pub fn import_drive(paths: &[PathBuf], inputs: &InputArgs) -> Result<Imported, S
 /// log of what an assistance computer sent beside it are one recording).
 /// A folder among `paths` stands for the recordings in it (`data::files`).
 pub fn load_recordings(paths: &[PathBuf], inputs: &InputArgs) -> Result<Vec<Recording>, String> {
-    let (paths, problems) = crate::data::files::expand(paths);
-    if let Some(p) = problems.into_iter().next() {
+    let paths = expand(paths)?;
+    crate::data::import::drives(&paths).iter().map(|g| import_drive(g, inputs).map(|i| i.recording)).collect()
+}
+
+/// Files of `paths`, folders walked (`data::files`); a folder that cannot be read or holds no
+/// recording is the error, what was left out on purpose a note on stderr.
+pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    let l = crate::data::files::expand(paths);
+    if let Some(p) = l.problems.into_iter().next() {
         return Err(p);
     }
-    crate::data::import::drives(&paths).iter().map(|g| import_drive(g, inputs).map(|i| i.recording)).collect()
+    for n in &l.notes {
+        eprintln!("note: {n}");
+    }
+    Ok(l.files)
 }
 
 /// One recording.

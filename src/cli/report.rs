@@ -74,19 +74,10 @@ pub struct PlotArgs {
     pub width: f64,
 }
 
-/// Files of `paths`, folders walked (`data::files`: the window's list of recordings).
-fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
-    let (files, problems) = crate::data::files::expand(paths);
-    match problems.into_iter().next() {
-        Some(p) => Err(p),
-        None => Ok(files),
-    }
-}
-
 /// Every recording of `paths` through the shared importer (`--dbc/--map/--mapping/--invert`),
 /// with its notes and plausibility warnings kept for the report.
 fn load_all(paths: &[PathBuf], input: &super::inputs::InputArgs) -> Result<Vec<LoadReport>, String> {
-    expand(paths)?
+    super::inputs::expand(paths)?
         .iter()
         .map(|p| {
             let imp = super::inputs::import_one(p, input)?;

@@ -110,7 +110,27 @@ fn open_logger_csv(bytes: &[u8], source: &str, layout: FileLayout, remembered: &
     }
     let set = match csv_signals(bytes, source, None) {
         Ok(set) => set,
-        Err(e) => return ask(layout, None, Some(e.to_string())),
+        Err(e) => {
+            // No column says time: the other columns are still proposed by their names, read on
+            // the first column as the clock (a table's clock comes first), which the dialog
+            // offers as the time, saying no name says so.
+            let first = layout.columns.first().cloned().unwrap_or_default();
+            // A name with spaces or operators is one signal when quoted (`signal_map::Expr`).
+            let first = if first.contains(|c: char| c.is_whitespace() || c == '+' || c == '*') { format!("\"{first}\"") } else { first };
+            let clock = MappedChannel {
+                source: first,
+                unit: String::new(),
+                inverted: false,
+                confidence: 0.3,
+                reason: "the first column; no name says time".into(),
+            };
+            let guess = csv_signals(bytes, source, Some(&clock)).ok().map(|set| {
+                let mut g = propose(&set);
+                g.channels.insert(Quantity::Time.canonical_channel().to_string(), clock);
+                g
+            });
+            return ask(layout, guess, Some(e.to_string()));
+        }
     };
     let mut guess = propose(&set);
     if let Ok(tc) = time_column(&layout, None, source) {

@@ -304,15 +304,16 @@ fn an_old_session_s_column_mappings_still_load_their_files() {
 }
 
 /// A logger export whose time column is not named as one (`Stamp`, in ms by its units row, and a
-/// yaw rate the proposal cannot name): the dialog says why it asks, starts from the column order
-/// with the units of the units row, and the user's choice, a yaw rate instead of "(none)" among
+/// yaw rate the proposal cannot name): the dialog says why it asks, proposes the other columns by
+/// their names (the time from the first column, saying no name says so) with the units of the
+/// units row, and the user's choice, a yaw rate instead of "(none)" among
 /// them, loads the run on the file's own times, through the reader the command line uses.
 #[test]
 fn the_mapping_dialog_asks_for_a_time_column_and_reads_the_file_as_the_cli_does() {
     use steertune::data::signal_map::MappedChannel;
     let dir = tempfile::tempdir().unwrap();
     let run = sim::simulate_course(&Params::nominal(), &Course::paper(35.0), 40.0 / 3.6, &SimConfig::default()).unwrap();
-    let mut s = String::from("Stamp;Geschw;Lenkwinkel;QuerBeschl;Gierrate\nms;km/h;deg;m/s2;deg/s\n");
+    let mut s = String::from("Stamp;Geschw;Lenkwinkel;QuerBeschl;Kanal5\nms;km/h;deg;m/s2;deg/s\n");
     for i in 0..run.t.len() {
         let r = run.lat_acc[i] / run.speed_mps;
         s.push_str(&format!(
@@ -333,10 +334,11 @@ fn the_mapping_dialog_asks_for_a_time_column_and_reads_the_file_as_the_cli_does(
     assert_eq!(h.state().mapping_queue.len(), 1, "asks for the columns");
     assert!(shows(&h, "no time column"), "the dialog says why it asks");
     let d = &h.state().mapping_queue[0];
-    assert_eq!(d.mapping.channels["time_s"].source, "Stamp", "column order: the first is the time");
+    assert_eq!(d.mapping.channels["time_s"].source, "Stamp", "no name says time: the first column");
+    assert_eq!(d.mapping.channels["speed_kmh"].source, "Geschw", "the speed by its name");
     assert_eq!(d.mapping.channels["time_s"].unit, "", "its unit from the file (the units row's ms)");
     assert!(d.mapping.get(steertune::data::Quantity::YawRate).is_none(), "no name says yaw rate");
-    let yaw = MappedChannel { source: "Gierrate".into(), unit: String::new(), inverted: false, confidence: 1.0, reason: String::new() };
+    let yaw = MappedChannel { source: "Kanal5".into(), unit: String::new(), inverted: false, confidence: 1.0, reason: String::new() };
     h.state_mut().mapping_queue[0].mapping.channels.insert("yaw_rate_dps".into(), yaw);
     h.step();
     h.get_by_label("Load").click();
@@ -356,23 +358,7 @@ fn the_mapping_dialog_asks_for_a_time_column_and_reads_the_file_as_the_cli_does(
 fn a_tesla_style_export_opens_without_a_dialog_and_says_what_was_repaired() {
     let dir = tempfile::tempdir().unwrap();
     let run = sim::simulate_course(&Params::nominal(), &Course::paper(35.0), 50.0 / 3.6, &SimConfig::default()).unwrap();
-    let mut s = String::from("Lap,Elapsed Time (ms),Speed (MPH),Lateral Acceleration (m/s^2),Steering Angle (deg),Yaw Rate (rad/s)\n");
-    let lap_at = run.t[run.t.len() / 2];
-    let (mut k, mut row) = (0, 0usize);
-    while k < run.t.len() {
-        let lap = usize::from(run.t[k] >= lap_at);
-        let ms = ((run.t[k] - if lap == 1 { lap_at } else { 0.0 }) * 1e3).round();
-        let r = run.lat_acc[k] / run.speed_mps;
-        let line =
-            format!("{lap},{ms},{},{:.3},{:.1},{:.4}\n", (run.speed_mps / 0.44704).round(), run.lat_acc[k], -run.theta[k].to_degrees(), r);
-        s.push_str(&line);
-        if row % 50 == 7 {
-            s.push_str(&line);
-        }
-        row += 1;
-        // About every 24 ms, irregularly.
-        k += if row % 3 == 0 { 3 } else { 2 };
-    }
+    let s = tesla_csv(&run, true);
     let path = dir.path().join("tesla.csv");
     std::fs::write(&path, s).unwrap();
     let mut cfg = AppConfig::headless(None);
@@ -428,4 +414,66 @@ fn a_folder_of_every_format_reads_as_report_dir_reads_it() {
         .unwrap();
         assert_eq!(r.rec.len(), cli.recording.len(), "{}: the window's recording is the command line's", r.path.display());
     }
+}
+
+/// A Tesla Track Mode style export of `run`: laps restarting the clock, repeated stamps, rows about
+/// every 24 ms, whole mph, the angle positive to the right; `yaw`: with the yaw-rate column.
+fn tesla_csv(run: &sim::CourseRun, yaw: bool) -> String {
+    let mut s = String::from("Lap,Elapsed Time (ms),Speed (MPH),Lateral Acceleration (m/s^2),Steering Angle (deg)");
+    s.push_str(if yaw { ",Yaw Rate (rad/s)\n" } else { "\n" });
+    let lap_at = run.t[run.t.len() / 2];
+    let (mut k, mut row) = (0, 0usize);
+    while k < run.t.len() {
+        let lap = usize::from(run.t[k] >= lap_at);
+        let ms = ((run.t[k] - if lap == 1 { lap_at } else { 0.0 }) * 1e3).round();
+        let r = run.lat_acc[k] / run.speed_mps;
+        let mut line = format!("{lap},{ms},{},{:.3},{:.1}", (run.speed_mps / 0.44704).round(), run.lat_acc[k], -run.theta[k].to_degrees());
+        line.push_str(&if yaw { format!(",{r:.4}\n") } else { "\n".to_string() });
+        s.push_str(&line);
+        if row % 50 == 7 {
+            s.push_str(&line);
+        }
+        row += 1;
+        // About every 24 ms, irregularly.
+        k += if row % 3 == 0 { 3 } else { 2 };
+    }
+    s
+}
+
+/// The same export without a yaw rate: the angle's sign rests on one pair (angle against lateral
+/// acceleration), so the physics cannot be sure and the dialog asks. It opens with the columns
+/// the file's names say, with how sure the proposal is, not paired by position.
+#[test]
+fn the_mapping_dialog_proposes_a_tesla_export_s_columns_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = sim::simulate_course(&Params::nominal(), &Course::paper(35.0), 50.0 / 3.6, &SimConfig::default()).unwrap();
+    let path = dir.path().join("tesla-no-yaw.csv");
+    std::fs::write(&path, tesla_csv(&run, false)).unwrap();
+    let mut cfg = AppConfig::headless(None);
+    cfg.files = vec![path];
+    let mut h = harness(App::new(cfg));
+    settle(&mut h);
+    assert_eq!(h.state().mapping_queue.len(), 1, "the disputed sign is asked about");
+    let m = h.state().mapping_queue[0].mapping.clone();
+    for (channel, column) in [
+        ("time_s", "Elapsed Time (ms)"),
+        ("speed_kmh", "Speed (MPH)"),
+        ("steer_angle_deg", "Steering Angle (deg)"),
+        ("lat_acc_mps2", "Lateral Acceleration (m/s^2)"),
+    ] {
+        let (_, e) =
+            m.get(steertune::data::signal_map::role_by_name(channel).unwrap()).unwrap_or_else(|| panic!("{channel} proposed: {m:?}"));
+        assert_eq!(e.source.trim_matches('"'), column, "{channel}");
+        assert!(e.confidence >= 0.6, "{channel}: {}", e.confidence);
+    }
+    assert!(h.query_all_by_label_contains("by its name").next().is_some(), "the dialog shows why");
+    assert!(h.query_all_by_label_contains("% sure").next().is_some(), "and how sure");
+    h.state_mut().mapping_queue[0].mapping.channels.get_mut("steer_angle_deg").unwrap().inverted = true;
+    h.step();
+    h.get_by_label("Load").click();
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.mapping_queue.is_empty(), "{:?}", app.mapping_queue.front().and_then(|d| d.error.clone()));
+    let m = app.runs.runs[0].metrics.as_ref().unwrap();
+    assert!(m.steering_sensitivity_g_per_100deg > 0.5, "{}", m.steering_sensitivity_g_per_100deg);
 }

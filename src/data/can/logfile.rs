@@ -65,7 +65,8 @@ impl LogStats {
 
 /// The format of a log from its first non-blank lines, or `None` if it is neither.
 pub fn detect_format(bytes: &[u8]) -> Option<LogFormat> {
-    if super::blf::is_blf(bytes) {
+    // Vector BLF's magic; its objects are read by `can::blf`.
+    if bytes.starts_with(b"LOGG") {
         return Some(LogFormat::Blf);
     }
     let head = &bytes[..bytes.len().min(4096)];
@@ -85,18 +86,15 @@ pub fn detect_format(bytes: &[u8]) -> Option<LogFormat> {
     None
 }
 
-/// Calls `f` for every data frame of `bytes` until it returns `false`. Fails only when the file is
-/// not a CAN log at all.
-pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame) -> bool) -> Result<LogStats, DataError> {
+/// Calls `f` for every data frame of the text log `bytes` until it returns `false` (a BLF file is
+/// read by `can::blf`; `can::for_each_frame` chooses). Fails only when the file is not a CAN log.
+pub fn for_each_text_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame) -> bool) -> Result<LogStats, DataError> {
     let format = detect_format(bytes).ok_or_else(|| {
         DataError::in_file(
             source,
             "not a CAN log: expected candump -l lines \"(TIME) IFACE ID#DATA\", a Vector ASC header, a PCAN trace's ;$FILEVERSION line or a BLF file",
         )
     })?;
-    if format == LogFormat::Blf {
-        return super::blf::for_each_frame(bytes, source, f);
-    }
     let mut stats = LogStats::default();
     let mut asc = AscState { hex: true, relative_base: None };
     let mut trc = TrcState::default();
@@ -111,7 +109,7 @@ pub fn for_each_frame(bytes: &[u8], source: &str, mut f: impl FnMut(&Frame) -> b
             LogFormat::Candump => parse_candump(line, &mut data),
             LogFormat::Asc => parse_asc(line, &mut data, &mut asc),
             LogFormat::Trc => parse_trc(line, &mut data, &mut trc),
-            // Read by `can::blf` above; no line of it is text.
+            // Read by `can::blf`; no line of it is text.
             LogFormat::Blf => Parsed::Bad,
         };
         match outcome {
@@ -426,7 +424,7 @@ mod tests {
 
     fn frames(text: &str) -> (Vec<Row>, LogStats) {
         let mut out = Vec::new();
-        let stats = for_each_frame(text.as_bytes(), "t.log", |f| {
+        let stats = for_each_text_frame(text.as_bytes(), "t.log", |f| {
             out.push((f.line, f.time_s, f.iface.to_string(), f.id, f.extended, f.data.to_vec()));
             true
         })
@@ -489,7 +487,7 @@ mod tests {
 
     #[test]
     fn not_a_log() {
-        let e = for_each_frame(b"time,speed\n1,2\n", "x.csv", |_| true).unwrap_err().to_string();
+        let e = for_each_text_frame(b"time,speed\n1,2\n", "x.csv", |_| true).unwrap_err().to_string();
         assert!(e.starts_with("x.csv: not a CAN log"), "{e}");
     }
 }

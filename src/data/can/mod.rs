@@ -14,7 +14,17 @@ pub mod logfile;
 use std::collections::HashMap;
 
 pub use dbc::{Dbc, RawKind, SignalRef};
-pub use logfile::{detect_format, for_each_frame};
+pub use logfile::{detect_format, Frame, LogStats};
+
+/// Calls `f` for every data frame of the CAN log `bytes` (candump, ASC, PCAN trace or BLF) until
+/// it returns `false`. Fails only when the file is not a CAN log at all.
+pub fn for_each_frame(bytes: &[u8], source: &str, f: impl FnMut(&Frame) -> bool) -> Result<LogStats, DataError> {
+    if blf::is_blf(bytes) {
+        blf::for_each_frame(bytes, source, f)
+    } else {
+        logfile::for_each_text_frame(bytes, source, f)
+    }
+}
 
 use super::{DataError, Signal, SignalSet};
 
