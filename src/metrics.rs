@@ -351,6 +351,12 @@ fn on_uniform_grid<R>(rec: &Recording, f: impl FnOnce(&MetricInput) -> Result<R,
         (&rec.time_s, &rec.steer_angle_rad, ay_rec, rec.steer_torque_nm.as_deref(), &rec.speed_mps)
     } else {
         let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
+        // A run's metrics need one stretch of data: nothing is invented across a gap.
+        if let Some((at, len)) = resample::longest_gap(&rec.time_s, dt) {
+            return Err(err(format!(
+                "its clock has a gap of {len:.1} s at {at:.2} s, and a run's metrics need one stretch of samples; use its events (`events`, `metrics --events`) or a --time-range on one side"
+            )));
+        }
         let t = resample::uniform_grid_checked(rec.time_s[0], rec.time_s[rec.len() - 1], dt)
             .map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?;
         let f = |x: &[f64]| resample::interp_linear_many(&rec.time_s, x, &t);

@@ -433,18 +433,23 @@ pub fn truth_json(cfg: &SynthConfig, base_preset: &str, recordings: &[Recording]
 /// (created if missing). Returns the recording paths in run order.
 pub fn write_dataset(cfg: &SynthConfig, base_preset: &str, dir: &Path) -> Result<Vec<PathBuf>, String> {
     let recs = generate(cfg)?;
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the output directory: {e}", dir.display()))?;
-    let mut paths = Vec::new();
-    for (spec, rec) in cfg.runs().iter().zip(&recs) {
-        let path = dir.join(&spec.file_name);
-        data::write_recording(rec, &path).map_err(|e| e.to_string())?;
-        paths.push(path);
-    }
-    let truth = truth_json(cfg, base_preset, &recs);
-    let text = serde_json::to_string_pretty(&truth).map_err(|e| format!("{TRUTH_FILE}: cannot serialise: {e}"))? + "\n";
-    let tpath = dir.join(TRUTH_FILE);
-    data::atomic_write(&tpath, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", tpath.display()))?;
-    Ok(paths)
+    // One complete set or nothing: no earlier run's recording stays beside the new truth.
+    data::atomic::replace_folder(dir, is_synth_output, |staging| {
+        for (spec, rec) in cfg.runs().iter().zip(&recs) {
+            data::write_recording(rec, &staging.join(&spec.file_name)).map_err(|e| e.to_string())?;
+        }
+        let truth = truth_json(cfg, base_preset, &recs);
+        let text = serde_json::to_string_pretty(&truth).map_err(|e| format!("{TRUTH_FILE}: cannot serialise: {e}"))? + "\n";
+        let tpath = staging.join(TRUTH_FILE);
+        data::atomic_write(&tpath, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", tpath.display()))
+    })?;
+    Ok(cfg.runs().iter().map(|spec| dir.join(&spec.file_name)).collect())
+}
+
+/// What `synth` writes into its folder: recordings (`.csv`) and a truth file.
+pub fn is_synth_output(path: &Path) -> bool {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    name == TRUTH_FILE || name == "DRIVE_TRUTH.json" || name.ends_with(".csv")
 }
 
 #[cfg(test)]

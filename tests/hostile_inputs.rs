@@ -211,14 +211,13 @@ fn stray_row_csv(n: usize, last_t: f64) -> String {
 }
 
 #[test]
-fn a_stamp_days_ahead_is_refused_with_a_sentence_not_gigabytes() {
+fn a_stamp_days_ahead_is_a_gap_refused_in_a_sentence_not_gigabytes() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("stray.csv");
     std::fs::write(&p, stray_row_csv(20, 2.5e6)).unwrap();
-    for cmd in ["metrics", "events"] {
-        let e = refused(&[cmd, s(&p)]);
-        assert!(e.contains("stray.csv") && e.contains("points") && e.contains("gap"), "{cmd}: {e}");
-    }
+    // A stamp days ahead is a gap no grid spans (issue 34): the run's metrics need one stretch.
+    let e = refused(&["metrics", s(&p)]);
+    assert!(e.contains("stray.csv") && e.contains("gap of 2499999.8 s"), "metrics: {e}");
 }
 
 /// The first `n` lines of the RAV4 candump log.

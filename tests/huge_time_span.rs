@@ -1,7 +1,8 @@
-//! A recording whose time stamps span more samples than a uniform grid may hold (a time base read
-//! in the wrong unit, a stray stamp far in the future) is refused with one sentence naming the
-//! file and the grid size, by every reader that resamples: metrics, replay input, event finding
-//! and the CLI. Before, the empty grid was indexed and the command panicked.
+//! A recording whose time stamps span more samples than a uniform grid may hold (a stray stamp far
+//! in the future) costs what its samples cost (issue 34): the stamp is a gap no grid spans, so
+//! metrics and the replay input refuse in one sentence naming the file and the gap, and the event
+//! finder reads the samples there are. Before, the empty grid was indexed and the command panicked,
+//! and then a grid over the whole span was refused by its size.
 
 use std::process::Command;
 
@@ -25,15 +26,16 @@ fn stray_stamp() -> Recording {
 
 fn says_why(e: &str) {
     assert!(e.contains("stray.csv"), "names the file: {e}");
-    assert!(e.contains("points") && e.contains("limit"), "says the grid is too large: {e}");
+    assert!(e.contains("gap of 29999999.8 s at 0.19 s"), "says where the gap is: {e}");
 }
 
 #[test]
-fn metrics_replay_and_events_refuse_a_span_too_long_for_a_grid() {
+fn metrics_and_replay_refuse_a_gap_and_events_read_the_samples() {
     let r = stray_stamp();
     says_why(&metrics::of_recording(&r).unwrap_err().to_string());
     says_why(&ReplayInput::from_recording(&r, 5.0).unwrap_err().to_string());
-    says_why(&find_events(&r, &Thresholds::default()).unwrap_err());
+    let ev = find_events(&r, &Thresholds::default()).expect("the events of 21 samples");
+    assert!(ev.duration_s < 1.0, "the time recorded, not the clock's span: {}", ev.duration_s);
 }
 
 #[test]
@@ -45,5 +47,5 @@ fn the_cli_says_so_and_exits_1() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
-    assert!(stderr.contains("points") && stderr.contains("stray.csv"), "{stderr}");
+    assert!(stderr.contains("gap of") && stderr.contains("stray.csv"), "{stderr}");
 }

@@ -101,6 +101,10 @@ impl Default for Thresholds {
 impl Thresholds {
     /// Set one threshold by its field name (`min_speed_kmh`, `detect_lat_acc_g`, ...).
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+        // JSON has no NaN or infinity: say so in our words, not serde's "invalid type: null".
+        if !value.is_finite() {
+            return Err(format!("event threshold {name} must be a finite number, not {value}"));
+        }
         let mut v = serde_json::to_value(*self).map_err(|e| e.to_string())?;
         let map = v.as_object_mut().expect("a struct serialises to an object");
         if !map.contains_key(name) {
@@ -284,14 +288,15 @@ impl Grid {
         let ax_raw = rec.long_acc();
         let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
         let uniform = resample::is_uniform(&rec.time_s, 1e-3);
+        // Nothing is interpolated across a gap (`stretch_grid`): the stretches on either side sit
+        // on one grid that jumps over it, so a day between two stretches costs nothing.
         let t = if uniform {
             rec.time_s.clone()
         } else {
-            resample::uniform_grid_checked(rec.time_s[0], rec.time_s[rec.len() - 1], dt)
-                .map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?
+            resample::stretch_grid(&rec.time_s, dt).map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?
         };
         let on = |x: &[f64]| if uniform { x.to_vec() } else { resample::interp_linear_many(&rec.time_s, x, &t) };
-        let fs = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
+        let fs = if uniform { (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]) } else { 1.0 / dt };
         // Without an accelerometer the manoeuvres are found from v r, the steady-state lateral
         // acceleration the gyro sees (MODEL.md §15.7); it is never reported as a measurement.
         let (ay, ay_estimated) = match (&rec.lat_acc_mps2, &rec.yaw_rate_radps) {
@@ -376,7 +381,8 @@ pub fn find_events(rec: &Recording, th: &Thresholds) -> Result<DriveEvents, Stri
         source: rec.source.clone(),
         events,
         offsets,
-        duration_s: g.t[n - 1] - g.t[0],
+        // The time recorded, not the clock's span: a gap the grid jumps over is no driving.
+        duration_s: (n - 1) as f64 * h,
         moving_s: moving.iter().filter(|&&m| m).count() as f64 * h,
         standstill_s: at_rest.iter().filter(|&&m| m).count() as f64 * h,
         filtered_lat_acc_noise_g: noise_g,

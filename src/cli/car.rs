@@ -44,8 +44,8 @@ pub struct CarArgs {
     /// EPS type: column, pinion (default), rack.
     #[arg(long)]
     pub eps: Option<String>,
-    /// Speeds of the derived quantities, km/h.
-    #[arg(long, value_delimiter = ',')]
+    /// Speeds of the derived quantities, km/h (comma separated).
+    #[arg(long, value_delimiter = ',', value_parser = super::values::speed_kmh)]
     pub speeds: Option<Vec<f64>>,
     /// Write the preset here (atomically).
     #[arg(long)]

@@ -2,7 +2,7 @@
 //! the sensor offsets of the straights; and the `--events` / `--time-range` selection the
 //! reading commands share (a thin shell over `analysis::events` and `analysis::segments`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
 use serde_json::{json, Map, Value};
@@ -145,8 +145,7 @@ fn event_json(file: &str, e: &Event, m: Option<&crate::metrics::Metrics>, metric
     })
 }
 
-fn event_file_name(path: &Path, e: &Event) -> String {
-    let stem = path.file_stem().map_or("recording".to_string(), |s| s.to_string_lossy().to_string());
+fn event_file_name(stem: &str, e: &Event) -> String {
     format!("{stem}_event{:02}_{}.csv", e.index, e.kind.name())
 }
 
@@ -164,7 +163,9 @@ pub fn cmd_events(a: EventsArgs) -> Result<(), String> {
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the output directory: {e}", dir.display()))?;
     }
-    for path in &a.recordings {
+    // Distinct names: the events of two drives called drive.csv never overwrite each other.
+    let stems = super::out::distinct_stems(&a.recordings);
+    for (path, stem) in a.recordings.iter().zip(&stems) {
         let rec = super::inputs::load_recording(path, &a.input)?;
         let file = path.display().to_string();
         let an = segments::analyse(&rec, &th)?;
@@ -190,7 +191,7 @@ pub fn cmd_events(a: EventsArgs) -> Result<(), String> {
         for r in &an.runs {
             let e = &r.event;
             if let (Some(dir), Some(_)) = (&a.out, &r.metrics) {
-                let out = dir.join(event_file_name(path, e));
+                let out = dir.join(event_file_name(stem, e));
                 data::write_recording(&r.recording, &out).map_err(|e| e.to_string())?;
                 written.push(out.display().to_string());
             }

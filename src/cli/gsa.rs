@@ -58,8 +58,13 @@ pub struct GsaArgs {
     /// Run only part K of N (1 <= K <= N) and write its raw outputs to --out (JSON).
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
-    /// Combine shard files written by --shard into the study's result.
-    #[arg(long, num_args = 1.., value_name = "PARTS")]
+    /// Combine shard files written by --shard into the study's result. The study is the one the
+    /// parts name: a flag that would define another (--method, --params, --samples, --seed, …)
+    /// is refused beside it.
+    #[arg(long, num_args = 1.., value_name = "PARTS", conflicts_with_all = [
+        "method", "params", "range_pct", "samples", "levels", "speeds", "cone_distance", "cone_offset", "seed", "bootstrap",
+        "shard", "preset", "effects", "sets",
+    ])]
     pub merge: Vec<PathBuf>,
     /// Write the indices as a CSV table (with --shard: the shard's raw outputs, JSON).
     #[arg(long)]

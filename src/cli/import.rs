@@ -33,15 +33,12 @@ pub fn cmd_import(a: ImportArgs) -> Result<(), String> {
     let mut mapping = Value::Null;
     let (mut rows, mut ignored) = (0usize, 0usize);
     let mut warnings = Vec::new();
-    for group in groups {
+    // Distinct names: two inputs called log.csv in two folders never write one file.
+    let stems = super::out::distinct_stems(&groups.iter().map(|g| g[0].clone()).collect::<Vec<_>>());
+    for (group, stem) in groups.into_iter().zip(stems) {
         let path = &group[0];
         let imp = import_drive(&group, &a.input)?;
-        let out = if to_dir {
-            let stem = path.file_stem().map_or("recording".into(), |s| s.to_string_lossy().into_owned());
-            a.out.join(format!("{stem}.csv"))
-        } else {
-            a.out.clone()
-        };
+        let out = if to_dir { a.out.join(format!("{stem}.csv")) } else { a.out.clone() };
         data::write_recording(&imp.recording, &out).map_err(|e| e.to_string())?;
         rows += imp.recording.len();
         ignored += imp.ignored_frames;

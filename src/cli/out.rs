@@ -1,6 +1,8 @@
 //! Output shared by the commands: the one `print_json`, JSON numbers (null for NaN and absent
 //! values), the flat metrics object and the RMS errors of fits (`analysis::fit::Rms`).
 
+use std::path::{Path, PathBuf};
+
 use serde_json::{json, Map, Value};
 
 use crate::analysis::fit::{FitResult, Rms};
@@ -72,4 +74,47 @@ pub fn print_held(res: &FitResult) {
     for q in &res.priors {
         println!("  prior: {} = {:.6} +- {:.6} (its reading while driving straight)", q.name, q.mean, q.sd);
     }
+}
+
+/// One output stem per input, distinct: the file's stem (`log`), and where two inputs share it the
+/// folders above it joined in (`day1_log`, `day2_log`), then a counter, so no output of one
+/// command overwrites another's (`import a/x.csv b/x.csv --out DIR`, `x.csv` beside `x.txt`).
+pub fn distinct_stems(paths: &[PathBuf]) -> Vec<String> {
+    let part = |p: &Path, depth: usize| -> String {
+        let mut names: Vec<String> = p.file_stem().map(|s| s.to_string_lossy().into_owned()).into_iter().collect();
+        let mut up = p.parent();
+        for _ in 0..depth {
+            let Some(d) = up else { break };
+            if let Some(n) = d.file_name() {
+                names.insert(0, n.to_string_lossy().into_owned());
+            }
+            up = d.parent();
+        }
+        let joined = names.join("_");
+        if joined.is_empty() {
+            "recording".into()
+        } else {
+            joined
+        }
+    };
+    let mut stems: Vec<String> = paths.iter().map(|p| part(p, 0)).collect();
+    for depth in 1..=4 {
+        let clashing: Vec<usize> = (0..stems.len()).filter(|&i| stems.iter().filter(|s| **s == stems[i]).count() > 1).collect();
+        if clashing.is_empty() {
+            return stems;
+        }
+        for i in clashing {
+            stems[i] = part(&paths[i], depth);
+        }
+    }
+    // Still equal (the same names all the way up, or x.csv beside x.txt): number them.
+    let mut seen: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    for s in &mut stems {
+        let n = seen.entry(s.clone()).or_insert(0);
+        *n += 1;
+        if *n > 1 {
+            *s = format!("{s}_{n}");
+        }
+    }
+    stems
 }

@@ -91,19 +91,20 @@ fn write_drive(a: &SynthArgs, car: &str, params: Params) -> Result<(), String> {
     cfg.cone_offset_m = a.cone_offset;
     cfg.noise = NoiseModel { speed_spread: 0.0, ..parse_noise(&a.noise)? };
     let d = synth::drive::generate_drive(&cfg)?;
-    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: cannot create the output directory: {e}", a.out.display()))?;
-    let path = a.out.join("drive.csv");
-    crate::data::write_recording(&d.recording, &path).map_err(|e| e.to_string())?;
-    let mut files = vec![path.display().to_string()];
-    for r in &d.runs {
-        let p = a.out.join(&r.source);
-        crate::data::write_recording(r, &p).map_err(|e| e.to_string())?;
-        files.push(p.display().to_string());
-    }
     let truth = json!({"drive": "drive.csv", "events": d.truth, "pieces": cfg.pieces, "hidden_effects": crate::model::effects::active_effects(&params), "seed": a.seed});
-    let tpath = a.out.join("DRIVE_TRUTH.json");
     let text = serde_json::to_string_pretty(&truth).map_err(|e| e.to_string())? + "\n";
-    crate::data::atomic_write(&tpath, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", tpath.display()))?;
+    // One complete set or nothing, as `synth` without --drive.
+    crate::data::atomic::replace_folder(&a.out, synth::is_synth_output, |dir| {
+        crate::data::write_recording(&d.recording, &dir.join("drive.csv")).map_err(|e| e.to_string())?;
+        for r in &d.runs {
+            crate::data::write_recording(r, &dir.join(&r.source)).map_err(|e| e.to_string())?;
+        }
+        let tpath = dir.join("DRIVE_TRUTH.json");
+        crate::data::atomic_write(&tpath, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", tpath.display()))
+    })?;
+    let mut files = vec![a.out.join("drive.csv").display().to_string()];
+    files.extend(d.runs.iter().map(|r| a.out.join(&r.source).display().to_string()));
+    let tpath = a.out.join("DRIVE_TRUTH.json");
     if a.json {
         print_json(&json!({"files": files, "truth": tpath.display().to_string()}));
     } else {

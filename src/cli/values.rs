@@ -28,7 +28,8 @@ fn in_range(s: &str, lo: f64, lo_open: bool, hi: f64, unit: &str) -> Result<f64,
         Ok(v)
     } else {
         let open = if lo_open { "(" } else { "[" };
-        Err(format!("{v} {unit} is outside the range {open}{lo}, {hi}] {unit}"))
+        // As typed: `1e308` stays short, never three hundred digits.
+        Err(format!("{} {unit} is outside the range {open}{lo}, {hi}] {unit}", s.trim()))
     }
 }
 

@@ -41,6 +41,73 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> io::Result<()> {
     Ok(())
 }
 
+/// Fills the folder `dir` as one set: `fill` writes into a fresh staging folder beside it, and
+/// only when it succeeded does the set take `dir`'s place (the old folder is renamed away, the new
+/// one renamed in, the old one removed). A failure leaves `dir` as it was. An existing `dir` may
+/// hold only files `ours` says this writer makes (so no earlier run's file survives beside a new
+/// set, and no file of the user's is removed); anything else is refused before writing, naming
+/// it. A symlink is never replaced.
+pub fn replace_folder<T>(dir: &Path, ours: impl Fn(&Path) -> bool, fill: impl FnOnce(&Path) -> Result<T, String>) -> Result<T, String> {
+    let shown = dir.display();
+    if fs::symlink_metadata(dir).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(format!("{shown}: is a symbolic link; give the folder itself (a link is never replaced)"));
+    }
+    let existing = match fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => return Err(format!("{shown}: exists and is not a folder")),
+        Ok(_) => true,
+        Err(_) => false,
+    };
+    if existing {
+        let entries = fs::read_dir(dir).map_err(|e| format!("{shown}: cannot read the folder: {e}"))?;
+        let foreign: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .filter(|e| !(e.file_type().is_ok_and(|t| t.is_file()) && ours(&e.path())))
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        if !foreign.is_empty() {
+            return Err(format!(
+                "{shown}: holds files this command does not write ({}); give a new or empty folder, nothing was written",
+                crate::data::csv_text::capped_list(foreign.into_iter(), ", ")
+            ));
+        }
+    }
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    fs::create_dir_all(parent).map_err(|e| format!("{}: cannot create the folder: {e}", parent.display()))?;
+    let name = dir.file_name().map_or("out".into(), |n| n.to_string_lossy().into_owned());
+    let tag = format!("{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed));
+    let staging = parent.join(format!(".{name}.new-{tag}"));
+    let old = parent.join(format!(".{name}.old-{tag}"));
+    fs::create_dir(&staging).map_err(|e| format!("{}: cannot create a staging folder: {e}", staging.display()))?;
+    let out = match fill(&staging) {
+        Ok(v) => v,
+        Err(e) => {
+            let _ = fs::remove_dir_all(&staging);
+            return Err(e);
+        }
+    };
+    if existing {
+        fs::rename(dir, &old).map_err(|e| {
+            let _ = fs::remove_dir_all(&staging);
+            format!("{shown}: cannot move the earlier set aside: {e}")
+        })?;
+    }
+    if let Err(e) = fs::rename(&staging, dir) {
+        if existing {
+            let _ = fs::rename(&old, dir);
+        }
+        let _ = fs::remove_dir_all(&staging);
+        return Err(format!("{shown}: cannot put the new set in place: {e}"));
+    }
+    if existing {
+        let _ = fs::remove_dir_all(&old);
+    }
+    sync_dir(parent);
+    Ok(out)
+}
+
 /// The file [`atomic_write`] replaces for `path`: `path` itself when it is a regular file or does
 /// not exist, the final target of a chain of symlinks, or an error for anything that is not a
 /// regular file.

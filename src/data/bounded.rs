@@ -25,6 +25,16 @@ pub const MAX_LIBRARY_BYTES: u64 = 64 * MB;
 /// soon as they pass the limit, so the buffer never grows beyond it.
 pub fn read_bounded(path: &Path, limit: u64, what: &str) -> io::Result<Vec<u8>> {
     let too_large = || io::Error::other(format!("it is larger than {}, the limit for {what}", human(limit)));
+    // A named pipe blocks its reader until something writes to it, which may be never: only the
+    // pipes a shell hands over (`<(zcat run.csv.gz)`, /dev/stdin) are read.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let handed = ["/dev/fd/", "/proc/self/fd/", "/dev/stdin"].iter().any(|p| path.to_string_lossy().starts_with(p));
+        if std::fs::metadata(path).is_ok_and(|m| m.file_type().is_fifo()) && !handed {
+            return Err(io::Error::other("it is a named pipe (FIFO), not a file: its reader would wait for a writer"));
+        }
+    }
     let mut file = File::open(path)?;
     let meta = file.metadata()?;
     if meta.is_dir() {
@@ -63,7 +73,11 @@ pub fn read_bounded(path: &Path, limit: u64, what: &str) -> io::Result<Vec<u8>> 
 
 /// [`read_bounded`] as UTF-8 text.
 pub fn read_bounded_text(path: &Path, limit: u64, what: &str) -> io::Result<String> {
-    let bytes = read_bounded(path, limit, what)?;
+    let mut bytes = read_bounded(path, limit, what)?;
+    // A byte-order mark (Windows editors write one) is no text.
+    if bytes.starts_with(b"\xEF\xBB\xBF") {
+        bytes.drain(..3);
+    }
     String::from_utf8(bytes)
         .map_err(|e| io::Error::new(io::ErrorKind::InvalidData, format!("it is not UTF-8 text (byte {})", e.utf8_error().valid_up_to())))
 }

@@ -105,62 +105,121 @@ pub(super) fn parse_number(text: &str, decimal_comma: bool) -> Result<f64, Numbe
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum TimeCell {
     Number(f64),
-    /// Seconds since midnight, or since 1970-01-01 when the cell carries its date.
+    /// Seconds since midnight, or since 1970-01-01 when the cell carries its date; in UTC when
+    /// the cell gives its zone (`zone_s`: the offset it gave, s east of UTC).
     Clock {
         seconds: f64,
         dated: bool,
+        zone_s: Option<i32>,
+        /// `23:59:60`: a leap second, the instant after 23:59:59 (the stamps after it run one
+        /// second later on a clock that counts it).
+        leap: bool,
     },
 }
 
+/// Why a cell is no time.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) enum TimeProblem {
+    Number(NumberProblem),
+    /// A clock time or date that cannot be (`2018-02-30`, `25:00:00`): the sentence says why.
+    Impossible(String),
+}
+
 /// Parses a time cell: a number, else `HH:MM:SS[.fff]`, optionally after an ISO date
-/// (`YYYY-MM-DD` and `T` or a space) and followed by `Z` or a UTC offset, which every row of a
-/// log shares and which is therefore dropped.
-pub(super) fn parse_time_cell(text: &str, decimal_comma: bool) -> Result<TimeCell, NumberProblem> {
+/// (`YYYY-MM-DD` and `T` or a space) and followed by `Z` or a UTC offset (`+01:00`, `-0500`,
+/// `+02`), which is applied: every stamp with a zone is read in UTC (ISO 8601).
+pub(super) fn parse_time_cell(text: &str, decimal_comma: bool) -> Result<TimeCell, TimeProblem> {
     match parse_number(text, decimal_comma) {
         Ok(v) => return Ok(TimeCell::Number(v)),
         Err(NumberProblem::NotANumber) => {}
-        Err(p) => return Err(p),
+        Err(p) => return Err(TimeProblem::Number(p)),
     }
-    parse_clock(text.trim()).ok_or(NumberProblem::NotANumber)
+    match parse_clock(text.trim()) {
+        Ok(Some(c)) => Ok(c),
+        Ok(None) => Err(TimeProblem::Number(NumberProblem::NotANumber)),
+        Err(m) => Err(TimeProblem::Impossible(m)),
+    }
 }
 
-fn parse_clock(text: &str) -> Option<TimeCell> {
+fn days_in_month(y: i64, m: i64) -> i64 {
+    match m {
+        4 | 6 | 9 | 11 => 30,
+        2 if (y % 4 == 0 && y % 100 != 0) || y % 400 == 0 => 29,
+        2 => 28,
+        _ => 31,
+    }
+}
+
+/// A zone suffix: `Z`, `+HH:MM`, `+HHMM` or `+HH` (and `-`); the rest of the text and the offset
+/// in seconds east of UTC.
+fn split_zone(rest: &str) -> Result<(&str, Option<i32>), String> {
+    if let Some(r) = rest.strip_suffix(['Z', 'z']) {
+        return Ok((r, Some(0)));
+    }
+    let Some(i) = rest.rfind(['+', '-']).filter(|&i| i > 0) else { return Ok((rest, None)) };
+    let (body, zone) = (&rest[..i], &rest[i + 1..]);
+    let sign = if rest.as_bytes()[i] == b'-' { -1 } else { 1 };
+    let digits: String = zone.chars().filter(|c| *c != ':').collect();
+    let ok = digits.bytes().all(|c| c.is_ascii_digit()) && matches!(digits.len(), 2 | 4);
+    if !ok {
+        return Err(format!("{zone:?} is not a UTC offset (+HH:MM, +HHMM or +HH)"));
+    }
+    let (h, m): (i32, i32) = (digits[..2].parse().unwrap_or(99), digits.get(2..).map_or(0, |m| m.parse().unwrap_or(99)));
+    if h > 14 || m >= 60 {
+        return Err(format!("{}{zone} is not a UTC offset (they run from -12:00 to +14:00)", if sign < 0 { '-' } else { '+' }));
+    }
+    Ok((body, Some(sign * (h * 3600 + m * 60))))
+}
+
+/// A clock time, `Ok(None)` when the text is none, an error when it is one that cannot be.
+fn parse_clock(text: &str) -> Result<Option<TimeCell>, String> {
     let b = text.as_bytes();
     let (days, rest) = if b.len() >= 11 && b[4] == b'-' && b[7] == b'-' && matches!(b[10], b'T' | b't' | b' ') {
-        let num = |r: std::ops::Range<usize>| text.get(r).filter(|t| t.bytes().all(|c| c.is_ascii_digit()))?.parse::<i64>().ok();
-        let (y, m, d) = (num(0..4)?, num(5..7)?, num(8..10)?);
-        if !(1..=12).contains(&m) || !(1..=31).contains(&d) {
-            return None;
+        let num =
+            |r: std::ops::Range<usize>| text.get(r).filter(|t| t.bytes().all(|c| c.is_ascii_digit())).and_then(|t| t.parse::<i64>().ok());
+        let (Some(y), Some(m), Some(d)) = (num(0..4), num(5..7), num(8..10)) else { return Ok(None) };
+        if !(1..=12).contains(&m) {
+            return Err(format!("{} is not a date: there is no month {m}", &text[..10]));
+        }
+        if !(1..=days_in_month(y, m)).contains(&d) {
+            return Err(format!("{} is not a date: that month has {} days", &text[..10], days_in_month(y, m)));
         }
         (Some(days_from_civil(y, m, d)), &text[11..])
     } else {
         (None, text)
     };
-    // A zone (`Z`, `+01:00`, `-0500`) after the seconds.
-    let rest = rest.strip_suffix(['Z', 'z']).unwrap_or(rest);
-    let rest = match rest.rfind(['+', '-']) {
-        Some(i) if i > 0 => &rest[..i],
-        _ => rest,
+    let (rest, zone_s) = match split_zone(rest) {
+        Ok(z) => z,
+        // Text that only looks like a zone after something that is no clock is no time at all.
+        Err(m) if rest.contains(':') => return Err(m),
+        Err(_) => return Ok(None),
     };
     let mut parts = rest.split(':');
-    let (h, m, s) = (parts.next()?, parts.next()?, parts.next()?);
+    let (Some(h), Some(m), Some(s)) = (parts.next(), parts.next(), parts.next()) else { return Ok(None) };
     if parts.next().is_some() || h.is_empty() || h.len() > 2 || m.len() != 2 || s.len() < 2 {
-        return None;
+        return Ok(None);
     }
     let digits = |t: &str| t.bytes().all(|c| c.is_ascii_digit());
     if !digits(h) || !digits(m) || !s.as_bytes()[..2].iter().all(u8::is_ascii_digit) {
-        return None;
+        return Ok(None);
     }
-    let (h, m): (f64, f64) = (h.parse().ok()?, m.parse().ok()?);
-    let s: f64 = s.replacen(',', ".", 1).parse().ok()?;
-    if h >= 24.0 || m >= 60.0 || !(0.0..61.0).contains(&s) {
-        return None;
+    let (Ok(h), Ok(m), Ok(sec)) = (h.parse::<f64>(), m.parse::<f64>(), s.replacen(',', ".", 1).parse::<f64>()) else { return Ok(None) };
+    let leap = sec >= 60.0;
+    if h >= 24.0 || m >= 60.0 || !(0.0..61.0).contains(&sec) || (leap && !(h == 23.0 && m == 59.0)) {
+        return Err(format!("{text:?} is not a time of day"));
     }
-    let seconds = h * 3600.0 + m * 60.0 + s;
-    Some(match days {
-        Some(d) => TimeCell::Clock { seconds: d as f64 * 86400.0 + seconds, dated: true },
-        None => TimeCell::Clock { seconds, dated: false },
-    })
+    let local = h * 3600.0 + m * 60.0 + sec;
+    let utc = local - f64::from(zone_s.unwrap_or(0));
+    Ok(Some(match days {
+        Some(d) => TimeCell::Clock { seconds: d as f64 * 86400.0 + utc, dated: true, zone_s, leap },
+        // A zone may move a dateless time across midnight; a leap second stays past 23:59:59.
+        None => TimeCell::Clock {
+            seconds: if leap { utc + if utc < 0.0 { 86_400.0 } else { 0.0 } } else { utc.rem_euclid(86_400.0) },
+            dated: false,
+            zone_s,
+            leap,
+        },
+    }))
 }
 
 /// Days from 1970-01-01 to a date of the proleptic Gregorian calendar (H. Hinnant's algorithm).

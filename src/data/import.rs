@@ -137,6 +137,11 @@ pub fn sniff_kind(bytes: &[u8]) -> InputKind {
     }
 }
 
+/// `bytes` without a leading UTF-8 byte-order mark.
+pub fn strip_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
+}
+
 /// Reads a file, naming it in the error.
 fn read(path: &Path) -> Result<Vec<u8>, DataError> {
     super::bounded::read_bounded(path, super::bounded::MAX_RECORDING_BYTES, "a recording")
@@ -235,6 +240,8 @@ pub fn import(path: &Path, opts: &ImportOptions) -> Result<Imported, DataError> 
 
 /// [`import`] on bytes already read (`source` names them in messages).
 pub fn import_bytes(bytes: &[u8], source: &str, opts: &ImportOptions) -> Result<Imported, DataError> {
+    // A text file's byte-order mark (Windows editors write one) is no part of its first line.
+    let bytes = strip_bom(bytes);
     match sniff_kind(bytes) {
         InputKind::CanLog => {
             let dbc_path = opts.dbc.as_ref().ok_or_else(|| {

@@ -17,7 +17,7 @@
 
 use super::csv_text::{
     capped_list, describe_number_problem, is_blank, line_text, parse_number, parse_time_cell, split_fields, split_lines, NumberProblem,
-    TimeCell,
+    TimeCell, TimeProblem,
 };
 use super::layout::{aim_metadata, sniff_layout, FileLayout, LayoutKind};
 use super::recording::DataError;
@@ -158,6 +158,12 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
     let (mut row_time, mut row_line): (Vec<f64>, Vec<usize>) = (Vec::new(), Vec::new());
     let lap_index = lap_column(cols, tc.index);
     let mut prev: Option<f64> = None;
+    // The zone of the last clock time, and the first change (line, from, to) with their count.
+    let mut zone: Option<(Option<i32>, usize)> = None;
+    let mut zone_changes: Option<(usize, Option<i32>, Option<i32>)> = None;
+    let mut zone_change_count = 0usize;
+    // The midnights after each leap second read (`23:59:60`), on the file's scale.
+    let mut leap_midnights: Vec<f64> = Vec::new();
     let mut short: Option<(usize, usize)> = None;
     let mut long: Option<(usize, usize)> = None;
     for (i, raw) in lines.iter().enumerate().skip(layout.first_data_line - 1) {
@@ -181,13 +187,37 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
         let cell = fields.get(tc.index).map_or("", |f| f.as_str());
         let t = match parse_time_cell(cell, decimal_comma) {
             Ok(TimeCell::Number(t)) => time_unit.ok_or_else(unit_error)?.to_si(t),
-            Ok(TimeCell::Clock { seconds, dated }) => {
+            Ok(TimeCell::Clock { seconds, dated, zone_s, leap }) => {
+                match zone {
+                    Some((z, _)) if z == zone_s => {}
+                    Some((from, _)) => {
+                        zone_changes.get_or_insert((line, from, zone_s));
+                        zone_change_count += 1;
+                        zone = Some((zone_s, line));
+                    }
+                    None => zone = Some((zone_s, line)),
+                }
                 if !dated && prev.is_some_and(|p| seconds + day < p - 43_200.0) {
                     day += 86_400.0;
                 }
-                seconds + day
+                // A leap second is the instant after 23:59:59: it and the stamps from the next
+                // midnight on run one second later per leap second before them, on one
+                // continuous scale (ISO 8601 / UTC), so none is "not after" the one before.
+                let at = seconds + day;
+                let shift = |upto: f64| leap_midnights.iter().filter(|&&m| m <= upto).count() as f64;
+                if leap {
+                    let midnight = at.floor();
+                    let before = leap_midnights.iter().filter(|&&m| m < midnight).count() as f64;
+                    if !leap_midnights.contains(&midnight) {
+                        leap_midnights.push(midnight);
+                    }
+                    at + before
+                } else {
+                    at + shift(at)
+                }
             }
-            Err(p) => {
+            Err(TimeProblem::Impossible(m)) => return Err(DataError::at_cell(source, line, tc.index + 1, &tc.name, m)),
+            Err(TimeProblem::Number(p)) => {
                 return Err(DataError::at_cell(
                     source,
                     line,
@@ -247,6 +277,28 @@ pub fn csv_signals(bytes: &[u8], source: &str, time: Option<&MappedChannel>) -> 
     set.metadata = if layout.kind == LayoutKind::Aim { aim_metadata(&layout.metadata) } else { layout.metadata.clone() };
     if blank > 0 {
         set.warnings.push(format!("{source}: skipped {blank} blank lines among the data"));
+    }
+    if let Some((line, from, to)) = zone_changes {
+        let name = |z: Option<i32>| {
+            z.map_or("no zone".to_string(), |z| {
+                format!("{}{:02}:{:02}", if z < 0 { '-' } else { '+' }, z.abs() / 3600, z.abs() % 3600 / 60)
+            })
+        };
+        set.warnings.push(format!(
+            "{source}: column {} ({}): the time zone changes {zone_change_count} time(s), first on line {line} from {} to {}; every stamp with a zone is read in UTC, so the clock runs on",
+            tc.index + 1,
+            tc.name,
+            name(from),
+            name(to)
+        ));
+    }
+    if !leap_midnights.is_empty() {
+        set.warnings.push(format!(
+            "{source}: column {} ({}): {} leap second(s) (23:59:60) read as the instants they are; the stamps after each run one second later",
+            tc.index + 1,
+            tc.name,
+            leap_midnights.len()
+        ));
     }
     if let Some((first, n)) = short {
         set.warnings.push(format!(

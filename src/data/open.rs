@@ -70,6 +70,7 @@ pub fn open(
     remembered: &dyn Fn(&str) -> Option<SignalMapping>,
 ) -> Result<Opened, DataError> {
     let source = path.display().to_string();
+    let bytes = super::import::strip_bom(bytes);
     if sniff_kind(bytes).has_signals() {
         return Ok(match signals {
             Some(opts) => Opened::Imported(Box::new(import_bytes(bytes, &source, opts)?)),

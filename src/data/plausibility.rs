@@ -176,12 +176,17 @@ pub fn check(rec: &Recording) -> (Vec<Warning>, Vec<ChannelFacts>) {
     let gap_limit = (5.0 * dt).max(0.1);
     let gaps: Vec<(f64, f64)> = rec.time_s.windows(2).filter(|w| w[1] - w[0] > gap_limit).map(|w| (w[0], w[1] - w[0])).collect();
     if let Some(&(at, len)) = gaps.iter().max_by(|a, b| a.1.total_cmp(&b.1)) {
-        warnings.push(Warning {
-            channel: "time_s".into(),
-            kind: Kind::Gap,
-            message: format!("{} gaps longer than {gap_limit:.3} s in the samples (longest {len:.3} s at {at:.3} s); the model is not fitted across them", gaps.len()),
-            fix: None,
-        });
+        let span = rec.time_s[rec.len() - 1] - rec.time_s[0];
+        let recorded = span - gaps.iter().map(|g| g.1).sum::<f64>();
+        // A gap longer than everything recorded is no dropout: two recordings were joined.
+        let message = if len > recorded.max(60.0) {
+            format!(
+                "two recordings joined: a gap of {len:.1} s at {at:.3} s, longer than the {recorded:.1} s recorded; every command treats the stretches apart"
+            )
+        } else {
+            format!("{} gaps longer than {gap_limit:.3} s in the samples (longest {len:.3} s at {at:.3} s); the model is not fitted across them", gaps.len())
+        };
+        warnings.push(Warning { channel: "time_s".into(), kind: Kind::Gap, message, fix: None });
     }
     if rate > 0.0 && rate < 10.0 {
         warnings.push(Warning {

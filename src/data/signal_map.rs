@@ -270,6 +270,10 @@ impl SignalMapping {
             if !(v.confidence.is_finite() && (0.0..=1.0).contains(&v.confidence)) {
                 return Err(format!("channel {k}: confidence {} is not between 0 and 1", v.confidence));
             }
+            // The same rule as `--invert`: by no route is a time or a speed inverted.
+            if v.inverted && matches!(role, Quantity::Time | Quantity::Speed) {
+                return Err(format!("channel {k}: a {} is never negative, so it cannot be inverted", role.label()));
+            }
         }
         Ok(())
     }

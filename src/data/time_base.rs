@@ -68,8 +68,11 @@ pub fn build_table_recording(set: &SignalSet, mapping: &SignalMapping) -> Result
 const TABLE_GAP_STEPS: f64 = 1.5;
 const SIGNAL_GAP_STEPS: f64 = 10.0;
 
-/// "signal X has N gaps …" for a mapped signal that the recording interpolates across.
-fn gap_note(s: &Signal, lo: f64, hi: f64, steps: f64) -> Option<String> {
+/// "signal X has N gaps …" for a mapped signal that the recording interpolates across: a gap of
+/// the signal where the time base `time` has samples. A gap every channel shares is the
+/// recording's own (the plausibility checks name it), not interpolated.
+fn gap_note(s: &Signal, time: &[f64], steps: f64) -> Option<String> {
+    let (lo, hi) = (time[0], time[time.len() - 1]);
     let rate = sample_rate(&s.time_s);
     if rate <= 0.0 {
         return None;
@@ -78,7 +81,12 @@ fn gap_note(s: &Signal, lo: f64, hi: f64, steps: f64) -> Option<String> {
     let (mut n, mut longest, mut at) = (0usize, 0.0f64, 0.0);
     for w in s.time_s.windows(2) {
         let d = w[1] - w[0];
-        if d > limit && w[1] > lo && w[0] < hi {
+        // The time base has samples inside the gap, which the recording interpolates, unless the
+        // base jumps over it too (a gap every channel shares).
+        let (a, b) = (time.partition_point(|&t| t <= w[0]), time.partition_point(|&t| t < w[1]));
+        let shared = time[a.saturating_sub(1)..(b + 1).min(time.len())].windows(2).any(|s| s[1] - s[0] > limit);
+        let inside = b > a && !shared;
+        if d > limit && w[1] > lo && w[0] < hi && inside {
             n += 1;
             if d > longest {
                 (longest, at) = (d, w[0]);
@@ -244,7 +252,7 @@ fn build(set: &SignalSet, mapping: &SignalMapping, table: bool) -> Result<LoadRe
         if !noted.contains(&i) {
             noted.push(i);
             let steps = if table { TABLE_GAP_STEPS } else { SIGNAL_GAP_STEPS };
-            warnings.extend(gap_note(&set.signals[i], time[0], time[time.len() - 1], steps));
+            warnings.extend(gap_note(&set.signals[i], &time, steps));
         }
     }
     let mut rec = Recording::new(src);

@@ -168,6 +168,9 @@ fn operating_point(p: &Params) -> f64 {
 /// Yaw mode at speed u (m/s) about the steady state at `ay` (m/s^2): (natural frequency rad/s,
 /// damping ratio) of the model's linearisation, None when it is unstable or cannot be solved.
 pub fn yaw_mode_at(p: &Params, u: f64, ay: f64) -> Option<(f64, f64)> {
+    if !(u.is_finite() && u > 0.0 && ay.is_finite()) {
+        return None;
+    }
     let model = Model::new(p).ok()?;
     let ss = steady_state(p, u, ay)?;
     let mut x: State = [0.0; NX];
@@ -193,7 +196,12 @@ pub fn yaw_mode_at(p: &Params, u: f64, ay: f64) -> Option<(f64, f64)> {
             jac[(i, j)] = (fp[si] - fm[si]) / (2.0 * h);
         }
     }
-    let mut eig: Vec<nalgebra::Complex<f64>> = jac.complex_eigenvalues().iter().copied().collect();
+    // nalgebra's Schur iteration never ends on a non-finite matrix (a NaN speed): bounded here.
+    if jac.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let schur = nalgebra::linalg::Schur::try_new(jac, f64::EPSILON, 10_000)?;
+    let mut eig: Vec<nalgebra::Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
     eig.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
     let (a, b) = (eig.first()?, eig.get(1)?);
     let wn2 = (a * b).re;

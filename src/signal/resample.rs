@@ -152,6 +152,40 @@ fn grid_len(t0: f64, t1: f64, dt: f64) -> Option<usize> {
     grid_len_f64(t0, t1, dt).filter(|&n| n <= MAX_GRID_LEN as f64).map(|n| n as usize)
 }
 
+/// A recording's clock steps longer than this are gaps no grid spans: the data on either side
+/// are stretches apart (a logger that stopped, two recordings joined), s.
+pub const GRID_GAP_S: f64 = 1.0;
+
+/// The grid a recording's samples are resampled onto: uniform at its median step `dt` within each
+/// stretch, and jumping over every step longer than [`GRID_GAP_S`] (and than `10 dt`), so its
+/// length follows the samples, not the clock (a day's gap between two stretches adds no point).
+/// The error says why there is no grid (more than [`MAX_GRID_LEN`] points).
+pub fn stretch_grid(t: &[f64], dt: f64) -> Result<Vec<f64>, SignalError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(SignalError::InvalidStep { dt });
+    }
+    let gap = GRID_GAP_S.max(10.0 * dt);
+    let mut grid = Vec::new();
+    let mut start = 0;
+    for k in 1..=t.len() {
+        if k == t.len() || t[k] - t[k - 1] > gap {
+            let len = grid_len_f64(t[start], t[k - 1], dt).ok_or(SignalError::TooFewSamples { len: 0, min: 2 })?;
+            if grid.len() as f64 + len > MAX_GRID_LEN as f64 {
+                return Err(SignalError::GridTooLarge { points: grid.len() as f64 + len, limit: MAX_GRID_LEN });
+            }
+            grid.extend(uniform_grid(t[start], t[k - 1], dt));
+            start = k;
+        }
+    }
+    Ok(grid)
+}
+
+/// The longest step of `t` that [`stretch_grid`] does not span, if any: (time before it, length).
+pub fn longest_gap(t: &[f64], dt: f64) -> Option<(f64, f64)> {
+    let gap = GRID_GAP_S.max(10.0 * dt);
+    t.windows(2).filter(|w| w[1] - w[0] > gap).map(|w| (w[0], w[1] - w[0])).max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
 /// Resample `(t, x)` onto the uniform grid `t[0] + k*dt` spanning the data.
 /// Returns `(grid, values)`.
 ///

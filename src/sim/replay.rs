@@ -65,6 +65,12 @@ impl ReplayInput {
             (rec.time_s.clone(), rec.steer_angle_rad.clone(), rec.speed_mps.clone())
         } else {
             let dt = resample::median_step(&rec.time_s).ok_or_else(|| err("cannot find a sample step".into()))?;
+            // The integrator steps uniformly: a gap is never bridged (the fit and `replay` split there).
+            if let Some((at, len)) = resample::longest_gap(&rec.time_s, dt) {
+                return Err(err(format!(
+                    "its clock has a gap of {len:.1} s at {at:.2} s; a replay runs on one stretch of samples, so replay the stretches apart"
+                )));
+            }
             let t = resample::uniform_grid_checked(rec.time_s[0], rec.time_s[rec.len() - 1], dt)
                 .map_err(|e| err(format!("cannot resample onto a uniform {dt} s grid: {e}")))?;
             let a = resample::interp_linear_many(&rec.time_s, &rec.steer_angle_rad, &t);

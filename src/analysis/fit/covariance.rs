@@ -44,7 +44,11 @@ pub(crate) fn pseudo_inverse(a: &DMatrix<f64>) -> DMatrix<f64> {
             b[(i, j)] *= d[i] * d[j];
         }
     }
-    let eig = b.symmetric_eigen();
+    // The eigen-solver's iteration is bounded: a non-finite matrix (it never converges) has no
+    // inverse to report.
+    let Some(eig) = (b.iter().all(|v| v.is_finite())).then(|| b.try_symmetric_eigen(f64::EPSILON, 10_000)).flatten() else {
+        return DMatrix::from_element(n, n, f64::NAN);
+    };
     let lmax = eig.eigenvalues.iter().fold(0.0f64, |m, &v| m.max(v));
     let mut inv = DMatrix::<f64>::zeros(n, n);
     for k in 0..n {

@@ -377,6 +377,16 @@ pub fn run(spec: &StudySpec, progress: &(dyn Fn(usize, usize) + Sync), cancel: &
 
 /// Combine the shards of one study (any order) into its result. Refuses shards of different
 /// studies, duplicates and gaps, naming the shard.
+/// The values a run's output can take: magnitudes no car reaches are damage, and a sensitivity,
+/// range or peak torque is never negative.
+fn output_range(m: Metric) -> (f64, f64) {
+    const BIG: f64 = 1e6;
+    match m {
+        Metric::TorqueGradient => (-BIG, BIG),
+        _ => (0.0, BIG),
+    }
+}
+
 pub fn merge(shards: &[Shard]) -> Result<StudyResult, GsaError> {
     let bad = |s: String| Err(GsaError::Invalid(s));
     let Some(first) = shards.first() else { return bad("no shards to merge".into()) };
@@ -434,6 +444,28 @@ pub fn merge(shards: &[Shard]) -> Result<StudyResult, GsaError> {
     if let Some(p) = rows.iter().position(|r| r.len() != width) {
         return bad(format!("design point {p} has {} outputs, expected {width}", rows[p].len()));
     }
+    // Each part's outputs are checked, not trusted: a value no run can give is refused, and a run
+    // whose every output is missing counts as failed whatever the part's own count says.
+    let mut failed_runs = 0;
+    for (p, row) in rows.iter().enumerate() {
+        for (c, run) in row.chunks(METRICS.len()).enumerate() {
+            if run.iter().all(Option::is_none) {
+                failed_runs += 1;
+            }
+            for (m, v) in run.iter().enumerate() {
+                let Some(v) = *v else { continue };
+                let (lo, hi) = output_range(METRICS[m]);
+                if !(lo..=hi).contains(&v) {
+                    return bad(format!(
+                        "design point {p}, {} km/h, b = {} m: {} = {v} is outside what a run can give ({lo} to {hi}); the part was edited or damaged",
+                        cases[c].1,
+                        cases[c].0,
+                        METRICS[m].name()
+                    ));
+                }
+            }
+        }
+    }
     let columns: Vec<(usize, usize)> = (0..cases.len()).flat_map(|c| (0..METRICS.len()).map(move |m| (c, m))).collect();
     let k = spec.factors.len();
     let results: Vec<CaseIndices> = columns
@@ -453,7 +485,7 @@ pub fn merge(shards: &[Shard]) -> Result<StudyResult, GsaError> {
     Ok(StudyResult {
         spec: spec.clone(),
         runs: design.len() * cases.len(),
-        failed_runs: order.iter().map(|s| s.failed_runs).sum(),
+        failed_runs: failed_runs.max(order.iter().map(|s| s.failed_runs).sum()),
         failures: order.iter().flat_map(|s| s.failures.iter().cloned()).take(5).collect(),
         elapsed_s: order.iter().map(|s| s.elapsed_s).sum(),
         results,

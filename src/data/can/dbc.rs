@@ -170,6 +170,11 @@ impl Dbc {
         let source = path.display().to_string();
         let bytes = crate::data::bounded::read_bounded(path, crate::data::bounded::MAX_DBC_BYTES, "a DBC file")
             .map_err(|e| DataError::io(&source, "read", e))?;
+        // A byte-order mark (Windows editors write one) is no part of the first line.
+        let bytes = match bytes.strip_prefix(b"\xEF\xBB\xBF") {
+            Some(rest) => rest.to_vec(),
+            None => bytes,
+        };
         let text = match String::from_utf8(bytes) {
             Ok(t) => t,
             // Windows-1252 bytes above 0x7F appear only in comments; Latin-1 keeps every line.
