@@ -193,6 +193,10 @@ impl Preset {
         ] {
             s.push_str(&format!("{name},,{v},{unit},\"{what} (derived, not a model input)\"\n"));
         }
+        // What was done, so the table says where its numbers came from.
+        if !self.description.is_empty() {
+            s.push_str(&format!("provenance,,,,\"{}\"\n", self.description.replace('"', "'")));
+        }
         s
     }
 }

@@ -505,12 +505,10 @@ impl Ctx<'_> {
             why.push(format!("speed falls to {:.1} km/h, below the {} km/h floor", min_v * 3.6, th.min_speed_kmh));
         }
         if var > th.max_speed_variation {
-            why.push(format!(
-                "speed varies by {:.0} % around its mean {:.1} km/h (limit ±{:.0} %)",
-                100.0 * var,
-                mean_v * 3.6,
-                100.0 * th.max_speed_variation
-            ));
+            // As many decimals as it takes for the value not to read as the limit (10.04 > 10).
+            let (v, lim) = (100.0 * var, 100.0 * th.max_speed_variation);
+            let d = (0..4).find(|&d| format!("{v:.d$}") != format!("{lim:.d$}")).unwrap_or(4);
+            why.push(format!("speed varies by {v:.d$} % around its mean {:.1} km/h (more than the limit ±{lim:.0} %)", mean_v * 3.6));
         }
         if max_ax > th.max_long_acc_mps2 {
             why.push(format!("longitudinal acceleration reaches {max_ax:.2} m/s^2 (limit {} m/s^2)", th.max_long_acc_mps2));

@@ -67,14 +67,33 @@ pub fn today() -> String {
     format!("{y:04}-{m:02}-{d:02}")
 }
 
+/// The fit the window's parameters came from ("Use the fitted car"): what it did, and the
+/// parameters it gave, so later hand edits are told apart from it.
+#[derive(Clone, Debug)]
+pub struct FitOrigin {
+    /// `HoldoutFit::provenance`.
+    pub record: Value,
+    pub params: Params,
+}
+
 /// The preset to write: current parameters, named after the file, with provenance (what it was
-/// based on, what changed, the runs it was compared with, the date, what was fitted).
-pub fn build(name: &str, params: &Params, base: &PresetSource, source_runs: &[String]) -> Preset {
+/// based on, what changed, the runs it was compared with, the date, what was fitted and what was
+/// edited by hand after).
+pub fn build(name: &str, params: &Params, base: &PresetSource, source_runs: &[String], fit: Option<&FitOrigin>) -> Preset {
     let changed = crate::preset::changes_from(params, &base.preset.params);
-    let description = if changed.is_empty() {
-        format!("{} (unchanged)", base.preset.name)
-    } else {
-        format!("{} with {} parameter(s) edited in SteerTune", base.preset.name, changed.len())
+    let edited_after = fit.map(|f| crate::preset::changes_from(params, &f.params));
+    let description = match (fit, &edited_after) {
+        (Some(f), Some(after)) => {
+            let what = f.record["what"].as_str().unwrap_or("fitted");
+            let edits = if after.is_empty() { String::new() } else { format!(", then {} parameter(s) edited by hand", after.len()) };
+            let effects = f.record["effects"]
+                .as_array()
+                .filter(|e| !e.is_empty())
+                .map_or(String::new(), |e| format!(" with {}", e.iter().filter_map(|v| v.as_str()).collect::<Vec<_>>().join(", ")));
+            format!("{}{effects} {what}{edits}", base.preset.name)
+        }
+        _ if changed.is_empty() => format!("{} (unchanged)", base.preset.name),
+        _ => format!("{} with {} parameter(s) edited in SteerTune", base.preset.name, changed.len()),
     };
     let mut p = Preset::new(name, &description, *params);
     let prov = &mut p.provenance;
@@ -82,7 +101,15 @@ pub fn build(name: &str, params: &Params, base: &PresetSource, source_runs: &[St
     prov.insert("date".into(), json!(today()));
     prov.insert("based_on".into(), json!(base.reference()));
     prov.insert("changed_parameters".into(), Value::Object(changed));
-    prov.insert("fitted".into(), json!("nothing fitted: parameters edited by hand in the window"));
+    match (fit, edited_after) {
+        (Some(f), Some(after)) => {
+            prov.insert("fitted".into(), f.record.clone());
+            prov.insert("edited_after_fit".into(), Value::Object(after));
+        }
+        _ => {
+            prov.insert("fitted".into(), json!("nothing fitted: parameters edited by hand in the window"));
+        }
+    }
     prov.insert("source_runs".into(), json!(source_runs));
     if !base.preset.provenance.is_empty() {
         prov.insert("based_on_provenance".into(), Value::Object(base.preset.provenance.clone()));

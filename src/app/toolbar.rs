@@ -37,6 +37,8 @@ impl App {
                 .clicked()
             {
                 self.wb.load_measured_example();
+                // A measured car is worked in the flow "From log to simulator".
+                self.view = super::View::CarFlow;
             }
             ui.separator();
             let name = &self.wb.base.preset.name;

@@ -69,7 +69,9 @@ pub fn fmt_rms(r: &Rms) -> String {
 pub fn print_held(res: &FitResult) {
     for h in &res.held {
         let unit = P::from_name(h.name).map_or("", |p| p.def().unit);
-        println!("  {:24} {:>12.6} {unit:8} {}", h.name, h.value, h.reason);
+        // The command line's own advice; the library's reason is worded for every front end.
+        let advice = if h.reason.starts_with("held at the data-sheet value") { " (free it by name with --free to fit it)" } else { "" };
+        println!("  {:24} {:>12.6} {unit:8} {}{advice}", h.name, h.value, h.reason);
     }
     for q in &res.priors {
         println!("  prior: {} = {:.6} +- {:.6} (its reading while driving straight)", q.name, q.mean, q.sd);

@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use crate::common::{empty_app, harness, labels_containing, settle, settle_long, shows};
+use crate::common::{empty_app, harness, labels_containing, settle, settle_long, shows, type_path};
 use steertune::app::View;
 use steertune::data;
 use steertune::model::P;
@@ -58,6 +58,39 @@ fn the_measured_example_ends_as_a_fitted_rav4_with_its_validation_error_shown() 
     h.step();
     h.step();
     assert_eq!(h.state().params, h.state().flows.car_flow.fitted.as_ref().unwrap().fit.result.params);
+    // What leaves the window says what was done (issue 31): the preset's provenance names the
+    // fitted parameters and the validation errors; a hand edit after the fit is listed as such.
+    let fitted_names: Vec<&str> = h.state().flows.car_flow.fitted.as_ref().unwrap().fit.result.free.iter().map(|f| f.name).collect();
+    let preset = dir.path().join("fitted.json");
+    type_path(&mut h, "Preset JSON…", "Export to path", &preset);
+    settle(&mut h);
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&preset).unwrap()).unwrap();
+    let fitted = &saved["provenance"]["fitted"];
+    let listed: Vec<&str> = fitted["fitted"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(fitted["zero_points"].as_array().unwrap())
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    for name in &fitted_names {
+        assert!(listed.contains(name), "{name} in the provenance: {fitted}");
+    }
+    assert!((fitted["validation_rms"]["lat_acc_g"].as_f64().unwrap() - v.lat_acc_g.unwrap()).abs() < 1e-12, "{fitted}");
+    assert!(saved["description"].as_str().unwrap().contains("fitted to 1 run(s)"), "{}", saved["description"]);
+    assert!(saved["provenance"]["edited_after_fit"].as_object().unwrap().is_empty());
+    assert!(shows(&h, "written:"), "step 7 lists what it wrote");
+    h.state_mut().params[P::AssistGain] *= 1.1;
+    h.step();
+    let table = dir.path().join("fitted.csv");
+    type_path(&mut h, "Flat parameter table…", "Export to path", &table);
+    settle(&mut h);
+    let text = std::fs::read_to_string(&table).unwrap();
+    let last = text.lines().last().unwrap();
+    assert!(
+        last.starts_with("provenance,") && last.contains("fitted to 1 run(s)") && last.contains("1 parameter(s) edited by hand"),
+        "{last}"
+    );
 }
 
 #[test]

@@ -114,7 +114,7 @@ pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> 
     for p in cands.into_iter().filter(|p| !named.contains(p)) {
         if given.contains(&p) {
             let what = if p == P::PinionRadius { "the steering ratio is given" } else { "given" };
-            hold(&mut held, p, format!("held at the data-sheet value: {what} (free it by name with --free to fit it)"), false);
+            hold(&mut held, p, format!("held at the data-sheet value: {what}"), false);
         } else if !torque && !is_lateral(p) {
             let why = if data.has_torque() { "the fit leaves out" } else { "no recording has" };
             hold(&mut held, p, format!("held: it reaches the lateral response only through the steering torque, which {why}"), false);
@@ -125,7 +125,7 @@ pub fn choose(data: &FitData, start: &Params, given: &[P], base: &FitConfig) -> 
     // Given parameters of effects that are on are held as well (effective_free would add them).
     for &p in given {
         if !p.is_base() && start[p] != 0.0 {
-            hold(&mut held, p, "held at the data-sheet value: given (free it by name with --free to fit it)".into(), false);
+            hold(&mut held, p, "held at the data-sheet value: given".into(), false);
         }
     }
     let signals = Signals { torque, ..Signals::ALL }.without_yaw_rate(!cfg.use_yaw_rate);

@@ -10,7 +10,7 @@ use super::super::export::ExportRequest;
 use super::super::history::History;
 use super::super::jobs::Task;
 use super::super::presets::{self, PresetSource};
-use super::Workbench;
+use super::{Workbench, Written};
 
 impl Workbench {
     /// Sources of the active car's visible runs (preset provenance).
@@ -22,10 +22,11 @@ impl Workbench {
     /// Save the current parameters as a preset file (atomic).
     pub fn save_preset_to(&mut self, path: &Path, make_current: bool) {
         let path = presets::with_extension(path.to_path_buf(), "json");
-        let preset = presets::build(&presets::name_for(&path), &self.params, &self.base, &self.source_runs());
+        let preset = presets::build(&presets::name_for(&path), &self.params, &self.base, &self.source_runs(), self.fit_origin.as_ref());
         match preset.save(&path) {
             Ok(()) => {
                 self.notify(format!("preset saved to {}", path.display()), false);
+                self.wrote.push((Written::Preset, path.clone()));
                 if make_current {
                     self.base = PresetSource { preset, path: Some(path) };
                     self.history = History::new(self.params);
@@ -45,9 +46,12 @@ impl Workbench {
 
     pub fn export_flat_to(&mut self, path: &Path) {
         let path = presets::with_extension(path.to_path_buf(), "csv");
-        let preset = presets::build(&presets::name_for(&path), &self.params, &self.base, &self.source_runs());
+        let preset = presets::build(&presets::name_for(&path), &self.params, &self.base, &self.source_runs(), self.fit_origin.as_ref());
         match presets::export_flat(&preset, &path) {
-            Ok(()) => self.notify(format!("parameter table exported to {}", path.display()), false),
+            Ok(()) => {
+                self.notify(format!("parameter table exported to {}", path.display()), false);
+                self.wrote.push((Written::Table, path.clone()));
+            }
             Err(e) => self.notify(e, true),
         }
     }
@@ -64,7 +68,7 @@ impl Workbench {
     pub fn export_fmu_to(&mut self, path: &Path) {
         use crate::export::fmu::{export_fmu, find_model_library, Platform};
         let path = presets::with_extension(path.to_path_buf(), "fmu");
-        let preset = presets::build(&presets::name_for(&path), &self.params, &self.base, &self.source_runs());
+        let preset = presets::build(&presets::name_for(&path), &self.params, &self.base, &self.source_runs(), self.fit_origin.as_ref());
         let result = Platform::native()
             .ok_or_else(|| "this platform has no FMI 2.0 binary folder; use `steertune export-fmu --binary`".to_string())
             .and_then(|platform| Ok((platform, find_model_library()?)))
@@ -72,7 +76,8 @@ impl Workbench {
         match result {
             Ok(r) => {
                 let platforms: Vec<&str> = r.platforms.iter().map(|p| p.folder()).collect();
-                self.notify(format!("FMU exported to {} (binaries for {})", path.display(), platforms.join(", ")), false)
+                self.notify(format!("FMU exported to {} (binaries for {})", path.display(), platforms.join(", ")), false);
+                self.wrote.push((Written::Fmu, path.clone()));
             }
             Err(e) => self.notify(e, true),
         }
@@ -130,7 +135,10 @@ impl Workbench {
         let path = path.clone();
         self.report_task = None;
         match result {
-            Ok(bytes) => self.notify(format!("report saved to {} ({:.0} kB)", path.display(), bytes as f64 / 1024.0), false),
+            Ok(bytes) => {
+                self.notify(format!("report saved to {} ({:.0} kB)", path.display(), bytes as f64 / 1024.0), false);
+                self.wrote.push((Written::Report, path));
+            }
             Err(e) => self.notify(format!("the report was not written: {e}"), true),
         }
     }

@@ -66,6 +66,21 @@ pub struct Workbench {
     spawner: Spawner,
     /// The session's selected run, selected once it has loaded.
     pending_selection: Option<PathBuf>,
+    /// The fit the parameters came from, while they do ("Use the fitted car"); what leaves the
+    /// window says so (`presets::build`).
+    pub fit_origin: Option<super::presets::FitOrigin>,
+    /// What the window wrote this session, in order (the car flow's steps 6 and 7 mark themselves
+    /// done from it).
+    pub wrote: Vec<(Written, PathBuf)>,
+}
+
+/// A kind of file the window writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Written {
+    Report,
+    Preset,
+    Table,
+    Fmu,
 }
 
 impl Workbench {
@@ -93,6 +108,8 @@ impl Workbench {
             loading: Vec::new(),
             spawner,
             pending_selection: None,
+            fit_origin: None,
+            wrote: Vec::new(),
         };
         for e in wb.jobs.down() {
             wb.notify(e, true);
@@ -217,6 +234,7 @@ impl Workbench {
     /// Load a preset as the new base (history restarts: the base of the % column changed).
     pub fn use_preset(&mut self, src: PresetSource, warnings: Vec<String>) {
         self.params = src.preset.params;
+        self.fit_origin = None;
         self.history = History::new(self.params);
         self.notify(format!("preset {} loaded", src.preset.name), false);
         for w in warnings {

@@ -14,7 +14,7 @@ use crate::analysis::diagnose::Conclusion;
 
 use super::super::dialogs::Purpose;
 use super::super::plots;
-use super::super::workbench::Workbench;
+use super::super::workbench::{Workbench, Written};
 use super::diagnose;
 
 pub use state::{apply as apply_flow, change, Action as FlowAction, Errors, Fitted, State, UnseenPart, DEFAULT_HOLDOUT_PCT};
@@ -59,6 +59,19 @@ fn step(ui: &mut egui::Ui, n: usize, title: &str, done: bool) {
     });
 }
 
+/// `v` to four significant figures, without an exponent for everyday magnitudes.
+fn sig4(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+    if v.abs() >= 1e-3 && v.abs() < 1e6 {
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
 fn note(ui: &mut egui::Ui, text: impl Into<String>, colour: Color32) {
     ui.label(RichText::new(text.into()).color(colour));
 }
@@ -76,8 +89,8 @@ pub fn draw(ui: &mut egui::Ui, state: &State, diag: &diagnose::State, wb: &Workb
         manoeuvres_step(ui, state, wb);
         fit_step(ui, state, wb, &car, &mut out);
         missing_step(ui, diag, &car, &mut out);
-        report_step(ui, &car, &mut out);
-        export_step(ui, wb, &mut out);
+        report_step(ui, wb, &export_stem(wb, &car), &mut out);
+        export_step(ui, wb, &export_stem(wb, &car), &mut out);
     });
     out
 }
@@ -277,11 +290,21 @@ fn fit_step(ui: &mut egui::Ui, state: &State, wb: &Workbench, car: &str, out: &m
             ui.end_row();
         }
     });
-    let free: Vec<String> = r.free.iter().map(|p| format!("{} = {:.4}", p.name, p.value)).collect();
-    ui.add(egui::Label::new(format!("fitted: {}", free.join(", "))).wrap());
+    // Four significant figures, the unit, and the 95 % interval where the data give one.
+    let unit = |name: &str| crate::model::P::from_name(name).map_or("", |p| p.def().unit);
+    let free: Vec<String> = r
+        .free
+        .iter()
+        .map(|p| {
+            let u = unit(p.name);
+            let ci = p.ci95.map_or(" (not determined)".to_string(), |[lo, hi]| format!(" [{} to {}]", sig4(lo), sig4(hi)));
+            format!("{} = {} {u}{ci}", p.name, sig4(p.value))
+        })
+        .collect();
+    ui.add(egui::Label::new(format!("fitted, with 95 % intervals: {}", free.join("; "))).wrap());
     egui::CollapsingHeader::new(format!("held: {} parameter(s), and why", r.held.len())).id_salt("car_flow_held").show(ui, |ui| {
         for h in &r.held {
-            ui.label(format!("{} = {:.4}: {}", h.name, h.value, h.reason));
+            ui.label(format!("{} = {} {}: {}", h.name, sig4(h.value), unit(h.name), h.reason));
         }
     });
     for w in r.warnings.iter().chain(&r.calibration).take(6) {
@@ -338,7 +361,8 @@ fn unseen_plots(ui: &mut egui::Ui, parts: &[UnseenPart]) -> Option<super::super:
 fn missing_step(ui: &mut egui::Ui, d: &diagnose::State, car: &str, out: &mut Vec<Action>) {
     let found = d.found.as_ref().filter(|_| d.car.as_deref() == Some(car));
     let added = d.added.as_ref().filter(|_| found.is_some());
-    step(ui, 5, "What is missing?", added.is_some() || found.is_some_and(|f| f.diagnosis.conclusion == Conclusion::Noise));
+    // Done once the diagnosis has answered for this car, whatever it concluded.
+    step(ui, 5, "What is missing?", found.is_some());
     ui.horizontal_wrapped(|ui| {
         if ui
             .add_enabled(!d.running(), egui::Button::new("Diagnose this car"))
@@ -384,19 +408,44 @@ fn missing_step(ui: &mut egui::Ui, d: &diagnose::State, car: &str, out: &mut Vec
     }
 }
 
-fn report_step(ui: &mut egui::Ui, car: &str, out: &mut Vec<Action>) {
-    step(ui, 6, "The report", false);
+/// What the flow's exports are named after: the car and its state (`rav4-2017-fitted-2026-12-25`
+/// once the fitted car is the window's, else the preset's name, `-edited` after hand edits).
+fn export_stem(wb: &Workbench, car: &str) -> String {
+    let safe = |s: &str| s.chars().map(|c| if c.is_alphanumeric() || c == '-' || c == '_' { c } else { '-' }).collect::<String>();
+    if wb.fit_origin.is_some() {
+        format!("{}-fitted-{}", safe(car).to_lowercase(), crate::app::presets::today())
+    } else if wb.modified() {
+        format!("{}-edited", safe(&wb.base.preset.name))
+    } else {
+        safe(&wb.base.preset.name)
+    }
+}
+
+/// The files of `kinds` the window wrote, as one line under their step.
+fn written(ui: &mut egui::Ui, wb: &Workbench, kinds: &[Written]) -> bool {
+    let files: Vec<String> = wb.wrote.iter().filter(|(k, _)| kinds.contains(k)).map(|(_, p)| p.display().to_string()).collect();
+    if !files.is_empty() {
+        note(ui, format!("written: {}", files.join(", ")), plots::GOOD);
+    }
+    !files.is_empty()
+}
+
+fn report_step(ui: &mut egui::Ui, wb: &Workbench, car: &str, out: &mut Vec<Action>) {
+    let done = wb.wrote.iter().any(|(k, _)| *k == Written::Report);
+    step(ui, 6, "The report", done);
+    written(ui, wb, &[Written::Report]);
     if ui.button("Write the report…").on_hover_text("one HTML file: the car against the model, every figure, the RMS tables").clicked() {
         out.push(Action::Export(Purpose::ExportReport, format!("{car}-report.html")));
     }
 }
 
-fn export_step(ui: &mut egui::Ui, wb: &Workbench, out: &mut Vec<Action>) {
-    step(ui, 7, "Export for the simulator", false);
-    let name = &wb.base.preset.name;
+fn export_step(ui: &mut egui::Ui, wb: &Workbench, name: &str, out: &mut Vec<Action>) {
+    let kinds = [Written::Preset, Written::Table, Written::Fmu];
+    step(ui, 7, "Export for the simulator", wb.wrote.iter().any(|(k, _)| kinds.contains(k)));
+    written(ui, wb, &kinds);
     ui.horizontal_wrapped(|ui| {
         if ui.button("Preset JSON…").clicked() {
-            out.push(Action::Export(Purpose::ExportPresetJson, format!("{name}-export.json")));
+            out.push(Action::Export(Purpose::ExportPresetJson, format!("{name}.json")));
         }
         if ui.button("Flat parameter table…").clicked() {
             out.push(Action::Export(Purpose::ExportFlatTable, format!("{name}-table.csv")));

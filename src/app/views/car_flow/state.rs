@@ -178,6 +178,8 @@ pub fn apply(state: &mut State, wb: &mut Workbench, action: Action) {
                 let p = f.fit.result.params;
                 // The window's history takes it as one step (Undo goes back).
                 wb.params = p;
+                let runs: Vec<String> = wb.runs.visible_of(&f.car).map(|r| r.path.display().to_string()).collect();
+                wb.fit_origin = Some(crate::app::presets::FitOrigin { record: f.fit.provenance(&runs), params: p });
                 wb.notify("the fitted car is now the window's parameters (Undo goes back)".to_string(), false);
             }
         }

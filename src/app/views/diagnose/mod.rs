@@ -190,7 +190,9 @@ fn candidates(ui: &mut egui::Ui, s: &State, f: &Found, out: &mut Vec<Action>) {
     let d = &f.diagnosis;
     ui.label(RichText::new("Which effect").strong());
     egui::Grid::new("diagnose_candidates").striped(true).spacing([12.0, 3.0]).show(ui, |ui| {
-        for h in ["effect", "explains", "significant", "p"] {
+        // The threshold decides "significant": say it.
+        let alpha = crate::analysis::diagnose::DiagnoseConfig::default().alpha;
+        for h in ["effect".to_string(), "explains".to_string(), format!("significant (p < {alpha})"), "p".to_string()] {
             ui.strong(h);
         }
         ui.end_row();
