@@ -50,6 +50,36 @@ impl Default for NewCarForm {
 }
 
 impl NewCarForm {
+    /// The form filled from a preset: its mass, wheelbase, axle loads and steering ratio, and the
+    /// tyre and EPS classes its provenance names (a data-sheet preset records them), so *Use this
+    /// car* on an unchanged form gives the same car back, not a default one.
+    pub fn from_preset(preset: &crate::preset::Preset) -> Self {
+        use crate::model::P;
+        let p = &preset.params;
+        let (lf, lr) = (p[P::CgToFront], p[P::CgToRear]);
+        let named = |word: &str| -> Option<String> {
+            preset.provenance.get("parameters")?.as_object()?.values().filter_map(|v| v.as_str()).find_map(|t| {
+                let at = t.find(word)? + word.len();
+                t[at..].split_whitespace().next().map(str::to_string)
+            })
+        };
+        let d = NewCarForm::default();
+        NewCarForm {
+            open: false,
+            name: preset.name.trim_end_matches("-datasheet").to_string(),
+            mass_kg: p[P::Mass],
+            wheelbase_m: lf + lr,
+            by_load: true,
+            front_load_pct: 100.0 * lr / (lf + lr),
+            cg_to_front_m: lf,
+            steering_ratio: p.steering_ratio(),
+            yaw_inertia: format!("{}", p[P::YawInertia]),
+            tyre: named("tyre class ").and_then(|n| TyreClass::from_name(&n)).unwrap_or(d.tyre),
+            eps: named("EPS class ").and_then(|n| EpsClass::from_name(&n)).unwrap_or(d.eps),
+            ..d
+        }
+    }
+
     /// The data sheet the fields describe, or the sentence saying which field is wrong.
     pub fn spec(&self) -> Result<CarSpec, String> {
         let yaw_inertia = match self.yaw_inertia.trim() {

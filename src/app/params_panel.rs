@@ -46,6 +46,17 @@ pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
                 }
             },
         );
+        // The sensors' zero points a fit finds (yaw_rate_bias, angle_offset, …) are parameters of
+        // the car as measured: shown with the rest.
+        egui::CollapsingHeader::new(RichText::new("sensor zero points (fitted)").strong())
+            .id_salt("group_calibration")
+            .default_open(true)
+            .show(ui, |ui| {
+                for e in crate::model::effects::CALIBRATIONS {
+                    let defs: Vec<&ParamDef> = e.params.iter().map(|p| p.def()).collect();
+                    param_grid(ui, wb, e.name, &defs);
+                }
+            });
     });
 }
 
@@ -120,8 +131,10 @@ fn param_row(ui: &mut egui::Ui, wb: &mut Workbench, d: &ParamDef) {
         .labelled_by(label.id);
     ui.label(RichText::new(d.unit).weak());
     let cur = wb.params[d.id];
+    // Unchanged: the current car's start (its preset), which Δ % is taken against; the paper's
+    // nominal car is in the hover text.
     let delta = if cur == base {
-        RichText::new(format!("nom {}", short(d.nominal))).weak().small()
+        RichText::new(format!("preset {}", short(base))).weak().small()
     } else if base != 0.0 {
         RichText::new(format!("{:+.1} %", 100.0 * (cur - base) / base)).color(plots::WARN)
     } else {

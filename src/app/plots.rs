@@ -31,11 +31,10 @@ pub fn legend() -> Legend {
     Legend::default().position(egui_plot::Corner::RightTop).background_alpha(0.6)
 }
 
-/// The sentence every torque plot shows for a run without a torque channel.
-pub const NO_TORQUE: &str = "no torque channel";
-
-pub fn no_torque_note(ui: &mut egui::Ui, what: &str) {
-    ui.label(RichText::new(format!("{NO_TORQUE}: {what}")).color(WARN));
+/// A plot's note in place of its missing data (`plot::Axes::note`: "no torque channel: …", "torque
+/// in raw counts only …: …"), as the library words it (`Recording::torque_in_words`).
+pub fn no_torque_note(ui: &mut egui::Ui, note: &str) {
+    ui.label(RichText::new(note).color(WARN));
 }
 
 /// A centred sentence in place of a plot.

@@ -204,13 +204,16 @@ pub fn show_column(ui: &mut egui::Ui, id: &str, fig: &Figure, height: f32) -> Op
         let unit = if a.y.unit.is_empty() { String::new() } else { format!(" ({})", a.y.unit) };
         ui.label(egui::RichText::new(format!("{}{unit}", a.title)).strong());
         if let Some(note) = &a.note {
-            super::plots::no_torque_note(ui, note.trim_start_matches(super::plots::NO_TORQUE).trim_start_matches(": "));
+            super::plots::no_torque_note(ui, note);
         }
         if !drawn(a) {
             continue;
         }
         let last = i + 1 == n;
+        // The wheel is the page's (these columns sit in scrolling views): drag pans, Ctrl+wheel
+        // zooms (docs/window.md).
         let plot = Plot::new((id, i))
+            .allow_scroll(false)
             .height(if last { height + 28.0 } else { height })
             .link_axis(group, [true, false])
             .link_cursor(group, [true, false])

@@ -130,7 +130,9 @@ fn run_row(ui: &mut egui::Ui, wb: &Workbench, r: &super::runs::LoadedRun, action
     });
     let summary = match &r.metrics {
         Ok(m) => {
-            let tg = m.torque_gradient_nm_per_g.map_or(plots::NO_TORQUE.to_string(), |g| format!("TG {g:.2} Nm/g"));
+            let tg = m
+                .torque_gradient_nm_per_g
+                .map_or_else(|| r.rec.torque_in_words().unwrap_or("no torque gradient").to_string(), |g| format!("TG {g:.2} Nm/g"));
             let b = r.cone_distance().map_or("b ?".into(), |b| format!("b {b} m"));
             format!(
                 "{:.1} km/h · {b} · SS {:.3} g/100° · {tg} · ay {:.3} g",

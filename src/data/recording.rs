@@ -203,6 +203,16 @@ impl Recording {
         super::schema::LONG_ACC_CHANNELS.iter().find_map(|n| self.extra.iter().find(|(k, _)| k == n).map(|(_, v)| v.as_slice()))
     }
 
+    /// What the recording holds of the driver's torque, in the one sentence every view, plot
+    /// note and report uses: None for a torque in Nm.
+    pub fn torque_in_words(&self) -> Option<&'static str> {
+        match (&self.steer_torque_nm, self.extra.iter().any(|(n, _)| n == RAW_TORQUE)) {
+            (Some(_), _) => None,
+            (None, true) => Some("torque in raw counts only (its scale to Nm unknown)"),
+            (None, false) => Some("no torque channel"),
+        }
+    }
+
     pub fn synthetic(&self) -> bool {
         self.meta(META_SYNTHETIC).is_some_and(|v| matches!(v.trim().to_ascii_lowercase().as_str(), "true" | "yes" | "1"))
     }

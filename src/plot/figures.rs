@@ -110,7 +110,7 @@ pub fn time_series(r: &RunTrace) -> Figure {
                 td.push(Series::points("largest misfit", x, y, colour::ERROR, Marker::Cross, false).radius(7.0));
             }
         }
-        None => td.note = Some("no torque channel: model only".into()),
+        None => td.note = Some(format!("{}: model only", rec.torque_in_words().unwrap_or("no torque channel"))),
     }
     if let Some(s) = r.replay {
         td.push(Series::line("simulated", s.t.clone(), s.torque.clone(), colour::SIMULATED));
@@ -168,7 +168,7 @@ pub fn time_series(r: &RunTrace) -> Figure {
             }
             None => {
                 let mut a = Axes::new("Td residual", time(), Quantity::new("Td residual", "Nm"));
-                a.note = Some("no torque channel: no torque residual".into());
+                a.note = Some(format!("{}: no torque residual", rec.torque_in_words().unwrap_or("no torque channel")));
                 fig.panels.push(a);
             }
         }
@@ -194,7 +194,8 @@ fn residual_axes(title: &str, unit: &str, t: &[f64], raw: Vec<f64>, filt: Option
 /// Fig. 3/9: steering angle and driver torque against lateral acceleration over the metric window
 /// (2 Hz filtered, as the metrics see them), car and model, with the robust-fit lines whose
 /// slopes are the steering sensitivity and the torque gradient (named in the legend).
-pub fn loops(source: &str, recorded: Option<&LoopSignals>, simulated: Option<&LoopSignals>) -> Figure {
+/// `torque_words`: why the recording has no driver torque in Nm (`Recording::torque_in_words`).
+pub fn loops(source: &str, recorded: Option<&LoopSignals>, simulated: Option<&LoopSignals>, torque_words: Option<&str>) -> Figure {
     let mut fig = Figure::new("Fig. 3/9", format!("hysteresis loops of {source}"));
     fig.caption = "Signals 2 Hz zero-phase filtered and cut to the metric window; dashed: the robust fits whose slopes are the steering sensitivity (left) and the torque gradient (right).".into();
     fig.columns = 2;
@@ -233,7 +234,8 @@ pub fn loops(source: &str, recorded: Option<&LoopSignals>, simulated: Option<&Lo
         misfits(&mut tq, (&r.ay_g, r.torque_nm.as_deref()), (&s.ay_g, s.torque_nm.as_deref()));
     }
     if recorded.is_some_and(|l| l.torque_nm.is_none()) {
-        tq.note = Some("no torque channel: the model's loop only".into());
+        // A torque in Nm left out of the window is a system's (who steers, MODEL.md §15.8).
+        tq.note = Some(format!("{}: the model's loop only", torque_words.unwrap_or("no driver torque in this run's window")));
     }
     fig.panels.push(ang);
     fig.panels.push(tq);

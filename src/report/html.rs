@@ -168,7 +168,7 @@ fn recordings_section(h: &mut String, r: &Report) {
             (Ok(_), true) => r#"<span class="good">used</span>"#.to_string(),
             (Ok(_), false) => r#"<span class="warn">not used for the fits (see notes)</span>"#.to_string(),
         };
-        let torque = if e.rec.steer_torque_nm.is_some() { "" } else { r#"<br/><span class="warn">no torque channel</span>"# };
+        let torque = e.rec.torque_in_words().map_or(String::new(), |w| format!(r#"<br/><span class="warn">{w}</span>"#));
         let _ = write!(h, "<tr>{}{}", text(&e.rec.source), opt_num(&k("cone_distance_m"), e.rec.cone_distance_m(), 0));
         match &e.metrics {
             Ok(m) => {

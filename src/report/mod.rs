@@ -224,7 +224,7 @@ pub fn build(
     }
     let rec_loops: Option<LoopSignals> = metrics::loops_of_recording(shown_rec).ok();
     let sim_loops: Option<LoopSignals> = r.and_then(|r| metrics::loops_of_replay(shown_rec, &r.run).ok());
-    figs.push(("loops", figures::loops(&shown_rec.source, rec_loops.as_ref(), sim_loops.as_ref())));
+    figs.push(("loops", figures::loops(&shown_rec.source, rec_loops.as_ref(), sim_loops.as_ref(), shown_rec.torque_in_words())));
     figs.push(("metrics-vs-speed", figures::metrics_vs_speed_figure(std::slice::from_ref(&cm), &curves, comparison.as_ref())));
     figs.push(("assist-map", figures::assist_map(params, Some((&format!("preset {}", preset.name), &preset.params)))));
     let course_pair = course_run.as_ref().map(|(res, run)| (res, run));
@@ -328,7 +328,7 @@ pub fn view_figure(view: PlotView, preset: &Preset, params: &Params, recs: &[Rec
             } else {
                 let rl = metrics::loops_of_recording(rec).ok();
                 let sl = metrics::loops_of_replay(rec, &r.run).ok();
-                figures::loops(&rec.source, rl.as_ref(), sl.as_ref())
+                figures::loops(&rec.source, rl.as_ref(), sl.as_ref(), rec.torque_in_words())
             }
         }
         PlotView::Course => {

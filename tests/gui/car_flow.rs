@@ -158,3 +158,29 @@ fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lo
     assert_eq!(app.params[P::PinionRadius], car.preset.params[P::PinionRadius], "the given steering ratio is kept");
     assert!(shows(&h, "validation now"));
 }
+
+/// *Enter the data sheet…* on the measured RAV4 opens on its sheet (its mass, axle loads, ratio,
+/// SUV tyres and rack EPS), so *Use this car* on the unchanged form gives the same car back.
+#[test]
+fn the_data_sheet_form_opens_on_the_loaded_car_s_sheet() {
+    let mut h = harness(empty_app());
+    settle(&mut h);
+    h.get_by_label("Load measured example").click();
+    settle(&mut h);
+    h.step();
+    assert_eq!(h.state().view, View::CarFlow, "a measured example opens the car flow");
+    h.get_by_label("Enter the data sheet…").click();
+    h.step();
+    h.step();
+    let f = &h.state().new_car;
+    assert!(f.open);
+    assert!((f.mass_kg - 1791.6).abs() < 1.0, "{}", f.mass_kg);
+    assert!((f.front_load_pct - 56.0).abs() < 0.1, "{}", f.front_load_pct);
+    assert!((f.steering_ratio - 16.88).abs() < 0.01, "{}", f.steering_ratio);
+    assert_eq!((f.tyre.name(), f.eps.name()), ("suv", "rack"));
+    let car = f.build().expect("the sheet builds");
+    for p in [P::Mass, P::CgToFront, P::PinionRadius, P::PacejkaD, P::AssistGain] {
+        let (a, b) = (car.preset.params[p], h.state().params[p]);
+        assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{p:?}: {a} against the loaded {b}");
+    }
+}

@@ -57,7 +57,7 @@ fn draw(ui: &mut egui::Ui, wb: &Workbench) -> Option<ExportRequest> {
         }
     };
     // Without a recorded torque the torque panel shows the model's loop only (said in its note).
-    let fig = figures::loops(&run.label(), rec, sim);
+    let fig = figures::loops(&run.label(), rec, sim, run.rec.torque_in_words());
     let h = (ui.available_height() - 60.0).max(150.0);
     let w = ((ui.available_width() - 16.0) / 2.0).max(200.0);
     let mut req = None;
@@ -66,7 +66,7 @@ fn draw(ui: &mut egui::Ui, wb: &Workbench) -> Option<ExportRequest> {
             ui.vertical(|ui| {
                 ui.set_width(w);
                 match &a.note {
-                    Some(note) => plots::no_torque_note(ui, note.trim_start_matches(plots::NO_TORQUE).trim_start_matches(": ")),
+                    Some(note) => plots::no_torque_note(ui, note),
                     None => {
                         ui.label(format!("{} ({}) vs lateral acceleration ({})", a.y.name, a.y.unit, a.x.unit));
                     }

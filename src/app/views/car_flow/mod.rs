@@ -43,7 +43,11 @@ pub fn apply(state: &mut State, diag: &mut diagnose::State, wb: &mut Workbench, 
         Action::Flow(a) => state::apply(state, wb, a),
         Action::OpenRecordings => wb.dialogs.request(Purpose::OpenRecordings, ""),
         Action::LoadMeasuredExample => wb.load_measured_example(),
-        Action::NewCar => wb.new_car.open = true,
+        // The form opens on the loaded car's sheet, not a default car.
+        Action::NewCar => {
+            wb.new_car = super::super::new_car::NewCarForm::from_preset(&wb.base.preset);
+            wb.new_car.open = true;
+        }
         Action::Diagnose(a) => diagnose::apply(diag, wb, a),
         Action::Export(p, name) => wb.dialogs.request(p, &name),
         Action::ExportPlot(req) => wb.request_export(*req),
@@ -132,7 +136,7 @@ fn data_step(ui: &mut egui::Ui, wb: &Workbench, car: Option<&str>, out: &mut Vec
         if r.steer_torque_nm.is_some() {
             c.push("torque (Nm)");
         } else if raw {
-            c.push("torque (raw counts, scale unknown)");
+            c.push("torque in raw counts only (its scale to Nm unknown)");
         }
         c.join(", ")
     });
