@@ -1,6 +1,6 @@
 //! A deterministic mutation fuzzer over the fixtures of every reader (candump, Vector ASC, Vector
-//! BLF, DBC, MDF4, MATLAB MAT-files, CSV), run by `cargo test` on stable Rust: a fixed seed, a fixed number of cases per
-//! reader and a time budget, so it is the same every run and stays well under 2 minutes. The
+//! BLF, DBC, MDF4, MATLAB MAT-files, CSV), run by `cargo test` on stable Rust: a fixed seed and a fixed number of cases per
+//! reader, so it is the same every run (each reader prints how long its cases took). The
 //! mutations are byte flips, random bytes, truncation, repeated and deleted chunks, 8-byte words
 //! overwritten with huge lengths or links (MDF4), numbers replaced by huge ones (text formats),
 //! and link cycles (MDF4 links pointing back to their own block). Each reader must return a value
@@ -9,7 +9,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use steertune::data::import::{import_bytes, ImportOptions};
 use steertune::data::{for_each_frame, Dbc};
@@ -18,8 +18,6 @@ use steertune::data::{parse_canonical, read_mdf4};
 const SEED: u64 = 0x5EED_2026_0021;
 /// Cases per reader.
 const CASES: usize = 1000;
-/// Time budget per reader: the cases stop early on a slow machine, never the test.
-const BUDGET: Duration = Duration::from_secs(15);
 
 /// splitmix64: small, fast and the same on every platform.
 struct Rng(u64);
@@ -130,9 +128,6 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], binary: bool, source: &str, reader: impl 
     let start = Instant::now();
     let mut ran = 0;
     for case in 0..CASES {
-        if start.elapsed() > BUDGET {
-            break;
-        }
         let mut b = seeds[case % seeds.len()].clone();
         for _ in 0..1 + rng.below(4) {
             mutate(&mut rng, &mut b, binary);
@@ -148,7 +143,8 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], binary: bool, source: &str, reader: impl 
         }
         ran += 1;
     }
-    assert!(ran >= 20, "{name}: only {ran} cases within the budget");
+    assert_eq!(ran, CASES, "{name}: every case runs");
+    println!("{name}: {CASES} cases in {:.1} s", start.elapsed().as_secs_f64());
 }
 
 fn root() -> PathBuf {
@@ -275,15 +271,23 @@ fn csv_files() {
     });
 }
 
+/// The mutations are real and reproducible: splitmix64 from `SEED` gives the published sequence
+/// (its first output for seed 0 is 0xE220A8397B1DCDAF, Vigna's reference), so a failing case
+/// replays from its number; and nearly every mutant differs from its seed (a mutator that left the
+/// input alone would pass every reader and test nothing). Breaking `Rng::next` or making `mutate`
+/// a no-op fails this test.
 #[test]
-fn the_fuzzer_is_deterministic() {
-    let mut a = Rng(SEED);
-    let mut b = Rng(SEED);
-    let (mut x, mut y) = (b"(1.0) can0 123#00\n".to_vec(), b"(1.0) can0 123#00\n".to_vec());
-    for _ in 0..50 {
-        mutate(&mut a, &mut x, false);
-        mutate(&mut b, &mut y, false);
-    }
-    assert_eq!(x, y);
+fn the_mutations_are_reproducible_and_change_the_input() {
+    assert_eq!(Rng(0).next(), 0xE220_A839_7B1D_CDAF, "splitmix64's reference output");
+    let seed = b"(1.0) can0 123#00\n(1.01) can0 123#01\n(1.02) can0 124#0203\n".to_vec();
+    let mut rng = Rng(SEED);
+    let changed = (0..200)
+        .filter(|_| {
+            let mut m = seed.clone();
+            mutate(&mut rng, &mut m, false);
+            m != seed
+        })
+        .count();
+    assert!(changed >= 190, "only {changed} of 200 mutants differ from their seed");
     let _ = Path::new("");
 }

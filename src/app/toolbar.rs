@@ -20,7 +20,7 @@ impl App {
             ui.separator();
             if ui
                 .button("Open recordings…")
-                .on_hover_text("Canonical CSV, AiM exports or any logger CSV (Ctrl+O); or drop files and folders on the window")
+                .on_hover_text("Any recording (Ctrl+O): CSV of any logger, CAN logs with their DBC (candump, ASC, BLF, PCAN trace), MDF4, VBOX, MATLAB; or drop files and folders on the window")
                 .clicked()
             {
                 self.wb.dialogs.request(Purpose::OpenRecordings, "");

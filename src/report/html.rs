@@ -224,6 +224,10 @@ fn figures_section(h: &mut String, r: &Report, kinds: &[&str], id: &str, title: 
 fn rms_section(h: &mut String, r: &Report) {
     h.push_str(r#"<section id="section-rms"><h2>RMS errors</h2>"#);
     match (&r.comparison, &r.comparison_error) {
+        // A comparison of no run has no error to show: a dash with the reason, never 0.0000.
+        (Some(c), _) if c.runs.is_empty() => {
+            h.push_str(r#"<p class="warn">— no run of this car is a double lane change with a cone distance, so the paper's metrics are not compared (the fit's errors are in the time domain)</p>"#);
+        }
         (Some(c), _) => {
             h.push_str(r#"<h3>Metrics, model at the car's own speeds (paper section 5.1)</h3><table id="rms-metrics"><tr><th>metric</th><th>RMS error</th><th>unit</th></tr>"#);
             let _ = write!(

@@ -33,14 +33,18 @@ pub fn ui(ui: &mut egui::Ui, wb: &mut Workbench) {
     });
     let fig = match &wb.sim.course {
         Some(Ok((res, run))) if run.course.is_some_and(|c| c == course) => {
-            ui.label(format!(
-                "max path error {:.2} m (MODEL.md §7: ≤ 0.6 m) · max steering rate {:.0} deg/s (< 800) · max driver torque {} · SS {:.3} g/100° · TG {}",
+            // A limit that is passed is marked, not only printed beside the value.
+            let over = res.max_path_error_m > 0.6 || res.max_steer_rate_dps >= 800.0;
+            let text = format!(
+                "max path error {:.2} m (MODEL.md §7: ≤ 0.6 m{}) · max steering rate {:.0} deg/s (< 800) · max driver torque {} · SS {:.3} g/100° · TG {}",
                 res.max_path_error_m,
+                if res.max_path_error_m > 0.6 { ": EXCEEDED, the driver does not follow the course" } else { "" },
                 res.max_steer_rate_dps,
                 plots::fmt_opt(res.metrics.max_driver_torque_nm, 2, "Nm"),
                 res.metrics.steering_sensitivity_g_per_100deg,
                 plots::fmt_opt(res.metrics.torque_gradient_nm_per_g, 2, "Nm/g"),
-            ));
+            );
+            ui.label(if over { RichText::new(text).color(plots::ERROR) } else { RichText::new(text) });
             figures::course(&course, Some((res, run)))
         }
         Some(Err(e)) => {

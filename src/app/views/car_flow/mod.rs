@@ -104,7 +104,9 @@ fn data_step(ui: &mut egui::Ui, wb: &Workbench, car: Option<&str>, out: &mut Vec
     ui.horizontal_wrapped(|ui| {
         if ui
             .button("Open a log…")
-            .on_hover_text("CSV, AiM export, CAN log (.log/.asc with its DBC) or MDF4; or drop it on the window")
+            .on_hover_text(
+                "CSV of any logger, CAN log with its DBC (candump, ASC, BLF, PCAN trace), MDF4, VBOX or MATLAB; or drop it on the window",
+            )
             .clicked()
         {
             out.push(Action::OpenRecordings);

@@ -71,12 +71,24 @@ fn header(ui: &mut egui::Ui, s: &State, car: &str, n_runs: usize, valid: bool, o
     ui.horizontal_wrapped(|ui| {
         ui.label(RichText::new(car).strong());
         ui.label(format!("{n_runs} run(s) in the comparison"));
+        if n_runs == 0 {
+            ui.label(RichText::new("none of this car's runs is a double lane change with a cone distance, so there is nothing to tune against").color(plots::WARN));
+        }
         let other_car = s.car.as_deref().is_some_and(|c| c != car);
         let label = if s.steps.is_empty() || other_car { "Start tuning session" } else { "Restart from current parameters" };
         let can = !s.running() && n_runs > 0 && valid;
+        // A disabled button says why.
+        let why = if s.running() {
+            "a step is being simulated"
+        } else if n_runs == 0 {
+            "no run of this car can be compared: tuning compares the paper's metrics of double lane changes with a cone distance (a drive's runs: use its valid events)"
+        } else {
+            "the current parameters are not valid (see the parameters panel)"
+        };
         if ui
             .add_enabled(can, egui::Button::new(label))
             .on_hover_text("compare the current parameters with this car (Sim nominal) and propose the first step")
+            .on_disabled_hover_text(why)
             .clicked()
         {
             out.push(Action::Start(car.to_string()));
