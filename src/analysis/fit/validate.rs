@@ -117,6 +117,32 @@ pub fn fit_with_holdout(
     Ok(HoldoutFit { result, config, validation, train, valid, split })
 }
 
+impl HoldoutFit {
+    /// What this fit did, as a preset's provenance records it (the window's car flow, and what
+    /// leaves it: the preset, the FMU's description, the flat table): the runs, the split, the
+    /// fitted parameters with their start, value and 95 % interval, the held ones with why, the
+    /// zero points (sensor calibration terms), and the training and validation RMS errors.
+    pub fn provenance(&self, runs: &[String]) -> serde_json::Value {
+        use serde_json::json;
+        let zero: Vec<&str> = super::calibration::calibration_terms().iter().map(|(n, _)| *n).collect();
+        let param =
+            |f: &super::FittedParam| json!({"name": f.name, "start": f.start, "value": f.value, "ci95": f.ci95, "effect": f.effect});
+        let (zero_points, fitted): (Vec<_>, Vec<_>) = self.result.free.iter().partition(|f| zero.contains(&f.name));
+        json!({
+            "what": format!("fitted to {} run(s), validated on the part held out ({})", runs.len(), self.split),
+            "runs": runs,
+            "split": self.split,
+            "fitted": fitted.into_iter().map(param).collect::<Vec<_>>(),
+            "held": self.result.held.iter().map(|h| json!({"name": h.name, "value": h.value, "reason": h.reason})).collect::<Vec<_>>(),
+            "zero_points": zero_points.into_iter().map(param).collect::<Vec<_>>(),
+            "effects": crate::model::effects::active_effects(&self.result.params),
+            "training_rms": self.validation.training,
+            "validation_rms": self.validation.validation,
+            "validation_samples": self.validation.samples,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,31 +180,5 @@ mod tests {
         assert!(holdout(std::slice::from_ref(&r), 0.0).unwrap_err().to_string().contains("between 0 and 100"));
         let e = holdout(std::slice::from_ref(&r), 99.0).unwrap_err().to_string();
         assert!(e.contains("r.csv") && e.contains("at least 3 s"), "{e}");
-    }
-}
-
-impl HoldoutFit {
-    /// What this fit did, as a preset's provenance records it (the window's car flow, and what
-    /// leaves it: the preset, the FMU's description, the flat table): the runs, the split, the
-    /// fitted parameters with their start, value and 95 % interval, the held ones with why, the
-    /// zero points (sensor calibration terms), and the training and validation RMS errors.
-    pub fn provenance(&self, runs: &[String]) -> serde_json::Value {
-        use serde_json::json;
-        let zero: Vec<&str> = super::calibration::calibration_terms().iter().map(|(n, _)| *n).collect();
-        let param =
-            |f: &super::FittedParam| json!({"name": f.name, "start": f.start, "value": f.value, "ci95": f.ci95, "effect": f.effect});
-        let (zero_points, fitted): (Vec<_>, Vec<_>) = self.result.free.iter().partition(|f| zero.contains(&f.name));
-        json!({
-            "what": format!("fitted to {} run(s), validated on the part held out ({})", runs.len(), self.split),
-            "runs": runs,
-            "split": self.split,
-            "fitted": fitted.into_iter().map(param).collect::<Vec<_>>(),
-            "held": self.result.held.iter().map(|h| json!({"name": h.name, "value": h.value, "reason": h.reason})).collect::<Vec<_>>(),
-            "zero_points": zero_points.into_iter().map(param).collect::<Vec<_>>(),
-            "effects": crate::model::effects::active_effects(&self.result.params),
-            "training_rms": self.validation.training,
-            "validation_rms": self.validation.validation,
-            "validation_samples": self.validation.samples,
-        })
     }
 }
