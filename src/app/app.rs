@@ -150,7 +150,14 @@ impl App {
     }
 
     fn poll_background(&mut self) {
+        let before = self.wb.runs.runs.len();
         self.wb.poll_background();
+        // The first measured run of an empty window opens the flow "From log to simulator",
+        // where a newcomer with a log starts (a synthetic demo keeps the view it opened on).
+        let loaded = &self.wb.runs.runs[before.min(self.wb.runs.runs.len())..];
+        if before == 0 && !loaded.is_empty() && loaded.iter().all(|r| !r.rec.synthetic()) && self.view == View::TimeSeries {
+            self.view = View::CarFlow;
+        }
         if let Some((purpose, paths)) = self.wb.dialogs.poll() {
             self.path_chosen(purpose, paths);
         }

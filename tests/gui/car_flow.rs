@@ -157,6 +157,25 @@ fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lo
     assert!(t1 < 0.7 * t0 && v1 < 0.7 * v0, "training {t0} -> {t1}, validation {v0} -> {v1}");
     assert_eq!(app.params[P::PinionRadius], car.preset.params[P::PinionRadius], "the given steering ratio is kept");
     assert!(shows(&h, "validation now"));
+    // The report and an export: every step of the flow then marks itself done (issue 31).
+    let report = dir.path().join("limit-car-report.html");
+    type_path(&mut h, "Write the report…", "Export to path", &report);
+    settle_long(&mut h, Duration::from_secs(300));
+    for _ in 0..200 {
+        if h.state().report_task.is_none() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+        h.step();
+    }
+    h.step();
+    assert!(report.is_file(), "the report is written: {:?}", h.state().notices.iter().map(|n| &n.text).collect::<Vec<_>>());
+    type_path(&mut h, "Preset JSON…", "Export to path", &dir.path().join("limit-car-fitted.json"));
+    settle(&mut h);
+    h.step();
+    let done = h.query_all_by_label("done").count();
+    let to_do = h.query_all_by_label("to do").count();
+    assert_eq!((done, to_do), (7, 0), "steps 1-7 done after the whole flow");
 }
 
 /// *Enter the data sheet…* on the measured RAV4 opens on its sheet (its mass, axle loads, ratio,

@@ -202,7 +202,8 @@ fn manoeuvres_step(ui: &mut egui::Ui, state: &State, wb: &Workbench) {
     match found {
         Ok(ev) => {
             let valid = ev.valid().count();
-            step(ui, 3, "The drive's manoeuvres", valid > 0);
+            // Done once they are found; how many are valid is said below.
+            step(ui, 3, "The drive's manoeuvres", true);
             ui.label(format!(
                 "{}: {} manoeuvre(s) found, {valid} valid for the paper's metrics{}",
                 plots::short_source(&run.rec.source),
@@ -238,8 +239,8 @@ fn fit_step(ui: &mut egui::Ui, state: &State, wb: &Workbench, car: &str, out: &m
     step(ui, 4, "Fit with validation", fitted.is_some());
     ui.horizontal_wrapped(|ui| {
         let mut pct = s.holdout_pct;
-        ui.label("hold out the last");
-        if ui.add(egui::Slider::new(&mut pct, 10.0..=70.0).suffix(" %").integer().step_by(5.0)).changed() {
+        let l = ui.label("hold out the last").id;
+        if ui.add(egui::Slider::new(&mut pct, 10.0..=70.0).suffix(" %").integer().step_by(5.0)).labelled_by(l).changed() {
             out.push(Action::Flow(FlowAction::SetHoldout(pct)));
         }
         ui.label("of each run, unseen by the fit");
