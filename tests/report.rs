@@ -321,3 +321,48 @@ fn the_report_renders_every_figure() {
     let bytes = std::fs::read(&pdf).unwrap();
     assert!(bytes.starts_with(b"%PDF") && bytes.len() > 20_000, "{} bytes", bytes.len());
 }
+
+/// The report of a measured drive says what the flow did (issue 31): `report LOG --fit` on the
+/// RAV4 minute has the fit's section with training and validation errors of every signal the car
+/// logged (the yaw rate among them), the fitted parameters with intervals and the held ones with
+/// why; the time series plots the yaw rate; no metric it cannot give prints as 0.0000.
+#[test]
+fn the_report_of_a_measured_drive_has_the_fit_and_the_yaw_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let rav4 = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/measured/rav4-2017");
+    let out = dir.path().join("rav4.html");
+    let (code, stdout, err) = steertune_cli(&[
+        "report",
+        rav4.join("rav4_2018-08-02_seg40.log").to_str().unwrap(),
+        "--preset",
+        "rav4-2017-datasheet",
+        "--fit",
+        "--holdout-pct",
+        "50",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("1 recording(s)"), "{stdout}");
+    let html = std::fs::read_to_string(&out).unwrap();
+    let doc_text = html.clone();
+    assert!(doc_text.contains(r#"id="section-fit""#) && doc_text.contains(r#"id="fit-rms""#));
+    let fit = &doc_text[doc_text.find(r#"id="fit-rms""#).unwrap()..];
+    let fit = &fit[..fit.find("</table>").unwrap()];
+    for row in ["lateral acceleration", "yaw rate"] {
+        let cells = &fit[fit.find(row).unwrap_or_else(|| panic!("{row} row: {fit}"))..];
+        let cells = &cells[..cells.find("</tr>").unwrap()];
+        assert!(!cells.contains("not measured"), "{row} has both errors: {cells}");
+    }
+    // The validation of the README's RAV4 figures: the second half within openpilot's model's error.
+    let yaw = &fit[fit.find("yaw rate").unwrap()..];
+    let values: Vec<f64> = yaw.split("<td>").skip(1).take(2).map(|c| c.split('<').next().unwrap().trim().parse().unwrap()).collect();
+    assert!(values[1] > 0.0 && values[1] < 0.2, "yaw rate validation RMS {values:?}");
+    assert!(doc_text.contains(r#"id="fit-held""#) && doc_text.contains("held at the data-sheet value"));
+    assert!(doc_text.contains("yaw rate (deg/s)") || doc_text.contains(">yaw rate<"), "the time series plots the yaw rate");
+    // No metric the data cannot give prints as 0.0000: the paper's metrics are a dash with why.
+    let rms = &doc_text[doc_text.find(r#"id="section-rms""#).unwrap()..];
+    let rms = &rms[..rms.find("</section>").unwrap()];
+    assert!(rms.contains("— no run of this car is a double lane change"), "{rms}");
+    assert!(!rms.contains("rms.steering_sensitivity"), "{rms}");
+}

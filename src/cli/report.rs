@@ -37,6 +37,13 @@ pub struct ReportArgs {
     /// Add N guided tuning steps (Sim nominal -> A -> B ...) with their RMS errors (at most 100).
     #[arg(long, default_value_t = 0, value_parser = super::values::tune_steps)]
     pub tune_steps: usize,
+    /// Add the fit with validation the window's car flow runs (the data sheet's figures held,
+    /// zero points found), validated on the part held out: its errors and parameters.
+    #[arg(long)]
+    pub fit: bool,
+    /// With --fit: the share of each recording held out for validation, % (default 30, as the window).
+    #[arg(long, default_value_t = 30.0, value_parser = super::values::percent, requires = "fit")]
+    pub holdout_pct: f64,
     #[arg(long)]
     pub title: Option<String>,
     /// The run the time series and loops show (part of its file name).
@@ -137,7 +144,24 @@ pub fn cmd_report(a: ReportArgs) -> Result<(), String> {
             None => others.push((car, recs)),
         }
     }
-    let opt = ReportOptions { title: a.title, diagnose: a.diagnose, tune_steps: a.tune_steps, run: a.run };
+    // `--fit`: the car flow's fit with validation on the car's recordings, its own section.
+    let fit = match a.fit {
+        false => None,
+        true => {
+            let recs: Vec<Recording> = car_recs.iter().map(|l| l.recording.clone()).collect();
+            let f = crate::analysis::fit::validate::fit_with_holdout(
+                &recs,
+                &params,
+                &preset.given(),
+                a.holdout_pct,
+                &mut |_| {},
+                &std::sync::atomic::AtomicBool::new(false),
+            )
+            .map_err(|e| e.to_string())?;
+            Some(f.provenance(&recs.iter().map(|r| r.source.clone()).collect::<Vec<_>>()))
+        }
+    };
+    let opt = ReportOptions { title: a.title, diagnose: a.diagnose, tune_steps: a.tune_steps, run: a.run, fit };
     let r = report::build(&preset, &params, car_recs, others, &opt)?;
     let html = report::html::render(&r);
     write(&a.out, html.as_bytes())?;

@@ -100,6 +100,18 @@ pub fn time_series(r: &RunTrace) -> Figure {
     ay.push(window());
     fig.panels.push(ay);
 
+    // The yaw rate, on which a fit is validated too, wherever the car logged it.
+    if let Some(r_rec) = &rec.yaw_rate_radps {
+        let mut yr = Axes::new("yaw rate", time(), Quantity::new("yaw rate", "deg/s"));
+        yr.legend = None;
+        yr.push(Series::line("recorded", t.clone(), r_rec.iter().map(|v| v.to_degrees()).collect(), colour::RECORDED));
+        if let Some(s) = r.replay {
+            yr.push(Series::line("simulated", s.t.clone(), s.yaw_rate.iter().map(|v| v.to_degrees()).collect(), colour::SIMULATED));
+        }
+        yr.push(window());
+        fig.panels.push(yr);
+    }
+
     let mut td = Axes::new("steering torque", time(), Quantity::new("Td", "Nm"));
     td.legend = None;
     match &rec.steer_torque_nm {

@@ -65,6 +65,9 @@ pub fn render(r: &Report) -> String {
     );
     car_section(&mut h, r);
     recordings_section(&mut h, r);
+    if let Some(f) = &r.fit {
+        fit_section(&mut h, f);
+    }
     figures_section(
         &mut h,
         r,
@@ -87,6 +90,76 @@ pub fn render(r: &Report) -> String {
     h
 }
 
+/// A JSON value as HTML: text as it is, objects as key/value tables, lists one per line; deeper
+/// than four levels as compact JSON.
+fn value_html(v: &serde_json::Value, depth: usize) -> String {
+    use serde_json::Value;
+    match v {
+        Value::String(s) => esc(s),
+        Value::Null => "—".into(),
+        Value::Object(m) if depth < 4 && !m.is_empty() => {
+            let rows: String =
+                m.iter().map(|(k, v)| format!("<tr><td>{}</td><td>{}</td></tr>", esc(k), value_html(v, depth + 1))).collect();
+            format!("<table>{rows}</table>")
+        }
+        Value::Array(a) if depth < 4 && !a.is_empty() => a.iter().map(|v| value_html(v, depth + 1)).collect::<Vec<_>>().join("<br/>"),
+        other => esc(&other.to_string()),
+    }
+}
+
+/// The fit with validation, as the car flow ran it: the split, training and validation errors of
+/// every signal (the yaw rate among them), the fitted parameters with their intervals, the held
+/// ones with why, and the sensors' zero points.
+fn fit_section(h: &mut String, f: &serde_json::Value) {
+    let s = |v: &serde_json::Value| v.as_str().unwrap_or("").to_string();
+    let _ = write!(h, r#"<section id="section-fit"><h2>Fit with validation</h2><p>{}.</p>"#, esc(&s(&f["what"])));
+    h.push_str(r#"<table id="fit-rms"><tr><th>signal (2 Hz)</th><th>training RMS</th><th>validation RMS</th><th>unit</th></tr>"#);
+    for (name, key, unit, d) in
+        [("lateral acceleration", "lat_acc_g", "g", 4), ("driver torque", "torque_nm", "Nm", 3), ("yaw rate", "yaw_rate_dps", "deg/s", 3)]
+    {
+        let cell = |set: &str| match f[set][key].as_f64() {
+            Some(v) => format!("<td>{v:.d$}</td>"),
+            None => "<td>— not measured</td>".into(),
+        };
+        let _ = write!(h, "<tr><td>{name}</td>{}{}<td>{unit}</td></tr>", cell("training_rms"), cell("validation_rms"));
+    }
+    h.push_str("</table>");
+    let params = |h: &mut String, title: &str, id: &str, list: &serde_json::Value| {
+        let Some(items) = list.as_array().filter(|a| !a.is_empty()) else { return };
+        let _ =
+            write!(h, r#"<h3>{title}</h3><table id="{id}"><tr><th>parameter</th><th>start</th><th>fitted</th><th>95 % interval</th></tr>"#);
+        for p in items {
+            let ci = p["ci95"].as_array().map_or("— not determined by these data".to_string(), |c| {
+                format!("{:.5} to {:.5}", c[0].as_f64().unwrap_or(f64::NAN), c[1].as_f64().unwrap_or(f64::NAN))
+            });
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{:.5}</td><td>{:.5}</td><td>{ci}</td></tr>",
+                esc(&s(&p["name"])),
+                p["start"].as_f64().unwrap_or(f64::NAN),
+                p["value"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+        h.push_str("</table>");
+    };
+    params(h, "Fitted parameters", "fit-params", &f["fitted"]);
+    params(h, "Zero points (sensor calibration)", "fit-zero-points", &f["zero_points"]);
+    if let Some(held) = f["held"].as_array().filter(|a| !a.is_empty()) {
+        h.push_str(r#"<h3>Held, and why</h3><table id="fit-held"><tr><th>parameter</th><th>value</th><th>why</th></tr>"#);
+        for p in held {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{:.5}</td><td>{}</td></tr>",
+                esc(&s(&p["name"])),
+                p["value"].as_f64().unwrap_or(f64::NAN),
+                esc(&s(&p["reason"]))
+            );
+        }
+        h.push_str("</table>");
+    }
+    h.push_str("</section>");
+}
+
 fn car_section(h: &mut String, r: &Report) {
     let p = &r.params;
     let _ = write!(
@@ -97,12 +170,9 @@ fn car_section(h: &mut String, r: &Report) {
     );
     if !r.preset.provenance.is_empty() {
         h.push_str("<h3>Provenance</h3><table><tr><th>key</th><th>value</th></tr>");
+        // Nested provenance (a data sheet's reasons, a fit's record) as nested tables, not JSON.
         for (k, v) in &r.preset.provenance {
-            let v = match v {
-                serde_json::Value::String(s) => s.clone(),
-                other => other.to_string(),
-            };
-            let _ = write!(h, "<tr>{}{}</tr>", text(k), text(&v));
+            let _ = write!(h, "<tr>{}<td>{}</td></tr>", text(k), value_html(v, 0));
         }
         h.push_str("</table>");
     }

@@ -34,6 +34,9 @@ pub struct ReportOptions {
     /// Which run the time series and loops show (a part of its file name); default: the fastest
     /// run at the shortest cone distance, where the steering works hardest.
     pub run: Option<String>,
+    /// What a fit with validation did (`HoldoutFit::provenance`: the window's fitted car, or
+    /// `report --fit`): its own section, in the flow's order.
+    pub fit: Option<serde_json::Value>,
 }
 
 /// One recording as loaded, with what was said about it.
@@ -80,6 +83,8 @@ pub struct Report {
     /// The figures in document order, each with its kind (`time-series`, `residuals`, `loops`,
     /// `metrics-vs-speed`, `assist-map`, `course`, `compare`).
     pub figures: Vec<(&'static str, Figure)>,
+    /// `ReportOptions::fit`.
+    pub fit: Option<serde_json::Value>,
 }
 
 fn rms(v: &[f64]) -> f64 {
@@ -250,6 +255,7 @@ pub fn build(
         compare,
         compare_table,
         figures: figs,
+        fit: opt.fit.clone(),
     })
 }
 

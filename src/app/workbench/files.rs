@@ -118,8 +118,10 @@ impl Workbench {
         let others: Vec<(String, Vec<crate::data::LoadReport>)> =
             self.runs.cars().into_iter().filter(|c| *c != car).map(|c| (c.clone(), load(&c))).filter(|(_, v)| !v.is_empty()).collect();
         let (preset, params, out) = (self.base.preset.clone(), self.params, path.to_path_buf());
+        // The fitted car's fit is the report's too (what leaves the window says what was done).
+        let opts = ReportOptions { fit: self.fit_origin.as_ref().map(|f| f.record.clone()), ..ReportOptions::default() };
         let task = Task::spawn("report", self.threads(), move |_| {
-            let r = report::build(&preset, &params, mine, others, &ReportOptions::default())?;
+            let r = report::build(&preset, &params, mine, others, &opts)?;
             let html = report::html::render(&r);
             crate::data::atomic_write(&out, html.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", out.display()))?;
             Ok(html.len())
