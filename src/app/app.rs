@@ -145,7 +145,13 @@ impl App {
             Purpose::ExportStepPreset => views::tuning::export_step(&mut self.flows.tuning, wb, &first),
             Purpose::ExportFmu => wb.export_fmu_to(&first),
             Purpose::ExportPlotSvg | Purpose::ExportPlotPng | Purpose::ExportPlotCsv => wb.export_to(&first),
-            Purpose::ExportReport => wb.report_to(&first),
+            // The diagnosis the window made for this car is the report's, not run again.
+            Purpose::ExportReport => {
+                let car = wb.active_car();
+                let found =
+                    self.flows.diagnose.found.as_ref().filter(|_| self.flows.diagnose.car.is_some() && self.flows.diagnose.car == car);
+                wb.report_to(&first, found.map(|f| f.diagnosis.clone()))
+            }
         }
     }
 

@@ -161,7 +161,7 @@ pub fn cmd_report(a: ReportArgs) -> Result<(), String> {
             Some(f.provenance(&recs.iter().map(|r| r.source.clone()).collect::<Vec<_>>()))
         }
     };
-    let opt = ReportOptions { title: a.title, diagnose: a.diagnose, tune_steps: a.tune_steps, run: a.run, fit };
+    let opt = ReportOptions { title: a.title, diagnose: a.diagnose, tune_steps: a.tune_steps, run: a.run, fit, diagnosis: None };
     let r = report::build(&preset, &params, car_recs, others, &opt)?;
     let html = report::html::render(&r);
     write(&a.out, html.as_bytes())?;

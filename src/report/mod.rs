@@ -37,6 +37,8 @@ pub struct ReportOptions {
     /// What a fit with validation did (`HoldoutFit::provenance`: the window's fitted car, or
     /// `report --fit`): its own section, in the flow's order.
     pub fit: Option<serde_json::Value>,
+    /// A diagnosis already made (the window's "What is missing?"): reported as it is, not run again.
+    pub diagnosis: Option<Diagnosis>,
 }
 
 /// One recording as loaded, with what was said about it.
@@ -190,9 +192,11 @@ pub fn build(
     let speed = recordings[shown].metrics.as_ref().map(|m| m.mean_speed_kmh).unwrap_or(50.0);
     let course_run = evaluate_course(params, &course, speed, &cfg).ok();
 
-    let diagnosis = opt.diagnose.then(|| {
-        let data = FitData::new(&recs).map_err(|e| e.to_string())?;
-        diagnose::diagnose(&data, params, &DiagnoseConfig::default(), &mut |_| {}, &AtomicBool::new(false)).map_err(|e| e.to_string())
+    let diagnosis = opt.diagnosis.clone().map(Ok).or_else(|| {
+        opt.diagnose.then(|| {
+            let data = FitData::new(&recs).map_err(|e| e.to_string())?;
+            diagnose::diagnose(&data, params, &DiagnoseConfig::default(), &mut |_| {}, &AtomicBool::new(false)).map_err(|e| e.to_string())
+        })
     });
     let tuning = (opt.tune_steps > 0).then(|| tune::auto_tune(params, &cm.runs, opt.tune_steps, &cfg));
 

@@ -170,6 +170,11 @@ fn a_car_at_the_limit_ends_with_its_hidden_effect_named_added_and_both_errors_lo
     }
     h.step();
     assert!(report.is_file(), "the report is written: {:?}", h.state().notices.iter().map(|n| &n.text).collect::<Vec<_>>());
+    // The report says what the flow did: the fit's validation table and the diagnosis made.
+    let html = std::fs::read_to_string(&report).unwrap();
+    assert!(html.contains(r#"id="fit-rms""#) && html.contains("validation RMS"), "the fit's section");
+    let diag = &html[html.find(r#"id="section-diagnosis""#).expect("the diagnosis section")..];
+    assert!(diag.contains("tyre_saturation"), "the diagnosis the window made");
     type_path(&mut h, "Preset JSON…", "Export to path", &dir.path().join("limit-car-fitted.json"));
     settle(&mut h);
     h.step();

@@ -104,7 +104,7 @@ impl Workbench {
     /// says when it is written.
     ///
     /// [`poll_report`]: Workbench::poll_report
-    pub fn report_to(&mut self, path: &Path) {
+    pub fn report_to(&mut self, path: &Path, diagnosis: Option<crate::analysis::diagnose::Diagnosis>) {
         let Some(car) = self.active_car() else {
             return self.notify("load a car's recordings before exporting a report", true);
         };
@@ -119,7 +119,7 @@ impl Workbench {
             self.runs.cars().into_iter().filter(|c| *c != car).map(|c| (c.clone(), load(&c))).filter(|(_, v)| !v.is_empty()).collect();
         let (preset, params, out) = (self.base.preset.clone(), self.params, path.to_path_buf());
         // The fitted car's fit is the report's too (what leaves the window says what was done).
-        let opts = ReportOptions { fit: self.fit_origin.as_ref().map(|f| f.record.clone()), ..ReportOptions::default() };
+        let opts = ReportOptions { fit: self.fit_origin.as_ref().map(|f| f.record.clone()), diagnosis, ..ReportOptions::default() };
         let task = Task::spawn("report", self.threads(), move |_| {
             let r = report::build(&preset, &params, mine, others, &opts)?;
             let html = report::html::render(&r);
