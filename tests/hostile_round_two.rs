@@ -398,3 +398,26 @@ fn gsa_merge_checks_what_it_merges() {
     }
     std::fs::write(part(2), original).unwrap();
 }
+
+/// A file name that is not UTF-8 is read, and the note says its shown name replaces the bytes it
+/// cannot decode (the JSON output's too).
+#[cfg(unix)]
+#[test]
+fn a_file_name_that_is_not_utf8_is_said() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    let car = dir.path().join("car");
+    assert_eq!(run(&["synth", "--out", s(&car), "--speeds", "30", "--cone-distances", "35"]).code, 0);
+    let odd = dir.path().join(std::ffi::OsStr::from_bytes(b"run\xff.csv"));
+    std::fs::copy(first_csv(&car), &odd).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_steertune"))
+        .arg("import")
+        .arg(&odd)
+        .args(["--json", "--out"])
+        .arg(dir.path().join("x.csv"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("is not UTF-8") && stderr.contains("U+FFFD"), "{stderr}");
+}

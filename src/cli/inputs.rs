@@ -59,8 +59,17 @@ impl InputArgs {
     }
 }
 
+/// A file name that is not UTF-8 is shown (and written in `--json`) with U+FFFD for its
+/// undecodable bytes; say so once per such name, so nobody takes the shown name for the file's.
+fn note_if_not_utf8(path: &Path) {
+    if path.to_str().is_none() {
+        eprintln!("note: the file name {} is not UTF-8; messages and --json show its undecodable bytes as U+FFFD", path.display());
+    }
+}
+
 /// Imports one input; loader notes and plausibility warnings go to stderr.
 pub fn import_one(path: &Path, inputs: &InputArgs) -> Result<Imported, String> {
+    note_if_not_utf8(path);
     let opts = inputs.options_for(path)?;
     let imp = import(path, &opts).map_err(|e| e.to_string())?;
     for n in &imp.notes {
@@ -76,6 +85,7 @@ pub fn import_one(path: &Path, inputs: &InputArgs) -> Result<Imported, String> {
 /// `data::import::drives`); notes and warnings go to stderr.
 pub fn import_drive(paths: &[PathBuf], inputs: &InputArgs) -> Result<Imported, String> {
     let Some(first) = paths.first() else { return Err("no input given".into()) };
+    paths.iter().for_each(|p| note_if_not_utf8(p));
     let opts = inputs.options_for(first)?;
     let imp = crate::data::import::import_drive(paths, &opts).map_err(|e| e.to_string())?;
     for n in &imp.notes {

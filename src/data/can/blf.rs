@@ -25,6 +25,7 @@
 use std::io::Read;
 
 use super::logfile::{Frame, LogStats};
+use crate::data::csv_text::days_from_civil;
 use crate::data::DataError;
 
 /// The largest inflated container read (CANoe writes 128 kB ones).
@@ -53,17 +54,6 @@ fn u32_at(b: &[u8], i: usize) -> Option<u32> {
 }
 fn u64_at(b: &[u8], i: usize) -> Option<u64> {
     b.get(i..i + 8).map(|s| u64::from_le_bytes(s.try_into().expect("eight bytes")))
-}
-
-/// Days from 1970-01-01 to a proleptic Gregorian date (Howard Hinnant's `days_from_civil`).
-fn days_from_civil(y: i64, m: i64, d: i64) -> i64 {
-    let y = if m <= 2 { y - 1 } else { y };
-    let era = y.div_euclid(400);
-    let yoe = y - era * 400;
-    let mp = (m + 9) % 12;
-    let doy = (153 * mp + 2) / 5 + d - 1;
-    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-    era * 146_097 + doe - 719_468
 }
 
 /// The header's start `SYSTEMTIME` at `at` as Unix seconds; None when it is zero or no date.
