@@ -237,7 +237,9 @@ mod tests {
         let reason = n.reason.clone().expect("a reason");
         assert!(reason.contains("session.csv") && reason.contains("fast"), "{reason}");
         let d = super::super::mapping::MappingDialog::for_file(*n, &BTreeMap::new());
-        assert_eq!(d.error.as_deref(), Some(reason.as_str()));
+        // Why it asked is the dialog's reason; its error is kept for a failed Load.
+        assert_eq!(d.reason.as_deref(), Some(reason.as_str()));
+        assert!(d.error.is_none());
         // The well-formed export loads without the dialog.
         std::fs::write(&path, AIM).unwrap();
         let state = RunState { path, ..RunState::default() };
